@@ -1,0 +1,89 @@
+"""The ``pdmp`` command: the root typer app and its one error boundary.
+
+Exit codes: 0 success; 1 ``pdmp check`` found a problem; 2 usage error (bad option or value);
+3 bad input data or model file; 130 interrupted; 141 output pipe closed.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from collections.abc import Callable
+from typing import Annotated, Any
+
+import typer
+
+from pdmp_cli import __version__
+from pdmp_cli.cli import check, fit, generate, output, plot
+
+EXIT_INTERRUPTED = 130
+EXIT_CLOSED_PIPE = 141
+
+app = typer.Typer(
+    name="pdmp",
+    help="Learn periodic orientation movements (unit quaternions) with periodic DMPs and "
+    "reproduce them.\n\nPipeline: pdmp fit demo.csv -o model.json; "
+    "pdmp generate model.json --cycles 10 | pdmp check -; "
+    "pdmp plot model.json --demo demo.csv -o fig.png",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_show_locals=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn pdmp's own errors into one line on stderr and a documented exit code."""
+
+    @functools.wraps(command)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        from pdmp_cli.core.errors import PdmpError
+
+        try:
+            return command(*args, **kwargs)
+        except PdmpError as exc:
+            if os.environ.get("PDMP_DEBUG"):
+                raise
+            output.error(str(exc))
+            raise typer.Exit(exc.exit_code) from None
+        except output.ClosedPipe:
+            raise typer.Exit(EXIT_CLOSED_PIPE) from None
+        except KeyboardInterrupt:
+            output.error("interrupted; no output written")
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+
+    return run
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"pdmp {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Show the version."),
+    ] = False,
+) -> None:
+    """pdmp: periodic DMPs for orientation trajectories."""
+
+
+for _name, _module, _fn in (
+    ("fit", fit, fit.fit_command),
+    ("generate", generate, generate.generate_command),
+    ("check", check, check.check_command),
+    ("plot", plot, plot.plot_command),
+):
+    app.command(_name, help=_module.HELP)(boundary(_fn))
+
+
+def main() -> None:
+    """Console entry point (also ``python -m pdmp_cli``)."""
+    try:
+        app(prog_name="pdmp")
+    except KeyboardInterrupt:
+        sys.exit(EXIT_INTERRUPTED)

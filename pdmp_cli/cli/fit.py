@@ -1,0 +1,163 @@
+"""``pdmp fit``: a demonstration in, a model file out."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import Columns, DropInvalid, Output, parse_floats, parse_quaternion
+
+
+class Method(str, Enum):
+    rmp = "rmp"
+    qp = "qp"
+
+
+class RegressionChoice(str, Enum):
+    lstsq = "lstsq"
+    lwr = "lwr"
+
+
+class CentreChoice(str, Enum):
+    mean = "mean"
+    first = "first"
+
+
+class IntegratorChoice(str, Enum):
+    exact = "exact"
+    rkmk4 = "rkmk4"
+    euler = "euler"
+
+
+HELP = """Learn a periodic DMP from a demonstration CSV and write the model (JSON).
+
+By default the demonstration is one closed cycle (period = span + one sample step); for a recording of several cycles give --period. Columns are found by header name (t/time/timestamp and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
+
+Examples:
+
+  pdmp fit demo.csv -o model.json
+
+  pdmp fit shaking.csv --method qp --period 0.8 --config configs/shaking.yaml -o shaking.json
+
+  cat demo.csv | pdmp fit - | pdmp generate - --cycles 5
+"""
+
+
+def fit_command(
+    demo: Annotated[str, typer.Argument(help="Demonstration CSV, or - for stdin.", metavar="DEMO")],
+    output_path: Output = None,
+    method: Annotated[Method | None, typer.Option(help="RMP-DMP or QP-DMP (default: rmp).")] = None,
+    config: Annotated[
+        str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
+    ] = None,
+    period: Annotated[
+        float | None, typer.Option(help="Period in seconds of a multi-cycle demonstration.")
+    ] = None,
+    basis: Annotated[int | None, typer.Option(help="Number of kernels N (default: 50).")] = None,
+    width: Annotated[float | None, typer.Option(help="Kernel width h (default: 2.5 N).")] = None,
+    alpha_z: Annotated[float | None, typer.Option(help="Damping gain (default: 48).")] = None,
+    beta_z: Annotated[float | None, typer.Option(help="Stiffness gain (default: alpha_z/4).")] = None,
+    amplitude: Annotated[
+        str | None, typer.Option(help="Amplitude r, one value or 3 per axis (default: 1).")
+    ] = None,
+    regression: Annotated[
+        RegressionChoice | None, typer.Option(help="Weight fit (default: lstsq).")
+    ] = None,
+    ridge: Annotated[float | None, typer.Option(help="Ridge penalty of lstsq (default: 0).")] = None,
+    harmonics: Annotated[
+        int | None, typer.Option(help="Fourier harmonics kept when smoothing (default: auto).")
+    ] = None,
+    centre: Annotated[
+        CentreChoice | None, typer.Option(help="RMP tangent centre (default: mean).")
+    ] = None,
+    goal: Annotated[
+        str | None,
+        typer.Option(help="QP goal: mean, identity or w,x,y,z (default: mean).", metavar="GOAL"),
+    ] = None,
+    integrator: Annotated[
+        IntegratorChoice | None,
+        typer.Option(help="rmp: exact|euler, qp: rkmk4|euler (default: exact / rkmk4)."),
+    ] = None,
+    substeps: Annotated[
+        int | None, typer.Option(help="Integration steps per output sample (default: auto).")
+    ] = None,
+    columns: Columns = None,
+    drop_invalid: DropInvalid = False,
+) -> None:
+    from pathlib import Path
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.qp import QpDmp
+    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.config import FitConfig, load_config
+    from pdmp_cli.io.tabular import display_name, looks_like_json, read_bytes, read_trajectory
+
+    if output_path not in (None, "-") and demo != "-" and Path(output_path).resolve() == Path(demo).resolve():
+        raise InputError(f"{output_path}: the output would overwrite the input demonstration")
+    cfg = load_config(config) if config else FitConfig()
+    flags = {
+        "method": method.value if method else None,
+        "period": period,
+        "n_basis": basis,
+        "h": width,
+        "alpha_z": alpha_z,
+        "beta_z": beta_z,
+        "amplitude": None if amplitude is None else _amplitude(amplitude),
+        "regression": regression.value if regression else None,
+        "ridge": ridge,
+        "harmonics": harmonics,
+        "centre": centre.value if centre else None,
+        "goal": None if goal is None else _goal(goal),
+        "integrator": integrator.value if integrator else None,
+        "substeps": substeps,
+    }
+    settings = cfg.model_dump(exclude_none=True) | {k: v for k, v in flags.items() if v is not None}
+    chosen = settings.pop("method", "rmp")
+    fit_period = settings.pop("period", None)
+    if chosen == "rmp":
+        if "goal" in settings:
+            raise InputError("--goal applies to --method qp; RMP-DMP uses --centre")
+        estimator = RmpDmp(**settings)
+    else:
+        if "centre" in settings:
+            raise InputError("--centre applies to --method rmp; QP-DMP uses --goal")
+        estimator = QpDmp(**settings)
+    estimator.resolved_hyperparameters()  # refuse bad values before reading the data
+
+    data = read_bytes(demo)
+    name = display_name(demo)
+    if looks_like_json(data):
+        raise InputError(f"{name}: this is a pdmp model (JSON); expected a demonstration CSV")
+    traj, raw = read_trajectory(demo, columns=columns, drop_invalid=drop_invalid, data=data)
+    try:
+        estimator.fit(traj, period=fit_period)
+    except InputError as exc:
+        raise InputError(f"{name}: {exc}") from None
+    report = estimator.fit_report_
+    model = model_json.model_from_fit(estimator, report, input_name=name, sha256=raw.sha256)
+    output.emit(model_json.dumps(model).encode(), output_path)
+    for note in report.notes:
+        output.info(note)
+    where = f" -> {output_path}" if output_path not in (None, "-") else ""
+    output.info(
+        f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, {report.samples} samples, "
+        f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
+        f"rms {report.rms_error_rad:.3g} rad"
+    )
+
+
+def _amplitude(text: str) -> float | list[float]:
+    values = text.split(",")
+    if len(values) == 1:
+        return parse_floats(text, 1, "--amplitude")[0]
+    return parse_floats(text, 3, "--amplitude")
+
+
+def _goal(text: str) -> str | list[float]:
+    if text in ("mean", "identity"):
+        return text
+    return parse_quaternion(text, "--goal")

@@ -1,0 +1,73 @@
+"""``pdmp generate``: a model in, a reproduction CSV out."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import Output, parse_quaternion
+
+HELP = """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
+
+t is seconds from phase 0; w is the world-frame angular velocity in rad/s. Defaults: one cycle at the demonstration's rate, starting at the model's phase-0 state. A start orientation away from the cycle converges to it.
+
+Examples:
+
+  pdmp generate model.json --cycles 10 | pdmp check -
+
+  pdmp generate model.json --duration 30 --rate 500 --start 1,0,0,0 -o out.csv
+"""
+
+
+def generate_command(
+    model: Annotated[str, typer.Argument(help="Model JSON, or - for stdin.", metavar="MODEL")],
+    output_path: Output = None,
+    cycles: Annotated[
+        float | None, typer.Option(help="Length in cycles (default: 1).", min=0.0)
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Length in seconds (instead of --cycles).", min=0.0)
+    ] = None,
+    rate: Annotated[
+        float | None, typer.Option(help="Samples per second (default: the demonstration's).")
+    ] = None,
+    start: Annotated[
+        str | None,
+        typer.Option(help="Start orientation w,x,y,z (default: the cycle's phase-0 state).",
+                     metavar="W,X,Y,Z"),
+    ] = None,
+) -> None:
+    import math
+
+    import numpy as np
+
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.tabular import display_name, read_bytes, rollout_csv_bytes
+
+    if cycles is not None and duration is not None:
+        raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
+    if cycles is not None and cycles <= 0:
+        raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
+    if duration is not None and duration <= 0:
+        raise typer.BadParameter(
+            f"expected a positive number of seconds, got {duration}", param_hint="--duration"
+        )
+    if rate is not None and not (math.isfinite(rate) and rate > 0):
+        raise typer.BadParameter(f"expected a positive rate in Hz, got {rate}", param_hint="--rate")
+    start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
+
+    name = display_name(model)
+    est = model_json.estimator_from_model(model_json.loads(read_bytes(model), name))
+    rate_hz = est.rate_hz_ if rate is None else rate
+    length = duration if duration is not None else (1.0 if cycles is None else cycles) * est.period_
+    n = max(1, round(length * rate_hz))
+    roll = est.rollout(n_samples=n, dt=1.0 / rate_hz, start_q=start_q)
+    output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega), output_path)
+    norm_dev = float(np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)))
+    output.info(
+        f"generated {n} steps ({n / rate_hz / est.period_:.4g} cycles of {est.period_:.6g} s at "
+        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(1.0 / rate_hz)} substep(s)), "
+        f"max | |q| - 1 | = {norm_dev:.2g}"
+    )

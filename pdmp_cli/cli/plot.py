@@ -1,0 +1,88 @@
+"""``pdmp plot``: demonstration vs reproduction, like the paper's Fig. 3."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import Columns, DropInvalid
+
+HELP = """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
+
+Panels: qw, qx, qy, qz (demonstration dashed, reproduction solid), angular velocity, angular acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf.
+
+Examples:
+
+  pdmp plot model.json --demo demo.csv -o fig.png
+
+  pdmp generate model.json --cycles 3 --start 1,0,0,0 | pdmp plot - -o convergence.svg
+"""
+
+
+def plot_command(
+    source: Annotated[
+        str, typer.Argument(help="Model JSON or trajectory CSV, or - for stdin.", metavar="INPUT")
+    ],
+    output_path: Annotated[
+        str, typer.Option("--output", "-o", help="Figure file (.png, .svg, .pdf).", metavar="FIG")
+    ],
+    demo: Annotated[
+        str | None, typer.Option(help="Demonstration CSV drawn dashed.", metavar="DEMO")
+    ] = None,
+    cycles: Annotated[
+        float | None,
+        typer.Option(help="Cycles generated from a model (default: the demo's span, else 2).",
+                     min=0.0),
+    ] = None,
+    columns: Columns = None,
+    drop_invalid: DropInvalid = False,
+) -> None:
+    from pathlib import Path
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.plot import FORMATS, Series, orientation_figure, save_figure
+    from pdmp_cli.io.tabular import (
+        display_name,
+        looks_like_json,
+        read_bytes,
+        read_samples,
+        read_trajectory,
+    )
+
+    if Path(output_path).suffix.lower().lstrip(".") not in FORMATS:
+        raise typer.BadParameter(
+            f"expected a .png, .svg or .pdf file name, got {output_path!r}", param_hint="--output"
+        )
+    if cycles is not None and cycles <= 0:
+        raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
+    demo_series = None
+    if demo is not None:
+        traj, _ = read_trajectory(demo, columns=columns, drop_invalid=drop_invalid)
+        demo_series = Series("demonstration", traj.t_s, traj.q_wxyz)
+    name = display_name(source)
+    data = read_bytes(source)
+    if looks_like_json(data):
+        est = model_json.estimator_from_model(model_json.loads(data, name))
+        if cycles is not None:
+            length = cycles * est.period_
+        elif demo_series is not None:
+            length = demo_series.t_s[-1] + 1.0 / est.rate_hz_
+        else:
+            length = 2.0 * est.period_
+        n = max(2, round(length * est.rate_hz_))
+        roll = est.rollout(n_samples=n, dt=1.0 / est.rate_hz_)
+        repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega)
+        title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
+    else:
+        raw = read_samples(source, columns=columns, data=data)
+        t = raw.t
+        t_s = (t - t[0]).astype(float) * (1e-9 if t.dtype.kind in "iu" else 1.0)
+        if len(t_s) < 2:
+            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(t_s)}")
+        repro = Series("trajectory", t_s, raw.q_wxyz)
+        title = name
+    save_figure(orientation_figure(repro, demo_series, title=title), output_path)
+    output.info(f"wrote {output_path}")

@@ -1,0 +1,50 @@
+"""Periodic von Mises basis of the forcing term (paper eq. 4-5).
+
+``psi_i(phi) = exp(h (cos(phi - c_i) - 1))`` with centres ``c_i = 2 pi i / N``; the forcing term is the
+normalised combination ``f(phi) = r sum_i psi_i w_i / sum_i psi_i``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["centres", "default_width", "kernels", "normalized_kernels", "forcing"]
+
+
+def centres(n_basis: int) -> np.ndarray:
+    """Kernel centres ``2 pi i / N``, ``i = 0..N-1``, radians, shape (N,)."""
+    return 2.0 * np.pi * np.arange(n_basis) / n_basis
+
+
+def default_width(n_basis: int) -> float:
+    """The width ``h = 2.5 N`` that MATH.md measures as accurate."""
+    return 2.5 * n_basis
+
+
+def kernels(phi: np.ndarray, n_basis: int, h: float) -> np.ndarray:
+    """Unnormalised kernels ``psi_i(phi)``, shape (len(phi), N); ``phi`` in radians, any range."""
+    phi = np.asarray(phi, dtype=float)
+    return np.exp(h * (np.cos(phi[:, None] - centres(n_basis)[None, :]) - 1.0))
+
+
+def normalized_kernels(phi: np.ndarray, n_basis: int, h: float) -> np.ndarray:
+    """Kernels divided by their sum at each phase, shape (len(phi), N); rows sum to 1."""
+    psi = kernels(phi, n_basis, h)
+    return psi / psi.sum(axis=1, keepdims=True)
+
+
+def forcing(phi: np.ndarray, weights: np.ndarray, h: float, amplitude: np.ndarray) -> np.ndarray:
+    """Forcing term ``A_r sum psi_i w_i / sum psi_i``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (n,), radians
+    weights : ndarray, shape (N, d)
+    h : float, kernel width
+    amplitude : ndarray, shape (d,), per-dimension amplitude ``r`` (diagonal of ``A_r``)
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+    """
+    return (normalized_kernels(phi, len(weights), h) @ weights) * amplitude

@@ -1,0 +1,137 @@
+"""Classic periodic DMP in R^d (paper eq. 1-5), the building block of RMP-DMP.
+
+Per dimension, with phase ``phi = Omega t``::
+
+    z_dot = Omega (alpha_z (beta_z (g - y) - z) + r f(phi)),    y_dot = Omega z
+
+Everything here works in phase units: with ``y' = dy/dphi`` the fitting target is
+``f = (y'' - alpha_z (beta_z (g - y) - y')) / r``, independent of ``Omega`` (MATH.md).
+
+Integrators
+-----------
+``exact``
+    The linear part is discretised exactly (matrix exponential) and the input
+    ``alpha_z beta_z g + r f(phi)`` is held quadratic over each step (Simpson-like hold through the
+    values at the step's start, middle and end). Stable at every rate; the error is that of the
+    quadratic hold, far below the basis-fit floor at the demo's own rate.
+``euler``
+    Explicit Euler, the paper's scheme, kept as the reference (~9e-4 rad at 1000 steps per cycle).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+
+from pdmp_cli.core.basis import forcing
+
+__all__ = ["LinearIntegrator", "forcing_target", "rollout", "step_matrices"]
+
+LinearIntegrator = Literal["exact", "euler"]
+
+_CHUNK = 32768
+
+
+def forcing_target(
+    y: np.ndarray, dy: np.ndarray, ddy: np.ndarray, goal: np.ndarray, alpha_z: float, beta_z: float
+) -> np.ndarray:
+    """Forcing values reproducing ``y`` given its phase derivatives ``dy, ddy`` (all (n, d))."""
+    return ddy - alpha_z * (beta_z * (goal - y) - dy)
+
+
+def step_matrices(
+    alpha_z: float, beta_z: float, omega: float, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact one-step maps of ``x = [y, z]`` under a quadratic input hold.
+
+    Returns ``Phi`` (2, 2) and ``Gamma_0, Gamma_mid, Gamma_1`` (2,) such that
+    ``x(t + h) = Phi x(t) + Gamma_0 u(t) + Gamma_mid u(t + h/2) + Gamma_1 u(t + h)`` exactly when
+    the input ``u`` is quadratic in time over the step.
+    """
+    f = omega * h * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
+    g = omega * h * np.array([0.0, 1.0])
+    # Augmented exponential: columns 2..4 give int_0^1 e^{F(1-s)} g s^j / j! ds for j = 0, 1, 2.
+    z = np.zeros((5, 5))
+    z[:2, :2] = f
+    z[:2, 2] = g
+    z[2, 3] = 1.0
+    z[3, 4] = 1.0
+    e = scipy.linalg.expm(z)
+    phi = e[:2, :2]
+    g0, g1, g2 = e[:2, 2], e[:2, 3], 2.0 * e[:2, 4]
+    # u(s) = u0 + (-3u0 + 4um - u1) s + (2u0 - 4um + 2u1) s^2 on s in [0, 1].
+    return phi, g0 - 3.0 * g1 + 2.0 * g2, 4.0 * g1 - 4.0 * g2, -g1 + 2.0 * g2
+
+
+def rollout(
+    *,
+    weights: np.ndarray,
+    h_width: float,
+    amplitude: np.ndarray,
+    goal: np.ndarray,
+    alpha_z: float,
+    beta_z: float,
+    omega: float,
+    dt: float,
+    n_samples: int,
+    y0: np.ndarray,
+    z0: np.ndarray,
+    substeps: int = 1,
+    integrator: LinearIntegrator = "exact",
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate the periodic DMP from phase 0.
+
+    Parameters
+    ----------
+    weights : ndarray, shape (N, d)
+    omega : float, rad/s
+    dt : float, output sample step, seconds
+    n_samples : int, output samples at ``t = k dt``, ``k = 0..n_samples-1``
+    y0, z0 : ndarray, shape (d,), state at t = 0 (``z = y_dot / Omega``)
+    substeps : int, integration steps per output sample
+
+    Returns
+    -------
+    y, z : ndarray, shape (n_samples, d)
+    """
+    d = weights.shape[1]
+    h = dt / substeps
+    n_steps = (n_samples - 1) * substeps
+    y_out = np.empty((n_samples, d))
+    z_out = np.empty((n_samples, d))
+    y = np.array(y0, dtype=float)
+    z = np.array(z0, dtype=float)
+    y_out[0], z_out[0] = y, z
+    bias = alpha_z * beta_z * np.asarray(goal, dtype=float)
+    if integrator == "exact":
+        phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, h)
+        (p00, p01), (p10, p11) = phi_m
+    for start in range(0, n_steps, _CHUNK):
+        stop = min(start + _CHUNK, n_steps)
+        if integrator == "exact":
+            # Input at half steps start .. stop (inclusive): u = alpha beta g + r f(phi).
+            half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * omega)
+            u = forcing(half, weights, h_width, amplitude) + bias
+            u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
+            vy = c0[0] * u0 + cm[0] * um + c1[0] * u1
+            vz = c0[1] * u0 + cm[1] * um + c1[1] * u1
+            for k in range(stop - start):
+                y, z = p00 * y + p01 * z + vy[k], p10 * y + p11 * z + vz[k]
+                step = start + k + 1
+                if step % substeps == 0:
+                    y_out[step // substeps], z_out[step // substeps] = y, z
+        elif integrator == "euler":
+            f = forcing(np.arange(start, stop) * (h * omega), weights, h_width, amplitude)
+            for k in range(stop - start):
+                y, z = (
+                    y + h * omega * z,
+                    z + h * omega * (alpha_z * (beta_z * (goal - y) - z) + f[k]),
+                )
+                step = start + k + 1
+                if step % substeps == 0:
+                    y_out[step // substeps], z_out[step // substeps] = y, z
+        else:
+            raise ValueError(f"unknown integrator {integrator!r}")
+    return y_out, z_out

@@ -1,0 +1,269 @@
+"""QP-DMP: a periodic DMP written directly on unit quaternions (paper §IV-B, MATH.md errata).
+
+Dynamics (``Omega``, ``A_r`` diagonal; ``omega = Omega eta`` the world-frame angular velocity)::
+
+    eta_dot = Omega (alpha_z (beta_z 2 Log(g * conj(q)) - eta) + A_r f(phi))
+    q_dot   = 1/2 (Omega eta) * q,   i.e.  q(t + dt) = Exp(dt/2 Omega eta) * q   (constant eta)
+
+Fitting target (phase units, ``omega' = d omega / d phi / Omega``)::
+
+    f = A_r^-1 (omega'_phi - alpha_z (beta_z 2 Log(g * conj(q)) - omega_phi))
+
+Integrators
+-----------
+``rkmk4``
+    Runge-Kutta-Munthe-Kaas of order 4 on S^3 x R^3: the orientation only ever moves by
+    ``Exp(.) * q``, so the norm stays 1 to rounding; default.
+``euler``
+    The paper's scheme: explicit Euler for ``eta`` and ``q <- Exp(dt/2 Omega eta) * q``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.basis import forcing
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.regression import fit_weights
+
+__all__ = ["Goal", "QpDmp"]
+
+Goal = Literal["mean", "identity"]
+
+_CHUNK = 32768
+
+
+def _spectral_derivative(x: np.ndarray) -> np.ndarray:
+    """d/dphi of samples of a smooth periodic signal on a uniform grid over [0, 2 pi), axis 0."""
+    m = len(x)
+    k = np.fft.rfftfreq(m, d=1.0 / m)
+    spec = np.fft.rfft(x, axis=0) * (1j * k)[:, None]
+    if m % 2 == 0:
+        spec[-1] = 0.0  # the Nyquist term has no well-defined derivative
+    return np.fft.irfft(spec, n=m, axis=0)
+
+
+class QpDmp(PeriodicQuaternionDmp):
+    """Unit-quaternion periodic DMP.
+
+    Parameters
+    ----------
+    goal : "mean", "identity" or sequence of 4 floats (w x y z)
+        Goal orientation ``g``: the Karcher mean of the demonstration (default), the identity, or
+        a given unit quaternion.
+    integrator : {"rkmk4", "euler"}
+    **kwargs
+        The shared hyperparameters of :class:`PeriodicQuaternionDmp`.
+
+    Attributes (after ``fit``)
+    --------------------------
+    weights_ : ndarray, shape (N, 3)
+    goal_ : ndarray, shape (4,), w x y z
+    period_ : float, seconds
+    q0_, velocity0_ : phase-0 orientation (4,) and ``eta = omega / Omega`` (3,)
+    """
+
+    method = "qp"
+    integrators = ("rkmk4", "euler")
+
+    def __init__(self, *, goal: Goal | list[float] = "mean", **kwargs: object) -> None:
+        super().__init__(**kwargs)  # type: ignore[arg-type]
+        self.goal = goal
+
+    def resolved_hyperparameters(self) -> dict[str, object]:
+        hp = super().resolved_hyperparameters()
+        if isinstance(self.goal, str):
+            if self.goal not in ("mean", "identity"):
+                raise InputError(
+                    f"goal: expected 'mean', 'identity' or w,x,y,z, got {self.goal!r}"
+                )
+            hp["goal"] = self.goal
+        else:
+            g = np.asarray(self.goal, dtype=float)
+            if g.shape != (4,) or not np.all(np.isfinite(g)) or abs(np.linalg.norm(g) - 1) > 1e-6:
+                raise InputError(f"goal: expected a unit quaternion w,x,y,z, got {self.goal!r}")
+            hp["goal"] = (g / np.linalg.norm(g)).tolist()
+        return hp
+
+    def _fit_profile(self, profile: DemoProfile) -> None:
+        hp = self.hp_
+        q = profile.q_wxyz
+        if hp["goal"] == "mean":
+            goal = profile.mu.copy()
+        elif hp["goal"] == "identity":
+            goal = quat.IDENTITY.copy()
+        else:
+            goal = np.asarray(hp["goal"], dtype=float)
+        if goal @ profile.mu < 0.0:
+            goal = -goal  # same rotation, on the demonstration's hemisphere
+        w = profile.omega_phase
+        dw = _spectral_derivative(w)
+        spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+        target = dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)
+        self.weights_ = fit_weights(
+            profile.phi,
+            target / np.asarray(hp["amplitude"]),
+            hp["n_basis"],
+            hp["h"],
+            method=hp["regression"],
+            ridge=hp["ridge"],
+        )
+        self.goal_ = goal
+        self.q0_ = q[0].copy()
+        self.velocity0_ = w[0].copy()
+
+    def _state_names(self) -> tuple[str, ...]:
+        return (*super()._state_names(), "goal_")
+
+    def _auto_substeps(self, dt: float) -> int:
+        stiff = 2.0 * np.pi / self.period_ * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
+        limit = 0.5 if self.hp_["integrator"] == "rkmk4" else 0.1
+        return max(1, int(np.ceil(stiff * dt / limit)))
+
+    def _sign_reference(self) -> np.ndarray:
+        return self.q0_
+
+    def _integrate(
+        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        hp = self.hp_
+        big_omega = 2.0 * np.pi / self.period_
+        h = dt / substeps
+        n_steps = (n - 1) * substeps
+        q_out = np.empty((n, 4))
+        eta_out = np.empty((n, 3))
+        q_out[0], eta_out[0] = q0, v0
+        state = [*map(float, q0), *map(float, v0)]
+        params = (
+            big_omega,
+            float(hp["alpha_z"]),
+            float(hp["beta_z"]),
+            *map(float, self.goal_),
+            h,
+        )
+        amplitude = np.asarray(hp["amplitude"])
+        step_fn = _rkmk4_step if hp["integrator"] == "rkmk4" else _euler_step
+        for start in range(0, n_steps, _CHUNK):
+            stop = min(start + _CHUNK, n_steps)
+            half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * big_omega)
+            f = forcing(half, self.weights_, hp["h"], amplitude).tolist()
+            for k in range(stop - start):
+                state = step_fn(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
+                s = start + k + 1
+                if s % substeps == 0:
+                    q_out[s // substeps] = state[:4]
+                    eta_out[s // substeps] = state[4:]
+        return q_out, big_omega * eta_out, eta_out
+
+
+# -- per-step kernels on plain floats (a rollout's inner loop) -------------------------------------
+def _accel(
+    qw: float, qx: float, qy: float, qz: float,
+    ex: float, ey: float, ez: float,
+    f: list[float], p: tuple[float, ...],
+) -> tuple[float, float, float]:
+    """``eta_dot`` at orientation ``q`` and velocity ``eta`` with forcing ``f``."""
+    big_omega, alpha, beta, gw, gx, gy, gz, _ = p
+    # r = g * conj(q)
+    rw = gw * qw + gx * qx + gy * qy + gz * qz
+    rx = -gw * qx + gx * qw - gy * qz + gz * qy
+    ry = -gw * qy + gx * qz + gy * qw - gz * qx
+    rz = -gw * qz - gx * qy + gy * qx + gz * qw
+    nv = math.sqrt(rx * rx + ry * ry + rz * rz)
+    k = 2.0 * beta * (math.atan2(nv, rw) / nv if nv > 0.0 else 1.0)
+    return (
+        big_omega * (alpha * (k * rx - ex) + f[0]),
+        big_omega * (alpha * (k * ry - ey) + f[1]),
+        big_omega * (alpha * (k * rz - ez) + f[2]),
+    )
+
+
+def _rotate(
+    vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float
+) -> tuple[float, float, float, float]:
+    """``Exp(v / 2) * q`` for a rotation vector ``v``."""
+    hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+    nn = math.sqrt(hx * hx + hy * hy + hz * hz)
+    c = math.cos(nn)
+    s = math.sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
+    ew, ex, ey, ez = c, s * hx, s * hy, s * hz
+    return (
+        ew * qw - ex * qx - ey * qy - ez * qz,
+        ew * qx + ex * qw + ey * qz - ez * qy,
+        ew * qy - ex * qz + ey * qw + ez * qx,
+        ew * qz + ex * qy - ey * qx + ez * qw,
+    )
+
+
+def _renormalize(q: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """Remove the rounding drift of a long product of unit quaternions (a no-op to 1e-16)."""
+    inv = 1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] * inv, q[1] * inv, q[2] * inv, q[3] * inv)
+
+
+def _dexpinv(
+    ux: float, uy: float, uz: float, kx: float, ky: float, kz: float
+) -> tuple[float, float, float]:
+    """``k - 1/2 u x k + 1/12 u x (u x k)``: the inverse exp derivative to fourth order."""
+    cx, cy, cz = uy * kz - uz * ky, uz * kx - ux * kz, ux * ky - uy * kx
+    ddx, ddy, ddz = uy * cz - uz * cy, uz * cx - ux * cz, ux * cy - uy * cx
+    return (
+        kx - 0.5 * cx + ddx / 12.0,
+        ky - 0.5 * cy + ddy / 12.0,
+        kz - 0.5 * cz + ddz / 12.0,
+    )
+
+
+def _rkmk4_step(
+    s: list[float], f0: list[float], fm: list[float], f1: list[float], p: tuple[float, ...]
+) -> list[float]:
+    qw, qx, qy, qz, ex, ey, ez = s
+    big_omega, h = p[0], p[7]
+    hh = 0.5 * h
+    # stage 1
+    a1 = _accel(qw, qx, qy, qz, ex, ey, ez, f0, p)
+    u1 = (big_omega * ex, big_omega * ey, big_omega * ez)
+    # stage 2
+    e2 = (ex + hh * a1[0], ey + hh * a1[1], ez + hh * a1[2])
+    v2 = (hh * u1[0], hh * u1[1], hh * u1[2])
+    q2 = _rotate(*v2, qw, qx, qy, qz)
+    a2 = _accel(*q2, *e2, fm, p)
+    u2 = _dexpinv(*v2, big_omega * e2[0], big_omega * e2[1], big_omega * e2[2])
+    # stage 3
+    e3 = (ex + hh * a2[0], ey + hh * a2[1], ez + hh * a2[2])
+    v3 = (hh * u2[0], hh * u2[1], hh * u2[2])
+    q3 = _rotate(*v3, qw, qx, qy, qz)
+    a3 = _accel(*q3, *e3, fm, p)
+    u3 = _dexpinv(*v3, big_omega * e3[0], big_omega * e3[1], big_omega * e3[2])
+    # stage 4
+    e4 = (ex + h * a3[0], ey + h * a3[1], ez + h * a3[2])
+    v4 = (h * u3[0], h * u3[1], h * u3[2])
+    q4 = _rotate(*v4, qw, qx, qy, qz)
+    a4 = _accel(*q4, *e4, f1, p)
+    u4 = _dexpinv(*v4, big_omega * e4[0], big_omega * e4[1], big_omega * e4[2])
+    h6 = h / 6.0
+    v = [h6 * (u1[i] + 2.0 * u2[i] + 2.0 * u3[i] + u4[i]) for i in range(3)]
+    qn = _renormalize(_rotate(*v, qw, qx, qy, qz))
+    return [
+        *qn,
+        ex + h6 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0]),
+        ey + h6 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1]),
+        ez + h6 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2]),
+    ]
+
+
+def _euler_step(
+    s: list[float], f0: list[float], fm: list[float], f1: list[float], p: tuple[float, ...]
+) -> list[float]:
+    qw, qx, qy, qz, ex, ey, ez = s
+    big_omega, h = p[0], p[7]
+    a = _accel(qw, qx, qy, qz, ex, ey, ez, f0, p)
+    qn = _renormalize(
+        _rotate(h * big_omega * ex, h * big_omega * ey, h * big_omega * ez, qw, qx, qy, qz)
+    )
+    return [*qn, ex + h * a[0], ey + h * a[1], ez + h * a[2]]

@@ -1,0 +1,265 @@
+"""Batch unit-quaternion kernels.
+
+Conventions (pinned by ``tests/core/test_quaternion.py``):
+
+- quaternions are ``[w, x, y, z]`` (scalar first), Hamilton product, arrays of shape ``(..., 4)``;
+- tangent vectors ``zeta`` have shape ``(..., 3)``; ``Exp(zeta)`` is a rotation by ``2 * |zeta|`` about
+  ``zeta / |zeta|``, so the rotation vector of ``q`` is ``2 * Log(q)`` (paper eq. 7-9, MATH.md);
+- angles in radians.
+
+The functions take and return float64 arrays and do not validate their input: callers that take
+user data go through :mod:`pdmp_cli.core.trajectory` first.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from pdmp_cli.core.errors import ConvergenceWarning
+
+__all__ = [
+    "IDENTITY",
+    "angular_velocity",
+    "angular_velocity_from_tangent",
+    "exp",
+    "exp_mu",
+    "geodesic_distance",
+    "karcher_mean",
+    "log",
+    "log_mu",
+    "make_continuous",
+    "multiply",
+    "conjugate",
+    "normalize",
+    "slerp_resample",
+]
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p * q``.
+
+    Parameters
+    ----------
+    p, q : ndarray, shape (..., 4), w x y z
+        Broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (..., 4), w x y z
+    """
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def conjugate(q: np.ndarray) -> np.ndarray:
+    """Quaternion conjugate ``[w, -x, -y, -z]`` (the inverse rotation for unit ``q``)."""
+    q = np.asarray(q, dtype=float)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Scale ``q`` (shape (..., 4)) to unit norm; zero rows give NaN (validate first)."""
+    q = np.asarray(q, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def log(q: np.ndarray) -> np.ndarray:
+    """Logarithmic map ``Log(q) = arccos(w) u/|u|`` of unit quaternions (paper eq. 7).
+
+    Computed as ``atan2(|u|, w) u/|u|``, which keeps full precision for angles near 0 and near pi
+    where ``arccos`` does not. ``Log([±1, 0, 0, 0]) = 0``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 4), w x y z, unit norm
+
+    Returns
+    -------
+    ndarray, shape (..., 3); norm in [0, pi]
+    """
+    q = np.asarray(q, dtype=float)
+    w = q[..., 0]
+    u = q[..., 1:]
+    n = np.linalg.norm(u, axis=-1)
+    theta = np.arctan2(n, w)
+    positive = n > 0.0
+    factor = np.divide(theta, n, out=np.ones_like(n), where=positive)
+    # theta/n stays finite for every n > 0; at n == 0 the vector part is zero anyway.
+    return factor[..., None] * u
+
+
+def exp(zeta: np.ndarray) -> np.ndarray:
+    """Exponential map ``Exp(zeta) = [cos|zeta|, sin|zeta| zeta/|zeta|]`` (paper eq. 8).
+
+    ``sin(n)/n`` is evaluated with ``numpy.sinc``, exact to rounding for tiny ``n``.
+
+    Parameters
+    ----------
+    zeta : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 4), w x y z, unit norm
+    """
+    zeta = np.asarray(zeta, dtype=float)
+    n = np.linalg.norm(zeta, axis=-1)
+    s = np.sinc(n / np.pi)
+    return np.concatenate([np.cos(n)[..., None], s[..., None] * zeta], axis=-1)
+
+
+def log_mu(q: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """Project ``q`` onto the tangent space at ``mu``: ``Log(q * conj(mu))``, shape (..., 3)."""
+    return log(multiply(q, conjugate(mu)))
+
+
+def exp_mu(zeta: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """Map a tangent vector at ``mu`` back to the sphere: ``Exp(zeta) * mu``, shape (..., 4)."""
+    return multiply(exp(zeta), mu)
+
+
+def geodesic_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Rotation angle between two orientations, ``2 arccos(|<q1, q2>|)`` in radians.
+
+    Sign-invariant (``q`` and ``-q`` are the same rotation). Evaluated as
+    ``2 atan2(|vec(q1 * conj(q2))|, |<q1, q2>|)`` so that small angles keep full precision.
+    Result in ``[0, pi]``, shape ``(...)``.
+    """
+    d = multiply(q1, conjugate(q2))
+    return 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
+
+
+def make_continuous(q: np.ndarray) -> np.ndarray:
+    """Flip signs so consecutive quaternions lie in the same hemisphere (Assumption 1, MATH.md).
+
+    Where ``q_t . q_{t+1} < 0`` the sample is replaced by its antipode ``-q_{t+1}`` (the same
+    rotation); the paper's "conjugate" would invert the rotation. The first row is kept.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 4), w x y z
+
+    Returns
+    -------
+    ndarray, shape (n, 4), a new array
+    """
+    q = np.asarray(q, dtype=float)
+    if len(q) < 2:
+        return q.copy()
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    # Flipping both neighbours keeps the sign of their dot product, so the flips accumulate.
+    signs = np.concatenate([[1.0], np.cumprod(np.where(dots < 0.0, -1.0, 1.0))])
+    return q * signs[:, None]
+
+
+def karcher_mean(
+    q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100
+) -> np.ndarray:
+    """Riemannian (Karcher) mean of unit quaternions.
+
+    Iterates ``zeta = mean_t Log(q_t * conj(mu))``, ``mu <- Exp(zeta) * mu`` (MATH.md) from the
+    normalised chordal mean of the sign-aligned samples, until ``|zeta| < tol``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 4), w x y z
+
+    Returns
+    -------
+    ndarray, shape (4,), on the samples' hemisphere (``sum_t <q_t, mu> >= 0``), so that
+    ``Log(q_t * conj(mu))`` of a sign-continuous demonstration stays continuous and short.
+    """
+    q = np.asarray(q, dtype=float)
+    aligned = np.where((q @ q[0] < 0.0)[:, None], -q, q)
+    mu = normalize(aligned.mean(axis=0))
+    if not np.all(np.isfinite(mu)):
+        mu = aligned[0].copy()
+    for _ in range(max_iter):
+        rel = multiply(q, conjugate(mu))
+        rel = np.where((rel[:, 0] < 0.0)[:, None], -rel, rel)  # shortest arc per sample
+        step = log(rel).mean(axis=0)
+        mu = multiply(exp(step), mu)
+        if np.linalg.norm(step) < tol:
+            break
+    else:
+        warnings.warn(
+            f"Karcher mean did not converge in {max_iter} iterations", ConvergenceWarning, stacklevel=2
+        )
+    return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
+
+
+def slerp_resample(t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
+    """Spherical linear interpolation of a sign-continuous sequence at new times.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,), strictly increasing, seconds
+    q : ndarray, shape (n, 4), w x y z, unit, sign-continuous
+    t_new : ndarray, shape (m,), inside ``[t[0], t[-1]]``
+
+    Returns
+    -------
+    ndarray, shape (m, 4)
+    """
+    idx = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)
+    frac = (t_new - t[idx]) / (t[idx + 1] - t[idx])
+    q0 = q[idx]
+    rel = multiply(conjugate(q0), q[idx + 1])
+    return multiply(q0, exp(frac[:, None] * log(rel)))
+
+
+def angular_velocity_from_tangent(zeta: np.ndarray, zeta_dot: np.ndarray) -> np.ndarray:
+    """World-frame angular velocity of ``q = Exp(zeta) * mu`` for a constant ``mu``.
+
+    With the rotation vector ``r = 2 zeta``, ``omega = J_l(r) r_dot`` where ``J_l`` is the left
+    Jacobian of SO(3). Units: ``zeta_dot`` per second gives rad/s.
+
+    Parameters
+    ----------
+    zeta, zeta_dot : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    r = 2.0 * np.asarray(zeta, dtype=float)
+    r_dot = 2.0 * np.asarray(zeta_dot, dtype=float)
+    theta = np.linalg.norm(r, axis=-1)
+    small = theta < 1e-4
+    th = np.where(small, 1.0, theta)
+    # Series below 1e-4 rad: (1-cos)/t^2 = 1/2 - t^2/24, (t-sin)/t^3 = 1/6 - t^2/120.
+    a = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(th)) / th**2)
+    b = np.where(small, 1.0 / 6.0 - theta**2 / 120.0, (th - np.sin(th)) / th**3)
+    rxv = np.cross(r, r_dot)
+    return r_dot + a[..., None] * rxv + b[..., None] * np.cross(r, rxv)
+
+
+def angular_velocity(t_s: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """World-frame angular velocity of a sampled sequence, rad/s, shape (n, 3).
+
+    Central differences ``2 Log(q_{t+1} * conj(q_{t-1})) / (t_{t+1} - t_{t-1})`` inside, one-sided at
+    the ends (MATH.md). ``q`` must be sign-continuous; ``n >= 2``.
+    """
+    t_s = np.asarray(t_s, dtype=float)
+    q = np.asarray(q, dtype=float)
+    nxt = np.concatenate([q[1:], q[-1:]])
+    prv = np.concatenate([q[:1], q[:-1]])
+    tn = np.concatenate([t_s[1:], t_s[-1:]])
+    tp = np.concatenate([t_s[:1], t_s[:-1]])
+    rel = multiply(nxt, conjugate(prv))
+    return 2.0 * log(rel) / (tn - tp)[:, None]

@@ -1,0 +1,377 @@
+"""What RMP-DMP and QP-DMP share: hyperparameters, demonstration phase, smoothing, diagnostics.
+
+A periodic quaternion DMP is fitted in phase units. The demonstration's samples get the phase
+``phi = Omega t`` (``Omega = 2 pi / period``); their tangent coordinates at the mean,
+``zeta = Log(q * conj(mu))``, are smoothed by a truncated Fourier series fitted over *all* samples
+(so noise in a multi-cycle demo averages out and a one-cycle demo closes smoothly); the smoothed
+cycle and its exact phase derivatives are then evaluated on a uniform phase grid, where each method
+builds its forcing target and solves for the weights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from pdmp_cli.core import fourier
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.basis import default_width
+from pdmp_cli.core.errors import InputError, NotFittedError
+from pdmp_cli.core.regression import Regression
+from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
+
+__all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
+
+DIAGNOSTIC_CYCLES = 3
+"""Cycles rolled out after fitting; the last one is compared with the demonstration."""
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """A generated trajectory.
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (n,), seconds from phase 0
+    q_wxyz : ndarray, shape (n, 4), unit quaternions, w x y z, sign-continuous
+    omega : ndarray, shape (n, 3), world-frame angular velocity, rad/s
+    velocity : ndarray, shape (n, 3), the method's internal velocity state in phase units
+        (RMP: ``z = zeta_dot / Omega``; QP: ``eta = omega / Omega``)
+    """
+
+    t_s: np.ndarray
+    q_wxyz: np.ndarray
+    omega: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class DemoProfile:
+    """The smoothed demonstration cycle on a uniform phase grid.
+
+    Attributes
+    ----------
+    phi : ndarray, shape (m,), radians in [0, 2 pi)
+    zeta, dzeta, ddzeta : ndarray, shape (m, 3), tangent coordinates at ``mu`` and their first and
+        second derivatives in phase (per radian)
+    mu : ndarray, shape (4,), tangent-space centre, w x y z
+    """
+
+    phi: np.ndarray
+    zeta: np.ndarray
+    dzeta: np.ndarray
+    ddzeta: np.ndarray
+    mu: np.ndarray
+
+    @property
+    def q_wxyz(self) -> np.ndarray:
+        """The smoothed cycle as unit quaternions, shape (m, 4)."""
+        return quat.exp_mu(self.zeta, self.mu)
+
+    @property
+    def omega_phase(self) -> np.ndarray:
+        """World-frame angular velocity per radian of phase, shape (m, 3)."""
+        return quat.angular_velocity_from_tangent(self.zeta, self.dzeta)
+
+
+@dataclass
+class FitReport:
+    """Facts about a fit, for the model's diagnostics and the user."""
+
+    samples: int
+    duration_s: float
+    step_s: float
+    harmonics: int
+    resampled: bool
+    max_error_rad: float = float("nan")
+    rms_error_rad: float = float("nan")
+    notes: list[str] = field(default_factory=list)
+
+
+def _as_vector3(value: float | list[float] | np.ndarray, name: str) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+    if not np.all(np.isfinite(arr)) or np.any(arr == 0.0):
+        raise InputError(f"{name}: expected finite non-zero value(s), got {value!r}")
+    return arr
+
+
+class PeriodicQuaternionDmp:
+    """Base of :class:`~pdmp_cli.core.rmp.RmpDmp` and :class:`~pdmp_cli.core.qp.QpDmp`.
+
+    Parameters
+    ----------
+    alpha_z : float
+        Damping gain, default 48.
+    beta_z : float or None
+        Stiffness gain; ``None`` means ``alpha_z / 4`` (critical damping).
+    n_basis : int
+        Number of von Mises kernels ``N``, default 50.
+    h : float or None
+        Kernel width; ``None`` means ``2.5 N``.
+    amplitude : float or sequence of 3 floats
+        Amplitude modulation ``r`` (diagonal of ``A_r``), default 1.
+    regression : {"lstsq", "lwr"}
+        Global least squares (default) or classic locally weighted regression.
+    ridge : float
+        Tikhonov regularisation of the least-squares weights, default 0.
+    harmonics : int or None
+        Fourier harmonics kept when smoothing the demonstration; ``None`` picks
+        ``min(N // 2, (samples per cycle - 1) // 2)``.
+    substeps : int or None
+        Integration steps per output sample; ``None`` lets the method choose from the stiffness.
+    """
+
+    method: ClassVar[str] = ""
+    integrators: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(
+        self,
+        *,
+        alpha_z: float = 48.0,
+        beta_z: float | None = None,
+        n_basis: int = 50,
+        h: float | None = None,
+        amplitude: float | list[float] = 1.0,
+        regression: Regression = "lstsq",
+        ridge: float = 0.0,
+        harmonics: int | None = None,
+        integrator: str | None = None,
+        substeps: int | None = None,
+    ) -> None:
+        self.alpha_z = alpha_z
+        self.beta_z = beta_z
+        self.n_basis = n_basis
+        self.h = h
+        self.amplitude = amplitude
+        self.regression = regression
+        self.ridge = ridge
+        self.harmonics = harmonics
+        self.integrator = integrator
+        self.substeps = substeps
+
+    # -- hyperparameters ---------------------------------------------------------------------
+    def resolved_hyperparameters(self) -> dict[str, Any]:
+        """Hyperparameters with every default filled in and checked."""
+        if not (np.isfinite(self.alpha_z) and self.alpha_z > 0):
+            raise InputError(f"alpha_z: expected a positive number, got {self.alpha_z!r}")
+        beta_z = self.alpha_z / 4.0 if self.beta_z is None else float(self.beta_z)
+        if not (np.isfinite(beta_z) and beta_z > 0):
+            raise InputError(f"beta_z: expected a positive number, got {self.beta_z!r}")
+        if int(self.n_basis) != self.n_basis or self.n_basis < 3:
+            raise InputError(f"n_basis: expected an integer of at least 3, got {self.n_basis!r}")
+        h = default_width(int(self.n_basis)) if self.h is None else float(self.h)
+        if not (np.isfinite(h) and h > 0):
+            raise InputError(f"h: expected a positive kernel width, got {self.h!r}")
+        if self.regression not in ("lstsq", "lwr"):
+            raise InputError(f"regression: expected 'lstsq' or 'lwr', got {self.regression!r}")
+        if not (np.isfinite(self.ridge) and self.ridge >= 0):
+            raise InputError(f"ridge: expected a number >= 0, got {self.ridge!r}")
+        if self.harmonics is not None and (int(self.harmonics) != self.harmonics or self.harmonics < 1):
+            raise InputError(f"harmonics: expected a positive integer, got {self.harmonics!r}")
+        integrator = self.integrators[0] if self.integrator is None else self.integrator
+        if integrator not in self.integrators:
+            raise InputError(
+                f"integrator: expected one of {', '.join(self.integrators)} for {self.method}, "
+                f"got {integrator!r}"
+            )
+        if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
+            raise InputError(f"substeps: expected a positive integer, got {self.substeps!r}")
+        return {
+            "alpha_z": float(self.alpha_z),
+            "beta_z": beta_z,
+            "n_basis": int(self.n_basis),
+            "h": h,
+            "amplitude": _as_vector3(self.amplitude, "amplitude").tolist(),
+            "regression": self.regression,
+            "ridge": float(self.ridge),
+            "harmonics": None if self.harmonics is None else int(self.harmonics),
+            "integrator": integrator,
+            "substeps": None if self.substeps is None else int(self.substeps),
+        }
+
+    # -- fitting -----------------------------------------------------------------------------
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "weights_"):
+            raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit first")
+
+    def _centre(self, q: np.ndarray) -> np.ndarray:
+        """Tangent-space centre used to smooth the demonstration (the Karcher mean)."""
+        return quat.karcher_mean(q)
+
+    def _profile(self, traj: Trajectory, period: float | None) -> tuple[DemoProfile, FitReport]:
+        """Phase, centre and smoothed cycle of a demonstration."""
+        hp = self.hp_
+        resampled = not is_uniform(traj.t_s)
+        demo = resample_uniform(traj) if resampled else traj
+        step = demo.median_step_s
+        notes = list(traj.notes)
+        if resampled:
+            notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
+        if period is None:
+            period = demo.duration_s + step
+            gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
+            typical = float(np.median(quat.geodesic_distance(demo.q_wxyz[1:], demo.q_wxyz[:-1])))
+            if gap > 5.0 * max(typical, 1e-9) and gap > 1e-3:
+                notes.append(
+                    f"the demonstration does not close: its last sample is {gap:.3g} rad from the "
+                    f"first ({gap / max(typical, 1e-12):.0f}x the typical step); fitted as one cycle "
+                    "anyway (pass --period for a multi-cycle demonstration)"
+                )
+        elif not (np.isfinite(period) and period > 0):
+            raise InputError(f"period: expected a positive number of seconds, got {period!r}")
+        per_cycle = period / step
+        if per_cycle < 16:
+            raise InputError(
+                f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
+                f"({period:.6g} s at a {step:.6g} s step)"
+            )
+        harmonics = hp["harmonics"]
+        if harmonics is None:
+            harmonics = max(1, min(hp["n_basis"] // 2, int((per_cycle - 1) // 2)))
+        omega = 2.0 * np.pi / period
+        phi = omega * demo.t_s
+        mu = self._centre(demo.q_wxyz)
+        zeta = quat.log_mu(demo.q_wxyz, mu)
+        coef = fourier.fit(phi, zeta, harmonics)
+        m = max(16 * hp["n_basis"], 1024)
+        grid = 2.0 * np.pi * np.arange(m) / m
+        profile = DemoProfile(
+            phi=grid,
+            zeta=fourier.evaluate(coef, grid),
+            dzeta=fourier.evaluate(coef, grid, 1),
+            ddzeta=fourier.evaluate(coef, grid, 2),
+            mu=mu,
+        )
+        self.period_ = float(period)
+        self.rate_hz_ = 1.0 / step
+        self._demo = demo
+        report = FitReport(
+            samples=len(traj),
+            duration_s=traj.duration_s,
+            step_s=step,
+            harmonics=harmonics,
+            resampled=resampled,
+            notes=notes,
+        )
+        return profile, report
+
+    def fit(self, traj: Trajectory, *, period: float | None = None) -> PeriodicQuaternionDmp:
+        """Learn the cycle of a demonstration.
+
+        Parameters
+        ----------
+        traj : Trajectory
+            The demonstration (validated, sign-continuous).
+        period : float or None
+            Period in seconds. ``None`` means the demonstration is one closed cycle and its period
+            is its span plus one sample step; with a period, every sample is used with phase
+            ``2 pi t / period`` (a multi-cycle demonstration).
+
+        Returns
+        -------
+        self
+        """
+        self.hp_ = self.resolved_hyperparameters()
+        profile, report = self._profile(traj, period)
+        self._fit_profile(profile)
+        self.fit_report_ = report
+        self._diagnose(report)
+        del self._demo
+        return self
+
+    def _fit_profile(self, profile: DemoProfile) -> None:
+        raise NotImplementedError
+
+    def _diagnose(self, report: FitReport) -> None:
+        """Roll out a few cycles, compare the last with the demo and settle the phase-0 state."""
+        demo = self._demo
+        per_cycle = max(16, int(round(self.period_ / report.step_s)))
+        dt = self.period_ / per_cycle
+        roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
+        t_last = (DIAGNOSTIC_CYCLES - 1) * self.period_ + np.mod(demo.t_s, self.period_)
+        q_model = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_last)
+        err = quat.geodesic_distance(q_model, demo.q_wxyz)
+        report.max_error_rad = float(np.max(err))
+        report.rms_error_rad = float(np.sqrt(np.mean(err**2)))
+        # Start later rollouts on the limit cycle itself rather than on the smoothed demo.
+        k = (DIAGNOSTIC_CYCLES - 1) * per_cycle
+        self.q0_ = roll.q_wxyz[k].copy()
+        self.velocity0_ = roll.velocity[k].copy()
+
+    # -- learned state (what a model file stores) -------------------------------------------------
+    def learned_state(self) -> dict[str, np.ndarray | float]:
+        """Everything ``fit`` learned, as arrays and floats (keys without the trailing ``_``)."""
+        self._check_fitted()
+        return {name[:-1]: getattr(self, name) for name in self._state_names()}
+
+    @classmethod
+    def from_learned_state(
+        cls, hyperparameters: dict[str, Any], state: dict[str, Any]
+    ) -> PeriodicQuaternionDmp:
+        """Rebuild a fitted estimator from :meth:`resolved_hyperparameters` and
+        :meth:`learned_state` output (e.g. a model file)."""
+        est = cls(**hyperparameters)
+        est.hp_ = est.resolved_hyperparameters()
+        for name in est._state_names():
+            value = state[name[:-1]]
+            setattr(est, name, float(value) if np.ndim(value) == 0 else np.asarray(value, float))
+        return est
+
+    def _state_names(self) -> tuple[str, ...]:
+        return ("period_", "rate_hz_", "weights_", "q0_", "velocity0_")
+
+    # -- generation --------------------------------------------------------------------------
+    def substeps_for(self, dt: float) -> int:
+        """Integration steps per output sample at step ``dt`` (the model's or the method's rule)."""
+        self._check_fitted()
+        if self.hp_["substeps"] is not None:
+            return int(self.hp_["substeps"])
+        return self._auto_substeps(dt)
+
+    def _auto_substeps(self, dt: float) -> int:
+        raise NotImplementedError
+
+    def rollout(
+        self,
+        *,
+        n_samples: int,
+        dt: float,
+        start_q: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+    ) -> Rollout:
+        """Generate ``n_samples`` samples at ``t = k dt`` from phase 0.
+
+        Parameters
+        ----------
+        n_samples : int
+        dt : float, seconds
+        start_q : ndarray, shape (4,), w x y z, or None for the model's phase-0 orientation.
+            The output's first row equals it (sign included).
+        start_velocity : ndarray, shape (3,), or None for the model's phase-0 velocity
+            (internal units, see :class:`Rollout`).
+        """
+        self._check_fitted()
+        if n_samples < 1:
+            raise InputError(f"samples: expected at least 1, got {n_samples}")
+        if not (np.isfinite(dt) and dt > 0):
+            raise InputError(f"step: expected a positive number of seconds, got {dt!r}")
+        q0 = self.q0_ if start_q is None else np.asarray(start_q, dtype=float)
+        v0 = self.velocity0_ if start_velocity is None else np.asarray(start_velocity, dtype=float)
+        reference = self._sign_reference()
+        sign = -1.0 if float(q0 @ reference) < 0.0 else 1.0
+        q, omega, velocity = self._integrate(sign * q0, v0, dt, n_samples, self.substeps_for(dt))
+        t = np.arange(n_samples) * dt
+        return Rollout(t_s=t, q_wxyz=sign * q, omega=omega, velocity=velocity)
+
+    def _sign_reference(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _integrate(
+        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
+Centre = Literal["mean", "first"]

@@ -1,0 +1,115 @@
+"""RMP-DMP: a classic periodic DMP in the tangent space at the centre ``mu`` (paper §IV-A).
+
+``zeta_t = Log(q_t * conj(mu))`` is encoded with one periodic DMP per axis on a common phase; a rollout
+maps back with ``q = Exp(zeta) * mu``, so every output quaternion has unit norm by construction.
+The tangent goal ``g`` is the cycle mean of ``zeta`` (zero when ``mu`` is the Karcher mean).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pdmp_cli.core import periodic_dmp
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.regression import fit_weights
+
+__all__ = ["RmpDmp"]
+
+
+class RmpDmp(PeriodicQuaternionDmp):
+    """Riemannian-metric periodic DMP.
+
+    Parameters
+    ----------
+    centre : {"mean", "first"}
+        Tangent-space centre ``mu``: the Karcher mean (default) or the first sample.
+    integrator : {"exact", "euler"}
+        ``exact``: exact discretisation of the linear DMP with a quadratic hold of the forcing
+        term (default); ``euler``: the paper's explicit Euler.
+    **kwargs
+        The shared hyperparameters of :class:`PeriodicQuaternionDmp`.
+
+    Attributes (after ``fit``)
+    --------------------------
+    weights_ : ndarray, shape (N, 3)
+    mu_ : ndarray, shape (4,), centre, w x y z
+    goal_ : ndarray, shape (3,), tangent goal
+    period_ : float, seconds
+    q0_, velocity0_ : phase-0 orientation (4,) and ``z = zeta_dot / Omega`` (3,)
+    """
+
+    method = "rmp"
+    integrators = ("exact", "euler")
+
+    def __init__(self, *, centre: Centre = "mean", **kwargs: object) -> None:
+        super().__init__(**kwargs)  # type: ignore[arg-type]
+        self.centre = centre
+
+    def resolved_hyperparameters(self) -> dict[str, object]:
+        hp = super().resolved_hyperparameters()
+        if self.centre not in ("mean", "first"):
+            raise InputError(f"centre: expected 'mean' or 'first', got {self.centre!r}")
+        hp["centre"] = self.centre
+        return hp
+
+    def _centre(self, q: np.ndarray) -> np.ndarray:
+        return quat.karcher_mean(q) if self.centre == "mean" else q[0].copy()
+
+    def _fit_profile(self, profile: DemoProfile) -> None:
+        hp = self.hp_
+        amplitude = np.asarray(hp["amplitude"])
+        goal = profile.zeta.mean(axis=0)
+        target = periodic_dmp.forcing_target(
+            profile.zeta, profile.dzeta, profile.ddzeta, goal, hp["alpha_z"], hp["beta_z"]
+        )
+        self.weights_ = fit_weights(
+            profile.phi,
+            target / amplitude,
+            hp["n_basis"],
+            hp["h"],
+            method=hp["regression"],
+            ridge=hp["ridge"],
+        )
+        self.mu_ = profile.mu
+        self.goal_ = goal
+        self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)
+        self.velocity0_ = profile.dzeta[0].copy()
+
+    def _state_names(self) -> tuple[str, ...]:
+        return (*super()._state_names(), "mu_", "goal_")
+
+    def _auto_substeps(self, dt: float) -> int:
+        if self.hp_["integrator"] == "exact":
+            return 1
+        # Explicit Euler: keep Omega sqrt(alpha beta) h below 0.1 for accuracy, not only stability.
+        stiff = 2.0 * np.pi / self.period_ * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
+        return max(1, int(np.ceil(stiff * dt / 0.1)))
+
+    def _sign_reference(self) -> np.ndarray:
+        return self.mu_
+
+    def _integrate(
+        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        hp = self.hp_
+        omega = 2.0 * np.pi / self.period_
+        y0 = quat.log_mu(q0, self.mu_)
+        zeta, z = periodic_dmp.rollout(
+            weights=self.weights_,
+            h_width=hp["h"],
+            amplitude=np.asarray(hp["amplitude"]),
+            goal=self.goal_,
+            alpha_z=hp["alpha_z"],
+            beta_z=hp["beta_z"],
+            omega=omega,
+            dt=dt,
+            n_samples=n,
+            y0=y0,
+            z0=v0,
+            substeps=substeps,
+            integrator=hp["integrator"],
+        )
+        q = quat.exp_mu(zeta, self.mu_)
+        return q, quat.angular_velocity_from_tangent(zeta, omega * z), z

@@ -1,0 +1,175 @@
+"""The canonical trajectory every reader produces and every model consumes.
+
+A :class:`Trajectory` holds times in seconds from its first sample (``t_s``, float64, strictly
+increasing) and unit quaternions ``q_wxyz`` (w x y z, sign-continuous). Readers hand raw columns to
+:func:`trajectory_from_samples`, which validates them and reports what it repaired.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+
+__all__ = [
+    "MIN_SAMPLES",
+    "NEAR_UNIT_TOL",
+    "Trajectory",
+    "is_uniform",
+    "resample_uniform",
+    "trajectory_from_samples",
+]
+
+MIN_SAMPLES = 8
+"""Fewest samples pdmp fits a periodic movement to."""
+
+NEAR_UNIT_TOL = 1e-2
+"""Quaternions with ``| |q| - 1 | <= NEAR_UNIT_TOL`` are normalised; farther ones are refused."""
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """An orientation trajectory.
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (n,)
+        Seconds from the first sample, strictly increasing, ``t_s[0] == 0``.
+    q_wxyz : ndarray, shape (n, 4)
+        Unit quaternions, w x y z, sign-continuous (``q_t . q_{t+1} >= 0``).
+    notes : list of str
+        What was repaired on the way in (normalised rows, dropped rows, sign flips), for the user.
+    """
+
+    t_s: np.ndarray
+    q_wxyz: np.ndarray
+    notes: list[str] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    @property
+    def duration_s(self) -> float:
+        """Time from the first to the last sample, seconds."""
+        return float(self.t_s[-1] - self.t_s[0])
+
+    @property
+    def median_step_s(self) -> float:
+        """Median sample spacing, seconds."""
+        return float(np.median(np.diff(self.t_s)))
+
+
+def _rows(idx: np.ndarray, offset: int, limit: int = 5) -> str:
+    shown = ", ".join(str(int(i) + offset) for i in idx[:limit])
+    more = f" and {len(idx) - limit} more" if len(idx) > limit else ""
+    return f"{shown}{more}"
+
+
+def trajectory_from_samples(
+    t: np.ndarray,
+    q_wxyz: np.ndarray,
+    *,
+    drop_invalid: bool = False,
+    row_offset: int = 0,
+    min_samples: int = MIN_SAMPLES,
+) -> Trajectory:
+    """Validate raw samples and build a :class:`Trajectory`.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Timestamps: int64 nanoseconds, or float seconds. Subtracted from the first kept sample
+        before any conversion to float, so int64 nanoseconds keep their precision.
+    q_wxyz : ndarray, shape (n, 4)
+        Quaternions, w x y z, any sign, near unit norm.
+    drop_invalid : bool
+        Drop rows with non-finite values, zero or far non-unit norms, and non-increasing time,
+        instead of refusing them.
+    row_offset : int
+        Added to row indices in messages so they match the user's file (e.g. 2 for a CSV with a
+        header line, counting from 1).
+    min_samples : int
+        Fewest samples accepted after dropping.
+
+    Raises
+    ------
+    InputError
+        Naming the offending rows and what was expected.
+    """
+    t = np.asarray(t)
+    q = np.asarray(q_wxyz, dtype=float)
+    notes: list[str] = []
+    if q.ndim != 2 or q.shape[1] != 4 or t.shape != (len(q),):
+        raise InputError(f"expected n timestamps and n x 4 quaternions, got {t.shape} and {q.shape}")
+    if len(t) == 0:
+        raise InputError("no samples")
+    keep = np.ones(len(t), dtype=bool)
+
+    def reject(mask: np.ndarray, what: str) -> None:
+        bad = np.flatnonzero(mask & keep)
+        if len(bad) == 0:
+            return
+        if not drop_invalid:
+            raise InputError(
+                f"{len(bad)} row(s) with {what} (row {_rows(bad, row_offset)}); "
+                "use --drop-invalid to drop them"
+            )
+        keep[bad] = False
+        notes.append(f"dropped {len(bad)} row(s) with {what} (row {_rows(bad, row_offset)})")
+
+    t_float_ok = np.isfinite(t) if np.issubdtype(t.dtype, np.floating) else np.ones(len(t), bool)
+    reject(~(np.all(np.isfinite(q), axis=1) & t_float_ok), "missing, NaN or infinite values")
+    norms = np.linalg.norm(np.where(np.isfinite(q), q, 0.0), axis=1)
+    reject(norms < 1e-9, "a zero-norm quaternion")
+    reject(
+        np.abs(norms - 1.0) > NEAR_UNIT_TOL,
+        f"a quaternion norm farther than {NEAR_UNIT_TOL:g} from 1",
+    )
+    # Time must increase strictly; with dropping, keep each row that is later than all kept ones.
+    kept_idx = np.flatnonzero(keep)
+    if len(kept_idx):
+        tk = t[kept_idx]
+        prev_max = np.maximum.accumulate(tk)
+        bad_time = np.zeros(len(t), dtype=bool)
+        bad_time[kept_idx[1:]] = tk[1:] <= prev_max[:-1]
+        reject(bad_time, "time not after the previous row (non-monotonic or duplicate)")
+
+    q = q[keep]
+    t = t[keep]
+    if len(t) < min_samples:
+        raise InputError(f"too few samples: expected at least {min_samples}, got {len(t)}")
+    norms = norms[keep]
+    # Every row is normalised; only deviations beyond text rounding are worth a note.
+    off_unit = np.abs(norms - 1.0) > 1e-6
+    if np.any(off_unit):
+        notes.append(
+            f"normalised {int(off_unit.sum())} quaternion(s) with norms up to "
+            f"{np.max(np.abs(norms - 1.0)):.2g} from 1"
+        )
+    q = q / norms[:, None]
+    continuous = quat.make_continuous(q)
+    flips = int(np.count_nonzero(np.any(continuous != q, axis=1)))
+    if flips:
+        notes.append(f"flipped the sign of {flips} quaternion(s) for continuity (q and -q agree)")
+    dt = t - t[0]
+    t_s = dt.astype(float) * 1e-9 if np.issubdtype(t.dtype, np.integer) else dt.astype(float)
+    return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes)
+
+
+def is_uniform(t_s: np.ndarray, rtol: float = 1e-3) -> bool:
+    """Whether sample spacing deviates from its median by at most ``rtol`` (relative)."""
+    d = np.diff(t_s)
+    med = np.median(d)
+    return bool(np.max(np.abs(d - med)) <= rtol * med)
+
+
+def resample_uniform(traj: Trajectory, step_s: float | None = None) -> Trajectory:
+    """Resample by slerp onto a uniform grid from ``t_s[0]`` with the median (or given) step."""
+    step = traj.median_step_s if step_s is None else step_s
+    n = int(np.floor(traj.duration_s / step + 1e-9)) + 1
+    t_new = np.arange(n) * step
+    q_new = quat.slerp_resample(traj.t_s, traj.q_wxyz, t_new)
+    return Trajectory(t_s=t_new, q_wxyz=q_new, notes=list(traj.notes))

@@ -1,0 +1,89 @@
+"""Figures like the paper's Fig. 3: quaternion components, angular velocity and acceleration, and
+the norm deviation, demonstration dashed and reproduction solid. Headless (Agg)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from pdmp_cli.core import quaternion as quat  # noqa: E402
+from pdmp_cli.core.errors import InputError  # noqa: E402
+from pdmp_cli.io.atomic import write_atomic  # noqa: E402
+
+__all__ = ["FORMATS", "Series", "orientation_figure", "save_figure"]
+
+FORMATS = ("png", "svg", "pdf")
+_COMPONENTS = ("w", "x", "y", "z")
+_AXES = ("x", "y", "z")
+_COLOURS = ("tab:red", "tab:green", "tab:blue")
+
+
+@dataclass(frozen=True)
+class Series:
+    """A trajectory to draw: times (s), quaternions (n, 4) w x y z, optional omega (n, 3) rad/s."""
+
+    label: str
+    t_s: np.ndarray
+    q_wxyz: np.ndarray
+    omega: np.ndarray | None = None
+
+    def angular_velocity(self) -> np.ndarray:
+        if self.omega is not None:
+            return self.omega
+        return quat.angular_velocity(self.t_s, self.q_wxyz)
+
+
+def orientation_figure(reproduction: Series, demo: Series | None = None, title: str = "") -> Figure:
+    """Seven stacked panels: qw, qx, qy, qz, angular velocity, angular acceleration, | |q| - 1 |.
+
+    The demonstration's signs are aligned to the reproduction's first sample before drawing.
+    """
+    fig, axes = plt.subplots(7, 1, sharex=True, figsize=(8, 12), constrained_layout=True)
+    if demo is not None and float(demo.q_wxyz[0] @ reproduction.q_wxyz[0]) < 0.0:
+        demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega)
+    for i, comp in enumerate(_COMPONENTS):
+        ax = axes[i]
+        ax.plot(reproduction.t_s, reproduction.q_wxyz[:, i], "-", color="tab:blue",
+                label=reproduction.label)
+        if demo is not None:
+            ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="black", label=demo.label)
+        ax.set_ylabel(f"q{comp}")
+    axes[0].legend(loc="upper right", fontsize="small")
+    series = [(reproduction, "-")] + ([(demo, "--")] if demo is not None else [])
+    for s, style in series:
+        omega = s.angular_velocity()
+        alpha = np.gradient(omega, s.t_s, axis=0)
+        for j, axis in enumerate(_AXES):
+            axes[4].plot(s.t_s, omega[:, j], style, color=_COLOURS[j],
+                         label=f"ω{axis} {s.label}")
+            axes[5].plot(s.t_s, alpha[:, j], style, color=_COLOURS[j])
+    axes[4].set_ylabel("ω (rad/s)")
+    axes[4].legend(loc="upper right", fontsize="x-small", ncol=2)
+    axes[5].set_ylabel("ω̇ (rad/s²)")
+    norm_dev = np.abs(np.linalg.norm(reproduction.q_wxyz, axis=1) - 1.0)
+    axes[6].plot(reproduction.t_s, norm_dev, "-", color="tab:purple")
+    axes[6].set_ylabel("| ‖q‖ − 1 |")
+    axes[6].set_xlabel("t (s)")
+    axes[6].ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def save_figure(fig: Figure, path: str) -> None:
+    """Write ``fig`` atomically; the format follows the suffix (png, svg or pdf)."""
+    fmt = Path(path).suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise InputError(f"{path}: expected a .png, .svg or .pdf file name, got '.{fmt}'")
+    try:
+        write_atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
+    finally:
+        plt.close(fig)
