@@ -22,7 +22,7 @@ class PeriodicMotion:
     Attributes
     ----------
     base_wxyz : ndarray, shape (4,), w x y z
-    coefficients : ndarray, shape (K, 3, 2), cosine and sine amplitude (rad) of harmonic k+1 per axis
+    coefficients : ndarray, shape (K, 3, 2), cosine and sine amplitudes (rad) of harmonic k+1
     period_s : float
     """
 

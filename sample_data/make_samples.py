@@ -2,7 +2,8 @@
 
     python sample_data/make_samples.py
 
-- ``wiping.csv``: one closed cycle of a wiping-like tilt, 2 s at 200 Hz, columns ``time,qw,qx,qy,qz``.
+- ``wiping.csv``: one closed cycle of a wiping-like tilt, 2 s at 200 Hz, columns
+  ``time,qw,qx,qy,qz``.
 - ``shaking.csv``: 8 cycles of a shaking-like rotation, period 0.8 s at 250 Hz, with 0.004 rad
   orientation noise and random sign flips, columns ``t,qx,qy,qz,qw`` (ROS order). Fit it with
   ``--period 0.8``.

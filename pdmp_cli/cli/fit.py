@@ -8,7 +8,14 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Columns, DropInvalid, Output, parse_floats, parse_quaternion
+from pdmp_cli.cli.options import (
+    Columns,
+    DropInvalid,
+    Output,
+    paragraphs,
+    parse_floats,
+    parse_quaternion,
+)
 
 
 class Method(str, Enum):
@@ -32,9 +39,12 @@ class IntegratorChoice(str, Enum):
     euler = "euler"
 
 
-HELP = """Learn a periodic DMP from a demonstration CSV and write the model (JSON).
+HELP = paragraphs(
+    """Learn a periodic DMP from a demonstration CSV and write the model (JSON).
 
-By default the demonstration is one closed cycle (period = span + one sample step); for a recording of several cycles give --period. Columns are found by header name (t/time/timestamp and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
+By default the demonstration is one closed cycle (period = span + one sample step); for a
+recording of several cycles give --period. Columns are found by header name (t/time/timestamp
+and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
 
 Examples:
 
@@ -44,6 +54,7 @@ Examples:
 
   cat demo.csv | pdmp fit - | pdmp generate - --cycles 5
 """
+)
 
 
 def fit_command(
@@ -59,14 +70,18 @@ def fit_command(
     basis: Annotated[int | None, typer.Option(help="Number of kernels N (default: 50).")] = None,
     width: Annotated[float | None, typer.Option(help="Kernel width h (default: 2.5 N).")] = None,
     alpha_z: Annotated[float | None, typer.Option(help="Damping gain (default: 48).")] = None,
-    beta_z: Annotated[float | None, typer.Option(help="Stiffness gain (default: alpha_z/4).")] = None,
+    beta_z: Annotated[
+        float | None, typer.Option(help="Stiffness gain (default: alpha_z/4).")
+    ] = None,
     amplitude: Annotated[
         str | None, typer.Option(help="Amplitude r, one value or 3 per axis (default: 1).")
     ] = None,
     regression: Annotated[
         RegressionChoice | None, typer.Option(help="Weight fit (default: lstsq).")
     ] = None,
-    ridge: Annotated[float | None, typer.Option(help="Ridge penalty of lstsq (default: 0).")] = None,
+    ridge: Annotated[
+        float | None, typer.Option(help="Ridge penalty of lstsq (default: 0).")
+    ] = None,
     harmonics: Annotated[
         int | None, typer.Option(help="Fourier harmonics kept when smoothing (default: auto).")
     ] = None,
@@ -96,7 +111,11 @@ def fit_command(
     from pdmp_cli.io.config import FitConfig, load_config
     from pdmp_cli.io.tabular import display_name, looks_like_json, read_bytes, read_trajectory
 
-    if output_path not in (None, "-") and demo != "-" and Path(output_path).resolve() == Path(demo).resolve():
+    if (
+        output_path not in (None, "-")
+        and demo != "-"
+        and Path(output_path).resolve() == Path(demo).resolve()
+    ):
         raise InputError(f"{output_path}: the output would overwrite the input demonstration")
     cfg = load_config(config) if config else FitConfig()
     flags = {
@@ -144,7 +163,8 @@ def fit_command(
         output.info(note)
     where = f" -> {output_path}" if output_path not in (None, "-") else ""
     output.info(
-        f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, {report.samples} samples, "
+        f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
+        f"{report.samples} samples, "
         f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
         f"rms {report.rms_error_rad:.3g} rad"
     )

@@ -7,11 +7,14 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Output, parse_quaternion
+from pdmp_cli.cli.options import Output, paragraphs, parse_quaternion
 
-HELP = """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
+HELP = paragraphs(
+    """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
 
-t is seconds from phase 0; w is the world-frame angular velocity in rad/s. Defaults: one cycle at the demonstration's rate, starting at the model's phase-0 state. A start orientation away from the cycle converges to it.
+t is seconds from phase 0; w is the world-frame angular velocity in rad/s. Defaults: one cycle
+at the demonstration's rate, starting at the model's phase-0 state. A start orientation away
+from the cycle converges to it.
 
 Examples:
 
@@ -19,6 +22,7 @@ Examples:
 
   pdmp generate model.json --duration 30 --rate 500 --start 1,0,0,0 -o out.csv
 """
+)
 
 
 def generate_command(
@@ -35,8 +39,10 @@ def generate_command(
     ] = None,
     start: Annotated[
         str | None,
-        typer.Option(help="Start orientation w,x,y,z (default: the cycle's phase-0 state).",
-                     metavar="W,X,Y,Z"),
+        typer.Option(
+            help="Start orientation w,x,y,z (default: the cycle's phase-0 state).",
+            metavar="W,X,Y,Z",
+        ),
     ] = None,
 ) -> None:
     import math

@@ -9,7 +9,9 @@ import typer
 
 Output = Annotated[
     str | None,
-    typer.Option("--output", "-o", help="Write here (atomically) instead of stdout.", metavar="PATH"),
+    typer.Option(
+        "--output", "-o", help="Write here (atomically) instead of stdout.", metavar="PATH"
+    ),
 ]
 Columns = Annotated[
     str | None,
@@ -53,3 +55,15 @@ def parse_quaternion(text: str, option: str) -> list[float]:
             f"expected a unit quaternion w,x,y,z, got norm {n:.6g}", param_hint=option
         )
     return [v / n for v in q]
+
+
+def paragraphs(text: str) -> str:
+    """Help text kept wrapped in the source: join each prose paragraph into one line (typer
+    re-wraps to the terminal) and keep indented example lines as they are."""
+    out = []
+    for para in text.strip().split("\n\n"):
+        if para.startswith("  "):
+            out.append(para)
+        else:
+            out.append(" ".join(line.strip() for line in para.splitlines()))
+    return "\n\n".join(out) + "\n"

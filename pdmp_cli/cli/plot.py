@@ -7,11 +7,13 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Columns, DropInvalid
+from pdmp_cli.cli.options import Columns, DropInvalid, paragraphs
 
-HELP = """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
+HELP = paragraphs(
+    """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
 
-Panels: qw, qx, qy, qz (demonstration dashed, reproduction solid), angular velocity, angular acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf.
+Panels: qw, qx, qy, qz (demonstration dashed, reproduction solid), angular velocity, angular
+acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf.
 
 Examples:
 
@@ -19,6 +21,7 @@ Examples:
 
   pdmp generate model.json --cycles 3 --start 1,0,0,0 | pdmp plot - -o convergence.svg
 """
+)
 
 
 def plot_command(
@@ -33,8 +36,9 @@ def plot_command(
     ] = None,
     cycles: Annotated[
         float | None,
-        typer.Option(help="Cycles generated from a model (default: the demo's span, else 2).",
-                     min=0.0),
+        typer.Option(
+            help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0
+        ),
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,

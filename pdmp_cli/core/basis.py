@@ -1,14 +1,14 @@
 """Periodic von Mises basis of the forcing term (paper eq. 4-5).
 
-``psi_i(phi) = exp(h (cos(phi - c_i) - 1))`` with centres ``c_i = 2 pi i / N``; the forcing term is the
-normalised combination ``f(phi) = r sum_i psi_i w_i / sum_i psi_i``.
+``psi_i(phi) = exp(h (cos(phi - c_i) - 1))`` with centres ``c_i = 2 pi i / N``; the forcing term
+is the normalised combination ``f(phi) = r sum_i psi_i w_i / sum_i psi_i``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["centres", "default_width", "kernels", "normalized_kernels", "forcing"]
+__all__ = ["centres", "default_width", "forcing", "kernels", "normalized_kernels"]
 
 
 def centres(n_basis: int) -> np.ndarray:

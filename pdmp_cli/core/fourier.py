@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["design", "fit", "evaluate"]
+__all__ = ["design", "evaluate", "fit"]
 
 _CHUNK = 65536
 

@@ -79,9 +79,7 @@ class QpDmp(PeriodicQuaternionDmp):
         hp = super().resolved_hyperparameters()
         if isinstance(self.goal, str):
             if self.goal not in ("mean", "identity"):
-                raise InputError(
-                    f"goal: expected 'mean', 'identity' or w,x,y,z, got {self.goal!r}"
-                )
+                raise InputError(f"goal: expected 'mean', 'identity' or w,x,y,z, got {self.goal!r}")
             hp["goal"] = self.goal
         else:
             g = np.asarray(self.goal, dtype=float)
@@ -163,9 +161,15 @@ class QpDmp(PeriodicQuaternionDmp):
 
 # -- per-step kernels on plain floats (a rollout's inner loop) -------------------------------------
 def _accel(
-    qw: float, qx: float, qy: float, qz: float,
-    ex: float, ey: float, ez: float,
-    f: list[float], p: tuple[float, ...],
+    qw: float,
+    qx: float,
+    qy: float,
+    qz: float,
+    ex: float,
+    ey: float,
+    ez: float,
+    f: list[float],
+    p: tuple[float, ...],
 ) -> tuple[float, float, float]:
     """``eta_dot`` at orientation ``q`` and velocity ``eta`` with forcing ``f``."""
     big_omega, alpha, beta, gw, gx, gy, gz, _ = p

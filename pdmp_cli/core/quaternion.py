@@ -3,7 +3,7 @@
 Conventions (pinned by ``tests/core/test_quaternion.py``):
 
 - quaternions are ``[w, x, y, z]`` (scalar first), Hamilton product, arrays of shape ``(..., 4)``;
-- tangent vectors ``zeta`` have shape ``(..., 3)``; ``Exp(zeta)`` is a rotation by ``2 * |zeta|`` about
+- tangent vectors ``zeta`` have shape ``(..., 3)``; ``Exp(zeta)`` rotates by ``2 |zeta|`` about
   ``zeta / |zeta|``, so the rotation vector of ``q`` is ``2 * Log(q)`` (paper eq. 7-9, MATH.md);
 - angles in radians.
 
@@ -23,6 +23,7 @@ __all__ = [
     "IDENTITY",
     "angular_velocity",
     "angular_velocity_from_tangent",
+    "conjugate",
     "exp",
     "exp_mu",
     "geodesic_distance",
@@ -31,7 +32,6 @@ __all__ = [
     "log_mu",
     "make_continuous",
     "multiply",
-    "conjugate",
     "normalize",
     "slerp_resample",
 ]
@@ -167,9 +167,7 @@ def make_continuous(q: np.ndarray) -> np.ndarray:
     return q * signs[:, None]
 
 
-def karcher_mean(
-    q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100
-) -> np.ndarray:
+def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
     """Riemannian (Karcher) mean of unit quaternions.
 
     Iterates ``zeta = mean_t Log(q_t * conj(mu))``, ``mu <- Exp(zeta) * mu`` (MATH.md) from the
@@ -198,7 +196,9 @@ def karcher_mean(
             break
     else:
         warnings.warn(
-            f"Karcher mean did not converge in {max_iter} iterations", ConvergenceWarning, stacklevel=2
+            f"Karcher mean did not converge in {max_iter} iterations",
+            ConvergenceWarning,
+            stacklevel=2,
         )
     return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
 
@@ -252,8 +252,8 @@ def angular_velocity_from_tangent(zeta: np.ndarray, zeta_dot: np.ndarray) -> np.
 def angular_velocity(t_s: np.ndarray, q: np.ndarray) -> np.ndarray:
     """World-frame angular velocity of a sampled sequence, rad/s, shape (n, 3).
 
-    Central differences ``2 Log(q_{t+1} * conj(q_{t-1})) / (t_{t+1} - t_{t-1})`` inside, one-sided at
-    the ends (MATH.md). ``q`` must be sign-continuous; ``n >= 2``.
+    Central differences ``2 Log(q_{t+1} * conj(q_{t-1})) / (t_{t+1} - t_{t-1})`` inside,
+    one-sided at the ends (MATH.md). ``q`` must be sign-continuous; ``n >= 2``.
     """
     t_s = np.asarray(t_s, dtype=float)
     q = np.asarray(q, dtype=float)

@@ -168,7 +168,9 @@ class PeriodicQuaternionDmp:
             raise InputError(f"regression: expected 'lstsq' or 'lwr', got {self.regression!r}")
         if not (np.isfinite(self.ridge) and self.ridge >= 0):
             raise InputError(f"ridge: expected a number >= 0, got {self.ridge!r}")
-        if self.harmonics is not None and (int(self.harmonics) != self.harmonics or self.harmonics < 1):
+        if self.harmonics is not None and (
+            int(self.harmonics) != self.harmonics or self.harmonics < 1
+        ):
             raise InputError(f"harmonics: expected a positive integer, got {self.harmonics!r}")
         integrator = self.integrators[0] if self.integrator is None else self.integrator
         if integrator not in self.integrators:
@@ -216,8 +218,8 @@ class PeriodicQuaternionDmp:
             if gap > 5.0 * max(typical, 1e-9) and gap > 1e-3:
                 notes.append(
                     f"the demonstration does not close: its last sample is {gap:.3g} rad from the "
-                    f"first ({gap / max(typical, 1e-12):.0f}x the typical step); fitted as one cycle "
-                    "anyway (pass --period for a multi-cycle demonstration)"
+                    f"first ({gap / max(typical, 1e-12):.0f}x the typical step); fitted as one "
+                    "cycle anyway (pass --period for a multi-cycle demonstration)"
                 )
         elif not (np.isfinite(period) and period > 0):
             raise InputError(f"period: expected a positive number of seconds, got {period!r}")
@@ -287,7 +289,7 @@ class PeriodicQuaternionDmp:
     def _diagnose(self, report: FitReport) -> None:
         """Roll out a few cycles, compare the last with the demo and settle the phase-0 state."""
         demo = self._demo
-        per_cycle = max(16, int(round(self.period_ / report.step_s)))
+        per_cycle = max(16, round(self.period_ / report.step_s))
         dt = self.period_ / per_cycle
         roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
         t_last = (DIAGNOSTIC_CYCLES - 1) * self.period_ + np.mod(demo.t_s, self.period_)

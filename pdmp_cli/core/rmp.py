@@ -1,7 +1,8 @@
 """RMP-DMP: a classic periodic DMP in the tangent space at the centre ``mu`` (paper §IV-A).
 
-``zeta_t = Log(q_t * conj(mu))`` is encoded with one periodic DMP per axis on a common phase; a rollout
-maps back with ``q = Exp(zeta) * mu``, so every output quaternion has unit norm by construction.
+``zeta_t = Log(q_t * conj(mu))`` is encoded with one periodic DMP per axis on a common phase; a
+rollout maps back with ``q = Exp(zeta) * mu``, so every output quaternion has unit norm by
+construction.
 The tangent goal ``g`` is the cycle mean of ``zeta`` (zero when ``mu`` is the Karcher mean).
 """
 

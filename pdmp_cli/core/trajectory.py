@@ -103,7 +103,9 @@ def trajectory_from_samples(
     q = np.asarray(q_wxyz, dtype=float)
     notes: list[str] = []
     if q.ndim != 2 or q.shape[1] != 4 or t.shape != (len(q),):
-        raise InputError(f"expected n timestamps and n x 4 quaternions, got {t.shape} and {q.shape}")
+        raise InputError(
+            f"expected n timestamps and n x 4 quaternions, got {t.shape} and {q.shape}"
+        )
     if len(t) == 0:
         raise InputError("no samples")
     keep = np.ones(len(t), dtype=bool)

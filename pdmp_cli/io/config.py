@@ -37,7 +37,11 @@ class FitConfig(BaseModel):
     integrator: Literal["exact", "euler", "rkmk4"] | None = None
     substeps: Annotated[int, Field(ge=1)] | None = None
     centre: Literal["mean", "first"] | None = None
-    goal: Literal["mean", "identity"] | Annotated[list[float], Field(min_length=4, max_length=4)] | None = None
+    goal: (
+        Literal["mean", "identity"]
+        | Annotated[list[float], Field(min_length=4, max_length=4)]
+        | None
+    ) = None
 
 
 def load_config(path: str) -> FitConfig:

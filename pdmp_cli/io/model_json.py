@@ -19,7 +19,15 @@ from pdmp_cli.core.qp import QpDmp
 from pdmp_cli.core.quaternion_dmp import FitReport, PeriodicQuaternionDmp
 from pdmp_cli.core.rmp import RmpDmp
 
-__all__ = ["FORMAT", "VERSION", "ModelFile", "dumps", "estimator_from_model", "loads", "model_from_fit"]
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "ModelFile",
+    "dumps",
+    "estimator_from_model",
+    "loads",
+    "model_from_fit",
+]
 
 FORMAT = "pdmp-model"
 VERSION = 1
@@ -152,7 +160,9 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
     try:
         raw = json.loads(text)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        stripped = text.lstrip()[:1] if isinstance(text, str) else text.lstrip()[:1].decode("latin-1")
+        stripped = (
+            text.lstrip()[:1] if isinstance(text, str) else text.lstrip()[:1].decode("latin-1")
+        )
         if stripped and stripped != "{":
             raise ModelFormatError(
                 f"{name}: not a pdmp model (this looks like a CSV trajectory or other text); "
@@ -160,7 +170,7 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
             ) from None
         raise ModelFormatError(f"{name}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
-        raise ModelFormatError(f"{name}: not a pdmp model (expected \"format\": \"{FORMAT}\")")
+        raise ModelFormatError(f'{name}: not a pdmp model (expected "format": "{FORMAT}")')
     version = raw.get("version")
     if isinstance(version, int) and version > VERSION:
         raise ModelFormatError(

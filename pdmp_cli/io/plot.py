@@ -10,13 +10,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from pdmp_cli.core import quaternion as quat  # noqa: E402
-from pdmp_cli.core.errors import InputError  # noqa: E402
-from pdmp_cli.io.atomic import write_atomic  # noqa: E402
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io.atomic import write_atomic
 
 __all__ = ["FORMATS", "Series", "orientation_figure", "save_figure"]
 
@@ -51,8 +51,13 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
         demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega)
     for i, comp in enumerate(_COMPONENTS):
         ax = axes[i]
-        ax.plot(reproduction.t_s, reproduction.q_wxyz[:, i], "-", color="tab:blue",
-                label=reproduction.label)
+        ax.plot(
+            reproduction.t_s,
+            reproduction.q_wxyz[:, i],
+            "-",
+            color="tab:blue",
+            label=reproduction.label,
+        )
         if demo is not None:
             ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="black", label=demo.label)
         ax.set_ylabel(f"q{comp}")
@@ -62,8 +67,7 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
         omega = s.angular_velocity()
         alpha = np.gradient(omega, s.t_s, axis=0)
         for j, axis in enumerate(_AXES):
-            axes[4].plot(s.t_s, omega[:, j], style, color=_COLOURS[j],
-                         label=f"ω{axis} {s.label}")
+            axes[4].plot(s.t_s, omega[:, j], style, color=_COLOURS[j], label=f"ω{axis} {s.label}")
             axes[5].plot(s.t_s, alpha[:, j], style, color=_COLOURS[j])
     axes[4].set_ylabel("ω (rad/s)")
     axes[4].legend(loc="upper right", fontsize="x-small", ncol=2)

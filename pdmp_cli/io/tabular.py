@@ -1,10 +1,11 @@
 """CSV trajectories in and out.
 
 Reading finds the columns by header name (case-insensitive, units in brackets ignored): a time
-column (``t``, ``time``, ``time_s``, ``timestamp``, ... in seconds; ``t_ns``, ``timestamp [ns]``, ...
-in nanoseconds) and one complete quaternion family ``<prefix>w, <prefix>x, <prefix>y, <prefix>z`` in
-any order (``qw..qz``, ``w..z``, ``orientation.w..``, ``q_RS_w [] ..``). The quaternion leaves this
-module as ``[w, x, y, z]``; times as given (int64 ns or float s) until the trajectory subtracts.
+column (``t``, ``time``, ``time_s``, ``timestamp``, ... in seconds; ``t_ns``, ``timestamp [ns]``
+... in nanoseconds) and one complete quaternion family ``<prefix>w, <prefix>x, <prefix>y,
+<prefix>z`` in any order (``qw..qz``, ``w..z``, ``orientation.w..``, ``q_RS_w [] ..``). The
+quaternion leaves this module as ``[w, x, y, z]``; times as given (int64 ns or float s) until
+the trajectory subtracts.
 """
 
 from __future__ import annotations
@@ -31,7 +32,18 @@ __all__ = [
     "rollout_csv_bytes",
 ]
 
-TIME_SECONDS = ("t", "time", "time_s", "t_s", "timestamp", "stamp", "sec", "secs", "seconds", "%time")
+TIME_SECONDS = (
+    "t",
+    "time",
+    "time_s",
+    "t_s",
+    "timestamp",
+    "stamp",
+    "sec",
+    "secs",
+    "seconds",
+    "%time",
+)
 TIME_NANOSECONDS = ("t_ns", "time_ns", "timestamp_ns", "stamp_ns")
 _QUAT_HINTS = ("q", "quat", "orientation", "rot", "rotation", "attitude")
 _UNIT = re.compile(r"\s*[\[(]([^\])]*)[\])]\s*$")
@@ -119,9 +131,7 @@ def _find_columns(
         t_col = lookup[wanted[0]]
         return t_col, [lookup[c] for c in wanted[1:]], norm[t_col][1] == "ns"
 
-    time_cols = [
-        h for h, (n, u) in norm.items() if n in TIME_SECONDS or n in TIME_NANOSECONDS
-    ]
+    time_cols = [h for h, (n, u) in norm.items() if n in TIME_SECONDS or n in TIME_NANOSECONDS]
     if not time_cols:
         raise InputError(
             f"{name}: no time column: expected a header named one of "
@@ -167,7 +177,9 @@ def _find_columns(
     return t_col, [fam[c] for c in "wxyz"], is_ns
 
 
-def read_samples(source: str, *, columns: str | None = None, data: bytes | None = None) -> RawSamples:
+def read_samples(
+    source: str, *, columns: str | None = None, data: bytes | None = None
+) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
     Parameters
@@ -212,8 +224,13 @@ def read_samples(source: str, *, columns: str | None = None, data: bytes | None 
         )
     try:
         frame = pd.read_csv(
-            io.StringIO(text), sep=sep, engine="c" if sep != r"\s+" else "python",
-            skiprows=first, dtype=str, keep_default_na=False, skip_blank_lines=False,
+            io.StringIO(text),
+            sep=sep,
+            engine="c" if sep != r"\s+" else "python",
+            skiprows=first,
+            dtype=str,
+            keep_default_na=False,
+            skip_blank_lines=False,
         )
     except (pd.errors.ParserError, ValueError) as exc:
         raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
@@ -233,9 +250,7 @@ def read_samples(source: str, *, columns: str | None = None, data: bytes | None 
             t = t.to_numpy(dtype=np.int64)
     else:
         t = pd.to_numeric(t_text, errors="coerce").to_numpy(dtype=float)
-    return RawSamples(
-        name=name, t=t, q_wxyz=q.astype(float), sha256=digest, row_offset=first + 2
-    )
+    return RawSamples(name=name, t=t, q_wxyz=q.astype(float), sha256=digest, row_offset=first + 2)
 
 
 def _is_number(cell: str) -> bool:
