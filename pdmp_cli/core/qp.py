@@ -37,6 +37,13 @@ Goal = Literal["mean", "identity"]
 
 _CHUNK = 32768
 
+MAX_GOAL_ANGLE = np.pi - 0.2
+"""Largest rotation (rad) between the goal and any orientation of the cycle that QP-DMP accepts.
+
+The spring ``2 Log(g * conj(q))`` has transverse stiffness ``theta cot theta`` (``theta`` half the
+rotation), which vanishes at 180 deg and turns negative beyond: the cycle stops being an attractor.
+Measured: a 0.3 rad perturbation converges at 155 deg, and is not removed at 183 deg."""
+
 
 def _spectral_derivative(x: np.ndarray) -> np.ndarray:
     """d/dphi of samples of a smooth periodic signal on a uniform grid over [0, 2 pi), axis 0."""
@@ -99,9 +106,17 @@ class QpDmp(PeriodicQuaternionDmp):
             goal = np.asarray(hp["goal"], dtype=float)
         if goal @ profile.mu < 0.0:
             goal = -goal  # same rotation, on the demonstration's hemisphere
+        spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+        farthest = float(np.max(np.linalg.norm(spring, axis=1)))
+        if farthest > MAX_GOAL_ANGLE:
+            raise InputError(
+                f"goal: the demonstration comes {np.degrees(farthest):.0f} deg from the goal; "
+                f"QP-DMP converges only when every orientation of the cycle is within "
+                f"{np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring 2 Log(g * conj(q)) loses "
+                "its stiffness at 180 deg); use --goal mean or a goal nearer the movement"
+            )
         w = profile.omega_phase
         dw = _spectral_derivative(w)
-        spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
         target = dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)
         self.weights_ = fit_weights(
             profile.phi,

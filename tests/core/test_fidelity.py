@@ -1,0 +1,204 @@
+"""Acceptance: fit a known periodic orientation, reproduce it from a perturbed start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError, NotFittedError
+from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.trajectory import trajectory_from_samples
+from tests.conftest import rotate_by
+
+BASES = {
+    "near-identity": quat.exp(np.array([0.05, -0.02, 0.01])),
+    "generic": quat.exp(np.array([0.4, -0.9, 0.3])),
+    "w=0 (pi from identity)": np.array([0.0, 1.0, 0.0, 0.0]),
+    "near pi, w<0": quat.normalize(np.array([-0.01, 0.6, -0.5, 0.62])),
+}
+METHODS = {"rmp": RmpDmp, "qp": QpDmp}
+
+
+def one_cycle(motion: synthetic.PeriodicMotion, samples: int):
+    t = np.arange(samples) * motion.period_s / samples
+    return t, motion.q_wxyz(t)
+
+
+def last_cycle_error(model, motion, samples, start, cycles=5):
+    dt = motion.period_s / samples
+    roll = model.rollout(n_samples=cycles * samples, dt=dt, start_q=start)
+    err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
+    return roll, float(err[-samples:].max())
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("base", BASES)
+@pytest.mark.parametrize("samples", [200, 1000])
+def test_one_cycle_reproduction_from_perturbed_start(method: str, base: str, samples: int) -> None:
+    motion = synthetic.wiping(BASES[base], period_s=2.0)
+    t, q = one_cycle(motion, samples)
+    model = METHODS[method]().fit(trajectory_from_samples(t, q))
+    start = rotate_by(q[0], 0.3, seed=samples)
+    assert quat.geodesic_distance(start, q[0]) == pytest.approx(0.3)
+    roll, err = last_cycle_error(model, motion, samples, start)
+    assert err <= 1e-4  # the issue's bar is 3e-3 rad, its goal 1e-4
+    assert np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)) <= 1e-9
+    np.testing.assert_array_almost_equal(roll.q_wxyz[0], start, decimal=14)
+    # The start really was off the cycle: the first cycle's error is large.
+    first = quat.geodesic_distance(roll.q_wxyz[:samples], motion.q_wxyz(roll.t_s[:samples]))
+    assert first[0] == pytest.approx(0.3, abs=1e-9)
+    assert model.fit_report_.max_error_rad <= 1e-4
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_shaking_motion_with_sharper_turns(method: str) -> None:
+    motion = synthetic.shaking(period_s=0.8)
+    t, q = one_cycle(motion, 400)
+    model = METHODS[method](n_basis=80).fit(trajectory_from_samples(t, q))
+    _, err = last_cycle_error(model, motion, 400, rotate_by(q[0], 0.3))
+    assert err <= 1e-4
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_noisy_multi_cycle_demo_with_sign_flips(method: str) -> None:
+    rng = np.random.default_rng(7)
+    motion = synthetic.wiping(BASES["generic"], period_s=1.5)
+    t = np.arange(8 * 300) * motion.period_s / 300
+    noise = quat.exp(rng.normal(scale=0.004 / 2, size=(len(t), 3)))  # 0.004 rad per axis
+    q = quat.multiply(noise, motion.q_wxyz(t))
+    q *= np.where(rng.random(len(t)) < 0.2, -1.0, 1.0)[:, None]
+    traj = trajectory_from_samples(t, q)
+    assert any("flipped" in n for n in traj.notes)
+    model = METHODS[method]().fit(traj, period=motion.period_s)
+    _, err = last_cycle_error(model, motion, 300, rotate_by(q[0], 0.3))
+    assert err <= 1e-2
+    # Averaging 8 cycles beats the per-sample noise.
+    assert err < float(np.max(quat.geodesic_distance(noise, quat.IDENTITY)))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_jittered_timestamps_are_resampled(method: str) -> None:
+    rng = np.random.default_rng(3)
+    motion = synthetic.wiping(BASES["generic"], period_s=2.0)
+    samples = 400
+    dt = motion.period_s / samples
+    t = np.arange(samples) * dt + rng.uniform(-0.3, 0.3, samples) * dt
+    t[0] = 0.0
+    model = METHODS[method]().fit(trajectory_from_samples(t, motion.q_wxyz(t)),
+                                  period=motion.period_s)
+    assert model.fit_report_.resampled
+    assert any("resampled" in n for n in model.fit_report_.notes)
+    _, err = last_cycle_error(model, motion, samples, rotate_by(motion.q_wxyz(t[:1])[0], 0.3))
+    assert err <= 3e-3
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_default_integrator_beats_explicit_euler(method: str) -> None:
+    motion = synthetic.wiping(BASES["generic"])
+    t, q = one_cycle(motion, 1000)
+    traj = trajectory_from_samples(t, q)
+    start = rotate_by(q[0], 0.3)
+    errs = {}
+    for integrator in (None, "euler"):
+        model = METHODS[method](integrator=integrator, substeps=1).fit(traj)
+        errs[integrator] = last_cycle_error(model, motion, 1000, start)[1]
+    # MATH.md: explicit Euler at the demo's step is ~9e-4 rad.
+    assert 3e-4 < errs["euler"] < 3e-3
+    assert errs[None] < errs["euler"] / 20
+
+
+def test_global_least_squares_beats_lwr() -> None:
+    motion = synthetic.wiping(BASES["generic"])
+    t, q = one_cycle(motion, 1000)
+    traj = trajectory_from_samples(t, q)
+    start = rotate_by(q[0], 0.3)
+    lstsq = last_cycle_error(RmpDmp().fit(traj), motion, 1000, start)[1]
+    lwr = last_cycle_error(RmpDmp(regression="lwr").fit(traj), motion, 1000, start)[1]
+    assert lwr > 10 * lstsq
+    ridge = last_cycle_error(RmpDmp(ridge=1e-6).fit(traj), motion, 1000, start)[1]
+    assert ridge < 1e-3
+
+
+def test_first_sample_centre_also_reproduces() -> None:
+    motion = synthetic.wiping(BASES["generic"])
+    t, q = one_cycle(motion, 500)
+    model = RmpDmp(centre="first").fit(trajectory_from_samples(t, q))
+    np.testing.assert_allclose(model.mu_, q[0])
+    assert last_cycle_error(model, motion, 500, rotate_by(q[0], 0.3))[1] <= 1e-4
+
+
+@pytest.mark.parametrize("goal", ["identity", "given"])
+def test_qp_goal_choices_reproduce(goal) -> None:
+    motion = synthetic.wiping(BASES["generic"])
+    t, q = one_cycle(motion, 500)
+    if goal == "given":
+        goal = rotate_by(BASES["generic"], 2.0, seed=5).tolist()  # 2 rad from the movement
+    model = QpDmp(goal=goal).fit(trajectory_from_samples(t, q))
+    assert last_cycle_error(model, motion, 500, rotate_by(q[0], 0.3))[1] <= 1e-4
+
+
+def test_qp_goal_too_far_from_the_movement_is_refused() -> None:
+    motion = synthetic.wiping(BASES["generic"])
+    t, q = one_cycle(motion, 500)
+    far = rotate_by(BASES["generic"], 3.0, seed=5).tolist()
+    with pytest.raises(InputError, match="within 169 deg"):
+        QpDmp(goal=far).fit(trajectory_from_samples(t, q))
+
+
+def test_output_rate_other_than_the_demo() -> None:
+    motion = synthetic.wiping(BASES["generic"], period_s=2.0)
+    t, q = one_cycle(motion, 400)
+    for cls in METHODS.values():
+        model = cls().fit(trajectory_from_samples(t, q))
+        roll = model.rollout(n_samples=3 * 2000, dt=1.0 / 1000)
+        err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
+        assert err[-2000:].max() <= 1e-4
+
+
+def test_angular_velocity_output_matches_truth() -> None:
+    motion = synthetic.wiping(BASES["generic"], period_s=2.0)
+    t, q = one_cycle(motion, 1000)
+    for cls in METHODS.values():
+        roll = cls().fit(trajectory_from_samples(t, q)).rollout(n_samples=2000, dt=0.002)
+        fine = np.arange(0, 4.0, 1e-5)
+        truth = quat.angular_velocity(fine, motion.q_wxyz(fine))[::200]
+        np.testing.assert_allclose(roll.omega[1000:], truth[1000:], atol=2e-3)
+
+
+def test_unfitted_model_refuses_rollout() -> None:
+    with pytest.raises(NotFittedError, match="not fitted"):
+        RmpDmp().rollout(n_samples=10, dt=0.01)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"alpha_z": -1.0}, "alpha_z"),
+        ({"n_basis": 0}, "n_basis"),
+        ({"h": 0.0}, "kernel width"),
+        ({"ridge": -1.0}, "ridge"),
+        ({"integrator": "rkmk4"}, "integrator"),
+        ({"substeps": 0}, "substeps"),
+        ({"amplitude": 0.0}, "amplitude"),
+    ],
+)
+def test_bad_hyperparameters_are_refused(kwargs, match) -> None:
+    t, q = one_cycle(synthetic.wiping(), 100)
+    with pytest.raises(InputError, match=match):
+        RmpDmp(**kwargs).fit(trajectory_from_samples(t, q))
+
+
+def test_too_few_samples_per_cycle_is_refused() -> None:
+    t, q = one_cycle(synthetic.wiping(), 100)
+    with pytest.raises(InputError, match="16 samples per cycle"):
+        RmpDmp().fit(trajectory_from_samples(t, q), period=0.1)
+
+
+def test_open_demo_gets_a_note() -> None:
+    motion = synthetic.wiping()
+    t = np.arange(300) * motion.period_s / 400  # three quarters of a cycle
+    model = RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)))
+    assert any("does not close" in n for n in model.fit_report_.notes)

@@ -1,0 +1,85 @@
+"""Building blocks: basis, regression, Fourier smoothing, the exact linear step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+from pdmp_cli.core import basis, fourier, periodic_dmp
+from pdmp_cli.core.regression import fit_weights
+
+
+def test_normalised_basis_is_a_partition_of_unity_and_periodic() -> None:
+    phi = np.linspace(-7.0, 7.0, 301)
+    psi = basis.normalized_kernels(phi, 20, 50.0)
+    np.testing.assert_allclose(psi.sum(axis=1), 1.0)
+    np.testing.assert_allclose(basis.normalized_kernels(phi + 2 * np.pi, 20, 50.0), psi, atol=1e-12)
+    assert np.argmax(basis.kernels(np.array([basis.centres(20)[7]]), 20, 50.0)) == 7
+
+
+def test_least_squares_recovers_a_representable_forcing_exactly() -> None:
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(30, 3))
+    phi = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    f = basis.forcing(phi, w, 75.0, np.ones(3))
+    np.testing.assert_allclose(fit_weights(phi, f, 30, 75.0), w, atol=1e-6)
+    lwr = fit_weights(phi, f, 30, 75.0, method="lwr")
+    assert np.abs(basis.forcing(phi, lwr, 75.0, np.ones(3)) - f).max() > 1e-3
+
+
+def test_fourier_fit_and_exact_phase_derivatives() -> None:
+    phi = np.random.default_rng(1).uniform(0, 6 * np.pi, 3000)  # non-uniform, several cycles
+    y = np.column_stack([np.sin(phi) + 0.3 * np.cos(3 * phi), np.cos(2 * phi) + 0.5])
+    coef = fourier.fit(phi, y, 5)
+    grid = np.linspace(0, 2 * np.pi, 50)
+    np.testing.assert_allclose(fourier.evaluate(coef, grid), np.column_stack(
+        [np.sin(grid) + 0.3 * np.cos(3 * grid), np.cos(2 * grid) + 0.5]), atol=1e-12)
+    np.testing.assert_allclose(fourier.evaluate(coef, grid, 1)[:, 0],
+                               np.cos(grid) - 0.9 * np.sin(3 * grid), atol=1e-11)
+    np.testing.assert_allclose(fourier.evaluate(coef, grid, 2)[:, 1],
+                               -4 * np.cos(2 * grid), atol=1e-10)
+
+
+def test_exact_step_matches_ode_solution_for_quadratic_input() -> None:
+    alpha, beta, omega, h = 48.0, 12.0, 2 * np.pi, 0.05  # a coarse step: Omega h sqrt(ab) = 7.5
+    phi_m, c0, cm, c1 = periodic_dmp.step_matrices(alpha, beta, omega, h)
+
+    def u(t: float) -> float:
+        return 3.0 - 40.0 * t + 500.0 * t * t
+
+    def rhs(t, x):
+        return [omega * x[1], omega * (-alpha * beta * x[0] - alpha * x[1] + u(t))]
+
+    x0 = np.array([0.2, -0.5])
+    ref = scipy.integrate.solve_ivp(rhs, (0, h), x0, rtol=1e-12, atol=1e-14).y[:, -1]
+    got = phi_m @ x0 + c0 * u(0) + cm * u(h / 2) + c1 * u(h)
+    np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+
+
+def test_classic_periodic_dmp_reproduces_a_1d_cycle() -> None:
+    n, omega = 400, 2 * np.pi / 1.5
+    phi = 2 * np.pi * np.arange(n) / n
+    y, dy, ddy = np.sin(phi) + 0.2 * np.sin(2 * phi), np.cos(phi) + 0.4 * np.cos(2 * phi), (
+        -np.sin(phi) - 0.8 * np.sin(2 * phi))
+    target = periodic_dmp.forcing_target(y[:, None], dy[:, None], ddy[:, None], np.zeros(1), 48, 12)
+    w = fit_weights(phi, target, 50, 125.0)
+    yy, zz = periodic_dmp.rollout(
+        weights=w, h_width=125.0, amplitude=np.ones(1), goal=np.zeros(1), alpha_z=48.0,
+        beta_z=12.0, omega=omega, dt=1.5 / n, n_samples=4 * n, y0=np.array([1.0]),
+        z0=np.array([0.0]),
+    )
+    assert np.abs(yy[-n:, 0] - y).max() < 1e-4
+    # z is the phase derivative: y_dot / Omega.
+    assert np.abs(zz[-n:, 0] - dy).max() < 1e-3
+
+
+@pytest.mark.parametrize("integrator", ["exact", "euler"])
+def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
+    w = np.random.default_rng(2).normal(size=(20, 2))
+    kwargs = dict(weights=w, h_width=50.0, amplitude=np.ones(2), goal=np.zeros(2), alpha_z=48.0,
+                  beta_z=12.0, omega=2 * np.pi, y0=np.zeros(2), z0=np.zeros(2),
+                  integrator=integrator)
+    coarse = periodic_dmp.rollout(dt=0.01, n_samples=101, substeps=4, **kwargs)[0]
+    fine = periodic_dmp.rollout(dt=0.0025, n_samples=401, substeps=1, **kwargs)[0]
+    np.testing.assert_allclose(coarse, fine[::4], atol=1e-12)

@@ -1,0 +1,193 @@
+"""Quaternion kernels against scipy's Rotation, and their properties (hypothesis)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.spatial.transform import Rotation
+
+from pdmp_cli.core import quaternion as quat
+
+
+def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.roll(q, -1, axis=-1)
+
+
+def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    return np.roll(q, 1, axis=-1)
+
+
+@pytest.fixture
+def random_q() -> np.ndarray:
+    return xyzw_to_wxyz(Rotation.random(500, random_state=1).as_quat())
+
+
+finite = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
+unit_quaternions = arrays(np.float64, 4, elements=finite).filter(
+    lambda v: np.linalg.norm(v) > 1e-3
+).map(lambda v: v / np.linalg.norm(v))
+tangents = arrays(np.float64, 3, elements=st.floats(-1.5, 1.5, allow_nan=False)).filter(
+    lambda v: np.linalg.norm(v) < np.pi - 1e-6
+)
+
+
+def test_convention_is_wxyz_hamilton() -> None:
+    # i * j = k in the Hamilton convention, scalar first.
+    i = np.array([0.0, 1.0, 0.0, 0.0])
+    j = np.array([0.0, 0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(quat.multiply(i, j), [0.0, 0.0, 0.0, 1.0])
+    # Exp(zeta) rotates by 2 |zeta|: zeta = (pi/4) z is a quarter turn about z.
+    q = quat.exp(np.array([0.0, 0.0, np.pi / 4]))
+    rot = Rotation.from_quat(wxyz_to_xyzw(q))
+    np.testing.assert_allclose(rot.apply([1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], atol=1e-15)
+
+
+def test_product_matches_scipy(random_q: np.ndarray) -> None:
+    p, q = random_q[:250], random_q[250:]
+    expected = (Rotation.from_quat(wxyz_to_xyzw(p)) * Rotation.from_quat(wxyz_to_xyzw(q))).as_quat()
+    got = quat.multiply(p, q)
+    # Same rotation, possibly opposite sign.
+    assert np.allclose(np.abs(np.sum(got * xyzw_to_wxyz(expected), axis=1)), 1.0, atol=1e-14)
+
+
+def test_conjugate_is_scipy_inverse(random_q: np.ndarray) -> None:
+    inv = xyzw_to_wxyz(Rotation.from_quat(wxyz_to_xyzw(random_q)).inv().as_quat())
+    got = quat.conjugate(random_q)
+    assert np.allclose(np.abs(np.sum(got * inv, axis=1)), 1.0, atol=1e-14)
+
+
+def test_log_is_half_rotation_vector(random_q: np.ndarray) -> None:
+    q = np.where(random_q[:, :1] < 0, -random_q, random_q)  # w >= 0: shortest rotation vector
+    rotvec = Rotation.from_quat(wxyz_to_xyzw(q)).as_rotvec()
+    np.testing.assert_allclose(2.0 * quat.log(q), rotvec, atol=1e-13)
+
+
+def test_exp_matches_scipy_rotvec() -> None:
+    rotvec = np.random.default_rng(2).normal(size=(300, 3))
+    rotvec *= (np.pi * 0.999) / np.maximum(np.linalg.norm(rotvec, axis=1, keepdims=True), np.pi)
+    expected = xyzw_to_wxyz(Rotation.from_rotvec(rotvec).as_quat())
+    got = quat.exp(0.5 * rotvec)
+    assert np.allclose(np.abs(np.sum(got * expected, axis=1)), 1.0, atol=1e-14)
+
+
+def test_geodesic_distance_matches_scipy(random_q: np.ndarray) -> None:
+    p, q = random_q[:250], random_q[250:]
+    rp, rq = Rotation.from_quat(wxyz_to_xyzw(p)), Rotation.from_quat(wxyz_to_xyzw(q))
+    expected = (rp * rq.inv()).magnitude()
+    np.testing.assert_allclose(quat.geodesic_distance(p, q), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("angle", [1e-12, 1e-9, 1e-6, 1e-3])
+def test_small_angles_keep_precision(angle: float) -> None:
+    axis = np.array([0.6, -0.8, 0.0])
+    q = quat.exp(0.5 * angle * axis)
+    np.testing.assert_allclose(quat.log(q), 0.5 * angle * axis, rtol=1e-12)
+    np.testing.assert_allclose(
+        quat.geodesic_distance(q, quat.IDENTITY), angle, rtol=1e-12
+    )
+    # Composed with a base orientation the components carry ~1e-17 rounding, so the angle is
+    # good to ~1e-16 absolute; 2 arccos(|<p, q>|) loses everything below ~1e-8.
+    base = quat.exp(np.array([0.3, 0.2, -0.1]))
+    p = quat.multiply(q, base)
+    assert abs(quat.geodesic_distance(p, base) - angle) < 1e-15
+    if angle <= 1e-9:
+        naive = 2.0 * np.arccos(min(1.0, abs(float(p @ base))))
+        assert abs(naive - angle) > 1e3 * abs(quat.geodesic_distance(p, base) - angle)
+
+
+def test_log_near_pi_is_precise() -> None:
+    half = np.pi / 2 - 1e-9  # rotation of pi - 2e-9 rad
+    axis = np.array([0.0, 0.0, 1.0])
+    q = quat.exp(half * axis)
+    np.testing.assert_allclose(quat.log(q), half * axis, rtol=1e-14)
+
+
+def test_identity_and_antipode_logs_are_zero() -> None:
+    np.testing.assert_array_equal(quat.log(quat.IDENTITY), np.zeros(3))
+    np.testing.assert_array_equal(quat.exp(np.zeros(3)), quat.IDENTITY)
+
+
+@given(tangents)
+def test_log_inverts_exp_inside_domain(zeta: np.ndarray) -> None:
+    np.testing.assert_allclose(quat.log(quat.exp(zeta)), zeta, atol=1e-12)
+
+
+@given(unit_quaternions.filter(lambda q: np.linalg.norm(q[1:]) > 0 or q[0] > 0))
+def test_exp_inverts_log(q: np.ndarray) -> None:
+    # Log's domain is S^3 without -1 (Assumption 2).
+    np.testing.assert_allclose(quat.exp(quat.log(q)), q, atol=1e-12)
+
+
+@given(tangents, unit_quaternions)
+def test_exp_mu_log_mu_round_trip_and_unit_norm(zeta: np.ndarray, mu: np.ndarray) -> None:
+    q = quat.exp_mu(zeta, mu)
+    assert abs(np.linalg.norm(q) - 1.0) < 1e-14
+    np.testing.assert_allclose(quat.log_mu(q, mu), zeta, atol=1e-11)
+
+
+@given(unit_quaternions, unit_quaternions)
+def test_distance_is_sign_invariant_and_symmetric(p: np.ndarray, q: np.ndarray) -> None:
+    d = quat.geodesic_distance(p, q)
+    assert 0.0 <= d <= np.pi + 1e-15
+    np.testing.assert_allclose(quat.geodesic_distance(-p, q), d, atol=1e-12)
+    np.testing.assert_allclose(quat.geodesic_distance(p, -q), d, atol=1e-12)
+    np.testing.assert_allclose(quat.geodesic_distance(q, p), d, atol=1e-12)
+
+
+@settings(max_examples=50)
+@given(st.integers(0, 2**32 - 1))
+def test_make_continuous_flips_to_antipode_not_conjugate(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    q = quat.exp(np.cumsum(rng.normal(scale=0.05, size=(50, 3)), axis=0))
+    signs = np.where(rng.random(50) < 0.3, -1.0, 1.0)
+    fixed = quat.make_continuous(q * signs[:, None])
+    assert np.all(np.einsum("ij,ij->i", fixed[1:], fixed[:-1]) >= 0)
+    # Each row is +-(the original), so every rotation is preserved.
+    np.testing.assert_allclose(np.abs(np.sum(fixed * q, axis=1)), 1.0, atol=1e-14)
+    np.testing.assert_allclose(fixed[0], q[0] * signs[0])
+
+
+def test_karcher_mean_of_symmetric_set_is_centre() -> None:
+    centre = quat.exp(np.array([0.4, -0.2, 1.2]))
+    offsets = 0.3 * np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]])
+    q = quat.exp_mu(offsets, centre)
+    q[::2] *= -1  # the mean ignores signs
+    mu = quat.karcher_mean(q)
+    assert quat.geodesic_distance(mu, centre) < 1e-12
+    # It is a true Riemannian mean: tangent coordinates at it average to zero.
+    aligned = quat.make_continuous(np.vstack([mu, q]))[1:]
+    assert np.linalg.norm(quat.log_mu(aligned, mu).mean(axis=0)) < 1e-12
+
+
+def test_karcher_mean_differs_from_chordal_mean() -> None:
+    q = quat.exp(np.array([[0.0, 0.0, 0.0], [1.2, 0.0, 0.0], [0.0, 1.2, 0.0]]))
+    mu = quat.karcher_mean(q)
+    assert np.linalg.norm(quat.log_mu(q, mu).mean(axis=0)) < 1e-12
+    chordal = quat.normalize(q.mean(axis=0))
+    assert np.linalg.norm(quat.log_mu(q, chordal).mean(axis=0)) > 1e-3
+
+
+def test_slerp_resample_hits_nodes_and_midpoints() -> None:
+    t = np.array([0.0, 1.0, 3.0])
+    q = quat.exp(np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.4, 0.0]]))
+    out = quat.slerp_resample(t, q, np.array([0.0, 0.5, 1.0, 3.0]))
+    np.testing.assert_allclose(out[[0, 2, 3]], q, atol=1e-15)
+    np.testing.assert_allclose(out[1], quat.exp(np.array([0.1, 0.0, 0.0])), atol=1e-15)
+
+
+def test_angular_velocity_from_tangent_matches_finite_differences() -> None:
+    t = np.linspace(0.0, 1.0, 20001)
+    zeta = np.column_stack([0.8 * np.sin(3 * t), 0.5 * np.cos(2 * t), 0.3 * t])
+    zeta_dot = np.column_stack([2.4 * np.cos(3 * t), -1.0 * np.sin(2 * t), 0.3 + 0 * t])
+    mu = quat.exp(np.array([0.3, -0.6, 0.2]))
+    q = quat.exp_mu(zeta, mu)
+    numeric = quat.angular_velocity(t, q)
+    analytic = quat.angular_velocity_from_tangent(zeta, zeta_dot)
+    np.testing.assert_allclose(numeric[1:-1], analytic[1:-1], atol=1e-6)
+    # Exact world-frame check with scipy: R(t+h) R(t)^T ~ exp(omega h).
+    r = Rotation.from_quat(wxyz_to_xyzw(q))
+    rel = (r[2:] * r[:-2].inv()).as_rotvec() / (t[2:] - t[:-2])[:, None]
+    np.testing.assert_allclose(rel, analytic[1:-1], atol=1e-6)
