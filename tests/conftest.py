@@ -19,7 +19,7 @@ def write_csv(path: Path, t: np.ndarray, q_wxyz: np.ndarray, header: str = "t,qw
     """Write ``t`` and ``q`` (w x y z) as a CSV with the given column names (in that order)."""
     names = header.split(",")
     cols = {"w": q_wxyz[:, 0], "x": q_wxyz[:, 1], "y": q_wxyz[:, 2], "z": q_wxyz[:, 3]}
-    table = [t] + [cols[n[-1]] for n in names[1:]]
+    table = [t] + [cols[n[-1].lower()] for n in names[1:]]
     np.savetxt(path, np.column_stack(table), fmt="%.17g", delimiter=",", header=header, comments="")
     return path
 

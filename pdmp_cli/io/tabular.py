@@ -241,15 +241,18 @@ def read_samples(
     frame = frame.loc[: frame.index[(frame != "").any(axis=1)].max()] if len(frame) else frame
     t_col, q_cols, is_ns = _find_columns(name, list(frame.columns), columns)
     q = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in q_cols])
-    t_text = frame[t_col].str.strip()
-    if is_ns:
-        t = pd.to_numeric(t_text, errors="coerce")
-        if t.isna().any():
-            t = t.to_numpy(dtype=float)
-        else:
-            t = t.to_numpy(dtype=np.int64)
+    t_num = pd.to_numeric(frame[t_col].str.strip(), errors="coerce")
+    # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's "#timestamp"):
+    # seconds since 1970 are ~1.7e9, nanoseconds ~1.7e18.
+    integral = t_num.dtype.kind in "iu"
+    if integral and len(t_num) and float(np.median(np.abs(t_num))) > 1e14:
+        is_ns = True
+    if is_ns and integral:
+        t = t_num.to_numpy(dtype=np.int64)
+    elif is_ns:
+        t = t_num.to_numpy(dtype=float) * 1e-9
     else:
-        t = pd.to_numeric(t_text, errors="coerce").to_numpy(dtype=float)
+        t = t_num.to_numpy(dtype=float)
     return RawSamples(name=name, t=t, q_wxyz=q.astype(float), sha256=digest, row_offset=first + 2)
 
 

@@ -87,8 +87,9 @@ def test_jittered_timestamps_are_resampled(method: str) -> None:
     dt = motion.period_s / samples
     t = np.arange(samples) * dt + rng.uniform(-0.3, 0.3, samples) * dt
     t[0] = 0.0
-    model = METHODS[method]().fit(trajectory_from_samples(t, motion.q_wxyz(t)),
-                                  period=motion.period_s)
+    model = METHODS[method]().fit(
+        trajectory_from_samples(t, motion.q_wxyz(t)), period=motion.period_s
+    )
     assert model.fit_report_.resampled
     assert any("resampled" in n for n in model.fit_report_.notes)
     _, err = last_cycle_error(model, motion, samples, rotate_by(motion.q_wxyz(t[:1])[0], 0.3))

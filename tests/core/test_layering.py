@@ -14,7 +14,9 @@ HEAVY_FOR_HELP = ("numpy", "scipy", "pandas", "matplotlib")
 def loaded_after(code: str) -> set[str]:
     out = subprocess.run(
         [sys.executable, "-c", f"{code}\nimport sys; print(' '.join(sys.modules))"],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout
     return {m.split(".")[0] for m in out.split()}
 

@@ -33,12 +33,17 @@ def test_fourier_fit_and_exact_phase_derivatives() -> None:
     y = np.column_stack([np.sin(phi) + 0.3 * np.cos(3 * phi), np.cos(2 * phi) + 0.5])
     coef = fourier.fit(phi, y, 5)
     grid = np.linspace(0, 2 * np.pi, 50)
-    np.testing.assert_allclose(fourier.evaluate(coef, grid), np.column_stack(
-        [np.sin(grid) + 0.3 * np.cos(3 * grid), np.cos(2 * grid) + 0.5]), atol=1e-12)
-    np.testing.assert_allclose(fourier.evaluate(coef, grid, 1)[:, 0],
-                               np.cos(grid) - 0.9 * np.sin(3 * grid), atol=1e-11)
-    np.testing.assert_allclose(fourier.evaluate(coef, grid, 2)[:, 1],
-                               -4 * np.cos(2 * grid), atol=1e-10)
+    np.testing.assert_allclose(
+        fourier.evaluate(coef, grid),
+        np.column_stack([np.sin(grid) + 0.3 * np.cos(3 * grid), np.cos(2 * grid) + 0.5]),
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(
+        fourier.evaluate(coef, grid, 1)[:, 0], np.cos(grid) - 0.9 * np.sin(3 * grid), atol=1e-11
+    )
+    np.testing.assert_allclose(
+        fourier.evaluate(coef, grid, 2)[:, 1], -4 * np.cos(2 * grid), atol=1e-10
+    )
 
 
 def test_exact_step_matches_ode_solution_for_quadratic_input() -> None:
@@ -60,13 +65,24 @@ def test_exact_step_matches_ode_solution_for_quadratic_input() -> None:
 def test_classic_periodic_dmp_reproduces_a_1d_cycle() -> None:
     n, omega = 400, 2 * np.pi / 1.5
     phi = 2 * np.pi * np.arange(n) / n
-    y, dy, ddy = np.sin(phi) + 0.2 * np.sin(2 * phi), np.cos(phi) + 0.4 * np.cos(2 * phi), (
-        -np.sin(phi) - 0.8 * np.sin(2 * phi))
+    y, dy, ddy = (
+        np.sin(phi) + 0.2 * np.sin(2 * phi),
+        np.cos(phi) + 0.4 * np.cos(2 * phi),
+        (-np.sin(phi) - 0.8 * np.sin(2 * phi)),
+    )
     target = periodic_dmp.forcing_target(y[:, None], dy[:, None], ddy[:, None], np.zeros(1), 48, 12)
     w = fit_weights(phi, target, 50, 125.0)
     yy, zz = periodic_dmp.rollout(
-        weights=w, h_width=125.0, amplitude=np.ones(1), goal=np.zeros(1), alpha_z=48.0,
-        beta_z=12.0, omega=omega, dt=1.5 / n, n_samples=4 * n, y0=np.array([1.0]),
+        weights=w,
+        h_width=125.0,
+        amplitude=np.ones(1),
+        goal=np.zeros(1),
+        alpha_z=48.0,
+        beta_z=12.0,
+        omega=omega,
+        dt=1.5 / n,
+        n_samples=4 * n,
+        y0=np.array([1.0]),
         z0=np.array([0.0]),
     )
     assert np.abs(yy[-n:, 0] - y).max() < 1e-4
@@ -77,9 +93,18 @@ def test_classic_periodic_dmp_reproduces_a_1d_cycle() -> None:
 @pytest.mark.parametrize("integrator", ["exact", "euler"])
 def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
     w = np.random.default_rng(2).normal(size=(20, 2))
-    kwargs = dict(weights=w, h_width=50.0, amplitude=np.ones(2), goal=np.zeros(2), alpha_z=48.0,
-                  beta_z=12.0, omega=2 * np.pi, y0=np.zeros(2), z0=np.zeros(2),
-                  integrator=integrator)
+    kwargs = dict(
+        weights=w,
+        h_width=50.0,
+        amplitude=np.ones(2),
+        goal=np.zeros(2),
+        alpha_z=48.0,
+        beta_z=12.0,
+        omega=2 * np.pi,
+        y0=np.zeros(2),
+        z0=np.zeros(2),
+        integrator=integrator,
+    )
     coarse = periodic_dmp.rollout(dt=0.01, n_samples=101, substeps=4, **kwargs)[0]
     fine = periodic_dmp.rollout(dt=0.0025, n_samples=401, substeps=1, **kwargs)[0]
     np.testing.assert_allclose(coarse, fine[::4], atol=1e-12)

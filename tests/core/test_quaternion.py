@@ -26,9 +26,11 @@ def random_q() -> np.ndarray:
 
 
 finite = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
-unit_quaternions = arrays(np.float64, 4, elements=finite).filter(
-    lambda v: np.linalg.norm(v) > 1e-3
-).map(lambda v: v / np.linalg.norm(v))
+unit_quaternions = (
+    arrays(np.float64, 4, elements=finite)
+    .filter(lambda v: np.linalg.norm(v) > 1e-3)
+    .map(lambda v: v / np.linalg.norm(v))
+)
 tangents = arrays(np.float64, 3, elements=st.floats(-1.5, 1.5, allow_nan=False)).filter(
     lambda v: np.linalg.norm(v) < np.pi - 1e-6
 )
@@ -85,9 +87,7 @@ def test_small_angles_keep_precision(angle: float) -> None:
     axis = np.array([0.6, -0.8, 0.0])
     q = quat.exp(0.5 * angle * axis)
     np.testing.assert_allclose(quat.log(q), 0.5 * angle * axis, rtol=1e-12)
-    np.testing.assert_allclose(
-        quat.geodesic_distance(q, quat.IDENTITY), angle, rtol=1e-12
-    )
+    np.testing.assert_allclose(quat.geodesic_distance(q, quat.IDENTITY), angle, rtol=1e-12)
     # Composed with a base orientation the components carry ~1e-17 rounding, so the angle is
     # good to ~1e-16 absolute; 2 arccos(|<p, q>|) loses everything below ~1e-8.
     base = quat.exp(np.array([0.3, 0.2, -0.1]))
@@ -152,7 +152,9 @@ def test_make_continuous_flips_to_antipode_not_conjugate(seed: int) -> None:
 
 def test_karcher_mean_of_symmetric_set_is_centre() -> None:
     centre = quat.exp(np.array([0.4, -0.2, 1.2]))
-    offsets = 0.3 * np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]])
+    offsets = 0.3 * np.array(
+        [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1.0]]
+    )
     q = quat.exp_mu(offsets, centre)
     q[::2] *= -1  # the mean ignores signs
     mu = quat.karcher_mean(q)

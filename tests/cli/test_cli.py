@@ -1,0 +1,197 @@
+"""The installed ``pdmp`` command, run as users run it (real processes, real files, pipes)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from tests.conftest import REPO, rotate_by, write_csv
+
+PDMP = [sys.executable, "-m", "pdmp_cli"]
+
+
+def run(
+    *args: str, stdin: bytes | None = None, cwd: Path | None = None
+) -> subprocess.CompletedProcess:
+    return subprocess.run([*PDMP, *args], input=stdin, capture_output=True, cwd=cwd, timeout=300)
+
+
+def read_out(data: bytes) -> np.ndarray:
+    lines = data.decode().splitlines()
+    assert lines[0] == "t,qw,qx,qy,qz,wx,wy,wz"
+    return np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+
+
+@pytest.fixture
+def model(tmp_path: Path, wiping_csv: Path) -> Path:
+    out = tmp_path / "model.json"
+    res = run("fit", str(wiping_csv), "-o", str(out))
+    assert res.returncode == 0, res.stderr.decode()
+    return out
+
+
+def test_version_and_module_entry_point() -> None:
+    res = run("--version")
+    assert res.returncode == 0 and res.stdout.decode().startswith("pdmp 0.")
+    res = subprocess.run(["pdmp", "--version"], capture_output=True)
+    assert res.returncode == 0 and res.stdout == run("--version").stdout
+
+
+def test_fit_writes_a_model_and_reports_on_stderr(tmp_path: Path, wiping_csv: Path) -> None:
+    res = run("fit", str(wiping_csv), "--method", "qp")
+    assert res.returncode == 0
+    model = json.loads(res.stdout)  # stdout is the model and nothing else
+    assert model["method"] == "qp"
+    assert model["provenance"]["input"] == str(wiping_csv)
+    assert model["provenance"]["samples"] == 400
+    assert model["period"] == pytest.approx(2.0)
+    assert "fitted qp model" in res.stderr.decode()
+    assert model["diagnostics"]["train_max_error_rad"] < 1e-4
+
+
+def test_fit_is_deterministic(tmp_path: Path, wiping_csv: Path) -> None:
+    assert run("fit", str(wiping_csv)).stdout == run("fit", str(wiping_csv)).stdout
+
+
+def test_pipeline_from_stdin_to_check(wiping_csv: Path) -> None:
+    cmd = " | ".join(
+        [
+            f"cat {wiping_csv}",
+            f"{sys.executable} -m pdmp_cli fit -",
+            f"{sys.executable} -m pdmp_cli generate -",
+            f"{sys.executable} -m pdmp_cli check -",
+        ]
+    )
+    res = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, timeout=300)
+    assert res.returncode == 0, res.stderr.decode()
+    assert res.stdout.decode().strip().endswith("PASS")
+
+
+def test_generate_defaults_one_cycle_at_the_demo_rate(model: Path, wiping_motion) -> None:
+    res = run("generate", str(model))
+    assert res.returncode == 0
+    out = read_out(res.stdout)
+    assert out.shape == (400, 8)
+    np.testing.assert_allclose(out[:, 0], np.arange(400) / 200.0, atol=1e-12)
+    state0 = json.loads(model.read_text())["state0"]["q"]
+    np.testing.assert_allclose(out[0, 1:5], state0, atol=1e-15)
+    err = quat.geodesic_distance(out[:, 1:5], wiping_motion.q_wxyz(out[:, 0]))
+    assert err.max() < 1e-4
+    assert "generated 400 steps" in res.stderr.decode()
+
+
+def test_generate_from_a_start_converges(model: Path, wiping_motion, tmp_path: Path) -> None:
+    start = rotate_by(wiping_motion.q_wxyz(np.zeros(1))[0], 0.3)
+    out_path = tmp_path / "out.csv"
+    res = run(
+        "generate",
+        str(model),
+        "--cycles",
+        "5",
+        "--rate",
+        "500",
+        "--start",
+        ",".join(repr(float(v)) for v in start),
+        "-o",
+        str(out_path),
+    )
+    assert res.returncode == 0, res.stderr.decode()
+    out = read_out(out_path.read_bytes())
+    assert len(out) == 5000
+    np.testing.assert_allclose(out[0, 1:5], start, atol=1e-15)
+    err = quat.geodesic_distance(out[:, 1:5], wiping_motion.q_wxyz(out[:, 0]))
+    assert err[0] == pytest.approx(0.3, abs=1e-6) and err[-1000:].max() < 1e-4
+
+
+def test_generate_duration(model: Path) -> None:
+    out = read_out(run("generate", str(model), "--duration", "1.5").stdout)
+    assert len(out) == 300
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--cycles", "2", "--duration", "3"], "not both"),
+        (["--cycles", "0"], "positive"),
+        (["--rate", "-5"], "positive rate"),
+        (["--start", "1,0,0"], "4 finite"),
+        (["--start", "2,0,0,0"], "unit quaternion"),
+    ],
+)
+def test_generate_option_errors_are_usage_errors(model: Path, args, match) -> None:
+    res = run("generate", str(model), *args)
+    assert res.returncode == 2
+    assert match in res.stderr.decode() and b"Traceback" not in res.stderr
+    assert res.stdout == b""
+
+
+def test_check_passes_and_fails_with_a_report(tmp_path: Path, model: Path) -> None:
+    good = run("generate", str(model)).stdout
+    res = run("check", "-", stdin=good)
+    assert res.returncode == 0 and "PASS" in res.stdout.decode()
+    rows = good.decode().splitlines()
+    cells = rows[10].split(",")
+    cells[1] = str(float(cells[1]) * 1.001)
+    rows[10] = ",".join(cells)
+    res = run("check", "-", stdin=("\n".join(rows) + "\n").encode())
+    assert res.returncode == 1
+    report = res.stdout.decode()
+    assert "FAIL unit norm" in report and "line 11" in report
+    # A sign flip and a time step backwards are caught too.
+    t, q = np.arange(20) * 0.1, np.tile(quat.IDENTITY, (20, 1))
+    q[5] *= -1
+    t[12] = t[11]
+    bad = write_csv(tmp_path / "bad.csv", t, q)
+    report = run("check", str(bad)).stdout.decode()
+    assert "FAIL sign continuity" in report and "line 7" in report
+    assert "FAIL monotonic time" in report and "line 14" in report
+    assert run("check", "--tol", "1e-12", "-", stdin=good).returncode == 0
+
+
+def test_plot_model_against_demo_and_a_trajectory(
+    tmp_path: Path, model: Path, wiping_csv: Path
+) -> None:
+    fig = tmp_path / "fig.png"
+    res = run("plot", str(model), "--demo", str(wiping_csv), "-o", str(fig))
+    assert res.returncode == 0, res.stderr.decode()
+    assert fig.read_bytes().startswith(b"\x89PNG")
+    traj = tmp_path / "traj.csv"
+    traj.write_bytes(run("generate", str(model), "--cycles", "2").stdout)
+    svg = tmp_path / "traj.svg"
+    assert run("plot", str(traj), "-o", str(svg)).returncode == 0
+    assert b"<svg" in svg.read_bytes()[:1000]
+    res = run("plot", str(model), "-o", str(tmp_path / "fig.gif"))
+    assert res.returncode == 2 and b".png, .svg or .pdf" in res.stderr
+
+
+def test_config_and_flags_override(tmp_path: Path) -> None:
+    motion = synthetic.shaking(period_s=0.8)
+    t = np.arange(4 * 200) * 0.8 / 200
+    demo = write_csv(tmp_path / "shake.csv", t, motion.q_wxyz(t))
+    cfg = REPO / "configs" / "shaking.yaml"
+    model = json.loads(run("fit", str(demo), "--config", str(cfg)).stdout)
+    assert model["method"] == "qp" and model["hyperparameters"]["n_basis"] == 80
+    assert model["period"] == pytest.approx(0.8)
+    model = json.loads(
+        run("fit", str(demo), "--config", str(cfg), "--basis", "60", "--alpha-z", "30").stdout
+    )
+    assert model["hyperparameters"]["n_basis"] == 60
+    assert model["hyperparameters"]["alpha_z"] == 30.0 and model["hyperparameters"]["beta_z"] == 7.5
+
+
+def test_sample_data_is_what_the_script_makes(tmp_path: Path) -> None:
+    import shutil
+
+    script = tmp_path / "sample_data" / "make_samples.py"
+    script.parent.mkdir()
+    shutil.copy(REPO / "sample_data" / "make_samples.py", script)
+    subprocess.run([sys.executable, str(script)], check=True, cwd=REPO)
+    for name in ("wiping.csv", "shaking.csv"):
+        assert (script.parent / name).read_bytes() == (REPO / "sample_data" / name).read_bytes()

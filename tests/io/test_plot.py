@@ -1,0 +1,56 @@
+"""Figures: content checked on the figure object, files checked as real images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io.plot import Series, orientation_figure, save_figure
+
+T = np.linspace(0, 2, 200)
+Q = quat.exp(np.column_stack([0.3 * np.sin(np.pi * T), 0.2 * np.cos(np.pi * T), 0 * T]))
+
+
+def test_figure_has_the_papers_panels_with_demo_dashed() -> None:
+    fig = orientation_figure(Series("repro", T, Q), Series("demo", T, -Q))
+    axes = fig.axes
+    assert [a.get_ylabel() for a in axes] == [
+        "qw",
+        "qx",
+        "qy",
+        "qz",
+        "ω (rad/s)",
+        "ω̇ (rad/s²)",
+        "| ‖q‖ − 1 |",
+    ]
+    for i in range(4):
+        solid, dashed = axes[i].get_lines()
+        assert solid.get_linestyle() == "-" and dashed.get_linestyle() == "--"
+        np.testing.assert_allclose(solid.get_ydata(), Q[:, i])
+        # The demo's sign is aligned to the reproduction before drawing.
+        np.testing.assert_allclose(dashed.get_ydata(), Q[:, i])
+    assert len(axes[4].get_lines()) == 6  # 3 axes x (reproduction, demo)
+    assert max(axes[6].get_lines()[0].get_ydata()) < 1e-15
+
+
+@pytest.mark.parametrize("suffix", ["png", "svg", "pdf"])
+def test_save_writes_a_real_file_atomically(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"fig.{suffix}"
+    save_figure(orientation_figure(Series("repro", T, Q)), str(path))
+    data = path.read_bytes()
+    magic = {"png": b"\x89PNG", "svg": b"<?xml", "pdf": b"%PDF"}[suffix]
+    assert data.startswith(magic)
+    if suffix == "png":
+        assert matplotlib.image.imread(str(path)).shape[0] > 500
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no temp file left behind
+
+
+def test_unknown_format_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="expected a .png, .svg or .pdf"):
+        save_figure(orientation_figure(Series("r", T, Q)), str(tmp_path / "fig.bmp"))
+    assert not list(tmp_path.iterdir())

@@ -1,0 +1,126 @@
+"""CSV reading: column detection by name, any order, units, delimiters, and clear refusals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io.tabular import read_samples, read_trajectory, rollout_csv_bytes
+from tests.conftest import write_csv
+
+T = np.arange(12) * 0.01
+Q = quat.exp(np.column_stack([0.2 * np.sin(T * 9), 0.1 * np.cos(T * 7), 0.05 * T]))
+
+
+@pytest.mark.parametrize(
+    "header",
+    [
+        "t,qw,qx,qy,qz",
+        "time,qx,qy,qz,qw",
+        "TIME_S,QZ,QW,QY,QX",
+        "timestamp,w,x,y,z",
+        "t,orientation.x,orientation.y,orientation.z,orientation.w",
+        "Time,q_w,q_z,q_x,q_y",
+    ],
+)
+def test_columns_found_by_name_in_any_order(tmp_path: Path, header: str) -> None:
+    raw = read_samples(str(write_csv(tmp_path / "d.csv", T, Q, header)))
+    np.testing.assert_allclose(raw.q_wxyz, Q, atol=1e-15)
+    np.testing.assert_allclose(raw.t, T)
+    assert raw.row_offset == 2
+
+
+def test_position_columns_next_to_a_quaternion(tmp_path: Path) -> None:
+    path = tmp_path / "pose.csv"
+    table = np.column_stack([T, T, 2 * T, 3 * T, Q[:, 1:], Q[:, 0]])
+    np.savetxt(path, table, delimiter=",", header="t,x,y,z,qx,qy,qz,qw", comments="", fmt="%.17g")
+    np.testing.assert_allclose(read_samples(str(path)).q_wxyz, Q, atol=1e-15)
+
+
+def test_euroc_style_header_with_units_and_nanoseconds(tmp_path: Path) -> None:
+    path = tmp_path / "gt.csv"
+    t_ns = 1403715273262142976 + np.arange(12, dtype=np.int64) * 5_000_000
+    lines = ["#timestamp, p_RS_R_x [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []"]
+    lines += [f"{a}, 0.5, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q)]
+    path.write_text("\n".join(lines) + "\n")
+    traj, raw = read_trajectory(str(path))
+    assert raw.t.dtype == np.int64
+    np.testing.assert_allclose(traj.t_s, np.arange(12) * 0.005, atol=1e-15)
+
+
+@pytest.mark.parametrize("sep", [";", "\t", " "])
+def test_other_delimiters(tmp_path: Path, sep: str) -> None:
+    path = tmp_path / "d.txt"
+    rows = [sep.join(["t", "qw", "qx", "qy", "qz"])]
+    rows += [sep.join(repr(float(v)) for v in (a, *q)) for a, q in zip(T, Q)]
+    path.write_text("\n".join(rows) + "\n")
+    np.testing.assert_allclose(read_samples(str(path)).q_wxyz, Q)
+
+
+def test_columns_override(tmp_path: Path) -> None:
+    path = tmp_path / "odd.csv"
+    table = np.column_stack([T, Q])
+    np.savetxt(path, table, delimiter=",", header="clock,a,b,c,d", comments="", fmt="%.17g")
+    with pytest.raises(InputError, match="no time column"):
+        read_samples(str(path))
+    raw = read_samples(str(path), columns="clock,a,b,c,d")
+    np.testing.assert_allclose(raw.q_wxyz, Q)
+    with pytest.raises(InputError, match="--columns names e not in the header"):
+        read_samples(str(path), columns="clock,a,b,c,e")
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        (b"", "empty file"),
+        (b"\n\n  \n", "empty file"),
+        (b"0.0,1,0,0,0\n0.1,1,0,0,0\n", "no header row"),
+        (b"t,qx,qy,qz\n0,0,0,0\n", r"no quaternion columns.*partial|no quaternion columns"),
+        (b"t,qw,qx,qy\n0,1,0,0\n", r"no quaternion columns.*\(found partial sets q: wxy\)"),
+        (
+            b"t,qw,qx,qy,qz,orientation.w,orientation.x,orientation.y,orientation.z\n",
+            "ambiguous quaternion columns",
+        ),
+        (b"t,time,qw,qx,qy,qz\n", "ambiguous time column"),
+        (b"tqwqxqyqz\n1\n", "single column"),
+        (b'{"format": "pdmp-model"}', "JSON"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00", "binary"),
+    ],
+)
+def test_refusals_name_the_file(tmp_path: Path, content: bytes, match: str) -> None:
+    path = tmp_path / "bad.csv"
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=match) as err:
+        read_samples(str(path))
+    assert str(err.value).startswith(str(path))
+
+
+def test_missing_file() -> None:
+    with pytest.raises(InputError, match="nope.csv: no such file"):
+        read_samples("nope.csv")
+
+
+def test_non_numeric_and_empty_cells_are_rows_with_missing_values(tmp_path: Path) -> None:
+    path = write_csv(tmp_path / "d.csv", T, Q)
+    lines = path.read_text().splitlines()
+    lines[3] = "0.02,abc,0,0,0"
+    lines[6] = ",,,,"
+    path.write_text("\n".join(lines) + "\n\n\n")  # trailing blank lines are not rows
+    with pytest.raises(InputError, match=r"2 row\(s\) with missing.*row 4, 7"):
+        read_trajectory(str(path))
+    traj, _ = read_trajectory(str(path), drop_invalid=True)
+    assert len(traj) == 10
+
+
+def test_rollout_csv_round_trips_through_the_reader(tmp_path: Path) -> None:
+    omega = np.random.default_rng(0).normal(size=(12, 3))
+    path = tmp_path / "out.csv"
+    path.write_bytes(rollout_csv_bytes(T, Q, omega))
+    assert path.read_text().splitlines()[0] == "t,qw,qx,qy,qz,wx,wy,wz"
+    raw = read_samples(str(path))
+    np.testing.assert_array_equal(raw.q_wxyz, Q)  # %.17g is exact
+    np.testing.assert_allclose(raw.t, T)
