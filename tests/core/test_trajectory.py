@@ -65,7 +65,7 @@ def test_near_unit_norms_are_normalised_with_a_note() -> None:
 @pytest.mark.parametrize("n", [0, 1, 7])
 def test_too_few_samples(n: int) -> None:
     t, q = samples(max(n, 1))
-    with pytest.raises(InputError, match="no samples|too few"):
+    with pytest.raises(InputError, match=r"no samples|too few"):
         trajectory_from_samples(t[:n], q[:n])
 
 

@@ -51,6 +51,6 @@ def test_save_writes_a_real_file_atomically(tmp_path: Path, suffix: str) -> None
 
 
 def test_unknown_format_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="expected a .png, .svg or .pdf"):
+    with pytest.raises(InputError, match=r"expected a \.png, \.svg or \.pdf"):
         save_figure(orientation_figure(Series("r", T, Q)), str(tmp_path / "fig.bmp"))
     assert not list(tmp_path.iterdir())

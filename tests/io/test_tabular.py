@@ -45,7 +45,9 @@ def test_euroc_style_header_with_units_and_nanoseconds(tmp_path: Path) -> None:
     path = tmp_path / "gt.csv"
     t_ns = 1403715273262142976 + np.arange(12, dtype=np.int64) * 5_000_000
     lines = ["#timestamp, p_RS_R_x [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []"]
-    lines += [f"{a}, 0.5, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q)]
+    lines += [
+        f"{a}, 0.5, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q, strict=True)
+    ]
     path.write_text("\n".join(lines) + "\n")
     traj, raw = read_trajectory(str(path))
     assert raw.t.dtype == np.int64
@@ -56,7 +58,7 @@ def test_euroc_style_header_with_units_and_nanoseconds(tmp_path: Path) -> None:
 def test_other_delimiters(tmp_path: Path, sep: str) -> None:
     path = tmp_path / "d.txt"
     rows = [sep.join(["t", "qw", "qx", "qy", "qz"])]
-    rows += [sep.join(repr(float(v)) for v in (a, *q)) for a, q in zip(T, Q)]
+    rows += [sep.join(repr(float(v)) for v in (a, *q)) for a, q in zip(T, Q, strict=True)]
     path.write_text("\n".join(rows) + "\n")
     np.testing.assert_allclose(read_samples(str(path)).q_wxyz, Q)
 
@@ -100,7 +102,7 @@ def test_refusals_name_the_file(tmp_path: Path, content: bytes, match: str) -> N
 
 
 def test_missing_file() -> None:
-    with pytest.raises(InputError, match="nope.csv: no such file"):
+    with pytest.raises(InputError, match=r"nope\.csv: no such file"):
         read_samples("nope.csv")
 
 
