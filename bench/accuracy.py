@@ -36,8 +36,10 @@ def main() -> None:
                     roll = model.rollout(n_samples=5 * samples, dt=dt, start_q=start)
                     err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
                     used = model.substeps_for(dt)
-                    print(f"| {samples} | {cls.method} | {integrator} | {used} | "
-                          f"{err[-samples:].max():.2e} |")
+                    print(
+                        f"| {samples} | {cls.method} | {integrator} | {used} | "
+                        f"{err[-samples:].max():.2e} |"
+                    )
 
 
 if __name__ == "__main__":

@@ -69,7 +69,11 @@ def generate_command(
     rate_hz = est.rate_hz_ if rate is None else rate
     length = duration if duration is not None else (1.0 if cycles is None else cycles) * est.period_
     n = max(1, round(length * rate_hz))
-    roll = est.rollout(n_samples=n, dt=1.0 / rate_hz, start_q=start_q)
+    progress = output.Progress("generating")
+    try:
+        roll = est.rollout(n_samples=n, dt=1.0 / rate_hz, start_q=start_q, progress=progress)
+    finally:
+        progress.close()
     output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega), output_path)
     norm_dev = float(np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)))
     output.info(

@@ -39,3 +39,30 @@ def emit(data: bytes, path: str | None) -> None:
     from pdmp_cli.io.atomic import write_atomic
 
     write_atomic(path, data)
+
+
+class Progress:
+    """A percentage on stderr, redrawn in place, only when stderr is a terminal.
+
+    Call it as ``progress(done, total)``; :meth:`close` ends the line. ``force`` shows it anyway
+    (for tests).
+    """
+
+    def __init__(self, label: str, *, force: bool = False) -> None:
+        self.label = label
+        self.enabled = force or sys.stderr.isatty()
+        self._shown = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or total <= 0:
+            return
+        pct = int(100 * done / total)
+        if pct != self._shown:
+            self._shown = pct
+            sys.stderr.write(f"\rpdmp: {self.label} {pct:3d}%")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._shown >= 0:
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()

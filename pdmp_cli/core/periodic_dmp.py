@@ -20,10 +20,12 @@ Integrators
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
 import scipy.linalg
+import scipy.signal
 
 from pdmp_cli.core.basis import forcing
 
@@ -80,6 +82,7 @@ def rollout(
     z0: np.ndarray,
     substeps: int = 1,
     integrator: LinearIntegrator = "exact",
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrate the periodic DMP from phase 0.
 
@@ -91,6 +94,7 @@ def rollout(
     n_samples : int, output samples at ``t = k dt``, ``k = 0..n_samples-1``
     y0, z0 : ndarray, shape (d,), state at t = 0 (``z = y_dot / Omega``)
     substeps : int, integration steps per output sample
+    progress : callable or None, called as ``progress(steps_done, steps_total)`` after each chunk
 
     Returns
     -------
@@ -107,7 +111,6 @@ def rollout(
     bias = alpha_z * beta_z * np.asarray(goal, dtype=float)
     if integrator == "exact":
         phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, h)
-        (p00, p01), (p10, p11) = phi_m
     for start in range(0, n_steps, _CHUNK):
         stop = min(start + _CHUNK, n_steps)
         if integrator == "exact":
@@ -115,13 +118,13 @@ def rollout(
             half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * omega)
             u = forcing(half, weights, h_width, amplitude) + bias
             u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
-            vy = c0[0] * u0 + cm[0] * um + c1[0] * u1
-            vz = c0[1] * u0 + cm[1] * um + c1[1] * u1
-            for k in range(stop - start):
-                y, z = p00 * y + p01 * z + vy[k], p10 * y + p11 * z + vz[k]
-                step = start + k + 1
-                if step % substeps == 0:
-                    y_out[step // substeps], z_out[step // substeps] = y, z
+            v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
+            states = _linear_recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
+            y, z = states[0, -1], states[1, -1]
+            steps = np.arange(start + 1, stop + 1)
+            keep = steps % substeps == 0
+            y_out[steps[keep] // substeps] = states[0, 1:][keep]
+            z_out[steps[keep] // substeps] = states[1, 1:][keep]
         elif integrator == "euler":
             f = forcing(np.arange(start, stop) * (h * omega), weights, h_width, amplitude)
             for k in range(stop - start):
@@ -134,4 +137,34 @@ def rollout(
                     y_out[step // substeps], z_out[step // substeps] = y, z
         else:
             raise ValueError(f"unknown integrator {integrator!r}")
+        if progress is not None:
+            progress(stop, n_steps)
     return y_out, z_out
+
+
+def _linear_recurrence(phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """States of ``x_{k+1} = Phi x_k + v_k`` for a 2 x 2 ``Phi``, run at C speed by ``lfilter``.
+
+    By Cayley-Hamilton, ``x_{k+2} = tr x_{k+1} - det x_k + v_{k+1} + (Phi - tr I) v_k``: each
+    component is a second-order IIR filter of a known input, started from ``x_0`` and ``x_1``.
+
+    Parameters
+    ----------
+    phi : ndarray, shape (2, 2)
+    x0 : ndarray, shape (2, d)
+    v : ndarray, shape (2, k, d)
+
+    Returns
+    -------
+    ndarray, shape (2, k + 1, d): ``x_0 .. x_k``
+    """
+    tr = phi[0, 0] + phi[1, 1]
+    det = phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]
+    x1 = phi @ x0 + v[:, 0]
+    drive = np.empty((2, v.shape[1] + 1, v.shape[2]))
+    drive[:, 0] = x0
+    drive[:, 1] = x1 - tr * x0
+    # v_{k+1} + (Phi - tr I) v_k for k = 0 .. K-2
+    shifted = np.einsum("ij,jkd->ikd", phi - tr * np.eye(2), v[:, :-1])
+    drive[:, 2:] = v[:, 1:] + shifted
+    return scipy.signal.lfilter([1.0], [1.0, -tr, det], drive, axis=1)

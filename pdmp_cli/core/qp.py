@@ -21,6 +21,7 @@ Integrators
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
@@ -142,7 +143,13 @@ class QpDmp(PeriodicQuaternionDmp):
         return self.q0_
 
     def _integrate(
-        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        dt: float,
+        n: int,
+        substeps: int,
+        progress: Callable[[int, int], None] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
         big_omega = 2.0 * np.pi / self.period_
@@ -171,6 +178,8 @@ class QpDmp(PeriodicQuaternionDmp):
                 if s % substeps == 0:
                     q_out[s // substeps] = state[:4]
                     eta_out[s // substeps] = state[4:]
+            if progress is not None:
+                progress(stop, n_steps)
         return q_out, big_omega * eta_out, eta_out
 
 

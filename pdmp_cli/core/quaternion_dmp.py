@@ -10,6 +10,7 @@ builds its forcing target and solves for the weights.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -342,6 +343,7 @@ class PeriodicQuaternionDmp:
         dt: float,
         start_q: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
+        progress: Callable[[int, int], None] | None = None,
     ) -> Rollout:
         """Generate ``n_samples`` samples at ``t = k dt`` from phase 0.
 
@@ -353,6 +355,8 @@ class PeriodicQuaternionDmp:
             The output's first row equals it (sign included).
         start_velocity : ndarray, shape (3,), or None for the model's phase-0 velocity
             (internal units, see :class:`Rollout`).
+        progress : callable or None
+            Called as ``progress(steps_done, steps_total)`` while integrating.
         """
         self._check_fitted()
         if n_samples < 1:
@@ -363,7 +367,9 @@ class PeriodicQuaternionDmp:
         v0 = self.velocity0_ if start_velocity is None else np.asarray(start_velocity, dtype=float)
         reference = self._sign_reference()
         sign = -1.0 if float(q0 @ reference) < 0.0 else 1.0
-        q, omega, velocity = self._integrate(sign * q0, v0, dt, n_samples, self.substeps_for(dt))
+        q, omega, velocity = self._integrate(
+            sign * q0, v0, dt, n_samples, self.substeps_for(dt), progress
+        )
         t = np.arange(n_samples) * dt
         return Rollout(t_s=t, q_wxyz=sign * q, omega=omega, velocity=velocity)
 
@@ -371,7 +377,13 @@ class PeriodicQuaternionDmp:
         raise NotImplementedError
 
     def _integrate(
-        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        dt: float,
+        n: int,
+        substeps: int,
+        progress: Callable[[int, int], None] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 

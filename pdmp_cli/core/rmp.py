@@ -8,6 +8,8 @@ The tangent goal ``g`` is the cycle mean of ``zeta`` (zero when ``mu`` is the Ka
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pdmp_cli.core import periodic_dmp
@@ -92,7 +94,13 @@ class RmpDmp(PeriodicQuaternionDmp):
         return self.mu_
 
     def _integrate(
-        self, q0: np.ndarray, v0: np.ndarray, dt: float, n: int, substeps: int
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        dt: float,
+        n: int,
+        substeps: int,
+        progress: Callable[[int, int], None] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
         omega = 2.0 * np.pi / self.period_
@@ -111,6 +119,7 @@ class RmpDmp(PeriodicQuaternionDmp):
             z0=v0,
             substeps=substeps,
             integrator=hp["integrator"],
+            progress=progress,
         )
         q = quat.exp_mu(zeta, self.mu_)
         return q, quat.angular_velocity_from_tangent(zeta, omega * z), z

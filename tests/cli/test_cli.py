@@ -195,3 +195,17 @@ def test_sample_data_is_what_the_script_makes(tmp_path: Path) -> None:
     subprocess.run([sys.executable, str(script)], check=True, cwd=REPO)
     for name in ("wiping.csv", "shaking.csv"):
         assert (script.parent / name).read_bytes() == (REPO / "sample_data" / name).read_bytes()
+
+
+def test_progress_is_drawn_on_a_terminal_only(capsys) -> None:
+    from pdmp_cli.cli.output import Progress
+
+    quiet = Progress("generating")
+    quiet(5, 10)
+    assert capsys.readouterr().err == ""  # pytest's stderr is not a terminal
+    shown = Progress("generating", force=True)
+    for done in (0, 5, 5, 10):
+        shown(done, 10)
+    shown.close()
+    err = capsys.readouterr().err
+    assert err.count("%") == 3 and "generating  50%" in err and err.endswith("\r\x1b[K")

@@ -108,3 +108,17 @@ def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
     coarse = periodic_dmp.rollout(dt=0.01, n_samples=101, substeps=4, **kwargs)[0]
     fine = periodic_dmp.rollout(dt=0.0025, n_samples=401, substeps=1, **kwargs)[0]
     np.testing.assert_allclose(coarse, fine[::4], atol=1e-12)
+
+
+def test_lfilter_recurrence_equals_the_plain_loop() -> None:
+    rng = np.random.default_rng(4)
+    phi_m = periodic_dmp.step_matrices(48.0, 12.0, 2 * np.pi, 0.004)[0]
+    x0 = rng.normal(size=(2, 3))
+    v = rng.normal(size=(2, 500, 3))
+    got = periodic_dmp._linear_recurrence(phi_m, x0, v)
+    x = x0.copy()
+    expected = [x]
+    for k in range(500):
+        x = phi_m @ x + v[:, k]
+        expected.append(x)
+    np.testing.assert_allclose(got, np.stack(expected, axis=1), atol=1e-11)
