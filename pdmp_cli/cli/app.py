@@ -15,7 +15,7 @@ from typing import Annotated, Any
 import typer
 
 from pdmp_cli import __version__
-from pdmp_cli.cli import check, fit, generate, output, plot
+from pdmp_cli.cli import check, fit, generate, ingest, output, plot
 
 EXIT_INTERRUPTED = 130
 EXIT_CLOSED_PIPE = 141
@@ -72,13 +72,15 @@ def root(
     """pdmp: periodic DMPs for orientation trajectories."""
 
 
-for _name, _module, _fn in (
-    ("fit", fit, fit.fit_command),
-    ("generate", generate, generate.generate_command),
-    ("check", check, check.check_command),
-    ("plot", plot, plot.plot_command),
+for _name, _help, _fn in (
+    ("inspect", ingest.INSPECT_HELP, ingest.inspect_command),
+    ("ingest", ingest.INGEST_HELP, ingest.ingest_command),
+    ("fit", fit.HELP, fit.fit_command),
+    ("generate", generate.HELP, generate.generate_command),
+    ("check", check.HELP, check.check_command),
+    ("plot", plot.HELP, plot.plot_command),
 ):
-    app.command(_name, help=_module.HELP)(boundary(_fn))
+    app.command(_name, help=_help)(boundary(_fn))
 
 
 def main() -> None:

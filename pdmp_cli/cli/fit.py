@@ -11,7 +11,16 @@ from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
     Columns,
     DropInvalid,
+    End,
+    FormatOption,
+    Frame,
+    InputFormat,
     Output,
+    Parent,
+    Start,
+    Time,
+    TimeSource,
+    Topic,
     paragraphs,
     parse_floats,
     parse_quaternion,
@@ -40,7 +49,10 @@ class IntegratorChoice(str, Enum):
 
 
 HELP = paragraphs(
-    """Learn a periodic DMP from a demonstration CSV and write the model (JSON).
+    """Learn a periodic DMP from a demonstration and write the model (JSON).
+
+DEMO is anything pdmp ingest reads (CSV/TUM/EuRoC text, ROS1/ROS2 bags, MCAP), with the same
+--topic/--frame/--start/--end options.
 
 By default the demonstration is one closed cycle (period = span + one sample step); for a
 recording of several cycles give --period. Columns are found by header name (t/time/timestamp
@@ -53,12 +65,19 @@ Examples:
   pdmp fit shaking.csv --method qp --period 0.8 --config configs/shaking.yaml -o shaking.json
 
   cat demo.csv | pdmp fit - | pdmp generate - --cycles 5
+
+  pdmp fit rec.bag --topic /ee_pose --start 5 --end 35 --period 1.2 -o model.json
 """
 )
 
 
 def fit_command(
-    demo: Annotated[str, typer.Argument(help="Demonstration CSV, or - for stdin.", metavar="DEMO")],
+    demo: Annotated[
+        str,
+        typer.Argument(
+            help="Demonstration (CSV, TUM, bag, MCAP, ...), or - for stdin.", metavar="DEMO"
+        ),
+    ],
     output_path: Output = None,
     method: Annotated[Method | None, typer.Option(help="RMP-DMP or QP-DMP (default: rmp).")] = None,
     config: Annotated[
@@ -101,15 +120,22 @@ def fit_command(
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,
+    topic: Topic = None,
+    frame: Frame = None,
+    parent: Parent = None,
+    start: Start = None,
+    end: End = None,
+    time: Time = TimeSource.header,
+    fmt: FormatOption = InputFormat.auto,
 ) -> None:
     from pathlib import Path
 
+    from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.qp import QpDmp
     from pdmp_cli.core.rmp import RmpDmp
     from pdmp_cli.io import model_json
     from pdmp_cli.io.config import FitConfig, load_config
-    from pdmp_cli.io.tabular import display_name, looks_like_json, read_bytes, read_trajectory
 
     if (
         output_path not in (None, "-")
@@ -147,17 +173,25 @@ def fit_command(
         estimator = QpDmp(**settings)
     estimator.resolved_hyperparameters()  # refuse bad values before reading the data
 
-    data = read_bytes(demo)
-    name = display_name(demo)
-    if looks_like_json(data):
-        raise InputError(f"{name}: this is a pdmp model (JSON); expected a demonstration CSV")
-    traj, raw = read_trajectory(demo, columns=columns, drop_invalid=drop_invalid, data=data)
+    opts = read_options(
+        topic=topic,
+        frame=frame,
+        parent=parent,
+        time=time,
+        start_s=start,
+        end_s=end,
+        drop_invalid=drop_invalid,
+        format=fmt,
+        columns=columns,
+    )
+    traj, source = load(demo, opts)
+    name = source.name
     try:
         estimator.fit(traj, period=fit_period)
     except InputError as exc:
         raise InputError(f"{name}: {exc}") from None
     report = estimator.fit_report_
-    model = model_json.model_from_fit(estimator, report, input_name=name, sha256=raw.sha256)
+    model = model_json.model_from_fit(estimator, report, input_name=name, sha256=source.sha256)
     output.emit(model_json.dumps(model).encode(), output_path)
     for note in report.notes:
         output.info(note)

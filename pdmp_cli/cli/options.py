@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from enum import Enum
 from typing import Annotated
 
 import typer
@@ -67,3 +68,43 @@ def paragraphs(text: str) -> str:
         else:
             out.append(" ".join(line.strip() for line in para.splitlines()))
     return "\n\n".join(out) + "\n"
+
+
+Topic = Annotated[
+    str | None,
+    typer.Option(help="Topic to read (may be left out when the file has one orientation topic)."),
+]
+Frame = Annotated[
+    str | None, typer.Option(help="TF child frame whose orientation to read.", metavar="CHILD")
+]
+Parent = Annotated[
+    str | None,
+    typer.Option(help="TF parent frame (default: the root above --frame).", metavar="PARENT"),
+]
+Start = Annotated[
+    float | None,
+    typer.Option("--start", help="Crop: seconds from the recording's first sample.", min=0.0),
+]
+End = Annotated[
+    float | None, typer.Option("--end", help="Crop: seconds from the recording's first sample.")
+]
+
+
+class TimeSource(str, Enum):
+    header = "header"
+    log = "log"
+
+
+class InputFormat(str, Enum):
+    auto = "auto"
+    csv = "csv"
+    tum = "tum"
+    euroc = "euroc"
+    bag = "bag"
+    mcap = "mcap"
+
+
+Time = Annotated[
+    TimeSource, typer.Option(help="Message header stamps, or the bag's log (receive) time.")
+]
+FormatOption = Annotated[InputFormat, typer.Option("--format", help="Input format.")]

@@ -32,7 +32,8 @@ def plot_command(
         str, typer.Option("--output", "-o", help="Figure file (.png, .svg, .pdf).", metavar="FIG")
     ],
     demo: Annotated[
-        str | None, typer.Option(help="Demonstration CSV drawn dashed.", metavar="DEMO")
+        str | None,
+        typer.Option(help="Demonstration drawn dashed (any input pdmp fit reads).", metavar="DEMO"),
     ] = None,
     cycles: Annotated[
         float | None,
@@ -53,7 +54,6 @@ def plot_command(
         looks_like_json,
         read_bytes,
         read_samples,
-        read_trajectory,
     )
 
     if Path(output_path).suffix.lower().lstrip(".") not in FORMATS:
@@ -64,7 +64,9 @@ def plot_command(
         raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
     demo_series = None
     if demo is not None:
-        traj, _ = read_trajectory(demo, columns=columns, drop_invalid=drop_invalid)
+        from pdmp_cli.cli.readers import load, read_options
+
+        traj, _ = load(demo, read_options(columns=columns, drop_invalid=drop_invalid))
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz)
     name = display_name(source)
     data = read_bytes(source)

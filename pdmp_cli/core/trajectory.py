@@ -18,6 +18,7 @@ __all__ = [
     "MIN_SAMPLES",
     "NEAR_UNIT_TOL",
     "Trajectory",
+    "crop",
     "is_uniform",
     "resample_uniform",
     "trajectory_from_samples",
@@ -42,11 +43,14 @@ class Trajectory:
         Unit quaternions, w x y z, sign-continuous (``q_t . q_{t+1} >= 0``).
     notes : list of str
         What was repaired on the way in (normalised rows, dropped rows, sign flips), for the user.
+    p_xyz : ndarray, shape (n, 3), or None
+        Positions where the source has them (metres, same frame as the orientation).
     """
 
     t_s: np.ndarray
     q_wxyz: np.ndarray
     notes: list[str] = field(default_factory=list)
+    p_xyz: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -62,8 +66,9 @@ class Trajectory:
         return float(np.median(np.diff(self.t_s)))
 
 
-def _rows(idx: np.ndarray, offset: int, limit: int = 5) -> str:
-    shown = ", ".join(str(int(i) + offset) for i in idx[:limit])
+def _rows(idx: np.ndarray, offset: int | np.ndarray, limit: int = 5) -> str:
+    labels = idx + offset if np.ndim(offset) == 0 else np.asarray(offset)[idx]
+    shown = ", ".join(str(int(i)) for i in labels[:limit])
     more = f" and {len(idx) - limit} more" if len(idx) > limit else ""
     return f"{shown}{more}"
 
@@ -73,8 +78,9 @@ def trajectory_from_samples(
     q_wxyz: np.ndarray,
     *,
     drop_invalid: bool = False,
-    row_offset: int = 0,
+    row_offset: int | np.ndarray = 0,
     min_samples: int = MIN_SAMPLES,
+    p_xyz: np.ndarray | None = None,
 ) -> Trajectory:
     """Validate raw samples and build a :class:`Trajectory`.
 
@@ -88,11 +94,13 @@ def trajectory_from_samples(
     drop_invalid : bool
         Drop rows with non-finite values, zero or far non-unit norms, and non-increasing time,
         instead of refusing them.
-    row_offset : int
+    row_offset : int or ndarray of shape (n,)
         Added to row indices in messages so they match the user's file (e.g. 2 for a CSV with a
-        header line, counting from 1).
+        header line, counting from 1), or the line number of every row.
     min_samples : int
         Fewest samples accepted after dropping.
+    p_xyz : ndarray, shape (n, 3), or None
+        Positions, validated (finite) and kept alongside.
 
     Raises
     ------
@@ -122,8 +130,14 @@ def trajectory_from_samples(
         keep[bad] = False
         notes.append(f"dropped {len(bad)} row(s) with {what} (row {_rows(bad, row_offset)})")
 
+    p = None if p_xyz is None else np.asarray(p_xyz, dtype=float)
+    if p is not None and p.shape != (len(q), 3):
+        raise InputError(f"expected n x 3 positions, got {p.shape}")
     t_float_ok = np.isfinite(t) if np.issubdtype(t.dtype, np.floating) else np.ones(len(t), bool)
-    reject(~(np.all(np.isfinite(q), axis=1) & t_float_ok), "missing, NaN or infinite values")
+    finite = np.all(np.isfinite(q), axis=1) & t_float_ok
+    if p is not None:
+        finite &= np.all(np.isfinite(p), axis=1)
+    reject(~finite, "missing, NaN or infinite values")
     norms = np.linalg.norm(np.where(np.isfinite(q), q, 0.0), axis=1)
     reject(norms < 1e-9, "a zero-norm quaternion")
     reject(
@@ -141,6 +155,7 @@ def trajectory_from_samples(
 
     q = q[keep]
     t = t[keep]
+    p = None if p is None else p[keep]
     if len(t) < min_samples:
         raise InputError(f"too few samples: expected at least {min_samples}, got {len(t)}")
     norms = norms[keep]
@@ -158,7 +173,7 @@ def trajectory_from_samples(
         notes.append(f"flipped the sign of {flips} quaternion(s) for continuity (q and -q agree)")
     dt = t - t[0]
     t_s = dt.astype(float) * 1e-9 if np.issubdtype(t.dtype, np.integer) else dt.astype(float)
-    return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes)
+    return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p)
 
 
 def is_uniform(t_s: np.ndarray, rtol: float = 1e-3) -> bool:
@@ -174,4 +189,29 @@ def resample_uniform(traj: Trajectory, step_s: float | None = None) -> Trajector
     n = int(np.floor(traj.duration_s / step + 1e-9)) + 1
     t_new = np.arange(n) * step
     q_new = quat.slerp_resample(traj.t_s, traj.q_wxyz, t_new)
-    return Trajectory(t_s=t_new, q_wxyz=q_new, notes=list(traj.notes))
+    p_new = None
+    if traj.p_xyz is not None:
+        p_new = np.column_stack([np.interp(t_new, traj.t_s, c) for c in traj.p_xyz.T])
+    return Trajectory(t_s=t_new, q_wxyz=q_new, notes=list(traj.notes), p_xyz=p_new)
+
+
+def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajectory:
+    """Keep samples with ``start_s <= t <= end_s`` (seconds from the first sample); time restarts
+    at the first kept sample."""
+    lo = -np.inf if start_s is None else start_s
+    hi = np.inf if end_s is None else end_s
+    if lo > hi:
+        raise InputError(f"--start {start_s:g} is after --end {end_s:g}")
+    keep = (traj.t_s >= lo) & (traj.t_s <= hi)
+    if keep.sum() < MIN_SAMPLES:
+        raise InputError(
+            f"crop [{start_s}, {end_s}] s keeps {int(keep.sum())} samples of {len(traj)} "
+            f"(recording spans 0 to {traj.duration_s:.6g} s); expected at least {MIN_SAMPLES}"
+        )
+    t = traj.t_s[keep]
+    return Trajectory(
+        t_s=t - t[0],
+        q_wxyz=traj.q_wxyz[keep],
+        notes=[*traj.notes, f"cropped to {int(keep.sum())} of {len(traj)} samples"],
+        p_xyz=None if traj.p_xyz is None else traj.p_xyz[keep],
+    )

@@ -30,8 +30,12 @@ __all__ = [
     "read_samples",
     "read_trajectory",
     "rollout_csv_bytes",
+    "trajectory_csv_bytes",
 ]
 
+HEADER_STAMPS = ("field.header.stamp", "header.stamp")
+LOG_STAMPS = ("%time",)
+TUM_COLUMNS = ("timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw")
 TIME_SECONDS = (
     "t",
     "time",
@@ -46,6 +50,7 @@ TIME_SECONDS = (
 )
 TIME_NANOSECONDS = ("t_ns", "time_ns", "timestamp_ns", "stamp_ns")
 _QUAT_HINTS = ("q", "quat", "orientation", "rot", "rotation", "attitude")
+_POS_HINTS = ("p", "t", "pos", "position", "translation", "trans")
 _UNIT = re.compile(r"\s*[\[(]([^\])]*)[\])]\s*$")
 
 
@@ -59,14 +64,16 @@ class RawSamples:
     t : ndarray, shape (n,), float seconds or int64 nanoseconds
     q_wxyz : ndarray, shape (n, 4), w x y z, not normalised
     sha256 : str, of the input bytes
-    row_offset : int, file line number of data row 0
+    row_offset : int, file line number of data row 0, or the line number of every row
+    p_xyz : ndarray, shape (n, 3), or None, positions where the file has one unambiguous set
     """
 
     name: str
     t: np.ndarray
     q_wxyz: np.ndarray
     sha256: str
-    row_offset: int
+    row_offset: int | np.ndarray
+    p_xyz: np.ndarray | None = None
 
 
 def display_name(source: str) -> str:
@@ -111,9 +118,10 @@ def _sniff_delimiter(header_line: str) -> str | None:
 
 
 def _find_columns(
-    name: str, headers: list[str], columns: str | None
-) -> tuple[str, list[str], bool]:
-    """Time column, quaternion columns in w x y z order, and whether time is in nanoseconds."""
+    name: str, headers: list[str], columns: str | None, time: str = "header"
+) -> tuple[str, list[str], bool, list[str] | None]:
+    """Time column, quaternion columns (w x y z), whether time is in nanoseconds, and the
+    position columns (x y z) when exactly one set is recognisable."""
     norm = {h: _normalise(h) for h in headers}
     if columns is not None:
         wanted = [c.strip().lower() for c in columns.split(",")]
@@ -129,9 +137,19 @@ def _find_columns(
                 f"({', '.join(headers)})"
             )
         t_col = lookup[wanted[0]]
-        return t_col, [lookup[c] for c in wanted[1:]], norm[t_col][1] == "ns"
+        q_cols = [lookup[c] for c in wanted[1:]]
+        return t_col, q_cols, norm[t_col][1] == "ns", _position_columns(norm, {t_col, *q_cols})
 
     time_cols = [h for h, (n, u) in norm.items() if n in TIME_SECONDS or n in TIME_NANOSECONDS]
+    stamps = {
+        kind: [h for h, (n, _) in norm.items() if n in names]
+        for kind, names in (("header", HEADER_STAMPS), ("log", LOG_STAMPS))
+    }
+    if len(stamps["header"]) == 1 and len(stamps["log"]) == 1:
+        # rostopic echo -p: the message's header stamp, or the log time with --time log.
+        time_cols = stamps[time]
+    elif stamps["header"] and not time_cols:
+        time_cols = stamps["header"]
     if not time_cols:
         raise InputError(
             f"{name}: no time column: expected a header named one of "
@@ -174,11 +192,39 @@ def _find_columns(
             f"{name}: ambiguous quaternion columns ({sets}); use --columns time,w,x,y,z"
         )
     fam = next(iter(complete.values()))
-    return t_col, [fam[c] for c in "wxyz"], is_ns
+    q_cols = [fam[c] for c in "wxyz"]
+    stamp_ns = norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS
+    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols})
+
+
+def _position_columns(norm: dict[str, tuple[str, str | None]], used: set[str]) -> list[str] | None:
+    """``x, y, z`` columns next to the quaternion, when one set is clearly a position."""
+    families: dict[str, dict[str, str]] = {}
+    for h, (n, _) in norm.items():
+        if h in used or not n or n[-1] not in "xyz":
+            continue
+        families.setdefault(n[:-1], {}).setdefault(n[-1], h)
+    complete = {p: f for p, f in families.items() if len(f) == 3 and "w" not in f}
+    if len(complete) > 1:
+        hinted = {
+            p: f
+            for p, f in complete.items()
+            if p == "" or any(part in _POS_HINTS for part in re.split(r"[._\- ]+", p) if part)
+        }
+        complete = hinted
+    if len(complete) != 1:
+        return None
+    fam = next(iter(complete.values()))
+    return [fam[c] for c in "xyz"]
 
 
 def read_samples(
-    source: str, *, columns: str | None = None, data: bytes | None = None
+    source: str,
+    *,
+    columns: str | None = None,
+    data: bytes | None = None,
+    fmt: str = "auto",
+    time: str = "header",
 ) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
@@ -187,6 +233,8 @@ def read_samples(
     source : str, a path or ``-`` for stdin
     columns : str or None, ``"time,w,x,y,z"`` header names overriding detection
     data : bytes or None, the content when already read
+    fmt : "auto", "csv", "tum" or "euroc"
+    time : "header" or "log", which stamp of a ``rostopic echo -p`` file to use
 
     Raises
     ------
@@ -208,6 +256,8 @@ def read_samples(
     except UnicodeDecodeError:
         raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
     lines = text.splitlines()
+    if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(lines)):
+        return _read_tum(name, lines, digest)
     first = next(i for i, line in enumerate(lines) if line.strip())
     header_line = lines[first]
     sep = _sniff_delimiter(header_line)
@@ -239,7 +289,9 @@ def read_samples(
         raise InputError(f"{name}: duplicate column names in the header")
     # Trailing blank lines are not samples; blank lines inside the data are (as missing rows).
     frame = frame.loc[: frame.index[(frame != "").any(axis=1)].max()] if len(frame) else frame
-    t_col, q_cols, is_ns = _find_columns(name, list(frame.columns), columns)
+    t_col, q_cols, is_ns, p_cols = _find_columns(name, list(frame.columns), columns, time)
+    if fmt == "euroc":
+        is_ns = True
     q = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in q_cols])
     t_num = pd.to_numeric(frame[t_col].str.strip(), errors="coerce")
     # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's "#timestamp"):
@@ -253,7 +305,55 @@ def read_samples(
         t = t_num.to_numpy(dtype=float) * 1e-9
     else:
         t = t_num.to_numpy(dtype=float)
-    return RawSamples(name=name, t=t, q_wxyz=q.astype(float), sha256=digest, row_offset=first + 2)
+    p = None
+    if p_cols is not None:
+        p = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in p_cols])
+    return RawSamples(
+        name=name,
+        t=t,
+        q_wxyz=q.astype(float),
+        sha256=digest,
+        row_offset=first + 2,
+        p_xyz=None if p is None else p.astype(float),
+    )
+
+
+def _looks_like_tum(lines: list[str]) -> bool:
+    """TUM: ``#`` comments, then rows of 8 whitespace-separated numbers."""
+    for line in lines:
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        cells = s.split()
+        return "," not in s and len(cells) == 8 and all(_is_number(c) for c in cells)
+    return False
+
+
+def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
+    """``timestamp tx ty tz qx qy qz qw`` (seconds; scalar last), ``#`` comment lines."""
+    numbers = [i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not numbers:
+        raise InputError(
+            f"{name}: no data rows; expected TUM rows 'timestamp tx ty tz qx qy qz qw'"
+        )
+    rows = []
+    for i in numbers:
+        cells = lines[i].split()
+        if len(cells) != 8:
+            raise InputError(
+                f"{name}: line {i + 1} has {len(cells)} fields, expected 8 "
+                "(TUM: timestamp tx ty tz qx qy qz qw)"
+            )
+        rows.append([float(c) if _is_number(c) else np.nan for c in cells])
+    table = np.asarray(rows, dtype=float)
+    return RawSamples(
+        name=name,
+        t=table[:, 0],
+        q_wxyz=table[:, [7, 4, 5, 6]],
+        sha256=digest,
+        row_offset=np.asarray(numbers) + 1,
+        p_xyz=table[:, 1:4],
+    )
 
 
 def _is_number(cell: str) -> bool:
@@ -275,7 +375,11 @@ def read_trajectory(
     raw = read_samples(source, columns=columns, data=data)
     try:
         traj = trajectory_from_samples(
-            raw.t, raw.q_wxyz, drop_invalid=drop_invalid, row_offset=raw.row_offset
+            raw.t,
+            raw.q_wxyz,
+            drop_invalid=drop_invalid,
+            row_offset=raw.row_offset,
+            p_xyz=raw.p_xyz,
         )
     except InputError as exc:
         raise InputError(f"{raw.name}: {exc}") from None
@@ -288,4 +392,19 @@ def rollout_csv_bytes(t_s: np.ndarray, q_wxyz: np.ndarray, omega: np.ndarray) ->
     buf.write(b"t,qw,qx,qy,qz,wx,wy,wz\n")
     table = np.column_stack([t_s, q_wxyz, omega])
     np.savetxt(buf, table, fmt=["%.12g"] + ["%.17g"] * 4 + ["%.12g"] * 3, delimiter=",")
+    return buf.getvalue()
+
+
+def trajectory_csv_bytes(traj: Trajectory) -> bytes:
+    """The canonical trajectory CSV ``t,qw,qx,qy,qz[,x,y,z]`` (seconds from the first sample)."""
+    buf = io.BytesIO()
+    cols = [traj.t_s[:, None], traj.q_wxyz]
+    header = "t,qw,qx,qy,qz"
+    fmt = ["%.9f"] + ["%.17g"] * 4
+    if traj.p_xyz is not None:
+        cols.append(traj.p_xyz)
+        header += ",x,y,z"
+        fmt += ["%.17g"] * 3
+    buf.write(header.encode() + b"\n")
+    np.savetxt(buf, np.hstack(cols), fmt=fmt, delimiter=",")
     return buf.getvalue()

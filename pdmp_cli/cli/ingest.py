@@ -1,0 +1,160 @@
+"""``pdmp ingest`` and ``pdmp inspect``: recordings in, the canonical trajectory CSV out."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import (
+    Columns,
+    DropInvalid,
+    End,
+    FormatOption,
+    Frame,
+    InputFormat,
+    Output,
+    Parent,
+    Start,
+    Time,
+    TimeSource,
+    Topic,
+    paragraphs,
+)
+
+INGEST_HELP = paragraphs(
+    """Read an orientation stream from a bag, MCAP or text file into the canonical CSV.
+
+Inputs: ROS1 bags, ROS2 bags (folder, .db3 or .mcap), MCAP files (ros2 or JSON/Foxglove), and
+CSV/TUM/EuRoC/rostopic text files. Output: t,qw,qx,qy,qz (plus x,y,z where the source has a
+position), t in seconds from the first kept sample, rows sign-continuous.
+
+Header stamps are used by default (--time log takes the bag's receive time); --start/--end crop in
+seconds from the recording's first sample.
+
+Examples:
+
+  pdmp ingest wiping.mcap --topic /ee_pose -o demo.csv
+
+  pdmp ingest walk.bag --topic /imu/data --start 10 --end 40 -o walk.csv
+
+  pdmp ingest run.bag --frame base_link --parent odom -o base.csv
+
+  cat rec.mcap | pdmp ingest - | pdmp fit - --period 1.2
+"""
+)
+
+INSPECT_HELP = paragraphs(
+    """List the topics of a recording and which ones pdmp can read.
+
+For every topic: message type, count, duration, mean rate, whether pdmp can take an orientation
+from it, and the parent->child frame pairs of TF topics. For a text file: samples and span.
+
+Examples:
+
+  pdmp inspect run.bag
+
+  pdmp inspect rec.mcap --json | jq '.topics[] | select(.orientation)'
+"""
+)
+
+
+def ingest_command(
+    source: Annotated[
+        str, typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE")
+    ],
+    output_path: Output = None,
+    topic: Topic = None,
+    frame: Frame = None,
+    parent: Parent = None,
+    start: Start = None,
+    end: End = None,
+    time: Time = TimeSource.header,
+    drop_invalid: DropInvalid = False,
+    fmt: FormatOption = InputFormat.auto,
+    columns: Columns = None,
+) -> None:
+    from pathlib import Path
+
+    from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.tabular import trajectory_csv_bytes
+
+    if (
+        output_path not in (None, "-")
+        and source != "-"
+        and Path(output_path).resolve() == Path(source).resolve()
+    ):
+        raise InputError(f"{output_path}: the output would overwrite the input")
+    opts = read_options(
+        topic=topic,
+        frame=frame,
+        parent=parent,
+        time=time,
+        start_s=start,
+        end_s=end,
+        drop_invalid=drop_invalid,
+        format=fmt,
+        columns=columns,
+    )
+    traj, _ = load(source, opts)
+    output.emit(trajectory_csv_bytes(traj), output_path)
+    for note in traj.notes:
+        output.info(note)
+    where = f" -> {output_path}" if output_path not in (None, "-") else ""
+    pos = " with positions" if traj.p_xyz is not None else ""
+    output.info(
+        f"ingested {len(traj)} samples{pos}{where}: {traj.duration_s:.6g} s, "
+        f"median step {traj.median_step_s * 1e3:.4g} ms"
+    )
+
+
+def inspect_command(
+    source: Annotated[
+        str, typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE")
+    ],
+    as_json: Annotated[bool, typer.Option("--json", help="Machine-readable JSON.")] = False,
+    fmt: FormatOption = InputFormat.auto,
+    columns: Columns = None,
+) -> None:
+    import json
+
+    from pdmp_cli.cli.readers import read_options
+    from pdmp_cli.io.sources import inspect_source, open_source
+
+    opts = read_options(format=fmt, columns=columns)
+    src = open_source(source, opts.format)
+    try:
+        report = inspect_source(src, opts)
+    finally:
+        src.cleanup()
+    if as_json:
+        output.emit((json.dumps(report, indent=1) + "\n").encode(), None)
+        return
+    lines = [f"{report['file']} ({report['format']})"]
+    if "topics" not in report:
+        lines.append(
+            f"  {report['samples']} samples, {report['duration_s']:.6g} s, "
+            f"{report['rate_hz']:.4g} Hz, position: {'yes' if report['position'] else 'no'}"
+        )
+    else:
+        rows = [("topic", "type", "count", "duration s", "rate Hz", "orientation")]
+        for t in report["topics"]:
+            rows.append(
+                (
+                    t["topic"],
+                    t["type"],
+                    str(t["count"]),
+                    f"{t['duration_s']:.3f}",
+                    f"{t['rate_hz']:.2f}",
+                    "yes" if t["orientation"] else "no",
+                )
+            )
+        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+        for r in rows:
+            lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+        for t in report["topics"]:
+            for parent, child in t["tf_pairs"]:
+                lines.append(f"  {t['topic']}: {parent} -> {child}")
+    output.emit(("\n".join(lines) + "\n").encode(), None)

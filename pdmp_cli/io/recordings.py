@@ -1,0 +1,440 @@
+"""ROS1 bags, ROS2 bags (sqlite3 or MCAP storage) and bare MCAP files, read without ROS.
+
+``rosbags`` reads ``.bag`` files, rosbag2 folders and bare ``.db3`` files; ``mcap`` reads bare
+``.mcap`` files, whose channels may be CDR (ros2 profile, decoded with the schema the file carries)
+or JSON (Foxglove schemas). Every reader yields, per topic, the raw messages and their log times;
+orientations are decoded by :mod:`pdmp_cli.io.rawdecode` where the layout is fixed, else by full
+deserialisation. Quaternions leave this module as ``w, x, y, z``; times as int64 nanoseconds.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io import rawdecode
+
+__all__ = [
+    "ORIENTATION_TYPES",
+    "TF_TYPES",
+    "Recording",
+    "Stream",
+    "TfEdge",
+    "TopicInfo",
+    "open_recording",
+]
+
+TF_TYPES = frozenset(
+    {"tf2_msgs/msg/TFMessage", "foxglove.FrameTransform", "foxglove.FrameTransforms"}
+)
+ORIENTATION_TYPES = frozenset({*rawdecode.LAYOUTS, "foxglove.PoseInFrame", "foxglove.PosesInFrame"})
+
+
+@dataclass
+class TopicInfo:
+    """One topic: type, count, time span (log times, ns), and what pdmp can take from it."""
+
+    name: str
+    msgtype: str
+    encoding: str
+    count: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+    tf_pairs: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def orientation(self) -> bool:
+        return self.msgtype in ORIENTATION_TYPES or self.msgtype in TF_TYPES
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    @property
+    def rate_hz(self) -> float:
+        d = self.duration_s
+        return (self.count - 1) / d if d > 0 and self.count > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class Stream:
+    """Orientation samples of one topic, in message order.
+
+    Attributes
+    ----------
+    header_ns, log_ns : ndarray, shape (n,), int64 nanoseconds (header stamp; bag log time)
+    q_wxyz : ndarray, shape (n, 4), w x y z, as recorded (not normalised)
+    p_xyz : ndarray, shape (n, 3), or None
+    """
+
+    topic: str
+    msgtype: str
+    header_ns: np.ndarray
+    log_ns: np.ndarray
+    q_wxyz: np.ndarray
+    p_xyz: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class TfEdge:
+    """One transform sample ``parent -> child`` (orientation of child in parent, w x y z)."""
+
+    parent: str
+    child: str
+    header_ns: int
+    log_ns: int
+    q_wxyz: tuple[float, float, float, float]
+    p_xyz: tuple[float, float, float]
+
+
+def _xyzw(o: Any) -> tuple[float, float, float, float]:
+    if isinstance(o, dict):
+        return (
+            float(o.get("w", 0.0)),
+            float(o.get("x", 0.0)),
+            float(o.get("y", 0.0)),
+            float(o.get("z", 0.0)),
+        )
+    return (float(o.w), float(o.x), float(o.y), float(o.z))
+
+
+def _vec(o: Any) -> tuple[float, float, float]:
+    if isinstance(o, dict):
+        return (float(o.get("x", 0.0)), float(o.get("y", 0.0)), float(o.get("z", 0.0)))
+    return (float(o.x), float(o.y), float(o.z))
+
+
+def _stamp(o: Any) -> int:
+    if isinstance(o, dict):
+        return int(o.get("sec", 0)) * 1_000_000_000 + int(o.get("nsec", o.get("nanosec", 0)))
+    return int(o.sec) * 1_000_000_000 + int(o.nanosec)
+
+
+class Recording:
+    """An opened recording. Use :func:`open_recording`; close with ``close()`` or ``with``."""
+
+    name: str
+    topics: dict[str, TopicInfo]
+
+    def raw(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        """(log time ns, serialised message) of one topic, in file order."""
+        raise NotImplementedError
+
+    def deserialize(self, topic: str, data: bytes) -> Any:
+        """One message as an object (ROS) or a dict (JSON)."""
+        raise NotImplementedError
+
+    def is_cdr(self, topic: str) -> bool:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Recording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- what users ask for -----------------------------------------------------------------
+    def stream(self, topic: str, progress: Callable[[int, int], None] | None = None) -> Stream:
+        """Orientation samples of a pose-like topic (not TF, see :meth:`tf_edges`)."""
+        info = self.topics[topic]
+        log_ns: list[int] = []
+        raws: list[bytes] = []
+        total = info.count
+        for i, (t, data) in enumerate(self.raw(topic)):
+            log_ns.append(t)
+            raws.append(data)
+            if progress is not None and i % 20000 == 0:
+                progress(i, total)
+        if not raws:
+            raise InputError(f"{self.name}: topic {topic} has no messages")
+        log = np.asarray(log_ns, dtype=np.int64)
+        fast = None
+        if info.encoding in ("cdr", "ros1"):
+            fast = rawdecode.decode(raws, info.msgtype, cdr=info.encoding == "cdr")
+        if fast is not None:
+            stream = Stream(topic, info.msgtype, fast.stamp_ns, log, fast.q_wxyz, fast.p_xyz)
+            cov0 = fast.cov0
+        else:
+            stream, cov0 = self._stream_slow(topic, info.msgtype, raws, log)
+        if info.msgtype == "sensor_msgs/msg/Imu":
+            no_orientation = np.all(stream.q_wxyz == 0.0, axis=1)
+            if cov0 is not None:
+                no_orientation |= cov0 == -1.0  # REP 145: orientation not provided
+            if np.all(no_orientation):
+                raise InputError(
+                    f"{self.name}: topic {topic} ({info.msgtype}) carries no orientation "
+                    "(all quaternions zero or orientation_covariance[0] = -1)"
+                )
+        if progress is not None:
+            progress(total, total)
+        return stream
+
+    def _stream_slow(
+        self, topic: str, msgtype: str, raws: list[bytes], log: np.ndarray
+    ) -> tuple[Stream, np.ndarray | None]:
+        stamps, qs, ps, cov0 = [], [], [], []
+        for data in raws:
+            msg = self.deserialize(topic, data)
+            if msgtype == "foxglove.PosesInFrame":
+                poses = msg.get("poses") or [{}]
+                msg = {"timestamp": msg.get("timestamp", {}), "pose": poses[0]}
+            header_stamp, q, p = _pose_of(msgtype, msg)
+            stamps.append(header_stamp)
+            qs.append(q)
+            ps.append(p)
+            if msgtype == "sensor_msgs/msg/Imu":
+                cov0.append(float(msg.orientation_covariance[0]))
+        has_p = any(p is not None for p in ps)
+        p_arr = np.array([p if p is not None else (np.nan,) * 3 for p in ps]) if has_p else None
+        stream = Stream(
+            topic,
+            msgtype,
+            np.asarray(stamps, dtype=np.int64),
+            log,
+            np.asarray(qs, dtype=float),
+            p_arr,
+        )
+        return stream, (np.asarray(cov0) if cov0 else None)
+
+    def tf_edges(self, topic: str) -> list[TfEdge]:
+        """Every transform in a TF topic (``tf2_msgs/TFMessage`` or Foxglove FrameTransform)."""
+        msgtype = self.topics[topic].msgtype
+        edges: list[TfEdge] = []
+        for log, data in self.raw(topic):
+            msg = self.deserialize(topic, data)
+            if msgtype == "tf2_msgs/msg/TFMessage":
+                for tr in msg.transforms:
+                    edges.append(
+                        TfEdge(
+                            tr.header.frame_id.lstrip("/"),
+                            tr.child_frame_id.lstrip("/"),
+                            _stamp(tr.header.stamp),
+                            log,
+                            _xyzw(tr.transform.rotation),
+                            _vec(tr.transform.translation),
+                        )
+                    )
+            else:
+                many = msgtype == "foxglove.FrameTransforms"
+                items = msg.get("transforms", []) if many else [msg]
+                for tr in items:
+                    edges.append(
+                        TfEdge(
+                            str(tr.get("parent_frame_id", "")).lstrip("/"),
+                            str(tr.get("child_frame_id", "")).lstrip("/"),
+                            _stamp(tr.get("timestamp", {})),
+                            log,
+                            _xyzw(tr.get("rotation", {})),
+                            _vec(tr.get("translation", {})),
+                        )
+                    )
+        return edges
+
+
+def _pose_of(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None]:
+    """Header stamp (ns), quaternion w x y z and position (or None) of one decoded message."""
+    if msgtype == "foxglove.PoseInFrame" or msgtype == "foxglove.PosesInFrame":
+        pose = msg.get("pose", {})
+        return (
+            _stamp(msg.get("timestamp", {})),
+            _xyzw(pose.get("orientation", {})),
+            _vec(pose.get("position", {})),
+        )
+    stamp = _stamp(msg.header.stamp)
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        return stamp, _xyzw(msg.pose.orientation), _vec(msg.pose.position)
+    if msgtype in ("geometry_msgs/msg/PoseWithCovarianceStamped", "nav_msgs/msg/Odometry"):
+        return stamp, _xyzw(msg.pose.pose.orientation), _vec(msg.pose.pose.position)
+    if msgtype == "geometry_msgs/msg/TransformStamped":
+        return stamp, _xyzw(msg.transform.rotation), _vec(msg.transform.translation)
+    if msgtype == "geometry_msgs/msg/QuaternionStamped":
+        return stamp, _xyzw(msg.quaternion), None
+    if msgtype == "sensor_msgs/msg/Imu":
+        return stamp, _xyzw(msg.orientation), None
+    raise InputError(f"message type {msgtype} carries no orientation pdmp can read")
+
+
+# -- rosbags: ROS1 bags, rosbag2 folders, bare .db3 ------------------------------------------------
+class _RosbagsRecording(Recording):
+    def __init__(self, path: Path, name: str) -> None:
+        from rosbags.highlevel import AnyReader, AnyReaderError
+        from rosbags.typesys import Stores, get_typestore
+
+        self.name = name
+        try:
+            self._reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+            self._reader.open()
+        except (AnyReaderError, OSError, KeyError, ValueError, AssertionError) as exc:
+            raise InputError(f"{name}: cannot read the bag: {_short(exc)}") from None
+        except Exception as exc:  # rosbags raises assorted errors on corrupt files
+            raise InputError(
+                f"{name}: cannot read the bag (corrupt or truncated?): {_short(exc)}"
+            ) from None
+        self._conns: dict[str, list[Any]] = {}
+        for c in self._reader.connections:
+            self._conns.setdefault(c.topic, []).append(c)
+        encoding = "cdr" if self._reader.is2 else "ros1"
+        self.topics = {
+            t: TopicInfo(t, conns[0].msgtype, encoding, count=sum(c.msgcount for c in conns))
+            for t, conns in sorted(self._conns.items())
+        }
+
+    def raw(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        try:
+            for _, t, data in self._reader.messages(connections=self._conns[topic]):
+                yield t, bytes(data)
+        except Exception as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(
+                f"{self.name}: cannot read topic {topic} (corrupt or truncated bag?): {_short(exc)}"
+            ) from None
+
+    def deserialize(self, topic: str, data: bytes) -> Any:
+        try:
+            return self._reader.deserialize(data, self._conns[topic][0].msgtype)
+        except Exception as exc:
+            raise InputError(
+                f"{self.name}: cannot decode a {topic} message: {_short(exc)}"
+            ) from None
+
+    def is_cdr(self, topic: str) -> bool:
+        return bool(self._reader.is2)
+
+    def close(self) -> None:
+        self._reader.close()
+
+
+# -- mcap: bare .mcap files, CDR or JSON channels ------------------------------------------------
+class _McapRecording(Recording):
+    def __init__(self, path: Path, name: str) -> None:
+        from mcap.exceptions import McapError
+        from mcap.reader import make_reader
+
+        self.name = name
+        self._fh = open(path, "rb")  # closed in close()
+        try:
+            self._reader = make_reader(self._fh)
+            summary = self._reader.get_summary()
+        except (McapError, OSError, ValueError, EOFError, Exception) as exc:
+            self._fh.close()
+            raise InputError(
+                f"{name}: cannot read the MCAP file (corrupt or truncated?): {_short(exc)}"
+            ) from None
+        if summary is None:
+            self._fh.close()
+            raise InputError(f"{name}: the MCAP file has no summary section (truncated?)")
+        self._summary = summary
+        self._typestores: dict[int, Any] = {}
+        counts = summary.statistics.channel_message_counts if summary.statistics else {}
+        self.topics = {}
+        self._channel_of: dict[str, int] = {}
+        for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
+            schema = summary.schemas.get(ch.schema_id)
+            msgtype = _normalise_type(schema.name if schema else "")
+            self.topics[ch.topic] = TopicInfo(
+                ch.topic, msgtype, ch.message_encoding, count=int(counts.get(cid, 0))
+            )
+            self._channel_of[ch.topic] = cid
+
+    def raw(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        try:
+            for _, _, message in self._reader.iter_messages(topics=[topic], log_time_order=False):
+                yield int(message.log_time), message.data
+        except Exception as exc:
+            raise InputError(
+                f"{self.name}: cannot read topic {topic} (corrupt or truncated "
+                f"MCAP?): {_short(exc)}"
+            ) from None
+
+    def _typestore(self, topic: str) -> Any:
+        cid = self._channel_of[topic]
+        if cid not in self._typestores:
+            from rosbags.typesys import (
+                Stores,
+                get_types_from_idl,
+                get_types_from_msg,
+                get_typestore,
+            )
+
+            ch = self._summary.channels[cid]
+            schema = self._summary.schemas[ch.schema_id]
+            store = get_typestore(Stores.EMPTY)
+            text = schema.data.decode()
+            if schema.encoding == "ros2idl":
+                store.register(get_types_from_idl(text))
+            else:
+                store.register(_types_from_concatenated_msg(text, schema.name, get_types_from_msg))
+            self._typestores[cid] = store
+        return self._typestores[cid]
+
+    def deserialize(self, topic: str, data: bytes) -> Any:
+        info = self.topics[topic]
+        try:
+            if info.encoding == "json":
+                return json.loads(data)
+            if info.encoding == "cdr":
+                return self._typestore(topic).deserialize_cdr(data, info.msgtype)
+        except Exception as exc:
+            raise InputError(
+                f"{self.name}: cannot decode a {topic} message: {_short(exc)}"
+            ) from None
+        raise InputError(
+            f"{self.name}: topic {topic} is {info.encoding}-encoded; pdmp reads cdr (ros2) "
+            "and json MCAP channels"
+        )
+
+    def is_cdr(self, topic: str) -> bool:
+        return self.topics[topic].encoding == "cdr"
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _types_from_concatenated_msg(text: str, name: str, parse: Callable[..., Any]) -> dict:
+    """A ros2msg schema: the main definition, then ``MSG: pkg/Type`` sections of dependencies."""
+    sep = "=" * 80
+    parts = [p.strip("\n") for p in text.split(sep)]
+    types = dict(parse(parts[0], _normalise_type(name)))
+    for part in parts[1:]:
+        header, _, body = part.strip().partition("\n")
+        if header.startswith("MSG: "):
+            types.update(parse(body, _normalise_type(header[5:].strip())))
+    return types
+
+
+def _normalise_type(name: str) -> str:
+    """``geometry_msgs/PoseStamped`` -> ``geometry_msgs/msg/PoseStamped``; others unchanged."""
+    parts = name.split("/")
+    if len(parts) == 2 and parts[0] and parts[1]:
+        return f"{parts[0]}/msg/{parts[1]}"
+    return name
+
+
+def _short(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0][:200] if text else type(exc).__name__
+
+
+def open_recording(path: Path, name: str) -> Recording:
+    """Open a ``.bag``, a rosbag2 folder, a ``.db3`` or an ``.mcap`` file."""
+    if path.is_dir():
+        if not (path / "metadata.yaml").exists():
+            raise InputError(f"{name}: a folder but not a rosbag2 bag (no metadata.yaml)")
+        return _RosbagsRecording(path, name)
+    if path.suffix == ".mcap":
+        return _McapRecording(path, name)
+    if path.suffix in (".bag", ".db3"):
+        return _RosbagsRecording(path, name)
+    raise InputError(f"{name}: expected a .bag, .db3, .mcap file or a rosbag2 folder")

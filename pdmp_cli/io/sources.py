@@ -1,0 +1,314 @@
+"""One reader for every input pdmp takes: text trajectories, ROS bags and MCAP files.
+
+:func:`load_trajectory` turns a path (or ``-``) and :class:`ReadOptions` into a validated
+:class:`~pdmp_cli.core.trajectory.Trajectory`; ``pdmp fit``, ``pdmp ingest`` and
+``pdmp plot --demo`` all go through it. The format is detected from the path and the first
+bytes (``#ROSBAG V2.0``, ``\\x89MCAP0``, ``SQLite format 3``, a rosbag2 folder, else text), or
+forced with ``format``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.trajectory import Trajectory, crop, trajectory_from_samples
+
+__all__ = ["FORMATS", "ReadOptions", "Source", "detect", "load_trajectory", "open_source"]
+
+Format = Literal["auto", "csv", "tum", "euroc", "bag", "mcap"]
+FORMATS: tuple[str, ...] = ("auto", "csv", "tum", "euroc", "bag", "mcap")
+TEXT_FORMATS = ("csv", "tum", "euroc")
+
+ROS1_MAGIC = b"#ROSBAG V2.0"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+@dataclass(frozen=True)
+class ReadOptions:
+    """How to take one orientation stream out of an input (all optional)."""
+
+    topic: str | None = None
+    frame: str | None = None
+    parent: str | None = None
+    time: Literal["header", "log"] = "header"
+    start_s: float | None = None
+    end_s: float | None = None
+    drop_invalid: bool = False
+    format: Format = "auto"
+    columns: str | None = None
+
+
+@dataclass
+class Source:
+    """An input located and classified: its display name, kind, and content or path."""
+
+    name: str
+    kind: Literal["text", "bag", "mcap"]
+    path: Path | None = None
+    data: bytes | None = None
+    sha256: str = ""
+    _tmp: list[Path] = field(default_factory=list)
+
+    def cleanup(self) -> None:
+        for p in self._tmp:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def detect(head: bytes, path: Path | None) -> Literal["text", "bag", "mcap"]:
+    """Kind of an input from its first bytes (and folder-ness)."""
+    if path is not None and path.is_dir():
+        return "bag"
+    if head.startswith(MCAP_MAGIC):
+        return "mcap"
+    if head.startswith(ROS1_MAGIC) or head.startswith(SQLITE_MAGIC):
+        return "bag"
+    return "text"
+
+
+def _sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    if path.is_dir():
+        for f in sorted(path.iterdir()):
+            if f.is_file():
+                h.update(f.name.encode())
+                h.update(_sha256_file(f).encode())
+        return h.hexdigest()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def open_source(source: str, fmt: Format = "auto") -> Source:
+    """Locate an input; stdin is read whole and spooled to a temporary file when it is a
+    bag or MCAP (their readers need a seekable file with the right suffix)."""
+    from pdmp_cli.io.tabular import display_name, read_bytes
+
+    name = display_name(source)
+    if fmt not in FORMATS:
+        raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+    if source == "-":
+        data = read_bytes(source)
+        kind = detect(data[:16], None)
+        if fmt in TEXT_FORMATS and kind != "text":
+            raise InputError(f"{name}: --format {fmt} given, but the input is a {kind} file")
+        if kind == "text":
+            return Source(name, "text", data=data, sha256=hashlib.sha256(data).hexdigest())
+        folder = Path(tempfile.mkdtemp(prefix="pdmp-stdin-"))
+        suffix = ".bag"
+        if kind == "mcap":
+            suffix = ".mcap"
+        elif data.startswith(SQLITE_MAGIC):
+            suffix = ".db3"
+        spooled = folder / f"stdin{suffix}"
+        spooled.write_bytes(data)
+        return Source(
+            name, kind, path=spooled, sha256=hashlib.sha256(data).hexdigest(), _tmp=[folder]
+        )
+    path = Path(source)
+    if not path.exists():
+        raise InputError(f"{name}: no such file")
+    head = b""
+    if path.is_file():
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+    kind = detect(head, path)
+    if fmt in TEXT_FORMATS:
+        kind = "text"
+    elif fmt == "bag" and kind != "bag":
+        raise InputError(f"{name}: --format bag given, but this is not a ROS bag")
+    elif fmt == "mcap" and kind != "mcap":
+        raise InputError(f"{name}: --format mcap given, but this is not an MCAP file")
+    if kind == "text":
+        data = read_bytes(source)
+        return Source(name, "text", path=path, data=data, sha256=hashlib.sha256(data).hexdigest())
+    if kind == "bag" and path.is_file() and path.suffix not in (".bag", ".db3"):
+        # rosbags chooses its reader by suffix: give it a correctly named link.
+        folder = Path(tempfile.mkdtemp(prefix="pdmp-"))
+        link = folder / ("input.db3" if head.startswith(SQLITE_MAGIC) else "input.bag")
+        link.symlink_to(path.resolve())
+        return Source(name, kind, path=link, sha256=_sha256_file(path), _tmp=[folder])
+    if kind == "mcap" and path.suffix != ".mcap":
+        folder = Path(tempfile.mkdtemp(prefix="pdmp-"))
+        link = folder / "input.mcap"
+        link.symlink_to(path.resolve())
+        return Source(name, kind, path=link, sha256=_sha256_file(path), _tmp=[folder])
+    return Source(name, kind, path=path, sha256=_sha256_file(path))
+
+
+def _choose_topic(rec, opts: ReadOptions) -> str:
+    from pdmp_cli.io.recordings import TF_TYPES
+
+    topics = rec.topics
+    if opts.topic is not None:
+        wanted = opts.topic
+        if wanted not in topics:
+            alt = wanted.lstrip("/") if wanted.startswith("/") else "/" + wanted
+            if alt in topics:
+                wanted = alt
+            else:
+                raise InputError(
+                    f"{rec.name}: no topic {opts.topic!r}; topics: {', '.join(topics) or 'none'}"
+                )
+        info = topics[wanted]
+        if not info.orientation:
+            raise InputError(
+                f"{rec.name}: topic {wanted} ({info.msgtype}) has no orientation; pdmp reads "
+                "PoseStamped, PoseWithCovarianceStamped, TransformStamped, QuaternionStamped, "
+                "Imu, Odometry, TFMessage and Foxglove PoseInFrame/FrameTransform"
+            )
+        if info.count == 0:
+            raise InputError(f"{rec.name}: topic {wanted} has no messages")
+        return wanted
+    if opts.frame is not None:
+        tf = [t for t, i in topics.items() if i.msgtype in TF_TYPES and t != "/tf_static"]
+        if len(tf) == 1:
+            return tf[0]
+        if not tf:
+            raise InputError(f"{rec.name}: --frame given but the file has no TF topic")
+        raise InputError(
+            f"{rec.name}: several TF topics ({', '.join(tf)}); choose one with --topic"
+        )
+    candidates = [
+        t for t, i in topics.items() if i.orientation and i.count > 0 and i.msgtype not in TF_TYPES
+    ]
+    if len(candidates) == 1:
+        return candidates[0]
+    if not candidates:
+        tf = [t for t, i in topics.items() if i.msgtype in TF_TYPES]
+        hint = f" (TF topics {', '.join(tf)}: choose a frame with --frame)" if tf else ""
+        raise InputError(f"{rec.name}: no orientation topic{hint}; topics: {', '.join(topics)}")
+    listing = ", ".join(f"{t} ({topics[t].msgtype})" for t in candidates)
+    raise InputError(f"{rec.name}: several orientation topics, choose one with --topic: {listing}")
+
+
+def read_recording(
+    source: Source, opts: ReadOptions, progress: Callable[[int, int], None] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, str]:
+    """Raw ``(t_ns, q_wxyz, p_xyz, description)`` of the chosen stream of a bag or MCAP file."""
+    from pdmp_cli.io.recordings import TF_TYPES, open_recording
+    from pdmp_cli.io.tf import select_frame
+
+    assert source.path is not None
+    with open_recording(source.path, source.name) as rec:
+        topic = _choose_topic(rec, opts)
+        info = rec.topics[topic]
+        if info.msgtype in TF_TYPES:
+            if opts.frame is None:
+                pairs = sorted({(e.parent, e.child) for e in rec.tf_edges(topic)})
+                raise InputError(
+                    f"{source.name}: topic {topic} is TF; choose a child frame with --frame "
+                    f"(pairs: {', '.join(f'{p}->{c}' for p, c in pairs)})"
+                )
+            static = []
+            for t, i in rec.topics.items():
+                if t != topic and t.rstrip("/").endswith("tf_static") and i.msgtype in TF_TYPES:
+                    static = rec.tf_edges(t)
+            fs = select_frame(rec.tf_edges(topic), static, opts.frame, opts.parent, source.name)
+            t_ns = fs.header_ns if opts.time == "header" else fs.log_ns
+            return t_ns, fs.q_wxyz, fs.p_xyz, f"{topic} {fs.parent}->{fs.frame}"
+        stream = rec.stream(topic, progress)
+        t_ns = stream.header_ns if opts.time == "header" else stream.log_ns
+        if opts.time == "header" and np.all(t_ns == 0):
+            raise InputError(
+                f"{source.name}: topic {topic} has no header stamps (all zero); use --time log"
+            )
+        return t_ns, stream.q_wxyz, stream.p_xyz, f"{topic} ({info.msgtype})"
+
+
+def load_trajectory(
+    source: Source, opts: ReadOptions, progress: Callable[[int, int], None] | None = None
+) -> Trajectory:
+    """The validated, cropped trajectory of an input."""
+    from pdmp_cli.io.tabular import read_samples
+
+    if source.kind == "text":
+        raw = read_samples(
+            source.name if source.path is None else str(source.path),
+            columns=opts.columns,
+            data=source.data,
+            fmt=opts.format,
+            time=opts.time,
+        )
+        t, q, p, offset, what = raw.t, raw.q_wxyz, raw.p_xyz, raw.row_offset, None
+    else:
+        t, q, p, what = read_recording(source, opts, progress)
+        offset = 1
+    try:
+        traj = trajectory_from_samples(
+            t, q, drop_invalid=opts.drop_invalid, row_offset=offset, p_xyz=p
+        )
+    except InputError as exc:
+        where = "" if what is None else f" {what}:"
+        unit = "" if what is None else " (message numbers count from 1)"
+        raise InputError(f"{source.name}:{where} {exc}{unit}") from None
+    if what is not None:
+        traj.notes.insert(0, f"read {len(t)} samples from {what}")
+    if opts.start_s is not None or opts.end_s is not None:
+        try:
+            traj = crop(traj, opts.start_s, opts.end_s)
+        except InputError as exc:
+            raise InputError(f"{source.name}: {exc}") from None
+    return traj
+
+
+def inspect_source(source: Source, opts: ReadOptions) -> dict:
+    """What an input holds: for recordings every topic (type, count, duration, rate, whether pdmp
+    can take an orientation, TF frame pairs); for text the detected columns and span."""
+    from pdmp_cli.io.recordings import TF_TYPES, open_recording
+    from pdmp_cli.io.tabular import read_samples
+
+    if source.kind == "text":
+        raw = read_samples(
+            source.name if source.path is None else str(source.path),
+            columns=opts.columns,
+            data=source.data,
+            fmt=opts.format,
+            time=opts.time,
+        )
+        t = raw.t
+        span = float((t[-1] - t[0]) * (1e-9 if t.dtype.kind in "iu" else 1.0)) if len(t) else 0.0
+        return {
+            "file": source.name,
+            "format": "text",
+            "samples": len(t),
+            "duration_s": span,
+            "rate_hz": (len(t) - 1) / span if span > 0 else 0.0,
+            "position": raw.p_xyz is not None,
+        }
+    assert source.path is not None
+    with open_recording(source.path, source.name) as rec:
+        topics = []
+        for name, info in rec.topics.items():
+            first = last = None
+            count = 0
+            for t, _ in rec.raw(name):
+                first = t if first is None else min(first, t)
+                last = t if last is None else max(last, t)
+                count += 1
+            info.count, info.start_ns, info.end_ns = count, first, last
+            if info.msgtype in TF_TYPES:
+                info.tf_pairs = sorted({(e.parent, e.child) for e in rec.tf_edges(name)})
+            topics.append(
+                {
+                    "topic": name,
+                    "type": info.msgtype,
+                    "encoding": info.encoding,
+                    "count": info.count,
+                    "duration_s": info.duration_s,
+                    "rate_hz": info.rate_hz,
+                    "orientation": info.orientation,
+                    "tf_pairs": [list(p) for p in info.tf_pairs],
+                }
+            )
+    return {"file": source.name, "format": source.kind, "topics": topics}
