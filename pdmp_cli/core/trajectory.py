@@ -202,7 +202,7 @@ def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajec
     hi = np.inf if end_s is None else end_s
     if lo > hi:
         raise InputError(f"--start {start_s:g} is after --end {end_s:g}")
-    keep = (traj.t_s >= lo) & (traj.t_s <= hi)
+    keep = (traj.t_s >= lo - 1e-9) & (traj.t_s <= hi + 1e-9)  # 1 ns: bounds given as decimals
     if keep.sum() < MIN_SAMPLES:
         raise InputError(
             f"crop [{start_s}, {end_s}] s keeps {int(keep.sum())} samples of {len(traj)} "

@@ -14,6 +14,7 @@ import hashlib
 import io
 import re
 import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -273,16 +274,23 @@ def read_samples(
             "t,qw,qx,qy,qz"
         )
     try:
-        frame = pd.read_csv(
-            io.StringIO(text),
-            sep=sep,
-            engine="c" if sep != r"\s+" else "python",
-            skiprows=first,
-            dtype=str,
-            keep_default_na=False,
-            skip_blank_lines=False,
-        )
-    except (pd.errors.ParserError, ValueError) as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            frame = pd.read_csv(
+                io.StringIO(text),
+                sep=sep,
+                engine="c" if sep != r"\s+" else "python",
+                skiprows=first,
+                dtype=str,
+                keep_default_na=False,
+                skip_blank_lines=False,
+                index_col=False,
+            )
+    except pd.errors.ParserWarning:
+        raise InputError(
+            f"{name}: some rows have more fields than the header's {len(cells)} columns"
+        ) from None
+    except (pd.errors.ParserError, ValueError, IndexError) as exc:
         raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
     frame.columns = [str(c) for c in frame.columns]
     if len(frame.columns) != len(set(frame.columns)):

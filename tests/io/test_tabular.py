@@ -126,3 +126,56 @@ def test_rollout_csv_round_trips_through_the_reader(tmp_path: Path) -> None:
     raw = read_samples(str(path))
     np.testing.assert_array_equal(raw.q_wxyz, Q)  # %.17g is exact
     np.testing.assert_allclose(raw.t, T)
+
+
+def test_tum_file_with_comments(tmp_path: Path) -> None:
+    path = tmp_path / "gt.txt"
+    lines = ["# ground truth", "# timestamp tx ty tz qx qy qz qw"]
+    for i, (a, q) in enumerate(zip(T + 1305031102.175304, Q, strict=True)):
+        a, q = float(a), [float(v) for v in q]
+        lines.append(f"{a!r} {i * 0.1} 0.5 -1 {q[1]!r} {q[2]!r} {q[3]!r} {q[0]!r}")
+        if i == 4:
+            lines.append("# a comment in the middle")
+    path.write_text("\n".join(lines) + "\n")
+    traj, _ = read_trajectory(str(path))
+    np.testing.assert_allclose(traj.q_wxyz, Q, atol=1e-15)
+    np.testing.assert_allclose(traj.p_xyz[:, 0], np.arange(12) * 0.1)
+    np.testing.assert_allclose(traj.t_s, T, atol=1e-6)
+    # Rows are named by their line in the file, comments counted.
+    lines[9] = lines[9].replace(lines[9].split()[4], "nan")
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=r"\(row 10\)"):
+        read_trajectory(str(path))
+
+
+def test_rostopic_echo_csv_header_or_log_time(tmp_path: Path) -> None:
+    path = tmp_path / "echo.csv"
+    stamp = 1_600_000_000_000_000_000 + np.arange(12, dtype=np.int64) * 10_000_000
+    log = stamp + 3_000_000 + np.arange(12) * 1_000
+    head = (
+        "%time,field.header.seq,field.header.stamp,field.header.frame_id,"
+        "field.pose.position.x,field.pose.position.y,field.pose.position.z,"
+        "field.pose.orientation.x,field.pose.orientation.y,field.pose.orientation.z,"
+        "field.pose.orientation.w"
+    )
+    rows = [head] + [
+        f"{lt},{i},{st},map,{i * 0.5},0,0,{q[1]!r},{q[2]!r},{q[3]!r},{q[0]!r}"
+        for i, (lt, st, q) in enumerate(zip(log, stamp, Q.tolist(), strict=True))
+    ]
+    path.write_text("\n".join(rows) + "\n")
+    raw = read_samples(str(path))
+    np.testing.assert_array_equal(raw.t, stamp)
+    np.testing.assert_allclose(raw.q_wxyz, Q)
+    np.testing.assert_allclose(raw.p_xyz[:, 0], np.arange(12) * 0.5)
+    np.testing.assert_array_equal(read_samples(str(path), time="log").t, log)
+
+
+def test_forced_formats(tmp_path: Path) -> None:
+    path = tmp_path / "gt.csv"
+    t_ns = np.arange(12, dtype=np.int64) * 5_000_000  # small ns stamps: not recognisable alone
+    lines = ["#timestamp, q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []"]
+    lines += [f"{a}, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q, strict=True)]
+    path.write_text("\n".join(lines) + "\n")
+    assert read_samples(str(path)).t[1] == 5_000_000.0  # taken as seconds by default
+    raw = read_samples(str(path), fmt="euroc")
+    assert raw.t.dtype == np.int64 and raw.t[1] == 5_000_000

@@ -1,0 +1,260 @@
+"""Real bags and MCAP files written with rosbags' and mcap's writers, read back by pdmp."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io import rawdecode
+from pdmp_cli.io.bagwriter import Series, write_json_mcap, write_recording
+from pdmp_cli.io.recordings import open_recording
+from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+N = 60
+STAMPS = 1_700_000_000_000_000_000 + np.arange(N, dtype=np.int64) * 10_000_000 + 123
+Q = quat.exp(
+    np.column_stack(
+        [0.4 * np.sin(np.arange(N) / 7), 0.2 * np.cos(np.arange(N) / 5), 0.1 * np.arange(N) / N]
+    )
+    + np.array([0.3, -0.2, 1.0])
+)
+P = np.column_stack([np.arange(N) * 0.1, np.sin(np.arange(N)), np.full(N, 2.5)])
+POSE_TYPES = [
+    "geometry_msgs/msg/PoseStamped",
+    "geometry_msgs/msg/PoseWithCovarianceStamped",
+    "geometry_msgs/msg/TransformStamped",
+    "nav_msgs/msg/Odometry",
+]
+ORIENTATION_ONLY = ["geometry_msgs/msg/QuaternionStamped", "sensor_msgs/msg/Imu"]
+CONTAINERS = ["ros1", "sqlite3", "mcap"]
+
+
+def path_for(tmp_path: Path, container: str) -> Path:
+    return tmp_path / ("rec.bag" if container == "ros1" else f"rec_{container}")
+
+
+def read(path: Path, **kw) -> object:
+    src = open_source(str(path))
+    try:
+        return load_trajectory(src, ReadOptions(**kw))
+    finally:
+        src.cleanup()
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+@pytest.mark.parametrize("msgtype", POSE_TYPES + ORIENTATION_ONLY)
+def test_every_message_type_round_trips(tmp_path: Path, container: str, msgtype: str) -> None:
+    # Frame ids of changing length exercise the per-message offsets of the vectorised decoder.
+    frames = [f"frame{'x' * (i % 4)}" for i in range(N)]
+    path = write_recording(
+        path_for(tmp_path, container),
+        container,
+        [
+            Series("/pose", msgtype, STAMPS, Q, P, frame_id=frames),
+            Series("/other", "geometry_msgs/msg/PoseStamped", STAMPS[:3], Q[:3], P[:3]),
+        ],
+    )
+    traj = read(path, topic="/pose")
+    np.testing.assert_allclose(traj.q_wxyz, Q, atol=1e-15)
+    np.testing.assert_allclose(traj.t_s, (STAMPS - STAMPS[0]) * 1e-9, atol=1e-15)
+    if msgtype in POSE_TYPES:
+        np.testing.assert_array_equal(traj.p_xyz, P)
+    else:
+        assert traj.p_xyz is None
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+@pytest.mark.parametrize("msgtype", POSE_TYPES + ORIENTATION_ONLY)
+def test_fast_decoder_matches_rosbags_deserialisation(
+    tmp_path: Path, container: str, msgtype: str
+) -> None:
+    frames = [("/world" if i % 3 else "w") for i in range(N)]
+    path = write_recording(
+        path_for(tmp_path, container),
+        container,
+        [Series("/s", msgtype, STAMPS, Q, P, frame_id=frames)],
+    )
+    with open_recording(path, "rec") as rec:
+        raws = [d for _, d in rec.raw("/s")]
+        fast = rawdecode.decode(raws, msgtype, cdr=rec.is_cdr("/s"))
+        assert fast is not None
+        slow, _ = rec._stream_slow("/s", msgtype, raws, np.zeros(N, dtype=np.int64))
+    np.testing.assert_array_equal(fast.stamp_ns, slow.header_ns)
+    np.testing.assert_array_equal(fast.q_wxyz, slow.q_wxyz)
+    if msgtype in POSE_TYPES:
+        np.testing.assert_array_equal(fast.p_xyz, slow.p_xyz)
+
+
+def test_fast_decoder_refuses_truncated_messages() -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    t = ts.types
+    msg = t["geometry_msgs/msg/QuaternionStamped"](
+        header=t["std_msgs/msg/Header"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=1, nanosec=2), frame_id="map"
+        ),
+        quaternion=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+    )
+    data = bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/QuaternionStamped"))
+    assert rawdecode.decode([data], "geometry_msgs/msg/QuaternionStamped", cdr=True) is not None
+    assert rawdecode.decode([data[:-8]], "geometry_msgs/msg/QuaternionStamped", cdr=True) is None
+    big_endian = data[:1] + b"\x00" + data[2:]
+    assert rawdecode.decode([big_endian], "geometry_msgs/msg/QuaternionStamped", cdr=True) is None
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+def test_tf_chain_with_a_static_edge(tmp_path: Path, container: str) -> None:
+    static_q = quat.exp(np.array([[0.0, 0.0, 0.3]]))
+    path = write_recording(
+        path_for(tmp_path, container),
+        container,
+        [
+            Series(
+                "/tf",
+                "tf2_msgs/msg/TFMessage",
+                STAMPS,
+                Q,
+                P,
+                frame_id="odom",
+                child_frame_id="base_footprint",
+            ),
+            Series(
+                "/tf_static",
+                "tf2_msgs/msg/TFMessage",
+                STAMPS[:1],
+                static_q,
+                np.array([[0.0, 0.0, 0.1]]),
+                frame_id="base_footprint",
+                child_frame_id="base_link",
+            ),
+        ],
+    )
+    direct = read(path, frame="base_footprint")
+    np.testing.assert_allclose(direct.q_wxyz, Q, atol=1e-15)
+    chained = read(path, frame="base_link", parent="odom")
+    np.testing.assert_allclose(chained.q_wxyz, quat.multiply(Q, static_q), atol=1e-15)
+    # position: p + R(q) * [0, 0, 0.1]
+    up = np.array([[0.0, 0.0, 0.0, 0.1]])
+    rotated = quat.multiply(quat.multiply(Q, up), quat.conjugate(Q))[:, 1:]
+    np.testing.assert_allclose(chained.p_xyz, P + rotated, atol=1e-14)
+    with pytest.raises(
+        InputError,
+        match=r"frame 'nope' is not in the TF tree; frames: "
+        r"base_footprint, base_link, odom",
+    ):
+        read(path, frame="nope")
+    with pytest.raises(InputError, match="choose a child frame with --frame"):
+        read(path, topic="/tf")
+
+
+def test_json_mcap_pose_and_frame_transform(tmp_path: Path) -> None:
+    path = write_json_mcap(
+        tmp_path / "fox.mcap",
+        [
+            Series("/pose", "foxglove.PoseInFrame", STAMPS, Q, P),
+            Series(
+                "/tf",
+                "tf2_msgs/msg/TFMessage",
+                STAMPS,
+                Q[::-1],
+                P,
+                frame_id="world",
+                child_frame_id="tool",
+            ),
+        ],
+    )
+    traj = read(path, topic="/pose")
+    np.testing.assert_allclose(traj.q_wxyz, Q, atol=1e-15)
+    np.testing.assert_allclose(traj.p_xyz, P)
+    tool = read(path, frame="tool")
+    np.testing.assert_allclose(np.abs(np.sum(tool.q_wxyz * Q[::-1], axis=1)), 1.0, atol=1e-14)
+
+
+def test_bare_storage_files_and_stdin(tmp_path: Path, monkeypatch) -> None:
+    import io
+    import sys
+
+    mcap_dir = write_recording(
+        tmp_path / "m", "mcap", [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P)]
+    )
+    db_dir = write_recording(
+        tmp_path / "d", "sqlite3", [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P)]
+    )
+    bare_mcap = next(mcap_dir.glob("*.mcap"))
+    bare_db3 = next(db_dir.glob("*.db3"))
+    for path in (bare_mcap, bare_db3):
+        np.testing.assert_allclose(read(path).q_wxyz, Q, atol=1e-15)  # the one topic, implicit
+    bag = write_recording(
+        tmp_path / "r.bag", "ros1", [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P)]
+    )
+    for path in (bare_mcap, bag):
+        monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(path.read_bytes())))
+        src = open_source("-")
+        assert src.kind in ("mcap", "bag")
+        traj = load_trajectory(src, ReadOptions())
+        src.cleanup()
+        assert not src.path.exists()
+        np.testing.assert_allclose(traj.q_wxyz, Q, atol=1e-15)
+
+
+def test_time_modes_and_crop(tmp_path: Path) -> None:
+    path = write_recording(
+        tmp_path / "r.bag",
+        "ros1",
+        [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P, log_offset_ns=5_000_000)],
+    )
+    header = read(path)
+    log = read(path, time="log")
+    np.testing.assert_allclose(header.t_s, log.t_s, atol=1e-15)  # same spacing, other origin
+    cropped = read(path, start_s=0.1, end_s=0.3)
+    assert len(cropped) == 21 and cropped.t_s[0] == 0.0
+    np.testing.assert_allclose(cropped.q_wxyz, Q[10:31], atol=1e-15)
+    with pytest.raises(InputError, match="keeps 0 samples"):
+        read(path, start_s=50.0)
+
+
+def test_recording_errors_are_clear(tmp_path: Path) -> None:
+    path = write_recording(
+        tmp_path / "r.bag",
+        "ros1",
+        [
+            Series("/a", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P),
+            Series("/b", "sensor_msgs/msg/Imu", STAMPS, Q),
+            Series("/dead", "sensor_msgs/msg/Imu", STAMPS, np.zeros((N, 4))),
+        ],
+    )
+    with pytest.raises(
+        InputError,
+        match=r"several orientation topics.*/a \(geometry_msgs/msg/"
+        r"PoseStamped\), /b \(sensor_msgs/msg/Imu\)",
+    ):
+        read(path)
+    with pytest.raises(InputError, match=r"no topic '/c'; topics: /a, /b, /dead"):
+        read(path, topic="/c")
+    with pytest.raises(InputError, match="carries no orientation"):
+        read(path, topic="/dead")
+    np.testing.assert_allclose(read(path, topic="a").q_wxyz, Q, atol=1e-15)  # slash optional
+    truncated = tmp_path / "cut.bag"
+    truncated.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+    with pytest.raises(InputError, match=r"cut\.bag: cannot read"):
+        read(truncated, topic="/a")
+
+
+def test_corrupt_mcap_and_non_orientation_topic(tmp_path: Path) -> None:
+    folder = write_recording(
+        tmp_path / "m", "mcap", [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P)]
+    )
+    good = next(folder.glob("*.mcap")).read_bytes()
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(good[: len(good) - 200])
+    with pytest.raises(InputError, match=r"bad.mcap: (cannot read|the MCAP file has no summary)"):
+        read(bad)
+    fake = tmp_path / "fake.bag"
+    fake.write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 50)
+    with pytest.raises(InputError, match=r"fake\.bag: cannot read"):
+        read(fake)
