@@ -86,3 +86,115 @@ def test_cli_fits_a_real_cycle(real_data: Path, tmp_path: Path) -> None:
     res = subprocess.run(["bash", "-o", "pipefail", "-c", cmd], capture_output=True, timeout=300)
     assert res.returncode == 0, res.stderr.decode()
     assert res.stdout.decode().strip().endswith("PASS")
+
+
+# -- recordings, compared sample by sample with rosbags' own deserialisation ---------------------
+def rosbags_oracle(path: Path, topic: str):
+    """Header stamps (ns), quaternions (w x y z) and positions as rosbags deserialises them."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    stamps, qs, ps = [], [], []
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _, raw in reader.messages(connections=conns):
+            m = reader.deserialize(raw, conn.msgtype)
+            stamps.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+            if hasattr(m, "orientation"):
+                o, p = m.orientation, None
+            elif hasattr(m.pose, "pose"):
+                o, p = m.pose.pose.orientation, m.pose.pose.position
+            else:
+                o, p = m.pose.orientation, m.pose.position
+            qs.append((o.w, o.x, o.y, o.z))
+            ps.append(None if p is None else (p.x, p.y, p.z))
+    pos = None if ps[0] is None else np.array(ps)
+    return np.array(stamps, dtype=np.int64), np.array(qs), pos
+
+
+REAL_STREAMS = [
+    ("ros1/lara_fes_walking_2017-12-02-17-24-21.bag", "/ema_tao/imu/angle", 4884),
+    ("ros2/derived_lara_fes_walking_2017-12-02-17-24-21_mcap", "/ema_tao/imu/angle", 4884),
+    ("ros2/derived_lara_fes_cycling_pedal_with_speed_sqlite3", "/ema/imu/pedal", 1936),
+    ("ros1/lara_fes_cycling_pedal.bag", "/ema/imu/pedal", 2460),
+    ("ros1/evo_ROS_example.bag", "groundtruth", 12765),
+    ("ros1/evo_ROS_example.bag", "ORB-SLAM", 8362),
+    ("ros1/robot_localization_test1_husky.bag", "/imu/data", 11865),
+    ("ros1/robot_localization_test1_husky.bag", "/husky_velocity_controller/odom", 3952),
+    ("ros2/evo_nav2_turtlebot.mcap", "/odom", 2639),
+    ("ros2/evo_nav2_turtlebot.mcap", "/amcl_pose", 135),
+]
+
+
+@pytest.mark.parametrize(
+    ("rel", "topic", "count"),
+    REAL_STREAMS,
+    ids=[f"{r.split('/')[-1]}:{t}" for r, t, _ in REAL_STREAMS],
+)
+def test_real_recordings_match_rosbags(real_data: Path, rel: str, topic: str, count: int) -> None:
+    from pdmp_cli.io.recordings import open_recording
+
+    path = real_data / rel
+    stamps, q, p = rosbags_oracle(path, topic)
+    with open_recording(path, rel) as rec:
+        stream = rec.stream(topic)
+    assert len(stream.header_ns) == count
+    np.testing.assert_array_equal(stream.header_ns, stamps)
+    np.testing.assert_array_equal(stream.q_wxyz, q)
+    if p is not None:
+        np.testing.assert_array_equal(stream.p_xyz, p)
+
+
+def test_walking_bag_and_its_mcap_conversion_ingest_identically(real_data: Path) -> None:
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    outs = []
+    for rel in (
+        "ros1/lara_fes_walking_2017-12-02-17-24-21.bag",
+        "ros2/derived_lara_fes_walking_2017-12-02-17-24-21_mcap",
+    ):
+        src = open_source(str(real_data / rel))
+        outs.append(load_trajectory(src, ReadOptions()))  # the one Imu topic, implicit
+    np.testing.assert_array_equal(outs[0].q_wxyz, outs[1].q_wxyz)
+    np.testing.assert_array_equal(outs[0].t_s, outs[1].t_s)
+    assert outs[0].duration_s == pytest.approx(66.38, abs=0.01)
+
+
+@pytest.mark.parametrize("rel", ["ros1/evo_tf_example.bag", "ros2/evo_tf_example"])
+def test_evo_tf_examples_compose_the_static_edge(real_data: Path, rel: str) -> None:
+    from pdmp_cli.io.recordings import open_recording
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    src = open_source(str(real_data / rel))
+    footprint = load_trajectory(src, ReadOptions(frame="base_footprint", parent="odom"))
+    link = load_trajectory(src, ReadOptions(frame="base_link"))
+    assert len(footprint) == len(link) == 517
+    with open_recording(src.path, rel) as rec:
+        (static,) = rec.tf_edges("/tf_static")
+    assert (static.parent, static.child) == ("base_footprint", "base_link")
+    np.testing.assert_allclose(
+        link.q_wxyz, quat.multiply(footprint.q_wxyz, np.array(static.q_wxyz)), atol=1e-15
+    )
+    with pytest.raises(InputError, match="frames: base_footprint, base_link, odom"):
+        load_trajectory(src, ReadOptions(frame="map"))
+
+
+def test_nav2_mcap_tf_chain_and_refusal(real_data: Path) -> None:
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    src = open_source(str(real_data / "ros2/evo_nav2_turtlebot.mcap"))
+    base = load_trajectory(src, ReadOptions(frame="base_link", parent="odom"))
+    assert len(base) > 1000
+    with pytest.raises(InputError, match=r"2 edges between 'map' and 'base_footprint' move"):
+        load_trajectory(src, ReadOptions(frame="base_footprint"))
+    with pytest.raises(InputError, match="several orientation topics"):
+        load_trajectory(src, ReadOptions())
+
+
+def test_tum_ground_truth(real_data: Path) -> None:
+    traj, _ = read_trajectory(str(real_data / "csv/tum_freiburg1_xyz-groundtruth.txt"))
+    assert len(traj) == 3000 and traj.p_xyz is not None
+    assert traj.duration_s == pytest.approx(30.09, abs=0.01)
+    # scalar-last in the file, w first here: first row of the file is
+    # 1305031098.6659 1.3563 0.6305 1.6380 0.6132 0.5962 -0.3311 -0.3986
+    np.testing.assert_allclose(np.abs(traj.q_wxyz[0]), [0.3986, 0.6132, 0.5962, 0.3311], atol=1e-4)
