@@ -23,6 +23,7 @@ import pandas as pd
 
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.trajectory import Trajectory, trajectory_from_samples
+from pdmp_cli.io.fastcsv import format_table
 
 __all__ = [
     "RawSamples",
@@ -395,24 +396,22 @@ def read_trajectory(
 
 
 def rollout_csv_bytes(t_s: np.ndarray, q_wxyz: np.ndarray, omega: np.ndarray) -> bytes:
-    """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz`` (seconds, w x y z, rad/s)."""
-    buf = io.BytesIO()
-    buf.write(b"t,qw,qx,qy,qz,wx,wy,wz\n")
-    table = np.column_stack([t_s, q_wxyz, omega])
-    np.savetxt(buf, table, fmt=["%.12g"] + ["%.17g"] * 4 + ["%.12g"] * 3, delimiter=",")
-    return buf.getvalue()
+    """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz`` (seconds, w x y z, rad/s).
+
+    Fixed point: 9 decimals for time (ns) and angular velocity, 15 for quaternion components
+    (so ``| |q| - 1 |`` stays ~1e-15), trailing zeros dropped.
+    """
+    cols = [t_s, *np.asarray(q_wxyz).T, *np.asarray(omega).T]
+    return format_table(cols, [9, 15, 15, 15, 15, 9, 9, 9], "t,qw,qx,qy,qz,wx,wy,wz")
 
 
 def trajectory_csv_bytes(traj: Trajectory) -> bytes:
-    """The canonical trajectory CSV ``t,qw,qx,qy,qz[,x,y,z]`` (seconds from the first sample)."""
-    buf = io.BytesIO()
-    cols = [traj.t_s[:, None], traj.q_wxyz]
-    header = "t,qw,qx,qy,qz"
-    fmt = ["%.9f"] + ["%.17g"] * 4
+    """The canonical trajectory CSV ``t,qw,qx,qy,qz[,x,y,z]`` (seconds from the first sample;
+    9 decimals for time and positions, 15 for quaternion components)."""
+    cols = [traj.t_s, *traj.q_wxyz.T]
+    header, decimals = "t,qw,qx,qy,qz", [9, 15, 15, 15, 15]
     if traj.p_xyz is not None:
-        cols.append(traj.p_xyz)
+        cols += list(traj.p_xyz.T)
         header += ",x,y,z"
-        fmt += ["%.17g"] * 3
-    buf.write(header.encode() + b"\n")
-    np.savetxt(buf, np.hstack(cols), fmt=fmt, delimiter=",")
-    return buf.getvalue()
+        decimals += [9, 9, 9]
+    return format_table(cols, decimals, header)

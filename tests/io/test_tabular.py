@@ -124,7 +124,7 @@ def test_rollout_csv_round_trips_through_the_reader(tmp_path: Path) -> None:
     path.write_bytes(rollout_csv_bytes(T, Q, omega))
     assert path.read_text().splitlines()[0] == "t,qw,qx,qy,qz,wx,wy,wz"
     raw = read_samples(str(path))
-    np.testing.assert_array_equal(raw.q_wxyz, Q)  # %.17g is exact
+    np.testing.assert_allclose(raw.q_wxyz, Q, rtol=0, atol=5e-16)  # 15 decimals
     np.testing.assert_allclose(raw.t, T)
 
 

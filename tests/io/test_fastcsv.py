@@ -1,0 +1,46 @@
+"""The vectorised fixed-point CSV formatter against Python's own formatting."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from pdmp_cli.io.fastcsv import format_table
+
+
+def parse(text: bytes) -> np.ndarray:
+    return np.array(
+        [[float(c) for c in line.split(",")] for line in text.decode().split("\n")[1:-1]]
+    )
+
+
+@settings(max_examples=200)
+@given(arrays(np.float64, st.integers(1, 40), elements=st.floats(-1e6, 1e6)), st.integers(0, 9))
+def test_values_print_as_python_rounds_them(values: np.ndarray, decimals: int) -> None:
+    text = format_table([values], [decimals], "v")
+    lines = text.decode().split("\n")[1:-1]
+    for v, line in zip(values, lines, strict=True):
+        expected = float(f"{abs(v):.{decimals}f}")
+        assert abs(abs(float(line)) - expected) <= 10.0**-decimals  # last-digit rounding only
+        assert not line.endswith(".") and (decimals == 0 or "." not in line or line[-1] != "0")
+        if float(line) != 0:
+            assert (float(line) < 0) == (v < 0)
+
+
+def test_exact_cases_and_fallback() -> None:
+    values = np.array([0.0, -0.0, 1.0, -1e-20, 123.5, -7.25, 10.0, 0.5, -0.05, 1e300, np.nan])
+    text = format_table([values[:9]], [3], "v").decode().split("\n")
+    assert text == ["v", "0", "0", "1", "0", "123.5", "-7.25", "10", "0.5", "-0.05", ""]
+    # Out-of-range or non-finite columns are written with repr, exactly.
+    text = format_table([values], [3], "v").decode().split("\n")[1:-1]
+    assert [float(x) for x in text[:-1]] == list(values[:-1]) and text[-1] == "nan"
+
+
+def test_unit_quaternions_keep_their_norm() -> None:
+    q = np.random.default_rng(0).normal(size=(1000, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    back = parse(format_table(list(q.T), [15] * 4, "qw,qx,qy,qz"))
+    assert np.abs(back - q).max() <= 5e-16 + 1e-16
+    assert np.abs(np.linalg.norm(back, axis=1) - 1).max() < 2e-15
