@@ -273,8 +273,18 @@ class _RosbagsRecording(Recording):
 
         self.name = name
         try:
-            self._reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
-            self._reader.open()
+            try:
+                self._reader = AnyReader([path])
+                self._reader.open()
+            except AnyReaderError as exc:
+                if "no type definitions" not in str(exc):
+                    raise
+                # Older rosbag2 files carry no message definitions: use ROS2 Humble's (loading
+                # that store costs a few hundred ms, so only when needed).
+                self._reader = AnyReader(
+                    [path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)
+                )
+                self._reader.open()
         except (AnyReaderError, OSError, KeyError, ValueError, AssertionError) as exc:
             raise InputError(f"{name}: cannot read the bag: {_short(exc)}") from None
         except Exception as exc:  # rosbags raises assorted errors on corrupt files

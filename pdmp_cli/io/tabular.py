@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.trajectory import Trajectory, trajectory_from_samples
@@ -243,6 +242,8 @@ def read_samples(
     InputError
         Empty input, no header, missing or ambiguous columns, a JSON model instead of a CSV.
     """
+    import pandas as pd  # here, not at module level: bag ingest and `--help` never need it
+
     name = display_name(source)
     if data is None:
         data = read_bytes(source)

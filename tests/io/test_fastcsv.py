@@ -23,7 +23,8 @@ def test_values_print_as_python_rounds_them(values: np.ndarray, decimals: int) -
     lines = text.decode().split("\n")[1:-1]
     for v, line in zip(values, lines, strict=True):
         expected = float(f"{abs(v):.{decimals}f}")
-        assert abs(abs(float(line)) - expected) <= 10.0**-decimals  # last-digit rounding only
+        # last-digit rounding only, plus the float spacing of the value itself
+        assert abs(abs(float(line)) - expected) <= 10.0**-decimals + 8 * np.spacing(abs(v))
         assert not line.endswith(".") and (decimals == 0 or "." not in line or line[-1] != "0")
         if float(line) != 0:
             assert (float(line) < 0) == (v < 0)
