@@ -4,6 +4,10 @@
 
 - ``wiping.csv``: one closed cycle of a wiping-like tilt, 2 s at 200 Hz, columns
   ``time,qw,qx,qy,qz``.
+- ``wiping.bag`` (ROS1) and ``wiping_mcap/`` (ROS2 bag, MCAP storage): the same wiping motion
+  with a circling tool position, 3 cycles as ``geometry_msgs/PoseStamped`` on ``/ee_pose``
+  (header stamps from 2026-01-01), plus the same orientation on ``/imu`` (``sensor_msgs/Imu``).
+  Fit them with ``pdmp fit wiping.bag --topic /ee_pose --period 2``.
 - ``shaking.csv``: 8 cycles of a shaking-like rotation, period 0.8 s at 250 Hz, with 0.004 rad
   orientation noise and random sign flips, columns ``t,qx,qy,qz,qw`` (ROS order). Fit it with
   ``--period 0.8``.
@@ -15,10 +19,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import shutil
+
 import numpy as np
 
 from pdmp_cli import synthetic
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.io.bagwriter import Series, write_recording
 
 HERE = Path(__file__).resolve().parent
 
@@ -32,6 +39,28 @@ def main() -> None:
     wiping = synthetic.wiping(period_s=2.0)
     t = np.arange(400) / 200.0
     _write(HERE / "wiping.csv", "time,qw,qx,qy,qz", np.column_stack([t, wiping.q_wxyz(t)]))
+
+    t = np.arange(3 * 400) / 200.0
+    stamps = 1_767_225_600_000_000_000 + np.round(t * 1e9).astype(np.int64)
+    circle = np.column_stack([0.4 + 0.1 * np.cos(np.pi * t), 0.1 * np.sin(np.pi * t), 0.2 + 0 * t])
+    series = [
+        Series(
+            "/ee_pose",
+            "geometry_msgs/msg/PoseStamped",
+            stamps,
+            wiping.q_wxyz(t),
+            circle,
+            frame_id="base_link",
+        ),
+        Series("/imu", "sensor_msgs/msg/Imu", stamps, wiping.q_wxyz(t), frame_id="imu_link"),
+    ]
+    for name, container in (("wiping.bag", "ros1"), ("wiping_mcap", "mcap")):
+        target = HERE / name
+        if target.is_dir():
+            shutil.rmtree(target)
+        elif target.exists():
+            target.unlink()
+        write_recording(target, container, series)
 
     shaking = synthetic.shaking(period_s=0.8)
     t = np.arange(8 * 200) / 250.0
