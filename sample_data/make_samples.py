@@ -17,9 +17,8 @@ Deterministic (fixed seed); the files are exactly what this script writes.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import shutil
+from pathlib import Path
 
 import numpy as np
 

@@ -89,6 +89,8 @@ class FitReport:
     max_error_rad: float = float("nan")
     rms_error_rad: float = float("nan")
     notes: list[str] = field(default_factory=list)
+    period_source: str = "given"
+    period_confidence: float | None = None
 
 
 def _as_vector3(value: float | list[float] | np.ndarray, name: str) -> np.ndarray:
@@ -203,7 +205,9 @@ class PeriodicQuaternionDmp:
         """Tangent-space centre used to smooth the demonstration (the Karcher mean)."""
         return quat.karcher_mean(q)
 
-    def _profile(self, traj: Trajectory, period: float | None) -> tuple[DemoProfile, FitReport]:
+    def _profile(
+        self, traj: Trajectory, period: float | None, phase: np.ndarray | None
+    ) -> tuple[DemoProfile, FitReport]:
         """Phase, centre and smoothed cycle of a demonstration."""
         hp = self.hp_
         resampled = not is_uniform(traj.t_s)
@@ -212,16 +216,19 @@ class PeriodicQuaternionDmp:
         notes = list(traj.notes)
         if resampled:
             notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
-        if period is None:
-            period = demo.duration_s + step
-            gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
-            typical = float(np.median(quat.geodesic_distance(demo.q_wxyz[1:], demo.q_wxyz[:-1])))
-            if gap > 5.0 * max(typical, 1e-9) and gap > 1e-3:
-                notes.append(
-                    f"the demonstration does not close: its last sample is {gap:.3g} rad from the "
-                    f"first ({gap / max(typical, 1e-12):.0f}x the typical step); fitted as one "
-                    "cycle anyway (pass --period for a multi-cycle demonstration)"
-                )
+            if phase is not None:
+                phase = np.interp(demo.t_s, traj.t_s, phase)
+        source, confidence = "given", None
+        if phase is not None:
+            phase = np.asarray(phase, dtype=float)
+            turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
+            if not (np.all(np.isfinite(phase)) and turns > 0):
+                raise InputError("phase: expected finite phases that advance over the record")
+            period = demo.duration_s / turns
+            source = "oscillator"
+        elif period is None:
+            period, source, confidence, note = resolve_period(demo)
+            notes.append(note)
         elif not (np.isfinite(period) and period > 0):
             raise InputError(f"period: expected a positive number of seconds, got {period!r}")
         per_cycle = period / step
@@ -234,7 +241,7 @@ class PeriodicQuaternionDmp:
         if harmonics is None:
             harmonics = max(1, min(hp["n_basis"] // 2, int((per_cycle - 1) // 2)))
         omega = 2.0 * np.pi / period
-        phi = omega * demo.t_s
+        phi = omega * demo.t_s if phase is None else phase - phase[0]
         mu = self._centre(demo.q_wxyz)
         zeta = quat.log_mu(demo.q_wxyz, mu)
         coef = fourier.fit(phi, zeta, harmonics)
@@ -250,6 +257,7 @@ class PeriodicQuaternionDmp:
         self.period_ = float(period)
         self.rate_hz_ = 1.0 / step
         self._demo = demo
+        self._demo_phase = phi
         report = FitReport(
             samples=len(traj),
             duration_s=traj.duration_s,
@@ -257,10 +265,18 @@ class PeriodicQuaternionDmp:
             harmonics=harmonics,
             resampled=resampled,
             notes=notes,
+            period_source=source,
+            period_confidence=confidence,
         )
         return profile, report
 
-    def fit(self, traj: Trajectory, *, period: float | None = None) -> PeriodicQuaternionDmp:
+    def fit(
+        self,
+        traj: Trajectory,
+        *,
+        period: float | None = None,
+        phase: np.ndarray | None = None,
+    ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
         Parameters
@@ -268,20 +284,23 @@ class PeriodicQuaternionDmp:
         traj : Trajectory
             The demonstration (validated, sign-continuous).
         period : float or None
-            Period in seconds. ``None`` means the demonstration is one closed cycle and its period
-            is its span plus one sample step; with a period, every sample is used with phase
-            ``2 pi t / period`` (a multi-cycle demonstration).
+            Period in seconds: every sample is used with phase ``2 pi t / period``. ``None``
+            estimates it for a multi-cycle demonstration (:func:`resolve_period`), or takes a
+            closed demonstration as one cycle (period = span + one sample step).
+        phase : ndarray, shape (n,), or None
+            Phase of every sample (rad, unwrapped, e.g. from the adaptive oscillator) instead of
+            ``2 pi t / period``; the period becomes the mean over the record.
 
         Returns
         -------
         self
         """
         self.hp_ = self.resolved_hyperparameters()
-        profile, report = self._profile(traj, period)
+        profile, report = self._profile(traj, period, phase)
         self._fit_profile(profile)
         self.fit_report_ = report
         self._diagnose(report)
-        del self._demo
+        del self._demo, self._demo_phase
         return self
 
     def _fit_profile(self, profile: DemoProfile) -> None:
@@ -293,7 +312,8 @@ class PeriodicQuaternionDmp:
         per_cycle = max(16, round(self.period_ / report.step_s))
         dt = self.period_ / per_cycle
         roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
-        t_last = (DIAGNOSTIC_CYCLES - 1) * self.period_ + np.mod(demo.t_s, self.period_)
+        phase = np.mod(self._demo_phase, 2.0 * np.pi)
+        t_last = (DIAGNOSTIC_CYCLES - 1 + phase / (2.0 * np.pi)) * self.period_
         q_model = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_last)
         err = quat.geodesic_distance(q_model, demo.q_wxyz)
         report.max_error_rad = float(np.max(err))
@@ -389,3 +409,58 @@ class PeriodicQuaternionDmp:
 
 
 Centre = Literal["mean", "first"]
+
+CLOSED_FRACTION = 0.2
+"""A demonstration closes when its last sample is within this fraction of its angular range of the
+first one."""
+
+
+def resolve_period(demo: Trajectory) -> tuple[float, str, float | None, str]:
+    """Period of a demonstration given without one: ``(period, source, confidence, note)``.
+
+    Several cycles with a clear period (autocorrelation >= 0.8, >= 1.8 cycles) are fitted with the
+    estimate; otherwise a demonstration that closes on itself is one cycle (period = span + one
+    step); otherwise there is no period to learn and :class:`InputError` says so.
+    """
+    from pdmp_cli.core.phase import estimate_period
+
+    step = demo.median_step_s
+    try:
+        est = estimate_period(demo.t_s, demo.q_wxyz)
+    except InputError as exc:
+        est, why = None, str(exc)
+    else:
+        why = (
+            f"best period candidate {est.period_s:.4g} s has autocorrelation "
+            f"{est.confidence:.2f} over {est.cycles:.1f} cycles"
+        )
+    if est is not None and est.confidence >= 0.8 and est.cycles >= 1.8:
+        return (
+            est.period_s,
+            "estimated",
+            est.confidence,
+            (
+                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+                f"{est.cycles:.1f} cycles); pass --period to override"
+            ),
+        )
+    gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
+    mean = quat.karcher_mean(demo.q_wxyz)
+    extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
+    if extent == 0.0:
+        raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
+    if gap <= CLOSED_FRACTION * 2.0 * extent:
+        return (
+            demo.duration_s + step,
+            "one-cycle",
+            None,
+            (
+                f"fitted as one closed cycle (period = span + one step = "
+                f"{demo.duration_s + step:.6g} s; it closes to {gap:.3g} rad)"
+            ),
+        )
+    raise InputError(
+        f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
+        f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
+        "--period, or crop one cycle or the rhythmic part with --start/--end"
+    )

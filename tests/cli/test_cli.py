@@ -193,8 +193,13 @@ def test_sample_data_is_what_the_script_makes(tmp_path: Path) -> None:
     script.parent.mkdir()
     shutil.copy(REPO / "sample_data" / "make_samples.py", script)
     subprocess.run([sys.executable, str(script)], check=True, cwd=REPO)
-    for name in ("wiping.csv", "shaking.csv", "wiping.bag", "wiping_mcap/metadata.yaml",
-                 "wiping_mcap/wiping_mcap.mcap"):
+    for name in (
+        "wiping.csv",
+        "shaking.csv",
+        "wiping.bag",
+        "wiping_mcap/metadata.yaml",
+        "wiping_mcap/wiping_mcap.mcap",
+    ):
         assert (script.parent / name).read_bytes() == (REPO / "sample_data" / name).read_bytes()
 
 

@@ -198,8 +198,19 @@ def test_too_few_samples_per_cycle_is_refused() -> None:
         RmpDmp().fit(trajectory_from_samples(t, q), period=0.1)
 
 
-def test_open_demo_gets_a_note() -> None:
+def test_open_demo_without_a_period_is_refused() -> None:
     motion = synthetic.wiping()
     t = np.arange(300) * motion.period_s / 400  # three quarters of a cycle
-    model = RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)))
-    assert any("does not close" in n for n in model.fit_report_.notes)
+    with pytest.raises(InputError, match=r"no clear period.*nor closes"):
+        RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)))
+    model = RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)), period=motion.period_s)
+    assert model.period_ == motion.period_s
+
+
+def test_closed_demo_is_one_cycle_and_says_so() -> None:
+    motion = synthetic.wiping()
+    t, q = one_cycle(motion, 400)
+    model = RmpDmp().fit(trajectory_from_samples(t, q))
+    assert model.period_ == pytest.approx(2.0, rel=1e-12)
+    assert model.fit_report_.period_source == "one-cycle"
+    assert any("one closed cycle" in n for n in model.fit_report_.notes)

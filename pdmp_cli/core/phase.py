@@ -1,0 +1,237 @@
+"""Phase and frequency of a rhythmic orientation signal: period estimation and the adaptive
+oscillator (paper §III-B, eq. 6-10; MATH.md).
+
+The signal is sign-invariant: tangent coordinates at the Karcher mean of a sign-continuous,
+uniformly sampled demonstration, each channel detrended. The period is the spectral peak of the
+summed channel power, checked against the autocorrelation for harmonics (a strong second harmonic
+can outweigh the fundamental in the spectrum, never in the autocorrelation at the true period), and
+refined to a fraction of a sample on the autocorrelation peak at the largest multiple of the period
+that still overlaps half the record.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+
+__all__ = [
+    "OscillatorTrack",
+    "PeriodEstimate",
+    "adaptive_oscillator",
+    "estimate_period",
+    "phase_signal",
+]
+
+MIN_CONFIDENCE = 0.5
+"""Autocorrelation at the period below which a demonstration is said to have no clear period."""
+
+
+@dataclass(frozen=True)
+class PeriodEstimate:
+    """Period (s), confidence (normalised autocorrelation at the period, at most 1) and cycles."""
+
+    period_s: float
+    confidence: float
+    cycles: float
+
+    @property
+    def frequency_hz(self) -> float:
+        return 1.0 / self.period_s
+
+
+def phase_signal(q_wxyz: np.ndarray) -> np.ndarray:
+    """Tangent coordinates at the Karcher mean, linear trend removed per channel, shape (n, 3)."""
+    zeta = quat.log_mu(q_wxyz, quat.karcher_mean(q_wxyz))
+    n = len(zeta)
+    x = np.arange(n) - (n - 1) / 2.0
+    slope = (x @ (zeta - zeta.mean(axis=0))) / max(float(x @ x), 1e-300)
+    return zeta - zeta.mean(axis=0) - np.outer(x, slope)
+
+
+def _autocorrelation(signal: np.ndarray) -> np.ndarray:
+    """Unbiased multichannel autocorrelation normalised to 1 at lag 0, lags 0..n-1."""
+    n = len(signal)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    spec = np.fft.rfft(signal, n=size, axis=0)
+    acf = np.fft.irfft((spec * spec.conj()).real.sum(axis=1), n=size)[:n]
+    acf = acf / (n - np.arange(n))
+    return acf / acf[0] if acf[0] > 0 else acf
+
+
+def _peak_near(acf: np.ndarray, lag: float, half_width: float) -> tuple[float, float]:
+    """Sub-sample position and value of the autocorrelation maximum within ``lag ± half_width``."""
+    lo = max(1, int(np.floor(lag - half_width)))
+    hi = min(len(acf) - 2, int(np.ceil(lag + half_width)))
+    if hi <= lo:
+        return lag, float("-inf")
+    k = lo + int(np.argmax(acf[lo : hi + 1]))
+    y0, y1, y2 = acf[k - 1], acf[k], acf[k + 1]
+    denom = y0 - 2.0 * y1 + y2
+    shift = 0.5 * (y0 - y2) / denom if denom < 0 else 0.0
+    return k + float(np.clip(shift, -0.5, 0.5)), float(y1 - 0.25 * (y0 - y2) * shift)
+
+
+def estimate_period(
+    t_s: np.ndarray, q_wxyz: np.ndarray, *, min_cycles: float = 2.0
+) -> PeriodEstimate:
+    """Period of a uniformly sampled multi-cycle demonstration.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,), uniform, seconds
+    q_wxyz : ndarray, shape (n, 4), sign-continuous
+    min_cycles : float, fewest cycles the record must hold
+
+    Raises
+    ------
+    InputError
+        No clear period: no spectral peak with at least ``min_cycles`` cycles and 8 samples per
+        cycle, or an autocorrelation at the period below :data:`MIN_CONFIDENCE`.
+    """
+    n = len(t_s)
+    dt = float(np.median(np.diff(t_s)))
+    if n < 32:
+        raise InputError(f"too few samples to estimate a period: {n} (expected at least 32)")
+    signal = phase_signal(q_wxyz)
+    if not np.any(signal):
+        raise InputError("no motion: the orientation is constant, so there is no period")
+    size = 1 << int(np.ceil(np.log2(8 * n)))
+    window = np.hanning(n)[:, None]
+    power = (np.abs(np.fft.rfft(signal * window, n=size, axis=0)) ** 2).sum(axis=1)
+    freqs = np.fft.rfftfreq(size, d=dt)
+    band = (freqs >= min_cycles / (n * dt)) & (freqs <= 1.0 / (8.0 * dt))
+    if not np.any(band):
+        raise InputError("no clear period: the record is too short for two cycles")
+    f_peak = float(freqs[band][np.argmax(power[band])])
+    acf = _autocorrelation(signal)
+    lag_spec = 1.0 / (f_peak * dt)
+    # Harmonic check: the true period is the smallest multiple of the spectral one whose
+    # autocorrelation is within 0.02 of the best multiple's (a shorter lag that is only nearly
+    # periodic, e.g. at half the period of a motion with a weak fundamental, scores lower).
+    candidates = []
+    for d in (1, 2, 3, 4):
+        if d * lag_spec * min_cycles <= n:
+            candidates.append((d, *_peak_near(acf, d * lag_spec, 0.15 * lag_spec)))
+    if not candidates:
+        raise InputError("no clear period: fewer than two cycles in the record")
+    best = max(c[2] for c in candidates)
+    if best < MIN_CONFIDENCE:
+        raise InputError(
+            f"no clear period: autocorrelation at most {best:.2f} near the spectral peak "
+            f"({lag_spec * dt:.4g} s and its multiples; expected at least {MIN_CONFIDENCE})"
+        )
+    d, lag, value = next(c for c in candidates if c[2] >= best - 0.02)
+    # Refine on the farthest multiple that still overlaps half the record, then to the period whose
+    # truncated Fourier series fits every sample best (the autocorrelation peak is biased by the
+    # fraction of a cycle its overlap window holds).
+    m = max(1, int((0.5 * n) // lag))
+    lag_m, _ = _peak_near(acf, m * lag, 0.25 * lag)
+    period = _refine_period(t_s - t_s[0], signal, lag_m / m * dt, harmonics=min(10, int(lag) // 4))
+    lag, value = _peak_near(acf, period / dt, 0.1 * lag)
+    cycles = n * dt / period
+    if value < MIN_CONFIDENCE or cycles < min_cycles:
+        raise InputError(
+            f"no clear period: the best candidate, {period:.4g} s, has autocorrelation "
+            f"{value:.2f} (expected at least {MIN_CONFIDENCE}) over {cycles:.1f} cycles; "
+            "give --period, or crop to the rhythmic part with --start/--end"
+        )
+    return PeriodEstimate(period_s=period, confidence=min(1.0, value), cycles=cycles)
+
+
+def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics: int) -> float:
+    """The period minimising the least-squares residual of a ``harmonics``-term Fourier fit."""
+    from scipy.optimize import minimize_scalar
+
+    from pdmp_cli.core import fourier
+
+    harmonics = max(1, harmonics)
+
+    def residual(period: float) -> float:
+        phi = 2.0 * np.pi * t / period
+        coef = fourier.fit(phi, signal, harmonics)
+        return float(np.sum((signal - fourier.evaluate(coef, phi)) ** 2))
+
+    lo, hi = 0.98 * period0, 1.02 * period0
+    res = minimize_scalar(
+        residual, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8 * period0}
+    )
+    return float(res.x)
+
+
+@dataclass(frozen=True)
+class OscillatorTrack:
+    """Phase (rad, unwrapped) and angular frequency (rad/s) per sample."""
+
+    t_s: np.ndarray
+    phase: np.ndarray
+    omega: np.ndarray
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return self.omega / (2.0 * np.pi)
+
+
+def adaptive_oscillator(
+    t_s: np.ndarray,
+    u: np.ndarray,
+    omega0: float,
+    *,
+    k: float = 10.0,
+    m: int = 10,
+    eta: float = 2.0,
+    substeps: int = 4,
+) -> OscillatorTrack:
+    """Adaptive frequency oscillator with a Fourier-series model of the input (Petric 2011)::
+
+        phi_dot = Omega - K e sin(phi),   Omega_dot = -K e sin(phi),   e = u - U_hat
+        U_hat = sum_{c=0}^{M} alpha_c cos(c phi) + beta_c sin(c phi)
+        alpha_c_dot = eta cos(c phi) e,   beta_c_dot = eta sin(c phi) e
+
+    Integrated with explicit Euler, ``substeps`` steps per sample, the input held between samples.
+    Started far from the true frequency it locks onto harmonics (MATH.md): start it from
+    :func:`estimate_period`.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,), seconds, increasing
+    u : ndarray, shape (n,), the input signal (normalised to unit standard deviation here, so K
+        and eta mean the same for any signal scale)
+    omega0 : float, starting angular frequency, rad/s
+    """
+    if not (np.isfinite(k) and k > 0):
+        raise InputError(f"K: expected a positive coupling gain, got {k!r}")
+    if int(m) != m or m < 0:
+        raise InputError(f"M: expected a non-negative integer, got {m!r}")
+    if not (np.isfinite(eta) and eta > 0):
+        raise InputError(f"eta: expected a positive learning rate, got {eta!r}")
+    if not (np.isfinite(omega0) and omega0 > 0):
+        raise InputError(f"starting frequency: expected a positive number, got {omega0!r}")
+    u = np.asarray(u, dtype=float)
+    std = float(np.std(u))
+    u = (u - u.mean()) / (std if std > 0 else 1.0)
+    n = len(u)
+    phase = np.empty(n)
+    omega = np.empty(n)
+    harmonics = np.arange(int(m) + 1, dtype=float)
+    alpha = np.zeros(int(m) + 1)
+    beta = np.zeros(int(m) + 1)
+    phi, big_omega = 0.0, float(omega0)
+    dts = np.diff(t_s, prepend=t_s[0])
+    for i in range(n):
+        h = dts[i] / substeps
+        for _ in range(substeps if i else 0):
+            c = np.cos(harmonics * phi)
+            s = np.sin(harmonics * phi)
+            e = u[i] - (alpha @ c + beta @ s)
+            coupling = k * e * np.sin(phi)
+            alpha += h * eta * c * e
+            beta += h * eta * s * e
+            phi += h * (big_omega - coupling)
+            big_omega -= h * coupling
+        phase[i] = phi
+        omega[i] = big_omega
+    return OscillatorTrack(t_s=np.asarray(t_s, dtype=float), phase=phase, omega=omega)

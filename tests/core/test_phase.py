@@ -1,0 +1,135 @@
+"""Period estimation, the adaptive oscillator, and fitting on the oscillator's phase."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.phase import adaptive_oscillator, estimate_period
+from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.trajectory import resample_uniform, trajectory_from_samples
+
+MOTIONS = {"wiping": synthetic.wiping(period_s=1.37), "shaking": synthetic.shaking(period_s=0.8)}
+
+
+def record(motion, cycles=8.3, rate=200.0, noise=0.0, jitter=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(cycles * motion.period_s * rate)) / rate
+    if jitter:
+        t = t + rng.uniform(-jitter, jitter, len(t)) / rate
+        t[0] = 0.0
+    q = motion.q_wxyz(t)
+    if noise:
+        q = quat.multiply(quat.exp(rng.normal(scale=noise / 2, size=(len(t), 3))), q)
+        q *= np.where(rng.random(len(t)) < 0.1, -1.0, 1.0)[:, None]
+    return trajectory_from_samples(t, q)
+
+
+@pytest.mark.parametrize("name", MOTIONS)
+@pytest.mark.parametrize(
+    ("noise", "jitter", "bar"), [(0.0, 0.0, 1e-3), (0.004, 0.0, 5e-3), (0.004, 0.3, 5e-3)]
+)
+def test_period_within_the_bars(name: str, noise: float, jitter: float, bar: float) -> None:
+    motion = MOTIONS[name]
+    traj = resample_uniform(record(motion, noise=noise, jitter=jitter))
+    est = estimate_period(traj.t_s, traj.q_wxyz)
+    assert abs(est.period_s / motion.period_s - 1) <= bar
+    assert est.confidence > 0.9 and est.cycles == pytest.approx(8.3, rel=0.01)
+
+
+def test_strong_second_harmonic_does_not_halve_the_period() -> None:
+    coef = np.zeros((2, 3, 2))
+    coef[0, 0] = [0.1, 0.0]  # weak fundamental on one axis (6 % of the power)
+    coef[1, 1] = [0.4, 0.0]  # strong second harmonic on another
+    motion = synthetic.PeriodicMotion(quat.exp(np.array([0.1, 0.2, 0.3])), coef, 1.0)
+    traj = record(motion, cycles=6.2)
+    est = estimate_period(traj.t_s, traj.q_wxyz)
+    assert est.period_s == pytest.approx(1.0, rel=1e-3)
+
+
+def test_no_clear_period_is_said() -> None:
+    rng = np.random.default_rng(1)
+    t = np.arange(4000) / 200.0
+    walk = quat.exp(np.cumsum(rng.normal(scale=0.01, size=(4000, 3)), axis=0))  # a drone's drift
+    with pytest.raises(InputError, match="no clear period"):
+        estimate_period(t, walk)
+    with pytest.raises(InputError, match=r"no clear period.*neither repeats.*nor closes"):
+        RmpDmp().fit(trajectory_from_samples(t, walk))
+    still = np.tile(quat.exp(np.array([0.1, 0.0, 0.0])), (400, 1))
+    with pytest.raises(InputError, match="no motion"):
+        RmpDmp().fit(trajectory_from_samples(t[:400], still))
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+def test_fit_estimates_the_period_of_a_multi_cycle_demo(cls) -> None:
+    motion = MOTIONS["wiping"]
+    traj = record(motion, noise=0.004)
+    model = cls().fit(traj)
+    assert model.fit_report_.period_source == "estimated"
+    assert model.fit_report_.period_confidence > 0.9
+    assert model.period_ == pytest.approx(motion.period_s, rel=5e-3)
+    roll = model.rollout(n_samples=4 * 274, dt=1 / 200)
+    err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
+    assert err[-274:].max() < 1e-2
+
+
+def test_oscillator_tracks_a_chirp() -> None:
+    t = np.arange(40 * 100) / 100.0
+    f = 0.8 + 0.4 * t / 40.0
+    phase = 2 * np.pi * np.cumsum(f) / 100.0
+    u = np.sin(phase) + 0.3 * np.sin(2 * phase + 0.5)
+    track = adaptive_oscillator(t, u, omega0=2 * np.pi * 1.0)
+    rel = np.abs(track.frequency_hz - f) / f
+    assert rel[t > 10].max() <= 0.03
+    assert np.all(np.diff(track.phase) > 0)
+
+
+def test_oscillator_started_far_off_locks_onto_a_harmonic() -> None:
+    # MATH.md: why pdmp starts the oscillator from the spectral estimate.
+    t = np.arange(60 * 100) / 100.0
+    u = np.sin(2 * np.pi * 2.0 * t)
+    far = adaptive_oscillator(t, u, omega0=2 * np.pi * 0.8)
+    near = adaptive_oscillator(t, u, omega0=2 * np.pi * 1.9)
+    assert abs(near.frequency_hz[-1] - 2.0) < 0.02
+    assert abs(far.frequency_hz[-1] - 2.0) > 0.5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"), [({"k": 0.0}, "K"), ({"eta": -1.0}, "eta"), ({"m": -1}, "M")]
+)
+def test_oscillator_refuses_bad_parameters(kwargs, match) -> None:
+    t = np.arange(100) / 100.0
+    with pytest.raises(InputError, match=match):
+        adaptive_oscillator(t, np.sin(t), 1.0, **kwargs)
+
+
+def drifting_demo():
+    """A wiping motion whose speed drifts from 0.8 to 1.2 cycles per second over 20 s."""
+    motion = synthetic.wiping(period_s=1.0)
+    t = np.arange(20 * 200) / 200.0
+    cycles = 0.8 * t + 0.01 * t**2  # instantaneous frequency 0.8 + 0.02 t
+    q = motion.q_wxyz(cycles * motion.period_s)
+    return motion, t, q, cycles
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+def test_oscillator_phase_fits_a_drifting_demo_better_than_any_fixed_period(cls) -> None:
+    from pdmp_cli.core.phase import phase_signal
+
+    _, t, q, _ = drifting_demo()
+    traj = trajectory_from_samples(t, q)
+    signal = phase_signal(traj.q_wxyz)
+    u = signal @ np.linalg.svd(signal, full_matrices=False)[2][0]
+    est = estimate_period(traj.t_s, traj.q_wxyz)
+    track = adaptive_oscillator(traj.t_s, u, 2 * np.pi / est.period_s)
+    locked = cls().fit(traj, phase=track.phase)
+    fixed = min(
+        (cls().fit(traj, period=p) for p in est.period_s * np.array([0.97, 1.0, 1.03])),
+        key=lambda m: m.fit_report_.rms_error_rad,
+    )
+    assert locked.fit_report_.period_source == "oscillator"
+    assert locked.fit_report_.rms_error_rad < 0.5 * fixed.fit_report_.rms_error_rad
