@@ -1,7 +1,8 @@
 """The ``pdmp`` command: the root typer app and its one error boundary.
 
 Exit codes: 0 success; 1 ``pdmp check`` found a problem; 2 usage error (bad option or value);
-3 bad input data or model file; 130 interrupted; 141 output pipe closed.
+3 bad input data or model file; 70 internal error (a bug); 130 interrupted; 141 output pipe
+closed.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ from typing import Annotated, Any
 import typer
 
 from pdmp_cli import __version__
-from pdmp_cli.cli import check, fit, generate, ingest, output, plot
+from pdmp_cli.cli import check, fit, generate, ingest, output, phase, plot
 
+EXIT_INTERNAL = 70
 EXIT_INTERRUPTED = 130
 EXIT_CLOSED_PIPE = 141
 
@@ -52,6 +54,15 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
         except KeyboardInterrupt:
             output.error("interrupted; no output written")
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        except Exception as exc:
+            if os.environ.get("PDMP_DEBUG") or isinstance(exc, typer.Exit):
+                raise
+            # A bug, not bad input: still one line, but say how to get the details.
+            output.error(
+                f"internal error: {type(exc).__name__}: {exc} (run with PDMP_DEBUG=1 for the "
+                "traceback, and please report it)"
+            )
+            raise typer.Exit(EXIT_INTERNAL) from None
 
     return run
 
@@ -75,6 +86,7 @@ def root(
 for _name, _help, _fn in (
     ("inspect", ingest.INSPECT_HELP, ingest.inspect_command),
     ("ingest", ingest.INGEST_HELP, ingest.ingest_command),
+    ("phase", phase.HELP, phase.phase_command),
     ("fit", fit.HELP, fit.fit_command),
     ("generate", generate.HELP, generate.generate_command),
     ("check", check.HELP, check.check_command),

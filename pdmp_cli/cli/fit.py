@@ -42,6 +42,11 @@ class CentreChoice(str, Enum):
     first = "first"
 
 
+class PhaseChoice(str, Enum):
+    time = "time"
+    oscillator = "oscillator"
+
+
 class IntegratorChoice(str, Enum):
     exact = "exact"
     rkmk4 = "rkmk4"
@@ -84,8 +89,19 @@ def fit_command(
         str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
     ] = None,
     period: Annotated[
-        float | None, typer.Option(help="Period in seconds of a multi-cycle demonstration.")
+        float | None,
+        typer.Option(
+            help="Period (s) of a multi-cycle demonstration (default: estimated, or one "
+            "closed cycle)."
+        ),
     ] = None,
+    phase: Annotated[
+        PhaseChoice,
+        typer.Option(
+            help="Phase of each sample: 2 pi t / period, or the adaptive oscillator's "
+            "(for a demonstration whose speed drifts)."
+        ),
+    ] = PhaseChoice.time,
     basis: Annotated[int | None, typer.Option(help="Number of kernels N (default: 50).")] = None,
     width: Annotated[float | None, typer.Option(help="Kernel width h (default: 2.5 N).")] = None,
     alpha_z: Annotated[float | None, typer.Option(help="Damping gain (default: 48).")] = None,
@@ -187,7 +203,10 @@ def fit_command(
     traj, source = load(demo, opts)
     name = source.name
     try:
-        estimator.fit(traj, period=fit_period)
+        sample_phase = None
+        if phase is PhaseChoice.oscillator:
+            sample_phase = _oscillator_phase(traj, fit_period)
+        estimator.fit(traj, period=fit_period, phase=sample_phase)
     except InputError as exc:
         raise InputError(f"{name}: {exc}") from None
     report = estimator.fit_report_
@@ -202,6 +221,20 @@ def fit_command(
         f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
         f"rms {report.rms_error_rad:.3g} rad"
     )
+
+
+def _oscillator_phase(traj, period: float | None):  # numpy types stay lazy here
+    """The adaptive oscillator's phase at every sample, started from the (estimated) period."""
+    import numpy as np
+
+    from pdmp_cli.core.phase import estimate_period, oscillator_phase
+    from pdmp_cli.core.trajectory import resample_uniform
+
+    grid = resample_uniform(traj)
+    if period is None:
+        period = estimate_period(grid.t_s, grid.q_wxyz).period_s
+    track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=period)
+    return np.interp(traj.t_s, grid.t_s, track.phase)
 
 
 def _amplitude(text: str) -> float | list[float]:

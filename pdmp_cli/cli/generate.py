@@ -21,6 +21,8 @@ Examples:
   pdmp generate model.json --cycles 10 | pdmp check -
 
   pdmp generate model.json --duration 30 --rate 500 --start 1,0,0,0 -o out.csv
+
+  pdmp generate model.json --frequency-scale 1.5 --amplitude 0.8 --goal 0,1,0,0 --cycles 10
 """
 )
 
@@ -36,6 +38,22 @@ def generate_command(
     ] = None,
     rate: Annotated[
         float | None, typer.Option(help="Samples per second (default: the demonstration's).")
+    ] = None,
+    frequency_scale: Annotated[
+        float | None,
+        typer.Option(help="Replay K times faster (2: twice the frequency).", metavar="K"),
+    ] = None,
+    period: Annotated[
+        float | None, typer.Option(help="Replay with this period in seconds (instead of K).")
+    ] = None,
+    amplitude: Annotated[
+        float | None, typer.Option(help="Scale the amplitude A_r by A (default: 1).", metavar="A")
+    ] = None,
+    goal: Annotated[
+        str | None,
+        typer.Option(
+            help="Move the cycle: QP goal / RMP centre to this orientation.", metavar="W,X,Y,Z"
+        ),
     ] = None,
     start: Annotated[
         str | None,
@@ -63,21 +81,43 @@ def generate_command(
     if rate is not None and not (math.isfinite(rate) and rate > 0):
         raise typer.BadParameter(f"expected a positive rate in Hz, got {rate}", param_hint="--rate")
     start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
+    goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
+    if frequency_scale is not None and period is not None:
+        raise typer.BadParameter(
+            "give --frequency-scale or --period, not both", param_hint="--period"
+        )
+    for value, hint in (
+        (frequency_scale, "--frequency-scale"),
+        (period, "--period"),
+        (amplitude, "--amplitude"),
+    ):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise typer.BadParameter(f"expected a positive number, got {value}", param_hint=hint)
 
     name = display_name(model)
     est = model_json.estimator_from_model(model_json.loads(read_bytes(model), name))
     rate_hz = est.rate_hz_ if rate is None else rate
-    length = duration if duration is not None else (1.0 if cycles is None else cycles) * est.period_
+    scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
+    played = est.period_ / scale
+    length = duration if duration is not None else (1.0 if cycles is None else cycles) * played
     n = max(1, round(length * rate_hz))
     progress = output.Progress("generating")
     try:
-        roll = est.rollout(n_samples=n, dt=1.0 / rate_hz, start_q=start_q, progress=progress)
+        roll = est.rollout(
+            n_samples=n,
+            dt=1.0 / rate_hz,
+            start_q=start_q,
+            frequency_scale=scale,
+            amplitude=1.0 if amplitude is None else amplitude,
+            goal=goal_q,
+            progress=progress,
+        )
     finally:
         progress.close()
     output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega), output_path)
     norm_dev = float(np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)))
     output.info(
-        f"generated {n} steps ({n / rate_hz / est.period_:.4g} cycles of {est.period_:.6g} s at "
-        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(1.0 / rate_hz)} substep(s)), "
+        f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "
+        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(1.0 / rate_hz, played)} substep(s)), "
         f"max | |q| - 1 | = {norm_dev:.2g}"
     )

@@ -13,7 +13,8 @@ HELP = paragraphs(
     """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
 
 Panels: qw, qx, qy, qz (demonstration dashed, reproduction solid), angular velocity, angular
-acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf.
+acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf. A phase track
+from pdmp phase --oscillator (t,phase,frequency_hz) is drawn as frequency over time.
 
 Examples:
 
@@ -82,6 +83,20 @@ def plot_command(
         roll = est.rollout(n_samples=n, dt=1.0 / est.rate_hz_)
         repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega)
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
+    elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
+        import numpy as np
+
+        from pdmp_cli.io.plot import frequency_figure
+
+        try:
+            table = np.loadtxt(data.decode().splitlines()[1:], delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise InputError(f"{name}: cannot read the phase track: {exc}") from None
+        if table.shape[0] < 2 or table.shape[1] != 3:
+            raise InputError(f"{name}: expected rows t,phase,frequency_hz, got {table.shape}")
+        save_figure(frequency_figure(table[:, 0], table[:, 2], title=name), output_path)
+        output.info(f"wrote {output_path}")
+        return
     else:
         raw = read_samples(source, columns=columns, data=data)
         t = raw.t

@@ -23,6 +23,7 @@ __all__ = [
     "PeriodEstimate",
     "adaptive_oscillator",
     "estimate_period",
+    "oscillator_phase",
     "phase_signal",
 ]
 
@@ -235,3 +236,32 @@ def adaptive_oscillator(
         phase[i] = phi
         omega[i] = big_omega
     return OscillatorTrack(t_s=np.asarray(t_s, dtype=float), phase=phase, omega=omega)
+
+
+def oscillator_phase(
+    t_s: np.ndarray,
+    q_wxyz: np.ndarray,
+    *,
+    period_s: float,
+    k: float = 10.0,
+    m: int = 10,
+    eta: float = 2.0,
+) -> OscillatorTrack:
+    """Run the adaptive oscillator on an orientation demonstration.
+
+    The input is the demonstration's main tangent-space direction (first principal component of
+    :func:`phase_signal`), a scalar that carries the rhythm whatever the axis of motion; the
+    oscillator starts at ``2 pi / period_s`` (an estimate, see :func:`estimate_period`) and runs
+    in time scaled by that frequency.
+    """
+    signal = phase_signal(q_wxyz)
+    direction = np.linalg.svd(signal, full_matrices=False)[2][0]
+    # The paper's K, M, eta suit rhythms near 1 Hz; run the oscillator in time measured in
+    # starting periods, so they behave alike for a 0.2 Hz gait and a 3 Hz shake.
+    f0 = 1.0 / period_s
+    track = adaptive_oscillator(
+        np.asarray(t_s) * f0, signal @ direction, 2.0 * np.pi, k=k, m=m, eta=eta
+    )
+    return OscillatorTrack(
+        t_s=np.asarray(t_s, dtype=float), phase=track.phase, omega=track.omega * f0
+    )

@@ -134,10 +134,13 @@ class QpDmp(PeriodicQuaternionDmp):
     def _state_names(self) -> tuple[str, ...]:
         return (*super()._state_names(), "goal_")
 
-    def _auto_substeps(self, dt: float) -> int:
-        stiff = 2.0 * np.pi / self.period_ * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
+    def _auto_substeps(self, dt: float, period: float) -> int:
+        stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
         limit = 0.5 if self.hp_["integrator"] == "rkmk4" else 0.1
         return max(1, int(np.ceil(stiff * dt / limit)))
+
+    def _frame_reference(self) -> np.ndarray:
+        return self.goal_
 
     def _sign_reference(self) -> np.ndarray:
         return self.q0_
@@ -150,9 +153,12 @@ class QpDmp(PeriodicQuaternionDmp):
         n: int,
         substeps: int,
         progress: Callable[[int, int], None] | None,
+        *,
+        period: float,
+        amplitude: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
-        big_omega = 2.0 * np.pi / self.period_
+        big_omega = 2.0 * np.pi / period
         h = dt / substeps
         n_steps = (n - 1) * substeps
         q_out = np.empty((n, 4))
@@ -166,12 +172,12 @@ class QpDmp(PeriodicQuaternionDmp):
             *map(float, self.goal_),
             h,
         )
-        amplitude = np.asarray(hp["amplitude"])
+        amp = amplitude * np.asarray(hp["amplitude"])
         step_fn = _rkmk4_step if hp["integrator"] == "rkmk4" else _euler_step
         for start in range(0, n_steps, _CHUNK):
             stop = min(start + _CHUNK, n_steps)
             half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * big_omega)
-            f = forcing(half, self.weights_, hp["h"], amplitude).tolist()
+            f = forcing(half, self.weights_, hp["h"], amp).tolist()
             for k in range(stop - start):
                 state = step_fn(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
                 s = start + k + 1

@@ -346,14 +346,15 @@ class PeriodicQuaternionDmp:
         return ("period_", "rate_hz_", "weights_", "q0_", "velocity0_")
 
     # -- generation --------------------------------------------------------------------------
-    def substeps_for(self, dt: float) -> int:
-        """Integration steps per output sample at step ``dt`` (the model's or the method's rule)."""
+    def substeps_for(self, dt: float, period: float | None = None) -> int:
+        """Integration steps per output sample at step ``dt`` (the model's or the method's rule),
+        for the model's period or the given one."""
         self._check_fitted()
         if self.hp_["substeps"] is not None:
             return int(self.hp_["substeps"])
-        return self._auto_substeps(dt)
+        return self._auto_substeps(dt, self.period_ if period is None else period)
 
-    def _auto_substeps(self, dt: float) -> int:
+    def _auto_substeps(self, dt: float, period: float) -> int:
         raise NotImplementedError
 
     def rollout(
@@ -363,6 +364,9 @@ class PeriodicQuaternionDmp:
         dt: float,
         start_q: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
+        frequency_scale: float = 1.0,
+        amplitude: float = 1.0,
+        goal: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
     ) -> Rollout:
         """Generate ``n_samples`` samples at ``t = k dt`` from phase 0.
@@ -375,6 +379,16 @@ class PeriodicQuaternionDmp:
             The output's first row equals it (sign included).
         start_velocity : ndarray, shape (3,), or None for the model's phase-0 velocity
             (internal units, see :class:`Rollout`).
+        frequency_scale : float
+            ``Omega`` times this: at 2 the cycle runs twice as fast (the reproduction at ``t``
+            matches the original at ``2 t``).
+        amplitude : float
+            ``A_r`` (``r``) times this. RMP-DMP scales the tangent excursion exactly (and its
+            default start with it); QP-DMP scales its forcing term.
+        goal : ndarray, shape (4,), w x y z, or None
+            Move the cycle to another orientation: the whole rollout is rotated (world frame) by
+            ``R = goal * conj(g)`` (QP: ``g`` the goal; RMP: the centre ``mu``), which for both
+            methods is the same as moving ``g``/``mu`` and rotating the forcing term with it.
         progress : callable or None
             Called as ``progress(steps_done, steps_total)`` while integrating.
         """
@@ -383,17 +397,56 @@ class PeriodicQuaternionDmp:
             raise InputError(f"samples: expected at least 1, got {n_samples}")
         if not (np.isfinite(dt) and dt > 0):
             raise InputError(f"step: expected a positive number of seconds, got {dt!r}")
-        q0 = self.q0_ if start_q is None else np.asarray(start_q, dtype=float)
-        v0 = self.velocity0_ if start_velocity is None else np.asarray(start_velocity, dtype=float)
+        if not (np.isfinite(frequency_scale) and frequency_scale > 0):
+            raise InputError(
+                f"frequency scale: expected a positive number, got {frequency_scale!r}"
+            )
+        if not (np.isfinite(amplitude) and amplitude > 0):
+            raise InputError(f"amplitude: expected a positive number, got {amplitude!r}")
+        rotation = None
+        if goal is not None:
+            rotation = quat.multiply(
+                np.asarray(goal, dtype=float), quat.conjugate(self._frame_reference())
+            )
+        q0 = None if start_q is None else np.asarray(start_q, dtype=float)
+        if q0 is not None and rotation is not None:
+            q0 = quat.multiply(quat.conjugate(rotation), q0)  # into the model's own frame
+        v0 = None if start_velocity is None else np.asarray(start_velocity, dtype=float)
+        q0, v0 = self._start_state(q0, v0, amplitude)
         reference = self._sign_reference()
         sign = -1.0 if float(q0 @ reference) < 0.0 else 1.0
+        period = self.period_ / frequency_scale
         q, omega, velocity = self._integrate(
-            sign * q0, v0, dt, n_samples, self.substeps_for(dt), progress
+            sign * q0,
+            v0,
+            dt,
+            n_samples,
+            self.substeps_for(dt, period),
+            progress,
+            period=period,
+            amplitude=amplitude,
         )
+        q = sign * q
+        if rotation is not None:
+            q = quat.multiply(rotation, q)
+            if start_q is not None:
+                q = q if float(q[0] @ start_q) >= 0 else -q  # first row equals the start
+            pure = np.concatenate([np.zeros((len(omega), 1)), omega], axis=1)
+            omega = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[:, 1:]
         t = np.arange(n_samples) * dt
-        return Rollout(t_s=t, q_wxyz=sign * q, omega=omega, velocity=velocity)
+        return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity)
+
+    def _start_state(
+        self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Start orientation and velocity, the model's phase-0 state where not given."""
+        return (self.q0_ if q0 is None else q0), (self.velocity0_ if v0 is None else v0)
 
     def _sign_reference(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _frame_reference(self) -> np.ndarray:
+        """The orientation ``--goal`` moves: QP-DMP's goal ``g``, RMP-DMP's centre ``mu``."""
         raise NotImplementedError
 
     def _integrate(
@@ -404,6 +457,9 @@ class PeriodicQuaternionDmp:
         n: int,
         substeps: int,
         progress: Callable[[int, int], None] | None,
+        *,
+        period: float,
+        amplitude: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 

@@ -83,15 +83,27 @@ class RmpDmp(PeriodicQuaternionDmp):
     def _state_names(self) -> tuple[str, ...]:
         return (*super()._state_names(), "mu_", "goal_")
 
-    def _auto_substeps(self, dt: float) -> int:
+    def _auto_substeps(self, dt: float, period: float) -> int:
         if self.hp_["integrator"] == "exact":
             return 1
         # Explicit Euler: keep Omega sqrt(alpha beta) h below 0.1 for accuracy, not only stability.
-        stiff = 2.0 * np.pi / self.period_ * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
+        stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
         return max(1, int(np.ceil(stiff * dt / 0.1)))
+
+    def _frame_reference(self) -> np.ndarray:
+        return self.mu_
 
     def _sign_reference(self) -> np.ndarray:
         return self.mu_
+
+    def _start_state(
+        self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # The linear DMP scales exactly: the default start moves onto the scaled cycle.
+        if q0 is None:
+            zeta0 = quat.log_mu(self.q0_, self.mu_)
+            q0 = quat.exp_mu(self.goal_ + amplitude * (zeta0 - self.goal_), self.mu_)
+        return q0, (amplitude * self.velocity0_ if v0 is None else v0)
 
     def _integrate(
         self,
@@ -101,14 +113,17 @@ class RmpDmp(PeriodicQuaternionDmp):
         n: int,
         substeps: int,
         progress: Callable[[int, int], None] | None,
+        *,
+        period: float,
+        amplitude: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
-        omega = 2.0 * np.pi / self.period_
+        omega = 2.0 * np.pi / period
         y0 = quat.log_mu(q0, self.mu_)
         zeta, z = periodic_dmp.rollout(
             weights=self.weights_,
             h_width=hp["h"],
-            amplitude=np.asarray(hp["amplitude"]),
+            amplitude=amplitude * np.asarray(hp["amplitude"]),
             goal=self.goal_,
             alpha_z=hp["alpha_z"],
             beta_z=hp["beta_z"],

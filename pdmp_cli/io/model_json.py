@@ -71,6 +71,8 @@ class Diagnostics(_Strict):
     train_rms_error_rad: Annotated[float, Field(ge=0)]
     harmonics: Annotated[int, Field(ge=1)]
     resampled: bool
+    period_source: Literal["given", "estimated", "one-cycle", "oscillator"] = "given"
+    period_confidence: Annotated[float, Field(ge=-1, le=1)] | None = None
 
 
 class Provenance(_Strict):
@@ -125,6 +127,8 @@ def model_from_fit(
             train_rms_error_rad=report.rms_error_rad,
             harmonics=report.harmonics,
             resampled=report.resampled,
+            period_source=report.period_source,  # type: ignore[arg-type]
+            period_confidence=report.period_confidence,
         ),
         provenance=Provenance(
             input=input_name,

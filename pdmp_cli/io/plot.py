@@ -18,7 +18,7 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io.atomic import write_atomic
 
-__all__ = ["FORMATS", "Series", "orientation_figure", "save_figure"]
+__all__ = ["FORMATS", "Series", "frequency_figure", "orientation_figure", "save_figure"]
 
 FORMATS = ("png", "svg", "pdf")
 _COMPONENTS = ("w", "x", "y", "z")
@@ -91,3 +91,15 @@ def save_figure(fig: Figure, path: str) -> None:
         write_atomic(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=120))
     finally:
         plt.close(fig)
+
+
+def frequency_figure(t_s: np.ndarray, frequency_hz: np.ndarray, title: str = "") -> Figure:
+    """The adaptive oscillator's frequency over time (the paper's Fig. 4, bottom panel)."""
+    fig, ax = plt.subplots(1, 1, figsize=(8, 3), constrained_layout=True)
+    ax.plot(t_s, frequency_hz, "-", color="tab:blue", label="oscillator frequency")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("frequency (Hz)")
+    ax.legend(loc="lower right", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return fig

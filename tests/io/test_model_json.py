@@ -48,6 +48,8 @@ def _report_of(text: str):
         resampled=d["diagnostics"]["resampled"],
         max_error_rad=d["diagnostics"]["train_max_error_rad"],
         rms_error_rad=d["diagnostics"]["train_rms_error_rad"],
+        period_source=d["diagnostics"]["period_source"],
+        period_confidence=d["diagnostics"]["period_confidence"],
     )
 
 

@@ -1,0 +1,121 @@
+"""``pdmp phase``: the period of a demonstration, and the adaptive oscillator's track."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import (
+    Columns,
+    DropInvalid,
+    End,
+    FormatOption,
+    Frame,
+    InputFormat,
+    Output,
+    Parent,
+    Start,
+    Time,
+    TimeSource,
+    Topic,
+    paragraphs,
+)
+
+HELP = paragraphs(
+    """Estimate the period of a rhythmic demonstration, or track its phase and frequency.
+
+Prints the period, frequency and confidence (the autocorrelation at the period). With --oscillator
+runs the paper's adaptive oscillator (K, M, eta), started from that estimate, and writes
+t,phase,frequency_hz per sample; pdmp plot draws it (the paper's Fig. 4).
+
+Examples:
+
+  pdmp phase sample_data/shaking.csv
+
+  pdmp phase walk.bag --topic /imu/data --oscillator -o track.csv && pdmp plot track.csv -o f.png
+"""
+)
+
+
+def phase_command(
+    demo: Annotated[
+        str, typer.Argument(help="Demonstration (any input pdmp fit reads), or -.", metavar="DEMO")
+    ],
+    output_path: Output = None,
+    oscillator: Annotated[
+        bool, typer.Option("--oscillator", help="Run the adaptive oscillator; write its track.")
+    ] = False,
+    k: Annotated[float, typer.Option("--k", help="Oscillator coupling gain K.")] = 10.0,
+    m: Annotated[int, typer.Option("--m", help="Oscillator Fourier terms M.")] = 10,
+    eta: Annotated[float, typer.Option("--eta", help="Oscillator learning rate eta.")] = 2.0,
+    period: Annotated[
+        float | None, typer.Option(help="Start the oscillator here instead of the estimate (s).")
+    ] = None,
+    topic: Topic = None,
+    frame: Frame = None,
+    parent: Parent = None,
+    start: Start = None,
+    end: End = None,
+    time: Time = TimeSource.header,
+    drop_invalid: DropInvalid = False,
+    fmt: FormatOption = InputFormat.auto,
+    columns: Columns = None,
+) -> None:
+    from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.phase import estimate_period, oscillator_phase
+    from pdmp_cli.core.trajectory import resample_uniform
+    from pdmp_cli.io.fastcsv import format_table
+
+    if k <= 0:
+        raise typer.BadParameter(f"expected a positive gain, got {k}", param_hint="--k")
+    if m < 0:
+        raise typer.BadParameter(f"expected 0 or more terms, got {m}", param_hint="--m")
+    if eta <= 0:
+        raise typer.BadParameter(
+            f"expected a positive learning rate, got {eta}", param_hint="--eta"
+        )
+    if period is not None and period <= 0:
+        raise typer.BadParameter(f"expected a positive period, got {period}", param_hint="--period")
+    opts = read_options(
+        topic=topic,
+        frame=frame,
+        parent=parent,
+        time=time,
+        start_s=start,
+        end_s=end,
+        drop_invalid=drop_invalid,
+        format=fmt,
+        columns=columns,
+    )
+    traj, source = load(demo, opts)
+    traj = resample_uniform(traj)
+    try:
+        est = estimate_period(traj.t_s, traj.q_wxyz)
+    except InputError as exc:
+        if period is None or not oscillator:
+            raise InputError(f"{source.name}: {exc}") from None
+        est = None
+    summary = (
+        f"period {est.period_s:.6g} s, frequency {est.frequency_hz:.6g} Hz, confidence "
+        f"{est.confidence:.3f}, {est.cycles:.1f} cycles"
+        if est is not None
+        else "no period estimate"
+    )
+    if not oscillator:
+        output.emit(f"{source.name}: {summary}\n".encode(), output_path)
+        return
+    start_period = period if period is not None else est.period_s  # type: ignore[union-attr]
+    track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
+    data = format_table(
+        [track.t_s, track.phase, track.frequency_hz], [9, 9, 9], "t,phase,frequency_hz"
+    )
+    output.emit(data, output_path)
+    output.info(f"{source.name}: {summary}")
+    last = track.frequency_hz[len(track.frequency_hz) // 2 :]
+    output.info(
+        f"oscillator (K={k:g}, M={m}, eta={eta:g}) from {1 / start_period:.6g} Hz: "
+        f"{last.mean():.6g} Hz over the second half (min {last.min():.4g}, max {last.max():.4g})"
+    )

@@ -1,0 +1,75 @@
+"""Generation changes: speed, amplitude and goal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.trajectory import trajectory_from_samples
+
+MOTION = synthetic.wiping(quat.exp(np.array([0.4, -0.9, 0.3])), period_s=2.0)
+T = np.arange(400) * 2.0 / 400
+
+
+@pytest.fixture(params=[RmpDmp, QpDmp], ids=["rmp", "qp"])
+def model(request):
+    return request.param().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+
+
+@pytest.mark.parametrize("k", [2.0, 0.5, 1.7])
+def test_frequency_scale_replays_the_cycle_faster(model, k: float) -> None:
+    dt = 0.0025
+    fast = model.rollout(n_samples=int(3 * 2.0 / k / dt), dt=dt, frequency_scale=k)
+    truth = MOTION.q_wxyz(k * fast.t_s)
+    assert quat.geodesic_distance(fast.q_wxyz, truth).max() <= 5e-3
+    slow_ref = model.rollout(n_samples=len(fast.t_s), dt=dt * k)
+    assert quat.geodesic_distance(fast.q_wxyz, slow_ref.q_wxyz).max() <= 1e-4
+    # Angular velocity scales with the speed.
+    np.testing.assert_allclose(fast.omega, k * slow_ref.omega, atol=1e-2 * k)
+
+
+def test_goal_moves_the_whole_cycle(model) -> None:
+    r = quat.exp(np.array([0.0, 0.5, 0.2]))
+    new_goal = quat.multiply(r, model._frame_reference())
+    moved = model.rollout(n_samples=800, dt=0.005, goal=new_goal)
+    plain = model.rollout(n_samples=800, dt=0.005)
+    np.testing.assert_allclose(
+        np.abs(np.sum(moved.q_wxyz * quat.multiply(r, plain.q_wxyz), axis=1)), 1.0, atol=1e-12
+    )
+    # From a start near the moved cycle it converges to the moved cycle.
+    start = quat.multiply(quat.exp(np.array([0.1, 0.0, 0.0])), moved.q_wxyz[0])
+    conv = model.rollout(n_samples=1600, dt=0.005, goal=new_goal, start_q=start)
+    np.testing.assert_allclose(conv.q_wxyz[0], start, atol=1e-15)
+    target = quat.multiply(r, model.rollout(n_samples=1600, dt=0.005).q_wxyz)
+    assert quat.geodesic_distance(conv.q_wxyz[-400:], target[-400:]).max() < 1e-4
+
+
+def test_amplitude_scales_the_excursion(model) -> None:
+    plain = model.rollout(n_samples=1600, dt=0.005)
+    big = model.rollout(n_samples=1600, dt=0.005, amplitude=1.5)
+    centre = model._frame_reference()
+    spread = quat.geodesic_distance(plain.q_wxyz[-400:], centre).max()
+    wide = quat.geodesic_distance(big.q_wxyz[-400:], centre).max()
+    assert wide == pytest.approx(1.5 * spread, rel=0.1)
+    if isinstance(model, RmpDmp):  # exact for the linear tangent-space DMP
+        zp = quat.log_mu(plain.q_wxyz, model.mu_) - model.goal_
+        zb = quat.log_mu(big.q_wxyz, model.mu_) - model.goal_
+        np.testing.assert_allclose(zb, 1.5 * zp, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"frequency_scale": 0.0}, "frequency scale"),
+        ({"frequency_scale": -2.0}, "frequency scale"),
+        ({"amplitude": 0.0}, "amplitude"),
+    ],
+)
+def test_bad_modulations_are_refused(model, kwargs, match) -> None:
+    with pytest.raises(InputError, match=match):
+        model.rollout(n_samples=10, dt=0.01, **kwargs)
