@@ -23,10 +23,13 @@ h: null
 # Amplitude modulation r (A_r): one number or three (per tangent/angular axis).
 amplitude: 1.0
 
-# Weights: lstsq (global least squares on the normalised basis, ~30x more accurate) or lwr
-# (classic locally weighted regression). ridge adds ridge * |w|^2 to lstsq.
+# Weights: lstsq (global least squares on the normalised basis, ~30x more accurate), lwr
+# (classic locally weighted regression), or rls (LWR's recursive form over the samples in time
+# order, with forgetting factor lambda, as in Gams et al. 2009; lambda = 1 is plain LWR).
+# ridge adds ridge * |w|^2 to lstsq.
 regression: lstsq
 ridge: 0.0
+forgetting: 0.994
 
 # Fourier harmonics kept when smoothing the demonstration before differentiating.
 # null: min(N / 2, (samples per cycle - 1) / 2). Fewer harmonics smooth more noise away.

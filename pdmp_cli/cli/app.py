@@ -19,6 +19,13 @@ from pdmp_cli import __version__
 from pdmp_cli.cli import check, fit, generate, ingest, output, phase, plot
 
 EXIT_INTERNAL = 70
+# typer's own control flow and usage errors (it vendors click; these are its public names).
+_TYPER_EXCEPTIONS = (
+    typer.Exit,
+    typer.Abort,
+    typer.BadParameter,
+    typer.BadParameter.__mro__[1],
+)  # UsageError
 EXIT_INTERRUPTED = 130
 EXIT_CLOSED_PIPE = 141
 
@@ -55,7 +62,7 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
             output.error("interrupted; no output written")
             raise typer.Exit(EXIT_INTERRUPTED) from None
         except Exception as exc:
-            if os.environ.get("PDMP_DEBUG") or isinstance(exc, typer.Exit):
+            if os.environ.get("PDMP_DEBUG") or isinstance(exc, _TYPER_EXCEPTIONS):
                 raise
             # A bug, not bad input: still one line, but say how to get the details.
             output.error(

@@ -42,6 +42,11 @@ class CentreChoice(str, Enum):
     first = "first"
 
 
+class LearnerChoice(str, Enum):
+    batch = "batch"
+    rls = "rls"
+
+
 class PhaseChoice(str, Enum):
     time = "time"
     oscillator = "oscillator"
@@ -72,6 +77,8 @@ Examples:
   cat demo.csv | pdmp fit - | pdmp generate - --cycles 5
 
   pdmp fit rec.bag --topic /ee_pose --start 5 --end 35 --period 1.2 -o model.json
+
+  ros2 topic echo --csv /ee_pose | pdmp fit - --online --checkpoint 10 --period 1.2 -o model.json
 """
 )
 
@@ -117,6 +124,16 @@ def fit_command(
     ridge: Annotated[
         float | None, typer.Option(help="Ridge penalty of lstsq (default: 0).")
     ] = None,
+    learner: Annotated[
+        LearnerChoice | None,
+        typer.Option(
+            help="batch (--regression) or rls: recursive least squares over the samples "
+            "in time order (Gams et al. 2009)."
+        ),
+    ] = None,
+    forgetting: Annotated[
+        float | None, typer.Option(help="Forgetting factor lambda of rls (default: 0.994).")
+    ] = None,
     harmonics: Annotated[
         int | None, typer.Option(help="Fourier harmonics kept when smoothing (default: auto).")
     ] = None,
@@ -136,6 +153,20 @@ def fit_command(
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,
+    online: Annotated[
+        bool,
+        typer.Option(
+            "--online",
+            help="Read CSV rows as they arrive (a live pipeline) and fit "
+            "at the end, or every --checkpoint seconds of data.",
+        ),
+    ] = False,
+    checkpoint: Annotated[
+        float | None,
+        typer.Option(
+            help="With --online: rewrite MODEL (atomically) every S seconds of data.", metavar="S"
+        ),
+    ] = None,
     topic: Topic = None,
     frame: Frame = None,
     parent: Parent = None,
@@ -168,7 +199,8 @@ def fit_command(
         "alpha_z": alpha_z,
         "beta_z": beta_z,
         "amplitude": None if amplitude is None else _amplitude(amplitude),
-        "regression": regression.value if regression else None,
+        "regression": _regression(regression, learner),
+        "forgetting": forgetting,
         "ridge": ridge,
         "harmonics": harmonics,
         "centre": centre.value if centre else None,
@@ -179,16 +211,46 @@ def fit_command(
     settings = cfg.model_dump(exclude_none=True) | {k: v for k, v in flags.items() if v is not None}
     chosen = settings.pop("method", "rmp")
     fit_period = settings.pop("period", None)
-    if chosen == "rmp":
-        if "goal" in settings:
-            raise InputError("--goal applies to --method qp; RMP-DMP uses --centre")
-        estimator = RmpDmp(**settings)
-    else:
-        if "centre" in settings:
-            raise InputError("--centre applies to --method rmp; QP-DMP uses --goal")
-        estimator = QpDmp(**settings)
-    estimator.resolved_hyperparameters()  # refuse bad values before reading the data
+    if chosen == "rmp" and "goal" in settings:
+        raise InputError("--goal applies to --method qp; RMP-DMP uses --centre")
+    if chosen == "qp" and "centre" in settings:
+        raise InputError("--centre applies to --method rmp; QP-DMP uses --goal")
+    cls = RmpDmp if chosen == "rmp" else QpDmp
+    cls(**settings).resolved_hyperparameters()  # refuse bad values before reading the data
 
+    def fit_and_write(traj, name: str, sha256: str) -> None:
+        estimator = cls(**settings)
+        try:
+            sample_phase = None
+            replay_period = fit_period
+            if phase is PhaseChoice.oscillator:
+                sample_phase, replay_period = _oscillator_phase(traj, fit_period)
+            estimator.fit(traj, period=replay_period, phase=sample_phase)
+        except InputError as exc:
+            raise InputError(f"{name}: {exc}") from None
+        report = estimator.fit_report_
+        model = model_json.model_from_fit(estimator, report, input_name=name, sha256=sha256)
+        output.emit(model_json.dumps(model).encode(), output_path)
+        for note in report.notes:
+            output.info(note)
+        where = f" -> {output_path}" if output_path not in (None, "-") else ""
+        output.info(
+            f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
+            f"{report.samples} samples, "
+            f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
+            f"rms {report.rms_error_rad:.3g} rad"
+        )
+
+    if online:
+        _fit_online(
+            demo,
+            fit_and_write,
+            checkpoint=checkpoint,
+            output_path=output_path,
+            columns=columns,
+            drop_invalid=drop_invalid,
+        )
+        return
     opts = read_options(
         topic=topic,
         frame=frame,
@@ -201,30 +263,64 @@ def fit_command(
         columns=columns,
     )
     traj, source = load(demo, opts)
-    name = source.name
+    fit_and_write(traj, source.name, source.sha256)
+
+
+def _fit_online(
+    demo: str,
+    fit_and_write,
+    *,
+    checkpoint: float | None,
+    output_path: str | None,
+    columns: str | None,
+    drop_invalid: bool,
+) -> None:
+    """Fit on CSV rows as they arrive: at every checkpoint of data time, and at the end."""
+    import hashlib
+    import io
+    import sys
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.trajectory import trajectory_from_samples
+    from pdmp_cli.io.linestream import iter_snapshots
+    from pdmp_cli.io.tabular import display_name
+
+    if checkpoint is not None and output_path in (None, "-"):
+        raise typer.BadParameter(
+            "--checkpoint writes a model file: give -o MODEL", param_hint="--checkpoint"
+        )
+    if checkpoint is not None and checkpoint <= 0:
+        raise typer.BadParameter(
+            f"expected a positive number of seconds, got {checkpoint}", param_hint="--checkpoint"
+        )
+    name = display_name(demo)
     try:
-        sample_phase = None
-        if phase is PhaseChoice.oscillator:
-            sample_phase = _oscillator_phase(traj, fit_period)
-        estimator.fit(traj, period=fit_period, phase=sample_phase)
-    except InputError as exc:
-        raise InputError(f"{name}: {exc}") from None
-    report = estimator.fit_report_
-    model = model_json.model_from_fit(estimator, report, input_name=name, sha256=source.sha256)
-    output.emit(model_json.dumps(model).encode(), output_path)
-    for note in report.notes:
-        output.info(note)
-    where = f" -> {output_path}" if output_path not in (None, "-") else ""
-    output.info(
-        f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
-        f"{report.samples} samples, "
-        f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
-        f"rms {report.rms_error_rad:.3g} rad"
-    )
+        stream = (
+            io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="replace")
+            if demo == "-"
+            else open(demo, encoding="utf-8", errors="replace")
+        )
+    except OSError as exc:
+        raise InputError(f"{name}: cannot read: {exc.strerror}") from None
+    with stream:
+        for snap in iter_snapshots(stream, name, checkpoint_s=checkpoint, columns=columns):
+            try:
+                traj = trajectory_from_samples(
+                    snap.t, snap.q_wxyz, drop_invalid=drop_invalid, row_offset=snap.lines
+                )
+                digest = hashlib.sha256(snap.t.tobytes() + snap.q_wxyz.tobytes()).hexdigest()
+                fit_and_write(traj, name, digest)
+            except InputError as exc:
+                if snap.final:
+                    raise InputError(
+                        f"{name}: {exc}" if not str(exc).startswith(name) else str(exc)
+                    ) from None
+                output.info(f"checkpoint at {len(snap.t)} rows skipped: {exc}")
 
 
 def _oscillator_phase(traj, period: float | None):  # numpy types stay lazy here
-    """The adaptive oscillator's phase at every sample, started from the (estimated) period."""
+    """The adaptive oscillator's phase at every sample, started from the (estimated) period,
+    and the period it settled on."""
     import numpy as np
 
     from pdmp_cli.core.phase import estimate_period, oscillator_phase
@@ -234,7 +330,19 @@ def _oscillator_phase(traj, period: float | None):  # numpy types stay lazy here
     if period is None:
         period = estimate_period(grid.t_s, grid.q_wxyz).period_s
     track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=period)
-    return np.interp(traj.t_s, grid.t_s, track.phase)
+    # Replay at the frequency the oscillator settled on (its second half), not the record's mean.
+    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
+    return np.interp(traj.t_s, grid.t_s, track.phase), settled
+
+
+def _regression(regression: RegressionChoice | None, learner: LearnerChoice | None) -> str | None:
+    if learner is LearnerChoice.rls:
+        if regression is not None:
+            raise typer.BadParameter(
+                "--regression applies to --learner batch", param_hint="--learner"
+            )
+        return "rls"
+    return regression.value if regression else None
 
 
 def _amplitude(text: str) -> float | list[float]:

@@ -30,7 +30,6 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import forcing
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
-from pdmp_cli.core.regression import fit_weights
 
 __all__ = ["Goal", "QpDmp"]
 
@@ -119,14 +118,7 @@ class QpDmp(PeriodicQuaternionDmp):
         w = profile.omega_phase
         dw = _spectral_derivative(w)
         target = dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)
-        self.weights_ = fit_weights(
-            profile.phi,
-            target / np.asarray(hp["amplitude"]),
-            hp["n_basis"],
-            hp["h"],
-            method=hp["regression"],
-            ridge=hp["ridge"],
-        )
+        self.weights_ = self._solve_weights(profile.phi, target / np.asarray(hp["amplitude"]))
         self.goal_ = goal
         self.q0_ = q[0].copy()
         self.velocity0_ = w[0].copy()

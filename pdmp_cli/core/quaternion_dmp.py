@@ -20,7 +20,7 @@ from pdmp_cli.core import fourier
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import default_width
 from pdmp_cli.core.errors import InputError, NotFittedError
-from pdmp_cli.core.regression import Regression
+from pdmp_cli.core.regression import Regression, fit_weights
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
 __all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
@@ -115,8 +115,11 @@ class PeriodicQuaternionDmp:
         Kernel width; ``None`` means ``2.5 N``.
     amplitude : float or sequence of 3 floats
         Amplitude modulation ``r`` (diagonal of ``A_r``), default 1.
-    regression : {"lstsq", "lwr"}
-        Global least squares (default) or classic locally weighted regression.
+    regression : {"lstsq", "lwr", "rls"}
+        Global least squares (default), classic locally weighted regression, or its recursive
+        form with forgetting over the samples in time order (Gams et al. 2009).
+    forgetting : float
+        Forgetting factor lambda of ``rls``, in (0, 1]; default 0.994 (the paper's).
     ridge : float
         Tikhonov regularisation of the least-squares weights, default 0.
     harmonics : int or None
@@ -139,6 +142,7 @@ class PeriodicQuaternionDmp:
         amplitude: float | list[float] = 1.0,
         regression: Regression = "lstsq",
         ridge: float = 0.0,
+        forgetting: float = 0.994,
         harmonics: int | None = None,
         integrator: str | None = None,
         substeps: int | None = None,
@@ -150,6 +154,7 @@ class PeriodicQuaternionDmp:
         self.amplitude = amplitude
         self.regression = regression
         self.ridge = ridge
+        self.forgetting = forgetting
         self.harmonics = harmonics
         self.integrator = integrator
         self.substeps = substeps
@@ -167,8 +172,12 @@ class PeriodicQuaternionDmp:
         h = default_width(int(self.n_basis)) if self.h is None else float(self.h)
         if not (np.isfinite(h) and h > 0):
             raise InputError(f"h: expected a positive kernel width, got {self.h!r}")
-        if self.regression not in ("lstsq", "lwr"):
-            raise InputError(f"regression: expected 'lstsq' or 'lwr', got {self.regression!r}")
+        if self.regression not in ("lstsq", "lwr", "rls"):
+            raise InputError(
+                f"regression: expected 'lstsq', 'lwr' or 'rls', got {self.regression!r}"
+            )
+        if not (np.isfinite(self.forgetting) and 0.0 < self.forgetting <= 1.0):
+            raise InputError(f"forgetting: expected 0 < lambda <= 1, got {self.forgetting!r}")
         if not (np.isfinite(self.ridge) and self.ridge >= 0):
             raise InputError(f"ridge: expected a number >= 0, got {self.ridge!r}")
         if self.harmonics is not None and (
@@ -191,6 +200,7 @@ class PeriodicQuaternionDmp:
             "amplitude": _as_vector3(self.amplitude, "amplitude").tolist(),
             "regression": self.regression,
             "ridge": float(self.ridge),
+            "forgetting": float(self.forgetting),
             "harmonics": None if self.harmonics is None else int(self.harmonics),
             "integrator": integrator,
             "substeps": None if self.substeps is None else int(self.substeps),
@@ -224,7 +234,8 @@ class PeriodicQuaternionDmp:
             turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
             if not (np.all(np.isfinite(phase)) and turns > 0):
                 raise InputError("phase: expected finite phases that advance over the record")
-            period = demo.duration_s / turns
+            if period is None:
+                period = demo.duration_s / turns
             source = "oscillator"
         elif period is None:
             period, source, confidence, note = resolve_period(demo)
@@ -289,7 +300,8 @@ class PeriodicQuaternionDmp:
             closed demonstration as one cycle (period = span + one sample step).
         phase : ndarray, shape (n,), or None
             Phase of every sample (rad, unwrapped, e.g. from the adaptive oscillator) instead of
-            ``2 pi t / period``; the period becomes the mean over the record.
+            ``2 pi t / period``; ``period`` (the replay period) defaults to the mean over the
+            record.
 
         Returns
         -------
@@ -305,6 +317,26 @@ class PeriodicQuaternionDmp:
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         raise NotImplementedError
+
+    def _solve_weights(self, grid: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Kernel weights for forcing ``target`` (already divided by the amplitude) on the phase
+        ``grid``; ``rls`` runs over the demonstration's own samples in time order instead."""
+        hp = self.hp_
+        if hp["regression"] == "rls":
+            phase = np.mod(self._demo_phase, 2.0 * np.pi)
+            target = np.column_stack(
+                [np.interp(phase, grid, target[:, j], period=2.0 * np.pi) for j in range(3)]
+            )
+            grid = self._demo_phase
+        return fit_weights(
+            grid,
+            target,
+            hp["n_basis"],
+            hp["h"],
+            method=hp["regression"],
+            ridge=hp["ridge"],
+            forgetting=hp["forgetting"],
+        )
 
     def _diagnose(self, report: FitReport) -> None:
         """Roll out a few cycles, compare the last with the demo and settle the phase-0 state."""

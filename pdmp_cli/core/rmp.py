@@ -16,7 +16,6 @@ from pdmp_cli.core import periodic_dmp
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp
-from pdmp_cli.core.regression import fit_weights
 
 __all__ = ["RmpDmp"]
 
@@ -67,14 +66,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         target = periodic_dmp.forcing_target(
             profile.zeta, profile.dzeta, profile.ddzeta, goal, hp["alpha_z"], hp["beta_z"]
         )
-        self.weights_ = fit_weights(
-            profile.phi,
-            target / amplitude,
-            hp["n_basis"],
-            hp["h"],
-            method=hp["regression"],
-            ridge=hp["ridge"],
-        )
+        self.weights_ = self._solve_weights(profile.phi, target / amplitude)
         self.mu_ = profile.mu
         self.goal_ = goal
         self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)

@@ -31,8 +31,9 @@ class FitConfig(BaseModel):
     n_basis: Annotated[int, Field(ge=3)] | None = None
     h: Positive | None = None
     amplitude: Positive | Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
-    regression: Literal["lstsq", "lwr"] | None = None
+    regression: Literal["lstsq", "lwr", "rls"] | None = None
     ridge: Annotated[float, Field(ge=0)] | None = None
+    forgetting: Annotated[float, Field(gt=0, le=1)] | None = None
     harmonics: Annotated[int, Field(ge=1)] | None = None
     integrator: Literal["exact", "euler", "rkmk4"] | None = None
     substeps: Annotated[int, Field(ge=1)] | None = None

@@ -50,8 +50,9 @@ class Hyperparameters(_Strict):
     n_basis: Annotated[int, Field(ge=3)]
     h: PositiveFloat
     amplitude: Vec3
-    regression: Literal["lstsq", "lwr"]
+    regression: Literal["lstsq", "lwr", "rls"]
     ridge: Annotated[float, Field(ge=0)]
+    forgetting: Annotated[float, Field(gt=0, le=1)] = 0.994
     harmonics: Annotated[int, Field(ge=1)] | None
     integrator: Literal["exact", "euler", "rkmk4"]
     substeps: Annotated[int, Field(ge=1)] | None

@@ -111,14 +111,15 @@ def _normalise(name: str) -> tuple[str, str | None]:
     return name, unit
 
 
-def _sniff_delimiter(header_line: str) -> str | None:
+def sniff_delimiter(header_line: str) -> str | None:
+    """The separator of a header line: comma, semicolon, tab, else whitespace (or None)."""
     for sep in (",", ";", "\t"):
         if sep in header_line:
             return sep
     return r"\s+" if len(header_line.split()) > 1 else None
 
 
-def _find_columns(
+def find_columns(
     name: str, headers: list[str], columns: str | None, time: str = "header"
 ) -> tuple[str, list[str], bool, list[str] | None]:
     """Time column, quaternion columns (w x y z), whether time is in nanoseconds, and the
@@ -263,7 +264,7 @@ def read_samples(
         return _read_tum(name, lines, digest)
     first = next(i for i, line in enumerate(lines) if line.strip())
     header_line = lines[first]
-    sep = _sniff_delimiter(header_line)
+    sep = sniff_delimiter(header_line)
     if sep is None:
         raise InputError(
             f"{name}: line {first + 1} has a single column; expected a header such as "
@@ -299,7 +300,7 @@ def read_samples(
         raise InputError(f"{name}: duplicate column names in the header")
     # Trailing blank lines are not samples; blank lines inside the data are (as missing rows).
     frame = frame.loc[: frame.index[(frame != "").any(axis=1)].max()] if len(frame) else frame
-    t_col, q_cols, is_ns, p_cols = _find_columns(name, list(frame.columns), columns, time)
+    t_col, q_cols, is_ns, p_cols = find_columns(name, list(frame.columns), columns, time)
     if fmt == "euroc":
         is_ns = True
     q = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in q_cols])

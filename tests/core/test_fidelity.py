@@ -214,3 +214,22 @@ def test_closed_demo_is_one_cycle_and_says_so() -> None:
     assert model.period_ == pytest.approx(2.0, rel=1e-12)
     assert model.fit_report_.period_source == "one-cycle"
     assert any("one closed cycle" in n for n in model.fit_report_.notes)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_rls_learner_reproduces_a_multi_cycle_demo(method: str) -> None:
+    motion = synthetic.wiping(BASES["generic"], period_s=1.5)
+    t = np.arange(10 * 300) * motion.period_s / 300
+    traj = trajectory_from_samples(t, motion.q_wxyz(t))
+    start = rotate_by(motion.q_wxyz(t[:1])[0], 0.3)
+
+    def error(**kw):
+        model = METHODS[method](**kw).fit(traj, period=motion.period_s)
+        return last_cycle_error(model, motion, 300, start)[1]
+
+    lwr = error(regression="lwr")
+    # Stationary data: without forgetting the recursive learner reaches the batch (LWR) result.
+    assert error(regression="rls", forgetting=1.0) <= 1.05 * lwr
+    # With the paper's lambda = 0.994 each kernel weights its latest samples most (a memory of
+    # ~170 samples): still within 5e-2 rad here.
+    assert error(regression="rls", forgetting=0.994) < 5e-2

@@ -122,3 +122,27 @@ def test_lfilter_recurrence_equals_the_plain_loop() -> None:
         x = phi_m @ x + v[:, k]
         expected.append(x)
     np.testing.assert_allclose(got, np.stack(expected, axis=1), atol=1e-11)
+
+
+def test_rls_without_forgetting_converges_to_batch_lwr() -> None:
+    from pdmp_cli.core.regression import rls_weights
+
+    rng = np.random.default_rng(5)
+    phi = np.mod(np.cumsum(rng.uniform(0.005, 0.02, 20000)), 2 * np.pi)  # many cycles, in order
+    target = np.column_stack([np.sin(phi), np.cos(2 * phi), 0.3 + 0 * phi])
+    batch = fit_weights(phi, target, 25, 60.0, method="lwr")
+    rls = rls_weights(phi, target, 25, 60.0, forgetting=1.0, p0=1e6)
+    np.testing.assert_allclose(rls, batch, atol=1e-6)
+
+
+def test_rls_with_forgetting_follows_a_change() -> None:
+    from pdmp_cli.core.regression import rls_weights
+
+    phi = np.mod(np.arange(40000) * 0.01, 2 * np.pi)
+    target = np.where((np.arange(40000) < 20000)[:, None], 1.0, 2.0) * np.ones((40000, 1))
+    remembering = rls_weights(phi, target, 20, 40.0, forgetting=1.0)
+    forgetting = rls_weights(phi, target, 20, 40.0, forgetting=0.994)
+    assert np.all(np.abs(forgetting - 2.0) < 1e-3)  # tracks the new value
+    assert np.all(np.abs(remembering - 1.5) < 0.05)  # averages both halves
+    with pytest.raises(ValueError, match="forgetting"):
+        rls_weights(phi, target, 20, 40.0, forgetting=1.5)

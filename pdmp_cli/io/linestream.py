@@ -1,0 +1,91 @@
+"""Reading a CSV trajectory row by row as it arrives (``pdmp fit - --online``).
+
+The header is read first and its columns found as for a whole file; every later line is parsed on
+arrival. :class:`RowStream` yields the samples so far whenever ``checkpoint_s`` seconds of data have
+accumulated, and once more at the end of the input.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import TextIO
+
+import numpy as np
+
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io.tabular import find_columns, sniff_delimiter
+
+__all__ = ["Snapshot", "iter_snapshots"]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """All rows read so far: times (s, or int ns), quaternions w x y z, line numbers, final?"""
+
+    t: np.ndarray
+    q_wxyz: np.ndarray
+    lines: np.ndarray
+    final: bool
+
+
+def iter_snapshots(
+    stream: TextIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
+) -> Iterator[Snapshot]:
+    """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
+    header = ""
+    line_no = 0
+    for raw in stream:
+        line_no += 1
+        if raw.strip():
+            header = raw.strip()
+            break
+    if not header:
+        raise InputError(f"{name}: empty input, expected a CSV header such as t,qw,qx,qy,qz")
+    sep = sniff_delimiter(header)
+    if sep is None:
+        raise InputError(f"{name}: line {line_no} has a single column; expected a CSV header")
+    split = (lambda s: s.split()) if sep == r"\s+" else (lambda s: s.split(sep))
+    names = split(header)
+    t_col, q_cols, is_ns, _ = find_columns(name, names, columns)
+    idx_t = names.index(t_col)
+    idx_q = [names.index(c) for c in q_cols]
+    ts: list[float] = []
+    qs: list[list[float]] = []
+    lines: list[int] = []
+    next_at: float | None = None
+    for raw in stream:
+        line_no += 1
+        if not raw.strip():
+            continue
+        cells = split(raw.strip())
+        try:
+            t = float(cells[idx_t])
+            q = [float(cells[i]) for i in idx_q]
+        except (ValueError, IndexError):
+            t, q = float("nan"), [float("nan")] * 4
+        ts.append(t)
+        qs.append(q)
+        lines.append(line_no)
+        if checkpoint_s is not None and np.isfinite(t):
+            t_rel = (t - ts[0]) * (1e-9 if is_ns else 1.0)
+            if next_at is None:
+                next_at = checkpoint_s
+            if t_rel >= next_at:
+                next_at += checkpoint_s
+                yield _snapshot(ts, qs, lines, is_ns, final=False)
+    yield _snapshot(ts, qs, lines, is_ns, final=True)
+
+
+def _snapshot(
+    ts: list[float], qs: list[list[float]], lines: list[int], is_ns: bool, *, final: bool
+) -> Snapshot:
+    t = np.asarray(ts, dtype=float)
+    if is_ns and np.all(np.isfinite(t)):
+        t = t.astype(np.int64)
+    return Snapshot(
+        t=t,
+        q_wxyz=np.asarray(qs, dtype=float).reshape(-1, 4),
+        lines=np.asarray(lines, dtype=np.int64),
+        final=final,
+    )
