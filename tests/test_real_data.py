@@ -198,3 +198,32 @@ def test_tum_ground_truth(real_data: Path) -> None:
     # scalar-last in the file, w first here: first row of the file is
     # 1305031098.6659 1.3563 0.6305 1.6380 0.6132 0.5962 -0.3311 -0.3986
     np.testing.assert_allclose(np.abs(traj.q_wxyz[0]), [0.3986, 0.6132, 0.5962, 0.3311], atol=1e-4)
+
+
+WALKING = "ros1/lara_fes_walking_2017-12-02-17-24-21.bag"
+
+
+def test_fes_walking_period_and_oscillator_fit(real_data: Path) -> None:
+    from pdmp_cli.core.phase import estimate_period, oscillator_phase
+    from pdmp_cli.core.trajectory import resample_uniform
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    # The last 3 s hold a non-rhythmic excursion (the IMU turning away): crop to the gait.
+    traj = load_trajectory(open_source(str(real_data / WALKING)), ReadOptions(end_s=63.0))
+    grid = resample_uniform(traj)
+    est = estimate_period(grid.t_s, grid.q_wxyz)
+    assert est.period_s == pytest.approx(5.91, rel=0.01)  # PROVENANCE: ACF period 5.91 s
+    assert est.confidence > 0.8
+    track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=est.period_s)
+    settled = track.frequency_hz[len(track.t_s) // 2 :]
+    assert np.all(np.abs(settled * est.period_s - 1) < 0.08)
+    locked = RmpDmp().fit(grid, phase=track.phase)
+    fixed = min(
+        (
+            RmpDmp().fit(grid, period=p).fit_report_.rms_error_rad
+            for p in est.period_s * np.linspace(0.98, 1.02, 5)
+        ),
+    )
+    # Measured: 0.282 rad both ways. This gait is regular enough that a fixed period does as
+    # well; the oscillator must not do worse (the synthetic drifting demo shows where it wins).
+    assert locked.fit_report_.rms_error_rad <= 1.03 * fixed
