@@ -25,7 +25,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from pdmp_cli.core.basis import forcing
 
@@ -143,14 +142,15 @@ def rollout(
 
 
 def _linear_recurrence(phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """States of ``x_{k+1} = Phi x_k + v_k`` for a 2 x 2 ``Phi``, run at C speed by ``lfilter``.
+    """States of ``x_{k+1} = Phi x_k + v_k`` for a stable 2 x 2 ``Phi``, without a Python loop.
 
-    By Cayley-Hamilton, ``x_{k+2} = tr x_{k+1} - det x_k + v_{k+1} + (Phi - tr I) v_k``: each
-    component is a second-order IIR filter of a known input, started from ``x_0`` and ``x_1``.
+    ``x_i = Phi^i x_0 + sum_{j<i} Phi^(i-1-j) v_j``: the forced part is a convolution of the input
+    with the powers of ``Phi``, which decay geometrically, so the kernel stops once they are
+    below 1e-18 (``Phi`` is the exact step of a stable DMP) and the convolution runs by FFT.
 
     Parameters
     ----------
-    phi : ndarray, shape (2, 2)
+    phi : ndarray, shape (2, 2), spectral radius < 1
     x0 : ndarray, shape (2, d)
     v : ndarray, shape (2, k, d)
 
@@ -158,13 +158,19 @@ def _linear_recurrence(phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.nda
     -------
     ndarray, shape (2, k + 1, d): ``x_0 .. x_k``
     """
-    tr = phi[0, 0] + phi[1, 1]
-    det = phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]
-    x1 = phi @ x0 + v[:, 0]
-    drive = np.empty((2, v.shape[1] + 1, v.shape[2]))
-    drive[:, 0] = x0
-    drive[:, 1] = x1 - tr * x0
-    # v_{k+1} + (Phi - tr I) v_k for k = 0 .. K-2
-    shifted = np.einsum("ij,jkd->ikd", phi - tr * np.eye(2), v[:, :-1])
-    drive[:, 2:] = v[:, 1:] + shifted
-    return scipy.signal.lfilter([1.0], [1.0, -tr, det], drive, axis=1)
+    k = v.shape[1]
+    powers = [np.eye(2)]
+    while len(powers) <= k and np.abs(powers[-1]).max() > 1e-18:
+        powers.append(phi @ powers[-1])
+    kern = np.stack(powers)  # (m, 2, 2): Phi^0 .. Phi^(m-1)
+    m = len(kern)
+    size = 1 << int(np.ceil(np.log2(k + m)))
+    kf = np.fft.rfft(kern, n=size, axis=0)  # (f, 2, 2)
+    vf = np.fft.rfft(v, n=size, axis=1)  # (2, f, d)
+    forced = np.fft.irfft(np.einsum("fab,bfd->afd", kf, vf), n=size, axis=1)[:, :k]
+    states = np.empty((2, k + 1, v.shape[2]))
+    states[:, 0] = x0
+    states[:, 1:] = forced
+    reach = min(k, m - 1)  # Phi^i x0 for i = 1 .. reach; beyond, below 1e-18
+    states[:, 1 : reach + 1] += np.einsum("iab,bd->aid", kern[1 : reach + 1], x0)
+    return states

@@ -516,7 +516,7 @@ def resolve_period(demo: Trajectory) -> tuple[float, str, float | None, str]:
     try:
         est = estimate_period(demo.t_s, demo.q_wxyz)
     except InputError as exc:
-        est, why = None, str(exc)
+        est, why = None, str(exc).removeprefix("no clear period: ")
     else:
         why = (
             f"best period candidate {est.period_s:.4g} s has autocorrelation "

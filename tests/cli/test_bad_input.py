@@ -16,8 +16,10 @@ PDMP = [sys.executable, "-m", "pdmp_cli"]
 
 
 def demo_rows(n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """One closed cycle of n samples at 100 Hz."""
     t = np.arange(n) * 0.01
-    return t, quat.exp(np.column_stack([0.2 * np.sin(t * 20), 0 * t, 0 * t]))
+    phi = 2 * np.pi * t / (n * 0.01)
+    return t, quat.exp(np.column_stack([0.2 * np.sin(phi), 0.1 * np.cos(phi), 0 * t]))
 
 
 def csv_with(tmp_path: Path, edit) -> Path:

@@ -1,0 +1,176 @@
+"""pdmp's performance table: every figure next to a baseline measured in the same run.
+
+    python bench/run.py [--repeat 5] [--quick]
+
+Whole-process figures (what a user sees), as medians of repeated runs on this machine:
+- ``pdmp --help`` wall time vs ``python -c "import typer"``;
+- ``pdmp generate`` per-step cost, RMP-DMP and QP-DMP: (time for 1e6 steps - time for 1e3 steps) /
+  (1e6 - 1e3), CSV writing included; baseline: ``python -c pass`` start-up for the constant part;
+- ``pdmp fit`` per-sample cost on 160k samples minus a 2k-sample demo, CSV parsing included;
+- peak RSS of ``pdmp fit`` on 1e6 samples vs the RSS of a bare ``python -c "import numpy"``.
+``bench/ingest.py`` covers ingest against raw rosbags iteration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pdmp_cli import synthetic
+
+PY = sys.executable
+PDMP = [PY, "-m", "pdmp_cli"]
+
+
+def wall(cmd: list[str], repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def peak_rss_mb(cmd: list[str]) -> float:
+    """Peak resident set size of a child process, MB (from wait4's rusage)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    if status != 0:
+        raise RuntimeError(f"{cmd} failed")
+    return usage.ru_maxrss / 1024.0  # kB on Linux
+
+
+def demo_csv(path: Path, cycles: float, per_cycle: int, noise: float = 0.002) -> Path:
+    motion = synthetic.wiping(period_s=1.0)
+    n = int(cycles * per_cycle)
+    t = np.arange(n) / per_cycle
+    rng = np.random.default_rng(0)
+    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.io.fastcsv import format_table
+
+    q = quat.multiply(quat.exp(rng.normal(scale=noise, size=(n, 3))), motion.q_wxyz(t))
+    path.write_bytes(format_table([t, *q.T], [9, 15, 15, 15, 15], "t,qw,qx,qy,qz"))
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke run")
+    args = ap.parse_args()
+    r = args.repeat
+    big_steps = 100_000 if args.quick else 1_000_000
+    fit_n = 16_000 if args.quick else 160_000
+    rss_n = 100_000 if args.quick else 1_000_000
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp_path = Path(tmp)
+        help_t = wall([*PDMP, "--help"], r)
+        typer_t = wall([PY, "-c", "import typer"], r)
+        rows.append(
+            (
+                "pdmp --help",
+                f"{help_t * 1e3:.0f} ms",
+                'python -c "import typer"',
+                f"{typer_t * 1e3:.0f} ms",
+                f"{help_t / typer_t:.2f}x",
+            )
+        )
+        small = demo_csv(tmp_path / "small.csv", 1, 1000, noise=0.0)
+        pass_t = wall([PY, "-c", "pass"], r)
+        for method in ("rmp", "qp"):
+            model = tmp_path / f"{method}.json"
+            subprocess.run(
+                [*PDMP, "fit", str(small), "--method", method, "-o", str(model)],
+                check=True,
+                capture_output=True,
+            )
+            out = tmp_path / "out.csv"
+            small_t = wall(
+                [
+                    *PDMP,
+                    "generate",
+                    str(model),
+                    "--duration",
+                    "1",
+                    "--rate",
+                    "1000",
+                    "-o",
+                    str(out),
+                ],
+                r,
+            )
+            big_t = wall(
+                [
+                    *PDMP,
+                    "generate",
+                    str(model),
+                    "--duration",
+                    str(big_steps / 1000),
+                    "--rate",
+                    "1000",
+                    "-o",
+                    str(out),
+                ],
+                max(1, r // 2),
+            )
+            per_step = (big_t - small_t) / (big_steps - 1000)
+            rows.append(
+                (
+                    f"generate {method.upper()}-DMP, per step",
+                    f"{per_step * 1e6:.2f} us",
+                    "python start-up (fixed cost)",
+                    f"{pass_t * 1e3:.0f} ms",
+                    f"{small_t / pass_t:.1f}x fixed",
+                )
+            )
+        demo_small = demo_csv(tmp_path / "fit_small.csv", 10, 200)
+        demo_big = demo_csv(tmp_path / "fit_big.csv", fit_n / 200, 200)
+        fs = wall(
+            [*PDMP, "fit", str(demo_small), "--period", "1", "-o", str(tmp_path / "a.json")], r
+        )
+        fb = wall(
+            [*PDMP, "fit", str(demo_big), "--period", "1", "-o", str(tmp_path / "b.json")],
+            max(1, r // 2),
+        )
+        per_sample = (fb - fs) / (fit_n - 2000)
+        rows.append(
+            (
+                f"fit per sample ({fit_n} samples)",
+                f"{per_sample * 1e6:.2f} us",
+                "fit of 2000 samples",
+                f"{fs * 1e3:.0f} ms",
+                f"{fb / fs:.1f}x",
+            )
+        )
+        demo_rss = demo_csv(tmp_path / "fit_rss.csv", rss_n / 200, 200)
+        rss = peak_rss_mb(
+            [*PDMP, "fit", str(demo_rss), "--period", "1", "-o", str(tmp_path / "c.json")]
+        )
+        base = peak_rss_mb([PY, "-c", "import numpy, scipy.linalg, pandas"])
+        rows.append(
+            (
+                f"fit peak RSS ({rss_n} samples)",
+                f"{rss:.0f} MB",
+                "python + numpy/scipy/pandas imported",
+                f"{base:.0f} MB",
+                f"{rss / base:.1f}x",
+            )
+        )
+    print(f"pdmp performance, medians of {r} runs ({'quick' if args.quick else 'full'} sizes)")
+    print("| figure | value | baseline | value | ratio |")
+    print("|---|---|---|---|---|")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+
+
+if __name__ == "__main__":
+    main()
