@@ -48,3 +48,32 @@ def forcing(phi: np.ndarray, weights: np.ndarray, h: float, amplitude: np.ndarra
     ndarray, shape (n, d)
     """
     return (normalized_kernels(phi, len(weights), h) @ weights) * amplitude
+
+
+class StepForcing:
+    """The forcing term at phases ``k * delta`` (k = 0, 1, ...), in chunks.
+
+    When ``2 pi / delta`` is an integer ``m`` (the usual case: a rollout at the demonstration's rate
+    takes a whole number of steps per cycle), the values repeat every ``m`` steps and are computed
+    once; otherwise each chunk is evaluated directly. Either way the values are exact.
+    """
+
+    def __init__(self, delta: float, weights: np.ndarray, h: float, amplitude: np.ndarray) -> None:
+        self.delta = delta
+        self.weights = weights
+        self.h = h
+        self.amplitude = amplitude
+        m = 2.0 * np.pi / delta
+        # Whole steps per cycle to 1e-12: the phase then drifts < 1e-11 rad per cycle from tiling.
+        self.period_steps = round(m) if abs(m - round(m)) < 1e-12 * m and m < 1e7 else None
+        self._table: np.ndarray | None = None
+
+    def __call__(self, first: int, count: int) -> np.ndarray:
+        """Forcing at steps ``first .. first + count - 1``, shape (count, d)."""
+        if self.period_steps is None:
+            phi = np.arange(first, first + count) * self.delta
+            return forcing(phi, self.weights, self.h, self.amplitude)
+        if self._table is None:
+            phi = np.arange(self.period_steps) * self.delta
+            self._table = forcing(phi, self.weights, self.h, self.amplitude)
+        return self._table[np.arange(first, first + count) % self.period_steps]

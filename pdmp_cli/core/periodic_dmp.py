@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
-from pdmp_cli.core.basis import forcing
+from pdmp_cli.core.basis import StepForcing
 
 __all__ = ["LinearIntegrator", "forcing_target", "rollout", "step_matrices"]
 
@@ -110,12 +110,13 @@ def rollout(
     bias = alpha_z * beta_z * np.asarray(goal, dtype=float)
     if integrator == "exact":
         phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, h)
+    half_steps = StepForcing(0.5 * h * omega, weights, h_width, amplitude)
+    full_steps = StepForcing(h * omega, weights, h_width, amplitude)
     for start in range(0, n_steps, _CHUNK):
         stop = min(start + _CHUNK, n_steps)
         if integrator == "exact":
             # Input at half steps start .. stop (inclusive): u = alpha beta g + r f(phi).
-            half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * omega)
-            u = forcing(half, weights, h_width, amplitude) + bias
+            u = half_steps(2 * start, 2 * (stop - start) + 1) + bias
             u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
             v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
             states = _linear_recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
@@ -125,7 +126,7 @@ def rollout(
             y_out[steps[keep] // substeps] = states[0, 1:][keep]
             z_out[steps[keep] // substeps] = states[1, 1:][keep]
         elif integrator == "euler":
-            f = forcing(np.arange(start, stop) * (h * omega), weights, h_width, amplitude)
+            f = full_steps(start, stop - start)
             for k in range(stop - start):
                 y, z = (
                     y + h * omega * z,

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.basis import forcing
+from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 
@@ -165,17 +165,26 @@ class QpDmp(PeriodicQuaternionDmp):
             h,
         )
         amp = amplitude * np.asarray(hp["amplitude"])
-        step_fn = _rkmk4_step if hp["integrator"] == "rkmk4" else _euler_step
+        half_steps = StepForcing(0.5 * h * big_omega, self.weights_, hp["h"], amp)
         for start in range(0, n_steps, _CHUNK):
             stop = min(start + _CHUNK, n_steps)
-            half = np.arange(2 * start, 2 * stop + 1) * (0.5 * h * big_omega)
-            f = forcing(half, self.weights_, hp["h"], amp).tolist()
-            for k in range(stop - start):
-                state = step_fn(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
-                s = start + k + 1
-                if s % substeps == 0:
-                    q_out[s // substeps] = state[:4]
-                    eta_out[s // substeps] = state[4:]
+            f = half_steps(2 * start, 2 * (stop - start) + 1).tolist()
+            if hp["integrator"] == "rkmk4":
+                states = _rkmk4_chunk(tuple(state), f, params, stop - start)
+            else:
+                states = []
+                for k in range(stop - start):
+                    state = _euler_step(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
+                    states.append(tuple(state))
+            state = list(states[-1])
+            block = np.asarray(states)
+            # Keep every substeps-th state: step s (1-based) lands in output row s // substeps.
+            first = (-(start + 1)) % substeps
+            rows = (
+                start + 1 + first + np.arange(len(block[first::substeps])) * substeps
+            ) // substeps
+            q_out[rows] = block[first::substeps, :4]
+            eta_out[rows] = block[first::substeps, 4:]
             if progress is not None:
                 progress(stop, n_steps)
         return q_out, big_omega * eta_out, eta_out
@@ -293,3 +302,138 @@ def _euler_step(
         _rotate(h * big_omega * ex, h * big_omega * ey, h * big_omega * ez, qw, qx, qy, qz)
     )
     return [*qn, ex + h * a[0], ey + h * a[1], ez + h * a[2]]
+
+
+def _rkmk4_chunk(
+    state: tuple[float, ...], f: list[list[float]], p: tuple[float, ...], count: int
+) -> list[tuple[float, ...]]:
+    """``count`` RKMK4 steps with every operation inlined (the rollout's hot loop).
+
+    ``f`` holds the forcing at the chunk's half steps (``2 count + 1`` rows). Same arithmetic as
+    :func:`_rkmk4_step` (kept as the readable reference and tested equal), without its calls.
+    """
+    sqrt, atan2, cos, sin = math.sqrt, math.atan2, math.cos, math.sin
+    big_omega, alpha, beta, gw, gx, gy, gz, h = p
+    hh = 0.5 * h
+    h6 = h / 6.0
+    ob = big_omega * alpha
+    kb = 2.0 * beta
+    qw, qx, qy, qz, ex, ey, ez = state
+    out = []
+    append = out.append
+    for k in range(count):
+        f0 = f[2 * k]
+        fm = f[2 * k + 1]
+        f1 = f[2 * k + 2]
+        # stage 1 at (q, e)
+        rw = gw * qw + gx * qx + gy * qy + gz * qz
+        rx = -gw * qx + gx * qw - gy * qz + gz * qy
+        ry = -gw * qy + gx * qz + gy * qw - gz * qx
+        rz = -gw * qz - gx * qy + gy * qx + gz * qw
+        nv = sqrt(rx * rx + ry * ry + rz * rz)
+        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
+        a1x = ob * (c * rx - ex) + big_omega * f0[0]
+        a1y = ob * (c * ry - ey) + big_omega * f0[1]
+        a1z = ob * (c * rz - ez) + big_omega * f0[2]
+        u1x, u1y, u1z = big_omega * ex, big_omega * ey, big_omega * ez
+        # stage 2
+        e2x, e2y, e2z = ex + hh * a1x, ey + hh * a1y, ez + hh * a1z
+        vx, vy, vz = hh * u1x, hh * u1y, hh * u1z
+        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        nn = sqrt(hx * hx + hy * hy + hz * hz)
+        cc = cos(nn)
+        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
+        bx, by, bz = ss * hx, ss * hy, ss * hz
+        pw = cc * qw - bx * qx - by * qy - bz * qz
+        px = cc * qx + bx * qw + by * qz - bz * qy
+        py = cc * qy - bx * qz + by * qw + bz * qx
+        pz = cc * qz + bx * qy - by * qx + bz * qw
+        rw = gw * pw + gx * px + gy * py + gz * pz
+        rx = -gw * px + gx * pw - gy * pz + gz * py
+        ry = -gw * py + gx * pz + gy * pw - gz * px
+        rz = -gw * pz - gx * py + gy * px + gz * pw
+        nv = sqrt(rx * rx + ry * ry + rz * rz)
+        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
+        a2x = ob * (c * rx - e2x) + big_omega * fm[0]
+        a2y = ob * (c * ry - e2y) + big_omega * fm[1]
+        a2z = ob * (c * rz - e2z) + big_omega * fm[2]
+        kx, ky, kz = big_omega * e2x, big_omega * e2y, big_omega * e2z
+        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
+        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
+        u2x = kx - 0.5 * cx + dx / 12.0
+        u2y = ky - 0.5 * cy + dy / 12.0
+        u2z = kz - 0.5 * cz + dz / 12.0
+        # stage 3
+        e3x, e3y, e3z = ex + hh * a2x, ey + hh * a2y, ez + hh * a2z
+        vx, vy, vz = hh * u2x, hh * u2y, hh * u2z
+        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        nn = sqrt(hx * hx + hy * hy + hz * hz)
+        cc = cos(nn)
+        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
+        bx, by, bz = ss * hx, ss * hy, ss * hz
+        pw = cc * qw - bx * qx - by * qy - bz * qz
+        px = cc * qx + bx * qw + by * qz - bz * qy
+        py = cc * qy - bx * qz + by * qw + bz * qx
+        pz = cc * qz + bx * qy - by * qx + bz * qw
+        rw = gw * pw + gx * px + gy * py + gz * pz
+        rx = -gw * px + gx * pw - gy * pz + gz * py
+        ry = -gw * py + gx * pz + gy * pw - gz * px
+        rz = -gw * pz - gx * py + gy * px + gz * pw
+        nv = sqrt(rx * rx + ry * ry + rz * rz)
+        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
+        a3x = ob * (c * rx - e3x) + big_omega * fm[0]
+        a3y = ob * (c * ry - e3y) + big_omega * fm[1]
+        a3z = ob * (c * rz - e3z) + big_omega * fm[2]
+        kx, ky, kz = big_omega * e3x, big_omega * e3y, big_omega * e3z
+        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
+        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
+        u3x = kx - 0.5 * cx + dx / 12.0
+        u3y = ky - 0.5 * cy + dy / 12.0
+        u3z = kz - 0.5 * cz + dz / 12.0
+        # stage 4
+        e4x, e4y, e4z = ex + h * a3x, ey + h * a3y, ez + h * a3z
+        vx, vy, vz = h * u3x, h * u3y, h * u3z
+        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        nn = sqrt(hx * hx + hy * hy + hz * hz)
+        cc = cos(nn)
+        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
+        bx, by, bz = ss * hx, ss * hy, ss * hz
+        pw = cc * qw - bx * qx - by * qy - bz * qz
+        px = cc * qx + bx * qw + by * qz - bz * qy
+        py = cc * qy - bx * qz + by * qw + bz * qx
+        pz = cc * qz + bx * qy - by * qx + bz * qw
+        rw = gw * pw + gx * px + gy * py + gz * pz
+        rx = -gw * px + gx * pw - gy * pz + gz * py
+        ry = -gw * py + gx * pz + gy * pw - gz * px
+        rz = -gw * pz - gx * py + gy * px + gz * pw
+        nv = sqrt(rx * rx + ry * ry + rz * rz)
+        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
+        a4x = ob * (c * rx - e4x) + big_omega * f1[0]
+        a4y = ob * (c * ry - e4y) + big_omega * f1[1]
+        a4z = ob * (c * rz - e4z) + big_omega * f1[2]
+        kx, ky, kz = big_omega * e4x, big_omega * e4y, big_omega * e4z
+        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
+        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
+        u4x = kx - 0.5 * cx + dx / 12.0
+        u4y = ky - 0.5 * cy + dy / 12.0
+        u4z = kz - 0.5 * cz + dz / 12.0
+        # combine
+        vx = h6 * (u1x + 2.0 * u2x + 2.0 * u3x + u4x)
+        vy = h6 * (u1y + 2.0 * u2y + 2.0 * u3y + u4y)
+        vz = h6 * (u1z + 2.0 * u2z + 2.0 * u3z + u4z)
+        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        nn = sqrt(hx * hx + hy * hy + hz * hz)
+        cc = cos(nn)
+        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
+        bx, by, bz = ss * hx, ss * hy, ss * hz
+        pw = cc * qw - bx * qx - by * qy - bz * qz
+        px = cc * qx + bx * qw + by * qz - bz * qy
+        py = cc * qy - bx * qz + by * qw + bz * qx
+        pz = cc * qz + bx * qy - by * qx + bz * qw
+        inv = 1.0 / sqrt(pw * pw + px * px + py * py + pz * pz)
+        qw, qx, qy, qz = pw * inv, px * inv, py * inv, pz * inv
+        ex += h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
+        ey += h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
+        ez += h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
+        append((qw, qx, qy, qz, ex, ey, ez))
+    return out

@@ -146,3 +146,32 @@ def test_rls_with_forgetting_follows_a_change() -> None:
     assert np.all(np.abs(remembering - 1.5) < 0.05)  # averages both halves
     with pytest.raises(ValueError, match="forgetting"):
         rls_weights(phi, target, 20, 40.0, forgetting=1.5)
+
+
+@pytest.mark.parametrize("steps_per_cycle", [400.0, 400.5])
+def test_step_forcing_tiles_whole_cycles_exactly(steps_per_cycle: float) -> None:
+    w = np.random.default_rng(3).normal(size=(30, 3))
+    delta = 2 * np.pi / steps_per_cycle
+    sf = basis.StepForcing(delta, w, 75.0, np.ones(3))
+    assert (sf.period_steps is not None) == (steps_per_cycle == 400.0)
+    got = sf(12345, 1000)
+    direct = basis.forcing(np.arange(12345, 13345) * delta, w, 75.0, np.ones(3))
+    np.testing.assert_allclose(got, direct, atol=1e-10)
+
+
+def test_inlined_qp_kernel_matches_the_reference_step() -> None:
+    from pdmp_cli.core import qp
+
+    rng = np.random.default_rng(9)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    g = rng.normal(size=4)
+    g /= np.linalg.norm(g)
+    state = (*q, *rng.normal(size=3))
+    params = (2 * np.pi, 48.0, 12.0, *g, 0.004)
+    f = rng.normal(size=(2 * 50 + 1, 3)).tolist()
+    fast = qp._rkmk4_chunk(tuple(map(float, state)), f, params, 50)
+    ref = list(map(float, state))
+    for k in range(50):
+        ref = qp._rkmk4_step(ref, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
+        np.testing.assert_allclose(fast[k], ref, rtol=0, atol=1e-13)
