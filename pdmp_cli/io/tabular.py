@@ -276,16 +276,25 @@ def read_samples(
             f"{name}: no header row (line {first + 1} is numbers); expected column names such as "
             "t,qw,qx,qy,qz"
         )
+    header_names = [c.strip() if sep == r"\s+" else c for c in cells]
+    if len(header_names) != len(set(header_names)):
+        raise InputError(f"{name}: duplicate column names in the header")
+    t_col, q_cols, is_ns, p_cols = find_columns(name, header_names, columns, time)
+    if fmt == "euroc":
+        is_ns = True
+    wanted = [t_col, *q_cols, *(p_cols or [])]
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)
+            # Only the needed columns, parsed by the C engine (numbers stay numbers: no per-cell
+            # Python strings for a million-row file). Trailing blank lines are not samples; blank
+            # lines inside the data are (as rows of missing values).
             frame = pd.read_csv(
-                io.StringIO(text),
+                io.StringIO(text.rstrip()),
                 sep=sep,
                 engine="c" if sep != r"\s+" else "python",
                 skiprows=first,
-                dtype=str,
-                keep_default_na=False,
+                usecols=wanted,
                 skip_blank_lines=False,
                 index_col=False,
             )
@@ -295,16 +304,15 @@ def read_samples(
         ) from None
     except (pd.errors.ParserError, ValueError, IndexError) as exc:
         raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
-    frame.columns = [str(c) for c in frame.columns]
-    if len(frame.columns) != len(set(frame.columns)):
-        raise InputError(f"{name}: duplicate column names in the header")
-    # Trailing blank lines are not samples; blank lines inside the data are (as missing rows).
-    frame = frame.loc[: frame.index[(frame != "").any(axis=1)].max()] if len(frame) else frame
-    t_col, q_cols, is_ns, p_cols = find_columns(name, list(frame.columns), columns, time)
-    if fmt == "euroc":
-        is_ns = True
-    q = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in q_cols])
-    t_num = pd.to_numeric(frame[t_col].str.strip(), errors="coerce")
+
+    def numeric(col: str) -> pd.Series:
+        series = frame[col]
+        if series.dtype.kind in "iuf":
+            return series
+        return pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
+
+    q = np.column_stack([numeric(c) for c in q_cols])
+    t_num = numeric(t_col)
     # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's "#timestamp"):
     # seconds since 1970 are ~1.7e9, nanoseconds ~1.7e18.
     integral = t_num.dtype.kind in "iu"
@@ -318,7 +326,7 @@ def read_samples(
         t = t_num.to_numpy(dtype=float)
     p = None
     if p_cols is not None:
-        p = np.column_stack([pd.to_numeric(frame[c].str.strip(), errors="coerce") for c in p_cols])
+        p = np.column_stack([numeric(c) for c in p_cols])
     return RawSamples(
         name=name,
         t=t,
