@@ -18,6 +18,22 @@ __all__ = ["format_table"]
 _LIMIT = float(2**53)
 
 
+_TRIPLES = np.array([list(f"{i:03d}".encode()) for i in range(1000)], dtype=np.uint8)
+
+
+def _digits(values: np.ndarray, out: np.ndarray, first: int, count: int) -> None:
+    """Write the ``count`` lowest decimal digits of ``values`` (int64 >= 0) as ASCII into rows
+    ``first .. first + count - 1`` of ``out``, three digits per table lookup."""
+    rest = values
+    end = first + count
+    while count > 0:
+        take = min(3, count)
+        rest, group = np.divmod(rest, 1000)
+        out[end - take : end] = _TRIPLES[group, 3 - take :].T
+        end -= take
+        count -= take
+
+
 def _column(values: np.ndarray, decimals: int) -> np.ndarray:
     """(width, n) uint8 ASCII of one column (one row per character position), 0 where unused."""
     scale = 10.0**decimals
@@ -37,20 +53,14 @@ def _column(values: np.ndarray, decimals: int) -> np.ndarray:
     out = np.empty((width, n), dtype=np.uint8)
     zero = ord("0")
     out[0] = np.where((values < 0) & (total > 0), ord("-"), 0)
-    rest = ip
-    for k in range(int_width, 0, -1):
-        out[k] = rest % 10 + zero
-        rest = rest // 10
+    _digits(ip, out, 1, int_width)
     # Leading zeros of the integer part are unused, but the units digit always shows.
     leading = np.ones(n, dtype=bool)
     for k in range(1, int_width):
         leading &= out[k] == zero
         out[k][leading] = 0
     if decimals:
-        rest = fp
-        for k in range(width - 1, width - 1 - decimals, -1):
-            out[k] = rest % 10 + zero
-            rest = rest // 10
+        _digits(fp, out, width - decimals, decimals)
         # Trailing zeros are unused; with no fractional digit left the point goes too.
         trailing = np.ones(n, dtype=bool)
         for k in range(width - 1, width - 1 - decimals, -1):
