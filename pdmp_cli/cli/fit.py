@@ -153,6 +153,12 @@ def fit_command(
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,
+    orientation_only: Annotated[
+        bool,
+        typer.Option(
+            "--orientation-only", help="Ignore positions in the demonstration (no pose model)."
+        ),
+    ] = False,
     online: Annotated[
         bool,
         typer.Option(
@@ -225,7 +231,9 @@ def fit_command(
             replay_period = fit_period
             if phase is PhaseChoice.oscillator:
                 sample_phase, replay_period = _oscillator_phase(traj, fit_period)
-            estimator.fit(traj, period=replay_period, phase=sample_phase)
+            estimator.fit(
+                traj, period=replay_period, phase=sample_phase, position=not orientation_only
+            )
         except InputError as exc:
             raise InputError(f"{name}: {exc}") from None
         report = estimator.fit_report_
@@ -234,11 +242,17 @@ def fit_command(
         for note in report.notes:
             output.info(note)
         where = f" -> {output_path}" if output_path not in (None, "-") else ""
+        pose = ""
+        if report.position_max_error_m is not None:
+            pose = (
+                f"; position max {report.position_max_error_m:.3g} m, "
+                f"rms {report.position_rms_error_m:.3g} m"
+            )
         output.info(
             f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
             f"{report.samples} samples, "
             f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
-            f"rms {report.rms_error_rad:.3g} rad"
+            f"rms {report.rms_error_rad:.3g} rad{pose}"
         )
 
     if online:

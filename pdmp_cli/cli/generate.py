@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Output, paragraphs, parse_quaternion
+from pdmp_cli.cli.options import Output, paragraphs, parse_floats, parse_quaternion
 
 HELP = paragraphs(
     """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
@@ -23,6 +23,8 @@ Examples:
   pdmp generate model.json --duration 30 --rate 500 --start 1,0,0,0 -o out.csv
 
   pdmp generate model.json --frequency-scale 1.5 --amplitude 0.8 --goal 0,1,0,0 --cycles 10
+
+  pdmp generate model.json --cycles 20 -o replay.mcap --topic /ee_target --frame-id base_link
 """
 )
 
@@ -55,6 +57,18 @@ def generate_command(
             help="Move the cycle: QP goal / RMP centre to this orientation.", metavar="W,X,Y,Z"
         ),
     ] = None,
+    topic: Annotated[
+        str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")
+    ] = "/pdmp/pose",
+    frame_id: Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")] = "world",
+    stamp_start: Annotated[
+        float | None,
+        typer.Option(help="Stamp of the first exported message, Unix seconds (default: now)."),
+    ] = None,
+    start_position: Annotated[
+        str | None,
+        typer.Option(help="Start position x,y,z of a pose model (m).", metavar="X,Y,Z"),
+    ] = None,
     start: Annotated[
         str | None,
         typer.Option(
@@ -68,6 +82,7 @@ def generate_command(
     import numpy as np
 
     from pdmp_cli.io import model_json
+    from pdmp_cli.io.export import export_kind, write_export
     from pdmp_cli.io.tabular import display_name, read_bytes, rollout_csv_bytes
 
     if cycles is not None and duration is not None:
@@ -82,6 +97,11 @@ def generate_command(
         raise typer.BadParameter(f"expected a positive rate in Hz, got {rate}", param_hint="--rate")
     start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
+    start_p = (
+        None
+        if start_position is None
+        else np.array(parse_floats(start_position, 3, "--start-position"))
+    )
     if frequency_scale is not None and period is not None:
         raise typer.BadParameter(
             "give --frequency-scale or --period, not both", param_hint="--period"
@@ -110,11 +130,31 @@ def generate_command(
             frequency_scale=scale,
             amplitude=1.0 if amplitude is None else amplitude,
             goal=goal_q,
+            start_p=start_p,
             progress=progress,
         )
     finally:
         progress.close()
-    output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega), output_path)
+    if start_p is not None and roll.p_xyz is None:
+        raise typer.BadParameter(
+            "the model has no position (fit a demonstration with x,y,z)",
+            param_hint="--start-position",
+        )
+    if output_path is not None and export_kind(output_path) is not None:
+        import time
+
+        stamp_ns = time.time_ns() if stamp_start is None else round(stamp_start * 1e9)
+        write_export(
+            output_path,
+            roll.t_s,
+            roll.q_wxyz,
+            roll.p_xyz,
+            topic=topic,
+            frame_id=frame_id,
+            stamp_start_ns=stamp_ns,
+        )
+    else:
+        output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz), output_path)
     norm_dev = float(np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)))
     output.info(
         f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "

@@ -7,7 +7,18 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Columns, DropInvalid, paragraphs
+from pdmp_cli.cli.options import (
+    Columns,
+    DropInvalid,
+    End,
+    Frame,
+    Parent,
+    Start,
+    Time,
+    TimeSource,
+    Topic,
+    paragraphs,
+)
 
 HELP = paragraphs(
     """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
@@ -44,6 +55,12 @@ def plot_command(
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,
+    topic: Topic = None,
+    frame: Frame = None,
+    parent: Parent = None,
+    start: Start = None,
+    end: End = None,
+    time: Time = TimeSource.header,
 ) -> None:
     from pathlib import Path
 
@@ -67,8 +84,18 @@ def plot_command(
     if demo is not None:
         from pdmp_cli.cli.readers import load, read_options
 
-        traj, _ = load(demo, read_options(columns=columns, drop_invalid=drop_invalid))
-        demo_series = Series("demonstration", traj.t_s, traj.q_wxyz)
+        opts = read_options(
+            columns=columns,
+            drop_invalid=drop_invalid,
+            topic=topic,
+            frame=frame,
+            parent=parent,
+            start_s=start,
+            end_s=end,
+            time=time,
+        )
+        traj, _ = load(demo, opts)
+        demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source)
     if looks_like_json(data):
@@ -81,7 +108,7 @@ def plot_command(
             length = 2.0 * est.period_
         n = max(2, round(length * est.rate_hz_))
         roll = est.rollout(n_samples=n, dt=1.0 / est.rate_hz_)
-        repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega)
+        repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
     elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
         import numpy as np

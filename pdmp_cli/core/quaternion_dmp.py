@@ -40,12 +40,16 @@ class Rollout:
     omega : ndarray, shape (n, 3), world-frame angular velocity, rad/s
     velocity : ndarray, shape (n, 3), the method's internal velocity state in phase units
         (RMP: ``z = zeta_dot / Omega``; QP: ``eta = omega / Omega``)
+    p_xyz : ndarray, shape (n, 3), or None: positions (metres) of a pose model
+    p_velocity : ndarray, shape (n, 3), or None: their phase velocities ``p_dot / Omega``
     """
 
     t_s: np.ndarray
     q_wxyz: np.ndarray
     omega: np.ndarray
     velocity: np.ndarray
+    p_xyz: np.ndarray | None = None
+    p_velocity: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,8 @@ class FitReport:
     notes: list[str] = field(default_factory=list)
     period_source: str = "given"
     period_confidence: float | None = None
+    position_max_error_m: float | None = None
+    position_rms_error_m: float | None = None
 
 
 def _as_vector3(value: float | list[float] | np.ndarray, name: str) -> np.ndarray:
@@ -269,6 +275,7 @@ class PeriodicQuaternionDmp:
         self.rate_hz_ = 1.0 / step
         self._demo = demo
         self._demo_phase = phi
+        self._harmonics = harmonics
         report = FitReport(
             samples=len(traj),
             duration_s=traj.duration_s,
@@ -287,6 +294,7 @@ class PeriodicQuaternionDmp:
         *,
         period: float | None = None,
         phase: np.ndarray | None = None,
+        position: bool = True,
     ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
@@ -302,6 +310,9 @@ class PeriodicQuaternionDmp:
             Phase of every sample (rad, unwrapped, e.g. from the adaptive oscillator) instead of
             ``2 pi t / period``; ``period`` (the replay period) defaults to the mean over the
             record.
+        position : bool
+            Also learn the positions when the trajectory has them (a pose model): a classic
+            periodic DMP per axis on the same phase (:mod:`pdmp_cli.core.position`).
 
         Returns
         -------
@@ -310,9 +321,16 @@ class PeriodicQuaternionDmp:
         self.hp_ = self.resolved_hyperparameters()
         profile, report = self._profile(traj, period, phase)
         self._fit_profile(profile)
+        self.position_ = None
+        if position and self._demo.p_xyz is not None:
+            from pdmp_cli.core.position import fit_position
+
+            self.position_ = fit_position(
+                self._demo_phase, self._demo.p_xyz, self._harmonics, profile.phi, self.hp_
+            )
         self.fit_report_ = report
         self._diagnose(report)
-        del self._demo, self._demo_phase
+        del self._demo, self._demo_phase, self._harmonics
         return self
 
     def _fit_profile(self, profile: DemoProfile) -> None:
@@ -354,6 +372,13 @@ class PeriodicQuaternionDmp:
         k = (DIAGNOSTIC_CYCLES - 1) * per_cycle
         self.q0_ = roll.q_wxyz[k].copy()
         self.velocity0_ = roll.velocity[k].copy()
+        if self.position_ is not None and roll.p_xyz is not None:
+            p_model = np.column_stack([np.interp(t_last, roll.t_s, c) for c in roll.p_xyz.T])
+            perr = np.linalg.norm(p_model - demo.p_xyz, axis=1)
+            report.position_max_error_m = float(np.max(perr))
+            report.position_rms_error_m = float(np.sqrt(np.mean(perr**2)))
+            self.position_.p0 = roll.p_xyz[k].copy()
+            self.position_.velocity0 = roll.p_velocity[k].copy()
 
     # -- learned state (what a model file stores) -------------------------------------------------
     def learned_state(self) -> dict[str, np.ndarray | float]:
@@ -399,6 +424,7 @@ class PeriodicQuaternionDmp:
         frequency_scale: float = 1.0,
         amplitude: float = 1.0,
         goal: np.ndarray | None = None,
+        start_p: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
     ) -> Rollout:
         """Generate ``n_samples`` samples at ``t = k dt`` from phase 0.
@@ -421,6 +447,8 @@ class PeriodicQuaternionDmp:
             Move the cycle to another orientation: the whole rollout is rotated (world frame) by
             ``R = goal * conj(g)`` (QP: ``g`` the goal; RMP: the centre ``mu``), which for both
             methods is the same as moving ``g``/``mu`` and rotating the forcing term with it.
+        start_p : ndarray, shape (3,), or None
+            Start position of a pose model (default: the cycle's phase-0 position).
         progress : callable or None
             Called as ``progress(steps_done, steps_total)`` while integrating.
         """
@@ -466,7 +494,19 @@ class PeriodicQuaternionDmp:
             pure = np.concatenate([np.zeros((len(omega), 1)), omega], axis=1)
             omega = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[:, 1:]
         t = np.arange(n_samples) * dt
-        return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity)
+        p = pz = None
+        position = getattr(self, "position_", None)
+        if position is not None:
+            p, pz = position.rollout(
+                self.hp_,
+                omega=2.0 * np.pi / period,
+                dt=dt,
+                n_samples=n_samples,
+                substeps=1,
+                amplitude=amplitude,
+                start_p=start_p,
+            )
+        return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz)
 
     def _start_state(
         self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float

@@ -67,6 +67,18 @@ class State(_Strict):
     velocity: Vec3
 
 
+class PositionModel(_Strict):
+    """The position DMP of a pose model (metres): kernel weights, goal, phase-0 state."""
+
+    weights: list[Vec3]
+    goal: Vec3
+    scale: Vec3
+    p0: Vec3
+    velocity0: Vec3
+    train_max_error_m: Annotated[float, Field(ge=0)]
+    train_rms_error_m: Annotated[float, Field(ge=0)]
+
+
 class Diagnostics(_Strict):
     train_max_error_rad: Annotated[float, Field(ge=0)]
     train_rms_error_rad: Annotated[float, Field(ge=0)]
@@ -99,6 +111,7 @@ class ModelFile(_Strict):
     tangent_goal: Vec3 | None = None
     goal: Quat | None = None
     state0: State
+    position: PositionModel | None = None
     diagnostics: Diagnostics
     provenance: Provenance
 
@@ -113,6 +126,17 @@ def model_from_fit(
         if est.method == "rmp"
         else {"goal": s["goal"].tolist()}
     )
+    pos = getattr(est, "position_", None)
+    if pos is not None:
+        method_keys["position"] = PositionModel(
+            weights=pos.weights.tolist(),
+            goal=pos.goal.tolist(),
+            scale=pos.scale.tolist(),
+            p0=pos.p0.tolist(),
+            velocity0=pos.velocity0.tolist(),
+            train_max_error_m=report.position_max_error_m or 0.0,
+            train_rms_error_m=report.position_rms_error_m or 0.0,
+        )
     return ModelFile(
         format=FORMAT,
         version=VERSION,
@@ -206,6 +230,11 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
     for key in required:
         if getattr(model, key) is None:
             raise ModelFormatError(f"{name}: field {key}: required for method {model.method}")
+    if model.position is not None and len(model.position.weights) != hp.n_basis:
+        raise ModelFormatError(
+            f"{name}: field position.weights: expected {hp.n_basis} x 3 (n_basis x 3), got "
+            f"{len(model.position.weights)} x 3"
+        )
     _unit(model.state0.q, f"{name}: field state0.q")
     for key in ("centre", "goal"):
         if getattr(model, key) is not None:
@@ -233,4 +262,17 @@ def estimator_from_model(model: ModelFile) -> PeriodicQuaternionDmp:
         state["goal"] = np.asarray(model.tangent_goal, dtype=float)
     else:
         state["goal"] = np.asarray(model.goal, dtype=float)
-    return cls.from_learned_state(hp, state)
+    est = cls.from_learned_state(hp, state)
+    est.position_ = None
+    if model.position is not None:
+        from pdmp_cli.core.position import PositionPart
+
+        mp = model.position
+        est.position_ = PositionPart(
+            weights=np.asarray(mp.weights, dtype=float),
+            goal=np.asarray(mp.goal, dtype=float),
+            p0=np.asarray(mp.p0, dtype=float),
+            velocity0=np.asarray(mp.velocity0, dtype=float),
+            scale=np.asarray(mp.scale, dtype=float),
+        )
+    return est

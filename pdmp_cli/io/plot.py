@@ -34,6 +34,7 @@ class Series:
     t_s: np.ndarray
     q_wxyz: np.ndarray
     omega: np.ndarray | None = None
+    p_xyz: np.ndarray | None = None
 
     def angular_velocity(self) -> np.ndarray:
         if self.omega is not None:
@@ -46,9 +47,13 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
 
     The demonstration's signs are aligned to the reproduction's first sample before drawing.
     """
-    fig, axes = plt.subplots(7, 1, sharex=True, figsize=(8, 12), constrained_layout=True)
+    pose = reproduction.p_xyz is not None
+    rows = 8 if pose else 7
+    fig, axes = plt.subplots(
+        rows, 1, sharex=True, figsize=(8, 12 + 1.6 * pose), constrained_layout=True
+    )
     if demo is not None and float(demo.q_wxyz[0] @ reproduction.q_wxyz[0]) < 0.0:
-        demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega)
+        demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega, demo.p_xyz)
     for i, comp in enumerate(_COMPONENTS):
         ax = axes[i]
         ax.plot(
@@ -77,6 +82,22 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
     axes[6].set_ylabel("| ‖q‖ − 1 |")
     axes[6].set_xlabel("t (s)")
     axes[6].ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    if pose:
+        ax = axes[7]
+        for j, axis in enumerate(_AXES):
+            ax.plot(
+                reproduction.t_s,
+                reproduction.p_xyz[:, j],
+                "-",
+                color=_COLOURS[j],
+                label=f"{axis} {reproduction.label}",
+            )
+            if demo is not None and demo.p_xyz is not None:
+                ax.plot(demo.t_s, demo.p_xyz[:, j], "--", color=_COLOURS[j])
+        ax.set_ylabel("p (m)")
+        ax.legend(loc="upper right", fontsize="x-small", ncol=3)
+        axes[6].set_xlabel("")
+        ax.set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
     return fig

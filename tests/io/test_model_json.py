@@ -125,3 +125,24 @@ def test_wrong_integrator_for_the_method(model_text: str) -> None:
 def test_not_a_model(text: str, match: str) -> None:
     with pytest.raises(ModelFormatError, match=match):
         model_json.loads(text, "m.json")
+
+
+def test_pose_model_round_trips_exactly() -> None:
+    motion = synthetic.wiping()
+    t = np.arange(300) * motion.period_s / 300
+    p = np.column_stack([np.cos(2 * np.pi * t / 2), np.sin(2 * np.pi * t / 2), 0 * t])
+    est = QpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t), p_xyz=p))
+    text = model_json.dumps(
+        model_json.model_from_fit(est, est.fit_report_, input_name="d", sha256="0" * 64)
+    )
+    again = model_json.estimator_from_model(model_json.loads(text))
+    np.testing.assert_array_equal(again.position_.weights, est.position_.weights)
+    a = again.rollout(n_samples=50, dt=0.01)
+    b = est.rollout(n_samples=50, dt=0.01)
+    # Same parameters bit for bit; BLAS may sum in another order for another memory layout.
+    np.testing.assert_allclose(a.p_xyz, b.p_xyz, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.q_wxyz, b.q_wxyz, rtol=0, atol=1e-14)
+    bad = json.loads(text)
+    bad["position"]["weights"].pop()
+    with pytest.raises(ModelFormatError, match=r"position\.weights"):
+        model_json.loads(json.dumps(bad))

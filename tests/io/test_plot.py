@@ -54,3 +54,10 @@ def test_unknown_format_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"expected a \.png, \.svg or \.pdf"):
         save_figure(orientation_figure(Series("r", T, Q)), str(tmp_path / "fig.bmp"))
     assert not list(tmp_path.iterdir())
+
+
+def test_pose_figure_adds_a_position_panel() -> None:
+    p = np.column_stack([T, 2 * T, 0 * T])
+    fig = orientation_figure(Series("repro", T, Q, p_xyz=p), Series("demo", T, Q, p_xyz=p))
+    assert len(fig.axes) == 8 and fig.axes[7].get_ylabel() == "p (m)"
+    assert len(fig.axes[7].get_lines()) == 6

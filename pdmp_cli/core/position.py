@@ -1,0 +1,89 @@
+"""The position part of a pose model: a classic periodic DMP per axis on the orientation's phase.
+
+The demonstration's positions are smoothed by the same truncated Fourier series as the tangent
+signal (all samples, exact phase derivatives), the forcing target of
+:func:`~pdmp_cli.core.periodic_dmp.forcing_target` is fitted with the same kernels, and the rollout
+uses the same exact integrator, so position and orientation stay in step under every generation
+change (speed, amplitude, start).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pdmp_cli.core import fourier, periodic_dmp
+from pdmp_cli.core.regression import fit_weights
+
+__all__ = ["PositionPart", "fit_position"]
+
+
+@dataclass
+class PositionPart:
+    """Learned position DMP (metres).
+
+    Attributes
+    ----------
+    weights : ndarray, shape (N, 3)
+    goal : ndarray, shape (3,), the cycle's mean position
+    p0, velocity0 : ndarray, shape (3,), state at phase 0 (``velocity = p_dot / Omega``)
+    scale : ndarray, shape (3,), forcing scale per axis (the excursion, so weights stay O(1))
+    """
+
+    weights: np.ndarray
+    goal: np.ndarray
+    p0: np.ndarray
+    velocity0: np.ndarray
+    scale: np.ndarray
+
+    def rollout(
+        self,
+        hp: dict,
+        *,
+        omega: float,
+        dt: float,
+        n_samples: int,
+        substeps: int,
+        amplitude: float = 1.0,
+        start_p: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions at ``t = k dt`` from phase 0 and their phase velocities ``p_dot / Omega``,
+        shapes (n_samples, 3). ``amplitude`` scales the excursion about the goal exactly (and the
+        default start with it)."""
+        y0 = self.goal + amplitude * (self.p0 - self.goal) if start_p is None else start_p
+        return periodic_dmp.rollout(
+            weights=self.weights,
+            h_width=hp["h"],
+            amplitude=amplitude * self.scale,
+            goal=self.goal,
+            alpha_z=hp["alpha_z"],
+            beta_z=hp["beta_z"],
+            omega=omega,
+            dt=dt,
+            n_samples=n_samples,
+            y0=np.asarray(y0, dtype=float),
+            z0=amplitude * self.velocity0,
+            substeps=substeps,
+            integrator="exact",
+        )
+
+
+def fit_position(
+    phi: np.ndarray, p_xyz: np.ndarray, harmonics: int, grid: np.ndarray, hp: dict
+) -> PositionPart:
+    """Fit the position DMP to samples ``p_xyz`` (n, 3) at phases ``phi`` (n,)."""
+    coef = fourier.fit(phi, p_xyz, harmonics)
+    y = fourier.evaluate(coef, grid)
+    dy = fourier.evaluate(coef, grid, 1)
+    ddy = fourier.evaluate(coef, grid, 2)
+    goal = y.mean(axis=0)
+    scale = np.maximum(np.abs(y - goal).max(axis=0), 1e-9)
+    target = periodic_dmp.forcing_target(y, dy, ddy, goal, hp["alpha_z"], hp["beta_z"])
+    method = "lstsq" if hp["regression"] == "rls" else hp["regression"]
+    weights = fit_weights(
+        grid, target / scale, hp["n_basis"], hp["h"], method=method, ridge=hp["ridge"]
+    )
+    return PositionPart(
+        weights=weights, goal=goal, p0=y[0].copy(), velocity0=dy[0].copy(), scale=scale
+    )
