@@ -65,6 +65,14 @@ def generate_command(
         float | None,
         typer.Option(help="Stamp of the first exported message, Unix seconds (default: now)."),
     ] = None,
+    starts: Annotated[
+        str | None,
+        typer.Option(
+            help="CSV of start orientations (qw,qx,qy,qz [,x,y,z]): one rollout each, "
+            "with a rollout column.",
+            metavar="STARTS.csv",
+        ),
+    ] = None,
     start_position: Annotated[
         str | None,
         typer.Option(help="Start position x,y,z of a pose model (m).", metavar="X,Y,Z"),
@@ -83,7 +91,7 @@ def generate_command(
 
     from pdmp_cli.io import model_json
     from pdmp_cli.io.export import export_kind, write_export
-    from pdmp_cli.io.tabular import display_name, read_bytes, rollout_csv_bytes
+    from pdmp_cli.io.tabular import display_name, read_bytes, rollout_csv_bytes, rollouts_csv_bytes
 
     if cycles is not None and duration is not None:
         raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
@@ -121,6 +129,35 @@ def generate_command(
     played = est.period_ / scale
     length = duration if duration is not None else (1.0 if cycles is None else cycles) * played
     n = max(1, round(length * rate_hz))
+    if starts is not None:
+        if start is not None or start_position is not None:
+            raise typer.BadParameter(
+                "give --starts or --start/--start-position, not both", param_hint="--starts"
+            )
+        if output_path is not None and export_kind(output_path) is not None:
+            raise typer.BadParameter("many rollouts are written as CSV", param_hint="--starts")
+        from pdmp_cli.io.tabular import read_starts
+
+        starts_q, starts_p = read_starts(starts)
+        if starts_p is not None and getattr(est, "position_", None) is None:
+            raise typer.BadParameter(
+                "the starts have positions but the model has none", param_hint="--starts"
+            )
+        rolls = est.rollout_many(
+            starts_q,
+            n_samples=n,
+            dt=1.0 / rate_hz,
+            starts_p=starts_p,
+            frequency_scale=scale,
+            amplitude=1.0 if amplitude is None else amplitude,
+            goal=goal_q,
+        )
+        output.emit(rollouts_csv_bytes(rolls), output_path)
+        output.info(
+            f"generated {len(rolls)} rollouts of {n} steps ({n / rate_hz / played:.4g} "
+            f"cycles of {played:.6g} s at {rate_hz:.6g} Hz, {est.method})"
+        )
+        return
     progress = output.Progress("generating")
     try:
         roll = est.rollout(

@@ -47,6 +47,13 @@ def plot_command(
         str | None,
         typer.Option(help="Demonstration drawn dashed (any input pdmp fit reads).", metavar="DEMO"),
     ] = None,
+    model: Annotated[
+        str | None,
+        typer.Option(
+            help="The model of a many-rollout file (its limit cycle is the reference).",
+            metavar="MODEL",
+        ),
+    ] = None,
     cycles: Annotated[
         float | None,
         typer.Option(
@@ -110,6 +117,9 @@ def plot_command(
         roll = est.rollout(n_samples=n, dt=1.0 / est.rate_hz_)
         repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
+    elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
+        _plot_convergence(name, data, model, output_path)
+        return
     elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
         import numpy as np
 
@@ -134,3 +144,38 @@ def plot_command(
         title = name
     save_figure(orientation_figure(repro, demo_series, title=title), output_path)
     output.info(f"wrote {output_path}")
+
+
+def _plot_convergence(name: str, data: bytes, model: str | None, output_path: str) -> None:
+    """Distance of every rollout of a ``generate --starts`` file to the model's limit cycle."""
+    import numpy as np
+
+    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.plot import convergence_figure, save_figure
+    from pdmp_cli.io.tabular import read_bytes
+
+    if model is None:
+        raise InputError(f"{name}: a many-rollout file needs --model MODEL (its limit cycle)")
+    est = model_json.estimator_from_model(model_json.loads(read_bytes(model), model))
+    try:
+        table = np.loadtxt(data.decode().splitlines()[1:], delimiter=",", ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"{name}: cannot read the rollouts: {exc}") from None
+    ids = table[:, 0].astype(int)
+    first = table[ids == ids[0]]
+    t = first[:, 1]
+    if len(t) < 2:
+        raise InputError(f"{name}: expected at least 2 samples per rollout")
+    dt = float(t[1] - t[0])
+    cycle = est.rollout(n_samples=len(t), dt=dt).q_wxyz
+    distances, labels = [], []
+    for r in np.unique(ids):
+        rows = table[ids == r]
+        if len(rows) != len(t):
+            raise InputError(f"{name}: rollout {r} has {len(rows)} rows, expected {len(t)}")
+        distances.append(quat.geodesic_distance(rows[:, 2:6], cycle))
+        labels.append(f"rollout {r}")
+    save_figure(convergence_figure(t, distances, labels, title=name), output_path)
+    output.info(f"wrote {output_path} ({len(labels)} rollouts)")

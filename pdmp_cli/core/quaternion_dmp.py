@@ -508,6 +508,72 @@ class PeriodicQuaternionDmp:
             )
         return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz)
 
+    def rollout_many(
+        self,
+        starts_q: np.ndarray,
+        *,
+        n_samples: int,
+        dt: float,
+        starts_p: np.ndarray | None = None,
+        frequency_scale: float = 1.0,
+        amplitude: float = 1.0,
+        goal: np.ndarray | None = None,
+    ) -> list[Rollout]:
+        """One rollout per start orientation (and position), integrated together where the
+        method allows (RMP-DMP: one vectorised linear recurrence over all rollouts).
+
+        Parameters
+        ----------
+        starts_q : ndarray, shape (R, 4), w x y z, unit
+        starts_p : ndarray, shape (R, 3), or None
+        Other parameters as for :meth:`rollout`; each start velocity is the phase-0 velocity.
+        """
+        self._check_fitted()
+        starts_q = np.asarray(starts_q, dtype=float).reshape(-1, 4)
+        if starts_p is not None:
+            starts_p = np.asarray(starts_p, dtype=float).reshape(-1, 3)
+        batched = self._rollout_batch(starts_q, n_samples, dt, frequency_scale, amplitude, goal)
+        out = []
+        for r in range(len(starts_q)):
+            if batched is not None:
+                roll = batched[r]
+                if getattr(self, "position_", None) is not None:
+                    period = self.period_ / frequency_scale
+                    p, pz = self.position_.rollout(
+                        self.hp_,
+                        omega=2.0 * np.pi / period,
+                        dt=dt,
+                        n_samples=n_samples,
+                        substeps=1,
+                        amplitude=amplitude,
+                        start_p=None if starts_p is None else starts_p[r],
+                    )
+                    roll = Rollout(roll.t_s, roll.q_wxyz, roll.omega, roll.velocity, p, pz)
+            else:
+                roll = self.rollout(
+                    n_samples=n_samples,
+                    dt=dt,
+                    start_q=starts_q[r],
+                    start_p=None if starts_p is None else starts_p[r],
+                    frequency_scale=frequency_scale,
+                    amplitude=amplitude,
+                    goal=goal,
+                )
+            out.append(roll)
+        return out
+
+    def _rollout_batch(
+        self,
+        starts_q: np.ndarray,
+        n_samples: int,
+        dt: float,
+        frequency_scale: float,
+        amplitude: float,
+        goal: np.ndarray | None,
+    ) -> list[Rollout] | None:
+        """Orientation rollouts of all starts at once, or None to roll them out one by one."""
+        return None
+
     def _start_state(
         self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
     ) -> tuple[np.ndarray, np.ndarray]:

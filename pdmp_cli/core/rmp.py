@@ -15,7 +15,7 @@ import numpy as np
 from pdmp_cli.core import periodic_dmp
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp, Rollout
 
 __all__ = ["RmpDmp"]
 
@@ -96,6 +96,58 @@ class RmpDmp(PeriodicQuaternionDmp):
             zeta0 = quat.log_mu(self.q0_, self.mu_)
             q0 = quat.exp_mu(self.goal_ + amplitude * (zeta0 - self.goal_), self.mu_)
         return q0, (amplitude * self.velocity0_ if v0 is None else v0)
+
+    def _rollout_batch(
+        self,
+        starts_q: np.ndarray,
+        n_samples: int,
+        dt: float,
+        frequency_scale: float,
+        amplitude: float,
+        goal: np.ndarray | None,
+    ) -> list[Rollout] | None:
+        # The tangent-space DMP is linear and per axis: R rollouts are 3R independent axes of one
+        # recurrence, with the weights, goal and amplitude repeated.
+        if not (np.isfinite(frequency_scale) and frequency_scale > 0):
+            return None  # let rollout() refuse it with its message
+        hp = self.hp_
+        r = len(starts_q)
+        rotation = None
+        q0 = starts_q
+        if goal is not None:
+            rotation = quat.multiply(np.asarray(goal, dtype=float), quat.conjugate(self.mu_))
+            q0 = quat.multiply(quat.conjugate(rotation), q0)
+        signs = np.where(q0 @ self.mu_ < 0.0, -1.0, 1.0)
+        y0 = quat.log_mu(q0 * signs[:, None], self.mu_).reshape(-1)
+        z0 = np.tile(amplitude * self.velocity0_, r)
+        period = self.period_ / frequency_scale
+        omega = 2.0 * np.pi / period
+        zeta, z = periodic_dmp.rollout(
+            weights=np.tile(self.weights_, (1, r)),
+            h_width=hp["h"],
+            amplitude=np.tile(amplitude * np.asarray(hp["amplitude"]), r),
+            goal=np.tile(self.goal_, r),
+            alpha_z=hp["alpha_z"],
+            beta_z=hp["beta_z"],
+            omega=omega,
+            dt=dt,
+            n_samples=n_samples,
+            y0=y0,
+            z0=z0,
+            substeps=self.substeps_for(dt, period),
+            integrator=hp["integrator"],
+        )
+        zeta = zeta.reshape(n_samples, r, 3)
+        z = z.reshape(n_samples, r, 3)
+        q = quat.exp_mu(zeta, self.mu_) * signs[None, :, None]
+        w = quat.angular_velocity_from_tangent(zeta, omega * z)
+        if rotation is not None:
+            q = quat.multiply(rotation, q)
+            q = np.where((np.einsum("nrk,rk->nr", q[:1], starts_q)[0] < 0)[None, :, None], -q, q)
+            pure = np.concatenate([np.zeros((*w.shape[:2], 1)), w], axis=-1)
+            w = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[..., 1:]
+        t = np.arange(n_samples) * dt
+        return [Rollout(t_s=t, q_wxyz=q[:, i], omega=w[:, i], velocity=z[:, i]) for i in range(r)]
 
     def _integrate(
         self,

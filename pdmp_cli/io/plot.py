@@ -18,7 +18,14 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io.atomic import write_atomic
 
-__all__ = ["FORMATS", "Series", "frequency_figure", "orientation_figure", "save_figure"]
+__all__ = [
+    "FORMATS",
+    "Series",
+    "convergence_figure",
+    "frequency_figure",
+    "orientation_figure",
+    "save_figure",
+]
 
 FORMATS = ("png", "svg", "pdf")
 _COMPONENTS = ("w", "x", "y", "z")
@@ -121,6 +128,22 @@ def frequency_figure(t_s: np.ndarray, frequency_hz: np.ndarray, title: str = "")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("frequency (Hz)")
     ax.legend(loc="lower right", fontsize="small")
+    if title:
+        ax.set_title(title)
+    return fig
+
+
+def convergence_figure(
+    t_s: np.ndarray, distances: list[np.ndarray], labels: list[str], title: str = ""
+) -> Figure:
+    """Geodesic distance (rad) of each rollout to the limit cycle over time, log scale."""
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4), constrained_layout=True)
+    for d, label in zip(distances, labels, strict=True):
+        ax.semilogy(t_s, np.maximum(d, 1e-16), "-", label=label)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("distance to the limit cycle (rad)")
+    if len(labels) <= 12:
+        ax.legend(loc="upper right", fontsize="x-small", ncol=2)
     if title:
         ax.set_title(title)
     return fig

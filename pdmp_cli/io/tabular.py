@@ -29,8 +29,10 @@ __all__ = [
     "looks_like_json",
     "read_bytes",
     "read_samples",
+    "read_starts",
     "read_trajectory",
     "rollout_csv_bytes",
+    "rollouts_csv_bytes",
     "trajectory_csv_bytes",
 ]
 
@@ -166,9 +168,18 @@ def find_columns(
     t_name, t_unit = norm[t_col]
     is_ns = t_unit == "ns" or t_name in TIME_NANOSECONDS
 
+    q_cols = _quaternion_columns(name, norm, {t_col})
+    stamp_ns = norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS
+    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols})
+
+
+def _quaternion_columns(
+    name: str, norm: dict[str, tuple[str, str | None]], used: set[str]
+) -> list[str]:
+    """The one complete ``<prefix>w,x,y,z`` family (w x y z order), or a clear error."""
     families: dict[str, dict[str, str]] = {}
     for h, (n, _) in norm.items():
-        if h == t_col or not n or n[-1] not in "wxyz":
+        if h in used or not n or n[-1] not in "wxyz":
             continue
         families.setdefault(n[:-1], {}).setdefault(n[-1], h)
     complete = {p: f for p, f in families.items() if len(f) == 4}
@@ -194,9 +205,47 @@ def find_columns(
             f"{name}: ambiguous quaternion columns ({sets}); use --columns time,w,x,y,z"
         )
     fam = next(iter(complete.values()))
-    q_cols = [fam[c] for c in "wxyz"]
-    stamp_ns = norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS
-    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols})
+    return [fam[c] for c in "wxyz"]
+
+
+def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """Start states for many rollouts: a CSV with a quaternion per row (``qw,qx,qy,qz`` in any
+    order, ...) and optionally ``x,y,z``. Rows must be finite unit quaternions (within 1e-6).
+
+    Returns ``(q_wxyz (R, 4), p_xyz (R, 3) or None)``.
+    """
+    name = display_name(source)
+    data = read_bytes(source)
+    text = data.decode("utf-8-sig", errors="replace").strip()
+    if not text:
+        raise InputError(f"{name}: empty starts file, expected a header such as qw,qx,qy,qz")
+    lines = text.splitlines()
+    sep = sniff_delimiter(lines[0])
+    split = (lambda ln: ln.split()) if sep in (None, r"\s+") else (lambda ln: ln.split(sep))
+    headers = [h.strip() for h in split(lines[0])]
+    norm = {h: _normalise(h) for h in headers}
+    q_cols = _quaternion_columns(name, norm, set())
+    p_cols = _position_columns(norm, set(q_cols))
+    rows = []
+    for i, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = dict(zip(headers, (c.strip() for c in split(line)), strict=False))
+        try:
+            q = [float(cells[c]) for c in q_cols]
+            p = [float(cells[c]) for c in p_cols] if p_cols else []
+        except (KeyError, ValueError):
+            raise InputError(f"{name}: line {i}: expected numbers in {', '.join(q_cols)}") from None
+        if not all(np.isfinite(q + p)):
+            raise InputError(f"{name}: line {i}: NaN or infinite value")
+        norm_q = float(np.linalg.norm(q))
+        if abs(norm_q - 1.0) > 1e-6:
+            raise InputError(f"{name}: line {i}: expected a unit quaternion, got norm {norm_q:.6g}")
+        rows.append([*(np.asarray(q) / norm_q), *p])
+    if not rows:
+        raise InputError(f"{name}: no start rows after the header")
+    table = np.asarray(rows)
+    return table[:, :4], (table[:, 4:7] if p_cols else None)
 
 
 def _position_columns(norm: dict[str, tuple[str, str | None]], used: set[str]) -> list[str] | None:
@@ -335,6 +384,23 @@ def read_samples(
         row_offset=first + 2,
         p_xyz=None if p is None else p.astype(float),
     )
+
+
+def rollouts_csv_bytes(rolls: list) -> bytes:
+    """Many rollouts as one CSV: ``rollout,t,qw,qx,qy,qz,wx,wy,wz[,x,y,z]``, rollout by rollout."""
+    n = len(rolls[0].t_s)
+    index = np.repeat(np.arange(len(rolls), dtype=float), n)
+    t = np.concatenate([r.t_s for r in rolls])
+    q = np.concatenate([r.q_wxyz for r in rolls])
+    w = np.concatenate([r.omega for r in rolls])
+    cols = [index, t, *q.T, *w.T]
+    header = "rollout,t,qw,qx,qy,qz,wx,wy,wz"
+    decimals = [0, 9, 15, 15, 15, 15, 9, 9, 9]
+    if rolls[0].p_xyz is not None:
+        cols += list(np.concatenate([r.p_xyz for r in rolls]).T)
+        header += ",x,y,z"
+        decimals += [9, 9, 9]
+    return format_table(cols, decimals, header)
 
 
 def _looks_like_tum(lines: list[str]) -> bool:

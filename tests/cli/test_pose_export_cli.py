@@ -87,3 +87,45 @@ def test_export_errors(pose_model: Path, tmp_path: Path) -> None:
     (tmp_path / "taken").mkdir()
     res = run("generate", str(pose_model), "-o", str(tmp_path / "taken") + "/")
     assert res.returncode == 3 and b"already exists" in res.stderr
+
+
+def test_many_rollouts_and_their_convergence_plot(pose_model: Path, tmp_path: Path) -> None:
+    starts = tmp_path / "starts.csv"
+    starts.write_text(
+        "qx,qy,qz,qw,x,y,z\n1,0,0,0,0.5,0,0.2\n0,0,0,1,0.3,0.1,0.2\n"
+        "0.2,0,0,0.9797958971132712,0.4,0,0.25\n"
+    )
+    out = tmp_path / "many.csv"
+    res = run("generate", str(pose_model), "--starts", str(starts), "--cycles", "4", "-o", str(out))
+    assert res.returncode == 0, res.stderr.decode()
+    lines = out.read_text().splitlines()
+    assert lines[0] == "rollout,t,qw,qx,qy,qz,wx,wy,wz,x,y,z"
+    table = np.loadtxt(lines[1:], delimiter=",")
+    assert sorted(set(table[:, 0])) == [0.0, 1.0, 2.0] and len(table) == 3 * 1600
+    first = table[table[:, 1] == 0]
+    np.testing.assert_allclose(
+        first[:, 2:6], [[0, 1, 0, 0], [1, 0, 0, 0], [0.9797958971132712, 0.2, 0, 0]], atol=1e-12
+    )
+    np.testing.assert_allclose(first[:, 9:], [[0.5, 0, 0.2], [0.3, 0.1, 0.2], [0.4, 0, 0.25]])
+    fig = tmp_path / "conv.svg"
+    res = run("plot", str(out), "--model", str(pose_model), "-o", str(fig))
+    assert res.returncode == 0 and b"3 rollouts" in res.stderr
+    res = run("plot", str(out), "-o", str(fig))
+    assert res.returncode == 3 and b"needs --model" in res.stderr
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("qw,qx,qy,qz\n2,0,0,0\n", "unit quaternion"),
+        ("qw,qx,qy,qz\nnan,0,0,0\n", "NaN"),
+        ("qw,qx,qy\n1,0,0\n", "no quaternion columns"),
+        ("qw,qx,qy,qz\n", "no start rows"),
+    ],
+)
+def test_bad_starts_files(pose_model: Path, tmp_path: Path, text: str, match: str) -> None:
+    starts = tmp_path / "s.csv"
+    starts.write_text(text)
+    res = run("generate", str(pose_model), "--starts", str(starts), "-o", str(tmp_path / "o.csv"))
+    assert res.returncode == 3 and match.encode() in res.stderr and b"Traceback" not in res.stderr
+    assert not (tmp_path / "o.csv").exists()

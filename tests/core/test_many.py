@@ -1,0 +1,38 @@
+"""Many rollouts at once: the same as one by one, from every start onto the cycle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.trajectory import trajectory_from_samples
+from tests.conftest import rotate_by
+
+MOTION = synthetic.wiping(period_s=2.0)
+T = np.arange(400) * 2.0 / 400
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+@pytest.mark.parametrize("goal", [False, True])
+def test_rollout_many_equals_one_by_one(cls, goal: bool) -> None:
+    model = cls().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    starts = np.array([rotate_by(model.q0_, a, seed=i) for i, a in enumerate((0.1, 0.4, 0.8))])
+    starts[1] *= -1  # a start in the other hemisphere is the same orientation
+    g = (
+        quat.multiply(quat.exp(np.array([0.0, 0.2, 0.1])), model._frame_reference())
+        if goal
+        else None
+    )
+    many = model.rollout_many(starts, n_samples=1200, dt=0.005, frequency_scale=1.3, goal=g)
+    for start, roll in zip(starts, many, strict=True):
+        one = model.rollout(n_samples=1200, dt=0.005, start_q=start, frequency_scale=1.3, goal=g)
+        np.testing.assert_allclose(roll.q_wxyz, one.q_wxyz, atol=1e-12)
+        np.testing.assert_allclose(roll.omega, one.omega, atol=1e-10)
+        np.testing.assert_allclose(roll.q_wxyz[0], start, atol=1e-15)
+    ref = model.rollout(n_samples=1200, dt=0.005, frequency_scale=1.3, goal=g)
+    for roll in many:  # every start converges to the cycle
+        assert quat.geodesic_distance(roll.q_wxyz[-200:], ref.q_wxyz[-200:]).max() < 1e-4
