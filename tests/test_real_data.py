@@ -227,3 +227,23 @@ def test_fes_walking_period_and_oscillator_fit(real_data: Path) -> None:
     # Measured: 0.282 rad both ways. This gait is regular enough that a fixed period does as
     # well; the oscillator must not do worse (the synthetic drifting demo shows where it wins).
     assert locked.fit_report_.rms_error_rad <= 1.03 * fixed
+
+
+@pytest.mark.parametrize(
+    "rel",
+    [
+        "ros1/lara_fes_cycling_pedal.bag",
+        "ros1/lara_fes_cycling_pedal_with_speed.bag",
+        "ros2/derived_lara_fes_cycling_pedal_with_speed_sqlite3",
+    ],
+)
+def test_cycling_cranks_are_explained_not_fitted(real_data: Path, rel: str) -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "pdmp_cli", "fit", str(real_data / rel)],
+        capture_output=True,
+        timeout=300,
+    )
+    assert res.returncode == 3 and res.stdout == b""
+    err = res.stderr.decode()
+    assert "full revolutions" in err and "Traceback" not in err
+    assert all(line.startswith("pdmp: ") for line in err.splitlines())

@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
+import warnings
 from collections.abc import Callable
 from typing import Annotated, Any
 
@@ -50,7 +51,14 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
         from pdmp_cli.core.errors import PdmpError
 
         try:
-            return command(*args, **kwargs)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    return command(*args, **kwargs)
+                finally:
+                    # Library warnings (a Karcher mean that did not converge, ...) as one line.
+                    for message in dict.fromkeys(str(w.message) for w in caught):
+                        output.info(f"warning: {message}")
         except PdmpError as exc:
             if os.environ.get("PDMP_DEBUG"):
                 raise

@@ -153,6 +153,14 @@ def fit_command(
     ] = None,
     columns: Columns = None,
     drop_invalid: DropInvalid = False,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Fit a demonstration pdmp would refuse as beyond the "
+            "methods' reach (e.g. full revolutions), with a warning.",
+        ),
+    ] = False,
     orientation_only: Annotated[
         bool,
         typer.Option(
@@ -232,7 +240,11 @@ def fit_command(
             if phase is PhaseChoice.oscillator:
                 sample_phase, replay_period = _oscillator_phase(traj, fit_period)
             estimator.fit(
-                traj, period=replay_period, phase=sample_phase, position=not orientation_only
+                traj,
+                period=replay_period,
+                phase=sample_phase,
+                position=not orientation_only,
+                force=force,
             )
         except InputError as exc:
             raise InputError(f"{name}: {exc}") from None

@@ -222,7 +222,7 @@ class PeriodicQuaternionDmp:
         return quat.karcher_mean(q)
 
     def _profile(
-        self, traj: Trajectory, period: float | None, phase: np.ndarray | None
+        self, traj: Trajectory, period: float | None, phase: np.ndarray | None, force: bool
     ) -> tuple[DemoProfile, FitReport]:
         """Phase, centre and smoothed cycle of a demonstration."""
         hp = self.hp_
@@ -261,6 +261,17 @@ class PeriodicQuaternionDmp:
         phi = omega * demo.t_s if phase is None else phase - phase[0]
         mu = self._centre(demo.q_wxyz)
         zeta = quat.log_mu(demo.q_wxyz, mu)
+        reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
+        if reach > MAX_REACH_DEG:
+            message = (
+                f"the demonstration turns {reach:.0f} deg away from its centre: a movement "
+                f"reaching past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose "
+                "quaternion cycle ends at -q) cannot be held in the tangent space at one centre "
+                "(RMP-DMP) nor by QP-DMP's spring; crop it, or --force to fit anyway"
+            )
+            if not force:
+                raise InputError(message)
+            notes.append("--force: " + message.split("; crop it")[0])
         coef = fourier.fit(phi, zeta, harmonics)
         m = max(16 * hp["n_basis"], 1024)
         grid = 2.0 * np.pi * np.arange(m) / m
@@ -295,6 +306,7 @@ class PeriodicQuaternionDmp:
         period: float | None = None,
         phase: np.ndarray | None = None,
         position: bool = True,
+        force: bool = False,
     ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
@@ -313,13 +325,16 @@ class PeriodicQuaternionDmp:
         position : bool
             Also learn the positions when the trajectory has them (a pose model): a classic
             periodic DMP per axis on the same phase (:mod:`pdmp_cli.core.position`).
+        force : bool
+            Fit a demonstration that reaches farther than :data:`MAX_REACH_DEG` from its centre
+            anyway (with a note) instead of refusing it.
 
         Returns
         -------
         self
         """
         self.hp_ = self.resolved_hyperparameters()
-        profile, report = self._profile(traj, period, phase)
+        profile, report = self._profile(traj, period, phase, force)
         self._fit_profile(profile)
         self.position_ = None
         if position and self._demo.p_xyz is not None:
@@ -603,6 +618,10 @@ class PeriodicQuaternionDmp:
 
 
 Centre = Literal["mean", "first"]
+
+MAX_REACH_DEG = 175.0
+"""Farthest rotation (deg) from the tangent centre pdmp fits without ``force``: at 180 deg the
+sign-continuous demonstration reaches the antipode of the centre, where Log is singular."""
 
 CLOSED_FRACTION = 0.2
 """A demonstration closes when its last sample is within this fraction of its angular range of the

@@ -233,3 +233,14 @@ def test_rls_learner_reproduces_a_multi_cycle_demo(method: str) -> None:
     # With the paper's lambda = 0.994 each kernel weights its latest samples most (a memory of
     # ~170 samples): still within 5e-2 rad here.
     assert error(regression="rls", forgetting=0.994) < 5e-2
+
+
+def test_full_revolutions_are_refused_unless_forced() -> None:
+    # A crank: one-way rotation about z, 4 revolutions (the quaternion cycle ends at -q).
+    t = np.arange(800) / 200.0
+    q = quat.exp(np.column_stack([0 * t, 0 * t, np.pi * t]))
+    traj = trajectory_from_samples(t, q)
+    with pytest.raises(InputError, match=r"turns \d+ deg away from its centre.*--force"):
+        RmpDmp().fit(traj, period=1.0)
+    forced = RmpDmp().fit(traj, period=1.0, force=True)
+    assert any(n.startswith("--force: the demonstration turns") for n in forced.fit_report_.notes)
