@@ -502,6 +502,11 @@ class PeriodicQuaternionDmp:
             amplitude=amplitude,
         )
         q = sign * q
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
+            raise InputError(
+                "the rollout diverged (non-finite values): the model's parameters are out of "
+                "range (a damaged model file?)"
+            )
         if rotation is not None:
             q = quat.multiply(rotation, q)
             if start_q is not None:

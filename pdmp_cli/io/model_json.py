@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli import __version__
-from pdmp_cli.core.errors import ModelFormatError
+from pdmp_cli.core.errors import InputError, ModelFormatError
 from pdmp_cli.core.qp import QpDmp
 from pdmp_cli.core.quaternion_dmp import FitReport, PeriodicQuaternionDmp
 from pdmp_cli.core.rmp import RmpDmp
@@ -33,7 +33,8 @@ FORMAT = "pdmp-model"
 VERSION = 1
 ESTIMATORS: dict[str, type[PeriodicQuaternionDmp]] = {"rmp": RmpDmp, "qp": QpDmp}
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Bounded = Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]
+Vec3 = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
@@ -45,17 +46,17 @@ class _Strict(BaseModel):
 class Hyperparameters(_Strict):
     """Resolved hyperparameters (scikit-learn style: configuration, not learned state)."""
 
-    alpha_z: PositiveFloat
-    beta_z: PositiveFloat
-    n_basis: Annotated[int, Field(ge=3)]
-    h: PositiveFloat
+    alpha_z: Annotated[float, Field(gt=0, le=1e4)]
+    beta_z: Annotated[float, Field(gt=0, le=1e4)]
+    n_basis: Annotated[int, Field(ge=3, le=10_000)]
+    h: Annotated[float, Field(gt=0, le=1e7)]
     amplitude: Vec3
     regression: Literal["lstsq", "lwr", "rls"]
     ridge: Annotated[float, Field(ge=0)]
     forgetting: Annotated[float, Field(gt=0, le=1)] = 0.994
     harmonics: Annotated[int, Field(ge=1)] | None
     integrator: Literal["exact", "euler", "rkmk4"]
-    substeps: Annotated[int, Field(ge=1)] | None
+    substeps: Annotated[int, Field(ge=1, le=10_000)] | None
     centre: Literal["mean", "first"] | None = None
     goal: Literal["mean", "identity"] | Quat | None = None
 
@@ -103,8 +104,8 @@ class ModelFile(_Strict):
     version: Literal[1]
     method: Literal["rmp", "qp"]
     quaternion_order: Literal["wxyz"]
-    period: PositiveFloat
-    rate_hz: PositiveFloat
+    period: Annotated[float, Field(ge=1e-3, le=1e6)]
+    rate_hz: Annotated[float, Field(gt=0, le=1e7)]
     hyperparameters: Hyperparameters
     weights: list[Vec3]
     centre: Quat | None = None
@@ -197,6 +198,8 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
                 f"{name}: not a pdmp model (this looks like a CSV trajectory or other text); "
                 "expected the JSON written by pdmp fit"
             ) from None
+        if isinstance(exc, UnicodeDecodeError):
+            raise ModelFormatError(f"{name}: not UTF-8 text, expected a JSON model") from None
         raise ModelFormatError(f"{name}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise ModelFormatError(f'{name}: not a pdmp model (expected "format": "{FORMAT}")')
@@ -239,6 +242,10 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
     for key in ("centre", "goal"):
         if getattr(model, key) is not None:
             _unit(getattr(model, key), f"{name}: field {key}")
+    try:
+        estimator_from_model(model)  # the hyperparameters must make a valid estimator too
+    except InputError as exc:
+        raise ModelFormatError(f"{name}: field hyperparameters: {exc}") from None
     return model
 
 

@@ -219,7 +219,7 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     text = data.decode("utf-8-sig", errors="replace").strip()
     if not text:
         raise InputError(f"{name}: empty starts file, expected a header such as qw,qx,qy,qz")
-    lines = text.splitlines()
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     sep = sniff_delimiter(lines[0])
     split = (lambda ln: ln.split()) if sep in (None, r"\s+") else (lambda ln: ln.split(sep))
     headers = [h.strip() for h in split(lines[0])]
@@ -308,10 +308,14 @@ def read_samples(
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
-    lines = text.splitlines()
+    # Only \n, \r\n and \r end lines (as for pandas); str.splitlines would also split at
+    # \x1c-\x1e, \x85 and \u2028.
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(lines)):
         return _read_tum(name, lines, digest)
-    first = next(i for i, line in enumerate(lines) if line.strip())
+    first = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if first is None:
+        raise InputError(f"{name}: empty file, expected a CSV trajectory with a header row")
     header_line = lines[first]
     sep = sniff_delimiter(header_line)
     if sep is None:
