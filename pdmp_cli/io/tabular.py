@@ -142,7 +142,12 @@ def find_columns(
             )
         t_col = lookup[wanted[0]]
         q_cols = [lookup[c] for c in wanted[1:]]
-        return t_col, q_cols, norm[t_col][1] == "ns", _position_columns(norm, {t_col, *q_cols})
+        return (
+            t_col,
+            q_cols,
+            norm[t_col][1] == "ns",
+            _position_columns(norm, {t_col, *q_cols}, name),
+        )
 
     time_cols = [h for h, (n, u) in norm.items() if n in TIME_SECONDS or n in TIME_NANOSECONDS]
     stamps = {
@@ -170,7 +175,7 @@ def find_columns(
 
     q_cols = _quaternion_columns(name, norm, {t_col})
     stamp_ns = norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS
-    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols})
+    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols}, name)
 
 
 def _quaternion_columns(
@@ -225,7 +230,7 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     headers = [h.strip() for h in split(lines[0])]
     norm = {h: _normalise(h) for h in headers}
     q_cols = _quaternion_columns(name, norm, set())
-    p_cols = _position_columns(norm, set(q_cols))
+    p_cols = _position_columns(norm, set(q_cols), name)
     rows = []
     for i, line in enumerate(lines[1:], start=2):
         if not line.strip():
@@ -248,21 +253,38 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     return table[:, :4], (table[:, 4:7] if p_cols else None)
 
 
-def _position_columns(norm: dict[str, tuple[str, str | None]], used: set[str]) -> list[str] | None:
-    """``x, y, z`` columns next to the quaternion, when one set is clearly a position."""
+def _position_columns(
+    norm: dict[str, tuple[str, str | None]], used: set[str], name: str = ""
+) -> list[str] | None:
+    """``x, y, z`` columns next to the quaternion: one family whose prefix names a position
+    (none, ``p``, ``t``, ``pos``, ``position``, ``translation``), never e.g. ``wx, wy, wz``.
+
+    Raises
+    ------
+    InputError
+        A position family with some of its axes missing (``x, y`` without ``z``).
+    """
     families: dict[str, dict[str, str]] = {}
     for h, (n, _) in norm.items():
         if h in used or not n or n[-1] not in "xyz":
             continue
         families.setdefault(n[:-1], {}).setdefault(n[-1], h)
-    complete = {p: f for p, f in families.items() if len(f) == 3 and "w" not in f}
-    if len(complete) > 1:
-        hinted = {
-            p: f
-            for p, f in complete.items()
-            if p == "" or any(part in _POS_HINTS for part in re.split(r"[._\- ]+", p) if part)
-        }
-        complete = hinted
+
+    def is_position(prefix: str) -> bool:
+        parts = [p for p in re.split(r"[._\- ]+", prefix) if p]
+        return prefix == "" or any(part in _POS_HINTS for part in parts)
+
+    hinted = {p: f for p, f in families.items() if is_position(p) and "w" not in f}
+    partial = {p: f for p, f in hinted.items() if len(f) < 3}
+    if partial:
+        p, f = next(iter(partial.items()))
+        missing = ", ".join(f"{p}{c}" for c in "xyz" if c not in f)
+        raise InputError(
+            f"{name}: position columns partly present ({', '.join(c.strip() for c in f.values())}; "
+            f"missing "
+            f"{missing}): give all three or none"
+        )
+    complete = {p: f for p, f in hinted.items() if len(f) == 3}
     if len(complete) != 1:
         return None
     fam = next(iter(complete.values()))

@@ -258,3 +258,69 @@ def test_corrupt_mcap_and_non_orientation_topic(tmp_path: Path) -> None:
     fake.write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 50)
     with pytest.raises(InputError, match=r"fake\.bag: cannot read"):
         read(fake)
+
+
+def test_mcap_with_a_json_channel_next_to_a_ros2_one(tmp_path: Path) -> None:
+    import json as _json
+
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    t = ts.types
+    msgdef = "\n".join(
+        [
+            "std_msgs/Header header",
+            "geometry_msgs/Quaternion quaternion",
+            "=" * 80,
+            "MSG: std_msgs/Header",
+            "builtin_interfaces/Time stamp",
+            "string frame_id",
+            "=" * 80,
+            "MSG: builtin_interfaces/Time",
+            "int32 sec",
+            "uint32 nanosec",
+            "=" * 80,
+            "MSG: geometry_msgs/Quaternion",
+            "float64 x",
+            "float64 y",
+            "float64 z",
+            "float64 w",
+        ]
+    )
+    path = tmp_path / "mixed.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="pdmp tests")
+        s_cdr = w.register_schema(
+            name="geometry_msgs/msg/QuaternionStamped", encoding="ros2msg", data=msgdef.encode()
+        )
+        s_json = w.register_schema(name="foxglove.PoseInFrame", encoding="jsonschema", data=b"{}")
+        c_cdr = w.register_channel(topic="/q", message_encoding="cdr", schema_id=s_cdr)
+        c_json = w.register_channel(topic="/pose", message_encoding="json", schema_id=s_json)
+        for i in range(N):
+            ns = int(STAMPS[i])
+            stamp = t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+            qw, qx, qy, qz = (float(v) for v in Q[i])
+            msg = t["geometry_msgs/msg/QuaternionStamped"](
+                header=t["std_msgs/msg/Header"](stamp=stamp, frame_id="map"),
+                quaternion=t["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+            )
+            data = bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/QuaternionStamped"))
+            w.add_message(channel_id=c_cdr, log_time=ns, publish_time=ns, data=data)
+            pose = {
+                "timestamp": {"sec": ns // 10**9, "nsec": ns % 10**9},
+                "frame_id": "map",
+                "pose": {
+                    "position": {"x": 0, "y": 0, "z": 0},
+                    "orientation": {"x": qx, "y": qy, "z": qz, "w": qw},
+                },
+            }
+            w.add_message(
+                channel_id=c_json, log_time=ns, publish_time=ns, data=_json.dumps(pose).encode()
+            )
+        w.finish()
+    with pytest.raises(InputError, match="several orientation topics"):
+        read(path)
+    np.testing.assert_allclose(read(path, topic="/q").q_wxyz, Q, atol=1e-15)
+    np.testing.assert_allclose(read(path, topic="/pose").q_wxyz, Q, atol=1e-15)

@@ -44,12 +44,17 @@ def test_position_columns_next_to_a_quaternion(tmp_path: Path) -> None:
 def test_euroc_style_header_with_units_and_nanoseconds(tmp_path: Path) -> None:
     path = tmp_path / "gt.csv"
     t_ns = 1403715273262142976 + np.arange(12, dtype=np.int64) * 5_000_000
-    lines = ["#timestamp, p_RS_R_x [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []"]
+    lines = [
+        "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], "
+        "q_RS_y [], q_RS_z []"
+    ]
     lines += [
-        f"{a}, 0.5, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q, strict=True)
+        f"{a}, 0.5, 0.25, 1.0, " + ", ".join(repr(float(v)) for v in q)
+        for a, q in zip(t_ns, Q, strict=True)
     ]
     path.write_text("\n".join(lines) + "\n")
     traj, raw = read_trajectory(str(path))
+    np.testing.assert_array_equal(traj.p_xyz[0], [0.5, 0.25, 1.0])
     assert raw.t.dtype == np.int64
     np.testing.assert_allclose(traj.t_s, np.arange(12) * 0.005, atol=1e-15)
 
@@ -179,3 +184,23 @@ def test_forced_formats(tmp_path: Path) -> None:
     assert read_samples(str(path)).t[1] == 5_000_000.0  # taken as seconds by default
     raw = read_samples(str(path), fmt="euroc")
     assert raw.t.dtype == np.int64 and raw.t[1] == 5_000_000
+
+
+def test_position_columns_partly_present_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "pose.csv"
+    np.savetxt(
+        path,
+        np.column_stack([T, Q, T, T]),
+        delimiter=",",
+        comments="",
+        fmt="%.17g",
+        header="t,qw,qx,qy,qz,x,y",
+    )
+    with pytest.raises(InputError, match=r"position columns partly present \(x, y; missing z\)"):
+        read_samples(str(path))
+
+
+def test_angular_velocity_columns_are_not_a_position(tmp_path: Path) -> None:
+    path = tmp_path / "rollout.csv"
+    path.write_bytes(rollout_csv_bytes(T, Q, np.ones((12, 3))))
+    assert read_samples(str(path)).p_xyz is None
