@@ -56,9 +56,12 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
     """
     pose = reproduction.p_xyz is not None
     rows = 8 if pose else 7
-    fig, axes = plt.subplots(
-        rows, 1, sharex=True, figsize=(8, 12 + 1.6 * pose), constrained_layout=True
-    )
+    fig = plt.figure(figsize=(8, 12 + 5.6 * pose), constrained_layout=True)
+    grid = fig.add_gridspec(rows + pose, 1, height_ratios=[1.0] * rows + [3.5] * pose)
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, rows)]
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
     if demo is not None and float(demo.q_wxyz[0] @ reproduction.q_wxyz[0]) < 0.0:
         demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega, demo.p_xyz)
     for i, comp in enumerate(_COMPONENTS):
@@ -105,6 +108,18 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
         ax.legend(loc="upper right", fontsize="x-small", ncol=3)
         axes[6].set_xlabel("")
         ax.set_xlabel("t (s)")
+        path3d = fig.add_subplot(grid[rows], projection="3d")
+        path3d.plot(*reproduction.p_xyz.T, "-", color="tab:blue", label=reproduction.label)
+        if demo is not None and demo.p_xyz is not None:
+            path3d.plot(*demo.p_xyz.T, "--", color="black", label=demo.label)
+        for j, setter in enumerate((path3d.set_xlim, path3d.set_ylim, path3d.set_zlim)):
+            lo, hi = float(reproduction.p_xyz[:, j].min()), float(reproduction.p_xyz[:, j].max())
+            if hi - lo < 1e-3:  # a flat axis: a 1 cm window, not an offset label on noise
+                setter((lo + hi) / 2 - 5e-3, (lo + hi) / 2 + 5e-3)
+        path3d.set_xlabel("x (m)")
+        path3d.set_ylabel("y (m)")
+        path3d.set_zlabel("z (m)")
+        path3d.legend(loc="upper left", fontsize="small")
     if title:
         fig.suptitle(title)
     return fig

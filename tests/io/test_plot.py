@@ -59,5 +59,7 @@ def test_unknown_format_is_refused(tmp_path: Path) -> None:
 def test_pose_figure_adds_a_position_panel() -> None:
     p = np.column_stack([T, 2 * T, 0 * T])
     fig = orientation_figure(Series("repro", T, Q, p_xyz=p), Series("demo", T, Q, p_xyz=p))
-    assert len(fig.axes) == 8 and fig.axes[7].get_ylabel() == "p (m)"
+    assert len(fig.axes) == 9 and fig.axes[7].get_ylabel() == "p (m)"
     assert len(fig.axes[7].get_lines()) == 6
+    path3d = fig.axes[8]
+    assert path3d.name == "3d" and len(path3d.get_lines()) == 2  # reproduction and demo paths
