@@ -29,7 +29,7 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp, Rollout
 
 __all__ = ["Goal", "QpDmp"]
 
@@ -136,6 +136,94 @@ class QpDmp(PeriodicQuaternionDmp):
 
     def _sign_reference(self) -> np.ndarray:
         return self.q0_
+
+    def _rollout_batch(
+        self,
+        starts_q: np.ndarray,
+        n_samples: int,
+        dt: float,
+        frequency_scale: float,
+        amplitude: float,
+        goal: np.ndarray | None,
+    ) -> list[Rollout] | None:
+        # RKMK4 on all rollouts at once: the same arithmetic as the scalar kernel on (R, .) arrays.
+        if not (np.isfinite(frequency_scale) and frequency_scale > 0 and amplitude > 0):
+            return None  # let rollout() refuse it with its message
+        hp = self.hp_
+        rotation = None
+        q = starts_q.copy()
+        if goal is not None:
+            rotation = quat.multiply(np.asarray(goal, dtype=float), quat.conjugate(self.goal_))
+            q = quat.multiply(quat.conjugate(rotation), q)
+        signs = np.where(q @ self.q0_ < 0.0, -1.0, 1.0)
+        q = q * signs[:, None]
+        r = len(q)
+        eta = np.tile(self.velocity0_, (r, 1))
+        period = self.period_ / frequency_scale
+        big_omega = 2.0 * np.pi / period
+        substeps = self.substeps_for(dt, period)
+        h = dt / substeps
+        amp = amplitude * np.asarray(hp["amplitude"])
+        half_steps = StepForcing(0.5 * h * big_omega, self.weights_, hp["h"], amp)
+        alpha, beta, g = hp["alpha_z"], hp["beta_z"], self.goal_
+
+        def accel(qq: np.ndarray, ee: np.ndarray, f: np.ndarray) -> np.ndarray:
+            spring = 2.0 * beta * quat.log(quat.multiply(g, quat.conjugate(qq)))
+            return big_omega * (alpha * (spring - ee) + f)
+
+        def rotate(v: np.ndarray, qq: np.ndarray) -> np.ndarray:
+            return quat.multiply(quat.exp(0.5 * v), qq)
+
+        def dexpinv(u: np.ndarray, k: np.ndarray) -> np.ndarray:
+            c = np.cross(u, k)
+            return k - 0.5 * c + np.cross(u, c) / 12.0
+
+        q_out = np.empty((n_samples, r, 4))
+        eta_out = np.empty((n_samples, r, 3))
+        q_out[0], eta_out[0] = q, eta
+        n_steps = (n_samples - 1) * substeps
+        f = half_steps(0, 2 * n_steps + 1) if n_steps else np.zeros((1, 3))
+        for step in range(n_steps):
+            f0, fm, f1 = f[2 * step], f[2 * step + 1], f[2 * step + 2]
+            if hp["integrator"] == "euler":
+                a1 = accel(q, eta, f0)
+                q = rotate(h * big_omega * eta, q)
+                eta = eta + h * a1
+            else:
+                hh = 0.5 * h
+                a1 = accel(q, eta, f0)
+                u1 = big_omega * eta
+                e2 = eta + hh * a1
+                v2 = hh * u1
+                a2 = accel(rotate(v2, q), e2, fm)
+                u2 = dexpinv(v2, big_omega * e2)
+                e3 = eta + hh * a2
+                v3 = hh * u2
+                a3 = accel(rotate(v3, q), e3, fm)
+                u3 = dexpinv(v3, big_omega * e3)
+                e4 = eta + h * a3
+                v4 = h * u3
+                a4 = accel(rotate(v4, q), e4, f1)
+                u4 = dexpinv(v4, big_omega * e4)
+                q = rotate(h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4), q)
+                eta = eta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            q = q / np.linalg.norm(q, axis=1, keepdims=True)
+            if (step + 1) % substeps == 0:
+                q_out[(step + 1) // substeps] = q
+                eta_out[(step + 1) // substeps] = eta
+        q_out *= signs[None, :, None]
+        omega = big_omega * eta_out
+        if rotation is not None:
+            q_out = quat.multiply(rotation, q_out)
+            flip = np.einsum("rk,rk->r", q_out[0], starts_q) < 0
+            q_out[:, flip] *= -1.0
+            pure = np.concatenate([np.zeros((*omega.shape[:2], 1)), omega], axis=-1)
+            omega = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[..., 1:]
+        t = np.arange(n_samples) * dt
+        return [
+            Rollout(t_s=t, q_wxyz=q_out[:, i], omega=omega[:, i], velocity=eta_out[:, i])
+            for i in range(r)
+        ]
 
     def _integrate(
         self,
