@@ -230,7 +230,10 @@ def fit_command(
     if chosen == "qp" and "centre" in settings:
         raise InputError("--centre applies to --method rmp; QP-DMP uses --goal")
     cls = RmpDmp if chosen == "rmp" else QpDmp
-    cls(**settings).resolved_hyperparameters()  # refuse bad values before reading the data
+    try:  # refuse bad values before reading the data; config values were checked on load
+        cls(**settings).resolved_hyperparameters()
+    except InputError as exc:
+        raise typer.BadParameter(str(exc)) from None
 
     def fit_and_write(traj, name: str, sha256: str) -> None:
         estimator = cls(**settings)

@@ -226,6 +226,20 @@ class PeriodicQuaternionDmp:
     ) -> tuple[DemoProfile, FitReport]:
         """Phase, centre and smoothed cycle of a demonstration."""
         hp = self.hp_
+        steps = np.diff(traj.t_s)
+        gap = float(steps.max())
+        if gap > MAX_GAP_STEPS * float(np.median(steps)):
+            at = float(traj.t_s[int(np.argmax(steps))])
+            raise InputError(
+                f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / np.median(steps):.0f}x the "
+                f"median step): one demonstration must be sampled throughout; crop with "
+                "--start/--end"
+            )
+        still = quat.geodesic_distance(traj.q_wxyz, traj.q_wxyz[0]).max()
+        if still < 1e-9:
+            raise InputError(
+                "no motion: the orientation is constant, so there is no cycle to learn"
+            )
         resampled = not is_uniform(traj.t_s)
         demo = resample_uniform(traj) if resampled else traj
         step = demo.median_step_s
@@ -623,6 +637,9 @@ class PeriodicQuaternionDmp:
 
 
 Centre = Literal["mean", "first"]
+
+MAX_GAP_STEPS = 50.0
+"""Largest time gap, in median sample steps, inside a demonstration that pdmp fits."""
 
 MAX_REACH_DEG = 175.0
 """Farthest rotation (deg) from the tangent centre pdmp fits without ``force``: at 180 deg the

@@ -73,7 +73,7 @@ def test_fit_with_oscillator_phase_and_rls() -> None:
     assert rls["hyperparameters"]["regression"] == "rls"
     assert rls["hyperparameters"]["forgetting"] == 0.99
     res = run("fit", str(SHAKING), "--learner", "rls", "--forgetting", "1.5")
-    assert res.returncode == 3 and b"forgetting" in res.stderr
+    assert res.returncode == 2 and "forgetting" in flat(res.stderr)
 
 
 def test_online_fit_from_a_pipe_with_checkpoints(tmp_path: Path) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 
 import numpy as np
@@ -117,7 +118,7 @@ def test_model_loader_on_mutated_models(mutations) -> None:
             if delete and isinstance(node, dict):
                 node.pop(path[-1], None)
             else:
-                node[path[-1]] = value
+                node[path[-1]] = copy.deepcopy(value)  # hypothesis may reuse one {} object
         except (KeyError, IndexError, TypeError):
             continue
     text = json.dumps(d, allow_nan=True)

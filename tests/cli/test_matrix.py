@@ -1,0 +1,311 @@
+"""The bad-input matrix: every command against every kind of bad input.
+
+Each case: one line on stderr (``pdmp: error: …`` naming the file or option), the documented exit
+code (2 usage, 3 data), no traceback, nothing on stdout, the output path untouched. The README's
+"What pdmp refuses" table is rendered from this matrix: ``python tests/cli/test_matrix.py``
+prints it, and ``test_readme_table_is_current`` keeps the README equal to it.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+HERE = Path(__file__).resolve()
+REPO = HERE.parents[2]
+sys.path.insert(0, str(REPO))
+
+from pdmp_cli import synthetic  # noqa: E402
+from pdmp_cli.io.bagwriter import Series, write_recording  # noqa: E402
+
+PDMP = [sys.executable, "-m", "pdmp_cli"]
+MOTION = synthetic.wiping(period_s=1.0)
+
+
+def _demo_rows(edit: Callable[[np.ndarray, np.ndarray], None] | None = None) -> str:
+    t = np.arange(200) / 200.0
+    q = MOTION.q_wxyz(t)
+    if edit is not None:
+        edit(t, q)
+    rows = ["t,qw,qx,qy,qz"] + [
+        ",".join(repr(float(v)) for v in (a, *b)) for a, b in zip(t, q, strict=True)
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def _set(index, value):
+    def edit(t, q):
+        q[index] = value
+
+    return edit
+
+
+def _time(i, j):
+    def edit(t, q):
+        t[i] = t[j]
+
+    return edit
+
+
+def _bag(path: Path, cut: bool = False) -> None:
+    t = np.arange(200, dtype=np.int64) * 5_000_000 + 10**18
+    q = MOTION.q_wxyz(np.arange(200) / 200.0)
+    write_recording(path, "ros1", [Series("/pose", "geometry_msgs/msg/PoseStamped", t, q, None)])
+    if cut:
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+
+
+def _model(path: Path, mutate: Callable[[dict], None] | None = None) -> None:
+    import json
+
+    demo = path.with_suffix(".demo.csv")
+    demo.write_text(_demo_rows())
+    out = subprocess.run([*PDMP, "fit", str(demo)], capture_output=True, check=True).stdout
+    d = json.loads(out)
+    if mutate is not None:
+        mutate(d)
+    path.write_text(json.dumps(d))
+    demo.unlink()
+
+
+# what, command, file maker, extra args, exit code, message pattern
+DEMO_COMMANDS = ("fit", "ingest", "phase")
+CASES: list[tuple[str, str, Callable[[Path], None], list[str], int, str]] = []
+DEMO_INPUTS = [
+    ("empty file", lambda p: p.write_text(""), 3, "empty file"),
+    ("binary data", lambda p: p.write_bytes(b"\x00\x9f\x01" * 40), 3, "binary data"),
+    ("header only", lambda p: p.write_text("t,qw,qx,qy,qz\n"), 3, "no samples"),
+    ("no header", lambda p: p.write_text("0,1,0,0,0\n0.1,1,0,0,0\n"), 3, "no header row"),
+    ("wrong delimiter", lambda p: p.write_text("t|qw|qx|qy|qz\n0|1|0|0|0\n"), 3, "single column"),
+    (
+        "no quaternion columns",
+        lambda p: p.write_text("t,a,b,c\n0,1,2,3\n"),
+        3,
+        "no quaternion columns",
+    ),
+    (
+        "NaN value",
+        lambda p: p.write_text(_demo_rows(_set((5, 1), np.nan))),
+        3,
+        "missing, NaN or infinite",
+    ),
+    (
+        "infinite value",
+        lambda p: p.write_text(_demo_rows(_set((6, 2), np.inf))),
+        3,
+        "missing, NaN or infinite",
+    ),
+    ("zero-norm quaternion", lambda p: p.write_text(_demo_rows(_set(7, 0.0))), 3, "zero-norm"),
+    (
+        "far non-unit quaternion",
+        lambda p: p.write_text(_demo_rows(_set(8, 3.0))),
+        3,
+        "norm farther than 0.01",
+    ),
+    ("one sample", lambda p: p.write_text("t,qw,qx,qy,qz\n0,1,0,0,0\n"), 3, "too few samples"),
+    ("duplicate time", lambda p: p.write_text(_demo_rows(_time(9, 8))), 3, "duplicate"),
+    ("time going back", lambda p: p.write_text(_demo_rows(_time(10, 3))), 3, "non-monotonic"),
+    ("a model instead of a demo", lambda p: _model(p), 3, "JSON"),
+    ("bag cut mid-chunk", lambda p: _bag(p, cut=True), 3, "cannot read"),
+    ("unknown topic", lambda p: _bag(p), 3, "no topic '/nope'"),
+]
+for what, make, code, pattern in DEMO_INPUTS:
+    for command in DEMO_COMMANDS:
+        extra = ["--topic", "/nope"] if what == "unknown topic" else []
+        CASES.append((what, command, make, extra, code, pattern))
+CASES += [
+    (
+        "constant orientation",
+        "fit",
+        lambda p: p.write_text(_demo_rows(lambda t, q: q.__setitem__(slice(None), q[0]))),
+        [],
+        3,
+        "no motion",
+    ),
+    (
+        "constant orientation",
+        "phase",
+        lambda p: p.write_text(_demo_rows(lambda t, q: q.__setitem__(slice(None), q[0]))),
+        [],
+        3,
+        "no motion",
+    ),
+    (
+        "huge time gap",
+        "fit",
+        lambda p: p.write_text(
+            _demo_rows(lambda t, q: t.__setitem__(slice(100, None), t[100:] + 1e4))
+        ),
+        [],
+        3,
+        "a time gap of 10000 s",
+    ),
+    ("N = 0 kernels", "fit", lambda p: p.write_text(_demo_rows()), ["--basis", "0"], 2, "n_basis"),
+    (
+        "forgetting factor above 1",
+        "fit",
+        lambda p: p.write_text(_demo_rows()),
+        ["--learner", "rls", "--forgetting", "1.5"],
+        2,
+        "forgetting",
+    ),
+    (
+        "a trajectory instead of a model",
+        "generate",
+        lambda p: p.write_text(_demo_rows()),
+        [],
+        3,
+        "not a pdmp model",
+    ),
+    (
+        "truncated model JSON",
+        "generate",
+        lambda p: p.write_text('{"format": "pdmp-model", "v'),
+        [],
+        3,
+        "invalid JSON",
+    ),
+    (
+        "model from a future version",
+        "generate",
+        lambda p: _model(p, lambda d: d.__setitem__("version", 7)),
+        [],
+        3,
+        "version 7 is newer",
+    ),
+    (
+        "model with wrong array shapes",
+        "generate",
+        lambda p: _model(p, lambda d: d["weights"].pop()),
+        [],
+        3,
+        "expected 50 x 3",
+    ),
+    (
+        "model with extra keys",
+        "generate",
+        lambda p: _model(p, lambda d: d.__setitem__("extra", 1)),
+        [],
+        3,
+        "field extra",
+    ),
+    ("negative rate", "generate", lambda p: _model(p), ["--rate", "-5"], 2, "positive rate"),
+    ("zero cycles", "generate", lambda p: _model(p), ["--cycles", "0"], 2, "positive"),
+    (
+        "non-unit --start",
+        "generate",
+        lambda p: _model(p),
+        ["--start", "2,0,0,0"],
+        2,
+        "unit quaternion",
+    ),
+    (
+        "zero frequency scale",
+        "generate",
+        lambda p: _model(p),
+        ["--frequency-scale", "0"],
+        2,
+        "positive",
+    ),
+    ("a model instead of a trajectory", "check", lambda p: _model(p), [], 3, "JSON"),
+    ("empty file", "check", lambda p: p.write_text(""), [], 3, "empty file"),
+    ("empty file", "inspect", lambda p: p.write_text(""), [], 3, "empty file"),
+    ("bag cut mid-chunk", "inspect", lambda p: _bag(p, cut=True), [], 3, "cannot read"),
+    ("unknown plot format", "plot", lambda p: _model(p), [], 2, r"\.png, \.svg or \.pdf"),
+]
+WRITES = {"fit", "ingest", "generate", "plot", "phase"}
+
+
+def _case_id(case) -> str:
+    return f"{case[1]}: {case[0]}"
+
+
+def run_case(case, tmp_path: Path) -> subprocess.CompletedProcess:
+    what, command, make, extra, _, _ = case
+    suffix = (
+        ".bag"
+        if "bag" in what or what == "unknown topic"
+        else (
+            ".json" if command == "generate" or ("model" in what and command != "fit") else ".csv"
+        )
+    )
+    if command == "plot":
+        suffix = ".json"
+    src = tmp_path / f"input{suffix}"
+    make(src)
+    args = [*PDMP, command, str(src), *extra]
+    if command in WRITES:
+        out = tmp_path / ("out.gif" if what == "unknown plot format" else "out.txt")
+        out.write_text("keep")
+        args += ["-o", str(out)]
+    return subprocess.run(args, capture_output=True, timeout=300)
+
+
+@pytest.mark.parametrize("case", CASES, ids=_case_id)
+def test_bad_input(case, tmp_path: Path) -> None:
+    what, command, _, _, code, pattern = case
+    res = run_case(case, tmp_path)
+    err = res.stderr.decode()
+    assert res.returncode == code, err
+    assert "Traceback" not in err and res.stdout == b""
+    text = re.sub(r"[\s│╭╮╰╯─]+", " ", err)
+    assert re.search(pattern, text), err
+    if code == 3:
+        lines = [ln for ln in err.splitlines() if ln.startswith("pdmp: error:")]
+        assert len(lines) == 1 and str(tmp_path) in lines[0], err
+    out = tmp_path / ("out.gif" if what == "unknown plot format" else "out.txt")
+    if command in WRITES:
+        assert out.read_text() == "keep"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp left
+
+
+def render_table(messages: dict[str, str]) -> str:
+    rows = ["| input | commands | exit | what pdmp says |", "|---|---|---|---|"]
+    seen: dict[tuple[str, int], list[str]] = {}
+    for what, command, _, _, code, _ in CASES:
+        seen.setdefault((what, code), []).append(command)
+    for (what, code), commands in seen.items():
+        rows.append(f"| {what} | {', '.join(commands)} | {code} | {messages[what]} |")
+    return "\n".join(rows)
+
+
+def collect_messages(tmp_root: Path) -> dict[str, str]:
+    messages: dict[str, str] = {}
+    for i, case in enumerate(CASES):
+        if case[0] in messages:
+            continue
+        folder = tmp_root / f"c{i}"
+        folder.mkdir()
+        err = run_case(case, folder).stderr.decode()
+        line = re.sub(r"[\s│╭╮╰╯─]+", " ", err).strip()
+        line = line.split("pdmp: error: ", 1)[-1]
+        line = line.replace(str(folder) + "/", "")
+        line = re.sub(r"^.*?Invalid value for ", "invalid value for ", line)
+        line = re.sub(r"^Usage: .*? Try 'pdmp \w+ -h' for help\. Error ", "", line)
+        messages[case[0]] = line[:140].rstrip() + ("…" if len(line) > 140 else "")
+    return messages
+
+
+def test_readme_table_is_current() -> None:
+    readme = (REPO / "README.md").read_text()
+    block = readme.split("<!-- refusals:start -->")[1].split("<!-- refusals:end -->")[0]
+    got = [tuple(c.strip() for c in row.split("|")[1:4]) for row in block.strip().splitlines()[2:]]
+    expected = [
+        tuple(c.strip() for c in row.split("|")[1:4])
+        for row in render_table({c[0]: "" for c in CASES}).splitlines()[2:]
+    ]
+    assert got == expected, "rerun: python tests/cli/test_matrix.py, paste into README.md"
+
+
+if __name__ == "__main__":  # print the README table
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        print(render_table(collect_messages(Path(tmp))))
