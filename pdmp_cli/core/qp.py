@@ -150,11 +150,12 @@ class QpDmp(PeriodicQuaternionDmp):
         if not (np.isfinite(frequency_scale) and frequency_scale > 0 and amplitude > 0):
             return None  # let rollout() refuse it with its message
         hp = self.hp_
-        rotation = None
-        q = starts_q.copy()
-        if goal is not None:
-            rotation = quat.multiply(np.asarray(goal, dtype=float), quat.conjugate(self.goal_))
-            q = quat.multiply(quat.conjugate(rotation), q)
+        rotation = self._goal_rotation(goal)
+        q = (
+            starts_q.copy()
+            if rotation is None
+            else quat.multiply(quat.conjugate(rotation), starts_q)
+        )
         signs = np.where(q @ self.q0_ < 0.0, -1.0, 1.0)
         q = q * signs[:, None]
         r = len(q)
@@ -214,11 +215,7 @@ class QpDmp(PeriodicQuaternionDmp):
         q_out *= signs[None, :, None]
         omega = big_omega * eta_out
         if rotation is not None:
-            q_out = quat.multiply(rotation, q_out)
-            flip = np.einsum("rk,rk->r", q_out[0], starts_q) < 0
-            q_out[:, flip] *= -1.0
-            pure = np.concatenate([np.zeros((*omega.shape[:2], 1)), omega], axis=-1)
-            omega = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[..., 1:]
+            q_out, omega = self._rotated(rotation, q_out, omega, starts_q)
         t = np.arange(n_samples) * dt
         return [
             Rollout(t_s=t, q_wxyz=q_out[:, i], omega=omega[:, i], velocity=eta_out[:, i])

@@ -33,6 +33,7 @@ __all__ = [
     "make_continuous",
     "multiply",
     "normalize",
+    "rotate_vectors",
     "slerp_resample",
 ]
 
@@ -263,3 +264,20 @@ def angular_velocity(t_s: np.ndarray, q: np.ndarray) -> np.ndarray:
     tp = np.concatenate([t_s[:1], t_s[:-1]])
     rel = multiply(nxt, conjugate(prv))
     return 2.0 * log(rel) / (tn - tp)[:, None]
+
+
+def rotate_vectors(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors by unit quaternions: ``vec(q * [0, v] * conj(q))``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 4), w x y z, unit
+    v : ndarray, shape (..., 3), broadcast against ``q``
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    v = np.asarray(v, dtype=float)
+    pure = np.concatenate([np.zeros((*v.shape[:-1], 1)), v], axis=-1)
+    return multiply(multiply(q, pure), conjugate(q))[..., 1:]

@@ -492,11 +492,7 @@ class PeriodicQuaternionDmp:
             )
         if not (np.isfinite(amplitude) and amplitude > 0):
             raise InputError(f"amplitude: expected a positive number, got {amplitude!r}")
-        rotation = None
-        if goal is not None:
-            rotation = quat.multiply(
-                np.asarray(goal, dtype=float), quat.conjugate(self._frame_reference())
-            )
+        rotation = self._goal_rotation(goal)
         q0 = None if start_q is None else np.asarray(start_q, dtype=float)
         if q0 is not None and rotation is not None:
             q0 = quat.multiply(quat.conjugate(rotation), q0)  # into the model's own frame
@@ -522,11 +518,7 @@ class PeriodicQuaternionDmp:
                 "range (a damaged model file?)"
             )
         if rotation is not None:
-            q = quat.multiply(rotation, q)
-            if start_q is not None:
-                q = q if float(q[0] @ start_q) >= 0 else -q  # first row equals the start
-            pure = np.concatenate([np.zeros((len(omega), 1)), omega], axis=1)
-            omega = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[:, 1:]
+            q, omega = self._rotated(rotation, q, omega, start_q)
         t = np.arange(n_samples) * dt
         p = pz = None
         position = getattr(self, "position_", None)
@@ -607,6 +599,24 @@ class PeriodicQuaternionDmp:
     ) -> list[Rollout] | None:
         """Orientation rollouts of all starts at once, or None to roll them out one by one."""
         return None
+
+    def _goal_rotation(self, goal: np.ndarray | None) -> np.ndarray | None:
+        """The world-frame rotation ``goal * conj(g)`` that ``--goal`` applies (or None)."""
+        if goal is None:
+            return None
+        return quat.multiply(np.asarray(goal, dtype=float), quat.conjugate(self._frame_reference()))
+
+    @staticmethod
+    def _rotated(
+        rotation: np.ndarray, q: np.ndarray, omega: np.ndarray, start_q: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A rollout (``q`` (n, 4) or (n, R, 4)) moved by ``rotation``; the first row keeps the
+        sign of ``start_q`` ((4,) or (R, 4)) where given."""
+        q = quat.multiply(rotation, q)
+        if start_q is not None:
+            flip = np.sum(q[0] * start_q, axis=-1) < 0  # first row equals the start
+            q = np.where(flip[..., None], -q, q)
+        return q, quat.rotate_vectors(np.broadcast_to(rotation, (*omega.shape[:-1], 4)), omega)
 
     def _start_state(
         self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float

@@ -112,11 +112,8 @@ class RmpDmp(PeriodicQuaternionDmp):
             return None  # let rollout() refuse it with its message
         hp = self.hp_
         r = len(starts_q)
-        rotation = None
-        q0 = starts_q
-        if goal is not None:
-            rotation = quat.multiply(np.asarray(goal, dtype=float), quat.conjugate(self.mu_))
-            q0 = quat.multiply(quat.conjugate(rotation), q0)
+        rotation = self._goal_rotation(goal)
+        q0 = starts_q if rotation is None else quat.multiply(quat.conjugate(rotation), starts_q)
         signs = np.where(q0 @ self.mu_ < 0.0, -1.0, 1.0)
         y0 = quat.log_mu(q0 * signs[:, None], self.mu_).reshape(-1)
         z0 = np.tile(amplitude * self.velocity0_, r)
@@ -142,10 +139,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         q = quat.exp_mu(zeta, self.mu_) * signs[None, :, None]
         w = quat.angular_velocity_from_tangent(zeta, omega * z)
         if rotation is not None:
-            q = quat.multiply(rotation, q)
-            q = np.where((np.einsum("nrk,rk->nr", q[:1], starts_q)[0] < 0)[None, :, None], -q, q)
-            pure = np.concatenate([np.zeros((*w.shape[:2], 1)), w], axis=-1)
-            w = quat.multiply(quat.multiply(rotation, pure), quat.conjugate(rotation))[..., 1:]
+            q, w = self._rotated(rotation, q, w, starts_q)
         t = np.arange(n_samples) * dt
         return [Rollout(t_s=t, q_wxyz=q[:, i], omega=w[:, i], velocity=z[:, i]) for i in range(r)]
 

@@ -32,12 +32,6 @@ class FrameStream:
     p_xyz: np.ndarray
 
 
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
-    vq = np.concatenate([np.zeros((*v.shape[:-1], 1)), v], axis=-1)
-    return quat.multiply(quat.multiply(q, vq), quat.conjugate(q))[..., 1:]
-
-
 def select_frame(
     moving: list[TfEdge], static: list[TfEdge], frame: str, parent: str | None, name: str
 ) -> FrameStream:
@@ -103,11 +97,11 @@ def select_frame(
     for c in reversed(children[:idx]):  # below the mover: compose on the right
         e = static_edge[c]
         qe, pe = np.array(e.q_wxyz), np.array(e.p_xyz)
-        p = p + _rotate(q, np.broadcast_to(pe, p.shape))
+        p = p + quat.rotate_vectors(q, np.broadcast_to(pe, p.shape))
         q = quat.multiply(q, qe)
     for c in children[idx + 1 :]:  # above the mover: compose on the left
         e = static_edge[c]
         qe, pe = np.array(e.q_wxyz), np.array(e.p_xyz)
-        p = pe + _rotate(np.broadcast_to(qe, q.shape), p)
+        p = pe + quat.rotate_vectors(np.broadcast_to(qe, q.shape), p)
         q = quat.multiply(qe, q)
     return FrameStream(root, frame, header, log, q, p)

@@ -193,3 +193,9 @@ def test_angular_velocity_from_tangent_matches_finite_differences() -> None:
     r = Rotation.from_quat(wxyz_to_xyzw(q))
     rel = (r[2:] * r[:-2].inv()).as_rotvec() / (t[2:] - t[:-2])[:, None]
     np.testing.assert_allclose(rel, analytic[1:-1], atol=1e-6)
+
+
+def test_rotate_vectors_matches_scipy(random_q: np.ndarray) -> None:
+    v = np.random.default_rng(3).normal(size=(500, 3))
+    expected = Rotation.from_quat(wxyz_to_xyzw(random_q)).apply(v)
+    np.testing.assert_allclose(quat.rotate_vectors(random_q, v), expected, atol=1e-14)
