@@ -181,3 +181,29 @@ def test_bad_config_is_named(tmp_path: Path) -> None:
     cfg.write_text("n_basis: -3\n")
     res = subprocess.run([*PDMP, "fit", str(path), "--config", str(cfg)], capture_output=True)
     assert_clean_failure(res, "key n_basis", cfg)
+
+
+def test_ctrl_c_during_a_long_rollout_writes_nothing(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    t, q = demo_rows(200)
+    demo = write_csv(tmp_path / "d.csv", t, q)
+    model = tmp_path / "m.json"
+    subprocess.run(
+        [*PDMP, "fit", str(demo), "--method", "qp", "-o", str(model)],
+        check=True,
+        capture_output=True,
+    )
+    out = tmp_path / "out.csv"
+    proc = subprocess.Popen(
+        [*PDMP, "generate", str(model), "--cycles", "100000", "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted; no output written" in err and b"Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.csv", "m.json"]
