@@ -342,6 +342,8 @@ def _dexpinv(
 def _rkmk4_step(
     s: list[float], f0: list[float], fm: list[float], f1: list[float], p: tuple[float, ...]
 ) -> list[float]:
+    """One RKMK4 step on plain floats: the readable reference of :func:`_rkmk4_chunk` (which
+    inlines it for speed) and of the batched rollout; the tests hold all three equal."""
     qw, qx, qy, qz, ex, ey, ez = s
     big_omega, h = p[0], p[7]
     hh = 0.5 * h
