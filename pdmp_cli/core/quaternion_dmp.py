@@ -436,12 +436,27 @@ class PeriodicQuaternionDmp:
         """Integration steps per output sample at step ``dt`` (the model's or the method's rule),
         for the model's period or the given one."""
         self._check_fitted()
-        if self.hp_["substeps"] is not None:
-            return int(self.hp_["substeps"])
-        return self._auto_substeps(dt, self.period_ if period is None else period)
+        period = self.period_ if period is None else period
+        if self.hp_["substeps"] is None:
+            return self._auto_substeps(dt, period)
+        substeps = int(self.hp_["substeps"])
+        limit = self._stability_limit()
+        stiffness = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
+        if limit is not None and stiffness * dt / substeps > limit:
+            min_rate = stiffness / (limit * substeps)
+            raise InputError(
+                f"rate too low for the stiffness: {1 / dt:.6g} Hz with {substeps} substep(s) "
+                f"gives Omega sqrt(alpha_z beta_z) h = {stiffness * dt / substeps:.3g} > {limit} "
+                f"({self.hp_['integrator']} is unstable there); use --rate {min_rate:.6g} or more"
+            )
+        return substeps
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         raise NotImplementedError
+
+    def _stability_limit(self) -> float | None:
+        """Largest ``Omega sqrt(alpha_z beta_z) h`` the integrator is stable at (None: any)."""
+        return {"euler": 1.0, "rkmk4": 2.5}.get(self.hp_["integrator"])
 
     def rollout(
         self,

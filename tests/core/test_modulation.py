@@ -73,3 +73,19 @@ def test_amplitude_scales_the_excursion(model) -> None:
 def test_bad_modulations_are_refused(model, kwargs, match) -> None:
     with pytest.raises(InputError, match=match):
         model.rollout(n_samples=10, dt=0.01, **kwargs)
+
+
+@pytest.mark.parametrize(
+    ("cls", "integrator"), [(RmpDmp, "euler"), (QpDmp, "rkmk4"), (QpDmp, "euler")]
+)
+def test_rate_too_low_for_fixed_substeps_is_refused(cls, integrator) -> None:
+    model = cls(integrator=integrator, substeps=1).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    with pytest.raises(InputError, match=r"rate too low for the stiffness.*use --rate"):
+        model.rollout(n_samples=20, dt=0.2)  # 5 Hz for a 2 s cycle: Omega sqrt(ab) h = 15
+    model.rollout(n_samples=20, dt=0.005)  # the demonstration's rate is fine
+
+
+def test_exact_rmp_step_is_stable_at_any_rate() -> None:
+    model = RmpDmp(substeps=1).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    roll = model.rollout(n_samples=40, dt=0.25)  # 4 samples per cycle
+    assert np.all(np.isfinite(roll.q_wxyz))
