@@ -226,20 +226,25 @@ def read_recording(
         return t_ns, stream.q_wxyz, stream.p_xyz, f"{topic} ({info.msgtype})"
 
 
+def _read_text(source: Source, opts: ReadOptions):
+    """The raw columns of a text input, as :func:`~pdmp_cli.io.tabular.read_samples` reads them."""
+    from pdmp_cli.io.tabular import read_samples
+
+    return read_samples(
+        source.name if source.path is None else str(source.path),
+        columns=opts.columns,
+        data=source.data,
+        fmt=opts.format,
+        time=opts.time,
+    )
+
+
 def load_trajectory(
     source: Source, opts: ReadOptions, progress: Callable[[int, int], None] | None = None
 ) -> Trajectory:
     """The validated, cropped trajectory of an input."""
-    from pdmp_cli.io.tabular import read_samples
-
     if source.kind == "text":
-        raw = read_samples(
-            source.name if source.path is None else str(source.path),
-            columns=opts.columns,
-            data=source.data,
-            fmt=opts.format,
-            time=opts.time,
-        )
+        raw = _read_text(source, opts)
         t, q, p, offset, what = raw.t, raw.q_wxyz, raw.p_xyz, raw.row_offset, None
     else:
         t, q, p, what = read_recording(source, opts, progress)
@@ -266,16 +271,9 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
     """What an input holds: for recordings every topic (type, count, duration, rate, whether pdmp
     can take an orientation, TF frame pairs); for text the detected columns and span."""
     from pdmp_cli.io.recordings import TF_TYPES, open_recording
-    from pdmp_cli.io.tabular import read_samples
 
     if source.kind == "text":
-        raw = read_samples(
-            source.name if source.path is None else str(source.path),
-            columns=opts.columns,
-            data=source.data,
-            fmt=opts.format,
-            time=opts.time,
-        )
+        raw = _read_text(source, opts)
         t = raw.t
         span = float((t[-1] - t[0]) * (1e-9 if t.dtype.kind in "iu" else 1.0)) if len(t) else 0.0
         return {
