@@ -26,6 +26,7 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
+from pdmp_cli.core import native
 from pdmp_cli.core.basis import StepForcing
 
 __all__ = ["LinearIntegrator", "forcing_target", "rollout", "step_matrices"]
@@ -112,6 +113,8 @@ def rollout(
         phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, h)
     half_steps = StepForcing(0.5 * h * omega, weights, h_width, amplitude)
     full_steps = StepForcing(h * omega, weights, h_width, amplitude)
+    fast = native.kernels()
+    recurrence = _linear_recurrence if fast is None else fast.linear_recurrence
     for start in range(0, n_steps, _CHUNK):
         stop = min(start + _CHUNK, n_steps)
         if integrator == "exact":
@@ -119,7 +122,7 @@ def rollout(
             u = half_steps(2 * start, 2 * (stop - start) + 1) + bias
             u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
             v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
-            states = _linear_recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
+            states = recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
             y, z = states[0, -1], states[1, -1]
             steps = np.arange(start + 1, stop + 1)
             keep = steps % substeps == 0

@@ -26,6 +26,7 @@ from typing import Literal
 
 import numpy as np
 
+from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError
@@ -146,10 +147,8 @@ class QpDmp(PeriodicQuaternionDmp):
         amplitude: float,
         goal: np.ndarray | None,
     ) -> list[Rollout] | None:
-        # RKMK4 on all rollouts at once: the same arithmetic as the scalar kernel on (R, .) arrays.
         if not (np.isfinite(frequency_scale) and frequency_scale > 0 and amplitude > 0):
             return None  # let rollout() refuse it with its message
-        hp = self.hp_
         rotation = self._goal_rotation(goal)
         q = (
             starts_q.copy()
@@ -159,61 +158,12 @@ class QpDmp(PeriodicQuaternionDmp):
         signs = np.where(q @ self.q0_ < 0.0, -1.0, 1.0)
         q = q * signs[:, None]
         r = len(q)
-        eta = np.tile(self.velocity0_, (r, 1))
         period = self.period_ / frequency_scale
-        big_omega = 2.0 * np.pi / period
         substeps = self.substeps_for(dt, period)
-        h = dt / substeps
-        amp = amplitude * np.asarray(hp["amplitude"])
-        half_steps = StepForcing(0.5 * h * big_omega, self.weights_, hp["h"], amp)
-        alpha, beta, g = hp["alpha_z"], hp["beta_z"], self.goal_
-
-        def accel(qq: np.ndarray, ee: np.ndarray, f: np.ndarray) -> np.ndarray:
-            spring = 2.0 * beta * quat.log(quat.multiply(g, quat.conjugate(qq)))
-            return big_omega * (alpha * (spring - ee) + f)
-
-        def rotate(v: np.ndarray, qq: np.ndarray) -> np.ndarray:
-            return quat.multiply(quat.exp(0.5 * v), qq)
-
-        def dexpinv(u: np.ndarray, k: np.ndarray) -> np.ndarray:
-            c = np.cross(u, k)
-            return k - 0.5 * c + np.cross(u, c) / 12.0
-
-        q_out = np.empty((n_samples, r, 4))
-        eta_out = np.empty((n_samples, r, 3))
-        q_out[0], eta_out[0] = q, eta
-        n_steps = (n_samples - 1) * substeps
-        f = half_steps(0, 2 * n_steps + 1) if n_steps else np.zeros((1, 3))
-        for step in range(n_steps):
-            f0, fm, f1 = f[2 * step], f[2 * step + 1], f[2 * step + 2]
-            if hp["integrator"] == "euler":
-                a1 = accel(q, eta, f0)
-                q = rotate(h * big_omega * eta, q)
-                eta = eta + h * a1
-            else:
-                hh = 0.5 * h
-                a1 = accel(q, eta, f0)
-                u1 = big_omega * eta
-                e2 = eta + hh * a1
-                v2 = hh * u1
-                a2 = accel(rotate(v2, q), e2, fm)
-                u2 = dexpinv(v2, big_omega * e2)
-                e3 = eta + hh * a2
-                v3 = hh * u2
-                a3 = accel(rotate(v3, q), e3, fm)
-                u3 = dexpinv(v3, big_omega * e3)
-                e4 = eta + h * a3
-                v4 = h * u3
-                a4 = accel(rotate(v4, q), e4, f1)
-                u4 = dexpinv(v4, big_omega * e4)
-                q = rotate(h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4), q)
-                eta = eta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            q = q / np.linalg.norm(q, axis=1, keepdims=True)
-            if (step + 1) % substeps == 0:
-                q_out[(step + 1) // substeps] = q
-                eta_out[(step + 1) // substeps] = eta
+        state = np.concatenate([q, np.tile(self.velocity0_, (r, 1))], axis=1)
+        q_out, eta_out = self._steps(state, n_samples, dt, substeps, period, amplitude, None)
         q_out *= signs[None, :, None]
-        omega = big_omega * eta_out
+        omega = 2.0 * np.pi / period * eta_out
         if rotation is not None:
             q_out, omega = self._rotated(rotation, q_out, omega, starts_q)
         t = np.arange(n_samples) * dt
@@ -234,14 +184,32 @@ class QpDmp(PeriodicQuaternionDmp):
         period: float,
         amplitude: float,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        state = np.concatenate([q0, v0])[None, :]
+        q_out, eta_out = self._steps(state, n, dt, substeps, period, amplitude, progress)
+        return q_out[:, 0], 2.0 * np.pi / period * eta_out[:, 0], eta_out[:, 0]
+
+    def _steps(
+        self,
+        state: np.ndarray,
+        n: int,
+        dt: float,
+        substeps: int,
+        period: float,
+        amplitude: float,
+        progress: Callable[[int, int], None] | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate R rollouts from ``state`` (R, 7) = ``q`` (w x y z), ``eta``; returns ``q``
+        (n, R, 4) and ``eta`` (n, R, 3) at ``t = k dt``.
+
+        The compiled kernel runs it where installed; otherwise one rollout steps on plain floats
+        (:func:`_rkmk4_step`) and many step together on (R, .) arrays. All three do the same
+        arithmetic and are tested equal.
+        """
         hp = self.hp_
         big_omega = 2.0 * np.pi / period
         h = dt / substeps
+        r = len(state)
         n_steps = (n - 1) * substeps
-        q_out = np.empty((n, 4))
-        eta_out = np.empty((n, 3))
-        q_out[0], eta_out[0] = q0, v0
-        state = [*map(float, q0), *map(float, v0)]
         params = (
             big_omega,
             float(hp["alpha_z"]),
@@ -251,28 +219,89 @@ class QpDmp(PeriodicQuaternionDmp):
         )
         amp = amplitude * np.asarray(hp["amplitude"])
         half_steps = StepForcing(0.5 * h * big_omega, self.weights_, hp["h"], amp)
+        euler = hp["integrator"] == "euler"
+        fast = native.kernels()
+        out = np.empty((n, r, 7))
+        out[0] = state
         for start in range(0, n_steps, _CHUNK):
             stop = min(start + _CHUNK, n_steps)
-            f = half_steps(2 * start, 2 * (stop - start) + 1).tolist()
-            if hp["integrator"] == "rkmk4":
-                states = _rkmk4_chunk(tuple(state), f, params, stop - start)
+            f = half_steps(2 * start, 2 * (stop - start) + 1)
+            if fast is not None:
+                block = fast.qp_steps(state, f, np.array(params), stop - start, euler)
+            elif r == 1:
+                block = _python_steps(state[0].tolist(), f.tolist(), params, stop - start, euler)
             else:
-                states = []
-                for k in range(stop - start):
-                    state = _euler_step(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
-                    states.append(tuple(state))
-            state = list(states[-1])
-            block = np.asarray(states)
+                block = _numpy_steps(state, f, params, stop - start, euler)
+            state = block[-1]
             # Keep every substeps-th state: step s (1-based) lands in output row s // substeps.
             first = (-(start + 1)) % substeps
-            rows = (
-                start + 1 + first + np.arange(len(block[first::substeps])) * substeps
-            ) // substeps
-            q_out[rows] = block[first::substeps, :4]
-            eta_out[rows] = block[first::substeps, 4:]
+            kept = block[first::substeps]
+            out[(start + 1 + first + np.arange(len(kept)) * substeps) // substeps] = kept
             if progress is not None:
                 progress(stop, n_steps)
-        return q_out, big_omega * eta_out, eta_out
+        return out[:, :, :4], out[:, :, 4:]
+
+
+def _python_steps(
+    state: list[float], f: list[list[float]], p: tuple[float, ...], count: int, euler: bool
+) -> np.ndarray:
+    """``count`` steps of one rollout on plain floats; returns (count, 1, 7)."""
+    step = _euler_step if euler else _rkmk4_step
+    states = []
+    for k in range(count):
+        state = step(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], p)
+        states.append(state)
+    return np.asarray(states)[:, None, :]
+
+
+def _numpy_steps(
+    state: np.ndarray, f: np.ndarray, p: tuple[float, ...], count: int, euler: bool
+) -> np.ndarray:
+    """``count`` steps of R rollouts at once, the arithmetic of :func:`_rkmk4_step` on (R, .)
+    arrays; returns (count, R, 7)."""
+    big_omega, alpha, beta, h = p[0], p[1], p[2], p[7]
+    g = np.array(p[3:7])
+    q, eta = state[:, :4], state[:, 4:]
+
+    def accel(qq: np.ndarray, ee: np.ndarray, ff: np.ndarray) -> np.ndarray:
+        spring = 2.0 * beta * quat.log(quat.multiply(g, quat.conjugate(qq)))
+        return big_omega * (alpha * (spring - ee) + ff)
+
+    def rotate(v: np.ndarray, qq: np.ndarray) -> np.ndarray:
+        return quat.multiply(quat.exp(0.5 * v), qq)
+
+    def dexpinv(u: np.ndarray, k: np.ndarray) -> np.ndarray:
+        c = np.cross(u, k)
+        return k - 0.5 * c + np.cross(u, c) / 12.0
+
+    out = np.empty((count, len(state), 7))
+    for step in range(count):
+        f0, fm, f1 = f[2 * step], f[2 * step + 1], f[2 * step + 2]
+        if euler:
+            a1 = accel(q, eta, f0)
+            q = rotate(h * big_omega * eta, q)
+            eta = eta + h * a1
+        else:
+            hh = 0.5 * h
+            a1 = accel(q, eta, f0)
+            u1 = big_omega * eta
+            e2 = eta + hh * a1
+            v2 = hh * u1
+            a2 = accel(rotate(v2, q), e2, fm)
+            u2 = dexpinv(v2, big_omega * e2)
+            e3 = eta + hh * a2
+            v3 = hh * u2
+            a3 = accel(rotate(v3, q), e3, fm)
+            u3 = dexpinv(v3, big_omega * e3)
+            e4 = eta + h * a3
+            v4 = h * u3
+            a4 = accel(rotate(v4, q), e4, f1)
+            u4 = dexpinv(v4, big_omega * e4)
+            q = rotate(h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4), q)
+            eta = eta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        out[step, :, :4], out[step, :, 4:] = q, eta
+    return out
 
 
 # -- per-step kernels on plain floats (a rollout's inner loop) -------------------------------------
@@ -342,8 +371,8 @@ def _dexpinv(
 def _rkmk4_step(
     s: list[float], f0: list[float], fm: list[float], f1: list[float], p: tuple[float, ...]
 ) -> list[float]:
-    """One RKMK4 step on plain floats: the readable reference of :func:`_rkmk4_chunk` (which
-    inlines it for speed) and of the batched rollout; the tests hold all three equal."""
+    """One RKMK4 step on plain floats: the reference of the batched NumPy rollout and of the
+    compiled kernel (``native.Kernels.qp_steps``); the tests hold all three equal."""
     qw, qx, qy, qz, ex, ey, ez = s
     big_omega, h = p[0], p[7]
     hh = 0.5 * h
@@ -389,138 +418,3 @@ def _euler_step(
         _rotate(h * big_omega * ex, h * big_omega * ey, h * big_omega * ez, qw, qx, qy, qz)
     )
     return [*qn, ex + h * a[0], ey + h * a[1], ez + h * a[2]]
-
-
-def _rkmk4_chunk(
-    state: tuple[float, ...], f: list[list[float]], p: tuple[float, ...], count: int
-) -> list[tuple[float, ...]]:
-    """``count`` RKMK4 steps with every operation inlined (the rollout's hot loop).
-
-    ``f`` holds the forcing at the chunk's half steps (``2 count + 1`` rows). Same arithmetic as
-    :func:`_rkmk4_step` (kept as the readable reference and tested equal), without its calls.
-    """
-    sqrt, atan2, cos, sin = math.sqrt, math.atan2, math.cos, math.sin
-    big_omega, alpha, beta, gw, gx, gy, gz, h = p
-    hh = 0.5 * h
-    h6 = h / 6.0
-    ob = big_omega * alpha
-    kb = 2.0 * beta
-    qw, qx, qy, qz, ex, ey, ez = state
-    out = []
-    append = out.append
-    for k in range(count):
-        f0 = f[2 * k]
-        fm = f[2 * k + 1]
-        f1 = f[2 * k + 2]
-        # stage 1 at (q, e)
-        rw = gw * qw + gx * qx + gy * qy + gz * qz
-        rx = -gw * qx + gx * qw - gy * qz + gz * qy
-        ry = -gw * qy + gx * qz + gy * qw - gz * qx
-        rz = -gw * qz - gx * qy + gy * qx + gz * qw
-        nv = sqrt(rx * rx + ry * ry + rz * rz)
-        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
-        a1x = ob * (c * rx - ex) + big_omega * f0[0]
-        a1y = ob * (c * ry - ey) + big_omega * f0[1]
-        a1z = ob * (c * rz - ez) + big_omega * f0[2]
-        u1x, u1y, u1z = big_omega * ex, big_omega * ey, big_omega * ez
-        # stage 2
-        e2x, e2y, e2z = ex + hh * a1x, ey + hh * a1y, ez + hh * a1z
-        vx, vy, vz = hh * u1x, hh * u1y, hh * u1z
-        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
-        nn = sqrt(hx * hx + hy * hy + hz * hz)
-        cc = cos(nn)
-        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
-        bx, by, bz = ss * hx, ss * hy, ss * hz
-        pw = cc * qw - bx * qx - by * qy - bz * qz
-        px = cc * qx + bx * qw + by * qz - bz * qy
-        py = cc * qy - bx * qz + by * qw + bz * qx
-        pz = cc * qz + bx * qy - by * qx + bz * qw
-        rw = gw * pw + gx * px + gy * py + gz * pz
-        rx = -gw * px + gx * pw - gy * pz + gz * py
-        ry = -gw * py + gx * pz + gy * pw - gz * px
-        rz = -gw * pz - gx * py + gy * px + gz * pw
-        nv = sqrt(rx * rx + ry * ry + rz * rz)
-        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
-        a2x = ob * (c * rx - e2x) + big_omega * fm[0]
-        a2y = ob * (c * ry - e2y) + big_omega * fm[1]
-        a2z = ob * (c * rz - e2z) + big_omega * fm[2]
-        kx, ky, kz = big_omega * e2x, big_omega * e2y, big_omega * e2z
-        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
-        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
-        u2x = kx - 0.5 * cx + dx / 12.0
-        u2y = ky - 0.5 * cy + dy / 12.0
-        u2z = kz - 0.5 * cz + dz / 12.0
-        # stage 3
-        e3x, e3y, e3z = ex + hh * a2x, ey + hh * a2y, ez + hh * a2z
-        vx, vy, vz = hh * u2x, hh * u2y, hh * u2z
-        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
-        nn = sqrt(hx * hx + hy * hy + hz * hz)
-        cc = cos(nn)
-        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
-        bx, by, bz = ss * hx, ss * hy, ss * hz
-        pw = cc * qw - bx * qx - by * qy - bz * qz
-        px = cc * qx + bx * qw + by * qz - bz * qy
-        py = cc * qy - bx * qz + by * qw + bz * qx
-        pz = cc * qz + bx * qy - by * qx + bz * qw
-        rw = gw * pw + gx * px + gy * py + gz * pz
-        rx = -gw * px + gx * pw - gy * pz + gz * py
-        ry = -gw * py + gx * pz + gy * pw - gz * px
-        rz = -gw * pz - gx * py + gy * px + gz * pw
-        nv = sqrt(rx * rx + ry * ry + rz * rz)
-        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
-        a3x = ob * (c * rx - e3x) + big_omega * fm[0]
-        a3y = ob * (c * ry - e3y) + big_omega * fm[1]
-        a3z = ob * (c * rz - e3z) + big_omega * fm[2]
-        kx, ky, kz = big_omega * e3x, big_omega * e3y, big_omega * e3z
-        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
-        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
-        u3x = kx - 0.5 * cx + dx / 12.0
-        u3y = ky - 0.5 * cy + dy / 12.0
-        u3z = kz - 0.5 * cz + dz / 12.0
-        # stage 4
-        e4x, e4y, e4z = ex + h * a3x, ey + h * a3y, ez + h * a3z
-        vx, vy, vz = h * u3x, h * u3y, h * u3z
-        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
-        nn = sqrt(hx * hx + hy * hy + hz * hz)
-        cc = cos(nn)
-        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
-        bx, by, bz = ss * hx, ss * hy, ss * hz
-        pw = cc * qw - bx * qx - by * qy - bz * qz
-        px = cc * qx + bx * qw + by * qz - bz * qy
-        py = cc * qy - bx * qz + by * qw + bz * qx
-        pz = cc * qz + bx * qy - by * qx + bz * qw
-        rw = gw * pw + gx * px + gy * py + gz * pz
-        rx = -gw * px + gx * pw - gy * pz + gz * py
-        ry = -gw * py + gx * pz + gy * pw - gz * px
-        rz = -gw * pz - gx * py + gy * px + gz * pw
-        nv = sqrt(rx * rx + ry * ry + rz * rz)
-        c = kb * (atan2(nv, rw) / nv if nv > 0.0 else 1.0)
-        a4x = ob * (c * rx - e4x) + big_omega * f1[0]
-        a4y = ob * (c * ry - e4y) + big_omega * f1[1]
-        a4z = ob * (c * rz - e4z) + big_omega * f1[2]
-        kx, ky, kz = big_omega * e4x, big_omega * e4y, big_omega * e4z
-        cx, cy, cz = vy * kz - vz * ky, vz * kx - vx * kz, vx * ky - vy * kx
-        dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
-        u4x = kx - 0.5 * cx + dx / 12.0
-        u4y = ky - 0.5 * cy + dy / 12.0
-        u4z = kz - 0.5 * cz + dz / 12.0
-        # combine
-        vx = h6 * (u1x + 2.0 * u2x + 2.0 * u3x + u4x)
-        vy = h6 * (u1y + 2.0 * u2y + 2.0 * u3y + u4y)
-        vz = h6 * (u1z + 2.0 * u2z + 2.0 * u3z + u4z)
-        hx, hy, hz = 0.5 * vx, 0.5 * vy, 0.5 * vz
-        nn = sqrt(hx * hx + hy * hy + hz * hz)
-        cc = cos(nn)
-        ss = sin(nn) / nn if nn > 1e-8 else 1.0 - nn * nn / 6.0
-        bx, by, bz = ss * hx, ss * hy, ss * hz
-        pw = cc * qw - bx * qx - by * qy - bz * qz
-        px = cc * qx + bx * qw + by * qz - bz * qy
-        py = cc * qy - bx * qz + by * qw + bz * qx
-        pz = cc * qz + bx * qy - by * qx + bz * qw
-        inv = 1.0 / sqrt(pw * pw + px * px + py * py + pz * pz)
-        qw, qx, qy, qz = pw * inv, px * inv, py * inv, pz * inv
-        ex += h6 * (a1x + 2.0 * a2x + 2.0 * a3x + a4x)
-        ey += h6 * (a1y + 2.0 * a2y + 2.0 * a3y + a4y)
-        ez += h6 * (a1z + 2.0 * a2z + 2.0 * a3z + a4z)
-        append((qw, qx, qy, qz, ex, ey, ez))
-    return out

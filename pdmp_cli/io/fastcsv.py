@@ -7,11 +7,16 @@ digits are extracted for all rows with integer arithmetic into a byte matrix, un
 squeezed out at the end. The text is what ``"%.{d}f"`` prints, less trailing zeros. Columns
 whose values are too large for exact integer scaling (``|v| * 10**d >= 2**53``) or not finite are
 formatted with ``repr`` instead.
+
+Where the compiled kernels are installed (:mod:`pdmp_cli.core.native`), a C twin writes the same
+bytes row by row, several times faster; this NumPy path is its reference.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from pdmp_cli.core import native
 
 __all__ = ["format_table"]
 
@@ -82,6 +87,13 @@ def format_table(columns: list[np.ndarray], decimals: list[int], header: str) ->
     header : str, the first line (without newline)
     """
     n = len(columns[0])
+    fast = native.kernels()
+    if fast is not None and n:
+        table = np.column_stack([np.asarray(c, dtype=float) for c in columns])
+        with np.errstate(over="ignore", invalid="ignore"):
+            scaled = np.abs(table).max(axis=0) * 10.0 ** np.asarray(decimals, dtype=float)
+        if np.all(np.isfinite(table)) and np.all(scaled < _LIMIT):
+            return fast.format_rows(table, decimals, header.encode() + b"\n")
     parts = []
     for j, (col, d) in enumerate(zip(columns, decimals, strict=True)):
         parts.append(_column(np.asarray(col, dtype=float), d))

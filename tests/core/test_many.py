@@ -36,3 +36,26 @@ def test_rollout_many_equals_one_by_one(cls, goal: bool) -> None:
     ref = model.rollout(n_samples=1200, dt=0.005, frequency_scale=1.3, goal=g)
     for roll in many:  # every start converges to the cycle
         assert quat.geodesic_distance(roll.q_wxyz[-200:], ref.q_wxyz[-200:]).max() < 1e-4
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+@pytest.mark.parametrize("integrator", ["default", "euler"])
+def test_compiled_kernels_give_the_reference_rollouts(cls, integrator: str, monkeypatch) -> None:
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    kwargs = {} if integrator == "default" else {"integrator": "euler"}
+    model = cls(**kwargs).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    starts = np.array([rotate_by(model.q0_, a, seed=i) for i, a in enumerate((0.2, 0.6))])
+    run = {
+        "one": lambda: [model.rollout(n_samples=900, dt=0.004, start_q=starts[0], amplitude=0.9)],
+        "many": lambda: model.rollout_many(starts, n_samples=900, dt=0.004, amplitude=0.9),
+    }
+    for kind, go in run.items():
+        compiled = go()
+        monkeypatch.setenv("PDMP_KERNELS", "python")
+        reference = go()
+        monkeypatch.delenv("PDMP_KERNELS")
+        for c, r in zip(compiled, reference, strict=True):
+            np.testing.assert_allclose(c.q_wxyz, r.q_wxyz, atol=1e-13, err_msg=kind)
+            np.testing.assert_allclose(c.omega, r.omega, atol=1e-11, err_msg=kind)

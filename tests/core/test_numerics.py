@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from pdmp_cli.core import basis, fourier, periodic_dmp
+from pdmp_cli.core import basis, fourier, native, periodic_dmp
 from pdmp_cli.core.regression import fit_weights
+
+
+def compiled() -> native.Kernels:
+    """The C kernels; a failure here means the install did not build them (needs a C compiler)."""
+    kernels = native.kernels()
+    assert kernels is not None, "pdmp_cli._kernels was not built (C compiler missing at install?)"
+    return kernels
 
 
 def test_normalised_basis_is_a_partition_of_unity_and_periodic() -> None:
@@ -110,18 +117,19 @@ def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
     np.testing.assert_allclose(coarse, fine[::4], atol=1e-12)
 
 
-def test_lfilter_recurrence_equals_the_plain_loop() -> None:
+def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
     rng = np.random.default_rng(4)
     phi_m = periodic_dmp.step_matrices(48.0, 12.0, 2 * np.pi, 0.004)[0]
     x0 = rng.normal(size=(2, 3))
     v = rng.normal(size=(2, 500, 3))
-    got = periodic_dmp._linear_recurrence(phi_m, x0, v)
     x = x0.copy()
     expected = [x]
     for k in range(500):
         x = phi_m @ x + v[:, k]
         expected.append(x)
-    np.testing.assert_allclose(got, np.stack(expected, axis=1), atol=1e-11)
+    expected = np.stack(expected, axis=1)
+    np.testing.assert_allclose(periodic_dmp._linear_recurrence(phi_m, x0, v), expected, atol=1e-11)
+    np.testing.assert_allclose(compiled().linear_recurrence(phi_m, x0, v), expected, atol=1e-12)
 
 
 def test_rls_without_forgetting_converges_to_batch_lwr() -> None:
@@ -159,19 +167,24 @@ def test_step_forcing_tiles_whole_cycles_exactly(steps_per_cycle: float) -> None
     np.testing.assert_allclose(got, direct, atol=1e-10)
 
 
-def test_inlined_qp_kernel_matches_the_reference_step() -> None:
+@pytest.mark.parametrize("euler", [False, True])
+def test_compiled_and_numpy_qp_kernels_match_the_reference_step(euler: bool) -> None:
     from pdmp_cli.core import qp
 
     rng = np.random.default_rng(9)
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
+    q = rng.normal(size=(3, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
     g = rng.normal(size=4)
     g /= np.linalg.norm(g)
-    state = (*q, *rng.normal(size=3))
+    state = np.concatenate([q, rng.normal(size=(3, 3))], axis=1)
     params = (2 * np.pi, 48.0, 12.0, *g, 0.004)
-    f = rng.normal(size=(2 * 50 + 1, 3)).tolist()
-    fast = qp._rkmk4_chunk(tuple(map(float, state)), f, params, 50)
-    ref = list(map(float, state))
-    for k in range(50):
-        ref = qp._rkmk4_step(ref, f[2 * k], f[2 * k + 1], f[2 * k + 2], params)
-        np.testing.assert_allclose(fast[k], ref, rtol=0, atol=1e-13)
+    f = rng.normal(size=(2 * 50 + 1, 3))
+    jit = compiled().qp_steps(state, f, np.array(params), 50, euler)
+    batch = qp._numpy_steps(state, f, params, 50, euler)
+    step = qp._euler_step if euler else qp._rkmk4_step
+    for i in range(3):
+        ref = state[i].tolist()
+        for k in range(50):
+            ref = step(ref, f[2 * k].tolist(), f[2 * k + 1].tolist(), f[2 * k + 2].tolist(), params)
+            np.testing.assert_allclose(jit[k, i], ref, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(batch[k, i], ref, rtol=0, atol=1e-13)

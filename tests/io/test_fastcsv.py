@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from pdmp_cli.core import native
 from pdmp_cli.io.fastcsv import format_table
 
 
@@ -45,3 +46,31 @@ def test_unit_quaternions_keep_their_norm() -> None:
     back = parse(format_table(list(q.T), [15] * 4, "qw,qx,qy,qz"))
     assert np.abs(back - q).max() <= 5e-16 + 1e-16
     assert np.abs(np.linalg.norm(back, axis=1) - 1).max() < 2e-15
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(1, 30), st.integers(1, 5)),
+        elements=st.one_of(
+            st.floats(-1e6, 1e6), st.sampled_from([0.0, -0.0, 5e-16, -5e-16, 0.5, -0.05, 1e-9])
+        ),
+    ),
+    st.lists(st.integers(0, 15), min_size=5, max_size=5),
+)
+def test_compiled_formatter_writes_the_same_bytes(table: np.ndarray, decimals: list[int]) -> None:
+    import os
+
+    decimals = decimals[: table.shape[1]]
+    # Keep |v| 10^d below 2^53: the range where both paths print exact fixed point.
+    table = np.where(np.abs(table) * 10.0 ** np.array(decimals) < 2**52, table, 1.5)
+    cols = list(table.T)
+    compiled = format_table(cols, decimals, "h")
+    os.environ["PDMP_KERNELS"] = "python"
+    try:
+        reference = format_table(cols, decimals, "h")
+    finally:
+        del os.environ["PDMP_KERNELS"]
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    assert compiled == reference
