@@ -15,14 +15,26 @@ _CHUNK = 65536
 
 
 def design(phi: np.ndarray, harmonics: int) -> np.ndarray:
-    """Columns ``[1, cos phi, sin phi, ..., cos K phi, sin K phi]``, shape (n, 2K + 1)."""
-    k = np.arange(1, harmonics + 1)
-    arg = np.asarray(phi, dtype=float)[:, None] * k[None, :]
-    out = np.empty((len(arg), 2 * harmonics + 1))
-    out[:, 0] = 1.0
-    out[:, 1::2] = np.cos(arg)
-    out[:, 2::2] = np.sin(arg)
-    return out
+    """Columns ``[1, cos phi, sin phi, ..., cos K phi, sin K phi]``, shape (n, 2K + 1).
+
+    Harmonics beyond the first come from the angle-addition recurrence (a few multiplications
+    instead of two trigonometric calls per entry); its rounding grows like ``k`` ulps, about
+    1e-14 at K = 50.
+    """
+    phi = np.asarray(phi, dtype=float)
+    rows = np.empty((2 * harmonics + 1, len(phi)))  # one contiguous row per column
+    rows[0] = 1.0
+    if harmonics:
+        c1, s1 = np.cos(phi), np.sin(phi)
+        rows[1], rows[2] = c1, s1
+        tmp = np.empty_like(phi)
+        for k in range(2, harmonics + 1):
+            c, s = rows[2 * k - 3], rows[2 * k - 2]
+            np.multiply(c, c1, out=rows[2 * k - 1])
+            rows[2 * k - 1] -= np.multiply(s, s1, out=tmp)
+            np.multiply(s, c1, out=rows[2 * k])
+            rows[2 * k] += np.multiply(c, s1, out=tmp)
+    return rows.T
 
 
 def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:

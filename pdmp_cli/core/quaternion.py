@@ -39,6 +39,8 @@ __all__ = [
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
+_CHUNK = 65536
+
 
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product ``p * q``.
@@ -184,14 +186,22 @@ def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> n
     ``Log(q_t * conj(mu))`` of a sign-continuous demonstration stays continuous and short.
     """
     q = np.asarray(q, dtype=float)
-    aligned = np.where((q @ q[0] < 0.0)[:, None], -q, q)
-    mu = normalize(aligned.mean(axis=0))
-    if not np.all(np.isfinite(mu)):
-        mu = aligned[0].copy()
+    if len(q) > 4 * _CHUNK:
+        # A long record: start from the mean of an evenly spaced subset, which leaves the full
+        # iteration a few steps (each one a pass over all samples) instead of about ten.
+        mu = karcher_mean(q[:: len(q) // _CHUNK], tol=tol, max_iter=max_iter)
+    else:
+        aligned = np.where((q @ q[0] < 0.0)[:, None], -q, q)
+        mu = normalize(aligned.mean(axis=0))
+        if not np.all(np.isfinite(mu)):
+            mu = aligned[0].copy()
     for _ in range(max_iter):
-        rel = multiply(q, conjugate(mu))
-        rel = np.where((rel[:, 0] < 0.0)[:, None], -rel, rel)  # shortest arc per sample
-        step = log(rel).mean(axis=0)
+        total = np.zeros(3)
+        for s in range(0, len(q), _CHUNK):  # in chunks: O(chunk) memory for any n
+            rel = multiply(q[s : s + _CHUNK], conjugate(mu))
+            rel = np.where((rel[:, 0] < 0.0)[:, None], -rel, rel)  # shortest arc per sample
+            total += log(rel).sum(axis=0)
+        step = total / len(q)
         mu = multiply(exp(step), mu)
         if np.linalg.norm(step) < tol:
             break

@@ -28,6 +28,8 @@ __all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
 DIAGNOSTIC_CYCLES = 3
 """Cycles rolled out after fitting; the last one is compared with the demonstration."""
 
+_CHUNK = 65536
+
 
 @dataclass(frozen=True)
 class Rollout:
@@ -393,10 +395,13 @@ class PeriodicQuaternionDmp:
         roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
         phase = np.mod(self._demo_phase, 2.0 * np.pi)
         t_last = (DIAGNOSTIC_CYCLES - 1 + phase / (2.0 * np.pi)) * self.period_
-        q_model = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_last)
-        err = quat.geodesic_distance(q_model, demo.q_wxyz)
-        report.max_error_rad = float(np.max(err))
-        report.rms_error_rad = float(np.sqrt(np.mean(err**2)))
+        worst, squares = 0.0, 0.0
+        for s in range(0, len(t_last), _CHUNK):  # in chunks: a long demo needs no big temporaries
+            q_model = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_last[s : s + _CHUNK])
+            err = quat.geodesic_distance(q_model, demo.q_wxyz[s : s + _CHUNK])
+            worst, squares = max(worst, float(np.max(err))), squares + float(np.sum(err**2))
+        report.max_error_rad = worst
+        report.rms_error_rad = float(np.sqrt(squares / len(t_last)))
         # Start later rollouts on the limit cycle itself rather than on the smoothed demo.
         k = (DIAGNOSTIC_CYCLES - 1) * per_cycle
         self.q0_ = roll.q_wxyz[k].copy()

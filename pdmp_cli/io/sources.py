@@ -60,6 +60,9 @@ class Source:
     _tmp: list[Path] = field(default_factory=list)
 
     def cleanup(self) -> None:
+        """Remove temporary spools and drop the in-memory content (once read, a large file's
+        bytes would otherwise stay alive through the whole fit); name and sha256 remain."""
+        self.data = None
         for p in self._tmp:
             shutil.rmtree(p, ignore_errors=True)
 

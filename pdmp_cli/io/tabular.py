@@ -10,6 +10,7 @@ the trajectory subtracts.
 
 from __future__ import annotations
 
+import codecs
 import hashlib
 import io
 import re
@@ -326,16 +327,16 @@ def read_samples(
         raise InputError(f"{name}: this is JSON (a pdmp model?), expected a CSV trajectory")
     if b"\x00" in data[:4096]:
         raise InputError(f"{name}: binary data, expected a CSV trajectory")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
-    # Only \n, \r\n and \r end lines (as for pandas); str.splitlines would also split at
-    # \x1c-\x1e, \x85 and \u2028.
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(lines)):
-        return _read_tum(name, lines, digest)
+    _check_utf8(name, data)
+    if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(_lines(data, 64))):
+        return _read_tum(name, _lines(data), digest)
+    # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
+    # (a million-row file as str, lines and StringIO would cost several times its size).
+    lines = _lines(data, 4096)
     first = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if first is None and len(lines) == 4096:
+        lines = _lines(data)
+        first = next((i for i, line in enumerate(lines) if line.strip()), None)
     if first is None:
         raise InputError(f"{name}: empty file, expected a CSV trajectory with a header row")
     header_line = lines[first]
@@ -365,7 +366,8 @@ def read_samples(
             # Python strings for a million-row file). Trailing blank lines are not samples; blank
             # lines inside the data are (as rows of missing values).
             frame = pd.read_csv(
-                io.StringIO(text.rstrip()),
+                io.BytesIO(_without_trailing_space(data)),
+                encoding="utf-8-sig",
                 sep=sep,
                 engine="c" if sep != r"\s+" else "python",
                 skiprows=first,
@@ -427,6 +429,43 @@ def rollouts_csv_bytes(rolls: list) -> bytes:
         header += ",x,y,z"
         decimals += [9, 9, 9]
     return format_table(cols, decimals, header)
+
+
+def _check_utf8(name: str, data: bytes) -> None:
+    """Refuse non-UTF-8 input, decoding 1 MB at a time (not the whole file as one str)."""
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    step = 1 << 20
+    try:
+        for start in range(0, len(data), step):
+            decoder.decode(data[start : start + step], final=start + step >= len(data))
+    except UnicodeDecodeError:
+        raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
+
+
+def _lines(data: bytes, limit: int | None = None) -> list[str]:
+    """The first ``limit`` lines (all when None) of UTF-8 ``data``, BOM removed.
+
+    Only ``\\n``, ``\\r\\n`` and ``\\r`` end lines (as for pandas); str.splitlines would also split
+    at ``\\x1c``-``\\x1e``, ``\\x85`` and ``\\u2028``.
+    """
+    size = len(data) if limit is None else 1 << 16
+    while True:
+        # A prefix holding more than `limit` lines: every one of the first `limit` is complete.
+        text = data[:size].decode("utf-8-sig", errors="replace")
+        lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+        if limit is None or size >= len(data):
+            return lines if limit is None else lines[:limit]
+        if len(lines) > limit:
+            return lines[:limit]
+        size *= 4
+
+
+def _without_trailing_space(data: bytes) -> bytes | memoryview:
+    """``data`` less trailing whitespace (trailing blank lines are not samples), without a copy."""
+    end = len(data)
+    while end and data[end - 1] in b" \t\r\n\x0b\x0c":
+        end -= 1
+    return data if end == len(data) else memoryview(data)[:end]
 
 
 def _looks_like_tum(lines: list[str]) -> bool:
