@@ -5,9 +5,13 @@
 Whole-process figures (what a user sees), as medians of repeated runs on this machine:
 - ``pdmp --help`` wall time vs ``python -c "import typer"``;
 - ``pdmp generate`` per-step cost, RMP-DMP and QP-DMP: (time for 1e6 steps - time for 1e3 steps) /
-  (1e6 - 1e3), CSV writing included; baseline: ``python -c pass`` start-up for the constant part;
+  (1e6 - 1e3), CSV writing included, against pydmps' rhythmic DMP per step (3 DMPs, the
+  tangent-space task RMP-DMP solves, in-process and writing nothing);
+- the same rollouts in-process (pdmp's library call, no CSV), against the same pydmps figure;
+- fit of one 2000-sample cycle in-process vs pydmps' ``imitate_path`` on the same cycle;
 - ``pdmp fit`` per-sample cost on 160k samples minus a 2k-sample demo, CSV parsing included;
-- peak RSS of ``pdmp fit`` on 1e6 samples vs the RSS of a bare ``python -c "import numpy"``.
+- peak RSS of ``pdmp fit`` on 1e6 samples vs the RSS of a bare ``python -c "import numpy ..."``.
+pydmps rows need ``pip install '.[bench]'`` (they are left out, saying so, without it).
 ``bench/ingest.py`` covers ingest against raw rosbags iteration.
 """
 
@@ -61,6 +65,76 @@ def demo_csv(path: Path, cycles: float, per_cycle: int, noise: float = 0.002) ->
     return path
 
 
+def median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def in_process_rows(r: int, steps: int) -> tuple[list[tuple[str, ...]], float | None]:
+    """Library calls against pydmps on the same cycle: one 2000-sample cycle of the wiping motion
+    (pydmps gets its tangent coordinates, the 3-D signal RMP-DMP itself learns)."""
+    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.qp import QpDmp
+    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.trajectory import trajectory_from_samples
+
+    motion = synthetic.wiping(period_s=1.0)
+    t = np.arange(2000) / 2000
+    traj = trajectory_from_samples(t, motion.q_wxyz(t))
+    fit = {cls.method: median_time(lambda c=cls: c().fit(traj), r) for cls in (RmpDmp, QpDmp)}
+    models = {cls.method: cls().fit(traj) for cls in (RmpDmp, QpDmp)}
+    per_step = {
+        m: median_time(lambda e=e: e.rollout(n_samples=steps, dt=1 / 2000), max(1, r // 2)) / steps
+        for m, e in models.items()
+    }
+    try:
+        from pydmps.dmp_rhythmic import DMPs_rhythmic
+    except ImportError:
+        return [("pydmps comparison", "not run", "pip install '.[bench]'", "", "")], None
+    zeta = quat.log_mu(traj.q_wxyz, quat.karcher_mean(traj.q_wxyz)).T  # (3, 2000)
+
+    def pydmps_fit() -> DMPs_rhythmic:
+        dmp = DMPs_rhythmic(n_dmps=3, n_bfs=50, dt=2 * np.pi / 2000)
+        dmp.imitate_path(y_des=zeta)
+        return dmp
+
+    pyd_fit = median_time(pydmps_fit, r)
+    dmp = pydmps_fit()
+    pyd_steps = 20_000
+
+    def pydmps_rollout() -> None:
+        dmp.reset_state()
+        dmp.rollout(timesteps=pyd_steps)
+
+    pyd_step = median_time(pydmps_rollout, r) / pyd_steps
+    rows = []
+    for m in ("rmp", "qp"):
+        rows.append(
+            (
+                f"{m.upper()}-DMP rollout in-process, per step",
+                f"{per_step[m] * 1e6:.2f} us",
+                "pydmps rhythmic rollout, per step (3 DMPs)",
+                f"{pyd_step * 1e6:.2f} us",
+                f"{per_step[m] / pyd_step:.3f}x",
+            )
+        )
+    for m in ("rmp", "qp"):
+        rows.append(
+            (
+                f"{m.upper()}-DMP fit of 2000 samples in-process",
+                f"{fit[m] * 1e3:.1f} ms",
+                "pydmps imitate_path, 2000 samples",
+                f"{pyd_fit * 1e3:.1f} ms",
+                f"{fit[m] / pyd_fit:.3f}x",
+            )
+        )
+    return rows, pyd_step
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
@@ -84,6 +158,7 @@ def main() -> None:
                 f"{help_t / typer_t:.2f}x",
             )
         )
+        library_rows, pyd_step = in_process_rows(r, big_steps)
         small = demo_csv(tmp_path / "small.csv", 1, 1000, noise=0.0)
         pass_t = wall([PY, "-c", "pass"], r)
         for method in ("rmp", "qp"):
@@ -125,13 +200,23 @@ def main() -> None:
             per_step = (big_t - small_t) / (big_steps - 1000)
             rows.append(
                 (
-                    f"generate {method.upper()}-DMP, per step",
+                    f"generate {method.upper()}-DMP, per step (whole process, CSV)",
                     f"{per_step * 1e6:.2f} us",
-                    "python start-up (fixed cost)",
-                    f"{pass_t * 1e3:.0f} ms",
-                    f"{small_t / pass_t:.1f}x fixed",
+                    "pydmps rhythmic rollout, per step (in-process)",
+                    "not run" if pyd_step is None else f"{pyd_step * 1e6:.2f} us",
+                    "" if pyd_step is None else f"{per_step / pyd_step:.3f}x",
                 )
             )
+            rows.append(
+                (
+                    f"generate {method.upper()}-DMP, 1000 steps (whole process)",
+                    f"{small_t * 1e3:.0f} ms",
+                    "python start-up",
+                    f"{pass_t * 1e3:.0f} ms",
+                    f"{small_t / pass_t:.1f}x",
+                )
+            )
+        rows.extend(library_rows)
         demo_small = demo_csv(tmp_path / "fit_small.csv", 10, 200)
         demo_big = demo_csv(tmp_path / "fit_big.csv", fit_n / 200, 200)
         fs = wall(

@@ -85,7 +85,9 @@ def generate_command(
         ),
     ] = None,
 ) -> None:
+    import itertools
     import math
+    from collections.abc import Iterator
 
     import numpy as np
 
@@ -158,41 +160,56 @@ def generate_command(
             f"cycles of {played:.6g} s at {rate_hz:.6g} Hz, {est.method})"
         )
         return
+    exporting = output_path is not None and export_kind(output_path) is not None
     progress = output.Progress("generating")
+    kwargs = dict(
+        n_samples=n,
+        dt=1.0 / rate_hz,
+        start_q=start_q,
+        frequency_scale=scale,
+        amplitude=1.0 if amplitude is None else amplitude,
+        goal=goal_q,
+        start_p=start_p,
+        progress=progress,
+    )
+    # CSV streams piece by piece (memory stays bounded for any length); an export is one piece.
+    pieces = est.rollout_stream(chunk_samples=n if exporting else 1 << 16, **kwargs)
     try:
-        roll = est.rollout(
-            n_samples=n,
-            dt=1.0 / rate_hz,
-            start_q=start_q,
-            frequency_scale=scale,
-            amplitude=1.0 if amplitude is None else amplitude,
-            goal=goal_q,
-            start_p=start_p,
-            progress=progress,
-        )
+        first = next(pieces)  # every refusal happens here, before any output
+        if start_p is not None and first.p_xyz is None:
+            raise typer.BadParameter(
+                "the model has no position (fit a demonstration with x,y,z)",
+                param_hint="--start-position",
+            )
+        norm_dev = 0.0
+
+        def csv_chunks() -> Iterator[bytes]:
+            nonlocal norm_dev
+            for k, roll in enumerate(itertools.chain([first], pieces)):
+                deviation = np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0))
+                norm_dev = max(norm_dev, float(deviation))
+                yield rollout_csv_bytes(
+                    roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz, header=k == 0
+                )
+
+        if exporting:
+            import time
+
+            stamp_ns = time.time_ns() if stamp_start is None else round(stamp_start * 1e9)
+            write_export(
+                output_path,
+                first.t_s,
+                first.q_wxyz,
+                first.p_xyz,
+                topic=topic,
+                frame_id=frame_id,
+                stamp_start_ns=stamp_ns,
+            )
+            norm_dev = float(np.max(np.abs(np.linalg.norm(first.q_wxyz, axis=1) - 1.0)))
+        else:
+            output.emit_chunks(csv_chunks(), output_path)
     finally:
         progress.close()
-    if start_p is not None and roll.p_xyz is None:
-        raise typer.BadParameter(
-            "the model has no position (fit a demonstration with x,y,z)",
-            param_hint="--start-position",
-        )
-    if output_path is not None and export_kind(output_path) is not None:
-        import time
-
-        stamp_ns = time.time_ns() if stamp_start is None else round(stamp_start * 1e9)
-        write_export(
-            output_path,
-            roll.t_s,
-            roll.q_wxyz,
-            roll.p_xyz,
-            topic=topic,
-            frame_id=frame_id,
-            stamp_start_ns=stamp_ns,
-        )
-    else:
-        output.emit(rollout_csv_bytes(roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz), output_path)
-    norm_dev = float(np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0)))
     output.info(
         f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "
         f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(1.0 / rate_hz, played)} substep(s)), "

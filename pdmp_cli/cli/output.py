@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterable
 
 import typer
 
-__all__ = ["ClosedPipe", "emit", "error", "info"]
+__all__ = ["ClosedPipe", "emit", "emit_chunks", "error", "info"]
 
 
 class ClosedPipe(Exception):
@@ -39,6 +40,23 @@ def emit(data: bytes, path: str | None) -> None:
     from pdmp_cli.io.atomic import write_atomic
 
     write_atomic(path, data)
+
+
+def emit_chunks(chunks: Iterable[bytes], path: str | None) -> None:
+    """Like :func:`emit` for data made piece by piece: stdout gets each piece as it comes; a
+    file gets them all or, if making one fails, nothing (the temporary file is removed)."""
+    if path is None or path == "-":
+        for chunk in chunks:
+            emit(chunk, None)
+        return
+    from pdmp_cli.io.atomic import write_atomic
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            for chunk in chunks:
+                fh.write(chunk)
+
+    write_atomic(path, write)
 
 
 class Progress:

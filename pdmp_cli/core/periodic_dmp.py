@@ -83,8 +83,9 @@ def rollout(
     substeps: int = 1,
     integrator: LinearIntegrator = "exact",
     progress: Callable[[int, int], None] | None = None,
+    first_step: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate the periodic DMP from phase 0.
+    """Integrate the periodic DMP from phase ``first_step h Omega`` (0 by default).
 
     Parameters
     ----------
@@ -95,6 +96,8 @@ def rollout(
     y0, z0 : ndarray, shape (d,), state at t = 0 (``z = y_dot / Omega``)
     substeps : int, integration steps per output sample
     progress : callable or None, called as ``progress(steps_done, steps_total)`` after each chunk
+    first_step : int, integration steps already taken before ``y0, z0`` (a continued rollout:
+        the phase is ``(first_step + k) h Omega`` exactly, as in one long run)
 
     Returns
     -------
@@ -119,7 +122,7 @@ def rollout(
         stop = min(start + _CHUNK, n_steps)
         if integrator == "exact":
             # Input at half steps start .. stop (inclusive): u = alpha beta g + r f(phi).
-            u = half_steps(2 * start, 2 * (stop - start) + 1) + bias
+            u = half_steps(2 * (first_step + start), 2 * (stop - start) + 1) + bias
             u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
             v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
             states = recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
@@ -129,7 +132,7 @@ def rollout(
             y_out[steps[keep] // substeps] = states[0, 1:][keep]
             z_out[steps[keep] // substeps] = states[1, 1:][keep]
         elif integrator == "euler":
-            f = full_steps(start, stop - start)
+            f = full_steps(first_step + start, stop - start)
             for k in range(stop - start):
                 y, z = (
                     y + h * omega * z,

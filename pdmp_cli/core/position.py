@@ -47,11 +47,15 @@ class PositionPart:
         substeps: int,
         amplitude: float = 1.0,
         start_p: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Positions at ``t = k dt`` from phase 0 and their phase velocities ``p_dot / Omega``,
         shapes (n_samples, 3). ``amplitude`` scales the excursion about the goal exactly (and the
-        default start with it)."""
+        default start with it). ``start_velocity`` (phase units) and ``first_step`` continue a
+        rollout (see :func:`periodic_dmp.rollout`)."""
         y0 = self.goal + amplitude * (self.p0 - self.goal) if start_p is None else start_p
+        z0 = amplitude * self.velocity0 if start_velocity is None else start_velocity
         return periodic_dmp.rollout(
             weights=self.weights,
             h_width=hp["h"],
@@ -63,9 +67,10 @@ class PositionPart:
             dt=dt,
             n_samples=n_samples,
             y0=np.asarray(y0, dtype=float),
-            z0=amplitude * self.velocity0,
+            z0=np.asarray(z0, dtype=float),
             substeps=substeps,
             integrator="exact",
+            first_step=first_step,
         )
 
 

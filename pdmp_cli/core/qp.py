@@ -183,9 +183,12 @@ class QpDmp(PeriodicQuaternionDmp):
         *,
         period: float,
         amplitude: float,
+        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         state = np.concatenate([q0, v0])[None, :]
-        q_out, eta_out = self._steps(state, n, dt, substeps, period, amplitude, progress)
+        q_out, eta_out = self._steps(
+            state, n, dt, substeps, period, amplitude, progress, first_step
+        )
         return q_out[:, 0], 2.0 * np.pi / period * eta_out[:, 0], eta_out[:, 0]
 
     def _steps(
@@ -197,9 +200,11 @@ class QpDmp(PeriodicQuaternionDmp):
         period: float,
         amplitude: float,
         progress: Callable[[int, int], None] | None,
+        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate R rollouts from ``state`` (R, 7) = ``q`` (w x y z), ``eta``; returns ``q``
-        (n, R, 4) and ``eta`` (n, R, 3) at ``t = k dt``.
+        (n, R, 4) and ``eta`` (n, R, 3) at ``t = k dt``. ``first_step``: integration steps taken
+        before ``state`` (a continued rollout; the forcing phase carries on exactly).
 
         The compiled kernel runs it where installed; otherwise one rollout steps on plain floats
         (:func:`_rkmk4_step`) and many step together on (R, .) arrays. All three do the same
@@ -225,7 +230,7 @@ class QpDmp(PeriodicQuaternionDmp):
         out[0] = state
         for start in range(0, n_steps, _CHUNK):
             stop = min(start + _CHUNK, n_steps)
-            f = half_steps(2 * start, 2 * (stop - start) + 1)
+            f = half_steps(2 * (first_step + start), 2 * (stop - start) + 1)
             if fast is not None:
                 block = fast.qp_steps(state, f, np.array(params), stop - start, euler)
             elif r == 1:

@@ -10,7 +10,7 @@ builds its forcing target and solves for the weights.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -52,6 +52,14 @@ class Rollout:
     velocity: np.ndarray
     p_xyz: np.ndarray | None = None
     p_velocity: np.ndarray | None = None
+
+    def tail(self, start: int) -> Rollout:
+        """The samples from index ``start`` on."""
+        return Rollout(
+            *(None if a is None else a[start:] for a in (self.t_s, self.q_wxyz, self.omega)),
+            self.velocity[start:],
+            *(None if a is None else a[start:] for a in (self.p_xyz, self.p_velocity)),
+        )
 
 
 @dataclass(frozen=True)
@@ -475,8 +483,11 @@ class PeriodicQuaternionDmp:
         goal: np.ndarray | None = None,
         start_p: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
+        start_sample: int = 0,
+        start_p_velocity: np.ndarray | None = None,
     ) -> Rollout:
-        """Generate ``n_samples`` samples at ``t = k dt`` from phase 0.
+        """Generate ``n_samples`` samples at ``t = k dt`` from phase 0 (``k`` from
+        ``start_sample``).
 
         Parameters
         ----------
@@ -500,8 +511,16 @@ class PeriodicQuaternionDmp:
             Start position of a pose model (default: the cycle's phase-0 position).
         progress : callable or None
             Called as ``progress(steps_done, steps_total)`` while integrating.
+        start_sample : int
+            Continue a rollout: the first sample is at ``t = start_sample dt`` and phase
+            ``Omega t`` (with ``start_q``, ``start_velocity``, ``start_p``, ``start_p_velocity``
+            its state there); see :meth:`rollout_stream`.
+        start_p_velocity : ndarray, shape (3,), or None
+            Phase velocity of the position part at the start (default: the phase-0 one).
         """
         self._check_fitted()
+        if start_sample < 0:
+            raise InputError(f"start sample: expected >= 0, got {start_sample}")
         if n_samples < 1:
             raise InputError(f"samples: expected at least 1, got {n_samples}")
         if not (np.isfinite(dt) and dt > 0):
@@ -521,15 +540,17 @@ class PeriodicQuaternionDmp:
         reference = self._sign_reference()
         sign = -1.0 if float(q0 @ reference) < 0.0 else 1.0
         period = self.period_ / frequency_scale
+        substeps = self.substeps_for(dt, period)
         q, omega, velocity = self._integrate(
             sign * q0,
             v0,
             dt,
             n_samples,
-            self.substeps_for(dt, period),
+            substeps,
             progress,
             period=period,
             amplitude=amplitude,
+            first_step=start_sample * substeps,
         )
         q = sign * q
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
@@ -539,7 +560,7 @@ class PeriodicQuaternionDmp:
             )
         if rotation is not None:
             q, omega = self._rotated(rotation, q, omega, start_q)
-        t = np.arange(n_samples) * dt
+        t = (start_sample + np.arange(n_samples)) * dt
         p = pz = None
         position = getattr(self, "position_", None)
         if position is not None:
@@ -551,8 +572,65 @@ class PeriodicQuaternionDmp:
                 substeps=1,
                 amplitude=amplitude,
                 start_p=start_p,
+                start_velocity=start_p_velocity,
+                first_step=start_sample,
             )
         return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz)
+
+    def rollout_stream(
+        self,
+        *,
+        n_samples: int,
+        dt: float,
+        chunk_samples: int = 1 << 16,
+        start_q: np.ndarray | None = None,
+        start_p: np.ndarray | None = None,
+        progress: Callable[[int, int], None] | None = None,
+        **kwargs: Any,
+    ) -> Iterator[Rollout]:
+        """:meth:`rollout` in consecutive pieces of at most ``chunk_samples`` samples, for
+        rollouts too long to hold: memory stays O(chunk) for any ``n_samples``.
+
+        Each piece continues from the last state of the one before (orientation, velocity,
+        position, and the exact phase), so the pieces joined are the one long rollout to
+        rounding (tested to 1e-12). ``kwargs``: ``start_velocity``, ``frequency_scale``,
+        ``amplitude``, ``goal`` as for :meth:`rollout`. Arguments are checked before the first
+        piece is computed.
+        """
+        if chunk_samples < 1:
+            raise InputError(f"chunk samples: expected at least 1, got {chunk_samples}")
+        done = 0
+        while True:
+            # A continued piece starts on the last sample of the one before.
+            extra = 1 if done else 0
+            count = min(chunk_samples, n_samples - done) if n_samples >= 1 else n_samples
+            offset = done - extra
+
+            def report(
+                steps: int, total: int, offset: int = offset, span: int = count + extra
+            ) -> None:
+                # This piece's integration steps, counted within the whole rollout's.
+                if progress is not None:
+                    per_sample = total / max(1, span - 1)
+                    progress(round(offset * per_sample + steps), round(n_samples * per_sample))
+
+            roll = self.rollout(
+                n_samples=count + extra,
+                dt=dt,
+                start_q=start_q,
+                start_p=start_p,
+                progress=report,
+                start_sample=offset,
+                **kwargs,
+            )
+            yield roll if not extra else roll.tail(1)
+            done += count
+            if done >= n_samples:
+                return
+            start_q, start_p = roll.q_wxyz[-1], None if roll.p_xyz is None else roll.p_xyz[-1]
+            kwargs["start_velocity"] = roll.velocity[-1]
+            if roll.p_velocity is not None:
+                kwargs["start_p_velocity"] = roll.p_velocity[-1]
 
     def rollout_many(
         self,
@@ -662,6 +740,7 @@ class PeriodicQuaternionDmp:
         *,
         period: float,
         amplitude: float,
+        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 

@@ -154,6 +154,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         *,
         period: float,
         amplitude: float,
+        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
         omega = 2.0 * np.pi / period
@@ -173,6 +174,7 @@ class RmpDmp(PeriodicQuaternionDmp):
             substeps=substeps,
             integrator=hp["integrator"],
             progress=progress,
+            first_step=first_step,
         )
         q = quat.exp_mu(zeta, self.mu_)
         return q, quat.angular_velocity_from_tangent(zeta, omega * z), z

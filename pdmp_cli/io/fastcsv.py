@@ -77,15 +77,17 @@ def _column(values: np.ndarray, decimals: int) -> np.ndarray:
     return out
 
 
-def format_table(columns: list[np.ndarray], decimals: list[int], header: str) -> bytes:
+def format_table(columns: list[np.ndarray], decimals: list[int], header: str | None) -> bytes:
     """CSV text of equal-length float columns with the given fractional digits per column.
 
     Parameters
     ----------
     columns : list of ndarray, shape (n,)
     decimals : list of int, digits after the point per column (trailing zeros dropped)
-    header : str, the first line (without newline)
+    header : str or None, the first line (without newline); None for rows only (a table
+        continued in pieces)
     """
+    lead = b"" if header is None else header.encode() + b"\n"
     n = len(columns[0])
     fast = native.kernels()
     if fast is not None and n:
@@ -93,11 +95,11 @@ def format_table(columns: list[np.ndarray], decimals: list[int], header: str) ->
         with np.errstate(over="ignore", invalid="ignore"):
             scaled = np.abs(table).max(axis=0) * 10.0 ** np.asarray(decimals, dtype=float)
         if np.all(np.isfinite(table)) and np.all(scaled < _LIMIT):
-            return fast.format_rows(table, decimals, header.encode() + b"\n")
+            return fast.format_rows(table, decimals, lead)
     parts = []
     for j, (col, d) in enumerate(zip(columns, decimals, strict=True)):
         parts.append(_column(np.asarray(col, dtype=float), d))
         sep = np.full((1, n), ord("\n") if j == len(columns) - 1 else ord(","), dtype=np.uint8)
         parts.append(sep)
     body = np.concatenate(parts, axis=0).T.ravel() if n else np.zeros(0, dtype=np.uint8)
-    return header.encode() + b"\n" + body[body != 0].tobytes()
+    return lead + body[body != 0].tobytes()

@@ -537,21 +537,26 @@ def read_trajectory(
 
 
 def rollout_csv_bytes(
-    t_s: np.ndarray, q_wxyz: np.ndarray, omega: np.ndarray, p_xyz: np.ndarray | None = None
+    t_s: np.ndarray,
+    q_wxyz: np.ndarray,
+    omega: np.ndarray,
+    p_xyz: np.ndarray | None = None,
+    *,
+    header: bool = True,
 ) -> bytes:
     """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz[,x,y,z]`` (seconds, w x y z,
-    rad/s, metres).
+    rad/s, metres); ``header=False`` for the rows of a continued piece.
 
     Fixed point: 9 decimals for time (ns), angular velocity and positions, 15 for quaternion
     components (so ``| |q| - 1 |`` stays ~1e-15), trailing zeros dropped.
     """
     cols = [t_s, *np.asarray(q_wxyz).T, *np.asarray(omega).T]
-    header, decimals = "t,qw,qx,qy,qz,wx,wy,wz", [9, 15, 15, 15, 15, 9, 9, 9]
+    names, decimals = "t,qw,qx,qy,qz,wx,wy,wz", [9, 15, 15, 15, 15, 9, 9, 9]
     if p_xyz is not None:
         cols += list(np.asarray(p_xyz).T)
-        header += ",x,y,z"
+        names += ",x,y,z"
         decimals += [9, 9, 9]
-    return format_table(cols, decimals, header)
+    return format_table(cols, decimals, names if header else None)
 
 
 def trajectory_csv_bytes(traj: Trajectory) -> bytes:

@@ -207,3 +207,35 @@ def test_ctrl_c_during_a_long_rollout_writes_nothing(tmp_path: Path) -> None:
     assert proc.returncode == 130, err.decode()
     assert b"interrupted; no output written" in err and b"Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.csv", "m.json"]
+
+
+def test_ctrl_c_during_ingest_from_a_stalled_pipe_writes_nothing(tmp_path: Path) -> None:
+    """``ssh robot cat run.mcap | pdmp ingest - -o demo.csv``, interrupted mid-transfer."""
+    import signal
+    import time
+
+    from pdmp_cli.io.bagwriter import Series, write_recording
+
+    t = np.arange(2000, dtype=np.int64) * 5_000_000 + 1_700_000_000_000_000_000
+    phi = np.arange(2000) / 200 * 2 * np.pi
+    q = quat.exp(np.column_stack([0.2 * np.sin(phi), 0.1 * np.cos(phi), 0 * phi]))
+    bag = write_recording(
+        tmp_path / "run.bag", "ros1", [Series("/pose", "geometry_msgs/msg/PoseStamped", t, q, None)]
+    )
+    data = bag.read_bytes()
+    out = tmp_path / "demo.csv"
+    proc = subprocess.Popen(
+        [*PDMP, "ingest", "-", "-o", str(out)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    proc.stdin.write(data[: len(data) // 2])  # half the bag, then the sender stalls
+    proc.stdin.flush()
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"interrupted; no output written" in err and b"Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]

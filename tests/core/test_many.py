@@ -59,3 +59,22 @@ def test_compiled_kernels_give_the_reference_rollouts(cls, integrator: str, monk
         for c, r in zip(compiled, reference, strict=True):
             np.testing.assert_allclose(c.q_wxyz, r.q_wxyz, atol=1e-13, err_msg=kind)
             np.testing.assert_allclose(c.omega, r.omega, atol=1e-11, err_msg=kind)
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+@pytest.mark.parametrize("pose", [False, True])
+def test_streamed_pieces_join_to_the_one_long_rollout(cls, pose: bool) -> None:
+    p = np.column_stack([0.1 * np.sin(2 * np.pi * T / 2.0), np.cos(2 * np.pi * T / 2.0), T * 0])
+    model = cls().fit(trajectory_from_samples(T, MOTION.q_wxyz(T), p_xyz=p if pose else None))
+    start = rotate_by(model.q0_, 0.5, seed=3)
+    goal = quat.multiply(quat.exp(np.array([0.0, 0.3, 0.1])), model._frame_reference())
+    kwargs = dict(n_samples=2500, dt=0.003, start_q=start, frequency_scale=1.2, goal=goal)
+    one = model.rollout(**kwargs)
+    pieces = list(model.rollout_stream(chunk_samples=777, **kwargs))
+    assert [len(x.t_s) for x in pieces] == [777, 777, 777, 169]
+    for name in ("t_s", "q_wxyz", "omega", "velocity", "p_xyz"):
+        if getattr(one, name) is None:
+            assert all(getattr(x, name) is None for x in pieces)
+            continue
+        joined = np.concatenate([getattr(x, name) for x in pieces])
+        np.testing.assert_allclose(joined, getattr(one, name), rtol=0, atol=1e-12, err_msg=name)
