@@ -18,7 +18,6 @@ pydmps rows need ``pip install '.[bench]'`` (they are left out, saying so, witho
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
@@ -43,13 +42,25 @@ def wall(cmd: list[str], repeat: int) -> float:
     return statistics.median(times)
 
 
+_RSS_LAUNCHER = """
+import os, subprocess, sys
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+_, status, usage = os.wait4(proc.pid, 0)
+print(usage.ru_maxrss if status == 0 else -1)
+"""
+
+
 def peak_rss_mb(cmd: list[str]) -> float:
-    """Peak resident set size of a child process, MB (from wait4's rusage)."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    if status != 0:
+    """Peak resident set size of ``cmd``, MB (wait4's rusage).
+
+    Started from a small launcher process: a child forked straight from this benchmark would
+    count the benchmark's own pages (copied at fork, before exec) in its peak.
+    """
+    out = subprocess.run([PY, "-c", _RSS_LAUNCHER, *cmd], capture_output=True, check=True)
+    kb = int(out.stdout)
+    if kb < 0:
         raise RuntimeError(f"{cmd} failed")
-    return usage.ru_maxrss / 1024.0  # kB on Linux
+    return kb / 1024.0  # kB on Linux
 
 
 def demo_csv(path: Path, cycles: float, per_cycle: int, noise: float = 0.002) -> Path:

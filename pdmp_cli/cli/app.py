@@ -38,6 +38,8 @@ app = typer.Typer(
     "pdmp plot model.json --demo demo.csv -o fig.png",
     no_args_is_help=True,
     add_completion=False,
+    # Plain click help: rich's renderer costs ~110 ms of imports on every --help.
+    rich_markup_mode=None,
     pretty_exceptions_show_locals=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
@@ -110,9 +112,31 @@ for _name, _help, _fn in (
     app.command(_name, help=_help)(boundary(_fn))
 
 
+_USAGE_ERROR = typer.BadParameter.__mro__[1]  # click's UsageError
+_CLICK_EXCEPTION = _USAGE_ERROR.__mro__[1]  # click's ClickException
+
+
 def main() -> None:
-    """Console entry point (also ``python -m pdmp_cli``)."""
+    """Console entry point (also ``python -m pdmp_cli``).
+
+    typer runs in non-standalone mode so that usage errors, like data errors, are one line
+    (``pdmp: error: ...``, exit 2) instead of click's usage block.
+    """
     try:
-        app(prog_name="pdmp")
+        code = app(prog_name="pdmp", standalone_mode=False)
     except KeyboardInterrupt:
         sys.exit(EXIT_INTERRUPTED)
+    except typer.Abort:
+        sys.exit(EXIT_INTERRUPTED)
+    except _USAGE_ERROR as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare `pdmp`: the help, as a usage error
+            typer.echo(exc.format_message(), err=True)
+            sys.exit(exc.exit_code)
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+        output.error(" ".join(exc.format_message().split()) + hint)
+        sys.exit(exc.exit_code)
+    except _CLICK_EXCEPTION as exc:
+        output.error(" ".join(exc.format_message().split()))
+        sys.exit(exc.exit_code)
+    sys.exit(code if isinstance(code, int) else 0)

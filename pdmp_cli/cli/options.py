@@ -64,7 +64,7 @@ def paragraphs(text: str) -> str:
     out = []
     for para in text.strip().split("\n\n"):
         if para.startswith("  "):
-            out.append(para)
+            out.append("\b\n" + para)  # click's mark: print this paragraph as it is
         else:
             out.append(" ".join(line.strip() for line in para.splitlines()))
     return "\n\n".join(out) + "\n"

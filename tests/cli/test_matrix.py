@@ -257,9 +257,12 @@ def test_bad_input(case, tmp_path: Path) -> None:
     assert "Traceback" not in err and res.stdout == b""
     text = re.sub(r"[\s│╭╮╰╯─]+", " ", err)
     assert re.search(pattern, text), err
+    lines = [ln for ln in err.splitlines() if ln.startswith("pdmp: error:")]
+    assert len(lines) == 1, err
     if code == 3:
-        lines = [ln for ln in err.splitlines() if ln.startswith("pdmp: error:")]
-        assert len(lines) == 1 and str(tmp_path) in lines[0], err
+        assert str(tmp_path) in lines[0], err
+    else:  # a usage error is that one line and nothing else
+        assert err.strip() == lines[0], err
     out = tmp_path / ("out.gif" if what == "unknown plot format" else "out.txt")
     if command in WRITES:
         assert out.read_text() == "keep"
@@ -288,7 +291,7 @@ def collect_messages(tmp_root: Path) -> dict[str, str]:
         line = line.split("pdmp: error: ", 1)[-1]
         line = line.replace(str(folder) + "/", "")
         line = re.sub(r"^.*?Invalid value for ", "invalid value for ", line)
-        line = re.sub(r"^Usage: .*? Try 'pdmp \w+ -h' for help\. Error ", "", line)
+        line = re.sub(r" \(see 'pdmp \w+ --help'\)$", "", line)
         messages[case[0]] = line[:140].rstrip() + ("…" if len(line) > 140 else "")
     return messages
 
