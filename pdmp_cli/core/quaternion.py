@@ -196,12 +196,7 @@ def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> n
         if not np.all(np.isfinite(mu)):
             mu = aligned[0].copy()
     for _ in range(max_iter):
-        total = np.zeros(3)
-        for s in range(0, len(q), _CHUNK):  # in chunks: O(chunk) memory for any n
-            rel = multiply(q[s : s + _CHUNK], conjugate(mu))
-            rel = np.where((rel[:, 0] < 0.0)[:, None], -rel, rel)  # shortest arc per sample
-            total += log(rel).sum(axis=0)
-        step = total / len(q)
+        step = _mean_log_relative(q, mu)
         mu = multiply(exp(step), mu)
         if np.linalg.norm(step) < tol:
             break
@@ -212,6 +207,36 @@ def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> n
             stacklevel=2,
         )
     return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
+
+
+def _right_matrix(r: np.ndarray) -> np.ndarray:
+    """The 4 x 4 ``M`` with ``q @ M = q * r`` for rows ``q`` (Hamilton product, w x y z)."""
+    rw, rx, ry, rz = r
+    return np.array(
+        [
+            [rw, rx, ry, rz],
+            [-rx, rw, -rz, ry],
+            [-ry, rz, rw, -rx],
+            [-rz, -ry, rx, rw],
+        ]
+    )
+
+
+def _mean_log_relative(q: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """``mean_t Log(±q_t * conj(mu))``, each term on the shortest arc (the sign making ``w >= 0``).
+
+    One Karcher step, in chunks (O(chunk) memory for any n) and with the product as a 4 x 4
+    matrix product: ``Log`` of the sign-corrected ``[w, u]`` is ``atan2(|u|, |w|) sign(w) u/|u|``.
+    """
+    m = _right_matrix(conjugate(mu))
+    total = np.zeros(3)
+    for s in range(0, len(q), _CHUNK):
+        rel = q[s : s + _CHUNK] @ m
+        w, u = rel[:, 0], rel[:, 1:]
+        n = np.sqrt(np.einsum("ij,ij->i", u, u))
+        factor = np.divide(np.arctan2(n, np.abs(w)), n, out=np.ones_like(n), where=n > 0.0)
+        total += np.where(w < 0.0, -factor, factor) @ u
+    return total / len(q)
 
 
 def slerp_resample(t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:

@@ -239,6 +239,7 @@ def _read_text(source: Source, opts: ReadOptions):
         data=source.data,
         fmt=opts.format,
         time=opts.time,
+        sha256=source.sha256 or None,
     )
 
 

@@ -299,6 +299,7 @@ def read_samples(
     data: bytes | None = None,
     fmt: str = "auto",
     time: str = "header",
+    sha256: str | None = None,
 ) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
@@ -309,6 +310,7 @@ def read_samples(
     data : bytes or None, the content when already read
     fmt : "auto", "csv", "tum" or "euroc"
     time : "header" or "log", which stamp of a ``rostopic echo -p`` file to use
+    sha256 : str or None, the content's digest when already known (else computed here)
 
     Raises
     ------
@@ -320,8 +322,8 @@ def read_samples(
     name = display_name(source)
     if data is None:
         data = read_bytes(source)
-    digest = hashlib.sha256(data).hexdigest()
-    if not data.strip():
+    digest = hashlib.sha256(data).hexdigest() if sha256 is None else sha256
+    if not data or data.isspace():  # (no stripped copy of a large file)
         raise InputError(f"{name}: empty file, expected a CSV trajectory with a header row")
     if looks_like_json(data):
         raise InputError(f"{name}: this is JSON (a pdmp model?), expected a CSV trajectory")
