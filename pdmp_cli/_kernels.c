@@ -32,6 +32,46 @@ void pdmp_linear_recurrence(const double *phi, const double *x0, const double *v
     }
 }
 
+/* ---- RMP-DMP output: tangent state to orientation and angular velocity --------------------
+ * Twin of quaternion.exp_mu and quaternion.angular_velocity_from_tangent: for each row,
+ * q = Exp(zeta) * mu and omega = J_l(r) r_dot with r = 2 zeta, r_dot = 2 zeta_dot, where
+ * zeta_dot = scale * z.  zeta, z (n, 3); mu (4,); q (n, 4), omega (n, 3) out. */
+void pdmp_tangent_output(const double *zeta, const double *z, int64_t n, const double *mu,
+                         double scale, double *q, double *omega)
+{
+    const double mw = mu[0], mx = mu[1], my = mu[2], mz = mu[3];
+    for (int64_t i = 0; i < n; ++i) {
+        const double zx = zeta[3 * i], zy = zeta[3 * i + 1], zz = zeta[3 * i + 2];
+        /* Exp(zeta) = [cos |zeta|, sinc(|zeta|) zeta] (numpy.sinc(x / pi) = sin(x) / x) */
+        const double nn = sqrt(zx * zx + zy * zy + zz * zz);
+        const double c = cos(nn);
+        const double s = nn == 0.0 ? 1.0 : sin(nn) / nn;
+        const double ew = c, ex = s * zx, ey = s * zy, ez = s * zz;
+        q[4 * i] = ew * mw - ex * mx - ey * my - ez * mz;
+        q[4 * i + 1] = ew * mx + ex * mw + ey * mz - ez * my;
+        q[4 * i + 2] = ew * my - ex * mz + ey * mw + ez * mx;
+        q[4 * i + 3] = ew * mz + ex * my - ey * mx + ez * mw;
+        /* omega = r_dot + a r x r_dot + b r x (r x r_dot) */
+        const double rx = 2.0 * zx, ry = 2.0 * zy, rz = 2.0 * zz;
+        const double vx = 2.0 * (scale * z[3 * i]), vy = 2.0 * (scale * z[3 * i + 1]),
+                     vz = 2.0 * (scale * z[3 * i + 2]);
+        const double theta = sqrt(rx * rx + ry * ry + rz * rz);
+        double a, b;
+        if (theta < 1e-4) {
+            a = 0.5 - theta * theta / 24.0;
+            b = 1.0 / 6.0 - theta * theta / 120.0;
+        } else {
+            a = (1.0 - cos(theta)) / (theta * theta);
+            b = (theta - sin(theta)) / (theta * theta * theta);
+        }
+        const double cx = ry * vz - rz * vy, cy = rz * vx - rx * vz, cz = rx * vy - ry * vx;
+        const double dx = ry * cz - rz * cy, dy = rz * cx - rx * cz, dz = rx * cy - ry * cx;
+        omega[3 * i] = vx + a * cx + b * dx;
+        omega[3 * i + 1] = vy + a * cy + b * dy;
+        omega[3 * i + 2] = vz + a * cz + b * dz;
+    }
+}
+
 /* ---- QP-DMP on S^3 x R^3 (twins of qp._accel, qp._rotate, qp._dexpinv, qp._rkmk4_step,
  * qp._euler_step).  p = (Omega, alpha_z, beta_z, gw, gx, gy, gz, h). */
 static void accel(const double *q, const double *e, const double *f, const double *p, double *a)
@@ -159,10 +199,11 @@ void pdmp_qp_steps(const double *state, int64_t r, const double *f, const double
 }
 
 /* ---- CSV: fixed-point rows (twin of io.fastcsv's NumPy path) ------------------------------
- * values (n, c); column j printed with decimals[j] fractional digits, trailing zeros and a bare
- * point dropped, '-' only on a non-zero rounded negative, ',' between columns, '\n' after each
- * row.  Every |v| 10^d must be finite and below 2^53 (the caller checks).  buf must hold the
- * longest possible rows; returns the number of bytes written. */
+ * cols (c, n): column j, rows first .. first + count - 1, printed with decimals[j] fractional
+ * digits, trailing zeros and a bare point dropped, '-' only on a non-zero rounded negative, ','
+ * between columns, '\n' after each row.  buf must hold count * sum_j (20 + decimals[j]) bytes.
+ * Returns the number of bytes written, or -1 when a value is not finite or |v| 10^d >= 2^53
+ * (the caller then uses the NumPy path, which prints those with repr). */
 static const char PAIRS[] =
     "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
@@ -182,8 +223,8 @@ static char *write_digits(char *pos, uint64_t value, int count)
     return pos + count;
 }
 
-int64_t pdmp_format_rows(const double *values, int64_t n, int64_t c, const int64_t *decimals,
-                         char *buf)
+int64_t pdmp_format_rows(const double *cols, int64_t n, int64_t c, int64_t first, int64_t count,
+                         const int64_t *decimals, char *buf)
 {
     double scales[64];
     uint64_t units[64];
@@ -194,10 +235,12 @@ int64_t pdmp_format_rows(const double *values, int64_t n, int64_t c, const int64
         units[j] = 1;
         for (int64_t t = 0; t < decimals[j]; ++t) units[j] *= 10u;
     }
-    for (int64_t i = 0; i < n; ++i) {
+    for (int64_t i = first; i < first + count; ++i) {
         for (int64_t j = 0; j < c; ++j) {
-            const double v = values[i * c + j];
-            const uint64_t total = (uint64_t)rint(fabs(v) * scales[j]);
+            const double v = cols[j * n + i];
+            const double scaled = rint(fabs(v) * scales[j]);
+            if (!(scaled < 9007199254740992.0)) return -1; /* 2^53; false for NaN too */
+            const uint64_t total = (uint64_t)scaled;
             const uint64_t ip = total / units[j];
             uint64_t fp = total - ip * units[j];
             uint64_t rest = ip / 10u;

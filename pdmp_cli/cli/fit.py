@@ -189,7 +189,6 @@ def fit_command(
     time: Time = TimeSource.header,
     fmt: FormatOption = InputFormat.auto,
 ) -> None:
-    from pathlib import Path
 
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core.errors import InputError
@@ -198,12 +197,7 @@ def fit_command(
     from pdmp_cli.io import model_json
     from pdmp_cli.io.config import FitConfig, load_config
 
-    if (
-        output_path not in (None, "-")
-        and demo != "-"
-        and Path(output_path).resolve() == Path(demo).resolve()
-    ):
-        raise InputError(f"{output_path}: the output would overwrite the input demonstration")
+    output.refuse_overwrite(output_path, demo, config)
     cfg = load_config(config) if config else FitConfig()
     flags = {
         "method": method.value if method else None,

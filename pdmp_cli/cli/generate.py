@@ -124,6 +124,7 @@ def generate_command(
         if value is not None and not (math.isfinite(value) and value > 0):
             raise typer.BadParameter(f"expected a positive number, got {value}", param_hint=hint)
 
+    output.refuse_overwrite(output_path, model, starts)
     name = display_name(model)
     est = model_json.estimator_from_model(model_json.loads(read_bytes(model), name))
     rate_hz = est.rate_hz_ if rate is None else rate
@@ -173,7 +174,7 @@ def generate_command(
         progress=progress,
     )
     # CSV streams piece by piece (memory stays bounded for any length); an export is one piece.
-    pieces = est.rollout_stream(chunk_samples=n if exporting else 1 << 16, **kwargs)
+    pieces = est.rollout_stream(chunk_samples=n if exporting else 1 << 17, **kwargs)
     try:
         first = next(pieces)  # every refusal happens here, before any output
         if start_p is not None and first.p_xyz is None:

@@ -75,18 +75,11 @@ def ingest_command(
     fmt: FormatOption = InputFormat.auto,
     columns: Columns = None,
 ) -> None:
-    from pathlib import Path
 
     from pdmp_cli.cli.readers import load, read_options
-    from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.tabular import trajectory_csv_bytes
 
-    if (
-        output_path not in (None, "-")
-        and source != "-"
-        and Path(output_path).resolve() == Path(source).resolve()
-    ):
-        raise InputError(f"{output_path}: the output would overwrite the input")
+    output.refuse_overwrite(output_path, source)
     opts = read_options(
         topic=topic,
         frame=frame,

@@ -8,7 +8,7 @@ from collections.abc import Iterable
 
 import typer
 
-__all__ = ["ClosedPipe", "emit", "emit_chunks", "error", "info"]
+__all__ = ["ClosedPipe", "emit", "emit_chunks", "error", "info", "refuse_overwrite"]
 
 
 class ClosedPipe(Exception):
@@ -23,6 +23,20 @@ def info(message: str) -> None:
 def error(message: str) -> None:
     """The one-line error report on stderr."""
     typer.echo(f"pdmp: error: {message}", err=True)
+
+
+def refuse_overwrite(path: str | None, *inputs: str | None) -> None:
+    """Refuse an output path that is one of the command's input files (it would destroy it)."""
+    if path in (None, "-"):
+        return
+    from pathlib import Path
+
+    from pdmp_cli.core.errors import InputError
+
+    target = Path(path).resolve()
+    for source in inputs:
+        if source not in (None, "-") and Path(source).resolve() == target:
+            raise InputError(f"{path}: the output would overwrite the input {source}")
 
 
 def emit(data: bytes, path: str | None) -> None:

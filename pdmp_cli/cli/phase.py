@@ -69,6 +69,7 @@ def phase_command(
     from pdmp_cli.core.trajectory import resample_uniform
     from pdmp_cli.io.fastcsv import format_table
 
+    output.refuse_overwrite(output_path, demo)
     if k <= 0:
         raise typer.BadParameter(f"expected a positive gain, got {k}", param_hint="--k")
     if m < 0:

@@ -81,6 +81,7 @@ def plot_command(
         read_samples,
     )
 
+    output.refuse_overwrite(output_path, source, demo, model)
     if Path(output_path).suffix.lower().lstrip(".") not in FORMATS:
         raise typer.BadParameter(
             f"expected a .png, .svg or .pdf file name, got {output_path!r}", param_hint="--output"

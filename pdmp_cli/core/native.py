@@ -50,12 +50,24 @@ class Kernels:
             _F64,
         ]
         lib.pdmp_qp_steps.restype = None
+        lib.pdmp_tangent_output.argtypes = [
+            _F64,
+            _F64,
+            ctypes.c_int64,
+            _F64,
+            ctypes.c_double,
+            _F64,
+            _F64,
+        ]
+        lib.pdmp_tangent_output.restype = None
         lib.pdmp_format_rows.argtypes = [
             _F64,
             ctypes.c_int64,
             ctypes.c_int64,
+            ctypes.c_int64,
+            ctypes.c_int64,
             _I64,
-            ctypes.c_char_p,
+            ctypes.c_void_p,
         ]
         lib.pdmp_format_rows.restype = ctypes.c_int64
         self._lib = lib
@@ -68,6 +80,18 @@ class Kernels:
         out = np.empty((2, k + 1, d))
         self._lib.pdmp_linear_recurrence(_f64(phi), _f64(x0), _f64(v), k, d, _f64(out))
         return out
+
+    def tangent_output(
+        self, zeta: np.ndarray, z: np.ndarray, mu: np.ndarray, scale: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """RMP-DMP's output from its tangent state: ``q = Exp(zeta) * mu`` (n, 4) and the world
+        angular velocity of ``zeta_dot = scale z`` (n, 3) (see ``quaternion.exp_mu`` and
+        ``quaternion.angular_velocity_from_tangent``); ``zeta``, ``z`` (n, 3)."""
+        zeta, z, mu = (np.ascontiguousarray(a, dtype=float) for a in (zeta, z, mu))
+        n = len(zeta)
+        q, omega = np.empty((n, 4)), np.empty((n, 3))
+        self._lib.pdmp_tangent_output(_f64(zeta), _f64(z), n, _f64(mu), scale, _f64(q), _f64(omega))
+        return q, omega
 
     def qp_steps(
         self, state: np.ndarray, f: np.ndarray, p: np.ndarray, count: int, euler: bool
@@ -84,22 +108,37 @@ class Kernels:
         self._lib.pdmp_qp_steps(_f64(state), r, _f64(f), _f64(p), count, int(euler), _f64(out))
         return out
 
-    def format_rows(self, table: np.ndarray, decimals: list[int], prefix: bytes = b"") -> bytes:
-        """``prefix`` followed by the fixed-point CSV rows of ``table`` (n, c), ``decimals[j]``
-        digits after the point in column j (see ``io.fastcsv``). Every ``|v| 10^d`` must be
-        finite and below 2^53."""
-        table = np.ascontiguousarray(table, dtype=float)
+    def format_rows(self, columns: list[np.ndarray], decimals: list[int]) -> bytes | None:
+        """Fixed-point CSV rows of equal-length ``columns``, ``decimals[j]`` digits after the
+        point in column j (see ``io.fastcsv``); None when a value is not finite or
+        ``|v| 10^d >= 2^53`` (the NumPy path prints those exactly). Large tables are formatted
+        on two threads (the C code runs without the GIL)."""
+        cols = np.ascontiguousarray(np.stack([np.asarray(c, dtype=float) for c in columns]))
         dec = np.ascontiguousarray(decimals, dtype=np.int64)
-        n, c = table.shape
-        if c > 64:
-            raise ValueError("format_rows: at most 64 columns")
-        top = np.abs(table).max(axis=0) if n else np.zeros(c)
-        widths = [len(str(int(v))) + d + 3 for v, d in zip(top, decimals, strict=True)]
-        buf = np.empty(len(prefix) + n * sum(widths), dtype=np.uint8)
-        buf[: len(prefix)] = np.frombuffer(prefix, dtype=np.uint8)
-        body = ctypes.cast(buf.ctypes.data + len(prefix), ctypes.c_char_p)
-        size = self._lib.pdmp_format_rows(_f64(table), n, c, dec.ctypes.data_as(_I64), body)
-        return buf[: len(prefix) + size].tobytes()
+        c, n = cols.shape
+        if c > 64 or len(dec) != c:
+            raise ValueError("format_rows: one decimals entry per column, at most 64 columns")
+        row_bound = sum(20 + d for d in decimals)
+
+        def part(first: int, count: int) -> bytes | None:
+            buf = np.empty(count * row_bound, dtype=np.uint8)  # untouched pages cost nothing
+            size = self._lib.pdmp_format_rows(
+                _f64(cols), n, c, first, count, dec.ctypes.data_as(_I64), buf.ctypes.data
+            )
+            return None if size < 0 else buf[:size].tobytes()
+
+        if n < _PARALLEL_ROWS:
+            return part(0, n)
+        from concurrent.futures import ThreadPoolExecutor
+
+        half = n // 2
+        with ThreadPoolExecutor(2) as pool:
+            parts = list(pool.map(part, (0, half), (half, n - half)))
+        return None if None in parts else b"".join(parts)
+
+
+_PARALLEL_ROWS = 100_000
+"""Rows from which CSV formatting is split over two threads."""
 
 
 @functools.cache
@@ -107,7 +146,10 @@ def _load() -> Kernels | None:
     spec = importlib.util.find_spec("pdmp_cli._kernels")
     if spec is None or spec.origin is None:
         return None  # installed without a C compiler
-    return Kernels(ctypes.CDLL(spec.origin))
+    try:
+        return Kernels(ctypes.CDLL(spec.origin))
+    except (OSError, AttributeError):  # unloadable, or built from an older _kernels.c
+        return None
 
 
 def kernels() -> Kernels | None:

@@ -24,7 +24,6 @@ from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 
 from pdmp_cli.core import native
 from pdmp_cli.core.basis import StepForcing
@@ -60,6 +59,8 @@ def step_matrices(
     z[:2, 2] = g
     z[2, 3] = 1.0
     z[3, 4] = 1.0
+    import scipy.linalg  # here: a QP-DMP rollout never needs it
+
     e = scipy.linalg.expm(z)
     phi = e[:2, :2]
     g0, g1, g2 = e[:2, 2], e[:2, 3], 2.0 * e[:2, 4]

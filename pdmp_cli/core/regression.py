@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 
 from pdmp_cli.core.basis import kernels
 
@@ -41,6 +40,8 @@ def fit_weights(
     if method == "lwr":
         return (psi.T @ target) / psi.sum(axis=0)[:, None]
     design = psi / psi.sum(axis=1, keepdims=True)
+    import scipy.linalg  # here: rollouts and --help never need it
+
     if ridge > 0.0:
         gram = design.T @ design + ridge * np.eye(n_basis)
         return scipy.linalg.solve(gram, design.T @ target, assume_a="pos")

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pdmp_cli.core import periodic_dmp
+from pdmp_cli.core import native, periodic_dmp
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp, Rollout
@@ -176,5 +176,9 @@ class RmpDmp(PeriodicQuaternionDmp):
             progress=progress,
             first_step=first_step,
         )
+        fast = native.kernels()
+        if fast is not None:
+            q, w = fast.tangent_output(zeta, z, self.mu_, omega)
+            return q, w, z
         q = quat.exp_mu(zeta, self.mu_)
         return q, quat.angular_velocity_from_tangent(zeta, omega * z), z

@@ -91,11 +91,9 @@ def format_table(columns: list[np.ndarray], decimals: list[int], header: str | N
     n = len(columns[0])
     fast = native.kernels()
     if fast is not None and n:
-        table = np.column_stack([np.asarray(c, dtype=float) for c in columns])
-        with np.errstate(over="ignore", invalid="ignore"):
-            scaled = np.abs(table).max(axis=0) * 10.0 ** np.asarray(decimals, dtype=float)
-        if np.all(np.isfinite(table)) and np.all(scaled < _LIMIT):
-            return fast.format_rows(table, decimals, lead)
+        body = fast.format_rows(columns, decimals)
+        if body is not None:
+            return lead + body
     parts = []
     for j, (col, d) in enumerate(zip(columns, decimals, strict=True)):
         parts.append(_column(np.asarray(col, dtype=float), d))

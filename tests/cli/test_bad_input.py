@@ -146,12 +146,22 @@ def test_missing_input_file(tmp_path: Path) -> None:
     assert_clean_failure(res, "no such file", tmp_path / "nope.csv")
 
 
-def test_output_equal_to_input_is_refused(tmp_path: Path) -> None:
-    path = csv_with(tmp_path, lambda t, q: None)
-    before = path.read_bytes()
-    res = subprocess.run([*PDMP, "fit", str(path), "-o", str(path)], capture_output=True)
-    assert_clean_failure(res, "overwrite the input", path)
-    assert path.read_bytes() == before
+@pytest.mark.parametrize("command", ["fit", "ingest", "phase", "generate", "plot"])
+def test_output_equal_to_input_is_refused(tmp_path: Path, command: str) -> None:
+    demo = csv_with(tmp_path, lambda t, q: None)
+    model = tmp_path / "m.json"
+    subprocess.run([*PDMP, "fit", str(demo), "-o", str(model)], check=True, capture_output=True)
+    target = {"generate": model, "plot": tmp_path / "d.png"}.get(command, demo)
+    args = {
+        "generate": [str(model)],
+        "plot": [str(model), "--demo", str(target)],
+    }.get(command, [str(demo)])
+    if command == "plot":
+        target.write_bytes(b"not a png, the demo of this plot")
+    before = target.read_bytes()
+    res = subprocess.run([*PDMP, command, *args, "-o", str(target)], capture_output=True)
+    assert_clean_failure(res, "overwrite the input", target)
+    assert target.read_bytes() == before
 
 
 def test_closed_pipe_is_silent(tmp_path: Path) -> None:

@@ -115,6 +115,38 @@ def test_generate_duration(model: Path) -> None:
     assert len(out) == 300
 
 
+_PEAK_RSS = """
+import os, subprocess, sys
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+err = proc.stderr.read()
+_, status, usage = os.wait4(proc.pid, 0)
+sys.stderr.buffer.write(err)
+print(usage.ru_maxrss // 1024 if os.waitstatus_to_exitcode(status) == 0 else -1)
+"""
+
+
+def test_long_generation_streams_in_bounded_memory(model: Path, tmp_path: Path) -> None:
+    """Peak memory does not grow with the length: 8x the steps, about the same peak (the
+    rollout and its CSV are made and written piece by piece)."""
+
+    def peak_mb(steps: int) -> int:
+        # From a small launcher: a child forked from pytest itself would count pytest's pages.
+        args = ["generate", str(model), "--duration", str(steps / 1000), "--rate", "1000"]
+        res = subprocess.run(
+            [sys.executable, "-c", _PEAK_RSS, *PDMP, *args, "-o", str(tmp_path / "long.csv")],
+            capture_output=True,
+            timeout=600,
+        )
+        assert res.returncode == 0 and int(res.stdout) > 0, res.stderr.decode()
+        return int(res.stdout)
+
+    short, long = peak_mb(300_000), peak_mb(2_400_000)
+    lines = sum(1 for _ in open(tmp_path / "long.csv", "rb"))
+    assert lines == 2_400_001
+    # Holding 2.4e6 rows would take > 500 MB more (CSV ~280 MB plus the arrays).
+    assert long < short + 60, (short, long)
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [

@@ -74,3 +74,19 @@ def test_compiled_formatter_writes_the_same_bytes(table: np.ndarray, decimals: l
         del os.environ["PDMP_KERNELS"]
     assert native.kernels() is not None, "pdmp_cli._kernels was not built"
     assert compiled == reference
+
+
+def test_large_tables_split_over_threads_give_the_same_bytes() -> None:
+    import os
+
+    rng = np.random.default_rng(5)
+    cols = [np.arange(250_001) * 1e-3, *rng.normal(size=(3, 250_001))]
+    decimals = [9, 15, 15, 9]
+    compiled = format_table(cols, decimals, "t,a,b,c")
+    os.environ["PDMP_KERNELS"] = "python"
+    try:
+        reference = format_table(cols, decimals, "t,a,b,c")
+    finally:
+        del os.environ["PDMP_KERNELS"]
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    assert compiled == reference
