@@ -122,6 +122,10 @@ def main() -> None:
     typer runs in non-standalone mode so that usage errors, like data errors, are one line
     (``pdmp: error: ...``, exit 2) instead of click's usage block.
     """
+    # pdmp's matrices are small (50 x 50 normal equations, 65536-row chunks): a multi-threaded
+    # BLAS only adds thread start-up and, on a busy robot PC, contention. Set before numpy loads.
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     try:
         code = app(prog_name="pdmp", standalone_mode=False)
     except KeyboardInterrupt:
