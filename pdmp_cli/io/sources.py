@@ -249,6 +249,9 @@ def load_trajectory(
     """The validated, cropped trajectory of an input."""
     if source.kind == "text":
         raw = _read_text(source, opts)
+        # Parsed: let a large file's bytes go before validation allocates its own arrays. (A
+        # source is read once; its name and sha256 stay.)
+        source.data = None
         t, q, p, offset, what = raw.t, raw.q_wxyz, raw.p_xyz, raw.row_offset, None
     else:
         t, q, p, what = read_recording(source, opts, progress)

@@ -462,12 +462,19 @@ def _lines(data: bytes, limit: int | None = None) -> list[str]:
         size *= 4
 
 
-def _without_trailing_space(data: bytes) -> bytes | memoryview:
-    """``data`` less trailing whitespace (trailing blank lines are not samples), without a copy."""
+def _without_trailing_space(data: bytes) -> bytes:
+    """``data`` less trailing whitespace (trailing blank lines are not samples).
+
+    The usual file, ending in one line break after its last row, is returned as it is: pandas
+    then reads it through a ``BytesIO`` that shares the bytes instead of copying them.
+    """
     end = len(data)
     while end and data[end - 1] in b" \t\r\n\x0b\x0c":
         end -= 1
-    return data if end == len(data) else memoryview(data)[:end]
+    tail = data[end:]
+    if tail in (b"", b"\n", b"\r\n", b"\r"):
+        return data
+    return data[:end]
 
 
 def _looks_like_tum(lines: list[str]) -> bool:
