@@ -31,20 +31,26 @@ def check_command(
 ) -> None:
     import numpy as np
 
-    from pdmp_cli.core.checks import check_trajectory
-    from pdmp_cli.io.tabular import read_samples
+    from pdmp_cli.core.checks import TrajectoryChecker
+    from pdmp_cli.io.tabular import read_sample_chunks
 
-    raw = read_samples(trajectory, columns=columns)
-    t = raw.t
-    t_s = (t - t[0]).astype(float) * 1e-9 if t.dtype.kind in "iu" else np.asarray(t, float)
-    report = check_trajectory(t_s, raw.q_wxyz, tol=tol)
-    lines = [f"{raw.name}: {report.samples} samples"]
+    # In pieces: `pdmp generate --duration 10000 | pdmp check -` runs in bounded memory.
+    checker = TrajectoryChecker(tol=tol)
+    name, offset, t0 = trajectory, None, None
+    for raw in read_sample_chunks(trajectory, columns=columns):
+        t = raw.t
+        if t0 is None:
+            name, offset, t0 = raw.name, raw.row_offset, (t[0] if len(t) else 0)
+        t_s = (t - t0).astype(float) * 1e-9 if t.dtype.kind in "iu" else np.asarray(t, float)
+        checker.feed(t_s, raw.q_wxyz)
+    report = checker.report()
+    lines = [f"{name}: {report.samples} samples"]
     for r in report.results:
-        where = (
-            ""
-            if r.worst_row is None
-            else f" (worst at line {r.worst_row + raw.row_offset}: {r.worst_value:.3g})"
-        )
+        if r.worst_row is None:
+            where = ""
+        else:
+            line = offset[r.worst_row] if np.ndim(offset) else r.worst_row + offset
+            where = f" (worst at line {line}: {r.worst_value:.3g})"
         lines.append(f"  {'ok  ' if r.ok else 'FAIL'} {r.name}: {r.expected}{where}")
     lines.append("PASS" if report.ok else "FAIL")
     output.emit(("\n".join(lines) + "\n").encode(), None)

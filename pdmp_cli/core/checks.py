@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CheckReport", "CheckResult", "check_trajectory"]
+__all__ = ["CheckReport", "CheckResult", "TrajectoryChecker", "check_trajectory"]
 
 
 @dataclass(frozen=True)
@@ -41,56 +41,96 @@ def check_trajectory(t: np.ndarray, q_wxyz: np.ndarray, *, tol: float = 1e-9) ->
     t : ndarray, shape (n,), seconds (any numeric dtype)
     q_wxyz : ndarray, shape (n, 4), w x y z, as read (not normalised)
     """
-    t = np.asarray(t, dtype=float)
-    q = np.asarray(q_wxyz, dtype=float)
-    results = []
+    checker = TrajectoryChecker(tol=tol)
+    checker.feed(t, q_wxyz)
+    return checker.report()
 
-    finite = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
-    bad = np.flatnonzero(~finite)
-    results.append(
-        CheckResult(
-            "finite",
-            len(bad) == 0,
-            int(bad[0]) if len(bad) else None,
-            float(len(bad)),
-            "no NaN or infinite values",
-        )
-    )
-    dev = np.abs(np.linalg.norm(np.where(np.isfinite(q), q, 0.0), axis=1) - 1.0)
-    dev[~finite] = np.inf
-    worst = int(np.argmax(dev)) if len(dev) else None
-    results.append(
-        CheckResult(
-            "unit norm",
-            bool(np.all(dev <= tol)),
-            worst,
-            float(dev[worst]) if worst is not None else 0.0,
-            f"| |q| - 1 | <= {tol:g}",
-        )
-    )
-    if len(q) >= 2:
-        dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-        dots = np.where(np.isfinite(dots), dots, -np.inf)
-        w = int(np.argmin(dots))
-        results.append(
+
+class TrajectoryChecker:
+    """:func:`check_trajectory` over consecutive pieces of one trajectory, in O(piece) memory:
+    ``feed`` each piece in order, then ``report`` (the same report as one call on the whole; the
+    pairs across piece boundaries are checked too)."""
+
+    def __init__(self, *, tol: float = 1e-9) -> None:
+        self.tol = tol
+        self._n = 0
+        self._bad, self._first_bad = 0, None
+        self._dev = (-1.0, None)  # worst | |q| - 1 | and its row
+        self._dot = (np.inf, None)  # smallest q_t . q_t+1 and the row t+1
+        self._dt = (np.inf, None)  # smallest time step and its later row
+        self._last: tuple[float, np.ndarray] | None = None
+
+    def feed(self, t: np.ndarray, q_wxyz: np.ndarray) -> None:
+        """Check the next ``len(t)`` rows (``t`` seconds, ``q_wxyz`` (n, 4) as read)."""
+        t = np.asarray(t, dtype=float)
+        q = np.asarray(q_wxyz, dtype=float).reshape(-1, 4)
+        if not len(q):
+            return
+        base = self._n
+        finite = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
+        bad = np.flatnonzero(~finite)
+        if len(bad) and self._first_bad is None:
+            self._first_bad = base + int(bad[0])
+        self._bad += len(bad)
+        dev = np.abs(np.linalg.norm(np.where(np.isfinite(q), q, 0.0), axis=1) - 1.0)
+        dev[~finite] = np.inf
+        w = int(np.argmax(dev))
+        if dev[w] > self._dev[0]:
+            self._dev = (float(dev[w]), base + w)
+        # Pairs: the previous piece's last row with this one's first, then within the piece.
+        if self._last is not None:
+            t = np.concatenate([[self._last[0]], t])
+            q = np.concatenate([self._last[1][None, :], q])
+            base -= 1
+        if len(q) >= 2:
+            dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+            dots = np.where(np.isfinite(dots), dots, -np.inf)
+            w = int(np.argmin(dots))
+            if dots[w] < self._dot[0] or self._dot[1] is None:
+                self._dot = (float(dots[w]), base + w + 1)
+            dt = np.diff(t)
+            dt = np.where(np.isfinite(dt), dt, -np.inf)
+            w = int(np.argmin(dt))
+            if dt[w] < self._dt[0] or self._dt[1] is None:
+                self._dt = (float(dt[w]), base + w + 1)
+        self._last = (float(t[-1]), q[-1].copy())
+        self._n += len(finite)
+
+    def report(self) -> CheckReport:
+        """The checks of every row fed so far."""
+        results = [
             CheckResult(
-                "sign continuity",
-                bool(np.all(dots >= 0.0)),
-                w + 1,
-                float(dots[w]),
-                "q_t . q_t+1 >= 0",
-            )
-        )
-        dt = np.diff(t)
-        dt = np.where(np.isfinite(dt), dt, -np.inf)
-        w = int(np.argmin(dt))
-        results.append(
+                "finite",
+                self._bad == 0,
+                self._first_bad,
+                float(self._bad),
+                "no NaN or infinite values",
+            ),
             CheckResult(
-                "monotonic time",
-                bool(np.all(dt > 0.0)),
-                w + 1,
-                float(dt[w]),
-                "time strictly increasing",
+                "unit norm",
+                self._dev[0] <= self.tol,
+                self._dev[1],
+                max(self._dev[0], 0.0),
+                f"| |q| - 1 | <= {self.tol:g}",
+            ),
+        ]
+        if self._n >= 2:
+            results.append(
+                CheckResult(
+                    "sign continuity",
+                    self._dot[0] >= 0.0,
+                    self._dot[1],
+                    self._dot[0],
+                    "q_t . q_t+1 >= 0",
+                )
             )
-        )
-    return CheckReport(samples=len(q), results=tuple(results))
+            results.append(
+                CheckResult(
+                    "monotonic time",
+                    self._dt[0] > 0.0,
+                    self._dt[1],
+                    self._dt[0],
+                    "time strictly increasing",
+                )
+            )
+        return CheckReport(samples=self._n, results=tuple(results))

@@ -16,6 +16,7 @@ import io
 import re
 import sys
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +30,7 @@ __all__ = [
     "RawSamples",
     "looks_like_json",
     "read_bytes",
+    "read_sample_chunks",
     "read_samples",
     "read_starts",
     "read_trajectory",
@@ -317,8 +319,6 @@ def read_samples(
     InputError
         Empty input, no header, missing or ambiguous columns, a JSON model instead of a CSV.
     """
-    import pandas as pd  # here, not at module level: bag ingest and `--help` never need it
-
     name = display_name(source)
     if data is None:
         data = read_bytes(source)
@@ -334,6 +334,68 @@ def read_samples(
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
+    plan = _csv_plan(name, data, columns, fmt, time)
+    frame = _parse(name, plan, io.BytesIO(_without_trailing_space(data)))
+    t, q, p = plan.samples(frame)
+    return RawSamples(name=name, t=t, q_wxyz=q, sha256=digest, row_offset=plan.first + 2, p_xyz=p)
+
+
+@dataclass(frozen=True)
+class _CsvPlan:
+    """Where the rows of a headed CSV are and which columns pdmp reads (from its first lines)."""
+
+    first: int  # 0-based line index of the header
+    sep: str
+    n_fields: int
+    t_col: str
+    q_cols: list[str]
+    p_cols: list[str] | None
+    is_ns: bool
+
+    @property
+    def wanted(self) -> list[str]:
+        return [self.t_col, *self.q_cols, *(self.p_cols or [])]
+
+    def samples(
+        self, frame, is_ns: bool | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """``t``, ``q`` (n, 4) and ``p`` (n, 3) or None from parsed rows; ``is_ns`` overrides
+        the nanosecond decision (a continued chunk keeps the first chunk's)."""
+        import pandas as pd
+
+        def numeric(col: str) -> pd.Series:
+            series = frame[col]
+            if series.dtype.kind in "iuf":
+                return series
+            return pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
+
+        q = np.column_stack([numeric(c) for c in self.q_cols]).astype(float, copy=False)
+        t_num = numeric(self.t_col)
+        integral = t_num.dtype.kind in "iu"
+        if is_ns is None:
+            is_ns = self.stamps_in_ns(t_num)
+        if is_ns and integral:
+            t = t_num.to_numpy(dtype=np.int64)
+        elif is_ns:
+            t = t_num.to_numpy(dtype=float) * 1e-9
+        else:
+            t = t_num.to_numpy(dtype=float)
+        p = None
+        if self.p_cols is not None:
+            p = np.column_stack([numeric(c) for c in self.p_cols]).astype(float, copy=False)
+        return t, q, p
+
+    def stamps_in_ns(self, t_num) -> bool:
+        # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's
+        # "#timestamp"): seconds since 1970 are ~1.7e9, nanoseconds ~1.7e18.
+        integral = t_num.dtype.kind in "iu"
+        return self.is_ns or bool(
+            integral and len(t_num) and float(np.median(np.abs(t_num))) > 1e14
+        )
+
+
+def _csv_plan(name: str, data: bytes, columns: str | None, fmt: str, time: str) -> _CsvPlan:
+    """Find the header line, the delimiter and the columns from the first lines of ``data``."""
     lines = _lines(data, 4096)
     first = next((i for i, line in enumerate(lines) if line.strip()), None)
     if first is None and len(lines) == 4096:
@@ -358,62 +420,135 @@ def read_samples(
     if len(header_names) != len(set(header_names)):
         raise InputError(f"{name}: duplicate column names in the header")
     t_col, q_cols, is_ns, p_cols = find_columns(name, header_names, columns, time)
-    if fmt == "euroc":
-        is_ns = True
-    wanted = [t_col, *q_cols, *(p_cols or [])]
+    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, is_ns or fmt == "euroc")
+
+
+def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
+    """pandas' C parser over ``stream`` (bytes): the planned columns, as one frame or, with
+    ``chunksize``, an iterator of frames. Blank lines inside the data are rows (of missing
+    values). pandas is imported here, not at module level: ingest and `--help` never need it."""
+    import pandas as pd
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", pd.errors.ParserWarning)
             # Only the needed columns, parsed by the C engine (numbers stay numbers: no per-cell
-            # Python strings for a million-row file). Trailing blank lines are not samples; blank
-            # lines inside the data are (as rows of missing values).
-            frame = pd.read_csv(
-                io.BytesIO(_without_trailing_space(data)),
+            # Python strings for a million-row file).
+            return pd.read_csv(
+                stream,
                 encoding="utf-8-sig",
-                sep=sep,
-                engine="c" if sep != r"\s+" else "python",
-                skiprows=first,
-                usecols=wanted,
+                sep=plan.sep,
+                engine="c" if plan.sep != r"\s+" else "python",
+                skiprows=plan.first,
+                usecols=plan.wanted,
                 skip_blank_lines=False,
                 index_col=False,
+                chunksize=chunksize,
             )
     except pd.errors.ParserWarning:
         raise InputError(
-            f"{name}: some rows have more fields than the header's {len(cells)} columns"
+            f"{name}: some rows have more fields than the header's {plan.n_fields} columns"
         ) from None
     except (pd.errors.ParserError, ValueError, IndexError) as exc:
         raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
 
-    def numeric(col: str) -> pd.Series:
-        series = frame[col]
-        if series.dtype.kind in "iuf":
-            return series
-        return pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
 
-    q = np.column_stack([numeric(c) for c in q_cols])
-    t_num = numeric(t_col)
-    # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's "#timestamp"):
-    # seconds since 1970 are ~1.7e9, nanoseconds ~1.7e18.
-    integral = t_num.dtype.kind in "iu"
-    if integral and len(t_num) and float(np.median(np.abs(t_num))) > 1e14:
-        is_ns = True
-    if is_ns and integral:
-        t = t_num.to_numpy(dtype=np.int64)
-    elif is_ns:
-        t = t_num.to_numpy(dtype=float) * 1e-9
-    else:
-        t = t_num.to_numpy(dtype=float)
-    p = None
-    if p_cols is not None:
-        p = np.column_stack([numeric(c) for c in p_cols])
-    return RawSamples(
-        name=name,
-        t=t,
-        q_wxyz=q.astype(float),
-        sha256=digest,
-        row_offset=first + 2,
-        p_xyz=None if p is None else p.astype(float),
-    )
+_HEAD = 1 << 20
+
+
+def read_sample_chunks(
+    source: str, *, columns: str | None = None, time: str = "header", rows: int = 1 << 18
+) -> Iterator[RawSamples]:
+    """:func:`read_samples` in pieces of at most ``rows`` rows, for inputs too large to hold (a
+    long ``pdmp generate`` piped into ``pdmp check``): memory stays O(rows).
+
+    Inputs of up to 1 MB, and TUM files, come whole as one piece (the same as
+    :func:`read_samples`). Otherwise the header is found in the first MB and pandas parses the
+    stream in chunks; trailing whitespace is dropped as :func:`read_samples` drops it. Each
+    piece's ``row_offset`` is the file line of its first row; ``sha256`` is left empty.
+    """
+    import pandas as pd
+
+    name = display_name(source)
+    stream = _open_binary(source)
+    try:
+        head = stream.read(_HEAD)
+        if len(head) < _HEAD or head.isspace():
+            yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
+            return
+        if looks_like_json(head) or b"\x00" in head[:4096]:
+            yield read_samples(source, columns=columns, data=head, time=time)  # its refusal
+            return
+        if columns is None and _looks_like_tum(_lines(head, 64)):
+            yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
+            return
+        plan = _csv_plan(name, head, columns, "csv", time)
+        replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
+        line, is_ns = plan.first + 2, None
+        try:
+            for frame in _parse(name, plan, replay, chunksize=rows):
+                if is_ns is None:
+                    is_ns = plan.stamps_in_ns(frame[plan.t_col])
+                t, q, p = plan.samples(frame, is_ns)
+                yield RawSamples(name=name, t=t, q_wxyz=q, sha256="", row_offset=line, p_xyz=p)
+                line += len(frame)
+        except UnicodeDecodeError:
+            raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
+        except pd.errors.ParserError as exc:
+            raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
+    finally:
+        if stream is not sys.stdin.buffer:
+            stream.close()
+
+
+def _open_binary(source: str):
+    if source == "-":
+        return sys.stdin.buffer
+    try:
+        return open(source, "rb")  # closed by the caller
+    except FileNotFoundError:
+        raise InputError(f"{source}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{source}: is a directory, expected a file") from None
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read: {exc.strerror}") from None
+
+
+class _Replay(io.RawIOBase):
+    """``head`` then the rest of ``stream``, less the stream's trailing whitespace (held back
+    until something else follows it, dropped at the end), as :func:`_without_trailing_space`."""
+
+    def __init__(self, head: bytes, stream) -> None:
+        self._stream = stream
+        self._held = b""
+        self._ready = self._release(head)
+
+    def _release(self, data: bytes) -> bytes:
+        data = self._held + data
+        end = len(data)
+        while end and data[end - 1] in b" \t\r\n\x0b\x0c":
+            end -= 1
+        self._held = data[end:]
+        return data[:end]
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:
+        while not self._ready:
+            chunk = self._stream.read(1 << 16)
+            if not chunk:
+                # The end: what is held is trailing whitespace; keep one line break.
+                out, self._held = (b"\n" if self._held else b""), b""
+                self._ready = out
+                if not out:
+                    return 0
+                break
+            self._ready = self._release(chunk)
+        n = min(len(buffer), len(self._ready))
+        buffer[:n] = self._ready[:n]
+        self._ready = self._ready[n:]
+        return n
 
 
 def rollouts_csv_bytes(rolls: list) -> bytes:

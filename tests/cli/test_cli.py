@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -117,11 +118,11 @@ def test_generate_duration(model: Path) -> None:
 
 _PEAK_RSS = """
 import os, subprocess, sys
-proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-err = proc.stderr.read()
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+text = proc.stdout.read()  # the command's stdout and stderr, passed on as stderr
 _, status, usage = os.wait4(proc.pid, 0)
-sys.stderr.buffer.write(err)
-print(usage.ru_maxrss // 1024 if os.waitstatus_to_exitcode(status) == 0 else -1)
+sys.stderr.buffer.write(text)
+print(usage.ru_maxrss // 1024, os.waitstatus_to_exitcode(status))  # peak MB, exit code
 """
 
 
@@ -137,14 +138,54 @@ def test_long_generation_streams_in_bounded_memory(model: Path, tmp_path: Path) 
             capture_output=True,
             timeout=600,
         )
-        assert res.returncode == 0 and int(res.stdout) > 0, res.stderr.decode()
-        return int(res.stdout)
+        peak, code = map(int, res.stdout.split())
+        assert code == 0, res.stderr.decode()
+        return peak
 
     short, long = peak_mb(300_000), peak_mb(2_400_000)
     lines = sum(1 for _ in open(tmp_path / "long.csv", "rb"))
     assert lines == 2_400_001
     # Holding 2.4e6 rows would take > 500 MB more (CSV ~280 MB plus the arrays).
     assert long < short + 60, (short, long)
+
+
+def test_check_streams_a_long_file_and_names_the_bad_line(model: Path, tmp_path: Path) -> None:
+    """1.2e6 rows (140 MB): one sign flip at line 1,000,001 is found in its piece, and check's
+    peak memory stays far below what reading the whole file would take."""
+    out = tmp_path / "long.csv"
+    res = run("generate", str(model), "--duration", "1200", "--rate", "1000", "-o", str(out))
+    assert res.returncode == 0, res.stderr.decode()
+    data = out.read_bytes()
+    start = 0
+    for _ in range(1_000_000):  # line 1,000,001 (1-based; the header is line 1)
+        start = data.index(b"\n", start) + 1
+    end = data.index(b"\n", start)
+    cells = data[start:end].decode().split(",")
+    cells[1:5] = [repr(-float(c)) for c in cells[1:5]]
+    out.write_bytes(data[:start] + ",".join(cells).encode() + data[end:])
+    del data
+
+    def check_peak(path: Path) -> tuple[int, str]:
+        res = subprocess.run(
+            [sys.executable, "-c", _PEAK_RSS, *PDMP, "check", str(path)],
+            capture_output=True,
+            timeout=600,
+        )
+        peak, code = map(int, res.stdout.split())
+        return peak, code, res.stderr.decode()
+
+    small = tmp_path / "small.csv"
+    run("generate", str(model), "-o", str(small))
+    base, code, _ = check_peak(small)
+    assert code == 0
+    peak, code, report = check_peak(out)
+    assert code == 1, report  # the flip was found
+    # Whole, the 140 MB of text alone would be resident; in pieces, far less.
+    assert peak < base + 100, (base, peak)
+    assert "1200000 samples" in report
+    # The flipped row breaks the pairs on both sides (dots of -1 to rounding): either line.
+    assert re.search(r"FAIL sign continuity: .* \(worst at line 100000[12]: -1\)", report), report
+    assert "ok   unit norm" in report and "ok   monotonic time" in report
 
 
 @pytest.mark.parametrize(

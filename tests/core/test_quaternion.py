@@ -199,3 +199,27 @@ def test_rotate_vectors_matches_scipy(random_q: np.ndarray) -> None:
     v = np.random.default_rng(3).normal(size=(500, 3))
     expected = Rotation.from_quat(wxyz_to_xyzw(random_q)).apply(v)
     np.testing.assert_allclose(quat.rotate_vectors(random_q, v), expected, atol=1e-14)
+
+
+@pytest.mark.parametrize("faults", ["boundaries", "values"])
+def test_checker_over_pieces_equals_one_check(faults: str) -> None:
+    from pdmp_cli.core.checks import TrajectoryChecker, check_trajectory
+
+    rng = np.random.default_rng(8)
+    q = quat.make_continuous(quat.normalize(rng.normal(size=(500, 4))))
+    t = np.arange(500) * 0.01
+    if faults == "boundaries":
+        q[250] *= -1.0  # a sign flip exactly at a piece boundary
+        t[100] = t[99]  # a repeated stamp at another
+        expected = {"sign continuity": 250, "monotonic time": 100}
+    else:
+        q[377, 1] = np.nan
+        q[420] *= 1.1
+        expected = {"finite": 377, "unit norm": 377}
+    whole = check_trajectory(t, q, tol=1e-9)
+    checker = TrajectoryChecker(tol=1e-9)
+    for a, b in ((0, 100), (100, 250), (250, 251), (251, 500)):
+        checker.feed(t[a:b], q[a:b])
+    assert checker.report() == whole
+    failed = {r.name: r.worst_row for r in whole.results if not r.ok}
+    assert {k: failed.get(k) for k in expected} == expected

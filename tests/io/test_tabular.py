@@ -204,3 +204,41 @@ def test_angular_velocity_columns_are_not_a_position(tmp_path: Path) -> None:
     path = tmp_path / "rollout.csv"
     path.write_bytes(rollout_csv_bytes(T, Q, np.ones((12, 3))))
     assert read_samples(str(path)).p_xyz is None
+
+
+@pytest.mark.parametrize("newline", [b"\n", b"\r\n"])
+@pytest.mark.parametrize("bom", [b"", b"\xef\xbb\xbf"])
+def test_chunked_reading_equals_reading_whole(tmp_path: Path, newline: bytes, bom: bytes) -> None:
+    """A file over the 1 MB head, read 7000 rows at a time: the same columns as read_samples,
+    with interior blank lines as missing rows and trailing blank lines dropped."""
+    from pdmp_cli.io.tabular import read_sample_chunks
+
+    rng = np.random.default_rng(3)
+    q = quat.normalize(rng.normal(size=(30_000, 4)))
+    rows = [b"", b"time;qx;qy;qz;qw;x;y;z"]  # a blank line before the header
+    for i, (w, x, y, z) in enumerate(q):
+        rows.append(f"{i * 0.001:.3f};{x!r};{y!r};{z!r};{w!r};1;2;3".encode())
+    rows[20_000] = b""  # a blank line inside the data: a row of missing values
+    path = tmp_path / "big.csv"
+    path.write_bytes(bom + newline.join(rows) + newline * 3 + b"  " + newline)
+    assert path.stat().st_size > 1 << 20
+    whole = read_samples(str(path))
+    pieces = list(read_sample_chunks(str(path), rows=7000))
+    assert [len(p.t) for p in pieces] == [7000] * 4 + [2000]
+    assert [p.row_offset for p in pieces] == [whole.row_offset + 7000 * k for k in range(5)]
+    np.testing.assert_array_equal(np.concatenate([p.t for p in pieces]), whole.t)
+    np.testing.assert_array_equal(np.concatenate([p.q_wxyz for p in pieces]), whole.q_wxyz)
+    np.testing.assert_array_equal(np.concatenate([p.p_xyz for p in pieces]), whole.p_xyz)
+    assert np.isnan(whole.q_wxyz[20_000 - 2]).all() and len(whole.t) == 30_000
+
+
+def test_chunked_reading_of_small_and_bad_inputs_is_read_samples(tmp_path: Path) -> None:
+    from pdmp_cli.io.tabular import read_sample_chunks
+
+    path = write_csv(tmp_path / "small.csv", np.arange(5) * 0.1, quat.normalize(np.ones((5, 4))))
+    (piece,) = read_sample_chunks(str(path))
+    np.testing.assert_array_equal(piece.q_wxyz, read_samples(str(path)).q_wxyz)
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"t,qw,qx,qy,qz\n" + b"0,1,0,0,0\n" * 200_000 + b"0,1,0,\xff,0\n")
+    with pytest.raises(InputError, match="not UTF-8"):
+        list(read_sample_chunks(str(bad)))
