@@ -525,9 +525,7 @@ class _Replay(io.RawIOBase):
 
     def _release(self, data: bytes) -> bytes:
         data = self._held + data
-        end = len(data)
-        while end and data[end - 1] in b" \t\r\n\x0b\x0c":
-            end -= 1
+        end = _content_end(data)
         self._held = data[end:]
         return data[:end]
 
@@ -603,13 +601,18 @@ def _without_trailing_space(data: bytes) -> bytes:
     The usual file, ending in one line break after its last row, is returned as it is: pandas
     then reads it through a ``BytesIO`` that shares the bytes instead of copying them.
     """
+    end = _content_end(data)
+    if data[end:] in (b"", b"\n", b"\r\n", b"\r"):
+        return data
+    return data[:end]
+
+
+def _content_end(data: bytes) -> int:
+    """Index just after the last non-whitespace byte of ``data`` (0 if there is none)."""
     end = len(data)
     while end and data[end - 1] in b" \t\r\n\x0b\x0c":
         end -= 1
-    tail = data[end:]
-    if tail in (b"", b"\n", b"\r\n", b"\r"):
-        return data
-    return data[:end]
+    return end
 
 
 def _looks_like_tum(lines: list[str]) -> bool:
