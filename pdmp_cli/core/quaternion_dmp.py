@@ -11,7 +11,7 @@ builds its forcing target and solves for the weights.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -55,11 +55,8 @@ class Rollout:
 
     def tail(self, start: int) -> Rollout:
         """The samples from index ``start`` on."""
-        return Rollout(
-            *(None if a is None else a[start:] for a in (self.t_s, self.q_wxyz, self.omega)),
-            self.velocity[start:],
-            *(None if a is None else a[start:] for a in (self.p_xyz, self.p_velocity)),
-        )
+        arrays = (getattr(self, f.name) for f in fields(self))
+        return Rollout(*(None if a is None else a[start:] for a in arrays))
 
 
 @dataclass(frozen=True)
