@@ -1,48 +1,60 @@
-# pdmp fit: every hyperparameter with its built-in default (a test keeps this file and the code in
-# step). Copy it, change what you need, and pass it with --config; command-line flags override it.
-# Units: seconds and radians. Quaternions are w,x,y,z.
+# pdmp fit: every option with its built-in default. Generated from the method schemas
+# (pdmp_cli/core/methods.py) by `python -m pdmp_cli.io.config`; a test keeps them equal.
+# Copy it, change what you need, and pass it with --config; command-line flags override
+# it. Units: seconds and radians. Quaternions are [w, x, y, z]. null: the rule in the
+# comment.
 
-# Which formulation: rmp (RMP-DMP, a classic periodic DMP in the tangent space at a centre) or
-# qp (QP-DMP, integrated directly on unit quaternions). Both reach the same accuracy.
+# Formulation: rmp (RMP-DMP: a classic periodic DMP in the tangent space at a centre); qp (QP-DMP:
+# a periodic DMP integrated directly on unit quaternions). One of rmp, qp.
 method: rmp
 
-# Period of the demonstration in seconds. null: the demonstration is one closed cycle and its
-# period is its span plus one sample step. Set it for a recording of several cycles.
+# Period of the demonstration in seconds. A number in [0.001, 1e+06]. null: estimated from several
+# cycles, or one closed cycle.
 period: null
 
-# Transformation system: damping alpha_z and stiffness beta_z (null: alpha_z / 4, critically
-# damped). Larger alpha_z converges faster to the cycle from a perturbed start.
+# Damping gain alpha_z of the transformation system. A number in (0, 10000].
 alpha_z: 48.0
+
+# Stiffness gain beta_z. A number in (0, 10000]. null: alpha_z / 4 (critical damping).
 beta_z: null
 
-# Forcing term: N von Mises kernels psi_i = exp(h (cos(phi - c_i) - 1)), c_i = 2 pi i / N.
-# h null means 2.5 N. More kernels follow sharper motions.
+# Number of von Mises kernels N. An integer in [3, 1000].
 n_basis: 50
+
+# Kernel width h of psi_i = exp(h (cos(phi - c_i) - 1)). A number in (0, 1e+06]. null: 2.5 N.
 h: null
 
-# Amplitude modulation r (A_r): one number or three (per tangent/angular axis).
+# Amplitude modulation r (diagonal of A_r), per axis. A number or 3 numbers, each in [0.001,
+# 1000].
 amplitude: 1.0
 
-# Weights: lstsq (global least squares on the normalised basis, ~30x more accurate), lwr
-# (classic locally weighted regression), or rls (LWR's recursive form over the samples in time
-# order, with forgetting factor lambda, as in Gams et al. 2009; lambda = 1 is plain LWR).
-# ridge adds ridge * |w|^2 to lstsq.
+# Weights: lstsq (global least squares), lwr (locally weighted regression) or rls (recursive least
+# squares over the samples in time order, with forgetting). One of lstsq, lwr, rls.
 regression: lstsq
+
+# Ridge penalty ridge * ‖w‖² of lstsq. A number in [0, 1e+06].
 ridge: 0.0
+
+# Forgetting factor lambda of rls (1: no forgetting). A number in [0.5, 1].
 forgetting: 0.994
 
-# Fourier harmonics kept when smoothing the demonstration before differentiating.
-# null: min(N / 2, (samples per cycle - 1) / 2). Fewer harmonics smooth more noise away.
+# Fourier harmonics kept when smoothing the demonstration (fewer smooth more noise). An integer in
+# [1, 500]. null: min(N / 2, (samples per cycle - 1) / 2).
 harmonics: null
 
-# Integrator. rmp: exact (exact linear step with a quadratic hold of the forcing term) or euler;
-# qp: rkmk4 (Runge-Kutta-Munthe-Kaas, order 4, on the sphere) or euler (the paper's scheme).
-# null picks exact for rmp and rkmk4 for qp. substeps per output sample: null chooses from the
-# stiffness Omega sqrt(alpha_z beta_z) and the step.
-integrator: null
+# Integration steps per output sample. An integer in [1, 1000]. null: chosen from the stiffness
+# and the step.
 substeps: null
 
-# rmp only: the tangent-space centre mu, mean (Karcher mean) or first (first sample).
+# Integrator: rmp: exact (exact linear step, quadratic hold of the forcing term) or euler (the
+# paper's explicit Euler); qp: rkmk4 (Runge-Kutta-Munthe-Kaas, order 4, on the sphere) or euler
+# (the paper's scheme). One of exact, euler, rkmk4. null: rmp: exact; qp: rkmk4.
+integrator: null
+
+# Tangent-space centre mu: the Karcher mean or the first sample. (rmp only) One of mean, first.
+# null: mean.
 centre: null
-# qp only: the goal g, mean (Karcher mean), identity, or a quaternion [w, x, y, z].
+
+# Goal orientation g: the Karcher mean, the identity, or a quaternion. (qp only) Mean, identity or
+# a unit quaternion w,x,y,z. null: mean.
 goal: null

@@ -9,53 +9,18 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
-    Columns,
-    DropInvalid,
-    End,
-    FormatOption,
-    Frame,
-    InputFormat,
+    READ_OPTIONS,
     Output,
-    Parent,
-    Start,
-    Time,
-    TimeSource,
-    Topic,
     paragraphs,
-    parse_floats,
-    parse_quaternion,
+    schema_options,
+    with_options,
 )
-
-
-class Method(str, Enum):
-    rmp = "rmp"
-    qp = "qp"
-
-
-class RegressionChoice(str, Enum):
-    lstsq = "lstsq"
-    lwr = "lwr"
-
-
-class CentreChoice(str, Enum):
-    mean = "mean"
-    first = "first"
-
-
-class LearnerChoice(str, Enum):
-    batch = "batch"
-    rls = "rls"
+from pdmp_cli.core.methods import all_params
 
 
 class PhaseChoice(str, Enum):
     time = "time"
     oscillator = "oscillator"
-
-
-class IntegratorChoice(str, Enum):
-    exact = "exact"
-    rkmk4 = "rkmk4"
-    euler = "euler"
 
 
 HELP = paragraphs(
@@ -83,6 +48,7 @@ Examples:
 )
 
 
+@with_options(schema_options(all_params()), READ_OPTIONS)
 def fit_command(
     demo: Annotated[
         str,
@@ -91,16 +57,8 @@ def fit_command(
         ),
     ],
     output_path: Output = None,
-    method: Annotated[Method | None, typer.Option(help="RMP-DMP or QP-DMP (default: rmp).")] = None,
     config: Annotated[
         str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
-    ] = None,
-    period: Annotated[
-        float | None,
-        typer.Option(
-            help="Period (s) of a multi-cycle demonstration (default: estimated, or one "
-            "closed cycle)."
-        ),
     ] = None,
     phase: Annotated[
         PhaseChoice,
@@ -109,50 +67,6 @@ def fit_command(
             "(for a demonstration whose speed drifts)."
         ),
     ] = PhaseChoice.time,
-    basis: Annotated[int | None, typer.Option(help="Number of kernels N (default: 50).")] = None,
-    width: Annotated[float | None, typer.Option(help="Kernel width h (default: 2.5 N).")] = None,
-    alpha_z: Annotated[float | None, typer.Option(help="Damping gain (default: 48).")] = None,
-    beta_z: Annotated[
-        float | None, typer.Option(help="Stiffness gain (default: alpha_z/4).")
-    ] = None,
-    amplitude: Annotated[
-        str | None, typer.Option(help="Amplitude r, one value or 3 per axis (default: 1).")
-    ] = None,
-    regression: Annotated[
-        RegressionChoice | None, typer.Option(help="Weight fit (default: lstsq).")
-    ] = None,
-    ridge: Annotated[
-        float | None, typer.Option(help="Ridge penalty of lstsq (default: 0).")
-    ] = None,
-    learner: Annotated[
-        LearnerChoice | None,
-        typer.Option(
-            help="batch (--regression) or rls: recursive least squares over the samples "
-            "in time order (Gams et al. 2009)."
-        ),
-    ] = None,
-    forgetting: Annotated[
-        float | None, typer.Option(help="Forgetting factor lambda of rls (default: 0.994).")
-    ] = None,
-    harmonics: Annotated[
-        int | None, typer.Option(help="Fourier harmonics kept when smoothing (default: auto).")
-    ] = None,
-    centre: Annotated[
-        CentreChoice | None, typer.Option(help="RMP tangent centre (default: mean).")
-    ] = None,
-    goal: Annotated[
-        str | None,
-        typer.Option(help="QP goal: mean, identity or w,x,y,z (default: mean).", metavar="GOAL"),
-    ] = None,
-    integrator: Annotated[
-        IntegratorChoice | None,
-        typer.Option(help="rmp: exact|euler, qp: rkmk4|euler (default: exact / rkmk4)."),
-    ] = None,
-    substeps: Annotated[
-        int | None, typer.Option(help="Integration steps per output sample (default: auto).")
-    ] = None,
-    columns: Columns = None,
-    drop_invalid: DropInvalid = False,
     force: Annotated[
         bool,
         typer.Option(
@@ -181,53 +95,36 @@ def fit_command(
             help="With --online: rewrite MODEL (atomically) every S seconds of data.", metavar="S"
         ),
     ] = None,
-    topic: Topic = None,
-    frame: Frame = None,
-    parent: Parent = None,
-    start: Start = None,
-    end: End = None,
-    time: Time = TimeSource.header,
-    fmt: FormatOption = InputFormat.auto,
+    *,
+    settings: dict,
+    read: dict,
 ) -> None:
-
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.qp import QpDmp
-    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.methods import METHODS, all_params
+    from pdmp_cli.core.schema import ParameterError
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.config import FitConfig, load_config
+    from pdmp_cli.io.config import load_config
 
     output.refuse_overwrite(output_path, demo, config)
-    cfg = load_config(config) if config else FitConfig()
-    flags = {
-        "method": method.value if method else None,
-        "period": period,
-        "n_basis": basis,
-        "h": width,
-        "alpha_z": alpha_z,
-        "beta_z": beta_z,
-        "amplitude": None if amplitude is None else _amplitude(amplitude),
-        "regression": _regression(regression, learner),
-        "forgetting": forgetting,
-        "ridge": ridge,
-        "harmonics": harmonics,
-        "centre": centre.value if centre else None,
-        "goal": None if goal is None else _goal(goal),
-        "integrator": integrator.value if integrator else None,
-        "substeps": substeps,
-    }
-    settings = cfg.model_dump(exclude_none=True) | {k: v for k, v in flags.items() if v is not None}
+    settings = (load_config(config) if config else {}) | settings
     chosen = settings.pop("method", "rmp")
     fit_period = settings.pop("period", None)
-    if chosen == "rmp" and "goal" in settings:
-        raise InputError("--goal applies to --method qp; RMP-DMP uses --centre")
-    if chosen == "qp" and "centre" in settings:
-        raise InputError("--centre applies to --method rmp; QP-DMP uses --goal")
-    cls = RmpDmp if chosen == "rmp" else QpDmp
-    try:  # refuse bad values before reading the data; config values were checked on load
+    spec = METHODS[chosen]
+    flags = {p.name: p.flag for p in all_params()}
+    own = {p.name for p in spec.params}
+    for key in settings:
+        if key not in own:
+            others = [m for m in METHODS.values() if key in {p.name for p in m.params}]
+            applies = " or ".join(f"--method {m.name}" for m in others)
+            raise typer.BadParameter(
+                f"applies to {applies}, not to --method {chosen}", param_hint=flags[key]
+            )
+    cls = spec.estimator_class()
+    try:  # refuse bad values before reading the data; each was checked on its own already
         cls(**settings).resolved_hyperparameters()
-    except InputError as exc:
-        raise typer.BadParameter(str(exc)) from None
+    except ParameterError as exc:
+        raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
 
     def fit_and_write(traj, name: str, sha256: str) -> None:
         estimator = cls(**settings)
@@ -270,22 +167,11 @@ def fit_command(
             fit_and_write,
             checkpoint=checkpoint,
             output_path=output_path,
-            columns=columns,
-            drop_invalid=drop_invalid,
+            columns=read["columns"],
+            drop_invalid=read["drop_invalid"],
         )
         return
-    opts = read_options(
-        topic=topic,
-        frame=frame,
-        parent=parent,
-        time=time,
-        start_s=start,
-        end_s=end,
-        drop_invalid=drop_invalid,
-        format=fmt,
-        columns=columns,
-    )
-    traj, source = load(demo, opts)
+    traj, source = load(demo, read_options(**read))
     fit_and_write(traj, source.name, source.sha256)
 
 
@@ -356,26 +242,3 @@ def _oscillator_phase(traj, period: float | None):  # numpy types stay lazy here
     # Replay at the frequency the oscillator settled on (its second half), not the record's mean.
     settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
     return np.interp(traj.t_s, grid.t_s, track.phase), settled
-
-
-def _regression(regression: RegressionChoice | None, learner: LearnerChoice | None) -> str | None:
-    if learner is LearnerChoice.rls:
-        if regression is not None:
-            raise typer.BadParameter(
-                "--regression applies to --learner batch", param_hint="--learner"
-            )
-        return "rls"
-    return regression.value if regression else None
-
-
-def _amplitude(text: str) -> float | list[float]:
-    values = text.split(",")
-    if len(values) == 1:
-        return parse_floats(text, 1, "--amplitude")[0]
-    return parse_floats(text, 3, "--amplitude")
-
-
-def _goal(text: str) -> str | list[float]:
-    if text in ("mean", "identity"):
-        return text
-    return parse_quaternion(text, "--goal")

@@ -8,19 +8,13 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
+    READ_OPTIONS,
     Columns,
-    DropInvalid,
-    End,
     FormatOption,
-    Frame,
     InputFormat,
     Output,
-    Parent,
-    Start,
-    Time,
-    TimeSource,
-    Topic,
     paragraphs,
+    with_options,
 )
 
 INGEST_HELP = paragraphs(
@@ -60,38 +54,21 @@ Examples:
 )
 
 
+@with_options(READ_OPTIONS)
 def ingest_command(
     source: Annotated[
         str, typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE")
     ],
     output_path: Output = None,
-    topic: Topic = None,
-    frame: Frame = None,
-    parent: Parent = None,
-    start: Start = None,
-    end: End = None,
-    time: Time = TimeSource.header,
-    drop_invalid: DropInvalid = False,
-    fmt: FormatOption = InputFormat.auto,
-    columns: Columns = None,
+    *,
+    read: dict,
 ) -> None:
 
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.io.tabular import trajectory_csv_bytes
 
     output.refuse_overwrite(output_path, source)
-    opts = read_options(
-        topic=topic,
-        frame=frame,
-        parent=parent,
-        time=time,
-        start_s=start,
-        end_s=end,
-        drop_invalid=drop_invalid,
-        format=fmt,
-        columns=columns,
-    )
-    traj, _ = load(source, opts)
+    traj, _ = load(source, read_options(**read))
     output.emit(trajectory_csv_bytes(traj), output_path)
     for note in traj.notes:
         output.info(note)

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from enum import Enum
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from pdmp_cli.core.schema import Param
 
 Output = Annotated[
     str | None,
@@ -108,3 +115,120 @@ Time = Annotated[
     TimeSource, typer.Option(help="Message header stamps, or the bag's log (receive) time.")
 ]
 FormatOption = Annotated[InputFormat, typer.Option("--format", help="Input format.")]
+
+
+# -- option groups: options declared once, given to every command that takes them -----------------
+@dataclass(frozen=True)
+class OptionGroup:
+    """Options a command receives as one keyword argument.
+
+    ``params`` are added to the command's signature (typer reads them like hand-written ones);
+    ``collect`` turns their values, by parameter name, into what the command gets as
+    ``keyword``.
+    """
+
+    keyword: str
+    params: tuple[inspect.Parameter, ...]
+    collect: Callable[[dict[str, Any]], Any]
+
+
+def with_options(*groups: OptionGroup) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Give a command the options of ``groups`` (each collected into its ``keyword``)."""
+
+    def decorate(command: Callable[..., Any]) -> Callable[..., Any]:
+        signature = inspect.signature(command, eval_str=True)
+        taken = {g.keyword for g in groups}
+        own = [p for name, p in signature.parameters.items() if name not in taken]
+        added = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for g in groups for p in g.params]
+        own = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own]
+
+        @functools.wraps(command)
+        def run(**kwargs: Any) -> Any:
+            for g in groups:
+                kwargs[g.keyword] = g.collect({p.name: kwargs.pop(p.name) for p in g.params})
+            return command(**kwargs)
+
+        params = [*own, *added]
+        run.__signature__ = signature.replace(parameters=params)  # type: ignore[attr-defined]
+        run.__annotations__ = {p.name: p.annotation for p in params}
+        del run.__wrapped__  # typer and inspect read the signature above, not the command's
+        return run
+
+    return decorate
+
+
+def _option(name: str, annotation: Any, default: Any) -> inspect.Parameter:
+    return inspect.Parameter(
+        name, inspect.Parameter.KEYWORD_ONLY, annotation=annotation, default=default
+    )
+
+
+def _read_collect(values: dict[str, Any]) -> dict[str, Any]:
+    """The input options as :class:`pdmp_cli.io.sources.ReadOptions` keywords."""
+    return {
+        "topic": values["topic"],
+        "frame": values["frame"],
+        "parent": values["parent"],
+        "time": values["time"].value,
+        "start_s": values["start"],
+        "end_s": values["end"],
+        "drop_invalid": values["drop_invalid"],
+        "format": values["fmt"].value,
+        "columns": values["columns"],
+    }
+
+
+READ_OPTIONS = OptionGroup(
+    "read",
+    (
+        _option("topic", Topic, None),
+        _option("frame", Frame, None),
+        _option("parent", Parent, None),
+        _option("start", Start, None),
+        _option("end", End, None),
+        _option("time", Time, TimeSource.header),
+        _option("fmt", FormatOption, InputFormat.auto),
+        _option("columns", Columns, None),
+        _option("drop_invalid", DropInvalid, False),
+    ),
+    _read_collect,
+)
+"""How to take one orientation stream out of an input: every command that reads a
+demonstration takes these (received as ``read``, the keywords of ``ReadOptions``)."""
+
+
+def _schema_option(p: Param) -> inspect.Parameter:
+    """The ``typer`` option of a schema entry (its flag, help and choices)."""
+    if p.kind == "choice":
+        kind: Any = Enum(f"{p.name.title()}Choice", {c: c for c in p.choices}, type=str)
+    else:
+        kind = {"float": float, "int": int}.get(p.kind, str)
+    metavar = p.metavar or ("TEXT" if kind is str else None)
+    return _option(
+        p.name,
+        Annotated[kind | None, typer.Option(p.flag, help=p.help_text(), metavar=metavar)],
+        None,
+    )
+
+
+def schema_options(params: tuple[Param, ...], keyword: str = "settings") -> OptionGroup:
+    """Options for a schema; the command receives the values given (checked, normalised; flags
+    left out are absent), or a one-line usage error naming the flag."""
+    from pdmp_cli.core.schema import ParameterError
+
+    by_name = {p.name: p for p in params}
+
+    def collect(values: dict[str, Any]) -> dict[str, Any]:
+        out = {}
+        for name, value in values.items():
+            if value is None:
+                continue
+            p = by_name[name]
+            value = getattr(value, "value", value)
+            try:
+                out[name] = p.parse_text(value) if isinstance(value, str) else p.check(value)
+            except ParameterError as exc:
+                raise typer.BadParameter(exc.reason, param_hint=p.flag) from None
+        return out
+
+    return OptionGroup(keyword, tuple(_schema_option(p) for p in params), collect)

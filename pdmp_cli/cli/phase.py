@@ -7,21 +7,7 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import (
-    Columns,
-    DropInvalid,
-    End,
-    FormatOption,
-    Frame,
-    InputFormat,
-    Output,
-    Parent,
-    Start,
-    Time,
-    TimeSource,
-    Topic,
-    paragraphs,
-)
+from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, with_options
 
 HELP = paragraphs(
     """Estimate the period of a rhythmic demonstration, or track its phase and frequency.
@@ -39,6 +25,7 @@ Examples:
 )
 
 
+@with_options(READ_OPTIONS)
 def phase_command(
     demo: Annotated[
         str, typer.Argument(help="Demonstration (any input pdmp fit reads), or -.", metavar="DEMO")
@@ -53,15 +40,8 @@ def phase_command(
     period: Annotated[
         float | None, typer.Option(help="Start the oscillator here instead of the estimate (s).")
     ] = None,
-    topic: Topic = None,
-    frame: Frame = None,
-    parent: Parent = None,
-    start: Start = None,
-    end: End = None,
-    time: Time = TimeSource.header,
-    drop_invalid: DropInvalid = False,
-    fmt: FormatOption = InputFormat.auto,
-    columns: Columns = None,
+    *,
+    read: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core.errors import InputError
@@ -80,18 +60,7 @@ def phase_command(
         )
     if period is not None and period <= 0:
         raise typer.BadParameter(f"expected a positive period, got {period}", param_hint="--period")
-    opts = read_options(
-        topic=topic,
-        frame=frame,
-        parent=parent,
-        time=time,
-        start_s=start,
-        end_s=end,
-        drop_invalid=drop_invalid,
-        format=fmt,
-        columns=columns,
-    )
-    traj, source = load(demo, opts)
+    traj, source = load(demo, read_options(**read))
     traj = resample_uniform(traj)
     try:
         est = estimate_period(traj.t_s, traj.q_wxyz)

@@ -7,18 +7,7 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import (
-    Columns,
-    DropInvalid,
-    End,
-    Frame,
-    Parent,
-    Start,
-    Time,
-    TimeSource,
-    Topic,
-    paragraphs,
-)
+from pdmp_cli.cli.options import READ_OPTIONS, paragraphs, with_options
 
 HELP = paragraphs(
     """Draw a model's reproduction (or any trajectory CSV) against a demonstration.
@@ -36,6 +25,7 @@ Examples:
 )
 
 
+@with_options(READ_OPTIONS)
 def plot_command(
     source: Annotated[
         str, typer.Argument(help="Model JSON or trajectory CSV, or - for stdin.", metavar="INPUT")
@@ -60,14 +50,8 @@ def plot_command(
             help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0
         ),
     ] = None,
-    columns: Columns = None,
-    drop_invalid: DropInvalid = False,
-    topic: Topic = None,
-    frame: Frame = None,
-    parent: Parent = None,
-    start: Start = None,
-    end: End = None,
-    time: Time = TimeSource.header,
+    *,
+    read: dict,
 ) -> None:
     from pathlib import Path
 
@@ -92,17 +76,7 @@ def plot_command(
     if demo is not None:
         from pdmp_cli.cli.readers import load, read_options
 
-        opts = read_options(
-            columns=columns,
-            drop_invalid=drop_invalid,
-            topic=topic,
-            frame=frame,
-            parent=parent,
-            start_s=start,
-            end_s=end,
-            time=time,
-        )
-        traj, _ = load(demo, opts)
+        traj, _ = load(demo, read_options(**read))
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source)
@@ -136,7 +110,7 @@ def plot_command(
         output.info(f"wrote {output_path}")
         return
     else:
-        raw = read_samples(source, columns=columns, data=data)
+        raw = read_samples(source, columns=read["columns"], data=data)
         t = raw.t
         t_s = (t - t[0]).astype(float) * (1e-9 if t.dtype.kind in "iu" else 1.0)
         if len(t_s) < 2:

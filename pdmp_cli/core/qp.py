@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Literal
 
 import numpy as np
 
@@ -32,9 +31,7 @@ from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp, Rollout
 
-__all__ = ["Goal", "QpDmp"]
-
-Goal = Literal["mean", "identity"]
+__all__ = ["QpDmp"]
 
 _CHUNK = 32768
 
@@ -59,14 +56,7 @@ def _spectral_derivative(x: np.ndarray) -> np.ndarray:
 class QpDmp(PeriodicQuaternionDmp):
     """Unit-quaternion periodic DMP.
 
-    Parameters
-    ----------
-    goal : "mean", "identity" or sequence of 4 floats (w x y z)
-        Goal orientation ``g``: the Karcher mean of the demonstration (default), the identity, or
-        a given unit quaternion.
-    integrator : {"rkmk4", "euler"}
-    **kwargs
-        The shared hyperparameters of :class:`PeriodicQuaternionDmp`.
+    Hyperparameters: the ``qp`` schema of :data:`pdmp_cli.core.methods.METHODS` (listed below).
 
     Attributes (after ``fit``)
     --------------------------
@@ -77,24 +67,6 @@ class QpDmp(PeriodicQuaternionDmp):
     """
 
     method = "qp"
-    integrators = ("rkmk4", "euler")
-
-    def __init__(self, *, goal: Goal | list[float] = "mean", **kwargs: object) -> None:
-        super().__init__(**kwargs)  # type: ignore[arg-type]
-        self.goal = goal
-
-    def resolved_hyperparameters(self) -> dict[str, object]:
-        hp = super().resolved_hyperparameters()
-        if isinstance(self.goal, str):
-            if self.goal not in ("mean", "identity"):
-                raise InputError(f"goal: expected 'mean', 'identity' or w,x,y,z, got {self.goal!r}")
-            hp["goal"] = self.goal
-        else:
-            g = np.asarray(self.goal, dtype=float)
-            if g.shape != (4,) or not np.all(np.isfinite(g)) or abs(np.linalg.norm(g) - 1) > 1e-6:
-                raise InputError(f"goal: expected a unit quaternion w,x,y,z, got {self.goal!r}")
-            hp["goal"] = (g / np.linalg.norm(g)).tolist()
-        return hp
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         hp = self.hp_
@@ -124,8 +96,10 @@ class QpDmp(PeriodicQuaternionDmp):
         self.q0_ = q[0].copy()
         self.velocity0_ = w[0].copy()
 
-    def _state_names(self) -> tuple[str, ...]:
-        return (*super()._state_names(), "goal_")
+    STATE = {  # noqa: RUF012 (read-only table)
+        **PeriodicQuaternionDmp.STATE,
+        "goal": ((4,), "quaternion"),
+    }
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, fields
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 import numpy as np
 
 from pdmp_cli.core import fourier
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.basis import default_width
 from pdmp_cli.core.errors import InputError, NotFittedError
-from pdmp_cli.core.regression import Regression, fit_weights
+from pdmp_cli.core.methods import method_spec
+from pdmp_cli.core.regression import fit_weights
+from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
 __all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
@@ -106,118 +107,51 @@ class FitReport:
     position_rms_error_m: float | None = None
 
 
-def _as_vector3(value: float | list[float] | np.ndarray, name: str) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
-    if not np.all(np.isfinite(arr)) or np.any(arr == 0.0):
-        raise InputError(f"{name}: expected finite non-zero value(s), got {value!r}")
-    return arr
-
-
 class PeriodicQuaternionDmp:
     """Base of :class:`~pdmp_cli.core.rmp.RmpDmp` and :class:`~pdmp_cli.core.qp.QpDmp`.
 
-    Parameters
-    ----------
-    alpha_z : float
-        Damping gain, default 48.
-    beta_z : float or None
-        Stiffness gain; ``None`` means ``alpha_z / 4`` (critical damping).
-    n_basis : int
-        Number of von Mises kernels ``N``, default 50.
-    h : float or None
-        Kernel width; ``None`` means ``2.5 N``.
-    amplitude : float or sequence of 3 floats
-        Amplitude modulation ``r`` (diagonal of ``A_r``), default 1.
-    regression : {"lstsq", "lwr", "rls"}
-        Global least squares (default), classic locally weighted regression, or its recursive
-        form with forgetting over the samples in time order (Gams et al. 2009).
-    forgetting : float
-        Forgetting factor lambda of ``rls``, in (0, 1]; default 0.994 (the paper's).
-    ridge : float
-        Tikhonov regularisation of the least-squares weights, default 0.
-    harmonics : int or None
-        Fourier harmonics kept when smoothing the demonstration; ``None`` picks
-        ``min(N // 2, (samples per cycle - 1) // 2)``.
-    substeps : int or None
-        Integration steps per output sample; ``None`` lets the method choose from the stiffness.
+    Keyword hyperparameters are those of the method's schema in
+    :data:`pdmp_cli.core.methods.METHODS` (listed in each subclass's docstring); they are stored
+    unchanged and checked by :meth:`resolved_hyperparameters` (scikit-learn's convention).
     """
 
     method: ClassVar[str] = ""
-    integrators: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(
-        self,
-        *,
-        alpha_z: float = 48.0,
-        beta_z: float | None = None,
-        n_basis: int = 50,
-        h: float | None = None,
-        amplitude: float | list[float] = 1.0,
-        regression: Regression = "lstsq",
-        ridge: float = 0.0,
-        forgetting: float = 0.994,
-        harmonics: int | None = None,
-        integrator: str | None = None,
-        substeps: int | None = None,
-    ) -> None:
-        self.alpha_z = alpha_z
-        self.beta_z = beta_z
-        self.n_basis = n_basis
-        self.h = h
-        self.amplitude = amplitude
-        self.regression = regression
-        self.ridge = ridge
-        self.forgetting = forgetting
-        self.harmonics = harmonics
-        self.integrator = integrator
-        self.substeps = substeps
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.method:  # the documentation of the hyperparameters comes from the schema
+            cls.__doc__ = (cls.__doc__ or "") + numpydoc(method_spec(cls.method).params)
+
+    def __init__(self, **hyperparameters: Any) -> None:
+        spec = method_spec(self.method)
+        names = {p.name for p in spec.params}
+        for key in hyperparameters:
+            if key not in names:
+                raise ParameterError(
+                    key, f"not an option of method {self.method} (options: {', '.join(names)})"
+                )
+        for p in spec.params:
+            setattr(self, p.name, hyperparameters.get(p.name, p.default))
+
+    @classmethod
+    def schema(cls) -> tuple[Param, ...]:
+        """The method's hyperparameters (:class:`~pdmp_cli.core.schema.Param`)."""
+        return method_spec(cls.method).params
+
+    @classmethod
+    def integrators(cls) -> tuple[str, ...]:
+        """The integrators the method offers, its default first."""
+        return method_spec(cls.method).param("integrator").choices
+
+    def get_params(self) -> dict[str, Any]:
+        """The hyperparameters as given (``None``: the schema's rule)."""
+        return {p.name: getattr(self, p.name) for p in self.schema()}
 
     # -- hyperparameters ---------------------------------------------------------------------
     def resolved_hyperparameters(self) -> dict[str, Any]:
-        """Hyperparameters with every default filled in and checked."""
-        if not (np.isfinite(self.alpha_z) and self.alpha_z > 0):
-            raise InputError(f"alpha_z: expected a positive number, got {self.alpha_z!r}")
-        beta_z = self.alpha_z / 4.0 if self.beta_z is None else float(self.beta_z)
-        if not (np.isfinite(beta_z) and beta_z > 0):
-            raise InputError(f"beta_z: expected a positive number, got {self.beta_z!r}")
-        if int(self.n_basis) != self.n_basis or self.n_basis < 3:
-            raise InputError(f"n_basis: expected an integer of at least 3, got {self.n_basis!r}")
-        h = default_width(int(self.n_basis)) if self.h is None else float(self.h)
-        if not (np.isfinite(h) and h > 0):
-            raise InputError(f"h: expected a positive kernel width, got {self.h!r}")
-        if self.regression not in ("lstsq", "lwr", "rls"):
-            raise InputError(
-                f"regression: expected 'lstsq', 'lwr' or 'rls', got {self.regression!r}"
-            )
-        if not (np.isfinite(self.forgetting) and 0.0 < self.forgetting <= 1.0):
-            raise InputError(f"forgetting: expected 0 < lambda <= 1, got {self.forgetting!r}")
-        if not (np.isfinite(self.ridge) and self.ridge >= 0):
-            raise InputError(f"ridge: expected a number >= 0, got {self.ridge!r}")
-        if self.harmonics is not None and (
-            int(self.harmonics) != self.harmonics or self.harmonics < 1
-        ):
-            raise InputError(f"harmonics: expected a positive integer, got {self.harmonics!r}")
-        integrator = self.integrators[0] if self.integrator is None else self.integrator
-        if integrator not in self.integrators:
-            raise InputError(
-                f"integrator: expected one of {', '.join(self.integrators)} for {self.method}, "
-                f"got {integrator!r}"
-            )
-        if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
-            raise InputError(f"substeps: expected a positive integer, got {self.substeps!r}")
-        return {
-            "alpha_z": float(self.alpha_z),
-            "beta_z": beta_z,
-            "n_basis": int(self.n_basis),
-            "h": h,
-            "amplitude": _as_vector3(self.amplitude, "amplitude").tolist(),
-            "regression": self.regression,
-            "ridge": float(self.ridge),
-            "forgetting": float(self.forgetting),
-            "harmonics": None if self.harmonics is None else int(self.harmonics),
-            "integrator": integrator,
-            "substeps": None if self.substeps is None else int(self.substeps),
-        }
+        """Hyperparameters with every default filled in and checked against the schema
+        (:class:`~pdmp_cli.core.schema.ParameterError` names the first bad one)."""
+        return resolve(self.schema(), self.get_params(), owner=f"method {self.method}")
 
     # -- fitting -----------------------------------------------------------------------------
     def _check_fitted(self) -> None:
@@ -420,26 +354,38 @@ class PeriodicQuaternionDmp:
             self.position_.velocity0 = roll.p_velocity[k].copy()
 
     # -- learned state (what a model file stores) -------------------------------------------------
+    STATE: ClassVar[dict[str, tuple[tuple[int | str, ...], str]]] = {
+        "period": ((), "seconds"),
+        "rate_hz": ((), "hertz"),
+        "weights": (("n_basis", 3), "vector"),
+        "q0": ((4,), "quaternion"),
+        "velocity0": ((3,), "vector"),
+    }
+    """What ``fit`` learns, by name (the attribute has a trailing ``_``): shape (``"n_basis"``
+    stands for that hyperparameter) and kind (``quaternion``: unit, w x y z; ``seconds``,
+    ``hertz``: positive scalars; ``vector``: finite numbers). Subclasses extend it; the model
+    file stores it under ``"state"`` without a key list of its own."""
+
     def learned_state(self) -> dict[str, np.ndarray | float]:
-        """Everything ``fit`` learned, as arrays and floats (keys without the trailing ``_``)."""
+        """Everything ``fit`` learned (:attr:`STATE`), as arrays and floats."""
         self._check_fitted()
-        return {name[:-1]: getattr(self, name) for name in self._state_names()}
+        return {name: getattr(self, name + "_") for name in self.STATE}
 
     @classmethod
     def from_learned_state(
         cls, hyperparameters: dict[str, Any], state: dict[str, Any]
     ) -> PeriodicQuaternionDmp:
-        """Rebuild a fitted estimator from :meth:`resolved_hyperparameters` and
-        :meth:`learned_state` output (e.g. a model file)."""
+        """Rebuild a fitted estimator from hyperparameters and :meth:`learned_state` output
+        (e.g. a model file); shapes are checked against :attr:`STATE`."""
         est = cls(**hyperparameters)
         est.hp_ = est.resolved_hyperparameters()
-        for name in est._state_names():
-            value = state[name[:-1]]
-            setattr(est, name, float(value) if np.ndim(value) == 0 else np.asarray(value, float))
+        for name, (shape, _) in cls.STATE.items():
+            value = np.asarray(state[name], dtype=float)
+            want = tuple(est.hp_[d] if isinstance(d, str) else d for d in shape)
+            if value.shape != want:
+                raise InputError(f"state {name}: expected shape {want}, got {value.shape}")
+            setattr(est, name + "_", float(value) if not shape else value)
         return est
-
-    def _state_names(self) -> tuple[str, ...]:
-        return ("period_", "rate_hz_", "weights_", "q0_", "velocity0_")
 
     # -- generation --------------------------------------------------------------------------
     def substeps_for(self, dt: float, period: float | None = None) -> int:
@@ -741,8 +687,6 @@ class PeriodicQuaternionDmp:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
-
-Centre = Literal["mean", "first"]
 
 MAX_GAP_STEPS = 50.0
 """Largest time gap, in median sample steps, inside a demonstration that pdmp fits."""

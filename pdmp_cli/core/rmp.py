@@ -14,8 +14,7 @@ import numpy as np
 
 from pdmp_cli.core import native, periodic_dmp
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.quaternion_dmp import Centre, DemoProfile, PeriodicQuaternionDmp, Rollout
+from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp, Rollout
 
 __all__ = ["RmpDmp"]
 
@@ -23,15 +22,7 @@ __all__ = ["RmpDmp"]
 class RmpDmp(PeriodicQuaternionDmp):
     """Riemannian-metric periodic DMP.
 
-    Parameters
-    ----------
-    centre : {"mean", "first"}
-        Tangent-space centre ``mu``: the Karcher mean (default) or the first sample.
-    integrator : {"exact", "euler"}
-        ``exact``: exact discretisation of the linear DMP with a quadratic hold of the forcing
-        term (default); ``euler``: the paper's explicit Euler.
-    **kwargs
-        The shared hyperparameters of :class:`PeriodicQuaternionDmp`.
+    Hyperparameters: the ``rmp`` schema of :data:`pdmp_cli.core.methods.METHODS` (listed below).
 
     Attributes (after ``fit``)
     --------------------------
@@ -43,21 +34,9 @@ class RmpDmp(PeriodicQuaternionDmp):
     """
 
     method = "rmp"
-    integrators = ("exact", "euler")
-
-    def __init__(self, *, centre: Centre = "mean", **kwargs: object) -> None:
-        super().__init__(**kwargs)  # type: ignore[arg-type]
-        self.centre = centre
-
-    def resolved_hyperparameters(self) -> dict[str, object]:
-        hp = super().resolved_hyperparameters()
-        if self.centre not in ("mean", "first"):
-            raise InputError(f"centre: expected 'mean' or 'first', got {self.centre!r}")
-        hp["centre"] = self.centre
-        return hp
 
     def _centre(self, q: np.ndarray) -> np.ndarray:
-        return quat.karcher_mean(q) if self.centre == "mean" else q[0].copy()
+        return quat.karcher_mean(q) if self.hp_["centre"] == "mean" else q[0].copy()
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         hp = self.hp_
@@ -72,8 +51,11 @@ class RmpDmp(PeriodicQuaternionDmp):
         self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)
         self.velocity0_ = profile.dzeta[0].copy()
 
-    def _state_names(self) -> tuple[str, ...]:
-        return (*super()._state_names(), "mu_", "goal_")
+    STATE = {  # noqa: RUF012 (read-only table)
+        **PeriodicQuaternionDmp.STATE,
+        "mu": ((4,), "quaternion"),
+        "goal": ((3,), "vector"),
+    }
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         if self.hp_["integrator"] == "exact":

@@ -1,52 +1,33 @@
-"""Fit configurations: YAML files (``configs/*.yaml``) of hyperparameters, validated with pydantic.
+"""Fit configurations: YAML files (``configs/*.yaml``) of fit options and hyperparameters.
 
-Every key is optional; command-line flags override what a file sets. YAML is read with
-``yaml.safe_load`` only.
+Every key is optional (``null`` or absent: the default); command-line flags override what a file
+sets. The keys, their bounds and their documentation come from the method schemas
+(:func:`pdmp_cli.core.methods.all_params`); ``configs/default.yaml`` is :func:`default_yaml`'s
+output (``python -m pdmp_cli.io.config > configs/default.yaml`` rewrites it; a test keeps the two
+equal). YAML is read with ``yaml.safe_load`` only.
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+import textwrap
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.methods import METHODS, all_params, methods_of
+from pdmp_cli.core.schema import ParameterError, markdown_table
 from pdmp_cli.io.tabular import read_bytes
 
-__all__ = ["FitConfig", "load_config"]
-
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+__all__ = ["default_yaml", "load_config", "options_markdown"]
 
 
-class FitConfig(BaseModel):
-    """Hyperparameters of ``pdmp fit`` (see ``configs/default.yaml`` for what each one does)."""
+def load_config(path: str) -> dict[str, Any]:
+    """The settings of a YAML config, each checked against its schema (``None`` left out).
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-    method: Literal["rmp", "qp"] | None = None
-    period: Positive | None = None
-    alpha_z: Positive | None = None
-    beta_z: Positive | None = None
-    n_basis: Annotated[int, Field(ge=3)] | None = None
-    h: Positive | None = None
-    amplitude: Positive | Annotated[list[Positive], Field(min_length=3, max_length=3)] | None = None
-    regression: Literal["lstsq", "lwr", "rls"] | None = None
-    ridge: Annotated[float, Field(ge=0)] | None = None
-    forgetting: Annotated[float, Field(gt=0, le=1)] | None = None
-    harmonics: Annotated[int, Field(ge=1)] | None = None
-    integrator: Literal["exact", "euler", "rkmk4"] | None = None
-    substeps: Annotated[int, Field(ge=1)] | None = None
-    centre: Literal["mean", "first"] | None = None
-    goal: (
-        Literal["mean", "identity"]
-        | Annotated[list[float], Field(min_length=4, max_length=4)]
-        | None
-    ) = None
-
-
-def load_config(path: str) -> FitConfig:
-    """Read a YAML config; errors name the file and the key."""
+    Whether a key applies to the chosen method is checked when the method is known (flags may
+    change it). Errors name the file and the key.
+    """
     data = read_bytes(path)
     try:
         raw = yaml.safe_load(data) if data.strip() else {}
@@ -54,11 +35,59 @@ def load_config(path: str) -> FitConfig:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise InputError(f"{path}: invalid YAML{where}") from None
+    if raw is None:
+        raw = {}
     if not isinstance(raw, dict):
         raise InputError(f"{path}: expected a mapping of hyperparameters, got {type(raw).__name__}")
-    try:
-        return FitConfig.model_validate(raw)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        key = ".".join(str(p) for p in err["loc"])
-        raise InputError(f"{path}: key {key}: {err['msg']}") from None
+    params = {p.name: p for p in all_params()}
+    settings: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key not in params:
+            raise InputError(f"{path}: key {key}: not an option (options: {', '.join(params)})")
+        if value is None:
+            continue
+        try:
+            settings[key] = params[key].check(value)
+        except ParameterError as exc:
+            raise InputError(f"{path}: key {key}: {exc.reason}") from None
+    return settings
+
+
+def default_yaml() -> str:
+    """``configs/default.yaml``: every option with its built-in default and its documentation."""
+    out = [
+        "# pdmp fit: every option with its built-in default. Generated from the method schemas",
+        "# (pdmp_cli/core/methods.py) by `python -m pdmp_cli.io.config`; a test keeps them equal.",
+        "# Copy it, change what you need, and pass it with --config; command-line flags override",
+        "# it. Units: seconds and radians. Quaternions are [w, x, y, z]. null: the rule in the",
+        "# comment.",
+    ]
+    for p in all_params():
+        owners = methods_of(p.name)
+        scope = f" ({', '.join(owners)} only)" if owners and len(owners) < len(METHODS) else ""
+        text = f"{p.help}{scope} {p.expected()[0].upper()}{p.expected()[1:]}."
+        # A method's own option stays null here, so that the file loads with either method.
+        value = "null" if scope else p.yaml_value()
+        if value == "null":
+            text += f" null: {p.default_text()}."
+        out.append("")
+        out.extend(textwrap.wrap(text, width=98, initial_indent="# ", subsequent_indent="# "))
+        out.append(f"{p.name}: {value}")
+    return "\n".join(out) + "\n"
+
+
+def options_markdown() -> str:
+    """The README's table of ``pdmp fit``'s method options (between its ``fit-options``
+    markers; a test keeps the two equal)."""
+
+    def scope(name: str) -> str:
+        owners = methods_of(name)
+        return f" ({', '.join(owners)} only)" if owners and len(owners) < len(METHODS) else ""
+
+    return markdown_table(all_params(), scope)
+
+
+if __name__ == "__main__":
+    import sys
+
+    print(options_markdown() if sys.argv[1:] == ["--markdown"] else default_yaml(), end="")

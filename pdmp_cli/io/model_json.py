@@ -1,7 +1,11 @@
-"""The model file: versioned JSON, validated with pydantic on load.
+"""The model file: versioned JSON, validated on load.
 
-Format ``pdmp-model``, version 1 (the README's "Model file" section documents every key). The loader
-maps ``method`` through a closed table and never imports or evaluates anything named in the file.
+Format ``pdmp-model``, version 2 (the README's "Model file" section documents every key):
+``hyperparameters`` are checked against the method's schema (:mod:`pdmp_cli.core.methods`) and
+``state`` against the estimator's :attr:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp.STATE`
+table, so no key list of a method is repeated here. Version-1 files (state keys at the top level)
+still load. The loader maps ``method`` through the closed method table and never imports or
+evaluates anything named in the file.
 """
 
 from __future__ import annotations
@@ -15,9 +19,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli import __version__
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.methods import METHODS, PERIOD
 from pdmp_cli.core.quaternion_dmp import FitReport, PeriodicQuaternionDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [
     "FORMAT",
@@ -30,42 +34,23 @@ __all__ = [
 ]
 
 FORMAT = "pdmp-model"
-VERSION = 1
-ESTIMATORS: dict[str, type[PeriodicQuaternionDmp]] = {"rmp": RmpDmp, "qp": QpDmp}
+VERSION = 2
+READS = (1, 2)
+"""Versions this pdmp loads."""
 
-Bounded = Annotated[float, Field(ge=-1e9, le=1e9, allow_inf_nan=False)]
+LIMIT = 1e9
+"""Largest magnitude of any learned number."""
+
+RATE_MAX_HZ = 1e7
+
+Bounded = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
 Vec3 = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
-Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Array = Bounded | list[Bounded] | list[list[Bounded]]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-
-
-class Hyperparameters(_Strict):
-    """Resolved hyperparameters (scikit-learn style: configuration, not learned state)."""
-
-    alpha_z: Annotated[float, Field(gt=0, le=1e4)]
-    beta_z: Annotated[float, Field(gt=0, le=1e4)]
-    n_basis: Annotated[int, Field(ge=3, le=10_000)]
-    h: Annotated[float, Field(gt=0, le=1e7)]
-    amplitude: Vec3
-    regression: Literal["lstsq", "lwr", "rls"]
-    ridge: Annotated[float, Field(ge=0)]
-    forgetting: Annotated[float, Field(gt=0, le=1)] = 0.994
-    harmonics: Annotated[int, Field(ge=1)] | None
-    integrator: Literal["exact", "euler", "rkmk4"]
-    substeps: Annotated[int, Field(ge=1, le=10_000)] | None
-    centre: Literal["mean", "first"] | None = None
-    goal: Literal["mean", "identity"] | Quat | None = None
-
-
-class State(_Strict):
-    """The learned cycle's state at phase 0."""
-
-    q: Quat
-    velocity: Vec3
+    # strict: "2.0" is not a number, true is not 1
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class PositionModel(_Strict):
@@ -101,17 +86,11 @@ class ModelFile(_Strict):
     """A fitted periodic quaternion DMP (all quaternions w x y z)."""
 
     format: Literal["pdmp-model"]
-    version: Literal[1]
-    method: Literal["rmp", "qp"]
+    version: Literal[2]
+    method: Literal[tuple(METHODS)]  # type: ignore[valid-type]
     quaternion_order: Literal["wxyz"]
-    period: Annotated[float, Field(ge=1e-3, le=1e6)]
-    rate_hz: Annotated[float, Field(gt=0, le=1e7)]
-    hyperparameters: Hyperparameters
-    weights: list[Vec3]
-    centre: Quat | None = None
-    tangent_goal: Vec3 | None = None
-    goal: Quat | None = None
-    state0: State
+    hyperparameters: dict[str, Any]
+    state: dict[str, Array]
     position: PositionModel | None = None
     diagnostics: Diagnostics
     provenance: Provenance
@@ -120,51 +99,65 @@ class ModelFile(_Strict):
 def model_from_fit(
     est: PeriodicQuaternionDmp, report: FitReport, *, input_name: str, sha256: str
 ) -> ModelFile:
-    """The model file of a fitted estimator."""
-    s = est.learned_state()
-    method_keys: dict[str, Any] = (
-        {"centre": s["mu"].tolist(), "tangent_goal": s["goal"].tolist()}
-        if est.method == "rmp"
-        else {"goal": s["goal"].tolist()}
-    )
+    """The model file of a fitted estimator.
+
+    Raises
+    ------
+    InputError
+        When a learned value falls outside what a model file holds (e.g. weights beyond
+        +-1e9 from a degenerate demonstration): the fit is refused, not written unloadable.
+    """
+    state = {
+        k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in est.learned_state().items()
+    }
     pos = getattr(est, "position_", None)
-    if pos is not None:
-        method_keys["position"] = PositionModel(
-            weights=pos.weights.tolist(),
-            goal=pos.goal.tolist(),
-            scale=pos.scale.tolist(),
-            p0=pos.p0.tolist(),
-            velocity0=pos.velocity0.tolist(),
-            train_max_error_m=report.position_max_error_m or 0.0,
-            train_rms_error_m=report.position_rms_error_m or 0.0,
+    try:
+        position = None
+        if pos is not None:
+            position = PositionModel(
+                weights=pos.weights.tolist(),
+                goal=pos.goal.tolist(),
+                scale=pos.scale.tolist(),
+                p0=pos.p0.tolist(),
+                velocity0=pos.velocity0.tolist(),
+                train_max_error_m=report.position_max_error_m or 0.0,
+                train_rms_error_m=report.position_rms_error_m or 0.0,
+            )
+        model = ModelFile(
+            format=FORMAT,
+            version=VERSION,
+            method=est.method,
+            quaternion_order="wxyz",
+            hyperparameters=dict(est.hp_),
+            state=state,
+            position=position,
+            diagnostics=Diagnostics(
+                train_max_error_rad=report.max_error_rad,
+                train_rms_error_rad=report.rms_error_rad,
+                harmonics=report.harmonics,
+                resampled=report.resampled,
+                period_source=report.period_source,  # type: ignore[arg-type]
+                period_confidence=report.period_confidence,
+            ),
+            provenance=Provenance(
+                input=input_name,
+                sha256=sha256,
+                samples=report.samples,
+                duration_s=report.duration_s,
+                pdmp_version=__version__,
+            ),
         )
-    return ModelFile(
-        format=FORMAT,
-        version=VERSION,
-        method=est.method,  # type: ignore[arg-type]
-        quaternion_order="wxyz",
-        period=s["period"],
-        rate_hz=s["rate_hz"],
-        hyperparameters=Hyperparameters(**est.hp_),
-        weights=s["weights"].tolist(),
-        state0=State(q=s["q0"].tolist(), velocity=s["velocity0"].tolist()),
-        diagnostics=Diagnostics(
-            train_max_error_rad=report.max_error_rad,
-            train_rms_error_rad=report.rms_error_rad,
-            harmonics=report.harmonics,
-            resampled=report.resampled,
-            period_source=report.period_source,  # type: ignore[arg-type]
-            period_confidence=report.period_confidence,
-        ),
-        provenance=Provenance(
-            input=input_name,
-            sha256=sha256,
-            samples=report.samples,
-            duration_s=report.duration_s,
-            pdmp_version=__version__,
-        ),
-        **method_keys,
-    )
+        _check_content(model, "the fitted model")
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise InputError(
+            f"the fit produced a value a model file cannot hold ({where}: {err['msg']}); "
+            "the demonstration or the hyperparameters are degenerate"
+        ) from None
+    except ModelFormatError as exc:
+        raise InputError(f"the fit produced an invalid model: {exc}") from None
+    return model
 
 
 def dumps(model: ModelFile) -> str:
@@ -172,14 +165,40 @@ def dumps(model: ModelFile) -> str:
     return json.dumps(model.model_dump(mode="json"), indent=1) + "\n"
 
 
-def _unit(q: list[float], where: str) -> None:
+def _unit(q: Any, where: str) -> None:
     n = math.sqrt(sum(v * v for v in q))
     if abs(n - 1.0) > 1e-9:
         raise ModelFormatError(f"{where}: expected a unit quaternion, got norm {n:.12g}")
 
 
+def _from_version_1(raw: dict[str, Any]) -> dict[str, Any]:
+    """A version-1 model as version 2: the learned state moved under ``"state"``."""
+    raw = dict(raw)
+    state: dict[str, Any] = {}
+    for key in ("period", "rate_hz", "weights"):
+        if key in raw:
+            state[key] = raw.pop(key)
+    state0 = raw.pop("state0", None)
+    if isinstance(state0, dict):
+        state.update({"q0": state0.get("q"), "velocity0": state0.get("velocity")})
+    renames = {"centre": "mu", "tangent_goal": "goal"} if raw.get("method") == "rmp" else {}
+    for old in ("centre", "tangent_goal", "goal"):
+        if old in raw:
+            value = raw.pop(old)
+            if value is not None:
+                state[renames.get(old, old)] = value
+    hp = raw.get("hyperparameters")
+    spec = METHODS.get(raw.get("method"))  # type: ignore[arg-type]
+    if isinstance(hp, dict) and spec is not None:  # it wrote the other method's option as null
+        names = {p.name for p in spec.params}
+        raw["hyperparameters"] = {k: v for k, v in hp.items() if v is not None or k in names}
+    raw["state"] = state
+    raw["version"] = 2
+    return raw
+
+
 def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
-    """Parse and validate a model file.
+    """Parse and validate a model file (version 1 or 2; a version-1 file is returned as 2).
 
     Raises
     ------
@@ -204,11 +223,17 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise ModelFormatError(f'{name}: not a pdmp model (expected "format": "{FORMAT}")')
     version = raw.get("version")
-    if isinstance(version, int) and version > VERSION:
+    if type(version) is int and version > VERSION:
         raise ModelFormatError(
             f"{name}: model version {version} is newer than this pdmp ({__version__}) reads "
             f"(version {VERSION}); upgrade pdmp"
         )
+    if type(version) is not int or version not in READS:
+        raise ModelFormatError(
+            f"{name}: field version: expected one of {', '.join(map(str, READS))}, got {version!r}"
+        )
+    if version == 1:
+        raw = _from_version_1(raw)
     try:
         model = ModelFile.model_validate(raw)
     except ValidationError as exc:
@@ -217,59 +242,76 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
         raise ModelFormatError(
             f"{name}: field {where}: {err['msg']} ({len(exc.errors())} problem(s) in all)"
         ) from None
-    hp = model.hyperparameters
-    if len(model.weights) != hp.n_basis:
-        raise ModelFormatError(
-            f"{name}: field weights: expected {hp.n_basis} x 3 (n_basis x 3), got "
-            f"{len(model.weights)} x 3"
-        )
-    integrators = ESTIMATORS[model.method].integrators
-    if hp.integrator not in integrators:
-        raise ModelFormatError(
-            f"{name}: field hyperparameters.integrator: expected one of {', '.join(integrators)} "
-            f"for method {model.method}, got {hp.integrator}"
-        )
-    required = ("centre", "tangent_goal") if model.method == "rmp" else ("goal",)
-    for key in required:
-        if getattr(model, key) is None:
-            raise ModelFormatError(f"{name}: field {key}: required for method {model.method}")
-    if model.position is not None and len(model.position.weights) != hp.n_basis:
-        raise ModelFormatError(
-            f"{name}: field position.weights: expected {hp.n_basis} x 3 (n_basis x 3), got "
-            f"{len(model.position.weights)} x 3"
-        )
-    _unit(model.state0.q, f"{name}: field state0.q")
-    for key in ("centre", "goal"):
-        if getattr(model, key) is not None:
-            _unit(getattr(model, key), f"{name}: field {key}")
-    try:
-        estimator_from_model(model)  # the hyperparameters must make a valid estimator too
-    except InputError as exc:
-        raise ModelFormatError(f"{name}: field hyperparameters: {exc}") from None
+    _check_content(model, name)
     return model
 
 
+def _check_content(model: ModelFile, name: str) -> None:
+    """What the structure cannot say: hyperparameters against the method's schema, the state
+    against the estimator's table (shapes, unit quaternions, bounds)."""
+    spec = METHODS[model.method]
+    try:
+        hp = resolve(spec.params, model.hyperparameters, owner=f"method {model.method}")
+    except ParameterError as exc:
+        raise ModelFormatError(f"{name}: field hyperparameters.{exc.param}: {exc.reason}") from None
+    table = spec.estimator_class().STATE
+    for key in model.state:
+        if key not in table:
+            raise ModelFormatError(
+                f"{name}: field state.{key}: not part of a {model.method} model "
+                f"(expected {', '.join(table)})"
+            )
+    for key, (shape, kind) in table.items():
+        if key not in model.state:
+            raise ModelFormatError(f"{name}: field state.{key}: required for method {model.method}")
+        want = tuple(hp[d] if isinstance(d, str) else d for d in shape)
+        got = _shape(model.state[key])
+        if got != want:
+            dims = " x ".join(str(d) for d in shape)
+            raise ModelFormatError(
+                f"{name}: field state.{key}: expected shape {' x '.join(map(str, want))} "
+                f"({dims}), got {_shape_text(got)}"
+            )
+        value = model.state[key]
+        if kind == "quaternion":
+            _unit(value, f"{name}: field state.{key}")
+        elif kind == "seconds":
+            try:
+                PERIOD.check(value)
+            except ParameterError as exc:
+                raise ModelFormatError(f"{name}: field state.{key}: {exc.reason}") from None
+        elif kind == "hertz" and not 0.0 < value <= RATE_MAX_HZ:
+            raise ModelFormatError(
+                f"{name}: field state.{key}: expected a rate in (0, {RATE_MAX_HZ:.0e}] Hz, "
+                f"got {value!r}"
+            )
+    if model.position is not None and len(model.position.weights) != hp["n_basis"]:
+        raise ModelFormatError(
+            f"{name}: field position.weights: expected {hp['n_basis']} x 3 (n_basis x 3), got "
+            f"{len(model.position.weights)} x 3"
+        )
+
+
+def _shape(value: Any) -> tuple[int, ...] | None:
+    """The shape of nested lists, or None when ragged."""
+    if not isinstance(value, list):
+        return ()
+    inner = {_shape(v) for v in value}
+    if len(inner) > 1 or None in inner:
+        return None
+    return (len(value), *(inner.pop() if inner else ()))
+
+
+def _shape_text(shape: tuple[int, ...] | None) -> str:
+    if shape is None:
+        return "rows of different lengths"
+    return " x ".join(map(str, shape)) or "a number"
+
+
 def estimator_from_model(model: ModelFile) -> PeriodicQuaternionDmp:
-    """A fitted :class:`RmpDmp` or :class:`QpDmp` from a validated model file."""
-    cls = ESTIMATORS[model.method]
-    hp = model.hyperparameters.model_dump()
-    if model.method == "rmp":
-        hp.pop("goal")
-    else:
-        hp.pop("centre")
-    state: dict[str, Any] = {
-        "period": model.period,
-        "rate_hz": model.rate_hz,
-        "weights": np.asarray(model.weights, dtype=float),
-        "q0": np.asarray(model.state0.q, dtype=float),
-        "velocity0": np.asarray(model.state0.velocity, dtype=float),
-    }
-    if model.method == "rmp":
-        state["mu"] = np.asarray(model.centre, dtype=float)
-        state["goal"] = np.asarray(model.tangent_goal, dtype=float)
-    else:
-        state["goal"] = np.asarray(model.goal, dtype=float)
-    est = cls.from_learned_state(hp, state)
+    """A fitted estimator of the model's method from a validated model file."""
+    cls = METHODS[model.method].estimator_class()
+    est = cls.from_learned_state(model.hyperparameters, model.state)
     est.position_ = None
     if model.position is not None:
         from pdmp_cli.core.position import PositionPart

@@ -52,7 +52,7 @@ def test_fit_writes_a_model_and_reports_on_stderr(tmp_path: Path, wiping_csv: Pa
     assert model["method"] == "qp"
     assert model["provenance"]["input"] == str(wiping_csv)
     assert model["provenance"]["samples"] == 400
-    assert model["period"] == pytest.approx(2.0)
+    assert model["state"]["period"] == pytest.approx(2.0)
     assert "fitted qp model" in res.stderr.decode()
     assert model["diagnostics"]["train_max_error_rad"] < 1e-4
 
@@ -81,7 +81,7 @@ def test_generate_defaults_one_cycle_at_the_demo_rate(model: Path, wiping_motion
     out = read_out(res.stdout)
     assert out.shape == (400, 8)
     np.testing.assert_allclose(out[:, 0], np.arange(400) / 200.0, atol=1e-12)
-    state0 = json.loads(model.read_text())["state0"]["q"]
+    state0 = json.loads(model.read_text())["state"]["q0"]
     np.testing.assert_allclose(out[0, 1:5], state0, atol=1e-15)
     err = quat.geodesic_distance(out[:, 1:5], wiping_motion.q_wxyz(out[:, 0]))
     assert err.max() < 1e-4
@@ -251,7 +251,7 @@ def test_config_and_flags_override(tmp_path: Path) -> None:
     cfg = REPO / "configs" / "shaking.yaml"
     model = json.loads(run("fit", str(demo), "--config", str(cfg)).stdout)
     assert model["method"] == "qp" and model["hyperparameters"]["n_basis"] == 80
-    assert model["period"] == pytest.approx(0.8)
+    assert model["state"]["period"] == pytest.approx(0.8)
     model = json.loads(
         run("fit", str(demo), "--config", str(cfg), "--basis", "60", "--alpha-z", "30").stdout
     )

@@ -1,4 +1,4 @@
-"""``pdmp phase``, ``fit --phase/--learner/--online`` and the generation changes, as processes."""
+"""``pdmp phase``, ``fit --phase/--regression rls/--online``, generation changes, as processes."""
 
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ def test_phase_bad_parameters(args, match) -> None:
 def test_fit_without_period_estimates_it_and_records_it() -> None:
     res = run("fit", str(SHAKING))
     model = json.loads(res.stdout)
-    assert model["period"] == pytest.approx(0.8, rel=1e-3)
+    assert model["state"]["period"] == pytest.approx(0.8, rel=1e-3)
     assert model["diagnostics"]["period_source"] == "estimated"
     assert model["diagnostics"]["period_confidence"] > 0.99
     assert b"estimated period 0.79999" in res.stderr
@@ -68,11 +68,11 @@ def test_fit_without_period_estimates_it_and_records_it() -> None:
 def test_fit_with_oscillator_phase_and_rls() -> None:
     model = json.loads(run("fit", str(SHAKING), "--phase", "oscillator").stdout)
     assert model["diagnostics"]["period_source"] == "oscillator"
-    assert model["period"] == pytest.approx(0.8, rel=2e-2)
-    rls = json.loads(run("fit", str(SHAKING), "--learner", "rls", "--forgetting", "0.99").stdout)
+    assert model["state"]["period"] == pytest.approx(0.8, rel=2e-2)
+    rls = json.loads(run("fit", str(SHAKING), "--regression", "rls", "--forgetting", "0.99").stdout)
     assert rls["hyperparameters"]["regression"] == "rls"
     assert rls["hyperparameters"]["forgetting"] == 0.99
-    res = run("fit", str(SHAKING), "--learner", "rls", "--forgetting", "1.5")
+    res = run("fit", str(SHAKING), "--regression", "rls", "--forgetting", "1.5")
     assert res.returncode == 2 and "forgetting" in flat(res.stderr)
 
 

@@ -179,7 +179,7 @@ def test_unfitted_model_refuses_rollout() -> None:
     [
         ({"alpha_z": -1.0}, "alpha_z"),
         ({"n_basis": 0}, "n_basis"),
-        ({"h": 0.0}, "kernel width"),
+        ({"h": 0.0}, r"h: expected a number in \(0, "),
         ({"ridge": -1.0}, "ridge"),
         ({"integrator": "rkmk4"}, "integrator"),
         ({"substeps": 0}, "substeps"),

@@ -1,4 +1,4 @@
-"""YAML configs: the documented defaults are the code's defaults; bad keys are named."""
+"""YAML configs: generated from the method schemas, checked with the same bounds; bad keys named."""
 
 from __future__ import annotations
 
@@ -7,38 +7,51 @@ from pathlib import Path
 import pytest
 
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
-from pdmp_cli.io.config import FitConfig, load_config
+from pdmp_cli.core.methods import METHODS, all_params
+from pdmp_cli.io.config import default_yaml, load_config, options_markdown
 from tests.conftest import REPO
 
 CONFIGS = sorted((REPO / "configs").glob("*.yaml"))
 
 
-def test_default_yaml_matches_the_built_in_defaults() -> None:
-    cfg = load_config(str(REPO / "configs" / "default.yaml"))
-    assert set(cfg.model_dump()) == set(FitConfig.model_fields)  # documents every key
-    assert cfg.method == "rmp" and cfg.period is None
-    settings = cfg.model_dump(exclude_none=True, exclude={"method", "period"})
-    assert RmpDmp(**settings).resolved_hyperparameters() == RmpDmp().resolved_hyperparameters()
-    assert QpDmp(**settings).resolved_hyperparameters() == QpDmp().resolved_hyperparameters()
+def test_default_yaml_is_generated_from_the_schema() -> None:
+    text = (REPO / "configs" / "default.yaml").read_text()
+    assert text == default_yaml(), "rerun: python -m pdmp_cli.io.config > configs/default.yaml"
+
+
+def test_default_yaml_gives_the_built_in_defaults_for_every_method() -> None:
+    settings = load_config(str(REPO / "configs" / "default.yaml"))
+    assert settings.pop("method") == "rmp"
+    assert "period" not in settings  # null: estimated
+    for spec in METHODS.values():
+        cls = spec.estimator_class()
+        own = {k: v for k, v in settings.items() if k in {p.name for p in spec.params}}
+        assert cls(**own).resolved_hyperparameters() == cls().resolved_hyperparameters()
+    # every option of every method is documented there
+    for p in all_params():
+        assert f"\n{p.name}: " in (REPO / "configs" / "default.yaml").read_text()
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
 def test_every_bundled_config_loads(path: Path) -> None:
-    cfg = load_config(str(path))
-    cls = QpDmp if cfg.method == "qp" else RmpDmp
-    cls(
-        **cfg.model_dump(exclude_none=True, exclude={"method", "period"})
-    ).resolved_hyperparameters()
+    settings = load_config(str(path))
+    spec = METHODS[settings.pop("method", "rmp")]
+    settings.pop("period", None)
+    own = {k: v for k, v in settings.items() if k in {p.name for p in spec.params}}
+    spec.estimator_class()(**own).resolved_hyperparameters()
 
 
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("n_basis: 0\n", "key n_basis"),
-        ("alphaz: 3\n", "key alphaz"),
-        ("method: dmp\n", "key method"),
+        ("n_basis: 0\n", r"key n_basis: expected an integer in \[3, 1000\], got 0"),
+        ("alpha_z: 20000\n", r"key alpha_z: expected a number in \(0, 10000\], got 20000"),
+        ("alphaz: 3\n", "key alphaz: not an option"),
+        ("method: dmp\n", "key method: expected one of rmp, qp"),
+        ("period: '2.0'\n", "key period: expected a number"),
+        ("n_basis: 50.5\n", "key n_basis: expected an integer"),
+        ("amplitude: [1, 2]\n", "key amplitude: expected a number or 3 numbers"),
+        ("goal: [2, 0, 0, 0]\n", "key goal: expected mean, identity or a unit quaternion"),
         ("- 1\n- 2\n", "expected a mapping"),
         ("a: [1,\n", "invalid YAML"),
         ("goal: !!python/object/apply:os.system ['true']\n", "invalid YAML"),
@@ -50,3 +63,25 @@ def test_bad_configs_name_the_key(tmp_path: Path, text: str, match: str) -> None
     with pytest.raises(InputError, match=match) as err:
         load_config(str(path))
     assert str(err.value).startswith(str(path))
+
+
+def test_readme_option_table_is_generated_from_the_schema() -> None:
+    readme = (REPO / "README.md").read_text()
+    block = readme.split("<!-- fit-options:start -->\n")[1].split("<!-- fit-options:end -->")[0]
+    assert block == options_markdown(), "rerun: python -m pdmp_cli.io.config --markdown"
+
+
+def test_fit_help_lists_every_option_of_the_schema() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "pdmp_cli", "fit", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"COLUMNS": "200", "PATH": ""},
+    ).stdout
+    for p in all_params():
+        assert p.flag in out
+        assert p.help.split(":")[0].split(" (")[0] in " ".join(out.split())

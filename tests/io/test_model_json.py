@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core.errors import ModelFormatError
+from pdmp_cli.core.errors import InputError, ModelFormatError
+from pdmp_cli.core.methods import METHODS
 from pdmp_cli.core.qp import QpDmp
 from pdmp_cli.core.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io import model_json
+from tests.conftest import REPO
 
 
 @pytest.fixture(params=["rmp", "qp"])
@@ -59,19 +62,19 @@ def test_required_top_level_keys(model_text: str) -> None:
         "format",
         "version",
         "method",
-        "period",
         "quaternion_order",
         "hyperparameters",
-        "weights",
-        "state0",
+        "state",
         "diagnostics",
         "provenance",
     ):
         assert key in d
-    assert d["format"] == "pdmp-model" and d["version"] == 1 and d["quaternion_order"] == "wxyz"
-    assert np.shape(d["weights"]) == (d["hyperparameters"]["n_basis"], 3)
-    for key in ("alpha_z", "beta_z", "n_basis", "h", "amplitude", "integrator"):
-        assert key in d["hyperparameters"]
+    assert d["format"] == "pdmp-model" and d["version"] == 2 and d["quaternion_order"] == "wxyz"
+    assert np.shape(d["state"]["weights"]) == (d["hyperparameters"]["n_basis"], 3)
+    # the stored hyperparameters and state are exactly the method's schema and state table
+    spec = METHODS[d["method"]]
+    assert list(d["hyperparameters"]) == [p.name for p in spec.params]
+    assert list(d["state"]) == list(spec.estimator_class().STATE)
     assert d["provenance"]["pdmp_version"]
 
 
@@ -90,16 +93,23 @@ def mutate(text: str, fn) -> str:
 @pytest.mark.parametrize(
     ("fn", "match"),
     [
-        (lambda d: d.__setitem__("version", 2), "version 2 is newer"),
+        (lambda d: d.__setitem__("version", 3), "version 3 is newer"),
+        (lambda d: d.__setitem__("version", True), "field version"),
         (lambda d: d.__setitem__("format", "other"), "not a pdmp model"),
-        (lambda d: d.pop("weights"), "field weights"),
-        (lambda d: d["weights"].pop(), r"expected \d+ x 3"),
-        (lambda d: d["weights"][0].append(1.0), r"field weights\.0"),
+        (lambda d: d["state"].pop("weights"), "field state.weights: required"),
+        (lambda d: d["state"]["weights"].pop(), r"state.weights: expected shape 49 x 3|50 x 3"),
+        (lambda d: d["state"]["weights"][0].append(1.0), r"field state.weights"),
+        (lambda d: d["state"].__setitem__("extra", 1.0), r"field state.extra: not part"),
         (lambda d: d.__setitem__("method", "dmp"), "field method"),
         (lambda d: d.__setitem__("surprise", 1), "field surprise"),
-        (lambda d: d["state0"].__setitem__("q", [2.0, 0, 0, 0]), "unit quaternion"),
-        (lambda d: d.__setitem__("period", -1.0), "field period"),
+        (lambda d: d["state"].__setitem__("q0", [2.0, 0, 0, 0]), "unit quaternion"),
+        (lambda d: d["state"].__setitem__("period", -1.0), "field state.period"),
+        (lambda d: d["state"].__setitem__("period", "2.0"), "field state.period"),
+        (lambda d: d["state"].__setitem__("rate_hz", 1e12), "field state.rate_hz"),
         (lambda d: d["hyperparameters"].__setitem__("integrator", "bogus"), "integrator"),
+        (lambda d: d["hyperparameters"].__setitem__("alpha_z", 2e4), r"alpha_z: .*\(0, 10000\]"),
+        (lambda d: d["hyperparameters"].__setitem__("n_basis", "50"), "n_basis: expected an int"),
+        (lambda d: d["hyperparameters"].__setitem__("bogus", 1), "bogus: not an option"),
     ],
 )
 def test_invalid_models_are_refused(model_text: str, fn, match: str) -> None:
@@ -110,7 +120,7 @@ def test_invalid_models_are_refused(model_text: str, fn, match: str) -> None:
 def test_wrong_integrator_for_the_method(model_text: str) -> None:
     d = json.loads(model_text)
     d["hyperparameters"]["integrator"] = "rkmk4" if d["method"] == "rmp" else "exact"
-    with pytest.raises(ModelFormatError, match="for method"):
+    with pytest.raises(ModelFormatError, match=r"expected one of .* for method"):
         model_json.loads(json.dumps(d), "m.json")
 
 
@@ -146,3 +156,31 @@ def test_pose_model_round_trips_exactly() -> None:
     bad["position"]["weights"].pop()
     with pytest.raises(ModelFormatError, match=r"position\.weights"):
         model_json.loads(json.dumps(bad))
+
+
+V1_MODELS = sorted((REPO / "tests" / "data").glob("*_v1.json"))
+
+
+@pytest.mark.parametrize("path", V1_MODELS, ids=lambda p: p.name)
+def test_version_1_models_still_load_and_generate_what_they_did(path: Path) -> None:
+    """Files written by pdmp before the schema redesign (version 1, state keys at the top
+    level), with the rollouts that pdmp generated from them then (same start, rate, length)."""
+    model = model_json.loads(path.read_text(), path.name)
+    assert model.version == 2  # read as the current layout
+    v1 = json.loads(path.read_text())
+    assert model.state["period"] == v1["period"] and model.state["weights"] == v1["weights"]
+    assert model.state["q0"] == v1["state0"]["q"]
+    est = model_json.estimator_from_model(model)
+    expected = np.loadtxt(path.with_suffix(".rollout.csv"), delimiter=",", skiprows=1)
+    start = expected[0, 1:5]
+    roll = est.rollout(n_samples=len(expected), dt=1.0 / est.rate_hz_, start_q=start)
+    np.testing.assert_allclose(roll.q_wxyz, expected[:, 1:5], rtol=0, atol=2e-9)
+
+
+def test_a_fit_whose_learned_values_a_model_cannot_hold_is_refused() -> None:
+    motion = synthetic.wiping()
+    t = np.arange(300) * motion.period_s / 300
+    est = RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)))
+    est.weights_ = est.weights_ * 1e12  # as a degenerate fit would produce
+    with pytest.raises(InputError, match="cannot hold"):
+        model_json.model_from_fit(est, est.fit_report_, input_name="d", sha256="0" * 64)

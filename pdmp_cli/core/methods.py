@@ -1,0 +1,286 @@
+"""The method table: the one place a method is registered, with its hyperparameter schema.
+
+``METHODS`` maps a method name (``--method``, the model file's ``"method"``) to a
+:class:`MethodSpec`: its schema and its estimator class, imported on first use (so that
+``pdmp fit --help`` reads the schema without loading numpy). Adding a method is one new core
+module with the estimator and one entry here.
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+from pdmp_cli.core.schema import Param
+
+if TYPE_CHECKING:
+    from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
+
+__all__ = [
+    "FIT_OPTIONS",
+    "METHODS",
+    "PERIOD",
+    "MethodSpec",
+    "all_params",
+    "method_spec",
+    "methods_of",
+]
+
+MAX_BASIS = 1000
+"""Most kernels: the fit's phase grid is 16 N x N (128 MB at N = 1000)."""
+
+SHARED: tuple[Param, ...] = (
+    Param(
+        "alpha_z",
+        "float",
+        48.0,
+        "Damping gain alpha_z of the transformation system.",
+        "--alpha-z",
+        lo=0.0,
+        hi=1e4,
+        lo_open=True,
+    ),
+    Param(
+        "beta_z",
+        "float",
+        None,
+        "Stiffness gain beta_z.",
+        "--beta-z",
+        lo=0.0,
+        hi=1e4,
+        lo_open=True,
+        auto="alpha_z / 4 (critical damping)",
+        derive=lambda hp: hp["alpha_z"] / 4.0,
+    ),
+    Param(
+        "n_basis",
+        "int",
+        50,
+        "Number of von Mises kernels N.",
+        "--basis",
+        lo=3,
+        hi=MAX_BASIS,
+    ),
+    Param(
+        "h",
+        "float",
+        None,
+        "Kernel width h of psi_i = exp(h (cos(phi - c_i) - 1)).",
+        "--width",
+        lo=0.0,
+        hi=1e6,
+        lo_open=True,
+        auto="2.5 N",
+        derive=lambda hp: 2.5 * hp["n_basis"],
+    ),
+    Param(
+        "amplitude",
+        "amplitude",
+        1.0,
+        "Amplitude modulation r (diagonal of A_r), per axis.",
+        "--amplitude",
+        lo=1e-3,
+        hi=1e3,
+        metavar="R[,R,R]",
+    ),
+    Param(
+        "regression",
+        "choice",
+        "lstsq",
+        "Weights: lstsq (global least squares), lwr (locally weighted regression) or rls "
+        "(recursive least squares over the samples in time order, with forgetting).",
+        "--regression",
+        choices=("lstsq", "lwr", "rls"),
+    ),
+    Param("ridge", "float", 0.0, "Ridge penalty ridge * ‖w‖² of lstsq.", "--ridge", lo=0.0, hi=1e6),
+    Param(
+        "forgetting",
+        "float",
+        0.994,
+        "Forgetting factor lambda of rls (1: no forgetting).",
+        "--forgetting",
+        lo=0.5,
+        hi=1.0,
+    ),
+    Param(
+        "harmonics",
+        "int",
+        None,
+        "Fourier harmonics kept when smoothing the demonstration (fewer smooth more noise).",
+        "--harmonics",
+        lo=1,
+        hi=500,
+        auto="min(N / 2, (samples per cycle - 1) / 2)",
+    ),
+    Param(
+        "substeps",
+        "int",
+        None,
+        "Integration steps per output sample.",
+        "--substeps",
+        lo=1,
+        hi=1000,
+        auto="chosen from the stiffness and the step",
+    ),
+)
+
+
+def _integrator(choices: tuple[str, ...], help_: str) -> Param:
+    return Param(
+        "integrator",
+        "choice",
+        choices[0],
+        "Integrator: " + help_,
+        "--integrator",
+        choices=choices,
+    )
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """A registered method: its name, one-line summary, schema and estimator.
+
+    ``estimator`` is ``"module:Class"`` inside pdmp (a closed table: never a name from a file).
+    """
+
+    name: str
+    summary: str
+    params: tuple[Param, ...]
+    estimator: str
+
+    def estimator_class(self) -> type[PeriodicQuaternionDmp]:
+        module, _, cls = self.estimator.partition(":")
+        return getattr(importlib.import_module(module), cls)
+
+    def param(self, name: str) -> Param:
+        return next(p for p in self.params if p.name == name)
+
+
+METHODS: dict[str, MethodSpec] = {
+    "rmp": MethodSpec(
+        "rmp",
+        "RMP-DMP: a classic periodic DMP in the tangent space at a centre",
+        (
+            *SHARED,
+            _integrator(
+                ("exact", "euler"),
+                "exact (exact linear step, quadratic hold of the forcing term) or euler (the "
+                "paper's explicit Euler).",
+            ),
+            Param(
+                "centre",
+                "choice",
+                "mean",
+                "Tangent-space centre mu: the Karcher mean or the first sample.",
+                "--centre",
+                choices=("mean", "first"),
+            ),
+        ),
+        "pdmp_cli.core.rmp:RmpDmp",
+    ),
+    "qp": MethodSpec(
+        "qp",
+        "QP-DMP: a periodic DMP integrated directly on unit quaternions",
+        (
+            *SHARED,
+            _integrator(
+                ("rkmk4", "euler"),
+                "rkmk4 (Runge-Kutta-Munthe-Kaas, order 4, on the sphere) or euler (the paper's "
+                "scheme).",
+            ),
+            Param(
+                "goal",
+                "goal",
+                "mean",
+                "Goal orientation g: the Karcher mean, the identity, or a quaternion.",
+                "--goal",
+                choices=("mean", "identity"),
+                metavar="GOAL",
+            ),
+        ),
+        "pdmp_cli.core.qp:QpDmp",
+    ),
+}
+
+PERIOD = Param(
+    "period",
+    "float",
+    None,
+    "Period of the demonstration in seconds.",
+    "--period",
+    lo=1e-3,
+    hi=1e6,
+    auto="estimated from several cycles, or one closed cycle",
+)
+
+FIT_OPTIONS: tuple[Param, ...] = (
+    Param(
+        "method",
+        "choice",
+        "rmp",
+        "Formulation: " + "; ".join(f"{m.name} ({m.summary})" for m in METHODS.values()) + ".",
+        "--method",
+        choices=tuple(METHODS),
+    ),
+    PERIOD,
+)
+"""What a fit takes besides the method's hyperparameters (also settable in a config file)."""
+
+
+def method_spec(name: str) -> MethodSpec:
+    """The table entry of ``name``, or :class:`ParameterError` listing the methods."""
+    if name not in METHODS:
+        from pdmp_cli.core.schema import ParameterError
+
+        raise ParameterError("method", f"expected one of {', '.join(METHODS)}, got {name!r}")
+    return METHODS[name]
+
+
+def all_params() -> tuple[Param, ...]:
+    """Every fit option and hyperparameter of any method, once each: what a config file may set.
+
+    A name declared by several methods takes the union of their choices; where their defaults
+    differ, the default is ``None`` ("the method's") and ``auto`` says each one.
+    """
+    merged: dict[str, Param] = {p.name: p for p in FIT_OPTIONS}
+    for spec in METHODS.values():
+        for p in spec.params:
+            seen = merged.get(p.name)
+            if seen is None:
+                merged[p.name] = p
+                continue
+            choices = tuple(dict.fromkeys((*seen.choices, *p.choices)))
+            help_ = seen.help if seen.help == p.help else _merged_help(p.name)
+            if seen.default != p.default:
+                auto = "; ".join(
+                    f"{m.name}: {m.param(p.name).default_text()}"
+                    for m in METHODS.values()
+                    if any(q.name == p.name for q in m.params)
+                )
+                merged[p.name] = replace(seen, choices=choices, default=None, auto=auto, help=help_)
+            else:
+                merged[p.name] = replace(seen, choices=choices, help=help_)
+    return tuple(merged.values())
+
+
+def _merged_help(name: str) -> str:
+    """``"Integrator: rmp: exact (...); qp: rkmk4 (...)"`` from each method's own help."""
+    parts = [
+        (m.name, m.param(name).help.partition(": "))
+        for m in METHODS.values()
+        if name in {q.name for q in m.params}
+    ]
+    prefix = parts[0][1][0]
+    if all(sep and head == prefix for _, (head, sep, _) in parts):
+        return (
+            f"{prefix}: " + "; ".join(f"{m}: {rest.rstrip('.')}" for m, (_, _, rest) in parts) + "."
+        )
+    return " ".join(f"{m}: {head}{sep}{rest}" for m, (head, sep, rest) in parts)
+
+
+def methods_of(name: str) -> tuple[str, ...]:
+    """The methods whose schema has the hyperparameter ``name``."""
+    return tuple(m.name for m in METHODS.values() if any(p.name == name for p in m.params))
