@@ -33,7 +33,7 @@ def main() -> None:
                 for substeps in (None, 1) if integrator == "euler" else (None,):
                     model = cls(integrator=integrator, substeps=substeps).fit(traj)
                     dt = motion.period_s / samples
-                    roll = model.rollout(n_samples=5 * samples, dt=dt, start_q=start)
+                    roll = model.rollout(n_samples=5 * samples, dt=dt, start=start)
                     err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
                     used = model.substeps_for(dt)
                     print(

@@ -69,7 +69,7 @@ def test_one_real_cycle_is_reproduced_and_attracts(real_data: Path, cls) -> None
     n = len(t)
     dt = model.period_ / n
     ref = model.rollout(n_samples=4 * n, dt=dt)
-    pert = model.rollout(n_samples=4 * n, dt=dt, start_q=rotate_by(q[0], 0.3))
+    pert = model.rollout(n_samples=4 * n, dt=dt, start=rotate_by(q[0], 0.3))
     settled = quat.geodesic_distance(ref.q_wxyz[-n:], pert.q_wxyz[-n:]).max()
     assert settled < 1e-5
     assert np.abs(np.linalg.norm(pert.q_wxyz, axis=1) - 1).max() < 1e-12

@@ -37,7 +37,7 @@ app = typer.Typer(
     "pdmp generate model.json --cycles 10 | pdmp check -; "
     "pdmp plot model.json --demo demo.csv -o fig.png",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     # Plain click help: rich's renderer costs ~110 ms of imports on every --help.
     rich_markup_mode=None,
     pretty_exceptions_show_locals=False,

@@ -126,24 +126,23 @@ def fit_command(
     except ParameterError as exc:
         raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
 
-    def fit_and_write(traj, name: str, sha256: str) -> None:
-        estimator = cls(**settings)
+    def fit_and_write(traj) -> None:
+        from pdmp_cli.api import fit
+
         try:
-            sample_phase = None
-            replay_period = fit_period
-            if phase is PhaseChoice.oscillator:
-                sample_phase, replay_period = _oscillator_phase(traj, fit_period)
-            estimator.fit(
+            estimator = fit(
                 traj,
-                period=replay_period,
-                phase=sample_phase,
-                position=not orientation_only,
+                method=chosen,
+                period=fit_period,
+                phase=phase.value,
                 force=force,
+                position=not orientation_only,
+                **settings,
             )
         except InputError as exc:
-            raise InputError(f"{name}: {exc}") from None
+            raise InputError(f"{traj.source}: {exc}") from None
         report = estimator.fit_report_
-        model = model_json.model_from_fit(estimator, report, input_name=name, sha256=sha256)
+        model = model_json.model_from_fit(estimator)
         output.emit(model_json.dumps(model).encode(), output_path)
         for note in report.notes:
             output.info(note)
@@ -171,8 +170,7 @@ def fit_command(
             drop_invalid=read["drop_invalid"],
         )
         return
-    traj, source = load(demo, read_options(**read))
-    fit_and_write(traj, source.name, source.sha256)
+    fit_and_write(load(demo, read_options(**read)))
 
 
 def _fit_online(
@@ -188,6 +186,7 @@ def _fit_online(
     import hashlib
     import io
     import sys
+    from dataclasses import replace
 
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.trajectory import trajectory_from_samples
@@ -218,27 +217,10 @@ def _fit_online(
                     snap.t, snap.q_wxyz, drop_invalid=drop_invalid, row_offset=snap.lines
                 )
                 digest = hashlib.sha256(snap.t.tobytes() + snap.q_wxyz.tobytes()).hexdigest()
-                fit_and_write(traj, name, digest)
+                fit_and_write(replace(traj, source=name, sha256=digest))
             except InputError as exc:
                 if snap.final:
                     raise InputError(
                         f"{name}: {exc}" if not str(exc).startswith(name) else str(exc)
                     ) from None
                 output.info(f"checkpoint at {len(snap.t)} rows skipped: {exc}")
-
-
-def _oscillator_phase(traj, period: float | None):  # numpy types stay lazy here
-    """The adaptive oscillator's phase at every sample, started from the (estimated) period,
-    and the period it settled on."""
-    import numpy as np
-
-    from pdmp_cli.core.phase import estimate_period, oscillator_phase
-    from pdmp_cli.core.trajectory import resample_uniform
-
-    grid = resample_uniform(traj)
-    if period is None:
-        period = estimate_period(grid.t_s, grid.q_wxyz).period_s
-    track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=period)
-    # Replay at the frequency the oscillator settled on (its second half), not the record's mean.
-    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
-    return np.interp(traj.t_s, grid.t_s, track.phase), settled

@@ -91,9 +91,10 @@ def generate_command(
 
     import numpy as np
 
+    from pdmp_cli.core.quaternion_dmp import Rollout
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.export import export_kind, write_export
-    from pdmp_cli.io.tabular import display_name, read_bytes, rollout_csv_bytes, rollouts_csv_bytes
+    from pdmp_cli.io.export import write_trajectory
+    from pdmp_cli.io.tabular import display_name, read_bytes, rollouts_csv_bytes
 
     if cycles is not None and duration is not None:
         raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
@@ -125,19 +126,19 @@ def generate_command(
             raise typer.BadParameter(f"expected a positive number, got {value}", param_hint=hint)
 
     output.refuse_overwrite(output_path, model, starts)
+    writer = output.writer_for(output_path)
     name = display_name(model)
     est = model_json.estimator_from_model(model_json.loads(read_bytes(model), name))
-    rate_hz = est.rate_hz_ if rate is None else rate
     scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
     played = est.period_ / scale
-    length = duration if duration is not None else (1.0 if cycles is None else cycles) * played
-    n = max(1, round(length * rate_hz))
+    n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)
+    rate_hz = est.rate_hz_ if rate is None else rate
     if starts is not None:
         if start is not None or start_position is not None:
             raise typer.BadParameter(
                 "give --starts or --start/--start-position, not both", param_hint="--starts"
             )
-        if output_path is not None and export_kind(output_path) is not None:
+        if writer.name != "csv":
             raise typer.BadParameter("many rollouts are written as CSV", param_hint="--starts")
         from pdmp_cli.io.tabular import read_starts
 
@@ -149,7 +150,7 @@ def generate_command(
         rolls = est.rollout_many(
             starts_q,
             n_samples=n,
-            dt=1.0 / rate_hz,
+            dt=dt,
             starts_p=starts_p,
             frequency_scale=scale,
             amplitude=1.0 if amplitude is None else amplitude,
@@ -161,20 +162,19 @@ def generate_command(
             f"cycles of {played:.6g} s at {rate_hz:.6g} Hz, {est.method})"
         )
         return
-    exporting = output_path is not None and export_kind(output_path) is not None
     progress = output.Progress("generating")
     kwargs = dict(
         n_samples=n,
-        dt=1.0 / rate_hz,
-        start_q=start_q,
+        dt=dt,
+        start=start_q,
         frequency_scale=scale,
         amplitude=1.0 if amplitude is None else amplitude,
         goal=goal_q,
-        start_p=start_p,
+        start_position=start_p,
         progress=progress,
     )
-    # CSV streams piece by piece (memory stays bounded for any length); an export is one piece.
-    pieces = est.rollout_stream(chunk_samples=n if exporting else 1 << 17, **kwargs)
+    # Text streams piece by piece (memory stays bounded for any length); a recording is one piece.
+    pieces = est.rollout_stream(chunk_samples=(1 << 17) if writer.streams else n, **kwargs)
     try:
         first = next(pieces)  # every refusal happens here, before any output
         if start_p is not None and first.p_xyz is None:
@@ -184,35 +184,25 @@ def generate_command(
             )
         norm_dev = 0.0
 
-        def csv_chunks() -> Iterator[bytes]:
+        def checked() -> Iterator[Rollout]:
             nonlocal norm_dev
-            for k, roll in enumerate(itertools.chain([first], pieces)):
+            for roll in itertools.chain([first], pieces):
                 deviation = np.max(np.abs(np.linalg.norm(roll.q_wxyz, axis=1) - 1.0))
                 norm_dev = max(norm_dev, float(deviation))
-                yield rollout_csv_bytes(
-                    roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz, header=k == 0
-                )
+                yield roll
 
-        if exporting:
-            import time
-
-            stamp_ns = time.time_ns() if stamp_start is None else round(stamp_start * 1e9)
-            write_export(
-                output_path,
-                first.t_s,
-                first.q_wxyz,
-                first.p_xyz,
-                topic=topic,
-                frame_id=frame_id,
-                stamp_start_ns=stamp_ns,
-            )
-            norm_dev = float(np.max(np.abs(np.linalg.norm(first.q_wxyz, axis=1) - 1.0)))
-        else:
-            output.emit_chunks(csv_chunks(), output_path)
+        write_trajectory(
+            checked(),
+            output_path,
+            topic=topic,
+            frame_id=frame_id,
+            stamp_start_s=stamp_start,
+            emit_chunks=output.emit_chunks,
+        )
     finally:
         progress.close()
     output.info(
         f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "
-        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(1.0 / rate_hz, played)} substep(s)), "
+        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(dt, played)} substep(s)), "
         f"max | |q| - 1 | = {norm_dev:.2g}"
     )

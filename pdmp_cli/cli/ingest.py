@@ -65,11 +65,12 @@ def ingest_command(
 ) -> None:
 
     from pdmp_cli.cli.readers import load, read_options
-    from pdmp_cli.io.tabular import trajectory_csv_bytes
+    from pdmp_cli.io.export import write_trajectory
 
     output.refuse_overwrite(output_path, source)
-    traj, _ = load(source, read_options(**read))
-    output.emit(trajectory_csv_bytes(traj), output_path)
+    output.writer_for(output_path)  # an unknown suffix is refused before reading
+    traj = load(source, read_options(**read))
+    write_trajectory(traj, output_path, emit_chunks=output.emit_chunks)
     for note in traj.notes:
         output.info(note)
     where = f" -> {output_path}" if output_path not in (None, "-") else ""

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from pdmp_cli.io.formats import INPUT_FORMATS
+
 if TYPE_CHECKING:
     from pdmp_cli.core.schema import Param
 
@@ -102,19 +104,24 @@ class TimeSource(str, Enum):
     log = "log"
 
 
-class InputFormat(str, Enum):
-    auto = "auto"
-    csv = "csv"
-    tum = "tum"
-    euroc = "euroc"
-    bag = "bag"
-    mcap = "mcap"
+InputFormat = Enum(  # type: ignore[misc]
+    "InputFormat", {name: name for name in INPUT_FORMATS}, type=str
+)
+"""``--format`` choices: ``auto`` and the readers of :data:`pdmp_cli.io.formats.READERS`."""
 
 
 Time = Annotated[
     TimeSource, typer.Option(help="Message header stamps, or the bag's log (receive) time.")
 ]
-FormatOption = Annotated[InputFormat, typer.Option("--format", help="Input format.")]
+FormatOption = Annotated[
+    InputFormat,
+    typer.Option(
+        "--format",
+        help="Input format (auto: detected from the name and the first bytes): "
+        + ", ".join(INPUT_FORMATS[1:])
+        + ".",
+    ),
+]
 
 
 # -- option groups: options declared once, given to every command that takes them -----------------
@@ -187,7 +194,7 @@ READ_OPTIONS = OptionGroup(
         _option("start", Start, None),
         _option("end", End, None),
         _option("time", Time, TimeSource.header),
-        _option("fmt", FormatOption, InputFormat.auto),
+        _option("fmt", FormatOption, InputFormat("auto")),
         _option("columns", Columns, None),
         _option("drop_invalid", DropInvalid, False),
     ),

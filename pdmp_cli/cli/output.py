@@ -8,7 +8,15 @@ from collections.abc import Iterable
 
 import typer
 
-__all__ = ["ClosedPipe", "emit", "emit_chunks", "error", "info", "refuse_overwrite"]
+__all__ = [
+    "ClosedPipe",
+    "emit",
+    "emit_chunks",
+    "error",
+    "info",
+    "refuse_overwrite",
+    "writer_for",
+]
 
 
 class ClosedPipe(Exception):
@@ -37,6 +45,17 @@ def refuse_overwrite(path: str | None, *inputs: str | None) -> None:
     for source in inputs:
         if source not in (None, "-") and Path(source).resolve() == target:
             raise InputError(f"{path}: the output would overwrite the input {source}")
+
+
+def writer_for(path: str | None):  # -> pdmp_cli.io.formats.Writer
+    """The output format a path asks for; an unknown suffix is a usage error of ``-o``."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.formats import writer_for as lookup
+
+    try:
+        return lookup(path)
+    except InputError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--output") from None
 
 
 def emit(data: bytes, path: str | None) -> None:

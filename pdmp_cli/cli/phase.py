@@ -60,13 +60,13 @@ def phase_command(
         )
     if period is not None and period <= 0:
         raise typer.BadParameter(f"expected a positive period, got {period}", param_hint="--period")
-    traj, source = load(demo, read_options(**read))
+    traj = load(demo, read_options(**read))
     traj = resample_uniform(traj)
     try:
         est = estimate_period(traj.t_s, traj.q_wxyz)
     except InputError as exc:
         if period is None or not oscillator:
-            raise InputError(f"{source.name}: {exc}") from None
+            raise InputError(f"{traj.source}: {exc}") from None
         est = None
     summary = (
         f"period {est.period_s:.6g} s, frequency {est.frequency_hz:.6g} Hz, confidence "
@@ -75,7 +75,7 @@ def phase_command(
         else "no period estimate"
     )
     if not oscillator:
-        output.emit(f"{source.name}: {summary}\n".encode(), output_path)
+        output.emit(f"{traj.source}: {summary}\n".encode(), output_path)
         return
     start_period = period if period is not None else est.period_s  # type: ignore[union-attr]
     track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
@@ -83,7 +83,7 @@ def phase_command(
         [track.t_s, track.phase, track.frequency_hz], [9, 9, 9], "t,phase,frequency_hz"
     )
     output.emit(data, output_path)
-    output.info(f"{source.name}: {summary}")
+    output.info(f"{traj.source}: {summary}")
     last = track.frequency_hz[len(track.frequency_hz) // 2 :]
     output.info(
         f"oscillator (K={k:g}, M={m}, eta={eta:g}) from {1 / start_period:.6g} Hz: "

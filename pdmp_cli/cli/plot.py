@@ -76,7 +76,7 @@ def plot_command(
     if demo is not None:
         from pdmp_cli.cli.readers import load, read_options
 
-        traj, _ = load(demo, read_options(**read))
+        traj = load(demo, read_options(**read))
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source)

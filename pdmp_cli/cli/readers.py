@@ -8,7 +8,7 @@ from pdmp_cli.cli import output
 
 if TYPE_CHECKING:
     from pdmp_cli.core.trajectory import Trajectory
-    from pdmp_cli.io.sources import ReadOptions, Source
+    from pdmp_cli.io.sources import ReadOptions
 
 
 def read_options(**kwargs: Any) -> ReadOptions:
@@ -19,15 +19,17 @@ def read_options(**kwargs: Any) -> ReadOptions:
     return ReadOptions(**clean)
 
 
-def load(source_arg: str, opts: ReadOptions) -> tuple[Trajectory, Source]:
-    """Open, read, validate and crop an input; temporary spools are removed afterwards."""
-    from pdmp_cli.io.sources import load_trajectory, open_source
+def load(source_arg: str, opts: ReadOptions) -> Trajectory:
+    """:func:`pdmp_cli.api.read_trajectory` with a progress indicator on a terminal; the
+    trajectory's ``source`` and ``sha256`` name the input."""
+    from dataclasses import asdict
 
-    source = open_source(source_arg, opts.format)
+    from pdmp_cli.api import read_trajectory
+
+    options = asdict(opts)
+    options["start"], options["end"] = options.pop("start_s"), options.pop("end_s")
     progress = output.Progress("reading")
     try:
-        traj = load_trajectory(source, opts, progress)
+        return read_trajectory(source_arg, progress=progress, **options)
     finally:
         progress.close()
-        source.cleanup()
-    return traj, source

@@ -12,11 +12,15 @@ that still overlaps half the record.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+
+if TYPE_CHECKING:
+    from pdmp_cli.core.trajectory import Trajectory
 
 __all__ = [
     "OscillatorTrack",
@@ -25,6 +29,7 @@ __all__ = [
     "estimate_period",
     "oscillator_phase",
     "phase_signal",
+    "sample_phase",
 ]
 
 MIN_CONFIDENCE = 0.5
@@ -265,3 +270,21 @@ def oscillator_phase(
     return OscillatorTrack(
         t_s=np.asarray(t_s, dtype=float), phase=track.phase, omega=track.omega * f0
     )
+
+
+def sample_phase(traj: Trajectory, period_s: float | None = None) -> tuple[np.ndarray, float]:
+    """The adaptive oscillator's phase at every sample of a demonstration (rad, unwrapped), and
+    the period it settled on (s): what ``fit --phase oscillator`` fits with.
+
+    The oscillator runs on the trajectory resampled to a uniform grid, started from
+    ``period_s`` (default: :func:`estimate_period`); the replay period is its mean frequency over
+    the second half of the record (not the record's mean, which includes the lock-in).
+    """
+    from pdmp_cli.core.trajectory import resample_uniform
+
+    grid = resample_uniform(traj)
+    if period_s is None:
+        period_s = estimate_period(grid.t_s, grid.q_wxyz).period_s
+    track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=period_s)
+    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
+    return np.interp(traj.t_s, grid.t_s, track.phase), settled

@@ -46,7 +46,7 @@ class PositionPart:
         n_samples: int,
         substeps: int,
         amplitude: float = 1.0,
-        start_p: np.ndarray | None = None,
+        start_position: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
         first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +54,9 @@ class PositionPart:
         shapes (n_samples, 3). ``amplitude`` scales the excursion about the goal exactly (and the
         default start with it). ``start_velocity`` (phase units) and ``first_step`` continue a
         rollout (see :func:`periodic_dmp.rollout`)."""
-        y0 = self.goal + amplitude * (self.p0 - self.goal) if start_p is None else start_p
+        y0 = start_position
+        if y0 is None:
+            y0 = self.goal + amplitude * (self.p0 - self.goal)
         z0 = amplitude * self.velocity0 if start_velocity is None else start_velocity
         return periodic_dmp.rollout(
             weights=self.weights,

@@ -10,6 +10,7 @@ builds its forcing target and solves for the weights.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
@@ -22,7 +23,7 @@ from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.methods import method_spec
 from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
-from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
+from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform, resample_uniform
 
 __all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
 
@@ -256,7 +257,8 @@ class PeriodicQuaternionDmp:
 
     def fit(
         self,
-        traj: Trajectory,
+        traj: Trajectory | tuple | np.ndarray,
+        q_wxyz: np.ndarray | None = None,
         *,
         period: float | None = None,
         phase: np.ndarray | None = None,
@@ -267,8 +269,11 @@ class PeriodicQuaternionDmp:
 
         Parameters
         ----------
-        traj : Trajectory
-            The demonstration (validated, sign-continuous).
+        traj : Trajectory, or arrays
+            The demonstration: a :class:`Trajectory`, ``(t_s, q_wxyz)`` or
+            ``(t_s, q_wxyz, p_xyz)``, or ``t_s`` with ``q_wxyz`` as the second argument
+            (seconds; w x y z; validated and made sign-continuous as files are).
+        q_wxyz : ndarray, shape (n, 4), or None
         period : float or None
             Period in seconds: every sample is used with phase ``2 pi t / period``. ``None``
             estimates it for a multi-cycle demonstration (:func:`resolve_period`), or takes a
@@ -288,8 +293,13 @@ class PeriodicQuaternionDmp:
         -------
         self
         """
+        traj = as_trajectory(traj, q_wxyz)
         self.hp_ = self.resolved_hyperparameters()
         profile, report = self._profile(traj, period, phase, force)
+        self.input_ = traj.source or "<arrays>"
+        self.input_sha256_ = traj.sha256 or hashlib.sha256(
+            traj.t_s.tobytes() + traj.q_wxyz.tobytes()
+        ).hexdigest()
         self._fit_profile(profile)
         self.position_ = None
         if position and self._demo.p_xyz is not None:
@@ -414,17 +424,45 @@ class PeriodicQuaternionDmp:
         """Largest ``Omega sqrt(alpha_z beta_z) h`` the integrator is stable at (None: any)."""
         return {"euler": 1.0, "rkmk4": 2.5}.get(self.hp_["integrator"])
 
+    def samples_for(
+        self,
+        *,
+        cycles: float | None = None,
+        duration: float | None = None,
+        rate: float | None = None,
+        frequency_scale: float = 1.0,
+    ) -> tuple[int, float]:
+        """``(n_samples, dt)`` of a rollout ``cycles`` long (default 1) or ``duration`` seconds
+        long, at ``rate`` Hz (default: the demonstration's), samples at ``t = k dt`` for
+        ``0 <= t < length`` (at least one)."""
+        self._check_fitted()
+        if cycles is not None and duration is not None:
+            raise InputError("length: give cycles or duration, not both")
+        rate = self.rate_hz_ if rate is None else rate
+        if not (np.isfinite(rate) and rate > 0):
+            raise InputError(f"rate: expected a positive number of Hz, got {rate!r}")
+        _check_positive(frequency_scale, "frequency scale")
+        if duration is None:
+            _check_positive(1.0 if cycles is None else cycles, "cycles")
+            length = (1.0 if cycles is None else cycles) * (self.period_ / frequency_scale)
+        else:
+            length = _check_positive(duration, "duration")
+        return max(1, round(length * rate)), 1.0 / rate
+
     def rollout(
         self,
         *,
-        n_samples: int,
-        dt: float,
-        start_q: np.ndarray | None = None,
+        n_samples: int | None = None,
+        dt: float | None = None,
+        cycles: float | None = None,
+        duration: float | None = None,
+        rate: float | None = None,
+        start: np.ndarray | None = None,
         start_velocity: np.ndarray | None = None,
         frequency_scale: float = 1.0,
         amplitude: float = 1.0,
         goal: np.ndarray | None = None,
-        start_p: np.ndarray | None = None,
+        start_position: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
         start_sample: int = 0,
         start_p_velocity: np.ndarray | None = None,
@@ -434,9 +472,12 @@ class PeriodicQuaternionDmp:
 
         Parameters
         ----------
-        n_samples : int
-        dt : float, seconds
-        start_q : ndarray, shape (4,), w x y z, or None for the model's phase-0 orientation.
+        n_samples : int, or None to take it from ``cycles`` / ``duration``
+        dt : float, seconds, or None for ``1 / rate``
+        cycles, duration, rate : float or None
+            The length in cycles (default 1) or seconds, and the rate in Hz (default: the
+            demonstration's), as :meth:`samples_for`; instead of ``n_samples`` and ``dt``.
+        start : ndarray, shape (4,), w x y z, or None for the model's phase-0 orientation.
             The output's first row equals it (sign included).
         start_velocity : ndarray, shape (3,), or None for the model's phase-0 velocity
             (internal units, see :class:`Rollout`).
@@ -450,32 +491,24 @@ class PeriodicQuaternionDmp:
             Move the cycle to another orientation: the whole rollout is rotated (world frame) by
             ``R = goal * conj(g)`` (QP: ``g`` the goal; RMP: the centre ``mu``), which for both
             methods is the same as moving ``g``/``mu`` and rotating the forcing term with it.
-        start_p : ndarray, shape (3,), or None
+        start_position : ndarray, shape (3,), or None
             Start position of a pose model (default: the cycle's phase-0 position).
         progress : callable or None
             Called as ``progress(steps_done, steps_total)`` while integrating.
         start_sample : int
             Continue a rollout: the first sample is at ``t = start_sample dt`` and phase
-            ``Omega t`` (with ``start_q``, ``start_velocity``, ``start_p``, ``start_p_velocity``
-            its state there); see :meth:`rollout_stream`.
+            ``Omega t`` (with ``start``, ``start_velocity``, ``start_position`` and
+            ``start_p_velocity`` its state there); see :meth:`rollout_stream`.
         start_p_velocity : ndarray, shape (3,), or None
             Phase velocity of the position part at the start (default: the phase-0 one).
         """
-        self._check_fitted()
+        n_samples, dt = self._request(
+            n_samples, dt, cycles, duration, rate, frequency_scale, amplitude
+        )
         if start_sample < 0:
             raise InputError(f"start sample: expected >= 0, got {start_sample}")
-        if n_samples < 1:
-            raise InputError(f"samples: expected at least 1, got {n_samples}")
-        if not (np.isfinite(dt) and dt > 0):
-            raise InputError(f"step: expected a positive number of seconds, got {dt!r}")
-        if not (np.isfinite(frequency_scale) and frequency_scale > 0):
-            raise InputError(
-                f"frequency scale: expected a positive number, got {frequency_scale!r}"
-            )
-        if not (np.isfinite(amplitude) and amplitude > 0):
-            raise InputError(f"amplitude: expected a positive number, got {amplitude!r}")
         rotation = self._goal_rotation(goal)
-        q0 = None if start_q is None else np.asarray(start_q, dtype=float)
+        q0 = None if start is None else np.asarray(start, dtype=float)
         if q0 is not None and rotation is not None:
             q0 = quat.multiply(quat.conjugate(rotation), q0)  # into the model's own frame
         v0 = None if start_velocity is None else np.asarray(start_velocity, dtype=float)
@@ -502,7 +535,7 @@ class PeriodicQuaternionDmp:
                 "range (a damaged model file?)"
             )
         if rotation is not None:
-            q, omega = self._rotated(rotation, q, omega, start_q)
+            q, omega = self._rotated(rotation, q, omega, start)
         t = (start_sample + np.arange(n_samples)) * dt
         p = pz = None
         position = getattr(self, "position_", None)
@@ -514,11 +547,47 @@ class PeriodicQuaternionDmp:
                 n_samples=n_samples,
                 substeps=1,
                 amplitude=amplitude,
-                start_p=start_p,
+                start_position=start_position,
                 start_velocity=start_p_velocity,
                 first_step=start_sample,
             )
         return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz)
+
+    def _request(
+        self,
+        n_samples: int | None,
+        dt: float | None,
+        cycles: float | None,
+        duration: float | None,
+        rate: float | None,
+        frequency_scale: float,
+        amplitude: float,
+    ) -> tuple[int, float]:
+        """The checked ``(n_samples, dt)`` of a rollout request (one rule for single, streamed
+        and batched rollouts)."""
+        self._check_fitted()
+        _check_positive(frequency_scale, "frequency scale")
+        _check_positive(amplitude, "amplitude")
+        if n_samples is None or dt is None:
+            if dt is not None:
+                if rate is not None:
+                    raise InputError("step: give dt or rate, not both")
+                rate = 1.0 / _check_positive(dt, "step")
+            n, step = self.samples_for(
+                cycles=cycles, duration=duration, rate=rate, frequency_scale=frequency_scale
+            )
+            n_samples = n if n_samples is None else n_samples
+            dt = step if dt is None else dt
+        elif cycles is not None or duration is not None or rate is not None:
+            raise InputError("length: give n_samples and dt, or cycles/duration and rate")
+        if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 1:
+            raise InputError(f"samples: expected an integer of at least 1, got {n_samples!r}")
+        if n_samples > MAX_ROLLOUT_SAMPLES:
+            raise InputError(
+                f"length: {n_samples} samples in one piece, at most {MAX_ROLLOUT_SAMPLES:.0e} "
+                "(rollout_stream computes longer rollouts piece by piece)"
+            )
+        return int(n_samples), _check_positive(dt, "step")
 
     def rollout_stream(
         self,
@@ -526,8 +595,8 @@ class PeriodicQuaternionDmp:
         n_samples: int,
         dt: float,
         chunk_samples: int = 1 << 16,
-        start_q: np.ndarray | None = None,
-        start_p: np.ndarray | None = None,
+        start: np.ndarray | None = None,
+        start_position: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
         **kwargs: Any,
     ) -> Iterator[Rollout]:
@@ -560,8 +629,8 @@ class PeriodicQuaternionDmp:
             roll = self.rollout(
                 n_samples=count + extra,
                 dt=dt,
-                start_q=start_q,
-                start_p=start_p,
+                start=start,
+                start_position=start_position,
                 progress=report,
                 start_sample=offset,
                 **kwargs,
@@ -570,7 +639,7 @@ class PeriodicQuaternionDmp:
             done += count
             if done >= n_samples:
                 return
-            start_q, start_p = roll.q_wxyz[-1], None if roll.p_xyz is None else roll.p_xyz[-1]
+            start, start_position = roll.q_wxyz[-1], None if roll.p_xyz is None else roll.p_xyz[-1]
             kwargs["start_velocity"] = roll.velocity[-1]
             if roll.p_velocity is not None:
                 kwargs["start_p_velocity"] = roll.p_velocity[-1]
@@ -595,7 +664,7 @@ class PeriodicQuaternionDmp:
         starts_p : ndarray, shape (R, 3), or None
         Other parameters as for :meth:`rollout`; each start velocity is the phase-0 velocity.
         """
-        self._check_fitted()
+        n_samples, dt = self._request(n_samples, dt, None, None, None, frequency_scale, amplitude)
         starts_q = np.asarray(starts_q, dtype=float).reshape(-1, 4)
         if starts_p is not None:
             starts_p = np.asarray(starts_p, dtype=float).reshape(-1, 3)
@@ -613,15 +682,15 @@ class PeriodicQuaternionDmp:
                         n_samples=n_samples,
                         substeps=1,
                         amplitude=amplitude,
-                        start_p=None if starts_p is None else starts_p[r],
+                        start_position=None if starts_p is None else starts_p[r],
                     )
                     roll = Rollout(roll.t_s, roll.q_wxyz, roll.omega, roll.velocity, p, pz)
             else:
                 roll = self.rollout(
                     n_samples=n_samples,
                     dt=dt,
-                    start_q=starts_q[r],
-                    start_p=None if starts_p is None else starts_p[r],
+                    start=starts_q[r],
+                    start_position=None if starts_p is None else starts_p[r],
                     frequency_scale=frequency_scale,
                     amplitude=amplitude,
                     goal=goal,
@@ -649,13 +718,13 @@ class PeriodicQuaternionDmp:
 
     @staticmethod
     def _rotated(
-        rotation: np.ndarray, q: np.ndarray, omega: np.ndarray, start_q: np.ndarray | None
+        rotation: np.ndarray, q: np.ndarray, omega: np.ndarray, start: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
         """A rollout (``q`` (n, 4) or (n, R, 4)) moved by ``rotation``; the first row keeps the
-        sign of ``start_q`` ((4,) or (R, 4)) where given."""
+        sign of ``start`` ((4,) or (R, 4)) where given."""
         q = quat.multiply(rotation, q)
-        if start_q is not None:
-            flip = np.sum(q[0] * start_q, axis=-1) < 0  # first row equals the start
+        if start is not None:
+            flip = np.sum(q[0] * start, axis=-1) < 0  # first row equals the start
             q = np.where(flip[..., None], -q, q)
         return q, quat.rotate_vectors(np.broadcast_to(rotation, (*omega.shape[:-1], 4)), omega)
 
@@ -686,6 +755,18 @@ class PeriodicQuaternionDmp:
         first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+
+MAX_ROLLOUT_SAMPLES = 50_000_000
+"""Most samples :meth:`PeriodicQuaternionDmp.rollout` computes in one piece (~4 GB of arrays);
+:meth:`~PeriodicQuaternionDmp.rollout_stream` has no limit."""
+
+
+def _check_positive(value: float, name: str) -> float:
+    number = isinstance(value, (int, float, np.floating, np.integer))
+    if isinstance(value, bool) or not (number and np.isfinite(value) and value > 0):
+        raise InputError(f"{name}: expected a finite positive number, got {value!r}")
+    return float(value)
 
 
 MAX_GAP_STEPS = 50.0

@@ -7,7 +7,7 @@ increasing) and unit quaternions ``q_wxyz`` (w x y z, sign-continuous). Readers 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,6 +18,7 @@ __all__ = [
     "MIN_SAMPLES",
     "NEAR_UNIT_TOL",
     "Trajectory",
+    "as_trajectory",
     "crop",
     "is_uniform",
     "resample_uniform",
@@ -45,12 +46,18 @@ class Trajectory:
         What was repaired on the way in (normalised rows, dropped rows, sign flips), for the user.
     p_xyz : ndarray, shape (n, 3), or None
         Positions where the source has them (metres, same frame as the orientation).
+    source : str
+        Where it was read from (a file name, ``-``), or ``""`` for arrays; a model's provenance.
+    sha256 : str
+        SHA-256 of the source's bytes (``""``: of the arrays, computed when fitted).
     """
 
     t_s: np.ndarray
     q_wxyz: np.ndarray
     notes: list[str] = field(default_factory=list)
     p_xyz: np.ndarray | None = None
+    source: str = ""
+    sha256: str = ""
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -64,6 +71,37 @@ class Trajectory:
     def median_step_s(self) -> float:
         """Median sample spacing, seconds."""
         return float(np.median(np.diff(self.t_s)))
+
+
+def as_trajectory(
+    data: Trajectory | tuple | np.ndarray, q_wxyz: np.ndarray | None = None
+) -> Trajectory:
+    """A :class:`Trajectory` from one, or from arrays validated by
+    :func:`trajectory_from_samples`: ``(t_s, q_wxyz)``, ``(t_s, q_wxyz, p_xyz)``, or ``t_s`` with
+    ``q_wxyz`` given separately (seconds; w x y z)."""
+    if isinstance(data, Trajectory):
+        if q_wxyz is not None:
+            raise InputError("give a Trajectory or (t_s, q_wxyz) arrays, not both")
+        return data
+    if q_wxyz is None:
+        if not isinstance(data, tuple) or len(data) not in (2, 3):
+            raise InputError(
+                "expected a Trajectory, (t_s, q_wxyz) or (t_s, q_wxyz, p_xyz); got "
+                f"{type(data).__name__}"
+            )
+        t, q, *rest = data
+        p = rest[0] if rest else None
+    else:
+        t, q, p = data, q_wxyz, None
+    t = np.asarray(t)
+    q = np.asarray(q, dtype=float)
+    if t.ndim != 1 or q.shape != (len(t), 4):
+        raise InputError(
+            f"expected t_s of shape (n,) and q_wxyz of shape (n, 4), got {t.shape} and {q.shape}"
+        )
+    return trajectory_from_samples(
+        t.astype(float), q, p_xyz=None if p is None else np.asarray(p, dtype=float)
+    )
 
 
 def _rows(idx: np.ndarray, offset: int | np.ndarray, limit: int = 5) -> str:
@@ -192,7 +230,7 @@ def resample_uniform(traj: Trajectory, step_s: float | None = None) -> Trajector
     p_new = None
     if traj.p_xyz is not None:
         p_new = np.column_stack([np.interp(t_new, traj.t_s, c) for c in traj.p_xyz.T])
-    return Trajectory(t_s=t_new, q_wxyz=q_new, notes=list(traj.notes), p_xyz=p_new)
+    return replace(traj, t_s=t_new, q_wxyz=q_new, notes=list(traj.notes), p_xyz=p_new)
 
 
 def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajectory:
@@ -209,7 +247,8 @@ def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajec
             f"(recording spans 0 to {traj.duration_s:.6g} s); expected at least {MIN_SAMPLES}"
         )
     t = traj.t_s[keep]
-    return Trajectory(
+    return replace(
+        traj,
         t_s=t - t[0],
         q_wxyz=traj.q_wxyz[keep],
         notes=[*traj.notes, f"cropped to {int(keep.sum())} of {len(traj)} samples"],

@@ -97,9 +97,13 @@ class ModelFile(_Strict):
 
 
 def model_from_fit(
-    est: PeriodicQuaternionDmp, report: FitReport, *, input_name: str, sha256: str
+    est: PeriodicQuaternionDmp,
+    report: FitReport | None = None,
+    *,
+    input_name: str | None = None,
+    sha256: str | None = None,
 ) -> ModelFile:
-    """The model file of a fitted estimator.
+    """The model file of a fitted estimator (its own fit report and input by default).
 
     Raises
     ------
@@ -107,6 +111,9 @@ def model_from_fit(
         When a learned value falls outside what a model file holds (e.g. weights beyond
         +-1e9 from a degenerate demonstration): the fit is refused, not written unloadable.
     """
+    report = est.fit_report_ if report is None else report
+    input_name = est.input_ if input_name is None else input_name
+    sha256 = est.input_sha256_ if sha256 is None else sha256
     state = {
         k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in est.learned_state().items()
     }

@@ -21,12 +21,14 @@ import numpy as np
 
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.trajectory import Trajectory, crop, trajectory_from_samples
+from pdmp_cli.io.formats import INPUT_FORMATS, READERS
 
 __all__ = ["FORMATS", "ReadOptions", "Source", "detect", "load_trajectory", "open_source"]
 
-Format = Literal["auto", "csv", "tum", "euroc", "bag", "mcap"]
-FORMATS: tuple[str, ...] = ("auto", "csv", "tum", "euroc", "bag", "mcap")
-TEXT_FORMATS = ("csv", "tum", "euroc")
+Format = str
+"""``auto`` or a name of :data:`pdmp_cli.io.formats.READERS`."""
+FORMATS: tuple[str, ...] = INPUT_FORMATS
+TEXT_FORMATS = tuple(name for name, r in READERS.items() if r.container == "text")
 
 ROS1_MAGIC = b"#ROSBAG V2.0"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -128,10 +130,8 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
     kind = detect(head, path)
     if fmt in TEXT_FORMATS:
         kind = "text"
-    elif fmt == "bag" and kind != "bag":
-        raise InputError(f"{name}: --format bag given, but this is not a ROS bag")
-    elif fmt == "mcap" and kind != "mcap":
-        raise InputError(f"{name}: --format mcap given, but this is not an MCAP file")
+    elif fmt != "auto" and READERS[fmt].container != kind:
+        raise InputError(f"{name}: --format {fmt} given, but this is not {READERS[fmt].noun}")
     if kind == "text":
         data = read_bytes(source)
         return Source(name, "text", path=path, data=data, sha256=hashlib.sha256(data).hexdigest())

@@ -19,6 +19,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from pdmp_cli.io.fastcsv import format_table
 
 __all__ = [
     "RawSamples",
+    "csv_piece",
     "looks_like_json",
     "read_bytes",
     "read_sample_chunks",
@@ -37,11 +39,11 @@ __all__ = [
     "rollout_csv_bytes",
     "rollouts_csv_bytes",
     "trajectory_csv_bytes",
+    "tum_piece",
 ]
 
 HEADER_STAMPS = ("field.header.stamp", "header.stamp")
 LOG_STAMPS = ("%time",)
-TUM_COLUMNS = ("timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw")
 TIME_SECONDS = (
     "t",
     "time",
@@ -709,10 +711,35 @@ def rollout_csv_bytes(
 def trajectory_csv_bytes(traj: Trajectory) -> bytes:
     """The canonical trajectory CSV ``t,qw,qx,qy,qz[,x,y,z]`` (seconds from the first sample;
     9 decimals for time and positions, 15 for quaternion components)."""
-    cols = [traj.t_s, *traj.q_wxyz.T]
+    return csv_piece(traj)
+
+
+def csv_piece(piece: Any, *, first: bool = True, stamp_start_s: float = 0.0) -> bytes:
+    """One piece of CSV output (the ``csv`` writer of :data:`pdmp_cli.io.formats.WRITERS`):
+    a reproduction (anything with ``omega``) as :func:`rollout_csv_bytes`, a trajectory as
+    :func:`trajectory_csv_bytes`; the header only on the ``first`` piece. ``t`` stays seconds
+    from the start (``stamp_start_s`` is for the stamped formats)."""
+    omega = getattr(piece, "omega", None)
+    if omega is not None:
+        return rollout_csv_bytes(piece.t_s, piece.q_wxyz, omega, piece.p_xyz, header=first)
+    cols = [piece.t_s, *piece.q_wxyz.T]
     header, decimals = "t,qw,qx,qy,qz", [9, 15, 15, 15, 15]
-    if traj.p_xyz is not None:
-        cols += list(traj.p_xyz.T)
+    if piece.p_xyz is not None:
+        cols += list(piece.p_xyz.T)
         header += ",x,y,z"
         decimals += [9, 9, 9]
-    return format_table(cols, decimals, header)
+    return format_table(cols, decimals, header if first else None)
+
+
+def tum_piece(piece: Any, *, first: bool = True, stamp_start_s: float = 0.0) -> bytes:
+    """One piece of a TUM trajectory file (the ``tum`` writer): ``timestamp tx ty tz qx qy qz
+    qw``, space separated, timestamps ``stamp_start_s + t`` in seconds, a ``#`` header line on
+    the ``first`` piece; positions zero where the trajectory has none. Quaternions leave in the
+    TUM order (x y z w) here, at the boundary, and nowhere else."""
+    t = np.asarray(piece.t_s, dtype=float) + stamp_start_s
+    q = np.asarray(piece.q_wxyz)
+    p = np.zeros((len(t), 3)) if piece.p_xyz is None else np.asarray(piece.p_xyz)
+    cols = [t, *p.T, q[:, 1], q[:, 2], q[:, 3], q[:, 0]]
+    header = "# timestamp tx ty tz qx qy qz qw" if first else None
+    # fixed-point numbers hold no comma: the CSV rows become space separated by one replace
+    return format_table(cols, [9, 9, 9, 9, 15, 15, 15, 15], header).replace(b",", b" ")

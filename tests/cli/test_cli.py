@@ -288,3 +288,21 @@ def test_progress_is_drawn_on_a_terminal_only(capsys) -> None:
     shown.close()
     err = capsys.readouterr().err
     assert err.count("%") == 3 and "generating  50%" in err and err.endswith("\r\x1b[K")
+
+
+def test_shell_completion_completes_commands_options_and_choices() -> None:
+    import os
+
+    def complete(words: str, cword: int) -> list[str]:
+        env = {**os.environ, "_PDMP_COMPLETE": "complete_bash", "COMP_WORDS": words}
+        env["COMP_CWORD"] = str(cword)
+        res = subprocess.run(
+            [sys.executable, "-m", "pdmp_cli"], env=env, capture_output=True, text=True
+        )
+        assert res.returncode == 0, res.stderr
+        return res.stdout.split()
+
+    assert complete("pdmp ge", 1) == ["generate"]
+    assert complete("pdmp fit --meth", 2) == ["--method"]
+    assert complete("pdmp fit demo.csv --method ", 4) == ["rmp", "qp"]
+    assert b"--install-completion" in run("--help").stdout

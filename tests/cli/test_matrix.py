@@ -242,7 +242,17 @@ CASES += [
     ("empty file", "inspect", lambda p: p.write_text(""), [], 3, "empty file"),
     ("bag cut mid-chunk", "inspect", lambda p: _bag(p, cut=True), [], 3, "cannot read"),
     ("unknown plot format", "plot", lambda p: _model(p), [], 2, r"\.png, \.svg or \.pdf"),
+    ("unknown output format", "generate", lambda p: _model(p), [], 2, "does not write '.json'"),
+    (
+        "unknown output format",
+        "ingest",
+        lambda p: p.write_text(_demo_rows()),
+        [],
+        2,
+        "does not write '.json'",
+    ),
 ]
+OUT_NAMES = {"unknown plot format": "out.gif", "unknown output format": "out.json"}
 WRITES = {"fit", "ingest", "generate", "plot", "phase"}
 
 
@@ -265,7 +275,7 @@ def run_case(case, tmp_path: Path) -> subprocess.CompletedProcess:
     make(src)
     args = [*PDMP, command, str(src), *extra]
     if command in WRITES:
-        out = tmp_path / ("out.gif" if what == "unknown plot format" else "out.txt")
+        out = tmp_path / OUT_NAMES.get(what, "out.txt")
         out.write_text("keep")
         args += ["-o", str(out)]
     return subprocess.run(args, capture_output=True, timeout=300)
@@ -286,7 +296,7 @@ def test_bad_input(case, tmp_path: Path) -> None:
         assert str(tmp_path) in lines[0], err
     else:  # a usage error is that one line and nothing else
         assert err.strip() == lines[0], err
-    out = tmp_path / ("out.gif" if what == "unknown plot format" else "out.txt")
+    out = tmp_path / OUT_NAMES.get(what, "out.txt")
     if command in WRITES:
         assert out.read_text() == "keep"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp left

@@ -29,7 +29,7 @@ def one_cycle(motion: synthetic.PeriodicMotion, samples: int):
 
 def last_cycle_error(model, motion, samples, start, cycles=5):
     dt = motion.period_s / samples
-    roll = model.rollout(n_samples=cycles * samples, dt=dt, start_q=start)
+    roll = model.rollout(n_samples=cycles * samples, dt=dt, start=start)
     err = quat.geodesic_distance(roll.q_wxyz, motion.q_wxyz(roll.t_s))
     return roll, float(err[-samples:].max())
 

@@ -28,7 +28,7 @@ def test_ten_million_steps_keep_the_norm_and_the_cycle(cls) -> None:
     cycle = model.rollout(n_samples=4 * PER_CYCLE, dt=dt).q_wxyz[3 * PER_CYCLE :]
     worst_norm, seen, last = 0.0, 0, None
     start = rotate_by(model.q0_, 0.4, seed=1)  # start off the cycle: it must converge and stay
-    for piece in model.rollout_stream(n_samples=STEPS, dt=dt, start_q=start, chunk_samples=1 << 18):
+    for piece in model.rollout_stream(n_samples=STEPS, dt=dt, start=start, chunk_samples=1 << 18):
         worst_norm = max(worst_norm, float(np.abs(np.linalg.norm(piece.q_wxyz, axis=1) - 1).max()))
         seen += len(piece.t_s)
         last = piece

@@ -29,7 +29,7 @@ def test_rollout_many_equals_one_by_one(cls, goal: bool) -> None:
     )
     many = model.rollout_many(starts, n_samples=1200, dt=0.005, frequency_scale=1.3, goal=g)
     for start, roll in zip(starts, many, strict=True):
-        one = model.rollout(n_samples=1200, dt=0.005, start_q=start, frequency_scale=1.3, goal=g)
+        one = model.rollout(n_samples=1200, dt=0.005, start=start, frequency_scale=1.3, goal=g)
         np.testing.assert_allclose(roll.q_wxyz, one.q_wxyz, atol=1e-12)
         np.testing.assert_allclose(roll.omega, one.omega, atol=1e-10)
         np.testing.assert_allclose(roll.q_wxyz[0], start, atol=1e-15)
@@ -48,7 +48,7 @@ def test_compiled_kernels_give_the_reference_rollouts(cls, integrator: str, monk
     model = cls(**kwargs).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
     starts = np.array([rotate_by(model.q0_, a, seed=i) for i, a in enumerate((0.2, 0.6))])
     run = {
-        "one": lambda: [model.rollout(n_samples=900, dt=0.004, start_q=starts[0], amplitude=0.9)],
+        "one": lambda: [model.rollout(n_samples=900, dt=0.004, start=starts[0], amplitude=0.9)],
         "many": lambda: model.rollout_many(starts, n_samples=900, dt=0.004, amplitude=0.9),
     }
     for kind, go in run.items():
@@ -68,7 +68,7 @@ def test_streamed_pieces_join_to_the_one_long_rollout(cls, pose: bool) -> None:
     model = cls().fit(trajectory_from_samples(T, MOTION.q_wxyz(T), p_xyz=p if pose else None))
     start = rotate_by(model.q0_, 0.5, seed=3)
     goal = quat.multiply(quat.exp(np.array([0.0, 0.3, 0.1])), model._frame_reference())
-    kwargs = dict(n_samples=2500, dt=0.003, start_q=start, frequency_scale=1.2, goal=goal)
+    kwargs = dict(n_samples=2500, dt=0.003, start=start, frequency_scale=1.2, goal=goal)
     one = model.rollout(**kwargs)
     pieces = list(model.rollout_stream(chunk_samples=777, **kwargs))
     assert [len(x.t_s) for x in pieces] == [777, 777, 777, 169]

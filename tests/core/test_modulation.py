@@ -43,7 +43,7 @@ def test_goal_moves_the_whole_cycle(model) -> None:
     )
     # From a start near the moved cycle it converges to the moved cycle.
     start = quat.multiply(quat.exp(np.array([0.1, 0.0, 0.0])), moved.q_wxyz[0])
-    conv = model.rollout(n_samples=1600, dt=0.005, goal=new_goal, start_q=start)
+    conv = model.rollout(n_samples=1600, dt=0.005, goal=new_goal, start=start)
     np.testing.assert_allclose(conv.q_wxyz[0], start, atol=1e-15)
     target = quat.multiply(r, model.rollout(n_samples=1600, dt=0.005).q_wxyz)
     assert quat.geodesic_distance(conv.q_wxyz[-400:], target[-400:]).max() < 1e-4

@@ -32,7 +32,7 @@ def model(request):
 
 def test_position_reproduced_from_a_perturbed_start(model) -> None:
     start = np.array([0.5, 0.0, 0.25])
-    roll = model.rollout(n_samples=2000, dt=0.005, start_p=start)
+    roll = model.rollout(n_samples=2000, dt=0.005, start_position=start)
     np.testing.assert_array_equal(roll.p_xyz[0], start)
     err = np.linalg.norm(roll.p_xyz - path(roll.t_s), axis=1)
     assert err[0] > 0.03 and err[-400:].max() < 1e-5

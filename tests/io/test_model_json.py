@@ -173,7 +173,7 @@ def test_version_1_models_still_load_and_generate_what_they_did(path: Path) -> N
     est = model_json.estimator_from_model(model)
     expected = np.loadtxt(path.with_suffix(".rollout.csv"), delimiter=",", skiprows=1)
     start = expected[0, 1:5]
-    roll = est.rollout(n_samples=len(expected), dt=1.0 / est.rate_hz_, start_q=start)
+    roll = est.rollout(n_samples=len(expected), dt=1.0 / est.rate_hz_, start=start)
     np.testing.assert_allclose(roll.q_wxyz, expected[:, 1:5], rtol=0, atol=2e-9)
 
 

@@ -1,0 +1,178 @@
+"""pdmp's Python API: what the command line does, for notebooks, scripts and ROS nodes.
+
+::
+
+    import pdmp_cli as pdmp
+    demo = pdmp.read_trajectory("demo.bag", topic="/ee_pose")   # any input `pdmp fit` reads
+    model = pdmp.fit(demo, method="qp", period=2.0)              # or pdmp.fit((t_s, q_wxyz), ...)
+    out = model.rollout(cycles=3, rate=200.0, start=demo.q_wxyz[0])   # .t_s, .q_wxyz, .omega
+    pdmp.save_model(model, "model.json"); same = pdmp.load_model("model.json")
+    pdmp.write_trajectory(out, "replay.tum")                     # CSV, TUM, MCAP, bag, folder/
+
+The ``pdmp`` commands are built on these functions. Quaternions are ``[w, x, y, z]``, times in
+seconds. Every failure pdmp reports on purpose is a :class:`~pdmp_cli.core.errors.PdmpError`
+(``InputError`` for bad data or values, ``ModelFormatError`` for bad model files).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any, Literal
+
+from pdmp_cli.core.methods import METHODS, method_spec
+from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
+from pdmp_cli.core.trajectory import Trajectory, as_trajectory
+
+__all__ = ["fit", "load_model", "methods", "read_trajectory", "save_model"]
+
+PathLike = str | os.PathLike[str]
+
+
+def read_trajectory(
+    source: PathLike,
+    *,
+    topic: str | None = None,
+    frame: str | None = None,
+    parent: str | None = None,
+    start: float | None = None,
+    end: float | None = None,
+    time: Literal["header", "log"] = "header",
+    drop_invalid: bool = False,
+    format: str = "auto",
+    columns: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
+    """Read one orientation stream from any input pdmp reads.
+
+    Parameters
+    ----------
+    source : path of a CSV/TUM/EuRoC text file, a ROS 1 bag, a ROS 2 bag (folder, ``.db3``,
+        ``.mcap``) or an MCAP file; ``"-"`` for stdin
+    topic, frame, parent : which stream (a topic; a TF child frame and its parent)
+    start, end : crop, seconds from the recording's first sample
+    time : header stamps or the bag's log (receive) time
+    drop_invalid : drop bad rows instead of refusing the input
+    format : ``"auto"`` or a name of :data:`pdmp_cli.io.formats.READERS`
+    columns : ``"time,w,x,y,z"`` header names of a text file
+    progress : called as ``progress(done, total)`` while a recording is read
+
+    Returns
+    -------
+    Trajectory
+        ``t_s`` seconds from the first kept sample, ``q_wxyz`` sign-continuous unit quaternions,
+        ``p_xyz`` where the source has positions; ``source`` and ``sha256`` name where it came
+        from (a model fitted on it records them).
+    """
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    opts = ReadOptions(
+        topic=topic,
+        frame=frame,
+        parent=parent,
+        time=time,
+        start_s=start,
+        end_s=end,
+        drop_invalid=drop_invalid,
+        format=format,
+        columns=columns,
+    )
+    src = open_source(os.fspath(source), opts.format)
+    try:
+        traj = load_trajectory(src, opts, progress)
+    finally:
+        src.cleanup()
+    return replace(traj, source=src.name, sha256=src.sha256)
+
+
+def fit(
+    demo: Trajectory | tuple | PathLike,
+    *,
+    method: str = "rmp",
+    period: float | None = None,
+    phase: Literal["time", "oscillator"] = "time",
+    force: bool = False,
+    position: bool = True,
+    **hyperparameters: Any,
+) -> PeriodicQuaternionDmp:
+    """Learn a periodic DMP from a demonstration, as ``pdmp fit`` does.
+
+    Parameters
+    ----------
+    demo : a :class:`Trajectory`, arrays ``(t_s, q_wxyz)`` or ``(t_s, q_wxyz, p_xyz)``, or a
+        path (read with :func:`read_trajectory`'s defaults)
+    method : a name of :data:`pdmp_cli.core.methods.METHODS` (``"rmp"``, ``"qp"``)
+    period : seconds; ``None`` estimates it from several cycles, or takes a closed
+        demonstration as one cycle (the fit's notes say which)
+    phase : ``"oscillator"`` fits each sample at the adaptive oscillator's phase (a
+        demonstration whose speed drifts); the model replays at the frequency it settled on
+    force : fit a demonstration beyond the methods' reach anyway (with a note)
+    position : also learn the positions of a pose demonstration
+    **hyperparameters : the method's options (``n_basis=80``, ``alpha_z=48``, ...), as in
+        ``configs/default.yaml``
+
+    Returns
+    -------
+    The fitted estimator (``RmpDmp`` or ``QpDmp``): ``.rollout(...)``, ``.period_``,
+    ``.fit_report_`` (errors, notes), ...
+    """
+    spec = method_spec(method)
+    traj = (
+        read_trajectory(demo) if isinstance(demo, (str, os.PathLike)) else as_trajectory(demo)
+    )
+    estimator = spec.estimator_class()(**hyperparameters)
+    estimator.resolved_hyperparameters()  # bad values are refused before any work
+    sample_phase = None
+    if phase == "oscillator":
+        from pdmp_cli.core.phase import sample_phase as oscillator
+
+        sample_phase, period = oscillator(traj, period)
+    elif phase != "time":
+        raise ValueError(f"phase: expected 'time' or 'oscillator', got {phase!r}")
+    return estimator.fit(
+        traj, period=period, phase=sample_phase, position=position, force=force
+    )
+
+
+def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:
+    """Write a fitted (or loaded) model as a pdmp model file, atomically.
+
+    A model from :func:`load_model` is written back as it was read (the same diagnostics and
+    provenance).
+    """
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.atomic import write_atomic
+
+    write_atomic(os.fspath(path), model_json.dumps(_model_file(model)).encode())
+
+
+def _model_file(model: PeriodicQuaternionDmp) -> Any:
+    """The :class:`~pdmp_cli.io.model_json.ModelFile` of a fitted or loaded estimator."""
+    from pdmp_cli.io import model_json
+
+    if getattr(model, "fit_report_", None) is not None:
+        return model_json.model_from_fit(model)
+    loaded = getattr(model, "model_file_", None)
+    if loaded is None:
+        model._check_fitted()
+        raise ValueError("this model was neither fitted nor loaded; nothing to save")
+    return loaded
+
+
+def load_model(path: PathLike) -> PeriodicQuaternionDmp:
+    """Read a model file (any version pdmp reads) into a fitted estimator, ready to
+    ``.rollout(...)``."""
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.tabular import display_name, read_bytes
+
+    source = os.fspath(path)
+    model = model_json.loads(read_bytes(source), display_name(source))
+    estimator = model_json.estimator_from_model(model)
+    estimator.model_file_ = model
+    return estimator
+
+
+def methods() -> dict[str, str]:
+    """The registered methods and their one-line summaries."""
+    return {name: spec.summary for name, spec in METHODS.items()}

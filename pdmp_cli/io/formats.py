@@ -1,0 +1,177 @@
+"""The format tables: every input pdmp reads (``READERS``) and every output it writes (``WRITERS``).
+
+``--format`` choices, the detection of an output's format from its name, and the README's format
+tables come from these two tables: adding an input format or an export is one entry here plus its
+reader or writer function. Standard library only at import (the CLI builds ``--help`` from it);
+the functions an entry names are imported when it is used.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from pdmp_cli.core.errors import InputError
+
+__all__ = ["READERS", "WRITERS", "Reader", "Writer", "formats_markdown", "writer_for"]
+
+
+@dataclass(frozen=True)
+class Reader:
+    """An input format: its ``--format`` name, how pdmp opens it and how auto-detection knows it.
+
+    ``container``: ``text`` files are parsed by :mod:`pdmp_cli.io.tabular`; ``bag`` and ``mcap``
+    are opened by :mod:`pdmp_cli.io.recordings` (rosbags, mcap).
+    """
+
+    name: str
+    container: Literal["text", "bag", "mcap"]
+    title: str
+    recognised: str
+    noun: str
+
+
+@dataclass(frozen=True)
+class Writer:
+    """An output format.
+
+    ``suffixes``: file name endings that select it (``"/"``: a path ending in a slash);
+    ``streams``: written piece by piece (memory bounded for any length) by ``encode(piece,
+    first) -> bytes``, else written whole by ``export(path, t_s, q_wxyz, p_xyz, **options)``;
+    ``function``: ``"module:function"`` of that encoder or exporter.
+    """
+
+    name: str
+    suffixes: tuple[str, ...]
+    title: str
+    streams: bool
+    function: str
+
+    def load(self) -> Callable[..., Any]:
+        module, _, name = self.function.partition(":")
+        return getattr(importlib.import_module(module), name)
+
+
+READERS: dict[str, Reader] = {
+    "csv": Reader(
+        "csv",
+        "text",
+        "header CSV (comma, semicolon, tab or space separated); `rostopic echo -p` CSV",
+        "text with a header row naming a time column and a quaternion set",
+        "a CSV file",
+    ),
+    "tum": Reader(
+        "tum",
+        "text",
+        "TUM trajectory `timestamp tx ty tz qx qy qz qw`, space separated, `#` comments",
+        "headerless text of 8 numeric columns",
+        "a TUM file",
+    ),
+    "euroc": Reader(
+        "euroc",
+        "text",
+        "EuRoC ground truth (`#timestamp [ns], …, q_RS_w [], …`)",
+        "its header names",
+        "a EuRoC file",
+    ),
+    "bag": Reader(
+        "bag",
+        "bag",
+        "ROS 1 bag; ROS 2 bag (a folder with `metadata.yaml`, sqlite3 or MCAP storage, or a "
+        "bare `.db3`)",
+        "`#ROSBAG V2.0` or `SQLite format 3` magic, or a folder",
+        "a ROS bag",
+    ),
+    "mcap": Reader(
+        "mcap",
+        "mcap",
+        "MCAP: ros2 profile (CDR, decoded with the file's own schemas) or JSON channels with "
+        "Foxglove schemas (`foxglove.PoseInFrame`, `foxglove.FrameTransform`)",
+        "`\\x89MCAP0` magic",
+        "an MCAP file",
+    ),
+}
+
+WRITERS: dict[str, Writer] = {
+    "csv": Writer(
+        "csv",
+        (".csv", ".txt", ""),
+        "canonical CSV `t,qw,qx,qy,qz` (+ `wx,wy,wz` for a reproduction, `x,y,z` with "
+        "positions); also stdout",
+        True,
+        "pdmp_cli.io.tabular:csv_piece",
+    ),
+    "tum": Writer(
+        "tum",
+        (".tum",),
+        "TUM trajectory `timestamp tx ty tz qx qy qz qw` (what `evo_traj tum` reads); the "
+        "position is zero for an orientation-only trajectory",
+        True,
+        "pdmp_cli.io.tabular:tum_piece",
+    ),
+    "mcap": Writer(
+        "mcap",
+        (".mcap",),
+        "ROS 2 MCAP file, `geometry_msgs/msg/PoseStamped`",
+        False,
+        "pdmp_cli.io.export:write_export",
+    ),
+    "bag": Writer(
+        "bag",
+        (".bag",),
+        "ROS 1 bag, `geometry_msgs/PoseStamped`",
+        False,
+        "pdmp_cli.io.export:write_export",
+    ),
+    "folder": Writer(
+        "folder",
+        ("/",),
+        "ROS 2 bag folder (sqlite3), `geometry_msgs/msg/PoseStamped`",
+        False,
+        "pdmp_cli.io.export:write_export",
+    ),
+}
+
+INPUT_FORMATS: tuple[str, ...] = ("auto", *READERS)
+"""``--format`` choices: ``auto`` (detect) or a reader's name."""
+
+
+def writer_for(path: str | None) -> Writer:
+    """The writer an output path asks for (``None`` or ``-``: CSV on stdout).
+
+    Raises
+    ------
+    InputError
+        For a file name ending in a suffix no writer takes (``out.json``, ``out.db3``): pdmp
+        refuses it rather than writing CSV under a misleading name.
+    """
+    if path is None or path == "-":
+        return WRITERS["csv"]
+    if path.endswith("/"):
+        return WRITERS["folder"]
+    suffix = Path(path).suffix.lower()
+    for writer in WRITERS.values():
+        if suffix in writer.suffixes:
+            return writer
+    known = ", ".join(s for w in WRITERS.values() for s in w.suffixes if s not in ("", "/"))
+    raise InputError(
+        f"{path}: pdmp does not write {suffix!r} files; a trajectory is written as {known} "
+        "(a path ending in / is a ROS 2 bag folder; no suffix is CSV)"
+    )
+
+
+def formats_markdown() -> str:
+    """The README's tables of input and output formats (a test keeps them current)."""
+    rows = ["| input (`--format`) | what | auto-detected by |", "|---|---|---|"]
+    rows += [f"| `{r.name}` | {r.title} | {r.recognised} |" for r in READERS.values()]
+    rows += ["", "| output | chosen by | what |", "|---|---|---|"]
+    for w in WRITERS.values():
+        names = ", ".join(
+            "a path ending in `/`" if s == "/" else f"`{s}`" if s else "no suffix, `-`"
+            for s in w.suffixes
+        )
+        rows.append(f"| {w.name} | {names} | {w.title} |")
+    return "\n".join(rows) + "\n"

@@ -1,0 +1,131 @@
+"""The public Python API: the README's snippet runs, estimators take arrays, the API and the
+commands give the same model, and ``import pdmp_cli`` stays light."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pdmp_cli as pdmp
+from pdmp_cli import synthetic
+from tests.conftest import REPO
+
+PDMP = [sys.executable, "-m", "pdmp_cli"]
+
+
+def readme_snippet() -> str:
+    readme = (REPO / "README.md").read_text()
+    block = readme.split("<!-- python-api -->\n```python\n", 1)[1]
+    return block.split("```", 1)[0]
+
+
+def test_the_readme_snippet_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    shutil.copy(REPO / "sample_data" / "wiping.bag", tmp_path / "demo.bag")
+    monkeypatch.chdir(tmp_path)
+    scope: dict = {}
+    exec(compile(readme_snippet(), "README.md", "exec"), scope)
+    demo, model, out, same = scope["demo"], scope["model"], scope["out"], scope["same"]
+    assert isinstance(demo, pdmp.Trajectory) and demo.source.endswith("demo.bag")
+    assert isinstance(model, pdmp.QpDmp) and model.period_ == 2.0
+    assert out.q_wxyz.shape == (1200, 4) and out.omega.shape == (1200, 3)
+    np.testing.assert_array_equal(out.q_wxyz[0], demo.q_wxyz[0])
+    assert out.p_xyz is not None  # the bag has positions: a pose model
+    again = same.rollout(cycles=3, rate=200.0, start=demo.q_wxyz[0])
+    np.testing.assert_allclose(again.q_wxyz, out.q_wxyz, rtol=0, atol=1e-14)
+    saved = json.loads((tmp_path / "model.json").read_text())
+    assert saved["provenance"]["input"].endswith("demo.bag")
+    tum = (tmp_path / "replay.tum").read_text().splitlines()
+    assert tum[0].startswith("# timestamp") and len(tum) == 1201
+
+
+def test_api_fit_equals_the_command(tmp_path: Path) -> None:
+    demo = REPO / "sample_data" / "shaking.csv"
+    cli = tmp_path / "cli.json"
+    res = subprocess.run(
+        [*PDMP, "fit", str(demo), "--method", "qp", "--basis", "80", "--period", "0.8", "-o", cli],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    model = pdmp.fit(pdmp.read_trajectory(demo), method="qp", period=0.8, n_basis=80)
+    pdmp.save_model(model, tmp_path / "api.json")
+    a = json.loads(cli.read_text())
+    b = json.loads((tmp_path / "api.json").read_text())
+    a["provenance"].pop("input"), b["provenance"].pop("input")
+    assert a == b
+
+
+def test_estimators_take_arrays() -> None:
+    motion = synthetic.wiping()
+    t = np.arange(400) * motion.period_s / 400
+    q = motion.q_wxyz(t)
+    one = pdmp.RmpDmp(n_basis=40).fit(t, q)
+    two = pdmp.fit((t, q), n_basis=40)
+    np.testing.assert_array_equal(one.weights_, two.weights_)
+    assert one.fit_report_.max_error_rad < 1e-4
+    assert one.input_ == "<arrays>" and len(one.input_sha256_) == 64
+
+
+def test_saving_a_loaded_model_writes_it_back_unchanged(tmp_path: Path) -> None:
+    source = REPO / "tests" / "data" / "wiping_rmp_v1.json"
+    model = pdmp.load_model(source)
+    pdmp.save_model(model, tmp_path / "m.json")
+    again = pdmp.load_model(tmp_path / "m.json")
+    np.testing.assert_array_equal(again.weights_, model.weights_)
+    assert json.loads((tmp_path / "m.json").read_text())["version"] == 2
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda d: pdmp.fit(d, method="dmp"), "method: expected one of rmp, qp"),
+        (lambda d: pdmp.fit(d, alpha_z=2e4), r"alpha_z: expected a number in \(0, 10000\]"),
+        (lambda d: pdmp.fit(d, method="qp", centre="first"), "centre: not an option of method qp"),
+        (lambda d: pdmp.fit(d, bogus=1), "bogus: not an option"),
+        (lambda d: pdmp.fit((d.t_s, d.q_wxyz[:, :3])), r"q_wxyz of shape \(n, 4\)"),
+        (lambda d: pdmp.fit([1, 2, 3]), "expected a Trajectory"),
+    ],
+)
+def test_bad_calls_raise_pdmp_errors(call, match: str) -> None:
+    motion = synthetic.wiping()
+    t = np.arange(200) * motion.period_s / 200
+    demo = pdmp.Trajectory(t_s=t, q_wxyz=motion.q_wxyz(t))
+    with pytest.raises(pdmp.PdmpError, match=match):
+        call(demo)
+
+
+def test_rollout_requests_are_checked_once_for_all_entry_points() -> None:
+    model = pdmp.load_model(REPO / "tests" / "data" / "wiping_rmp_v1.json")
+    for kwargs, match in (
+        ({"n_samples": 0, "dt": 0.01}, "samples: expected an integer of at least 1"),
+        ({"n_samples": 10, "dt": -0.01}, "step: expected a finite positive number"),
+        ({"cycles": 1, "amplitude": -1.0}, "amplitude: expected a finite positive number"),
+        ({"cycles": float("nan")}, "cycles: expected a finite positive number"),
+        ({"cycles": 1, "duration": 2}, "give cycles or duration"),
+    ):
+        with pytest.raises(pdmp.InputError, match=match):
+            model.rollout(**kwargs)
+        if "cycles" not in kwargs and "duration" not in kwargs:
+            with pytest.raises(pdmp.InputError, match=match):
+                model.rollout_many(np.array([[1.0, 0, 0, 0]]), **kwargs)
+    n, dt = model.samples_for(cycles=2, rate=100.0)
+    assert (n, dt) == (400, 0.01)
+
+
+def test_import_pdmp_cli_is_light_and_exports_what_all_says() -> None:
+    code = (
+        "import sys, pdmp_cli; heavy = [m for m in ('numpy', 'pandas', 'scipy', 'matplotlib') "
+        "if m in sys.modules]; print(heavy); "
+        "print(all(getattr(pdmp_cli, n) is not None for n in pdmp_cli.__all__))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.split("\n")
+    assert out[0] == "[]" and out[1] == "True"
+    assert (REPO / "pdmp_cli" / "py.typed").exists()
