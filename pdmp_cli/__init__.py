@@ -47,7 +47,7 @@ _EXPORTS = {
     "PdmpError": "pdmp_cli.core.errors",
     "QpDmp": "pdmp_cli.core.qp",
     "RmpDmp": "pdmp_cli.core.rmp",
-    "Rollout": "pdmp_cli.core.quaternion_dmp",
+    "Rollout": "pdmp_cli.core.rollout",
     "Trajectory": "pdmp_cli.core.trajectory",
     "fit": "pdmp_cli.api",
     "load_model": "pdmp_cli.api",
@@ -62,8 +62,8 @@ if TYPE_CHECKING:
     from pdmp_cli.core.errors import InputError, ModelFormatError, PdmpError
     from pdmp_cli.core.methods import METHODS
     from pdmp_cli.core.qp import QpDmp
-    from pdmp_cli.core.quaternion_dmp import Rollout
     from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

@@ -118,9 +118,7 @@ def fit(
     ``.fit_report_`` (errors, notes), ...
     """
     spec = method_spec(method)
-    traj = (
-        read_trajectory(demo) if isinstance(demo, (str, os.PathLike)) else as_trajectory(demo)
-    )
+    traj = read_trajectory(demo) if isinstance(demo, (str, os.PathLike)) else as_trajectory(demo)
     estimator = spec.estimator_class()(**hyperparameters)
     estimator.resolved_hyperparameters()  # bad values are refused before any work
     sample_phase = None
@@ -130,9 +128,7 @@ def fit(
         sample_phase, period = oscillator(traj, period)
     elif phase != "time":
         raise ValueError(f"phase: expected 'time' or 'oscillator', got {phase!r}")
-    return estimator.fit(
-        traj, period=period, phase=sample_phase, position=position, force=force
-    )
+    return estimator.fit(traj, period=period, phase=sample_phase, position=position, force=force)
 
 
 def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:

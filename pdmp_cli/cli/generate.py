@@ -91,7 +91,7 @@ def generate_command(
 
     import numpy as np
 
-    from pdmp_cli.core.quaternion_dmp import Rollout
+    from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.io import model_json
     from pdmp_cli.io.export import write_trajectory
     from pdmp_cli.io.tabular import display_name, read_bytes, rollouts_csv_bytes

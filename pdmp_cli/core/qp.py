@@ -29,7 +29,8 @@ from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp, Rollout
+from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
 __all__ = ["QpDmp"]
 
@@ -91,7 +92,7 @@ class QpDmp(PeriodicQuaternionDmp):
         w = profile.omega_phase
         dw = _spectral_derivative(w)
         target = dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)
-        self.weights_ = self._solve_weights(profile.phi, target / np.asarray(hp["amplitude"]))
+        self.weights_ = self._solve_weights(profile, target / np.asarray(hp["amplitude"]))
         self.goal_ = goal
         self.q0_ = q[0].copy()
         self.velocity0_ = w[0].copy()
@@ -113,16 +114,8 @@ class QpDmp(PeriodicQuaternionDmp):
         return self.q0_
 
     def _rollout_batch(
-        self,
-        starts_q: np.ndarray,
-        n_samples: int,
-        dt: float,
-        frequency_scale: float,
-        amplitude: float,
-        goal: np.ndarray | None,
+        self, starts_q: np.ndarray, spec: RolloutSpec, goal: np.ndarray | None
     ) -> list[Rollout] | None:
-        if not (np.isfinite(frequency_scale) and frequency_scale > 0 and amplitude > 0):
-            return None  # let rollout() refuse it with its message
         rotation = self._goal_rotation(goal)
         q = (
             starts_q.copy()
@@ -131,86 +124,73 @@ class QpDmp(PeriodicQuaternionDmp):
         )
         signs = np.where(q @ self.q0_ < 0.0, -1.0, 1.0)
         q = q * signs[:, None]
-        r = len(q)
-        period = self.period_ / frequency_scale
-        substeps = self.substeps_for(dt, period)
-        state = np.concatenate([q, np.tile(self.velocity0_, (r, 1))], axis=1)
-        q_out, eta_out = self._steps(state, n_samples, dt, substeps, period, amplitude, None)
+        state = np.concatenate([q, np.tile(self.velocity0_, (len(q), 1))], axis=1)
+        q_out, eta_out = self._steps(state, spec, None)
         q_out *= signs[None, :, None]
-        omega = 2.0 * np.pi / period * eta_out
+        omega = spec.big_omega * eta_out
         if rotation is not None:
             q_out, omega = self._rotated(rotation, q_out, omega, starts_q)
-        t = np.arange(n_samples) * dt
+        t = spec.t_s
         return [
             Rollout(t_s=t, q_wxyz=q_out[:, i], omega=omega[:, i], velocity=eta_out[:, i])
-            for i in range(r)
+            for i in range(len(q))
         ]
 
     def _integrate(
         self,
         q0: np.ndarray,
         v0: np.ndarray,
-        dt: float,
-        n: int,
-        substeps: int,
+        spec: RolloutSpec,
         progress: Callable[[int, int], None] | None,
-        *,
-        period: float,
-        amplitude: float,
-        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        state = np.concatenate([q0, v0])[None, :]
-        q_out, eta_out = self._steps(
-            state, n, dt, substeps, period, amplitude, progress, first_step
-        )
-        return q_out[:, 0], 2.0 * np.pi / period * eta_out[:, 0], eta_out[:, 0]
+        q_out, eta_out = self._steps(np.concatenate([q0, v0])[None, :], spec, progress)
+        return q_out[:, 0], spec.big_omega * eta_out[:, 0], eta_out[:, 0]
 
     def _steps(
         self,
         state: np.ndarray,
-        n: int,
-        dt: float,
-        substeps: int,
-        period: float,
-        amplitude: float,
+        spec: RolloutSpec,
         progress: Callable[[int, int], None] | None,
-        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate R rollouts from ``state`` (R, 7) = ``q`` (w x y z), ``eta``; returns ``q``
-        (n, R, 4) and ``eta`` (n, R, 3) at ``t = k dt``. ``first_step``: integration steps taken
-        before ``state`` (a continued rollout; the forcing phase carries on exactly).
+        (n, R, 4) and ``eta`` (n, R, 3) at the spec's sample times (the forcing phase carries on
+        exactly from ``spec.first_step`` for a continued rollout).
 
-        The compiled kernel runs it where installed; otherwise one rollout steps on plain floats
-        (:func:`_rkmk4_step`) and many step together on (R, .) arrays. All three do the same
-        arithmetic and are tested equal.
+        The compiled kernel runs all rollouts where installed; otherwise each steps on plain
+        floats (:func:`_rkmk4_step`, the reference, tested equal to the kernel).
         """
         hp = self.hp_
-        big_omega = 2.0 * np.pi / period
-        h = dt / substeps
+        n, substeps = spec.n_samples, spec.substeps
+        step_s = spec.dt / substeps
         r = len(state)
         n_steps = (n - 1) * substeps
         params = (
-            big_omega,
+            spec.big_omega,
             float(hp["alpha_z"]),
             float(hp["beta_z"]),
             *map(float, self.goal_),
-            h,
+            step_s,
         )
-        amp = amplitude * np.asarray(hp["amplitude"])
-        half_steps = StepForcing(0.5 * h * big_omega, self.weights_, hp["h"], amp)
+        amp = spec.amplitude * np.asarray(hp["amplitude"])
+        half_steps = StepForcing(0.5 * step_s * spec.big_omega, self.weights_, hp["h"], amp)
         euler = hp["integrator"] == "euler"
         fast = native.kernels()
         out = np.empty((n, r, 7))
         out[0] = state
         for start in range(0, n_steps, _CHUNK):
             stop = min(start + _CHUNK, n_steps)
-            f = half_steps(2 * (first_step + start), 2 * (stop - start) + 1)
+            f = half_steps(2 * (spec.first_step + start), 2 * (stop - start) + 1)
             if fast is not None:
                 block = fast.qp_steps(state, f, np.array(params), stop - start, euler)
-            elif r == 1:
-                block = _python_steps(state[0].tolist(), f.tolist(), params, stop - start, euler)
             else:
-                block = _numpy_steps(state, f, params, stop - start, euler)
+                forcing = f.tolist()
+                block = np.concatenate(
+                    [
+                        _python_steps(row.tolist(), forcing, params, stop - start, euler)
+                        for row in state
+                    ],
+                    axis=1,
+                )
             state = block[-1]
             # Keep every substeps-th state: step s (1-based) lands in output row s // substeps.
             first = (-(start + 1)) % substeps
@@ -231,56 +211,6 @@ def _python_steps(
         state = step(state, f[2 * k], f[2 * k + 1], f[2 * k + 2], p)
         states.append(state)
     return np.asarray(states)[:, None, :]
-
-
-def _numpy_steps(
-    state: np.ndarray, f: np.ndarray, p: tuple[float, ...], count: int, euler: bool
-) -> np.ndarray:
-    """``count`` steps of R rollouts at once, the arithmetic of :func:`_rkmk4_step` on (R, .)
-    arrays; returns (count, R, 7)."""
-    big_omega, alpha, beta, h = p[0], p[1], p[2], p[7]
-    g = np.array(p[3:7])
-    q, eta = state[:, :4], state[:, 4:]
-
-    def accel(qq: np.ndarray, ee: np.ndarray, ff: np.ndarray) -> np.ndarray:
-        spring = 2.0 * beta * quat.log(quat.multiply(g, quat.conjugate(qq)))
-        return big_omega * (alpha * (spring - ee) + ff)
-
-    def rotate(v: np.ndarray, qq: np.ndarray) -> np.ndarray:
-        return quat.multiply(quat.exp(0.5 * v), qq)
-
-    def dexpinv(u: np.ndarray, k: np.ndarray) -> np.ndarray:
-        c = np.cross(u, k)
-        return k - 0.5 * c + np.cross(u, c) / 12.0
-
-    out = np.empty((count, len(state), 7))
-    for step in range(count):
-        f0, fm, f1 = f[2 * step], f[2 * step + 1], f[2 * step + 2]
-        if euler:
-            a1 = accel(q, eta, f0)
-            q = rotate(h * big_omega * eta, q)
-            eta = eta + h * a1
-        else:
-            hh = 0.5 * h
-            a1 = accel(q, eta, f0)
-            u1 = big_omega * eta
-            e2 = eta + hh * a1
-            v2 = hh * u1
-            a2 = accel(rotate(v2, q), e2, fm)
-            u2 = dexpinv(v2, big_omega * e2)
-            e3 = eta + hh * a2
-            v3 = hh * u2
-            a3 = accel(rotate(v3, q), e3, fm)
-            u3 = dexpinv(v3, big_omega * e3)
-            e4 = eta + h * a3
-            v4 = h * u3
-            a4 = accel(rotate(v4, q), e4, f1)
-            u4 = dexpinv(v4, big_omega * e4)
-            q = rotate(h / 6.0 * (u1 + 2.0 * u2 + 2.0 * u3 + u4), q)
-            eta = eta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        q = q / np.linalg.norm(q, axis=1, keepdims=True)
-        out[step, :, :4], out[step, :, 4:] = q, eta
-    return out
 
 
 # -- per-step kernels on plain floats (a rollout's inner loop) -------------------------------------
@@ -350,8 +280,8 @@ def _dexpinv(
 def _rkmk4_step(
     s: list[float], f0: list[float], fm: list[float], f1: list[float], p: tuple[float, ...]
 ) -> list[float]:
-    """One RKMK4 step on plain floats: the reference of the batched NumPy rollout and of the
-    compiled kernel (``native.Kernels.qp_steps``); the tests hold all three equal."""
+    """One RKMK4 step on plain floats: the reference of the compiled kernel
+    (``native.Kernels.qp_steps``); the tests hold the two equal."""
     qw, qx, qy, qz, ex, ey, ez = s
     big_omega, h = p[0], p[7]
     hh = 0.5 * h

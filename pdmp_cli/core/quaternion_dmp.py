@@ -1,111 +1,37 @@
-"""What RMP-DMP and QP-DMP share: hyperparameters, demonstration phase, smoothing, diagnostics.
+"""What RMP-DMP and QP-DMP share: the estimator (hyperparameters, fit, learned state) and the
+rollout orchestration (single, streamed, batched; speed, amplitude, goal and start changes).
 
-A periodic quaternion DMP is fitted in phase units. The demonstration's samples get the phase
-``phi = Omega t`` (``Omega = 2 pi / period``); their tangent coordinates at the mean,
-``zeta = Log(q * conj(mu))``, are smoothed by a truncated Fourier series fitted over *all* samples
-(so noise in a multi-cycle demo averages out and a one-cycle demo closes smoothly); the smoothed
-cycle and its exact phase derivatives are then evaluated on a uniform phase grid, where each method
-builds its forcing target and solves for the weights.
+A fit is three explicit steps: :func:`~pdmp_cli.core.demo.build_profile` (the demonstration
+phased and smoothed, shared by every method), the method's ``_fit_profile`` (forcing target and
+weights), and ``_settle`` (a few cycles rolled out: the phase-0 state on the limit cycle, and the
+errors of :func:`~pdmp_cli.core.diagnostics.cycle_errors`). Each method implements
+``_fit_profile``, ``_integrate`` (one rollout of a :class:`~pdmp_cli.core.rollout.RolloutSpec`)
+and, where it can, ``_rollout_batch``.
 """
 
 from __future__ import annotations
 
 import hashlib
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, fields
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
 
-from pdmp_cli.core import fourier
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
+from pdmp_cli.core.diagnostics import cycle_errors
 from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.methods import method_spec
 from pdmp_cli.core.regression import fit_weights
+from pdmp_cli.core.rollout import MAX_ROLLOUT_SAMPLES, Rollout, RolloutSpec, check_positive
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
-from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform, resample_uniform
+from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
-__all__ = ["DemoProfile", "PeriodicQuaternionDmp", "Rollout"]
+__all__ = ["MAX_REACH_DEG", "DemoProfile", "FitReport", "PeriodicQuaternionDmp", "Rollout"]
 
 DIAGNOSTIC_CYCLES = 3
 """Cycles rolled out after fitting; the last one is compared with the demonstration."""
-
-_CHUNK = 65536
-
-
-@dataclass(frozen=True)
-class Rollout:
-    """A generated trajectory.
-
-    Attributes
-    ----------
-    t_s : ndarray, shape (n,), seconds from phase 0
-    q_wxyz : ndarray, shape (n, 4), unit quaternions, w x y z, sign-continuous
-    omega : ndarray, shape (n, 3), world-frame angular velocity, rad/s
-    velocity : ndarray, shape (n, 3), the method's internal velocity state in phase units
-        (RMP: ``z = zeta_dot / Omega``; QP: ``eta = omega / Omega``)
-    p_xyz : ndarray, shape (n, 3), or None: positions (metres) of a pose model
-    p_velocity : ndarray, shape (n, 3), or None: their phase velocities ``p_dot / Omega``
-    """
-
-    t_s: np.ndarray
-    q_wxyz: np.ndarray
-    omega: np.ndarray
-    velocity: np.ndarray
-    p_xyz: np.ndarray | None = None
-    p_velocity: np.ndarray | None = None
-
-    def tail(self, start: int) -> Rollout:
-        """The samples from index ``start`` on."""
-        arrays = (getattr(self, f.name) for f in fields(self))
-        return Rollout(*(None if a is None else a[start:] for a in arrays))
-
-
-@dataclass(frozen=True)
-class DemoProfile:
-    """The smoothed demonstration cycle on a uniform phase grid.
-
-    Attributes
-    ----------
-    phi : ndarray, shape (m,), radians in [0, 2 pi)
-    zeta, dzeta, ddzeta : ndarray, shape (m, 3), tangent coordinates at ``mu`` and their first and
-        second derivatives in phase (per radian)
-    mu : ndarray, shape (4,), tangent-space centre, w x y z
-    """
-
-    phi: np.ndarray
-    zeta: np.ndarray
-    dzeta: np.ndarray
-    ddzeta: np.ndarray
-    mu: np.ndarray
-
-    @property
-    def q_wxyz(self) -> np.ndarray:
-        """The smoothed cycle as unit quaternions, shape (m, 4)."""
-        return quat.exp_mu(self.zeta, self.mu)
-
-    @property
-    def omega_phase(self) -> np.ndarray:
-        """World-frame angular velocity per radian of phase, shape (m, 3)."""
-        return quat.angular_velocity_from_tangent(self.zeta, self.dzeta)
-
-
-@dataclass
-class FitReport:
-    """Facts about a fit, for the model's diagnostics and the user."""
-
-    samples: int
-    duration_s: float
-    step_s: float
-    harmonics: int
-    resampled: bool
-    max_error_rad: float = float("nan")
-    rms_error_rad: float = float("nan")
-    notes: list[str] = field(default_factory=list)
-    period_source: str = "given"
-    period_confidence: float | None = None
-    position_max_error_m: float | None = None
-    position_rms_error_m: float | None = None
 
 
 class PeriodicQuaternionDmp:
@@ -163,98 +89,6 @@ class PeriodicQuaternionDmp:
         """Tangent-space centre used to smooth the demonstration (the Karcher mean)."""
         return quat.karcher_mean(q)
 
-    def _profile(
-        self, traj: Trajectory, period: float | None, phase: np.ndarray | None, force: bool
-    ) -> tuple[DemoProfile, FitReport]:
-        """Phase, centre and smoothed cycle of a demonstration."""
-        hp = self.hp_
-        steps = np.diff(traj.t_s)
-        gap = float(steps.max())
-        if gap > MAX_GAP_STEPS * float(np.median(steps)):
-            at = float(traj.t_s[int(np.argmax(steps))])
-            raise InputError(
-                f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / np.median(steps):.0f}x the "
-                f"median step): one demonstration must be sampled throughout; crop with "
-                "--start/--end"
-            )
-        still = quat.geodesic_distance(traj.q_wxyz, traj.q_wxyz[0]).max()
-        if still < 1e-9:
-            raise InputError(
-                "no motion: the orientation is constant, so there is no cycle to learn"
-            )
-        resampled = not is_uniform(traj.t_s)
-        demo = resample_uniform(traj) if resampled else traj
-        step = demo.median_step_s
-        notes = list(traj.notes)
-        if resampled:
-            notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
-            if phase is not None:
-                phase = np.interp(demo.t_s, traj.t_s, phase)
-        source, confidence = "given", None
-        if phase is not None:
-            phase = np.asarray(phase, dtype=float)
-            turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
-            if not (np.all(np.isfinite(phase)) and turns > 0):
-                raise InputError("phase: expected finite phases that advance over the record")
-            if period is None:
-                period = demo.duration_s / turns
-            source = "oscillator"
-        elif period is None:
-            period, source, confidence, note = resolve_period(demo)
-            notes.append(note)
-        elif not (np.isfinite(period) and period > 0):
-            raise InputError(f"period: expected a positive number of seconds, got {period!r}")
-        per_cycle = period / step
-        if per_cycle < 16:
-            raise InputError(
-                f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
-                f"({period:.6g} s at a {step:.6g} s step)"
-            )
-        harmonics = hp["harmonics"]
-        if harmonics is None:
-            harmonics = max(1, min(hp["n_basis"] // 2, int((per_cycle - 1) // 2)))
-        omega = 2.0 * np.pi / period
-        phi = omega * demo.t_s if phase is None else phase - phase[0]
-        mu = self._centre(demo.q_wxyz)
-        zeta = quat.log_mu(demo.q_wxyz, mu)
-        reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
-        if reach > MAX_REACH_DEG:
-            message = (
-                f"the demonstration turns {reach:.0f} deg away from its centre: a movement "
-                f"reaching past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose "
-                "quaternion cycle ends at -q) cannot be held in the tangent space at one centre "
-                "(RMP-DMP) nor by QP-DMP's spring; crop it, or --force to fit anyway"
-            )
-            if not force:
-                raise InputError(message)
-            notes.append("--force: " + message.split("; crop it")[0])
-        coef = fourier.fit(phi, zeta, harmonics)
-        m = max(16 * hp["n_basis"], 1024)
-        grid = 2.0 * np.pi * np.arange(m) / m
-        profile = DemoProfile(
-            phi=grid,
-            zeta=fourier.evaluate(coef, grid),
-            dzeta=fourier.evaluate(coef, grid, 1),
-            ddzeta=fourier.evaluate(coef, grid, 2),
-            mu=mu,
-        )
-        self.period_ = float(period)
-        self.rate_hz_ = 1.0 / step
-        self._demo = demo
-        self._demo_phase = phi
-        self._harmonics = harmonics
-        report = FitReport(
-            samples=len(traj),
-            duration_s=traj.duration_s,
-            step_s=step,
-            harmonics=harmonics,
-            resampled=resampled,
-            notes=notes,
-            period_source=source,
-            period_confidence=confidence,
-        )
-        return profile, report
-
     def fit(
         self,
         traj: Trajectory | tuple | np.ndarray,
@@ -294,38 +128,50 @@ class PeriodicQuaternionDmp:
         self
         """
         traj = as_trajectory(traj, q_wxyz)
-        self.hp_ = self.resolved_hyperparameters()
-        profile, report = self._profile(traj, period, phase, force)
+        hp = self.hp_ = self.resolved_hyperparameters()
+        profile, report = build_profile(
+            traj,
+            n_basis=hp["n_basis"],
+            harmonics=hp["harmonics"],
+            centre=self._centre,
+            period=period,
+            phase=phase,
+            force=force,
+        )
+        self.period_ = profile.period_s
+        self.rate_hz_ = 1.0 / profile.step_s
         self.input_ = traj.source or "<arrays>"
-        self.input_sha256_ = traj.sha256 or hashlib.sha256(
-            traj.t_s.tobytes() + traj.q_wxyz.tobytes()
-        ).hexdigest()
+        self.input_sha256_ = (
+            traj.sha256 or hashlib.sha256(traj.t_s.tobytes() + traj.q_wxyz.tobytes()).hexdigest()
+        )
         self._fit_profile(profile)
         self.position_ = None
-        if position and self._demo.p_xyz is not None:
+        if position and profile.demo.p_xyz is not None:
             from pdmp_cli.core.position import fit_position
 
             self.position_ = fit_position(
-                self._demo_phase, self._demo.p_xyz, self._harmonics, profile.phi, self.hp_
+                profile.sample_phase, profile.demo.p_xyz, profile.harmonics, profile.phi, hp
             )
+        self._settle(profile, report)
         self.fit_report_ = report
-        self._diagnose(report)
-        del self._demo, self._demo_phase, self._harmonics
         return self
 
     def _fit_profile(self, profile: DemoProfile) -> None:
+        """Set the method's learned state (weights, centre or goal, phase-0 state) from the
+        smoothed cycle."""
         raise NotImplementedError
 
-    def _solve_weights(self, grid: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """Kernel weights for forcing ``target`` (already divided by the amplitude) on the phase
-        ``grid``; ``rls`` runs over the demonstration's own samples in time order instead."""
+    def _solve_weights(self, profile: DemoProfile, target: np.ndarray) -> np.ndarray:
+        """Kernel weights for forcing ``target`` (on ``profile.phi``, already divided by the
+        amplitude); ``rls`` runs over the demonstration's own samples in time order instead."""
         hp = self.hp_
+        grid = profile.phi
         if hp["regression"] == "rls":
-            phase = np.mod(self._demo_phase, 2.0 * np.pi)
+            phase = np.mod(profile.sample_phase, 2.0 * np.pi)
             target = np.column_stack(
                 [np.interp(phase, grid, target[:, j], period=2.0 * np.pi) for j in range(3)]
             )
-            grid = self._demo_phase
+            grid = profile.sample_phase
         return fit_weights(
             grid,
             target,
@@ -336,30 +182,20 @@ class PeriodicQuaternionDmp:
             forgetting=hp["forgetting"],
         )
 
-    def _diagnose(self, report: FitReport) -> None:
-        """Roll out a few cycles, compare the last with the demo and settle the phase-0 state."""
-        demo = self._demo
-        per_cycle = max(16, round(self.period_ / report.step_s))
+    def _settle(self, profile: DemoProfile, report: FitReport) -> None:
+        """Roll out a few cycles, start later rollouts on the limit cycle itself (not on the
+        smoothed demonstration), and record how far its last cycle is from the demonstration."""
+        per_cycle = max(16, round(self.period_ / profile.step_s))
         dt = self.period_ / per_cycle
         roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
-        phase = np.mod(self._demo_phase, 2.0 * np.pi)
-        t_last = (DIAGNOSTIC_CYCLES - 1 + phase / (2.0 * np.pi)) * self.period_
-        worst, squares = 0.0, 0.0
-        for s in range(0, len(t_last), _CHUNK):  # in chunks: a long demo needs no big temporaries
-            q_model = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_last[s : s + _CHUNK])
-            err = quat.geodesic_distance(q_model, demo.q_wxyz[s : s + _CHUNK])
-            worst, squares = max(worst, float(np.max(err))), squares + float(np.sum(err**2))
-        report.max_error_rad = worst
-        report.rms_error_rad = float(np.sqrt(squares / len(t_last)))
-        # Start later rollouts on the limit cycle itself rather than on the smoothed demo.
         k = (DIAGNOSTIC_CYCLES - 1) * per_cycle
         self.q0_ = roll.q_wxyz[k].copy()
         self.velocity0_ = roll.velocity[k].copy()
+        t_last = DIAGNOSTIC_CYCLES - 1 + np.mod(profile.sample_phase, 2.0 * np.pi) / (2.0 * np.pi)
+        errors = cycle_errors(roll, t_last * self.period_, profile.demo)
+        report.max_error_rad, report.rms_error_rad = errors[0], errors[1]
         if self.position_ is not None and roll.p_xyz is not None:
-            p_model = np.column_stack([np.interp(t_last, roll.t_s, c) for c in roll.p_xyz.T])
-            perr = np.linalg.norm(p_model - demo.p_xyz, axis=1)
-            report.position_max_error_m = float(np.max(perr))
-            report.position_rms_error_m = float(np.sqrt(np.mean(perr**2)))
+            report.position_max_error_m, report.position_rms_error_m = errors[2], errors[3]
             self.position_.p0 = roll.p_xyz[k].copy()
             self.position_.velocity0 = roll.p_velocity[k].copy()
 
@@ -441,12 +277,12 @@ class PeriodicQuaternionDmp:
         rate = self.rate_hz_ if rate is None else rate
         if not (np.isfinite(rate) and rate > 0):
             raise InputError(f"rate: expected a positive number of Hz, got {rate!r}")
-        _check_positive(frequency_scale, "frequency scale")
+        check_positive(frequency_scale, "frequency scale")
         if duration is None:
-            _check_positive(1.0 if cycles is None else cycles, "cycles")
+            check_positive(1.0 if cycles is None else cycles, "cycles")
             length = (1.0 if cycles is None else cycles) * (self.period_ / frequency_scale)
         else:
-            length = _check_positive(duration, "duration")
+            length = check_positive(duration, "duration")
         return max(1, round(length * rate)), 1.0 / rate
 
     def rollout(
@@ -502,11 +338,11 @@ class PeriodicQuaternionDmp:
         start_p_velocity : ndarray, shape (3,), or None
             Phase velocity of the position part at the start (default: the phase-0 one).
         """
-        n_samples, dt = self._request(
-            n_samples, dt, cycles, duration, rate, frequency_scale, amplitude
-        )
         if start_sample < 0:
             raise InputError(f"start sample: expected >= 0, got {start_sample}")
+        spec = self._request(
+            n_samples, dt, cycles, duration, rate, frequency_scale, amplitude, start_sample
+        )
         rotation = self._goal_rotation(goal)
         q0 = None if start is None else np.asarray(start, dtype=float)
         if q0 is not None and rotation is not None:
@@ -515,19 +351,7 @@ class PeriodicQuaternionDmp:
         q0, v0 = self._start_state(q0, v0, amplitude)
         reference = self._sign_reference()
         sign = -1.0 if float(q0 @ reference) < 0.0 else 1.0
-        period = self.period_ / frequency_scale
-        substeps = self.substeps_for(dt, period)
-        q, omega, velocity = self._integrate(
-            sign * q0,
-            v0,
-            dt,
-            n_samples,
-            substeps,
-            progress,
-            period=period,
-            amplitude=amplitude,
-            first_step=start_sample * substeps,
-        )
+        q, omega, velocity = self._integrate(sign * q0, v0, spec, progress)
         q = sign * q
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
             raise InputError(
@@ -536,22 +360,32 @@ class PeriodicQuaternionDmp:
             )
         if rotation is not None:
             q, omega = self._rotated(rotation, q, omega, start)
-        t = (start_sample + np.arange(n_samples)) * dt
-        p = pz = None
+        p, pz = self._position(spec, start_position, start_p_velocity)
+        return Rollout(
+            t_s=spec.t_s, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz
+        )
+
+    def _position(
+        self,
+        spec: RolloutSpec,
+        start: np.ndarray | None = None,
+        start_velocity: np.ndarray | None = None,
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Positions and their phase velocities of a pose model (None, None otherwise)."""
         position = getattr(self, "position_", None)
-        if position is not None:
-            p, pz = position.rollout(
-                self.hp_,
-                omega=2.0 * np.pi / period,
-                dt=dt,
-                n_samples=n_samples,
-                substeps=1,
-                amplitude=amplitude,
-                start_position=start_position,
-                start_velocity=start_p_velocity,
-                first_step=start_sample,
-            )
-        return Rollout(t_s=t, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz)
+        if position is None:
+            return None, None
+        return position.rollout(
+            self.hp_,
+            omega=spec.big_omega,
+            dt=spec.dt,
+            n_samples=spec.n_samples,
+            substeps=1,
+            amplitude=spec.amplitude,
+            start_position=start,
+            start_velocity=start_velocity,
+            first_step=spec.first_sample,
+        )
 
     def _request(
         self,
@@ -562,17 +396,18 @@ class PeriodicQuaternionDmp:
         rate: float | None,
         frequency_scale: float,
         amplitude: float,
-    ) -> tuple[int, float]:
-        """The checked ``(n_samples, dt)`` of a rollout request (one rule for single, streamed
-        and batched rollouts)."""
+        first_sample: int = 0,
+    ) -> RolloutSpec:
+        """The checked :class:`~pdmp_cli.core.rollout.RolloutSpec` of a rollout request (one rule
+        for single, streamed and batched rollouts)."""
         self._check_fitted()
-        _check_positive(frequency_scale, "frequency scale")
-        _check_positive(amplitude, "amplitude")
+        check_positive(frequency_scale, "frequency scale")
+        check_positive(amplitude, "amplitude")
         if n_samples is None or dt is None:
             if dt is not None:
                 if rate is not None:
                     raise InputError("step: give dt or rate, not both")
-                rate = 1.0 / _check_positive(dt, "step")
+                rate = 1.0 / check_positive(dt, "step")
             n, step = self.samples_for(
                 cycles=cycles, duration=duration, rate=rate, frequency_scale=frequency_scale
             )
@@ -587,7 +422,16 @@ class PeriodicQuaternionDmp:
                 f"length: {n_samples} samples in one piece, at most {MAX_ROLLOUT_SAMPLES:.0e} "
                 "(rollout_stream computes longer rollouts piece by piece)"
             )
-        return int(n_samples), _check_positive(dt, "step")
+        dt = check_positive(dt, "step")
+        period = self.period_ / frequency_scale
+        return RolloutSpec(
+            n_samples=int(n_samples),
+            dt=dt,
+            period_s=period,
+            amplitude=float(amplitude),
+            substeps=self.substeps_for(dt, period),
+            first_sample=first_sample,
+        )
 
     def rollout_stream(
         self,
@@ -664,27 +508,16 @@ class PeriodicQuaternionDmp:
         starts_p : ndarray, shape (R, 3), or None
         Other parameters as for :meth:`rollout`; each start velocity is the phase-0 velocity.
         """
-        n_samples, dt = self._request(n_samples, dt, None, None, None, frequency_scale, amplitude)
+        spec = self._request(n_samples, dt, None, None, None, frequency_scale, amplitude)
         starts_q = np.asarray(starts_q, dtype=float).reshape(-1, 4)
         if starts_p is not None:
             starts_p = np.asarray(starts_p, dtype=float).reshape(-1, 3)
-        batched = self._rollout_batch(starts_q, n_samples, dt, frequency_scale, amplitude, goal)
+        batched = self._rollout_batch(starts_q, spec, goal)
         out = []
         for r in range(len(starts_q)):
             if batched is not None:
-                roll = batched[r]
-                if getattr(self, "position_", None) is not None:
-                    period = self.period_ / frequency_scale
-                    p, pz = self.position_.rollout(
-                        self.hp_,
-                        omega=2.0 * np.pi / period,
-                        dt=dt,
-                        n_samples=n_samples,
-                        substeps=1,
-                        amplitude=amplitude,
-                        start_position=None if starts_p is None else starts_p[r],
-                    )
-                    roll = Rollout(roll.t_s, roll.q_wxyz, roll.omega, roll.velocity, p, pz)
+                p, pz = self._position(spec, None if starts_p is None else starts_p[r])
+                roll = replace(batched[r], p_xyz=p, p_velocity=pz)
             else:
                 roll = self.rollout(
                     n_samples=n_samples,
@@ -699,15 +532,10 @@ class PeriodicQuaternionDmp:
         return out
 
     def _rollout_batch(
-        self,
-        starts_q: np.ndarray,
-        n_samples: int,
-        dt: float,
-        frequency_scale: float,
-        amplitude: float,
-        goal: np.ndarray | None,
+        self, starts_q: np.ndarray, spec: RolloutSpec, goal: np.ndarray | None
     ) -> list[Rollout] | None:
-        """Orientation rollouts of all starts at once, or None to roll them out one by one."""
+        """Orientation rollouts of all starts ``(R, 4)`` at once, or None to roll them out one by
+        one."""
         return None
 
     def _goal_rotation(self, goal: np.ndarray | None) -> np.ndarray | None:
@@ -745,88 +573,9 @@ class PeriodicQuaternionDmp:
         self,
         q0: np.ndarray,
         v0: np.ndarray,
-        dt: float,
-        n: int,
-        substeps: int,
+        spec: RolloutSpec,
         progress: Callable[[int, int], None] | None,
-        *,
-        period: float,
-        amplitude: float,
-        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One rollout from ``q0`` (4,) and velocity ``v0`` (3,) in the model's own frame and
+        sign: ``q`` (n, 4), world-frame ``omega`` (n, 3) in rad/s and the velocity state (n, 3)."""
         raise NotImplementedError
-
-
-MAX_ROLLOUT_SAMPLES = 50_000_000
-"""Most samples :meth:`PeriodicQuaternionDmp.rollout` computes in one piece (~4 GB of arrays);
-:meth:`~PeriodicQuaternionDmp.rollout_stream` has no limit."""
-
-
-def _check_positive(value: float, name: str) -> float:
-    number = isinstance(value, (int, float, np.floating, np.integer))
-    if isinstance(value, bool) or not (number and np.isfinite(value) and value > 0):
-        raise InputError(f"{name}: expected a finite positive number, got {value!r}")
-    return float(value)
-
-
-MAX_GAP_STEPS = 50.0
-"""Largest time gap, in median sample steps, inside a demonstration that pdmp fits."""
-
-MAX_REACH_DEG = 175.0
-"""Farthest rotation (deg) from the tangent centre pdmp fits without ``force``: at 180 deg the
-sign-continuous demonstration reaches the antipode of the centre, where Log is singular."""
-
-CLOSED_FRACTION = 0.2
-"""A demonstration closes when its last sample is within this fraction of its angular range of the
-first one."""
-
-
-def resolve_period(demo: Trajectory) -> tuple[float, str, float | None, str]:
-    """Period of a demonstration given without one: ``(period, source, confidence, note)``.
-
-    Several cycles with a clear period (autocorrelation >= 0.8, >= 1.8 cycles) are fitted with the
-    estimate; otherwise a demonstration that closes on itself is one cycle (period = span + one
-    step); otherwise there is no period to learn and :class:`InputError` says so.
-    """
-    from pdmp_cli.core.phase import estimate_period
-
-    step = demo.median_step_s
-    try:
-        est = estimate_period(demo.t_s, demo.q_wxyz)
-    except InputError as exc:
-        est, why = None, str(exc).removeprefix("no clear period: ")
-    else:
-        why = (
-            f"best period candidate {est.period_s:.4g} s has autocorrelation "
-            f"{est.confidence:.2f} over {est.cycles:.1f} cycles"
-        )
-    if est is not None and est.confidence >= 0.8 and est.cycles >= 1.8:
-        return (
-            est.period_s,
-            "estimated",
-            est.confidence,
-            (
-                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-                f"{est.cycles:.1f} cycles); pass --period to override"
-            ),
-        )
-    gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
-    mean = quat.karcher_mean(demo.q_wxyz)
-    extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
-    if extent == 0.0:
-        raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
-    if gap <= CLOSED_FRACTION * 2.0 * extent:
-        return (
-            demo.duration_s + step,
-            "one-cycle",
-            None,
-            (
-                f"fitted as one closed cycle (period = span + one step = "
-                f"{demo.duration_s + step:.6g} s; it closes to {gap:.3g} rad)"
-            ),
-        )
-    raise InputError(
-        f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
-        f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
-        "--period, or crop one cycle or the rhythmic part with --start/--end"
-    )

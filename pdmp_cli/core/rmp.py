@@ -14,7 +14,8 @@ import numpy as np
 
 from pdmp_cli.core import native, periodic_dmp
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp, Rollout
+from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
 __all__ = ["RmpDmp"]
 
@@ -45,7 +46,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         target = periodic_dmp.forcing_target(
             profile.zeta, profile.dzeta, profile.ddzeta, goal, hp["alpha_z"], hp["beta_z"]
         )
-        self.weights_ = self._solve_weights(profile.phi, target / amplitude)
+        self.weights_ = self._solve_weights(profile, target / amplitude)
         self.mu_ = profile.mu
         self.goal_ = goal
         self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)
@@ -80,83 +81,66 @@ class RmpDmp(PeriodicQuaternionDmp):
         return q0, (amplitude * self.velocity0_ if v0 is None else v0)
 
     def _rollout_batch(
-        self,
-        starts_q: np.ndarray,
-        n_samples: int,
-        dt: float,
-        frequency_scale: float,
-        amplitude: float,
-        goal: np.ndarray | None,
+        self, starts_q: np.ndarray, spec: RolloutSpec, goal: np.ndarray | None
     ) -> list[Rollout] | None:
         # The tangent-space DMP is linear and per axis: R rollouts are 3R independent axes of one
         # recurrence, with the weights, goal and amplitude repeated.
-        if not (np.isfinite(frequency_scale) and frequency_scale > 0):
-            return None  # let rollout() refuse it with its message
         hp = self.hp_
         r = len(starts_q)
         rotation = self._goal_rotation(goal)
         q0 = starts_q if rotation is None else quat.multiply(quat.conjugate(rotation), starts_q)
         signs = np.where(q0 @ self.mu_ < 0.0, -1.0, 1.0)
         y0 = quat.log_mu(q0 * signs[:, None], self.mu_).reshape(-1)
-        z0 = np.tile(amplitude * self.velocity0_, r)
-        period = self.period_ / frequency_scale
-        omega = 2.0 * np.pi / period
+        z0 = np.tile(spec.amplitude * self.velocity0_, r)
         zeta, z = periodic_dmp.rollout(
             weights=np.tile(self.weights_, (1, r)),
             h_width=hp["h"],
-            amplitude=np.tile(amplitude * np.asarray(hp["amplitude"]), r),
+            amplitude=np.tile(spec.amplitude * np.asarray(hp["amplitude"]), r),
             goal=np.tile(self.goal_, r),
             alpha_z=hp["alpha_z"],
             beta_z=hp["beta_z"],
-            omega=omega,
-            dt=dt,
-            n_samples=n_samples,
+            omega=spec.big_omega,
+            dt=spec.dt,
+            n_samples=spec.n_samples,
             y0=y0,
             z0=z0,
-            substeps=self.substeps_for(dt, period),
+            substeps=spec.substeps,
             integrator=hp["integrator"],
         )
-        zeta = zeta.reshape(n_samples, r, 3)
-        z = z.reshape(n_samples, r, 3)
+        zeta = zeta.reshape(spec.n_samples, r, 3)
+        z = z.reshape(spec.n_samples, r, 3)
         q = quat.exp_mu(zeta, self.mu_) * signs[None, :, None]
-        w = quat.angular_velocity_from_tangent(zeta, omega * z)
+        w = quat.angular_velocity_from_tangent(zeta, spec.big_omega * z)
         if rotation is not None:
             q, w = self._rotated(rotation, q, w, starts_q)
-        t = np.arange(n_samples) * dt
+        t = spec.t_s
         return [Rollout(t_s=t, q_wxyz=q[:, i], omega=w[:, i], velocity=z[:, i]) for i in range(r)]
 
     def _integrate(
         self,
         q0: np.ndarray,
         v0: np.ndarray,
-        dt: float,
-        n: int,
-        substeps: int,
+        spec: RolloutSpec,
         progress: Callable[[int, int], None] | None,
-        *,
-        period: float,
-        amplitude: float,
-        first_step: int = 0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
-        omega = 2.0 * np.pi / period
-        y0 = quat.log_mu(q0, self.mu_)
+        omega = spec.big_omega
         zeta, z = periodic_dmp.rollout(
             weights=self.weights_,
             h_width=hp["h"],
-            amplitude=amplitude * np.asarray(hp["amplitude"]),
+            amplitude=spec.amplitude * np.asarray(hp["amplitude"]),
             goal=self.goal_,
             alpha_z=hp["alpha_z"],
             beta_z=hp["beta_z"],
             omega=omega,
-            dt=dt,
-            n_samples=n,
-            y0=y0,
+            dt=spec.dt,
+            n_samples=spec.n_samples,
+            y0=quat.log_mu(q0, self.mu_),
             z0=v0,
-            substeps=substeps,
+            substeps=spec.substeps,
             integrator=hp["integrator"],
             progress=progress,
-            first_step=first_step,
+            first_step=spec.first_step,
         )
         fast = native.kernels()
         if fast is not None:

@@ -18,9 +18,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli import __version__
+from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, ModelFormatError
 from pdmp_cli.core.methods import METHODS, PERIOD
-from pdmp_cli.core.quaternion_dmp import FitReport, PeriodicQuaternionDmp
+from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [

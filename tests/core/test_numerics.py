@@ -168,7 +168,7 @@ def test_step_forcing_tiles_whole_cycles_exactly(steps_per_cycle: float) -> None
 
 
 @pytest.mark.parametrize("euler", [False, True])
-def test_compiled_and_numpy_qp_kernels_match_the_reference_step(euler: bool) -> None:
+def test_compiled_qp_kernel_matches_the_reference_step(euler: bool) -> None:
     from pdmp_cli.core import qp
 
     rng = np.random.default_rng(9)
@@ -180,11 +180,9 @@ def test_compiled_and_numpy_qp_kernels_match_the_reference_step(euler: bool) -> 
     params = (2 * np.pi, 48.0, 12.0, *g, 0.004)
     f = rng.normal(size=(2 * 50 + 1, 3))
     jit = compiled().qp_steps(state, f, np.array(params), 50, euler)
-    batch = qp._numpy_steps(state, f, params, 50, euler)
     step = qp._euler_step if euler else qp._rkmk4_step
     for i in range(3):
         ref = state[i].tolist()
         for k in range(50):
             ref = step(ref, f[2 * k].tolist(), f[2 * k + 1].tolist(), f[2 * k + 2].tolist(), params)
             np.testing.assert_allclose(jit[k, i], ref, rtol=0, atol=1e-13)
-            np.testing.assert_allclose(batch[k, i], ref, rtol=0, atol=1e-13)

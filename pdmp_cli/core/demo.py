@@ -1,0 +1,265 @@
+"""A demonstration made ready to fit: checked, on a uniform grid, phased and smoothed.
+
+:func:`build_profile` is the first step of every fit, shared by all methods: the demonstration's
+samples get the phase ``phi = Omega t`` (``Omega = 2 pi / period``, the period given, estimated
+by :func:`resolve_period`, or the adaptive oscillator's phase); their tangent coordinates at the
+centre, ``zeta = Log(q * conj(mu))``, are smoothed by a truncated Fourier series fitted over *all*
+samples (so noise in a multi-cycle demo averages out and a one-cycle demo closes smoothly), and the
+smoothed cycle and its exact phase derivatives are evaluated on a uniform phase grid, where each
+method builds its forcing target and solves for the weights. The result is a :class:`DemoProfile`,
+passed explicitly to the method (no state kept between the steps of a fit).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pdmp_cli.core import fourier
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.methods import PERIOD
+from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
+
+__all__ = [
+    "CLOSED_FRACTION",
+    "MAX_GAP_STEPS",
+    "MAX_REACH_DEG",
+    "DemoProfile",
+    "FitReport",
+    "build_profile",
+    "resolve_period",
+]
+
+
+@dataclass(frozen=True)
+class DemoProfile:
+    """The smoothed demonstration cycle on a uniform phase grid.
+
+    Attributes
+    ----------
+    phi : ndarray, shape (m,), radians in [0, 2 pi)
+    zeta, dzeta, ddzeta : ndarray, shape (m, 3), tangent coordinates at ``mu`` and their first and
+        second derivatives in phase (per radian)
+    mu : ndarray, shape (4,), tangent-space centre, w x y z
+    demo : Trajectory, the demonstration on a uniform time grid (resampled where it was not)
+    sample_phase : ndarray, shape (n,), the phase of each of its samples (rad, from 0)
+    harmonics : int, Fourier harmonics of the smoothing
+    period_s, step_s : float, the period and the sample step, seconds
+    """
+
+    phi: np.ndarray
+    zeta: np.ndarray
+    dzeta: np.ndarray
+    ddzeta: np.ndarray
+    mu: np.ndarray
+    demo: Trajectory
+    sample_phase: np.ndarray
+    harmonics: int
+    period_s: float
+    step_s: float
+
+    @property
+    def q_wxyz(self) -> np.ndarray:
+        """The smoothed cycle as unit quaternions, shape (m, 4)."""
+        return quat.exp_mu(self.zeta, self.mu)
+
+    @property
+    def omega_phase(self) -> np.ndarray:
+        """World-frame angular velocity per radian of phase, shape (m, 3)."""
+        return quat.angular_velocity_from_tangent(self.zeta, self.dzeta)
+
+
+@dataclass
+class FitReport:
+    """Facts about a fit, for the model's diagnostics and the user."""
+
+    samples: int
+    duration_s: float
+    step_s: float
+    harmonics: int
+    resampled: bool
+    max_error_rad: float = float("nan")
+    rms_error_rad: float = float("nan")
+    notes: list[str] = field(default_factory=list)
+    period_source: str = "given"
+    period_confidence: float | None = None
+    position_max_error_m: float | None = None
+    position_rms_error_m: float | None = None
+
+
+def build_profile(
+    traj: Trajectory,
+    *,
+    n_basis: int,
+    harmonics: int | None,
+    centre: Callable[[np.ndarray], np.ndarray],
+    period: float | None,
+    phase: np.ndarray | None,
+    force: bool,
+) -> tuple[DemoProfile, FitReport]:
+    """Phase, centre and smoothed cycle of a demonstration, and the report a fit starts from.
+
+    Parameters
+    ----------
+    traj : the demonstration (validated, sign-continuous)
+    n_basis : kernels of the model (the phase grid has ``max(16 N, 1024)`` points)
+    harmonics : Fourier harmonics, or None for ``min(N / 2, (samples per cycle - 1) / 2)``
+    centre : the tangent-space centre of the samples ``(n, 4) -> (4,)``
+    period : seconds, or None (estimated, or from ``phase``)
+    phase : the phase of every sample (rad, unwrapped), or None for ``2 pi t / period``
+    force : fit a demonstration reaching past :data:`MAX_REACH_DEG` anyway, with a note
+
+    Raises
+    ------
+    InputError
+        Time gaps, no motion, too few samples per cycle, no period, beyond reach.
+    """
+    steps = np.diff(traj.t_s)
+    gap = float(steps.max())
+    if gap > MAX_GAP_STEPS * float(np.median(steps)):
+        at = float(traj.t_s[int(np.argmax(steps))])
+        raise InputError(
+            f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / np.median(steps):.0f}x the "
+            f"median step): one demonstration must be sampled throughout; crop with "
+            "--start/--end"
+        )
+    still = quat.geodesic_distance(traj.q_wxyz, traj.q_wxyz[0]).max()
+    if still < 1e-9:
+        raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
+    resampled = not is_uniform(traj.t_s)
+    demo = resample_uniform(traj) if resampled else traj
+    step = demo.median_step_s
+    notes = list(traj.notes)
+    if resampled:
+        notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
+        if phase is not None:
+            phase = np.interp(demo.t_s, traj.t_s, phase)
+    source, confidence = "given", None
+    if phase is not None:
+        phase = np.asarray(phase, dtype=float)
+        turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
+        if not (np.all(np.isfinite(phase)) and turns > 0):
+            raise InputError("phase: expected finite phases that advance over the record")
+        if period is None:
+            period = demo.duration_s / turns
+        source = "oscillator"
+    elif period is None:
+        period, source, confidence, note = resolve_period(demo)
+        notes.append(note)
+    else:
+        period = PERIOD.check(period)
+    per_cycle = period / step
+    if per_cycle < 16:
+        raise InputError(
+            f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
+            f"({period:.6g} s at a {step:.6g} s step)"
+        )
+    if harmonics is None:
+        harmonics = max(1, min(n_basis // 2, int((per_cycle - 1) // 2)))
+    omega = 2.0 * np.pi / period
+    phi = omega * demo.t_s if phase is None else phase - phase[0]
+    mu = centre(demo.q_wxyz)
+    zeta = quat.log_mu(demo.q_wxyz, mu)
+    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
+    if reach > MAX_REACH_DEG:
+        message = (
+            f"the demonstration turns {reach:.0f} deg away from its centre: a movement "
+            f"reaching past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose "
+            "quaternion cycle ends at -q) cannot be held in the tangent space at one centre "
+            "(RMP-DMP) nor by QP-DMP's spring; crop it, or --force to fit anyway"
+        )
+        if not force:
+            raise InputError(message)
+        notes.append("--force: " + message.split("; crop it")[0])
+    coef = fourier.fit(phi, zeta, harmonics)
+    m = max(16 * n_basis, 1024)
+    grid = 2.0 * np.pi * np.arange(m) / m
+    profile = DemoProfile(
+        phi=grid,
+        zeta=fourier.evaluate(coef, grid),
+        dzeta=fourier.evaluate(coef, grid, 1),
+        ddzeta=fourier.evaluate(coef, grid, 2),
+        mu=mu,
+        demo=demo,
+        sample_phase=phi,
+        harmonics=harmonics,
+        period_s=float(period),
+        step_s=step,
+    )
+    report = FitReport(
+        samples=len(traj),
+        duration_s=traj.duration_s,
+        step_s=step,
+        harmonics=harmonics,
+        resampled=resampled,
+        notes=notes,
+        period_source=source,
+        period_confidence=confidence,
+    )
+    return profile, report
+
+
+MAX_GAP_STEPS = 50.0
+"""Largest time gap, in median sample steps, inside a demonstration that pdmp fits."""
+
+MAX_REACH_DEG = 175.0
+"""Farthest rotation (deg) from the tangent centre pdmp fits without ``force``: at 180 deg the
+sign-continuous demonstration reaches the antipode of the centre, where Log is singular."""
+
+CLOSED_FRACTION = 0.2
+"""A demonstration closes when its last sample is within this fraction of its angular range of the
+first one."""
+
+
+def resolve_period(demo: Trajectory) -> tuple[float, str, float | None, str]:
+    """Period of a demonstration given without one: ``(period, source, confidence, note)``.
+
+    Several cycles with a clear period (autocorrelation >= 0.8, >= 1.8 cycles) are fitted with the
+    estimate; otherwise a demonstration that closes on itself is one cycle (period = span + one
+    step); otherwise there is no period to learn and :class:`InputError` says so.
+    """
+    from pdmp_cli.core.phase import estimate_period
+
+    step = demo.median_step_s
+    try:
+        est = estimate_period(demo.t_s, demo.q_wxyz)
+    except InputError as exc:
+        est, why = None, str(exc).removeprefix("no clear period: ")
+    else:
+        why = (
+            f"best period candidate {est.period_s:.4g} s has autocorrelation "
+            f"{est.confidence:.2f} over {est.cycles:.1f} cycles"
+        )
+    if est is not None and est.confidence >= 0.8 and est.cycles >= 1.8:
+        return (
+            est.period_s,
+            "estimated",
+            est.confidence,
+            (
+                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+                f"{est.cycles:.1f} cycles); pass --period to override"
+            ),
+        )
+    gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
+    mean = quat.karcher_mean(demo.q_wxyz)
+    extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
+    if extent == 0.0:
+        raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
+    if gap <= CLOSED_FRACTION * 2.0 * extent:
+        return (
+            demo.duration_s + step,
+            "one-cycle",
+            None,
+            (
+                f"fitted as one closed cycle (period = span + one step = "
+                f"{demo.duration_s + step:.6g} s; it closes to {gap:.3g} rad)"
+            ),
+        )
+    raise InputError(
+        f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
+        f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
+        "--period, or crop one cycle or the rhythmic part with --start/--end"
+    )
