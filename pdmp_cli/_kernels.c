@@ -1,10 +1,12 @@
-/* pdmp's compiled inner loops, loaded with ctypes by pdmp_cli/core/acceleration.py.
+/* pdmp's compiled inner loops, loaded with ctypes by pdmp_cli/core/native.py.
  *
- * Each function is the twin of a NumPy / plain-Python reference path that stays in the package
- * (the tests hold them equal): the same floating-point operations in the same order, built with
- * -ffp-contract=off so no multiply-add is fused. All arrays are C-contiguous float64 (int64 for
- * decimals); no Python API is used, so a failure can only be a wrong answer, never a crash of
- * the interpreter's state.
+ * Each function is the twin of a NumPy / plain-Python reference path that stays in the package,
+ * built with -ffp-contract=off so no multiply-add is fused. The step kernels (the RMP recurrence,
+ * QP-DMP's RKMK4 and Euler steps) do the reference's operations in its order and match it to
+ * rounding; where the reference's vectorised NumPy orders sums differently (the RMP
+ * recurrence's FFT convolution for long rollouts), the tests hold the two equal to 1e-13, not
+ * bit for bit. All arrays are C-contiguous float64 (int64 for decimals); no Python API is used,
+ * so a failure can only be a wrong answer, never a crash of the interpreter's state.
  */
 #include <math.h>
 #include <stdint.h>

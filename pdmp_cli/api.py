@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, Literal
 
-from pdmp_cli.core.methods import METHODS, method_spec
+from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
@@ -89,7 +89,7 @@ def read_trajectory(
 def fit(
     demo: Trajectory | tuple | PathLike,
     *,
-    method: str = "rmp",
+    method: str = DEFAULT_METHOD,
     period: float | None = None,
     phase: Literal["time", "oscillator"] = "time",
     force: bool = False,

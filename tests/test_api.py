@@ -129,3 +129,33 @@ def test_import_pdmp_cli_is_light_and_exports_what_all_says() -> None:
     ).stdout.split("\n")
     assert out[0] == "[]" and out[1] == "True"
     assert (REPO / "pdmp_cli" / "py.typed").exists()
+
+
+class TwinDmp(pdmp.RmpDmp):
+    """A third method, registered at run time as CONTRIBUTING.md says: one class, one entry."""
+
+    method = "twin"
+
+
+def test_a_method_registered_in_the_table_fits_saves_and_loads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from pdmp_cli.core.methods import METHODS, MethodSpec
+
+    spec = MethodSpec(
+        "twin", "RMP-DMP under another name", METHODS["rmp"].params, f"{__name__}:TwinDmp"
+    )
+    monkeypatch.setitem(METHODS, "twin", spec)
+    demo = pdmp.read_trajectory(REPO / "sample_data" / "wiping.csv")
+    twin = pdmp.fit(demo, method="twin", n_basis=30)
+    rmp = pdmp.fit(demo, method="rmp", n_basis=30)
+    assert isinstance(twin, TwinDmp)
+    np.testing.assert_array_equal(twin.weights_, rmp.weights_)
+    pdmp.save_model(twin, tmp_path / "twin.json")
+    assert json.loads((tmp_path / "twin.json").read_text())["method"] == "twin"
+    again = pdmp.load_model(tmp_path / "twin.json")
+    assert isinstance(again, TwinDmp)
+    # the same parameters; a loaded model's arrays may be summed in another order by BLAS
+    np.testing.assert_allclose(
+        again.rollout(cycles=1).q_wxyz, rmp.rollout(cycles=1).q_wxyz, rtol=0, atol=1e-14
+    )

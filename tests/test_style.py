@@ -16,3 +16,18 @@ def test_ruff_check_passes() -> None:
         pytest.skip("ruff is not installed (pip install '.[test]' installs it)")
     res = subprocess.run([ruff, "check", "--no-cache", str(REPO)], capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_the_code_cites_the_projects_own_equations_document() -> None:
+    assert (REPO / "docs" / "equations.md").is_file()
+    for path in [*(REPO / "pdmp_cli").rglob("*.py"), REPO / "README.md"]:
+        assert "MATH.md" not in path.read_text(), path
+
+
+def test_contributing_names_files_that_exist() -> None:
+    import re
+
+    text = (REPO / "CONTRIBUTING.md").read_text()
+    for name in set(re.findall(r"`(pdmp_cli/[\w/.<>]+|tests/[\w/.]+)`", text)):
+        if "<" not in name:
+            assert (REPO / name).exists(), name

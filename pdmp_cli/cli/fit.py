@@ -101,14 +101,14 @@ def fit_command(
 ) -> None:
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.methods import METHODS, all_params
+    from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
     from pdmp_cli.core.schema import ParameterError
     from pdmp_cli.io import model_json
     from pdmp_cli.io.config import load_config
 
     output.refuse_overwrite(output_path, demo, config)
     settings = (load_config(config) if config else {}) | settings
-    chosen = settings.pop("method", "rmp")
+    chosen = settings.pop("method", DEFAULT_METHOD)
     fit_period = settings.pop("period", None)
     spec = METHODS[chosen]
     flags = {p.name: p.flag for p in all_params()}

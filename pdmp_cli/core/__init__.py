@@ -1,7 +1,7 @@
 """Numerical core of pdmp: quaternion maps, periodic basis, DMPs. No files, no terminal.
 
 Notation (Abu-Dakka, Saveriano, Peternel, "Periodic DMP formulation for Quaternion Trajectories";
-equation numbers of that paper, corrected as in MATH.md):
+equation numbers of that paper, corrected as in docs/equations.md):
 
 =========  ===================================================================  ==========
 symbol     meaning                                                              paper

@@ -17,7 +17,7 @@ def centres(n_basis: int) -> np.ndarray:
 
 
 def default_width(n_basis: int) -> float:
-    """The width ``h = 2.5 N`` that MATH.md measures as accurate."""
+    """The width ``h = 2.5 N`` that docs/equations.md measures as accurate."""
     return 2.5 * n_basis
 
 

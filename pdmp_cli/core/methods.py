@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 
 __all__ = [
+    "DEFAULT_METHOD",
     "FIT_OPTIONS",
     "METHODS",
     "PERIOD",
@@ -228,6 +229,9 @@ FIT_OPTIONS: tuple[Param, ...] = (
     PERIOD,
 )
 """What a fit takes besides the method's hyperparameters (also settable in a config file)."""
+
+DEFAULT_METHOD: str = FIT_OPTIONS[0].default
+"""The method of a fit that names none."""
 
 
 def method_spec(name: str) -> MethodSpec:

@@ -5,7 +5,7 @@ Per dimension, with phase ``phi = Omega t``::
     z_dot = Omega (alpha_z (beta_z (g - y) - z) + r f(phi)),    y_dot = Omega z
 
 Everything here works in phase units: with ``y' = dy/dphi`` the fitting target is
-``f = (y'' - alpha_z (beta_z (g - y) - y')) / r``, independent of ``Omega`` (MATH.md).
+``f = (y'' - alpha_z (beta_z (g - y) - y')) / r``, independent of ``Omega`` (docs/equations.md).
 
 Integrators
 -----------

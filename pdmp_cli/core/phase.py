@@ -1,5 +1,5 @@
 """Phase and frequency of a rhythmic orientation signal: period estimation and the adaptive
-oscillator (paper §III-B, eq. 6-10; MATH.md).
+oscillator (paper §III-B, eq. 6-10; docs/equations.md).
 
 The signal is sign-invariant: tangent coordinates at the Karcher mean of a sign-continuous,
 uniformly sampled demonstration, each channel detrended. The period is the spectral peak of the
@@ -198,7 +198,7 @@ def adaptive_oscillator(
         alpha_c_dot = eta cos(c phi) e,   beta_c_dot = eta sin(c phi) e
 
     Integrated with explicit Euler, ``substeps`` steps per sample, the input held between samples.
-    Started far from the true frequency it locks onto harmonics (MATH.md): start it from
+    Started far from the true frequency it locks onto harmonics (docs/equations.md): start it from
     :func:`estimate_period`.
 
     Parameters

@@ -1,4 +1,4 @@
-"""QP-DMP: a periodic DMP written directly on unit quaternions (paper §IV-B, MATH.md errata).
+"""QP-DMP: a periodic DMP written directly on unit quaternions (paper §IV-B, docs/equations.md).
 
 Dynamics (``Omega``, ``A_r`` diagonal; ``omega = Omega eta`` the world-frame angular velocity)::
 

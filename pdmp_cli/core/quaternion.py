@@ -4,7 +4,8 @@ Conventions (pinned by ``tests/core/test_quaternion.py``):
 
 - quaternions are ``[w, x, y, z]`` (scalar first), Hamilton product, arrays of shape ``(..., 4)``;
 - tangent vectors ``zeta`` have shape ``(..., 3)``; ``Exp(zeta)`` rotates by ``2 |zeta|`` about
-  ``zeta / |zeta|``, so the rotation vector of ``q`` is ``2 * Log(q)`` (paper eq. 7-9, MATH.md);
+  ``zeta / |zeta|``, so the rotation vector of ``q`` is ``2 * Log(q)`` (paper eq. 7-9;
+  docs/equations.md);
 - angles in radians.
 
 The functions take and return float64 arrays and do not validate their input: callers that take
@@ -35,11 +36,30 @@ __all__ = [
     "normalize",
     "rotate_vectors",
     "slerp_resample",
+    "wxyz_from_xyzw",
+    "xyzw_from_wxyz",
 ]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 _CHUNK = 65536
+
+
+def wxyz_from_xyzw(q_xyzw: np.ndarray) -> np.ndarray:
+    """Scalar-last quaternions (ROS, TUM, scipy) as pdmp's scalar-first ``w, x, y, z``.
+
+    Parameters
+    ----------
+    q_xyzw : array_like, shape (..., 4), x y z w
+    """
+    q = np.asarray(q_xyzw, dtype=float)
+    return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
+
+
+def xyzw_from_wxyz(q_wxyz: np.ndarray) -> np.ndarray:
+    """pdmp's ``w, x, y, z`` as scalar-last ``x, y, z, w`` (ROS, TUM, scipy), shape (..., 4)."""
+    q = np.asarray(q_wxyz, dtype=float)
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -148,7 +168,8 @@ def geodesic_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
 
 
 def make_continuous(q: np.ndarray) -> np.ndarray:
-    """Flip signs so consecutive quaternions lie in the same hemisphere (Assumption 1, MATH.md).
+    """Flip signs so consecutive quaternions lie in the same hemisphere (Assumption 1; see
+    docs/equations.md).
 
     Where ``q_t . q_{t+1} < 0`` the sample is replaced by its antipode ``-q_{t+1}`` (the same
     rotation); the paper's "conjugate" would invert the rotation. The first row is kept.
@@ -173,8 +194,8 @@ def make_continuous(q: np.ndarray) -> np.ndarray:
 def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
     """Riemannian (Karcher) mean of unit quaternions.
 
-    Iterates ``zeta = mean_t Log(q_t * conj(mu))``, ``mu <- Exp(zeta) * mu`` (MATH.md) from the
-    normalised chordal mean of the sign-aligned samples, until ``|zeta| < tol``.
+    Iterates ``zeta = mean_t Log(q_t * conj(mu))``, ``mu <- Exp(zeta) * mu`` (docs/equations.md)
+    from the normalised chordal mean of the sign-aligned samples, until ``|zeta| < tol``.
 
     Parameters
     ----------
@@ -289,7 +310,7 @@ def angular_velocity(t_s: np.ndarray, q: np.ndarray) -> np.ndarray:
     """World-frame angular velocity of a sampled sequence, rad/s, shape (n, 3).
 
     Central differences ``2 Log(q_{t+1} * conj(q_{t-1})) / (t_{t+1} - t_{t-1})`` inside,
-    one-sided at the ends (MATH.md). ``q`` must be sign-continuous; ``n >= 2``.
+    one-sided at the ends (docs/equations.md). ``q`` must be sign-continuous; ``n >= 2``.
     """
     t_s = np.asarray(t_s, dtype=float)
     q = np.asarray(q, dtype=float)

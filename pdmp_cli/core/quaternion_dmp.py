@@ -22,7 +22,7 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors
 from pdmp_cli.core.errors import InputError, NotFittedError
-from pdmp_cli.core.methods import method_spec
+from pdmp_cli.core.methods import METHODS, method_spec
 from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import MAX_ROLLOUT_SAMPLES, Rollout, RolloutSpec, check_positive
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
@@ -46,8 +46,8 @@ class PeriodicQuaternionDmp:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if cls.method:  # the documentation of the hyperparameters comes from the schema
-            cls.__doc__ = (cls.__doc__ or "") + numpydoc(method_spec(cls.method).params)
+        if cls.method in METHODS:  # the documentation of the hyperparameters is the schema's
+            cls.__doc__ = (cls.__doc__ or "") + numpydoc(METHODS[cls.method].params)
 
     def __init__(self, **hyperparameters: Any) -> None:
         spec = method_spec(self.method)

@@ -27,7 +27,7 @@ def fit_weights(
 
     ``lstsq`` solves the global least-squares problem on the normalised basis, with Tikhonov term
     ``ridge * |w|^2`` when ``ridge > 0``; ``lwr`` is classic locally weighted regression
-    (``w_i = sum_t psi_i f_t / sum_t psi_i``), ~30x less accurate at the same N (MATH.md).
+    (``w_i = sum_t psi_i f_t / sum_t psi_i``), ~30x less accurate at the same N (docs/equations.md).
 
     Parameters
     ----------

@@ -88,7 +88,7 @@ class ModelFile(_Strict):
 
     format: Literal["pdmp-model"]
     version: Literal[2]
-    method: Literal[tuple(METHODS)]  # type: ignore[valid-type]
+    method: str  # a name of the method table, checked by _check_content
     quaternion_order: Literal["wxyz"]
     hyperparameters: dict[str, Any]
     state: dict[str, Array]
@@ -257,7 +257,11 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
 def _check_content(model: ModelFile, name: str) -> None:
     """What the structure cannot say: hyperparameters against the method's schema, the state
     against the estimator's table (shapes, unit quaternions, bounds)."""
-    spec = METHODS[model.method]
+    spec = METHODS.get(model.method)
+    if spec is None:
+        raise ModelFormatError(
+            f"{name}: field method: expected one of {', '.join(METHODS)}, got {model.method!r}"
+        )
     try:
         hp = resolve(spec.params, model.hyperparameters, owner=f"method {model.method}")
     except ParameterError as exc:

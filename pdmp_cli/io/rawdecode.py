@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pdmp_cli.core.quaternion import wxyz_from_xyzw
+
 __all__ = ["LAYOUTS", "Decoded", "decode"]
 
 # Steps after the header: ("str",) a string to skip, ("f64", k, name) k float64 values
@@ -113,7 +115,7 @@ def decode(raws: Sequence[bytes], msgtype: str, *, cdr: bool) -> Decoded | None:
     q_xyzw = fields["q"]
     return Decoded(
         stamp_ns=sec * 1_000_000_000 + nsec,
-        q_wxyz=np.column_stack([q_xyzw[:, 3], q_xyzw[:, :3]]),
+        q_wxyz=wxyz_from_xyzw(q_xyzw),
         p_xyz=fields["p"].copy() if "p" in fields else None,
         cov0=fields["cov0"][:, 0].copy() if "cov0" in fields else None,
     )

@@ -95,7 +95,9 @@ class TfEdge:
     p_xyz: tuple[float, float, float]
 
 
-def _xyzw(o: Any) -> tuple[float, float, float, float]:
+def _wxyz_of(o: Any) -> tuple[float, float, float, float]:
+    """The ``w, x, y, z`` of a ROS/Foxglove quaternion (a message or a JSON object, fields named
+    ``x, y, z, w``): the one place a message's quaternion order is converted."""
     if isinstance(o, dict):
         return (
             float(o.get("w", 0.0)),
@@ -130,9 +132,6 @@ class Recording:
 
     def deserialize(self, topic: str, data: bytes) -> Any:
         """One message as an object (ROS) or a dict (JSON)."""
-        raise NotImplementedError
-
-    def is_cdr(self, topic: str) -> bool:
         raise NotImplementedError
 
     def close(self) -> None:
@@ -221,7 +220,7 @@ class Recording:
                             tr.child_frame_id.lstrip("/"),
                             _stamp(tr.header.stamp),
                             log,
-                            _xyzw(tr.transform.rotation),
+                            _wxyz_of(tr.transform.rotation),
                             _vec(tr.transform.translation),
                         )
                     )
@@ -235,7 +234,7 @@ class Recording:
                             str(tr.get("child_frame_id", "")).lstrip("/"),
                             _stamp(tr.get("timestamp", {})),
                             log,
-                            _xyzw(tr.get("rotation", {})),
+                            _wxyz_of(tr.get("rotation", {})),
                             _vec(tr.get("translation", {})),
                         )
                     )
@@ -248,20 +247,20 @@ def _pose_of(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None]:
         pose = msg.get("pose", {})
         return (
             _stamp(msg.get("timestamp", {})),
-            _xyzw(pose.get("orientation", {})),
+            _wxyz_of(pose.get("orientation", {})),
             _vec(pose.get("position", {})),
         )
     stamp = _stamp(msg.header.stamp)
     if msgtype == "geometry_msgs/msg/PoseStamped":
-        return stamp, _xyzw(msg.pose.orientation), _vec(msg.pose.position)
+        return stamp, _wxyz_of(msg.pose.orientation), _vec(msg.pose.position)
     if msgtype in ("geometry_msgs/msg/PoseWithCovarianceStamped", "nav_msgs/msg/Odometry"):
-        return stamp, _xyzw(msg.pose.pose.orientation), _vec(msg.pose.pose.position)
+        return stamp, _wxyz_of(msg.pose.pose.orientation), _vec(msg.pose.pose.position)
     if msgtype == "geometry_msgs/msg/TransformStamped":
-        return stamp, _xyzw(msg.transform.rotation), _vec(msg.transform.translation)
+        return stamp, _wxyz_of(msg.transform.rotation), _vec(msg.transform.translation)
     if msgtype == "geometry_msgs/msg/QuaternionStamped":
-        return stamp, _xyzw(msg.quaternion), None
+        return stamp, _wxyz_of(msg.quaternion), None
     if msgtype == "sensor_msgs/msg/Imu":
-        return stamp, _xyzw(msg.orientation), None
+        return stamp, _wxyz_of(msg.orientation), None
     raise InputError(f"message type {msgtype} carries no orientation pdmp can read")
 
 
@@ -318,9 +317,6 @@ class _RosbagsRecording(Recording):
             raise InputError(
                 f"{self.name}: cannot decode a {topic} message: {_short(exc)}"
             ) from None
-
-    def is_cdr(self, topic: str) -> bool:
-        return bool(self._reader.is2)
 
     def close(self) -> None:
         self._reader.close()
@@ -404,9 +400,6 @@ class _McapRecording(Recording):
             f"{self.name}: topic {topic} is {info.encoding}-encoded; pdmp reads cdr (ros2) "
             "and json MCAP channels"
         )
-
-    def is_cdr(self, topic: str) -> bool:
-        return self.topics[topic].encoding == "cdr"
 
     def close(self) -> None:
         self._fh.close()

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.trajectory import Trajectory, trajectory_from_samples
 from pdmp_cli.io.fastcsv import format_table
@@ -648,7 +649,7 @@ def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
     return RawSamples(
         name=name,
         t=table[:, 0],
-        q_wxyz=table[:, [7, 4, 5, 6]],
+        q_wxyz=quat.wxyz_from_xyzw(table[:, 4:8]),
         sha256=digest,
         row_offset=np.asarray(numbers) + 1,
         p_xyz=table[:, 1:4],
@@ -734,12 +735,11 @@ def csv_piece(piece: Any, *, first: bool = True, stamp_start_s: float = 0.0) -> 
 def tum_piece(piece: Any, *, first: bool = True, stamp_start_s: float = 0.0) -> bytes:
     """One piece of a TUM trajectory file (the ``tum`` writer): ``timestamp tx ty tz qx qy qz
     qw``, space separated, timestamps ``stamp_start_s + t`` in seconds, a ``#`` header line on
-    the ``first`` piece; positions zero where the trajectory has none. Quaternions leave in the
-    TUM order (x y z w) here, at the boundary, and nowhere else."""
+    the ``first`` piece; positions zero where the trajectory has none."""
     t = np.asarray(piece.t_s, dtype=float) + stamp_start_s
     q = np.asarray(piece.q_wxyz)
     p = np.zeros((len(t), 3)) if piece.p_xyz is None else np.asarray(piece.p_xyz)
-    cols = [t, *p.T, q[:, 1], q[:, 2], q[:, 3], q[:, 0]]
+    cols = [t, *p.T, *quat.xyzw_from_wxyz(q).T]
     header = "# timestamp tx ty tz qx qy qz qw" if first else None
     # fixed-point numbers hold no comma: the CSV rows become space separated by one replace
     return format_table(cols, [9, 9, 9, 9, 15, 15, 15, 15], header).replace(b",", b" ")

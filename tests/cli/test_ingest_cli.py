@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.io.bagwriter import Series, write_json_mcap, write_recording
+from pdmp_cli.io.bagwriter import Series, write_recording
+from tests.mcap_json import write_json_mcap
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
 MOTION = synthetic.wiping(period_s=2.0)

@@ -106,7 +106,7 @@ def test_default_integrator_beats_explicit_euler(method: str) -> None:
     for integrator in (None, "euler"):
         model = METHODS[method](integrator=integrator, substeps=1).fit(traj)
         errs[integrator] = last_cycle_error(model, motion, 1000, start)[1]
-    # MATH.md: explicit Euler at the demo's step is ~9e-4 rad.
+    # docs/equations.md: explicit Euler at the demo's step is ~9e-4 rad.
     assert 3e-4 < errs["euler"] < 3e-3
     assert errs[None] < errs["euler"] / 20
 

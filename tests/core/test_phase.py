@@ -89,7 +89,7 @@ def test_oscillator_tracks_a_chirp() -> None:
 
 
 def test_oscillator_started_far_off_locks_onto_a_harmonic() -> None:
-    # MATH.md: why pdmp starts the oscillator from the spectral estimate.
+    # docs/equations.md: why pdmp starts the oscillator from the spectral estimate.
     t = np.arange(60 * 100) / 100.0
     u = np.sin(2 * np.pi * 2.0 * t)
     far = adaptive_oscillator(t, u, omega0=2 * np.pi * 0.8)

@@ -223,3 +223,15 @@ def test_checker_over_pieces_equals_one_check(faults: str) -> None:
     assert checker.report() == whole
     failed = {r.name: r.worst_row for r in whole.results if not r.ok}
     assert {k: failed.get(k) for k in expected} == expected
+
+
+def test_scalar_last_conversions_match_scipy_and_invert() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from pdmp_cli.core.quaternion import wxyz_from_xyzw, xyzw_from_wxyz
+
+    xyzw = Rotation.random(20, random_state=4).as_quat()  # scipy is scalar last
+    wxyz = wxyz_from_xyzw(xyzw)
+    np.testing.assert_array_equal(wxyz[:, 0], xyzw[:, 3])
+    np.testing.assert_array_equal(xyzw_from_wxyz(wxyz), xyzw)
+    assert wxyz_from_xyzw(xyzw[0]).shape == (4,)

@@ -10,9 +10,10 @@ import pytest
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io import rawdecode
-from pdmp_cli.io.bagwriter import Series, write_json_mcap, write_recording
+from pdmp_cli.io.bagwriter import Series, write_recording
 from pdmp_cli.io.recordings import open_recording
 from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+from tests.mcap_json import write_json_mcap
 
 N = 60
 STAMPS = 1_700_000_000_000_000_000 + np.arange(N, dtype=np.int64) * 10_000_000 + 123
@@ -80,7 +81,7 @@ def test_fast_decoder_matches_rosbags_deserialisation(
     )
     with open_recording(path, "rec") as rec:
         raws = [d for _, d in rec.raw("/s")]
-        fast = rawdecode.decode(raws, msgtype, cdr=rec.is_cdr("/s"))
+        fast = rawdecode.decode(raws, msgtype, cdr=rec.topics["/s"].encoding == "cdr")
         assert fast is not None
         slow, _ = rec._stream_slow("/s", msgtype, raws, np.zeros(N, dtype=np.int64))
     np.testing.assert_array_equal(fast.stamp_ns, slow.header_ns)
