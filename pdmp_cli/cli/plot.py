@@ -63,6 +63,7 @@ def plot_command(
         looks_like_json,
         read_bytes,
         read_samples,
+        read_table,
     )
 
     output.refuse_overwrite(output_path, source, demo, model)
@@ -83,39 +84,29 @@ def plot_command(
     if looks_like_json(data):
         est = model_json.estimator_from_model(model_json.loads(data, name))
         if cycles is not None:
-            length = cycles * est.period_
+            n, dt = est.samples_for(cycles=cycles)
         elif demo_series is not None:
-            length = demo_series.t_s[-1] + 1.0 / est.rate_hz_
+            n, dt = est.samples_for(duration=demo_series.t_s[-1] + 1.0 / est.rate_hz_)
         else:
-            length = 2.0 * est.period_
-        n = max(2, round(length * est.rate_hz_))
-        roll = est.rollout(n_samples=n, dt=1.0 / est.rate_hz_)
+            n, dt = est.samples_for(cycles=2.0)
+        roll = est.rollout(n_samples=max(2, n), dt=dt)
         repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
     elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
         _plot_convergence(name, data, model, output_path)
         return
     elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
-        import numpy as np
-
         from pdmp_cli.io.plot import frequency_figure
 
-        try:
-            table = np.loadtxt(data.decode().splitlines()[1:], delimiter=",", ndmin=2)
-        except ValueError as exc:
-            raise InputError(f"{name}: cannot read the phase track: {exc}") from None
-        if table.shape[0] < 2 or table.shape[1] != 3:
-            raise InputError(f"{name}: expected rows t,phase,frequency_hz, got {table.shape}")
+        table = read_table(name, data, "t,phase,frequency_hz", "phase track")
         save_figure(frequency_figure(table[:, 0], table[:, 2], title=name), output_path)
         output.info(f"wrote {output_path}")
         return
     else:
         raw = read_samples(source, columns=read["columns"], data=data)
-        t = raw.t
-        t_s = (t - t[0]).astype(float) * (1e-9 if t.dtype.kind in "iu" else 1.0)
-        if len(t_s) < 2:
-            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(t_s)}")
-        repro = Series("trajectory", t_s, raw.q_wxyz)
+        if len(raw.t) < 2:
+            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(raw.t)}")
+        repro = Series("trajectory", raw.t_s, raw.q_wxyz)
         title = name
     save_figure(orientation_figure(repro, demo_series, title=title), output_path)
     output.info(f"wrote {output_path}")
@@ -123,34 +114,21 @@ def plot_command(
 
 def _plot_convergence(name: str, data: bytes, model: str | None, output_path: str) -> None:
     """Distance of every rollout of a ``generate --starts`` file to the model's limit cycle."""
-    import numpy as np
-
-    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.diagnostics import distances_to_cycle
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import model_json
     from pdmp_cli.io.plot import convergence_figure, save_figure
-    from pdmp_cli.io.tabular import read_bytes
+    from pdmp_cli.io.tabular import read_bytes, read_table
 
     if model is None:
         raise InputError(f"{name}: a many-rollout file needs --model MODEL (its limit cycle)")
     est = model_json.estimator_from_model(model_json.loads(read_bytes(model), model))
+    header = data.split(b"\n", 1)[0].decode("utf-8", "replace").strip()
+    table = read_table(name, data, header, "rollouts")
     try:
-        table = np.loadtxt(data.decode().splitlines()[1:], delimiter=",", ndmin=2)
-    except ValueError as exc:
-        raise InputError(f"{name}: cannot read the rollouts: {exc}") from None
-    ids = table[:, 0].astype(int)
-    first = table[ids == ids[0]]
-    t = first[:, 1]
-    if len(t) < 2:
-        raise InputError(f"{name}: expected at least 2 samples per rollout")
-    dt = float(t[1] - t[0])
-    cycle = est.rollout(n_samples=len(t), dt=dt).q_wxyz
-    distances, labels = [], []
-    for r in np.unique(ids):
-        rows = table[ids == r]
-        if len(rows) != len(t):
-            raise InputError(f"{name}: rollout {r} has {len(rows)} rows, expected {len(t)}")
-        distances.append(quat.geodesic_distance(rows[:, 2:6], cycle))
-        labels.append(f"rollout {r}")
+        t, distances, ids = distances_to_cycle(est, table[:, 0], table[:, 1], table[:, 2:6])
+    except InputError as exc:
+        raise InputError(f"{name}: {exc}") from None
+    labels = [f"rollout {r}" for r in ids]
     save_figure(convergence_figure(t, distances, labels, title=name), output_path)
     output.info(f"wrote {output_path} ({len(labels)} rollouts)")

@@ -36,6 +36,7 @@ __all__ = [
     "read_sample_chunks",
     "read_samples",
     "read_starts",
+    "read_table",
     "read_trajectory",
     "rollout_csv_bytes",
     "rollouts_csv_bytes",
@@ -83,6 +84,30 @@ class RawSamples:
     sha256: str
     row_offset: int | np.ndarray
     p_xyz: np.ndarray | None = None
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """Float seconds from the first row (int64 nanoseconds subtracted before converting)."""
+        if len(self.t) == 0:
+            return np.zeros(0)
+        scale = 1e-9 if self.t.dtype.kind in "iu" else 1.0
+        return (self.t - self.t[0]).astype(float) * scale
+
+
+def read_table(name: str, data: bytes, header: str, what: str) -> np.ndarray:
+    """The numeric rows under the one-line ``header`` of a file pdmp wrote (a phase track, many
+    rollouts), as an (n, columns) array; errors name the file and what it should be."""
+    lines = _lines(data)
+    columns = header.count(",") + 1
+    try:
+        table = np.loadtxt([ln for ln in lines[1:] if ln.strip()], delimiter=",", ndmin=2)
+    except ValueError as exc:
+        raise InputError(f"{name}: cannot read the {what}: {exc}") from None
+    if table.shape[0] < 2 or table.shape[1] != columns:
+        raise InputError(
+            f"{name}: expected at least 2 rows {header}, got {table.shape[0]} x {table.shape[1]}"
+        )
+    return table
 
 
 def display_name(source: str) -> str:
