@@ -1,7 +1,9 @@
 """The ``pdmp`` command: the root typer app and its one error boundary.
 
 Exit codes: 0 success; 1 ``pdmp check`` found a problem; 2 usage error (bad option or value);
-3 bad input data or model file; 70 internal error (a bug); 130 interrupted; 141 output pipe
+3 bad input data or model file; 70 internal error (a bug); 74 an output could not be written (an
+operating-system error: disk full, read-only, file too large); 129 / 130 / 143 hung up /
+interrupted / terminated (SIGHUP, SIGINT, SIGTERM; temporary files removed); 141 output pipe
 closed.
 """
 
@@ -9,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import sys
 import warnings
 from collections.abc import Callable
@@ -20,6 +23,7 @@ from pdmp_cli import __version__
 from pdmp_cli.cli import check, fit, generate, ingest, output, phase, plot
 
 EXIT_INTERNAL = 70
+EXIT_IO = 74
 # typer's own control flow and usage errors (it vendors click; these are its public names).
 _TYPER_EXCEPTIONS = (
     typer.Exit,
@@ -68,9 +72,27 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
             raise typer.Exit(exc.exit_code) from None
         except output.ClosedPipe:
             raise typer.Exit(EXIT_CLOSED_PIPE) from None
-        except KeyboardInterrupt:
-            output.error("interrupted; no output written")
-            raise typer.Exit(EXIT_INTERRUPTED) from None
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", signal.SIGINT)
+            what = {signal.SIGINT: "interrupted"}.get(
+                signum, f"stopped by {signal.Signals(signum).name}"
+            )
+            rows = output.STDOUT_ROWS[0]
+            done = (
+                f"{rows} line(s) had gone to stdout, the output is incomplete"
+                if rows
+                else "no output written"
+            )
+            output.error(f"{what}; {done}")
+            raise typer.Exit(128 + int(signum)) from None
+        except OSError as exc:
+            if os.environ.get("PDMP_DEBUG"):
+                raise
+            # The operating system refused (disk full, read-only, name too long, ...): the
+            # user's environment, not a bug.
+            where = f"{exc.filename}: " if exc.filename else ""
+            output.error(f"{where}{exc.strerror or exc}")
+            raise typer.Exit(EXIT_IO) from None
         except Exception as exc:
             if os.environ.get("PDMP_DEBUG") or isinstance(exc, _TYPER_EXCEPTIONS):
                 raise
@@ -116,6 +138,19 @@ _USAGE_ERROR = typer.BadParameter.__mro__[1]  # click's UsageError
 _CLICK_EXCEPTION = _USAGE_ERROR.__mro__[1]  # click's ClickException
 
 
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C so that every ``finally`` removes its temporary
+    files; ``signum`` sets the exit code (128 + signal)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _stop(signum: int, _frame: Any) -> None:
+    raise Stopped(signum)
+
+
 def main() -> None:
     """Console entry point (also ``python -m pdmp_cli``).
 
@@ -126,10 +161,12 @@ def main() -> None:
     # BLAS only adds thread start-up and, on a busy robot PC, contention. Set before numpy loads.
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _stop)
     try:
         code = app(prog_name="pdmp", standalone_mode=False)
-    except KeyboardInterrupt:
-        sys.exit(EXIT_INTERRUPTED)
+    except KeyboardInterrupt as exc:
+        sys.exit(128 + int(getattr(exc, "signum", signal.SIGINT)))
     except typer.Abort:
         sys.exit(EXIT_INTERRUPTED)
     except _USAGE_ERROR as exc:

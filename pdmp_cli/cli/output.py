@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 from collections.abc import Iterable
@@ -58,17 +59,58 @@ def writer_for(path: str | None):  # -> pdmp_cli.io.formats.Writer
         raise typer.BadParameter(str(exc), param_hint="--output") from None
 
 
+STDOUT_ROWS = [0]
+"""Lines written to stdout so far (an interrupted stream says how many went out)."""
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush stays quiet."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, AttributeError, ValueError):
+        pass
+
+
+def write_stdout(data: bytes) -> None:
+    """Write to stdout and flush, or fail loudly: a closed reader is :class:`ClosedPipe` (quiet,
+    exit 141); any other write error (disk full, file-size limit, I/O error, a closed stdout) is
+    an ``OutputError`` naming how many rows went out before it."""
+    from pdmp_cli.core.errors import OutputError
+
+    out, written = sys.stdout, 0
+    if out is None:
+        raise OutputError("<stdout>: standard output is closed; give -o FILE")
+    try:
+        # A write may take only part of the data (a file-size limit: Python ignores SIGXFSZ, and
+        # the buffered writer then returns a short count): write the rest until the OS says why.
+        # Pieces of 1 MB keep the count of lines sent exact enough when a signal interrupts.
+        view = memoryview(data)
+        while written < len(data):
+            n = out.buffer.write(view[written : written + (1 << 20)])
+            if not n:
+                raise OSError(errno.EIO, "the write was refused (0 bytes written)")
+            written += n
+        out.buffer.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+        raise ClosedPipe from None
+    except (OSError, ValueError) as exc:
+        _silence_stdout()
+        reason = getattr(exc, "strerror", None) or str(exc)
+        rows = STDOUT_ROWS[0] + data[:written].count(b"\n")
+        raise OutputError(
+            f"<stdout>: write failed after {rows} complete line(s): {reason}; the output is "
+            "incomplete"
+        ) from None
+    finally:
+        STDOUT_ROWS[0] += data[:written].count(b"\n")
+
+
 def emit(data: bytes, path: str | None) -> None:
     """Send a command's data to ``path`` atomically, or to stdout when ``path`` is None or ``-``."""
     if path is None or path == "-":
-        try:
-            sys.stdout.buffer.write(data)
-            sys.stdout.buffer.flush()
-        except BrokenPipeError:
-            # Point stdout at /dev/null so the interpreter's final flush stays quiet too.
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-            raise ClosedPipe from None
+        write_stdout(data)
         return
     from pdmp_cli.io.atomic import write_atomic
 
@@ -82,12 +124,12 @@ def emit_chunks(chunks: Iterable[bytes], path: str | None) -> None:
         for chunk in chunks:
             emit(chunk, None)
         return
-    from pdmp_cli.io.atomic import write_atomic
+    from pdmp_cli.io.atomic import write_all, write_atomic
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as fh:
             for chunk in chunks:
-                fh.write(chunk)
+                write_all(fh, chunk)
 
     write_atomic(path, write)
 

@@ -24,11 +24,14 @@ from pdmp_cli.core.methods import PERIOD
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
 __all__ = [
+    "CLEAR_CONFIDENCE",
     "CLOSED_FRACTION",
     "MAX_GAP_STEPS",
     "MAX_REACH_DEG",
+    "MIN_CYCLES",
     "DemoProfile",
     "FitReport",
+    "PeriodChoice",
     "build_profile",
     "resolve_period",
 ]
@@ -147,8 +150,9 @@ def build_profile(
             period = demo.duration_s / turns
         source = "oscillator"
     elif period is None:
-        period, source, confidence, note = resolve_period(demo)
-        notes.append(note)
+        choice = resolve_period(demo)
+        period, source, confidence = choice.period_s, choice.source, choice.confidence
+        notes.extend(choice.notes)
     else:
         period = PERIOD.check(period)
     per_cycle = period / step
@@ -214,50 +218,109 @@ CLOSED_FRACTION = 0.2
 first one."""
 
 
-def resolve_period(demo: Trajectory) -> tuple[float, str, float | None, str]:
-    """Period of a demonstration given without one: ``(period, source, confidence, note)``.
+CLEAR_CONFIDENCE = 0.8
+"""Autocorrelation at the period from which an estimate is called clear (no note)."""
 
-    Several cycles with a clear period (autocorrelation >= 0.8, >= 1.8 cycles) are fitted with the
-    estimate; otherwise a demonstration that closes on itself is one cycle (period = span + one
-    step); otherwise there is no period to learn and :class:`InputError` says so.
+MIN_CYCLES = 3.0
+"""Cycles of a spectral peak that are multi-cycle evidence at any confidence above the floor."""
+
+
+@dataclass(frozen=True)
+class PeriodChoice:
+    """The period rule's answer for a demonstration given without a period.
+
+    Attributes
+    ----------
+    period_s : float, seconds
+    source : ``"estimated"`` (several cycles) or ``"one-cycle"`` (the record is one closed cycle)
+    confidence : float or None, autocorrelation at the period (estimates only)
+    cycles : float, cycles the record holds at that period
+    notes : list of str, what the user should know (a low confidence, a competing reading)
     """
-    from pdmp_cli.core.phase import estimate_period
+
+    period_s: float
+    source: str
+    confidence: float | None
+    cycles: float
+    notes: list[str]
+
+
+def resolve_period(demo: Trajectory) -> PeriodChoice:
+    """The period of a demonstration given without one; ``pdmp phase`` and ``pdmp fit`` both
+    use this rule (the README's "Period rule").
+
+    1. Estimate it (:func:`~pdmp_cli.core.phase.estimate_period`: spectral peak, checked and
+       refined on the autocorrelation; no estimate below an autocorrelation of
+       :data:`~pdmp_cli.core.phase.MIN_CONFIDENCE`).
+    2. An estimate with at least :data:`MIN_CYCLES` cycles is the period; below
+       :data:`CLEAR_CONFIDENCE` a note says so and suggests ``--phase oscillator``.
+    3. An estimate of fewer cycles is the period when clear (>= :data:`CLEAR_CONFIDENCE`).
+    4. Otherwise, without multi-cycle evidence, a demonstration that closes on itself (last
+       sample within :data:`CLOSED_FRACTION` of its angular range of the first) is one cycle:
+       period = span + one step (a note names a competing short estimate, if any).
+    5. Otherwise: refused, saying what was found. In particular a spectral peak of
+       :data:`MIN_CYCLES` or more cycles that does not repeat clearly enough is never taken as
+       one cycle.
+    """
+    from pdmp_cli.core.phase import NoClearPeriod, estimate_period
 
     step = demo.median_step_s
     try:
         est = estimate_period(demo.t_s, demo.q_wxyz)
-    except InputError as exc:
-        est, why = None, str(exc).removeprefix("no clear period: ")
+    except NoClearPeriod as exc:
+        est, failure = None, exc
     else:
-        why = (
-            f"best period candidate {est.period_s:.4g} s has autocorrelation "
-            f"{est.confidence:.2f} over {est.cycles:.1f} cycles"
+        failure = None
+    if est is not None and est.cycles >= MIN_CYCLES:
+        notes = [
+            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+            f"{est.cycles:.1f} cycles); pass --period to override"
+        ]
+        if est.confidence < CLEAR_CONFIDENCE:
+            notes.append(
+                f"the cycles repeat with autocorrelation only {est.confidence:.2f} (clear from "
+                f"{CLEAR_CONFIDENCE}): the rhythm drifts or varies; --phase oscillator follows a "
+                "drifting rhythm"
+            )
+        return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, notes)
+    if est is not None and est.confidence >= CLEAR_CONFIDENCE:
+        note = (
+            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+            f"{est.cycles:.1f} cycles); pass --period to override"
         )
-    if est is not None and est.confidence >= 0.8 and est.cycles >= 1.8:
-        return (
-            est.period_s,
-            "estimated",
-            est.confidence,
-            (
-                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-                f"{est.cycles:.1f} cycles); pass --period to override"
-            ),
+        return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, [note])
+    found = failure.cycles if failure is not None else None
+    if found is not None and found >= MIN_CYCLES:
+        raise InputError(
+            f"{failure}; a recording of {found:.0f} cycles is not fitted as one: give --period "
+            "(or --phase oscillator for a drifting rhythm), or crop to its steady part with "
+            "--start/--end"
         )
     gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
     mean = quat.karcher_mean(demo.q_wxyz)
     extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
     if extent == 0.0:
         raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
-    if gap <= CLOSED_FRACTION * 2.0 * extent:
-        return (
-            demo.duration_s + step,
-            "one-cycle",
-            None,
-            (
-                f"fitted as one closed cycle (period = span + one step = "
-                f"{demo.duration_s + step:.6g} s; it closes to {gap:.3g} rad)"
-            ),
+    if est is not None:
+        why = (
+            f"its best period candidate, {est.period_s:.4g} s, gives {est.cycles:.1f} cycles "
+            f"at autocorrelation {est.confidence:.2f}, below {CLEAR_CONFIDENCE} for fewer than "
+            f"{MIN_CYCLES:g} cycles"
         )
+    else:
+        why = str(failure).removeprefix("no clear period: ")
+    if gap <= CLOSED_FRACTION * 2.0 * extent:
+        notes = [
+            f"fitted as one closed cycle (period = span + one step = {demo.duration_s + step:.6g}"
+            f" s; it closes to {gap:.3g} rad)"
+        ]
+        if est is not None:
+            notes.append(
+                f"it might also be {est.cycles:.1f} cycles of {est.period_s:.6g} s "
+                f"(autocorrelation {est.confidence:.2f}); pass --period {est.period_s:.6g} to "
+                "fit those"
+            )
+        return PeriodChoice(demo.duration_s + step, "one-cycle", None, 1.0, notes)
     raise InputError(
         f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
         f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "

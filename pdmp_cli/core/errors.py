@@ -17,6 +17,13 @@ class ModelFormatError(PdmpError, ValueError):
     """A model file is not a valid pdmp model (wrong format, version or shapes)."""
 
 
+class OutputError(PdmpError, OSError):
+    """An output could not be written (disk full, file too large, read-only, a closed stdout):
+    the operating system's problem, reported in one line with exit code 74 (EX_IOERR)."""
+
+    exit_code = 74
+
+
 class NotFittedError(PdmpError, RuntimeError):
     """An estimator was used before ``fit`` was called."""
 

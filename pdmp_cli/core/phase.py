@@ -23,6 +23,8 @@ if TYPE_CHECKING:
     from pdmp_cli.core.trajectory import Trajectory
 
 __all__ = [
+    "MIN_CONFIDENCE",
+    "NoClearPeriod",
     "OscillatorTrack",
     "PeriodEstimate",
     "adaptive_oscillator",
@@ -34,6 +36,21 @@ __all__ = [
 
 MIN_CONFIDENCE = 0.5
 """Autocorrelation at the period below which a demonstration is said to have no clear period."""
+
+
+class NoClearPeriod(InputError):
+    """No period could be estimated; ``period_s``, ``confidence`` and ``cycles`` describe the
+    best candidate where there was one (None otherwise), so a caller can say what was found."""
+
+    def __init__(
+        self,
+        message: str,
+        period_s: float | None = None,
+        confidence: float | None = None,
+        cycles: float | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.period_s, self.confidence, self.cycles = period_s, confidence, cycles
 
 
 @dataclass(frozen=True)
@@ -111,7 +128,7 @@ def estimate_period(
     freqs = np.fft.rfftfreq(size, d=dt)
     band = (freqs >= min_cycles / (n * dt)) & (freqs <= 1.0 / (8.0 * dt))
     if not np.any(band):
-        raise InputError("no clear period: the record is too short for two cycles")
+        raise NoClearPeriod("no clear period: the record is too short for two cycles")
     f_peak = float(freqs[band][np.argmax(power[band])])
     acf = _autocorrelation(signal)
     lag_spec = 1.0 / (f_peak * dt)
@@ -123,12 +140,16 @@ def estimate_period(
         if d * lag_spec * min_cycles <= n:
             candidates.append((d, *_peak_near(acf, d * lag_spec, 0.15 * lag_spec)))
     if not candidates:
-        raise InputError("no clear period: fewer than two cycles in the record")
+        raise NoClearPeriod("no clear period: fewer than two cycles in the record")
     best = max(c[2] for c in candidates)
     if best < MIN_CONFIDENCE:
-        raise InputError(
-            f"no clear period: autocorrelation at most {best:.2f} near the spectral peak "
-            f"({lag_spec * dt:.4g} s and its multiples; expected at least {MIN_CONFIDENCE})"
+        raise NoClearPeriod(
+            f"no clear period: the spectral peak at {lag_spec * dt:.4g} s ({n / lag_spec:.1f} "
+            f"cycles) and its multiples repeat with autocorrelation at most {best:.2f}, below "
+            f"{MIN_CONFIDENCE}",
+            lag_spec * dt,
+            best,
+            n / lag_spec,
         )
     d, lag, value = next(c for c in candidates if c[2] >= best - 0.02)
     # Refine on the farthest multiple that still overlaps half the record, then to the period whose
@@ -139,11 +160,21 @@ def estimate_period(
     period = _refine_period(t_s - t_s[0], signal, lag_m / m * dt, harmonics=min(10, int(lag) // 4))
     lag, value = _peak_near(acf, period / dt, 0.1 * lag)
     cycles = n * dt / period
-    if value < MIN_CONFIDENCE or cycles < min_cycles:
-        raise InputError(
-            f"no clear period: the best candidate, {period:.4g} s, has autocorrelation "
-            f"{value:.2f} (expected at least {MIN_CONFIDENCE}) over {cycles:.1f} cycles; "
-            "give --period, or crop to the rhythmic part with --start/--end"
+    if value < MIN_CONFIDENCE:
+        raise NoClearPeriod(
+            f"no clear period: the best candidate, {period:.4g} s over {cycles:.1f} cycles, "
+            f"repeats with autocorrelation {value:.2f}, below {MIN_CONFIDENCE}",
+            period,
+            value,
+            cycles,
+        )
+    if cycles < min_cycles:
+        raise NoClearPeriod(
+            f"no clear period: the best candidate, {period:.4g} s, fits only {cycles:.2f} "
+            f"cycles in the record, fewer than {min_cycles:g}",
+            period,
+            value,
+            cycles,
         )
     return PeriodEstimate(period_s=period, confidence=min(1.0, value), cycles=cycles)
 

@@ -66,12 +66,12 @@ def write_trajectory(
         elif path in (None, "-"):
             raise InputError("write_trajectory: give an output path")
         else:
-            from pdmp_cli.io.atomic import write_atomic
+            from pdmp_cli.io.atomic import write_all, write_atomic
 
             def write(tmp: str) -> None:
                 with open(tmp, "wb") as fh:
                     for chunk in chunks:
-                        fh.write(chunk)
+                        write_all(fh, chunk)
 
             write_atomic(path, write)
         return writer

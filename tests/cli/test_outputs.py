@@ -1,0 +1,210 @@
+"""Outputs that never lie: stdout write errors, odd ``-o`` targets, permissions, signals.
+
+Every failure is one line on stderr and a non-zero exit; no truncated file is renamed into place,
+no device or link is replaced, no temporary file is left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import REPO
+
+PDMP = [sys.executable, "-m", "pdmp_cli"]
+MODEL = REPO / "tests" / "data" / "shaking_qp_v1.json"
+LONG = ["--cycles", "100"]  # 20,000 rows, ~1.1 MB
+
+
+def run(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([*PDMP, *args], capture_output=True, timeout=300, **kwargs)
+
+
+def one_line(err: bytes) -> str:
+    text = err.decode()
+    assert text.count("\n") == 1 and "Traceback" not in text, text
+    return text
+
+
+def _file_limit(nbytes: int):
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+
+    return limit
+
+
+def test_a_file_size_limit_on_stdout_is_an_error_not_a_short_file(tmp_path: Path) -> None:
+    out = tmp_path / "out.csv"
+    with open(out, "wb") as fh:
+        res = subprocess.run(
+            [*PDMP, "generate", str(MODEL), *LONG],
+            stdout=fh,
+            stderr=subprocess.PIPE,
+            preexec_fn=_file_limit(50_000),
+            timeout=300,
+        )
+    assert res.returncode == 74
+    err = one_line(res.stderr)
+    lines = out.read_bytes().count(b"\n")
+    assert f"write failed after {lines} complete line(s): File too large" in err
+    assert "generated" not in err  # no summary claiming rows that were not written
+
+
+def test_a_file_size_limit_on_an_output_file_leaves_nothing(tmp_path: Path) -> None:
+    res = subprocess.run(
+        [*PDMP, "generate", str(MODEL), *LONG, "-o", str(tmp_path / "out.csv")],
+        capture_output=True,
+        preexec_fn=_file_limit(50_000),
+        timeout=300,
+    )
+    assert res.returncode == 74
+    assert "out.csv: cannot write: File too large" in one_line(res.stderr)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
+def test_a_full_disk_on_stdout_is_an_error() -> None:
+    with open("/dev/full", "wb") as full:
+        res = subprocess.run(
+            [*PDMP, "generate", str(MODEL)], stdout=full, stderr=subprocess.PIPE, timeout=300
+        )
+    assert res.returncode == 74
+    assert "No space left on device" in one_line(res.stderr)
+
+
+def test_a_closed_stdout_is_an_error() -> None:
+    res = subprocess.run(
+        [*PDMP, "generate", str(MODEL)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    assert res.returncode == 0  # the control: /dev/null takes it
+    res = subprocess.run(
+        ["bash", "-c", f"{sys.executable} -m pdmp_cli generate {MODEL} >&-"],
+        capture_output=True,
+        timeout=300,
+    )
+    assert res.returncode == 74
+    assert "standard output is closed" in one_line(res.stderr)
+
+
+PIPE_TO_HEAD = (
+    "{python} -m pdmp_cli generate {model} --cycles 1000 | head -1; exit ${{PIPESTATUS[0]}}"
+)
+
+
+def test_a_closed_pipe_is_quiet() -> None:
+    res = subprocess.run(
+        ["bash", "-c", PIPE_TO_HEAD.format(python=sys.executable, model=MODEL)],
+        capture_output=True,
+        timeout=300,
+    )
+    assert res.returncode == 141 and res.stderr == b""
+
+
+def test_output_to_a_character_device_writes_into_it() -> None:
+    before = os.stat("/dev/null")
+    res = run("generate", str(MODEL), "-o", "/dev/null")
+    after = os.stat("/dev/null")
+    try:
+        assert res.returncode == 0, res.stderr
+        assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+    finally:
+        if not stat.S_ISCHR(os.stat("/dev/null").st_mode) and os.geteuid() == 0:
+            os.unlink("/dev/null")  # repair what a regression destroyed
+            os.mknod("/dev/null", 0o666 | stat.S_IFCHR, os.makedev(1, 3))
+
+
+def test_output_to_a_fifo_streams_into_it(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE)
+    res = run("generate", str(MODEL), "-o", str(fifo))
+    data, _ = reader.communicate(timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert data.startswith(b"t,qw,qx,qy,qz") and data.count(b"\n") == 201
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_output_through_a_symlink_replaces_its_target_and_keeps_the_mode(tmp_path: Path) -> None:
+    target = tmp_path / "target.csv"
+    target.write_text("old\n")
+    target.chmod(0o600)
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    res = run("generate", str(MODEL), "-o", str(link))
+    assert res.returncode == 0, res.stderr
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert target.read_text().startswith("t,qw")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o600
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.csv", "target.csv"]
+
+
+def test_a_read_only_file_is_not_replaced(tmp_path: Path) -> None:
+    out = tmp_path / "keep.csv"
+    out.write_text("keep\n")
+    out.chmod(0o444)
+    res = run("generate", str(MODEL), "-o", str(out))
+    assert res.returncode == 3
+    assert "read-only" in one_line(res.stderr)
+    assert out.read_text() == "keep\n"
+
+
+@pytest.mark.parametrize("target", ["", ".", "DIR"])
+def test_a_directory_or_empty_name_is_refused(tmp_path: Path, target: str) -> None:
+    (tmp_path / "DIR").mkdir()
+    res = run("generate", str(MODEL), "-o", target, cwd=tmp_path)
+    assert res.returncode in (2, 3)
+    one_line(res.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["DIR"]
+    assert list((tmp_path / "DIR").iterdir()) == []
+
+
+def test_a_long_but_legal_name_is_written_and_an_overlong_one_refused(tmp_path: Path) -> None:
+    legal = "a" * 245 + ".csv"  # 249 bytes: its ".<name>.XXXXXXXX.tmp.csv" would not fit
+    res = run("generate", str(MODEL), "-o", legal, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert [p.name for p in tmp_path.iterdir()] == [legal]
+    res = run("generate", str(MODEL), "-o", "b" * 300 + ".csv", cwd=tmp_path)
+    assert res.returncode == 3
+    assert "file name too long" in one_line(res.stderr).lower()
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
+def test_sigterm_and_sighup_remove_temporary_files(tmp_path: Path, sig: int, code: int) -> None:
+    proc = subprocess.Popen(
+        [*PDMP, "generate", str(MODEL), "--cycles", "200000", "-o", str(tmp_path / "o.csv")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.time() + 60
+    while not any(p.name.startswith(".o.csv") for p in tmp_path.iterdir()):
+        assert time.time() < deadline, "the temporary file never appeared"
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err.decode()
+    assert f"stopped by {signal.Signals(sig).name}; no output written" in one_line(err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_while_streaming_to_stdout_says_rows_went_out(tmp_path: Path) -> None:
+    proc = subprocess.Popen(
+        [*PDMP, "generate", str(MODEL), "--cycles", "200000"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None
+    proc.stdout.read(1 << 20)  # rows have gone out
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    text = one_line(err)
+    assert "line(s) had gone to stdout, the output is incomplete" in text
+    assert "no output written" not in text
