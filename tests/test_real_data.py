@@ -247,3 +247,52 @@ def test_cycling_cranks_are_explained_not_fitted(real_data: Path, rel: str) -> N
     err = res.stderr.decode()
     assert "full revolutions" in err and "Traceback" not in err
     assert all(line.startswith("pdmp: ") for line in err.splitlines())
+
+
+def _pdmp(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "pdmp_cli", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
+    real_data: Path, tmp_path: Path
+) -> None:
+    """Issue 12: a BROAD window of ~18 cycles at autocorrelation ~0.75 was fitted as one 8 s
+    cycle (or refused). The one rule of phase and fit takes the multi-cycle period and says the
+    confidence is low."""
+    import json
+
+    res = _pdmp(
+        "ingest",
+        str(real_data / BROAD),
+        "--drop-invalid",
+        "--start",
+        "36",
+        "--end",
+        "44",
+        "-o",
+        "b.csv",
+        cwd=tmp_path,
+    )
+    assert res.returncode == 0, res.stderr
+    phase = _pdmp("phase", "b.csv", cwd=tmp_path)
+    assert phase.returncode == 0, phase.stderr
+    period = float(phase.stdout.split("period ")[1].split(" s")[0])
+    assert 0.35 < period < 0.5
+    fit = _pdmp("fit", "b.csv", "-o", "m.json", cwd=tmp_path)
+    assert fit.returncode == 0, fit.stderr
+    model = json.loads((tmp_path / "m.json").read_text())
+    assert model["diagnostics"]["period_source"] == "estimated"
+    assert model["state"]["period"] == pytest.approx(period, rel=1e-6)  # the same rule
+    assert "autocorrelation only" in fit.stderr and "--phase oscillator" in fit.stderr
+    assert "one closed cycle" not in fit.stderr
+
+
+def test_phase_refuses_full_revolutions_as_fit_does(real_data: Path, tmp_path: Path) -> None:
+    bag = str(real_data / "ros1/lara_fes_cycling_pedal_with_speed.bag")
+    for command in ("phase", "fit"):
+        res = _pdmp(command, bag, "--topic", "/ema/imu/pedal", cwd=tmp_path)
+        assert res.returncode == 3, res.stderr
+        assert "crank turning full revolutions" in res.stderr
+        assert res.stderr.count("pdmp: error:") == 1

@@ -44,8 +44,10 @@ def phase_command(
     read: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.demo import reach_problem, resolve_period
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.phase import estimate_period, oscillator_phase
+    from pdmp_cli.core.phase import oscillator_phase
     from pdmp_cli.core.trajectory import resample_uniform
     from pdmp_cli.io.fastcsv import format_table
 
@@ -62,22 +64,34 @@ def phase_command(
         raise typer.BadParameter(f"expected a positive period, got {period}", param_hint="--period")
     traj = load(demo, read_options(**read))
     traj = resample_uniform(traj)
+    # The reach refusal and the period rule are fit's (one rule for both commands).
+    problem = reach_problem(quat.log_mu(traj.q_wxyz, quat.karcher_mean(traj.q_wxyz)))
+    if problem is not None:
+        raise InputError(f"{traj.source}: {problem}; its period is not estimated")
     try:
-        est = estimate_period(traj.t_s, traj.q_wxyz)
+        choice = resolve_period(traj)
     except InputError as exc:
         if period is None or not oscillator:
             raise InputError(f"{traj.source}: {exc}") from None
-        est = None
-    summary = (
-        f"period {est.period_s:.6g} s, frequency {est.frequency_hz:.6g} Hz, confidence "
-        f"{est.confidence:.3f}, {est.cycles:.1f} cycles"
-        if est is not None
-        else "no period estimate"
-    )
+        choice = None
+    if choice is None:
+        summary = "no period estimate"
+    elif choice.source == "one-cycle":
+        summary = (
+            f"one closed cycle: period {choice.period_s:.6g} s (span + one step), frequency "
+            f"{1 / choice.period_s:.6g} Hz"
+        )
+    else:
+        summary = (
+            f"period {choice.period_s:.6g} s, frequency {1 / choice.period_s:.6g} Hz, confidence "
+            f"{choice.confidence:.3f}, {choice.cycles:.1f} cycles"
+        )
+    for note in [] if choice is None else choice.notes[1:]:
+        output.info(note)
     if not oscillator:
         output.emit(f"{traj.source}: {summary}\n".encode(), output_path)
         return
-    start_period = period if period is not None else est.period_s  # type: ignore[union-attr]
+    start_period = period if period is not None else choice.period_s  # type: ignore[union-attr]
     track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
     data = format_table(
         [track.t_s, track.phase, track.frequency_hz], [9, 9, 9], "t,phase,frequency_hz"

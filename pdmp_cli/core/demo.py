@@ -33,6 +33,7 @@ __all__ = [
     "FitReport",
     "PeriodChoice",
     "build_profile",
+    "reach_problem",
     "resolve_period",
 ]
 
@@ -167,17 +168,11 @@ def build_profile(
     phi = omega * demo.t_s if phase is None else phase - phase[0]
     mu = centre(demo.q_wxyz)
     zeta = quat.log_mu(demo.q_wxyz, mu)
-    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
-    if reach > MAX_REACH_DEG:
-        message = (
-            f"the demonstration turns {reach:.0f} deg away from its centre: a movement "
-            f"reaching past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose "
-            "quaternion cycle ends at -q) cannot be held in the tangent space at one centre "
-            "(RMP-DMP) nor by QP-DMP's spring; crop it, or --force to fit anyway"
-        )
+    problem = reach_problem(zeta)
+    if problem is not None:
         if not force:
-            raise InputError(message)
-        notes.append("--force: " + message.split("; crop it")[0])
+            raise InputError(f"{problem}; crop it, or --force to fit anyway")
+        notes.append(f"--force: {problem}")
     coef = fourier.fit(phi, zeta, harmonics)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
@@ -216,6 +211,20 @@ sign-continuous demonstration reaches the antipode of the centre, where Log is s
 CLOSED_FRACTION = 0.2
 """A demonstration closes when its last sample is within this fraction of its angular range of the
 first one."""
+
+
+def reach_problem(zeta: np.ndarray) -> str | None:
+    """Why a demonstration with tangent coordinates ``zeta`` (n, 3) at its centre cannot be
+    learned (it reaches past :data:`MAX_REACH_DEG`), or None."""
+    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
+    if reach <= MAX_REACH_DEG:
+        return None
+    return (
+        f"the demonstration turns {reach:.0f} deg away from its centre: a movement reaching "
+        f"past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose quaternion cycle "
+        "ends at -q) cannot be held in the tangent space at one centre (RMP-DMP) nor by QP-DMP's "
+        "spring"
+    )
 
 
 CLEAR_CONFIDENCE = 0.8

@@ -133,3 +133,72 @@ def test_oscillator_phase_fits_a_drifting_demo_better_than_any_fixed_period(cls)
     )
     assert locked.fit_report_.period_source == "oscillator"
     assert locked.fit_report_.rms_error_rad < 0.5 * fixed.fit_report_.rms_error_rad
+
+
+class TestThePeriodRule:
+    """resolve_period, the one rule of ``pdmp phase`` and ``pdmp fit`` (README: Period rule),
+    with the estimator's answer fixed so each branch is exercised."""
+
+    @staticmethod
+    def closed_cycle():
+        from pdmp_cli.core.trajectory import trajectory_from_samples
+
+        motion = synthetic.wiping()
+        t = np.arange(400) * motion.period_s / 400
+        return trajectory_from_samples(t, motion.q_wxyz(t))
+
+    def rule(self, monkeypatch, outcome):
+        from pdmp_cli.core import demo, phase
+
+        def fake(t_s, q_wxyz, **_):
+            if isinstance(outcome, Exception):
+                raise outcome
+            return outcome
+
+        monkeypatch.setattr(phase, "estimate_period", fake)
+        return demo.resolve_period(self.closed_cycle())
+
+    def test_many_cycles_at_low_confidence_are_the_period_with_a_note(self, monkeypatch) -> None:
+        from pdmp_cli.core.phase import PeriodEstimate
+
+        choice = self.rule(monkeypatch, PeriodEstimate(0.1, 0.62, 20.0))
+        assert (choice.source, choice.period_s) == ("estimated", 0.1)
+        assert "autocorrelation only 0.62" in " ".join(choice.notes)
+
+    def test_a_clear_estimate_of_two_cycles_is_the_period(self, monkeypatch) -> None:
+        from pdmp_cli.core.phase import PeriodEstimate
+
+        choice = self.rule(monkeypatch, PeriodEstimate(1.0, 0.95, 2.0))
+        assert choice.source == "estimated" and len(choice.notes) == 1
+
+    def test_an_unclear_two_cycle_reading_of_a_closed_demo_is_one_cycle(self, monkeypatch) -> None:
+        from pdmp_cli.core.phase import PeriodEstimate
+
+        choice = self.rule(monkeypatch, PeriodEstimate(1.0, 0.6, 2.0))
+        assert choice.source == "one-cycle"
+        assert "pass --period 1 to fit those" in choice.notes[1]
+
+    def test_a_many_cycle_peak_below_the_floor_is_refused_never_one_cycle(
+        self, monkeypatch
+    ) -> None:
+        from pdmp_cli.core.phase import NoClearPeriod
+
+        failure = NoClearPeriod("no clear period: autocorrelation 0.31", 0.1, 0.31, 20.0)
+        with pytest.raises(InputError, match=r"0\.31.*20 cycles is not fitted as one"):
+            self.rule(monkeypatch, failure)
+
+    def test_no_multi_cycle_evidence_and_a_closed_demo_is_one_cycle(self, monkeypatch) -> None:
+        from pdmp_cli.core.phase import NoClearPeriod
+
+        choice = self.rule(monkeypatch, NoClearPeriod("no clear period: too short"))
+        assert choice.source == "one-cycle" and choice.period_s == pytest.approx(2.0)
+
+    def test_messages_name_the_number_that_failed(self) -> None:
+        from pdmp_cli.core.phase import estimate_period
+
+        rng = np.random.default_rng(0)
+        t = np.arange(2000) * 0.01
+        q = quat.exp(0.2 * rng.normal(size=(2000, 3)))  # noise: no period
+        with pytest.raises(InputError) as err:
+            estimate_period(t, quat.make_continuous(q))
+        assert "expected at least" not in str(err.value)
