@@ -128,6 +128,7 @@ def fit_command(
 
     def fit_and_write(traj) -> None:
         from pdmp_cli.api import fit
+        from pdmp_cli.core.diagnostics import fit_warnings
 
         try:
             estimator = fit(
@@ -155,10 +156,18 @@ def fit_command(
             )
         output.info(
             f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
-            f"{report.samples} samples, "
+            f"{report.samples} samples, {report.cycles} cycle(s), "
             f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
-            f"rms {report.rms_error_rad:.3g} rad{pose}"
+            f"rms {report.rms_error_rad:.3g} rad, cycle spread {report.cycle_spread_rms_rad:.3g}"
+            f" rad, mean-cycle error {report.mean_cycle_error_max_rad:.3g} rad{pose}"
         )
+        for warning in fit_warnings(
+            report.cycles,
+            report.cycle_spread_rms_rad,
+            report.mean_cycle_error_max_rad,
+            report.max_error_rad,
+        ):
+            output.info(f"warning: {warning}")
 
     if online:
         _fit_online(

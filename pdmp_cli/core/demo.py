@@ -92,6 +92,9 @@ class FitReport:
     period_confidence: float | None = None
     position_max_error_m: float | None = None
     position_rms_error_m: float | None = None
+    cycles: int | None = None
+    cycle_spread_rms_rad: float | None = None
+    mean_cycle_error_max_rad: float | None = None
 
 
 def build_profile(

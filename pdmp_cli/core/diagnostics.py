@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -10,13 +11,24 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 
 if TYPE_CHECKING:
+    from pdmp_cli.core.demo import DemoProfile
     from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
     from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.core.trajectory import Trajectory
 
-__all__ = ["cycle_errors", "distances_to_cycle"]
+__all__ = [
+    "SPREAD_WARNING_RAD",
+    "CycleSpread",
+    "cycle_errors",
+    "cycle_spread",
+    "distances_to_cycle",
+    "fit_warnings",
+]
 
 _CHUNK = 65536
+
+SPREAD_WARNING_RAD = 0.1
+"""Cycle spread, and model-to-mean-cycle error, from which a fit ends in a warning (rad)."""
 
 
 def cycle_errors(
@@ -77,3 +89,85 @@ def distances_to_cycle(
         distances.append(quat.geodesic_distance(rows, cycle))
         order.append(int(r))
     return t, distances, order
+
+
+@dataclass(frozen=True)
+class CycleSpread:
+    """The demonstration's cycles against their phase-binned mean.
+
+    Attributes
+    ----------
+    cycles : int, whole cycles the demonstration holds
+    spread_rms_rad : float, RMS geodesic distance of the samples from the mean cycle at their
+        phase: the floor no fixed-period model can go below
+    phase : ndarray, shape (b,), the centres of the phase bins that hold samples (rad)
+    mean_q_wxyz : ndarray, shape (b, 4), the mean cycle there (w x y z)
+    """
+
+    cycles: int
+    spread_rms_rad: float
+    phase: np.ndarray
+    mean_q_wxyz: np.ndarray
+
+
+def cycle_spread(profile: DemoProfile) -> CycleSpread:
+    """Bin the demonstration's samples by phase (one bin per sample of a cycle, 16 to 1024
+    bins), average each bin in the tangent space at the centre, and measure how far the samples
+    are from the mean cycle at their phase.
+
+    Each bin's mean sits at its samples' mean phase; a sample is compared with the mean moved to
+    its own phase along the smoothed cycle's slope, so the bins' width adds no spread of its own
+    (an exact one-cycle demonstration has a spread at rounding level).
+    """
+    per_cycle = profile.period_s / profile.step_s
+    bins = int(np.clip(round(per_cycle), 16, 1024))
+    phase = np.mod(profile.sample_phase, 2.0 * np.pi)
+    index = np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
+    zeta = quat.log_mu(profile.demo.q_wxyz, profile.mu)
+    counts = np.bincount(index, minlength=bins)
+    held = counts > 0
+    n = np.maximum(counts, 1)
+    mean = np.column_stack([np.bincount(index, zeta[:, j], minlength=bins) for j in range(3)])
+    mean = mean / n[:, None]
+    centre = np.bincount(index, phase, minlength=bins) / n
+    slope = np.column_stack(
+        [np.interp(centre, profile.phi, profile.dzeta[:, j], period=2.0 * np.pi) for j in range(3)]
+    )
+    local = mean[index] + slope[index] * (phase - centre[index])[:, None]
+    dist = quat.geodesic_distance(profile.demo.q_wxyz, quat.exp_mu(local, profile.mu))
+    cycles = len(profile.demo) * profile.step_s / profile.period_s
+    return CycleSpread(
+        cycles=max(1, int(np.floor(cycles + 1e-6))),
+        spread_rms_rad=float(np.sqrt(np.mean(dist**2))),
+        phase=centre[held],
+        mean_q_wxyz=quat.exp_mu(mean[held], profile.mu),
+    )
+
+
+def fit_warnings(
+    cycles: int, spread_rms_rad: float, mean_cycle_error_max_rad: float, train_max_rad: float
+) -> list[str]:
+    """What a user must hear about a fit's quality (empty for a good fit).
+
+    - The model's cycle far from the demonstration's mean cycle (above
+      :data:`SPREAD_WARNING_RAD` and 3x the spread): more than the kernels should leave, so the
+      period is likely wrong or the motion too sharp for the kernels.
+    - The cycles themselves spread about their mean (above :data:`SPREAD_WARNING_RAD` RMS): no
+      fixed-period model can do better, whatever the training error says.
+    """
+    out = []
+    if mean_cycle_error_max_rad > max(SPREAD_WARNING_RAD, 3.0 * spread_rms_rad):
+        out.append(
+            f"the model's cycle is up to {mean_cycle_error_max_rad:.3g} rad from the "
+            f"demonstration's mean cycle, while its {cycles} cycle(s) spread only "
+            f"{spread_rms_rad:.3g} rad RMS about it: the period is likely wrong (--period), or "
+            "the motion too sharp for the kernels (--basis)"
+        )
+    if spread_rms_rad > SPREAD_WARNING_RAD:
+        out.append(
+            f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
+            f"their mean cycle (training error max {train_max_rad:.3g} rad): no fixed-period "
+            "model does better; for a drifting rhythm try --phase oscillator, for a "
+            "non-rhythmic head or tail crop with --start/--end"
+        )
+    return out

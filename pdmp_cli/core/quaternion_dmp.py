@@ -20,7 +20,7 @@ import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
-from pdmp_cli.core.diagnostics import cycle_errors
+from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
 from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.methods import METHODS, method_spec
 from pdmp_cli.core.regression import fit_weights
@@ -194,6 +194,14 @@ class PeriodicQuaternionDmp:
         t_last = DIAGNOSTIC_CYCLES - 1 + np.mod(profile.sample_phase, 2.0 * np.pi) / (2.0 * np.pi)
         errors = cycle_errors(roll, t_last * self.period_, profile.demo)
         report.max_error_rad, report.rms_error_rad = errors[0], errors[1]
+        spread = cycle_spread(profile)
+        t_mean = (DIAGNOSTIC_CYCLES - 1 + spread.phase / (2.0 * np.pi)) * self.period_
+        model_q = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_mean)
+        report.cycles = spread.cycles
+        report.cycle_spread_rms_rad = spread.spread_rms_rad
+        report.mean_cycle_error_max_rad = float(
+            np.max(quat.geodesic_distance(model_q, spread.mean_q_wxyz))
+        )
         if self.position_ is not None and roll.p_xyz is not None:
             report.position_max_error_m, report.position_rms_error_m = errors[2], errors[3]
             self.position_.p0 = roll.p_xyz[k].copy()

@@ -73,6 +73,9 @@ class Diagnostics(_Strict):
     resampled: bool
     period_source: Literal["given", "estimated", "one-cycle", "oscillator"] = "given"
     period_confidence: Annotated[float, Field(ge=-1, le=1)] | None = None
+    cycles: Annotated[int, Field(ge=1)] | None = None
+    cycle_spread_rms_rad: Annotated[float, Field(ge=0)] | None = None
+    mean_cycle_error_max_rad: Annotated[float, Field(ge=0)] | None = None
 
 
 class Provenance(_Strict):
@@ -146,6 +149,9 @@ def model_from_fit(
                 resampled=report.resampled,
                 period_source=report.period_source,  # type: ignore[arg-type]
                 period_confidence=report.period_confidence,
+                cycles=report.cycles,
+                cycle_spread_rms_rad=report.cycle_spread_rms_rad,
+                mean_cycle_error_max_rad=report.mean_cycle_error_max_rad,
             ),
             provenance=Provenance(
                 input=input_name,

@@ -306,3 +306,31 @@ def test_shell_completion_completes_commands_options_and_choices() -> None:
     assert complete("pdmp fit --meth", 2) == ["--method"]
     assert complete("pdmp fit demo.csv --method ", 4) == ["rmp", "qp"]
     assert b"--install-completion" in run("--help").stdout
+
+
+@pytest.mark.parametrize(
+    ("demo", "args", "spread", "error", "warning"),
+    [
+        ("wiping.csv", [], (0, 1e-6), (0, 1e-4), None),
+        ("shaking.csv", [], (2e-3, 6e-3), (0, 6e-3), None),
+        ("wiping.csv", ["--period", "90"], (0, 0.05), (1.0, 3.2), "the period is likely wrong"),
+    ],
+)
+def test_fit_reports_cycles_spread_and_mean_cycle_error(
+    tmp_path: Path, demo: str, args: list[str], spread, error, warning: str | None
+) -> None:
+    """Issue 12: the user can judge a fit: the cycles' own spread (the floor of any fixed-period
+    model) and the model against the mean cycle, with a warning when it is far off."""
+    out = tmp_path / "m.json"
+    res = run("fit", str(REPO / "sample_data" / demo), *args, "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    d = json.loads(out.read_text())["diagnostics"]
+    assert spread[0] <= d["cycle_spread_rms_rad"] <= spread[1]
+    assert error[0] <= d["mean_cycle_error_max_rad"] <= error[1]
+    assert d["cycles"] == (8 if demo == "shaking.csv" else 1)
+    err = res.stderr.decode()
+    assert "cycle spread" in err and "mean-cycle error" in err
+    if warning is None:
+        assert "warning" not in err
+    else:
+        assert "pdmp: warning: " in err and warning in err

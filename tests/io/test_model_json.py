@@ -53,6 +53,9 @@ def _report_of(text: str):
         rms_error_rad=d["diagnostics"]["train_rms_error_rad"],
         period_source=d["diagnostics"]["period_source"],
         period_confidence=d["diagnostics"]["period_confidence"],
+        cycles=d["diagnostics"]["cycles"],
+        cycle_spread_rms_rad=d["diagnostics"]["cycle_spread_rms_rad"],
+        mean_cycle_error_max_rad=d["diagnostics"]["mean_cycle_error_max_rad"],
     )
 
 
