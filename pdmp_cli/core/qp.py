@@ -102,6 +102,16 @@ class QpDmp(PeriodicQuaternionDmp):
         "goal": ((4,), "quaternion"),
     }
 
+    @classmethod
+    def from_learned_state(cls, hyperparameters: dict, state: dict) -> QpDmp:
+        # q and -q are one orientation, but the spring 2 Log(g * conj(q)) takes the long way
+        # round when g and q lie in opposite hemispheres: put the goal beside the cycle's start,
+        # so a model file whose quaternions were negated generates the same motion.
+        est = super().from_learned_state(hyperparameters, state)
+        if float(est.goal_ @ est.q0_) < 0.0:
+            est.goal_ = -est.goal_
+        return est  # type: ignore[return-value]
+
     def _auto_substeps(self, dt: float, period: float) -> int:
         stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
         limit = 0.5 if self.hp_["integrator"] == "rkmk4" else 0.1

@@ -187,3 +187,21 @@ def test_a_fit_whose_learned_values_a_model_cannot_hold_is_refused() -> None:
     est.weights_ = est.weights_ * 1e12  # as a degenerate fit would produce
     with pytest.raises(InputError, match="cannot hold"):
         model_json.model_from_fit(est, est.fit_report_, input_name="d", sha256="0" * 64)
+
+
+@pytest.mark.parametrize("path", V1_MODELS, ids=lambda p: p.name)
+def test_negating_a_stored_quaternion_changes_no_orientation(path: Path) -> None:
+    """Issue 12: q and -q are one orientation; a model whose q0, goal or centre is negated
+    generates the same rotations and angular velocities."""
+    model = model_json.loads(path.read_text())
+    ref = model_json.estimator_from_model(model).rollout(cycles=2)
+    kinds = model_json.METHODS[model.method].estimator_class().STATE
+    for key, (_, kind) in kinds.items():
+        if kind != "quaternion":
+            continue
+        flipped = model.model_copy(deep=True)
+        flipped.state[key] = [-v for v in flipped.state[key]]
+        roll = model_json.estimator_from_model(flipped).rollout(cycles=2)
+        dots = np.abs(np.sum(roll.q_wxyz * ref.q_wxyz, axis=1))
+        assert np.all(dots > 1 - 1e-12), key
+        np.testing.assert_allclose(roll.omega, ref.omega, rtol=0, atol=1e-9, err_msg=key)
