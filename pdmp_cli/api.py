@@ -42,6 +42,7 @@ def read_trajectory(
     drop_invalid: bool = False,
     format: str = "auto",
     columns: str | None = None,
+    time_unit: Literal["s", "ms", "us", "ns"] | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
     """Read one orientation stream from any input pdmp reads.
@@ -56,6 +57,8 @@ def read_trajectory(
     drop_invalid : drop bad rows instead of refusing the input
     format : ``"auto"`` or a name of :data:`pdmp_cli.io.formats.READERS`
     columns : ``"time,w,x,y,z"`` header names of a text file
+    time_unit : the unit of a text file's time column (default: the header's, else float
+        seconds, or an integer epoch in the unit that places it between 2000 and 2100)
     progress : called as ``progress(done, total)`` while a recording is read
 
     Returns
@@ -77,6 +80,7 @@ def read_trajectory(
         drop_invalid=drop_invalid,
         format=format,
         columns=columns,
+        time_unit=time_unit,
     )
     src = open_source(os.fspath(source), opts.format)
     try:

@@ -113,6 +113,23 @@ InputFormat = Enum(  # type: ignore[misc]
 Time = Annotated[
     TimeSource, typer.Option(help="Message header stamps, or the bag's log (receive) time.")
 ]
+
+
+class TimeUnit(str, Enum):
+    s = "s"
+    ms = "ms"
+    us = "us"
+    ns = "ns"
+
+
+TimeUnitOption = Annotated[
+    TimeUnit | None,
+    typer.Option(
+        "--time-unit",
+        help="Unit of a text file's time column (default: its header's, e.g. 'time [ms]' or "
+        "t_ns; else float values are seconds and integers an epoch between 2000 and 2100).",
+    ),
+]
 FormatOption = Annotated[
     InputFormat,
     typer.Option(
@@ -182,6 +199,7 @@ def _read_collect(values: dict[str, Any]) -> dict[str, Any]:
         "drop_invalid": values["drop_invalid"],
         "format": values["fmt"].value,
         "columns": values["columns"],
+        "time_unit": None if values["time_unit"] is None else values["time_unit"].value,
     }
 
 
@@ -196,6 +214,7 @@ READ_OPTIONS = OptionGroup(
         _option("time", Time, TimeSource.header),
         _option("fmt", FormatOption, InputFormat("auto")),
         _option("columns", Columns, None),
+        _option("time_unit", TimeUnitOption, None),
         _option("drop_invalid", DropInvalid, False),
     ),
     _read_collect,

@@ -47,7 +47,8 @@ def iter_snapshots(
         raise InputError(f"{name}: line {line_no} has a single column; expected a CSV header")
     split = (lambda s: s.split()) if sep == r"\s+" else (lambda s: s.split(sep))
     names = split(header)
-    t_col, q_cols, is_ns, _ = find_columns(name, names, columns)
+    t_col, q_cols, unit, _ = find_columns(name, names, columns)
+    is_ns = unit == "ns"
     idx_t = names.index(t_col)
     idx_q = [names.index(c) for c in q_cols]
     ts: list[float] = []

@@ -48,6 +48,7 @@ class ReadOptions:
     drop_invalid: bool = False
     format: Format = "auto"
     columns: str | None = None
+    time_unit: str | None = None
 
 
 @dataclass
@@ -240,6 +241,7 @@ def _read_text(source: Source, opts: ReadOptions):
         fmt=opts.format,
         time=opts.time,
         sha256=source.sha256 or None,
+        time_unit=opts.time_unit,
     )
 
 
@@ -253,9 +255,10 @@ def load_trajectory(
         # source is read once; its name and sha256 stay.)
         source.data = None
         t, q, p, offset, what = raw.t, raw.q_wxyz, raw.p_xyz, raw.row_offset, None
+        time_notes = list(raw.notes)
     else:
         t, q, p, what = read_recording(source, opts, progress)
-        offset = 1
+        offset, time_notes = 1, []
     try:
         traj = trajectory_from_samples(
             t, q, drop_invalid=opts.drop_invalid, row_offset=offset, p_xyz=p
@@ -266,6 +269,7 @@ def load_trajectory(
         raise InputError(f"{source.name}:{where} {exc}{unit}") from None
     if what is not None:
         traj.notes.insert(0, f"read {len(t)} samples from {what}")
+    traj.notes[:0] = time_notes
     if opts.start_s is not None or opts.end_s is not None:
         try:
             traj = crop(traj, opts.start_s, opts.end_s)

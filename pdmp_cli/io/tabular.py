@@ -59,6 +59,29 @@ TIME_SECONDS = (
     "%time",
 )
 TIME_NANOSECONDS = ("t_ns", "time_ns", "timestamp_ns", "stamp_ns")
+TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+"""Seconds per unit of a time column."""
+_UNIT_NAMES = {
+    "s": "s",
+    "sec": "s",
+    "secs": "s",
+    "seconds": "s",
+    "ms": "ms",
+    "msec": "ms",
+    "milliseconds": "ms",
+    "us": "us",
+    "µs": "us",
+    "μs": "us",
+    "usec": "us",
+    "microseconds": "us",
+    "ns": "ns",
+    "nsec": "ns",
+    "nanoseconds": "ns",
+}
+_TIME_BASES = ("t", "time", "timestamp", "stamp")
+_EPOCH_SECONDS = (9.466848e8, 4.1024448e9)
+"""Unix seconds of 2000-01-01 and 2100-01-01: integer stamps in these bands, scaled by a unit,
+are read as epochs of that unit; other integer stamps without a unit are refused."""
 _QUAT_HINTS = ("q", "quat", "orientation", "rot", "rotation", "attitude")
 _POS_HINTS = ("p", "t", "pos", "position", "translation", "trans")
 _UNIT = re.compile(r"\s*[\[(]([^\])]*)[\])]\s*$")
@@ -84,6 +107,7 @@ class RawSamples:
     sha256: str
     row_offset: int | np.ndarray
     p_xyz: np.ndarray | None = None
+    notes: tuple[str, ...] = ()
 
     @property
     def t_s(self) -> np.ndarray:
@@ -144,6 +168,45 @@ def _normalise(name: str) -> tuple[str, str | None]:
     return name, unit
 
 
+def time_unit_of(name: str, unit: str | None) -> str | None:
+    """The unit a time column's header declares (``time [ms]``, ``t_us``, ``time_s``), or None
+    when it does not (``t``, ``time``, ``timestamp``)."""
+    if unit is not None and unit.lower() in _UNIT_NAMES:
+        return _UNIT_NAMES[unit.lower()]
+    base, _, suffix = name.rpartition("_")
+    if base in _TIME_BASES and suffix in _UNIT_NAMES:
+        return _UNIT_NAMES[suffix]
+    if name in ("sec", "secs", "seconds"):
+        return "s"
+    return None
+
+
+def _is_time_name(name: str) -> bool:
+    base, _, suffix = name.rpartition("_")
+    return (
+        name in TIME_SECONDS
+        or name in TIME_NANOSECONDS
+        or (base in _TIME_BASES and suffix in _UNIT_NAMES)
+    )
+
+
+def guess_time_unit(name: str, column: str, t_num: Any) -> str:
+    """The unit of a time column that declares none: float values are seconds; integers are an
+    epoch (2000-2100) in the one unit that places them there; other integers are refused."""
+    if t_num.dtype.kind not in "iu" or len(t_num) < 2:
+        return "s"  # floats; or too few samples to time anything (refused later as such)
+    median = float(np.median(np.abs(np.asarray(t_num, dtype=float))))
+    for unit, per_second in (("s", 1.0), ("ms", 1e3), ("us", 1e6), ("ns", 1e9)):
+        lo, hi = _EPOCH_SECONDS[0] * per_second, _EPOCH_SECONDS[1] * per_second
+        if lo <= median <= hi:
+            return unit
+    raise InputError(
+        f"{name}: column {column!r} holds integer times around {median:.3g} without a unit: not "
+        "seconds, ms, us or ns since 1970 (between 2000 and 2100), so pdmp cannot tell their "
+        "unit; say it with --time-unit s|ms|us|ns (or a header such as 'time [ms]' or t_ns)"
+    )
+
+
 def sniff_delimiter(header_line: str) -> str | None:
     """The separator of a header line: comma, semicolon, tab, else whitespace (or None)."""
     for sep in (",", ";", "\t"):
@@ -155,8 +218,9 @@ def sniff_delimiter(header_line: str) -> str | None:
 def find_columns(
     name: str, headers: list[str], columns: str | None, time: str = "header"
 ) -> tuple[str, list[str], bool, list[str] | None]:
-    """Time column, quaternion columns (w x y z), whether time is in nanoseconds, and the
-    position columns (x y z) when exactly one set is recognisable."""
+    """Time column, quaternion columns (w x y z), the time unit the header declares
+    (``s``, ``ms``, ``us``, ``ns``, or None), and the position columns (x y z) when exactly one
+    set is recognisable."""
     norm = {h: _normalise(h) for h in headers}
     if columns is not None:
         wanted = [c.strip().lower() for c in columns.split(",")]
@@ -176,11 +240,11 @@ def find_columns(
         return (
             t_col,
             q_cols,
-            norm[t_col][1] == "ns",
+            time_unit_of(*norm[t_col]),
             _position_columns(norm, {t_col, *q_cols}, name),
         )
 
-    time_cols = [h for h, (n, u) in norm.items() if n in TIME_SECONDS or n in TIME_NANOSECONDS]
+    time_cols = [h for h, (n, u) in norm.items() if _is_time_name(n)]
     stamps = {
         kind: [h for h, (n, _) in norm.items() if n in names]
         for kind, names in (("header", HEADER_STAMPS), ("log", LOG_STAMPS))
@@ -201,12 +265,11 @@ def find_columns(
             f"{name}: ambiguous time column ({', '.join(time_cols)}); use --columns time,w,x,y,z"
         )
     t_col = time_cols[0]
-    t_name, t_unit = norm[t_col]
-    is_ns = t_unit == "ns" or t_name in TIME_NANOSECONDS
-
+    unit = time_unit_of(*norm[t_col])
+    if norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS:
+        unit = "ns"  # rostopic echo -p stamps
     q_cols = _quaternion_columns(name, norm, {t_col})
-    stamp_ns = norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS
-    return t_col, q_cols, is_ns or stamp_ns, _position_columns(norm, {t_col, *q_cols}, name)
+    return t_col, q_cols, unit, _position_columns(norm, {t_col, *q_cols}, name)
 
 
 def _quaternion_columns(
@@ -330,6 +393,7 @@ def read_samples(
     fmt: str = "auto",
     time: str = "header",
     sha256: str | None = None,
+    time_unit: str | None = None,
 ) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
@@ -341,6 +405,9 @@ def read_samples(
     fmt : "auto", "csv", "tum" or "euroc"
     time : "header" or "log", which stamp of a ``rostopic echo -p`` file to use
     sha256 : str or None, the content's digest when already known (else computed here)
+    time_unit : "s", "ms", "us", "ns" or None: the time column's unit, overriding the header's
+        (``time [ms]``, ``t_us``) and the guess from the values (floats are seconds, integers
+        an epoch between 2000 and 2100 in the unit that places them there, else refused)
 
     Raises
     ------
@@ -362,10 +429,40 @@ def read_samples(
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
-    plan = _csv_plan(name, data, columns, fmt, time)
+    plan = _csv_plan(name, data, columns, fmt, time, time_unit)
     frame = _parse(name, plan, io.BytesIO(_without_trailing_space(data)))
     t, q, p = plan.samples(frame)
-    return RawSamples(name=name, t=t, q_wxyz=q, sha256=digest, row_offset=plan.first + 2, p_xyz=p)
+    return RawSamples(
+        name=name,
+        t=t,
+        q_wxyz=q,
+        sha256=digest,
+        row_offset=plan.first + 2,
+        p_xyz=p,
+        notes=_time_notes(plan, frame, t),
+    )
+
+
+def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray) -> tuple[str, ...]:
+    """The note that announces a guessed time unit, with how to override it."""
+    if plan.time_unit is not None or len(t) < 2:
+        return ()
+    column = frame[plan.t_col]
+    if column.dtype.kind in "iu":
+        unit = plan.unit_of(column)
+        return (
+            f"read the integer times of column {plan.t_col!r} as Unix {unit} (they fall between "
+            "2000 and 2100 only so); --time-unit overrides",
+        )
+    t_num = np.asarray(t, dtype=float)
+    steps = np.diff(t_num[np.isfinite(t_num)])
+    step = float(np.median(steps)) if len(steps) else 0.0
+    if step >= 0.5:
+        return (
+            f"read column {plan.t_col!r} as seconds: samples {step:.6g} s apart; if the times "
+            "are milliseconds (or us, ns), pass --time-unit ms",
+        )
+    return ()
 
 
 @dataclass(frozen=True)
@@ -378,17 +475,19 @@ class _CsvPlan:
     t_col: str
     q_cols: list[str]
     p_cols: list[str] | None
-    is_ns: bool
+    time_unit: str | None  # declared by the header or --time-unit; None: from the values
+    name: str = ""
 
     @property
     def wanted(self) -> list[str]:
         return [self.t_col, *self.q_cols, *(self.p_cols or [])]
 
     def samples(
-        self, frame, is_ns: bool | None = None
+        self, frame, unit: str | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """``t``, ``q`` (n, 4) and ``p`` (n, 3) or None from parsed rows; ``is_ns`` overrides
-        the nanosecond decision (a continued chunk keeps the first chunk's)."""
+        """``t``, ``q`` (n, 4) and ``p`` (n, 3) or None from parsed rows: ``t`` int64
+        nanoseconds for integer stamps in ms/us/ns, else float seconds. ``unit`` overrides the
+        decision (a continued chunk keeps the first chunk's)."""
         import pandas as pd
 
         def numeric(col: str) -> pd.Series:
@@ -400,29 +499,26 @@ class _CsvPlan:
         q = np.column_stack([numeric(c) for c in self.q_cols]).astype(float, copy=False)
         t_num = numeric(self.t_col)
         integral = t_num.dtype.kind in "iu"
-        if is_ns is None:
-            is_ns = self.stamps_in_ns(t_num)
-        if is_ns and integral:
-            t = t_num.to_numpy(dtype=np.int64)
-        elif is_ns:
-            t = t_num.to_numpy(dtype=float) * 1e-9
+        unit = unit or self.unit_of(t_num)
+        if integral and unit != "s":
+            t = t_num.to_numpy(dtype=np.int64) * np.int64(round(TIME_UNITS[unit] * 1e9))
         else:
-            t = t_num.to_numpy(dtype=float)
+            t = t_num.to_numpy(dtype=float) * TIME_UNITS[unit]
         p = None
         if self.p_cols is not None:
             p = np.column_stack([numeric(c) for c in self.p_cols]).astype(float, copy=False)
         return t, q, p
 
-    def stamps_in_ns(self, t_num) -> bool:
-        # Integer stamps beyond 1e14 are nanoseconds whatever the header says (EuRoC's
-        # "#timestamp"): seconds since 1970 are ~1.7e9, nanoseconds ~1.7e18.
-        integral = t_num.dtype.kind in "iu"
-        return self.is_ns or bool(
-            integral and len(t_num) and float(np.median(np.abs(t_num))) > 1e14
-        )
+    def unit_of(self, t_num) -> str:
+        """The time unit: the declared one, else :func:`guess_time_unit` from the values."""
+        if self.time_unit is not None:
+            return self.time_unit
+        return guess_time_unit(self.name, self.t_col, t_num)
 
 
-def _csv_plan(name: str, data: bytes, columns: str | None, fmt: str, time: str) -> _CsvPlan:
+def _csv_plan(
+    name: str, data: bytes, columns: str | None, fmt: str, time: str, time_unit: str | None = None
+) -> _CsvPlan:
     """Find the header line, the delimiter and the columns from the first lines of ``data``."""
     lines = _lines(data, 4096)
     first = next((i for i, line in enumerate(lines) if line.strip()), None)
@@ -447,8 +543,12 @@ def _csv_plan(name: str, data: bytes, columns: str | None, fmt: str, time: str) 
     header_names = [c.strip() if sep == r"\s+" else c for c in cells]
     if len(header_names) != len(set(header_names)):
         raise InputError(f"{name}: duplicate column names in the header")
-    t_col, q_cols, is_ns, p_cols = find_columns(name, header_names, columns, time)
-    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, is_ns or fmt == "euroc")
+    t_col, q_cols, unit, p_cols = find_columns(name, header_names, columns, time)
+    if fmt == "euroc":
+        unit = "ns"
+    if time_unit is not None:
+        unit = time_unit
+    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, unit, name)
 
 
 def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
@@ -512,12 +612,12 @@ def read_sample_chunks(
             return
         plan = _csv_plan(name, head, columns, "csv", time)
         replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
-        line, is_ns = plan.first + 2, None
+        line, unit = plan.first + 2, None
         try:
             for frame in _parse(name, plan, replay, chunksize=rows):
-                if is_ns is None:
-                    is_ns = plan.stamps_in_ns(frame[plan.t_col])
-                t, q, p = plan.samples(frame, is_ns)
+                if unit is None:
+                    unit = plan.unit_of(frame[plan.t_col])
+                t, q, p = plan.samples(frame, unit)
                 yield RawSamples(name=name, t=t, q_wxyz=q, sha256="", row_offset=line, p_xyz=p)
                 line += len(frame)
         except UnicodeDecodeError:

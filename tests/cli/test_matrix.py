@@ -110,6 +110,14 @@ DEMO_INPUTS = [
         "norm farther than 0.01",
     ),
     ("one sample", lambda p: p.write_text("t,qw,qx,qy,qz\n0,1,0,0,0\n"), 3, "too few samples"),
+    (
+        "integer times of no knowable unit",
+        lambda p: p.write_text(
+            "t,qw,qx,qy,qz\n" + "".join(f"{5 * i},1,0,0,0\n" for i in range(20))
+        ),
+        3,
+        r"without a unit.*--time-unit",
+    ),
     ("duplicate time", lambda p: p.write_text(_demo_rows(_time(9, 8))), 3, "duplicate"),
     ("time going back", lambda p: p.write_text(_demo_rows(_time(10, 3))), 3, "non-monotonic"),
     ("a model instead of a demo", lambda p: _model(p), 3, "JSON"),

@@ -181,7 +181,8 @@ def test_forced_formats(tmp_path: Path) -> None:
     lines = ["#timestamp, q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []"]
     lines += [f"{a}, " + ", ".join(repr(float(v)) for v in q) for a, q in zip(t_ns, Q, strict=True)]
     path.write_text("\n".join(lines) + "\n")
-    assert read_samples(str(path)).t[1] == 5_000_000.0  # taken as seconds by default
+    with pytest.raises(InputError, match="without a unit"):  # seconds? ns? pdmp cannot tell
+        read_samples(str(path))
     raw = read_samples(str(path), fmt="euroc")
     assert raw.t.dtype == np.int64 and raw.t[1] == 5_000_000
 
@@ -242,3 +243,59 @@ def test_chunked_reading_of_small_and_bad_inputs_is_read_samples(tmp_path: Path)
     bad.write_bytes(b"t,qw,qx,qy,qz\n" + b"0,1,0,0,0\n" * 200_000 + b"0,1,0,\xff,0\n")
     with pytest.raises(InputError, match="not UTF-8"):
         list(read_sample_chunks(str(bad)))
+
+
+def _timed(tmp_path: Path, header: str, stamps: list[str]) -> Path:
+    q = Q[: len(stamps)]
+    rows = [f"{s},{w},{x},{y},{z}" for s, (w, x, y, z) in zip(stamps, q, strict=True)]
+    path = tmp_path / "d.csv"
+    path.write_text(f"{header},qw,qx,qy,qz\n" + "\n".join(rows) + "\n")
+    return path
+
+
+EPOCH_S = 1_700_000_000  # 2023-11-14
+
+
+@pytest.mark.parametrize(
+    ("header", "stamps", "unit", "note"),
+    [
+        ("t_ms", [str(5 * i) for i in range(12)], None, None),
+        ("time [ms]", [f"{5.0 * i}" for i in range(12)], None, None),
+        ("time (us)", [str(5000 * i) for i in range(12)], None, None),
+        ("timestamp_us", [str(EPOCH_S * 10**6 + 5000 * i) for i in range(12)], None, None),
+        ("stamp [µs]", [str(5000 * i) for i in range(12)], None, None),
+        ("t", [str(EPOCH_S * 1000 + 5 * i) for i in range(12)], None, "as Unix ms"),
+        ("t", [str(EPOCH_S * 10**6 + 5000 * i) for i in range(12)], None, "as Unix us"),
+        ("t", [str(EPOCH_S * 10**9 + 5 * 10**6 * i) for i in range(12)], None, "as Unix ns"),
+        ("t", [f"{0.005 * i:.3f}" for i in range(12)], None, None),
+        ("t", [str(5 * 10**13 + 5 * 10**6 * i) for i in range(12)], "ns", None),
+        ("t", [str(5 * i) for i in range(12)], "ms", None),
+    ],
+)
+def test_time_units_from_the_header_the_values_or_the_option(
+    tmp_path: Path, header: str, stamps: list[str], unit: str | None, note: str | None
+) -> None:
+    """Issue 12: a ``time [ms]``, ``t_ms`` or integer-epoch column is not read as seconds."""
+    raw = read_samples(str(_timed(tmp_path, header, stamps)), time_unit=unit)
+    np.testing.assert_allclose(np.diff(raw.t_s), 0.005, rtol=0, atol=1e-12)
+    if note is None:
+        assert not raw.notes
+    else:
+        assert note in raw.notes[0] and "--time-unit" in raw.notes[0]
+
+
+@pytest.mark.parametrize(
+    "stamps",
+    [
+        [str(5 * 10**13 + 5 * 10**6 * i) for i in range(12)],  # ns since boot
+        [str(5 * i) for i in range(12)],  # an integer counter: ms? frames?
+    ],
+)
+def test_integer_times_of_no_knowable_unit_are_refused(tmp_path: Path, stamps: list[str]) -> None:
+    with pytest.raises(InputError, match=r"without a unit.*--time-unit s\|ms\|us\|ns"):
+        read_samples(str(_timed(tmp_path, "t", stamps)))
+
+
+def test_float_times_seconds_apart_get_a_note(tmp_path: Path) -> None:
+    raw = read_samples(str(_timed(tmp_path, "time", [f"{5.0 * i}" for i in range(12)])))
+    assert "samples 5 s apart" in raw.notes[0] and "--time-unit ms" in raw.notes[0]
