@@ -105,8 +105,8 @@ def test_rollout_requests_are_checked_once_for_all_entry_points() -> None:
     for kwargs, match in (
         ({"n_samples": 0, "dt": 0.01}, "samples: expected an integer of at least 1"),
         ({"n_samples": 10, "dt": -0.01}, "step: expected a finite positive number"),
-        ({"cycles": 1, "amplitude": -1.0}, "amplitude: expected a finite positive number"),
-        ({"cycles": float("nan")}, "cycles: expected a finite positive number"),
+        ({"cycles": 1, "amplitude": -1.0}, r"amplitude: expected a number in \[0.001, 1000\]"),
+        ({"cycles": float("nan")}, r"cycles: expected a number in \(0, 1e\+09\], got nan"),
         ({"cycles": 1, "duration": 2}, "give cycles or duration"),
     ):
         with pytest.raises(pdmp.InputError, match=match):

@@ -7,7 +7,45 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import Output, paragraphs, parse_floats, parse_quaternion
+from pdmp_cli.cli.options import (
+    Output,
+    paragraphs,
+    parse_floats,
+    parse_quaternion,
+    schema_options,
+    with_options,
+)
+from pdmp_cli.core.methods import (
+    AMPLITUDE,
+    CYCLES,
+    DURATION,
+    FREQUENCY_SCALE,
+    RATE,
+    REPLAY_PERIOD,
+)
+from pdmp_cli.core.schema import Param
+
+MIN_BYTES_PER_ROW = 60
+"""Fewest bytes a generated row takes in any output format (for the free-space check)."""
+
+GENERATE_OPTIONS = (
+    CYCLES,
+    DURATION,
+    RATE,
+    FREQUENCY_SCALE,
+    REPLAY_PERIOD,
+    AMPLITUDE,
+    Param(
+        "stamp_start",
+        "float",
+        None,
+        "Stamp of the first sample of a stamped output (recording, TUM), Unix seconds.",
+        "--stamp-start",
+        lo=0.0,
+        hi=4.1024448e9,
+        auto="now for a recording, 0 for TUM",
+    ),
+)
 
 HELP = paragraphs(
     """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
@@ -29,28 +67,10 @@ Examples:
 )
 
 
+@with_options(schema_options(GENERATE_OPTIONS, "request"))
 def generate_command(
     model: Annotated[str, typer.Argument(help="Model JSON, or - for stdin.", metavar="MODEL")],
     output_path: Output = None,
-    cycles: Annotated[
-        float | None, typer.Option(help="Length in cycles (default: 1).", min=0.0)
-    ] = None,
-    duration: Annotated[
-        float | None, typer.Option(help="Length in seconds (instead of --cycles).", min=0.0)
-    ] = None,
-    rate: Annotated[
-        float | None, typer.Option(help="Samples per second (default: the demonstration's).")
-    ] = None,
-    frequency_scale: Annotated[
-        float | None,
-        typer.Option(help="Replay K times faster (2: twice the frequency).", metavar="K"),
-    ] = None,
-    period: Annotated[
-        float | None, typer.Option(help="Replay with this period in seconds (instead of K).")
-    ] = None,
-    amplitude: Annotated[
-        float | None, typer.Option(help="Scale the amplitude A_r by A (default: 1).", metavar="A")
-    ] = None,
     goal: Annotated[
         str | None,
         typer.Option(
@@ -61,10 +81,6 @@ def generate_command(
         str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")
     ] = "/pdmp/pose",
     frame_id: Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")] = "world",
-    stamp_start: Annotated[
-        float | None,
-        typer.Option(help="Stamp of the first exported message, Unix seconds (default: now)."),
-    ] = None,
     starts: Annotated[
         str | None,
         typer.Option(
@@ -84,9 +100,10 @@ def generate_command(
             metavar="W,X,Y,Z",
         ),
     ] = None,
+    *,
+    request: dict,
 ) -> None:
     import itertools
-    import math
     from collections.abc import Iterator
 
     import numpy as np
@@ -96,16 +113,11 @@ def generate_command(
     from pdmp_cli.io.export import write_trajectory
     from pdmp_cli.io.tabular import display_name, read_bytes, rollouts_csv_bytes
 
+    cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
+    frequency_scale, period = request.get("frequency_scale"), request.get("period")
+    amplitude, stamp_start = request.get("amplitude"), request.get("stamp_start")
     if cycles is not None and duration is not None:
         raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
-    if cycles is not None and cycles <= 0:
-        raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
-    if duration is not None and duration <= 0:
-        raise typer.BadParameter(
-            f"expected a positive number of seconds, got {duration}", param_hint="--duration"
-        )
-    if rate is not None and not (math.isfinite(rate) and rate > 0):
-        raise typer.BadParameter(f"expected a positive rate in Hz, got {rate}", param_hint="--rate")
     start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
     start_p = (
@@ -117,13 +129,6 @@ def generate_command(
         raise typer.BadParameter(
             "give --frequency-scale or --period, not both", param_hint="--period"
         )
-    for value, hint in (
-        (frequency_scale, "--frequency-scale"),
-        (period, "--period"),
-        (amplitude, "--amplitude"),
-    ):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise typer.BadParameter(f"expected a positive number, got {value}", param_hint=hint)
 
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
@@ -133,6 +138,7 @@ def generate_command(
     played = est.period_ / scale
     n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)
     rate_hz = est.rate_hz_ if rate is None else rate
+    output.refuse_if_it_cannot_fit(output_path, n * MIN_BYTES_PER_ROW)
     if starts is not None:
         if start is not None or start_position is not None:
             raise typer.BadParameter(

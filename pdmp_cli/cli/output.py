@@ -48,6 +48,32 @@ def refuse_overwrite(path: str | None, *inputs: str | None) -> None:
             raise InputError(f"{path}: the output would overwrite the input {source}")
 
 
+def refuse_if_it_cannot_fit(path: str | None, least_bytes: int) -> None:
+    """Refuse, before any work, an output file that cannot fit the free space of its file
+    system (stdout and devices are unlimited: a controller may read forever)."""
+    if path in (None, "-"):
+        return
+    from pathlib import Path
+
+    from pdmp_cli.core.errors import OutputError
+
+    target = Path(path.rstrip("/") or path)
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        if target.exists() and not target.is_file():
+            return
+        fs = os.statvfs(folder)
+    except OSError:
+        return  # the write will say what is wrong with the folder
+    free = fs.f_bavail * fs.f_frsize
+    if least_bytes > free:
+        raise OutputError(
+            f"{path}: the output needs at least {least_bytes / 1e9:.3g} GB and its file system "
+            f"has {free / 1e9:.3g} GB free; shorten it (--cycles, --duration, --rate) or write "
+            "elsewhere"
+        )
+
+
 def writer_for(path: str | None):  # -> pdmp_cli.io.formats.Writer
     """The output format a path asks for; an unknown suffix is a usage error of ``-o``."""
     from pdmp_cli.core.errors import InputError

@@ -7,7 +7,8 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, with_options
+from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, schema_options, with_options
+from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
 
 HELP = paragraphs(
     """Estimate the period of a rhythmic demonstration, or track its phase and frequency.
@@ -25,7 +26,7 @@ Examples:
 )
 
 
-@with_options(READ_OPTIONS)
+@with_options(schema_options(OSCILLATOR_OPTIONS), READ_OPTIONS)
 def phase_command(
     demo: Annotated[
         str, typer.Argument(help="Demonstration (any input pdmp fit reads), or -.", metavar="DEMO")
@@ -34,14 +35,9 @@ def phase_command(
     oscillator: Annotated[
         bool, typer.Option("--oscillator", help="Run the adaptive oscillator; write its track.")
     ] = False,
-    k: Annotated[float, typer.Option("--k", help="Oscillator coupling gain K.")] = 10.0,
-    m: Annotated[int, typer.Option("--m", help="Oscillator Fourier terms M.")] = 10,
-    eta: Annotated[float, typer.Option("--eta", help="Oscillator learning rate eta.")] = 2.0,
-    period: Annotated[
-        float | None, typer.Option(help="Start the oscillator here instead of the estimate (s).")
-    ] = None,
     *,
     read: dict,
+    settings: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load, read_options
     from pdmp_cli.core import quaternion as quat
@@ -52,16 +48,9 @@ def phase_command(
     from pdmp_cli.io.fastcsv import format_table
 
     output.refuse_overwrite(output_path, demo)
-    if k <= 0:
-        raise typer.BadParameter(f"expected a positive gain, got {k}", param_hint="--k")
-    if m < 0:
-        raise typer.BadParameter(f"expected 0 or more terms, got {m}", param_hint="--m")
-    if eta <= 0:
-        raise typer.BadParameter(
-            f"expected a positive learning rate, got {eta}", param_hint="--eta"
-        )
-    if period is not None and period <= 0:
-        raise typer.BadParameter(f"expected a positive period, got {period}", param_hint="--period")
+    defaults = {p.name: p.default for p in OSCILLATOR_OPTIONS}
+    k, m, eta = (settings.get(n, defaults[n]) for n in ("k", "m", "eta"))
+    period = settings.get("period")
     traj = load(demo, read_options(**read))
     traj = resample_uniform(traj)
     # The reach refusal and the period rule are fit's (one rule for both commands).

@@ -1,4 +1,5 @@
-"""The method table: the one place a method is registered, with its hyperparameter schema.
+"""The method table (the one place a method is registered, with its hyperparameter schema) and
+the other declared options: a fit's, the adaptive oscillator's, a rollout request's.
 
 ``METHODS`` maps a method name (``--method``, the model file's ``"method"``) to a
 :class:`MethodSpec`: its schema and its estimator class, imported on first use (so that
@@ -20,10 +21,17 @@ if TYPE_CHECKING:
     from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 
 __all__ = [
+    "AMPLITUDE",
+    "CYCLES",
     "DEFAULT_METHOD",
+    "DURATION",
     "FIT_OPTIONS",
+    "FREQUENCY_SCALE",
     "METHODS",
+    "OSCILLATOR_OPTIONS",
     "PERIOD",
+    "RATE",
+    "REPLAY_PERIOD",
     "MethodSpec",
     "all_params",
     "method_spec",
@@ -229,6 +237,88 @@ FIT_OPTIONS: tuple[Param, ...] = (
     PERIOD,
 )
 """What a fit takes besides the method's hyperparameters (also settable in a config file)."""
+
+OSCILLATOR_OPTIONS = (
+    Param("k", "float", 10.0, "Oscillator coupling gain K.", "--k", lo=0.0, hi=1e4, lo_open=True),
+    Param("m", "int", 10, "Oscillator Fourier terms M.", "--m", lo=0, hi=100),
+    Param(
+        "eta",
+        "float",
+        2.0,
+        "Oscillator learning rate eta.",
+        "--eta",
+        lo=0.0,
+        hi=1e4,
+        lo_open=True,
+    ),
+    Param(
+        "period",
+        "float",
+        None,
+        "Start the oscillator at this period (s).",
+        "--period",
+        lo=1e-3,
+        hi=1e6,
+        auto="the estimate",
+    ),
+)
+"""The adaptive oscillator's options (the paper's K, M, eta) and their bounds, declared once."""
+
+# The bounds of a rollout request, declared once: the estimators' rollout methods and
+# ``pdmp generate``'s options check these (a flag names its option, the API its keyword).
+RATE = Param(
+    "rate",
+    "float",
+    None,
+    "Samples per second.",
+    "--rate",
+    lo=0.0,
+    hi=1e6,
+    lo_open=True,
+    auto="the demonstration's",
+)
+CYCLES = Param(
+    "cycles",
+    "float",
+    None,
+    "Length in cycles.",
+    "--cycles",
+    lo=0.0,
+    hi=1e9,
+    lo_open=True,
+    auto="1",
+)
+DURATION = Param(
+    "duration",
+    "float",
+    None,
+    "Length in seconds (instead of cycles).",
+    "--duration",
+    lo=0.0,
+    hi=1e10,
+    lo_open=True,
+)
+FREQUENCY_SCALE = Param(
+    "frequency_scale",
+    "float",
+    1.0,
+    "Replay K times faster.",
+    "--frequency-scale",
+    lo=1e-3,
+    hi=1e3,
+)
+REPLAY_PERIOD = Param(
+    "period",
+    "float",
+    None,
+    "Replay with this period in seconds.",
+    "--period",
+    lo=1e-3,
+    hi=1e6,
+)
+AMPLITUDE = Param(
+    "amplitude", "float", 1.0, "Scale the amplitude A_r by A.", "--amplitude", lo=1e-3, hi=1e3
+)
 
 DEFAULT_METHOD: str = FIT_OPTIONS[0].default
 """The method of a fit that names none."""

@@ -18,12 +18,15 @@ import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.schema import resolve
 
 if TYPE_CHECKING:
     from pdmp_cli.core.trajectory import Trajectory
 
 __all__ = [
     "MIN_CONFIDENCE",
+    "OSCILLATOR_OPTIONS",
     "NoClearPeriod",
     "OscillatorTrack",
     "PeriodEstimate",
@@ -33,6 +36,7 @@ __all__ = [
     "phase_signal",
     "sample_phase",
 ]
+
 
 MIN_CONFIDENCE = 0.5
 """Autocorrelation at the period below which a demonstration is said to have no clear period."""
@@ -283,13 +287,18 @@ def oscillator_phase(
     m: int = 10,
     eta: float = 2.0,
 ) -> OscillatorTrack:
-    """Run the adaptive oscillator on an orientation demonstration.
+    """Run the adaptive oscillator on an orientation demonstration (``k``, ``m``, ``eta`` and
+    ``period_s`` within :data:`OSCILLATOR_OPTIONS`' bounds).
 
     The input is the demonstration's main tangent-space direction (first principal component of
     :func:`phase_signal`), a scalar that carries the rhythm whatever the axis of motion; the
     oscillator starts at ``2 pi / period_s`` (an estimate, see :func:`estimate_period`) and runs
     in time scaled by that frequency.
     """
+    checked = resolve(OSCILLATOR_OPTIONS, {"k": k, "m": m, "eta": eta, "period": period_s})
+    k, m, eta, period_s = checked["k"], checked["m"], checked["eta"], checked["period"]
+    if period_s is None:
+        raise InputError("period: the oscillator needs a start period")
     signal = phase_signal(q_wxyz)
     direction = np.linalg.svd(signal, full_matrices=False)[2][0]
     # The paper's K, M, eta suit rhythms near 1 Hz; run the oscillator in time measured in

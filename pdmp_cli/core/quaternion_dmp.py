@@ -24,7 +24,17 @@ from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
 from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.methods import METHODS, method_spec
 from pdmp_cli.core.regression import fit_weights
-from pdmp_cli.core.rollout import MAX_ROLLOUT_SAMPLES, Rollout, RolloutSpec, check_positive
+from pdmp_cli.core.rollout import (
+    AMPLITUDE,
+    CYCLES,
+    DURATION,
+    FREQUENCY_SCALE,
+    MAX_ROLLOUT_SAMPLES,
+    RATE,
+    Rollout,
+    RolloutSpec,
+    check_positive,
+)
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
@@ -282,15 +292,13 @@ class PeriodicQuaternionDmp:
         self._check_fitted()
         if cycles is not None and duration is not None:
             raise InputError("length: give cycles or duration, not both")
-        rate = self.rate_hz_ if rate is None else rate
-        if not (np.isfinite(rate) and rate > 0):
-            raise InputError(f"rate: expected a positive number of Hz, got {rate!r}")
-        check_positive(frequency_scale, "frequency scale")
+        rate = self.rate_hz_ if rate is None else RATE.check(rate)
+        frequency_scale = FREQUENCY_SCALE.check(frequency_scale)
         if duration is None:
-            check_positive(1.0 if cycles is None else cycles, "cycles")
-            length = (1.0 if cycles is None else cycles) * (self.period_ / frequency_scale)
+            played = self.period_ / frequency_scale
+            length = (1.0 if cycles is None else CYCLES.check(cycles)) * played
         else:
-            length = check_positive(duration, "duration")
+            length = DURATION.check(duration)
         return max(1, round(length * rate)), 1.0 / rate
 
     def rollout(
@@ -409,8 +417,8 @@ class PeriodicQuaternionDmp:
         """The checked :class:`~pdmp_cli.core.rollout.RolloutSpec` of a rollout request (one rule
         for single, streamed and batched rollouts)."""
         self._check_fitted()
-        check_positive(frequency_scale, "frequency scale")
-        check_positive(amplitude, "amplitude")
+        FREQUENCY_SCALE.check(frequency_scale)
+        AMPLITUDE.check(amplitude)
         if n_samples is None or dt is None:
             if dt is not None:
                 if rate is not None:

@@ -8,8 +8,28 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.methods import (
+    AMPLITUDE,
+    CYCLES,
+    DURATION,
+    FREQUENCY_SCALE,
+    RATE,
+    REPLAY_PERIOD,
+)
 
-__all__ = ["MAX_ROLLOUT_SAMPLES", "Rollout", "RolloutSpec", "check_positive"]
+__all__ = [
+    "AMPLITUDE",
+    "CYCLES",
+    "DURATION",
+    "FREQUENCY_SCALE",
+    "MAX_ROLLOUT_SAMPLES",
+    "RATE",
+    "REPLAY_PERIOD",
+    "Rollout",
+    "RolloutSpec",
+    "check_positive",
+]
+
 
 MAX_ROLLOUT_SAMPLES = 50_000_000
 """Most samples :meth:`PeriodicQuaternionDmp.rollout` computes in one piece (~4 GB of arrays);

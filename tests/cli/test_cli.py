@@ -192,8 +192,11 @@ def test_check_streams_a_long_file_and_names_the_bad_line(model: Path, tmp_path:
     ("args", "match"),
     [
         (["--cycles", "2", "--duration", "3"], "not both"),
-        (["--cycles", "0"], "positive"),
-        (["--rate", "-5"], "positive rate"),
+        (["--cycles", "0"], "--cycles: expected a number in (0, 1e+09]"),
+        (["--rate", "-5"], "--rate: expected a number in (0, 1e+06]"),
+        (["--rate", "1e308"], "--rate: expected a number in (0, 1e+06]"),
+        (["--cycles", "inf"], "--cycles: expected a number"),
+        (["--stamp-start", "nan"], "--stamp-start: expected a number"),
         (["--start", "1,0,0"], "4 finite"),
         (["--start", "2,0,0,0"], "unit quaternion"),
     ],

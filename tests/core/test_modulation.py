@@ -65,8 +65,8 @@ def test_amplitude_scales_the_excursion(model) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"frequency_scale": 0.0}, "frequency scale"),
-        ({"frequency_scale": -2.0}, "frequency scale"),
+        ({"frequency_scale": 0.0}, r"frequency_scale: expected a number in \[0.001, 1000\]"),
+        ({"frequency_scale": -2.0}, r"frequency_scale: expected a number in \[0.001, 1000\]"),
         ({"amplitude": 0.0}, "amplitude"),
     ],
 )
