@@ -128,4 +128,4 @@ def inspect_command(
         for t in report["topics"]:
             for parent, child in t["tf_pairs"]:
                 lines.append(f"  {t['topic']}: {parent} -> {child}")
-    output.emit(("\n".join(lines) + "\n").encode(), None)
+    output.emit(("\n".join(output.printable(line) for line in lines) + "\n").encode(), None)

@@ -15,6 +15,7 @@ __all__ = [
     "emit_chunks",
     "error",
     "info",
+    "printable",
     "refuse_overwrite",
     "writer_for",
 ]
@@ -24,14 +25,31 @@ class ClosedPipe(Exception):
     """stdout was closed by the reader (``pdmp generate m.json | head``)."""
 
 
+def printable(text: str) -> str:
+    """``text`` with control and format characters escaped (``\\x1b``, ``\\n``, ``\\u202e``):
+    names that come from files (topics, frame ids, columns, paths) can neither drive the
+    terminal nor forge a second ``pdmp:`` line."""
+    import unicodedata
+
+    out = []
+    for ch in text:
+        if unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp"):
+            code = ord(ch)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
 def info(message: str) -> None:
-    """A message for the user on stderr, prefixed ``pdmp:``."""
-    typer.echo(f"pdmp: {message}", err=True)
+    """A message for the user on stderr, prefixed ``pdmp:`` (one line, control characters
+    escaped)."""
+    typer.echo(f"pdmp: {printable(message)}", err=True)
 
 
 def error(message: str) -> None:
-    """The one-line error report on stderr."""
-    typer.echo(f"pdmp: error: {message}", err=True)
+    """The one-line error report on stderr (control characters escaped)."""
+    typer.echo(f"pdmp: error: {printable(message)}", err=True)
 
 
 def refuse_overwrite(path: str | None, *inputs: str | None) -> None:

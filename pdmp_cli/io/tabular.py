@@ -430,7 +430,9 @@ def read_samples(
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
     plan = _csv_plan(name, data, columns, fmt, time, time_unit)
-    frame = _parse(name, plan, io.BytesIO(_without_trailing_space(data)))
+    body = _without_trailing_space(data)
+    _check_field_counts(name, body, plan)
+    frame = _parse(name, plan, io.BytesIO(body))
     t, q, p = plan.samples(frame)
     return RawSamples(
         name=name,
@@ -441,6 +443,45 @@ def read_samples(
         p_xyz=p,
         notes=_time_notes(plan, frame, t),
     )
+
+
+def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 << 24) -> None:
+    """Refuse a row whose field count differs from the header's: pandas would shift its values
+    into the wrong columns without a word (``t,qw,0,qx,qy,qz`` under a 5-name header).
+
+    Counts the separator per line over the bytes, vectorised, a block at a time; blank lines
+    (rows of missing values) are left to the validation. Single-byte separators only.
+    """
+    if len(plan.sep) != 1:
+        return
+    sep, want = ord(plan.sep), plan.n_fields - 1
+    start = 0
+    for _ in range(plan.first + 1):  # skip the header line
+        start = data.find(b"\n", start) + 1
+        if start == 0:
+            return
+    line_no = plan.first + 2
+    while start < len(data):
+        stop = data.find(b"\n", min(len(data), start + block))
+        stop = len(data) if stop < 0 else stop + 1
+        chunk = np.frombuffer(data, dtype=np.uint8, count=stop - start, offset=start)
+        ends = np.flatnonzero(chunk == 10)
+        if len(ends) == 0 or ends[-1] != len(chunk) - 1:
+            ends = np.append(ends, len(chunk))
+        firsts = np.concatenate([[0], ends[:-1] + 1])
+        at = np.flatnonzero(chunk == sep)  # separator positions: counted per line by bisection
+        seps = np.searchsorted(at, ends) - np.searchsorted(at, firsts)
+        blank = ends - firsts <= 1  # "" or a lone "\r"
+        bad = np.flatnonzero((seps != want) & ~blank)
+        if len(bad):
+            k = int(bad[0])
+            raise InputError(
+                f"{name}: line {line_no + k} has {int(seps[k]) + 1} fields, the header "
+                f"{plan.n_fields}: its values would land in the wrong columns; fix the row or "
+                "the header"
+            )
+        line_no += len(ends)
+        start = stop
 
 
 def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray) -> tuple[str, ...]:

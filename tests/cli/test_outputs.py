@@ -208,3 +208,27 @@ def test_ctrl_c_while_streaming_to_stdout_says_rows_went_out(tmp_path: Path) -> 
     text = one_line(err)
     assert "line(s) had gone to stdout, the output is incomplete" in text
     assert "no output written" not in text
+
+
+def test_names_from_files_cannot_drive_the_terminal(tmp_path: Path) -> None:
+    """Issue 13: a topic named with escape sequences or a newline is printed escaped, in an
+    error and in ``pdmp inspect``, never as a control sequence or a forged second line."""
+    import numpy as np
+
+    from pdmp_cli.io.bagwriter import Series, write_recording
+
+    evil = "/pose\x1b[2J\x1b]0;PWNED\x07\npdmp: error: forged"
+    t = np.arange(50, dtype=np.int64) * 10_000_000 + 1_700_000_000_000_000_000
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (50, 1))
+    bag = write_recording(
+        tmp_path / "evil.bag", "ros1", [Series(evil, "geometry_msgs/msg/PoseStamped", t, q, None)]
+    )
+    res = run("ingest", str(bag), "--topic", "/nope")
+    assert res.returncode == 3
+    err = one_line(res.stderr)
+    assert "\x1b" not in err and "\x07" not in err and "\\x1b[2J" in err
+    out = run("inspect", str(bag))
+    assert out.returncode == 0, out.stderr
+    text = out.stdout.decode()
+    assert "\x1b" not in text and "\x07" not in text
+    assert not any(line.startswith("pdmp: error: forged") for line in text.splitlines())

@@ -299,3 +299,27 @@ def test_integer_times_of_no_knowable_unit_are_refused(tmp_path: Path, stamps: l
 def test_float_times_seconds_apart_get_a_note(tmp_path: Path) -> None:
     raw = read_samples(str(_timed(tmp_path, "time", [f"{5.0 * i}" for i in range(12)])))
     assert "samples 5 s apart" in raw.notes[0] and "--time-unit ms" in raw.notes[0]
+
+
+@pytest.mark.parametrize("bad_row", [0, 5, 11])
+def test_a_row_with_more_or_fewer_fields_than_the_header_is_refused(
+    tmp_path: Path, bad_row: int
+) -> None:
+    """Issue 12: ``t,qw,0,qx,qy,qz`` under a 5-name header shifted values into the wrong
+    columns without a word (pandas takes the fields by position)."""
+    rows = [f"{t},{w},{x},{y},{z}" for t, (w, x, y, z) in zip(T, Q, strict=True)]
+    for extra in (
+        f"{T[bad_row]},{Q[bad_row][0]},0,{Q[bad_row][1]},{Q[bad_row][2]},{Q[bad_row][3]}",
+        f"{T[bad_row]},{Q[bad_row][0]},{Q[bad_row][1]},{Q[bad_row][2]}",
+    ):
+        shifted = list(rows)
+        shifted[bad_row] = extra
+        path = tmp_path / "d.csv"
+        path.write_text("t,qw,qx,qy,qz\n" + "\n".join(shifted) + "\n")
+        fields = extra.count(",") + 1
+        with pytest.raises(
+            InputError, match=rf"line {bad_row + 2} has {fields} fields, the header 5"
+        ):
+            read_samples(str(path))
+    path.write_text("t,qw,qx,qy,qz\n" + "\n".join(rows) + "\n\n")  # blank lines stay rows
+    assert len(read_samples(str(path)).t) == 12
