@@ -280,15 +280,14 @@ def _quaternion_columns(
     for h, (n, _) in norm.items():
         if h in used or not n or n[-1] not in "wxyz":
             continue
-        families.setdefault(n[:-1], {}).setdefault(n[-1], h)
+        family = families.setdefault(n[:-1], {})
+        if n[-1] in family:  # qw and QW: one name in two cases
+            raise InputError(
+                f"{name}: columns {family[n[-1]]!r} and {h!r} name the same quaternion component; "
+                "use --columns time,w,x,y,z"
+            )
+        family[n[-1]] = h
     complete = {p: f for p, f in families.items() if len(f) == 4}
-    if len(complete) > 1:
-        hinted = {
-            p: f
-            for p, f in complete.items()
-            if any(hint in p.strip("._- ") for hint in _QUAT_HINTS)
-        }
-        complete = hinted or complete
     if not complete:
         partial = [
             f"{p or '(no prefix)'}: {''.join(sorted(f))}" for p, f in families.items() if "w" in f
@@ -298,10 +297,11 @@ def _quaternion_columns(
             f"{name}: no quaternion columns: expected qw,qx,qy,qz (any order), w,x,y,z or "
             f"orientation.w..z{found}; use --columns time,w,x,y,z"
         )
-    if len(complete) > 1:
+    if len(complete) > 1:  # never guess, and never take a second set for positions
         sets = "; ".join(",".join(f[c] for c in "wxyz") for f in complete.values())
         raise InputError(
-            f"{name}: ambiguous quaternion columns ({sets}); use --columns time,w,x,y,z"
+            f"{name}: ambiguous quaternion columns, {len(complete)} complete sets ({sets}); use "
+            "--columns time,w,x,y,z"
         )
     fam = next(iter(complete.values()))
     return [fam[c] for c in "wxyz"]
@@ -368,7 +368,9 @@ def _position_columns(
         parts = [p for p in re.split(r"[._\- ]+", prefix) if p]
         return prefix == "" or any(part in _POS_HINTS for part in parts)
 
-    hinted = {p: f for p, f in families.items() if is_position(p) and "w" not in f}
+    # x, y, z beside a w of the same prefix are a quaternion's, never a position
+    quaternions = {n[:-1] for n, _ in norm.values() if n and n[-1] == "w"}
+    hinted = {p: f for p, f in families.items() if is_position(p) and p not in quaternions}
     partial = {p: f for p, f in hinted.items() if len(f) < 3}
     if partial:
         p, f = next(iter(partial.items()))
@@ -425,7 +427,14 @@ def read_samples(
     if b"\x00" in data[:4096]:
         raise InputError(f"{name}: binary data, expected a CSV trajectory")
     _check_utf8(name, data)
-    if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(_lines(data, 64))):
+    head = _lines(data, 64)
+    if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(head)):
+        if fmt != "tum" and not _says_tum(source, head):
+            raise InputError(
+                f"{name}: 8 numeric columns and no header: a TUM trajectory (timestamp tx ty tz "
+                "qx qy qz qw) or another layout (t x y z qw qx qy qz)? pdmp cannot tell from the "
+                "values; pass --format tum, name it .tum, or add a header row"
+            )
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
@@ -785,13 +794,27 @@ def _content_end(data: bytes) -> int:
 
 
 def _looks_like_tum(lines: list[str]) -> bool:
-    """TUM: ``#`` comments, then rows of 8 whitespace-separated numbers."""
+    """TUM layout: rows of 8 whitespace-separated numbers (``#`` comments allowed)."""
     for line in lines:
         s = line.strip()
         if not s or s.startswith("#"):
             continue
         cells = s.split()
         return "," not in s and len(cells) == 8 and all(_is_number(c) for c in cells)
+    return False
+
+
+def _says_tum(name: str, lines: list[str]) -> bool:
+    """Whether a headerless 8-column file declares itself TUM (``timestamp tx ty tz qx qy qz
+    qw``): a ``.tum`` name, or a ``#`` comment before the data (as the TUM benchmark's files and
+    pdmp's own have). Column values cannot tell: any order of a unit quaternion is unit."""
+    if name.lower().endswith(".tum"):
+        return True
+    for line in lines:
+        s = line.strip()
+        if not s:
+            continue
+        return s.startswith("#")
     return False
 
 

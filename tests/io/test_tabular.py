@@ -323,3 +323,45 @@ def test_a_row_with_more_or_fewer_fields_than_the_header_is_refused(
             read_samples(str(path))
     path.write_text("t,qw,qx,qy,qz\n" + "\n".join(rows) + "\n\n")  # blank lines stay rows
     assert len(read_samples(str(path)).t) == 12
+
+
+def _write(tmp_path: Path, header: str, rows: list[str], name: str = "d.csv") -> Path:
+    path = tmp_path / name
+    path.write_text((header + "\n" if header else "") + "\n".join(rows) + "\n")
+    return path
+
+
+def _cells(i: int, layout: str) -> str:
+    w, x, y, z = Q[i]
+    return layout.format(t=T[i], w=w, x=x, y=y, z=z)
+
+
+def test_two_quaternion_sets_are_ambiguous_and_never_positions(tmp_path: Path) -> None:
+    rows = [_cells(i, "{t},{w},{x},{y},{z},{w},{x},{y},{z}") for i in range(12)]
+    path = _write(tmp_path, "t,qw,qx,qy,qz,w,x,y,z", rows)
+    with pytest.raises(InputError, match="ambiguous quaternion columns, 2 complete sets"):
+        read_samples(str(path))
+    raw = read_samples(str(path), columns="t,qw,qx,qy,qz")
+    assert raw.p_xyz is None  # the other set's x, y, z are not a position
+
+
+def test_one_component_in_two_cases_is_ambiguous(tmp_path: Path) -> None:
+    rows = [_cells(i, "{t},{w},{x},{y},{z},{w}") for i in range(12)]
+    with pytest.raises(InputError, match="'qw' and 'QW' name the same quaternion component"):
+        read_samples(str(_write(tmp_path, "t,qw,qx,qy,qz,QW", rows)))
+
+
+def test_a_headerless_file_is_tum_only_when_it_says_so(tmp_path: Path) -> None:
+    """Issue 12: ``t x y z qw qx qy qz`` without a header was read as TUM (``qx qy qz qw``):
+    any order of a unit quaternion is unit, so only the name or a comment can tell."""
+    rows = [_cells(i, "{t} 0.1 0.2 0.3 {w} {x} {y} {z}") for i in range(12)]
+    with pytest.raises(InputError, match=r"8 numeric columns and no header.*--format tum"):
+        read_samples(str(_write(tmp_path, "", rows, "d.txt")))
+    tum_rows = [_cells(i, "{t} 0.1 0.2 0.3 {x} {y} {z} {w}") for i in range(12)]
+    for path in (
+        _write(tmp_path, "", tum_rows, "d.tum"),
+        _write(tmp_path, "# timestamp tx ty tz qx qy qz qw", tum_rows, "c.txt"),
+    ):
+        np.testing.assert_allclose(read_samples(str(path)).q_wxyz, Q)
+    forced = read_samples(str(_write(tmp_path, "", tum_rows, "e.txt")), fmt="tum")
+    np.testing.assert_allclose(forced.q_wxyz, Q)
