@@ -279,7 +279,7 @@ def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
     phase = _pdmp("phase", "b.csv", cwd=tmp_path)
     assert phase.returncode == 0, phase.stderr
     period = float(phase.stdout.split("period ")[1].split(" s")[0])
-    assert 0.35 < period < 0.5
+    assert period == pytest.approx(0.392, abs=0.005)  # the window the issue measured
     fit = _pdmp("fit", "b.csv", "-o", "m.json", cwd=tmp_path)
     assert fit.returncode == 0, fit.stderr
     model = json.loads((tmp_path / "m.json").read_text())

@@ -90,13 +90,12 @@ Parent = Annotated[
     str | None,
     typer.Option(help="TF parent frame (default: the root above --frame).", metavar="PARENT"),
 ]
-Start = Annotated[
-    float | None,
-    typer.Option("--start", help="Crop: seconds from the recording's first sample.", min=0.0),
-]
-End = Annotated[
-    float | None, typer.Option("--end", help="Crop: seconds from the recording's first sample.")
-]
+_CROP = (
+    "seconds from the recording's first sample or message, counted whether or not "
+    "--drop-invalid drops it."
+)
+Start = Annotated[float | None, typer.Option("--start", help="Crop from here: " + _CROP, min=0.0)]
+End = Annotated[float | None, typer.Option("--end", help="Crop to here: " + _CROP)]
 
 
 class TimeSource(str, Enum):

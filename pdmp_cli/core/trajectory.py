@@ -119,6 +119,7 @@ def trajectory_from_samples(
     row_offset: int | np.ndarray = 0,
     min_samples: int = MIN_SAMPLES,
     p_xyz: np.ndarray | None = None,
+    origin: float | int | None = None,
 ) -> Trajectory:
     """Validate raw samples and build a :class:`Trajectory`.
 
@@ -139,6 +140,10 @@ def trajectory_from_samples(
         Fewest samples accepted after dropping.
     p_xyz : ndarray, shape (n, 3), or None
         Positions, validated (finite) and kept alongside.
+    origin : float or int or None
+        Measure times from this raw time (the recording's first, in ``t``'s unit) instead of
+        from the first kept sample, for a :func:`crop` that counts from the recording's start
+        whether or not its first rows were dropped; ``crop`` then restarts them at 0.
 
     Raises
     ------
@@ -209,7 +214,9 @@ def trajectory_from_samples(
     flips = int(np.count_nonzero(np.any(continuous != q, axis=1)))
     if flips:
         notes.append(f"flipped the sign of {flips} quaternion(s) for continuity (q and -q agree)")
-    dt = t - t[0]
+    # Times from the first kept sample; from ``origin`` (the recording's first time, in the
+    # raw unit) for a crop that counts from there, which then restarts them at 0 (see crop).
+    dt = t - (t[0] if origin is None else t.dtype.type(origin))
     t_s = dt.astype(float) * 1e-9 if np.issubdtype(t.dtype, np.integer) else dt.astype(float)
     return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p)
 

@@ -259,9 +259,13 @@ def load_trajectory(
     else:
         t, q, p, what = read_recording(source, opts, progress)
         offset, time_notes = 1, []
+    cropping = opts.start_s is not None or opts.end_s is not None
+    finite = np.flatnonzero(np.isfinite(t)) if t.dtype.kind == "f" else np.arange(min(len(t), 1))
+    # --start/--end count from the recording's first sample or message, dropped or not.
+    origin = t[finite[0]] if cropping and len(finite) else None
     try:
         traj = trajectory_from_samples(
-            t, q, drop_invalid=opts.drop_invalid, row_offset=offset, p_xyz=p
+            t, q, drop_invalid=opts.drop_invalid, row_offset=offset, p_xyz=p, origin=origin
         )
     except InputError as exc:
         where = "" if what is None else f" {what}:"

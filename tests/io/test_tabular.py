@@ -365,3 +365,21 @@ def test_a_headerless_file_is_tum_only_when_it_says_so(tmp_path: Path) -> None:
         np.testing.assert_allclose(read_samples(str(path)).q_wxyz, Q)
     forced = read_samples(str(_write(tmp_path, "", tum_rows, "e.txt")), fmt="tum")
     np.testing.assert_allclose(forced.q_wxyz, Q)
+
+
+def test_a_crop_counts_from_the_first_row_even_when_it_is_dropped(tmp_path: Path) -> None:
+    """Issue 12: --start/--end counted from the first kept row, so a BROAD window with 2.77 s
+    of empty leading rows landed 2.77 s late."""
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    t = np.arange(300) * 0.01
+    q = quat.exp(np.column_stack([0.2 * np.sin(t * 9), 0.1 * np.cos(t * 7), 0.0 * t]))
+    rows = [f"{a},{w},{x},{y},{z}" for a, (w, x, y, z) in zip(t, q, strict=True)]
+    rows[:100] = [f"{a},,,," for a in t[:100]]  # the first second has no orientation
+    path = tmp_path / "d.csv"
+    path.write_text("t,qw,qx,qy,qz\n" + "\n".join(rows) + "\n")
+    opts = ReadOptions(drop_invalid=True, start_s=1.5, end_s=2.0)
+    src = open_source(str(path))
+    traj = load_trajectory(src, opts)
+    assert len(traj) == 51 and traj.t_s[0] == 0.0  # rows at 1.50 ... 2.00 s of the file
+    np.testing.assert_allclose(traj.q_wxyz[0], q[150], atol=1e-12)
