@@ -121,24 +121,39 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     """
     per_cycle = profile.period_s / profile.step_s
     bins = int(np.clip(round(per_cycle), 16, 1024))
-    phase = np.mod(profile.sample_phase, 2.0 * np.pi)
-    index = np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
-    zeta = quat.log_mu(profile.demo.q_wxyz, profile.mu)
-    counts = np.bincount(index, minlength=bins)
+    n = len(profile.demo)
+
+    def pieces():  # in chunks: a long demonstration needs no large temporaries
+        for s in range(0, n, _CHUNK):
+            phase = np.mod(profile.sample_phase[s : s + _CHUNK], 2.0 * np.pi)
+            index = np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
+            q = profile.demo.q_wxyz[s : s + _CHUNK]
+            yield phase, index, q, quat.log_mu(q, profile.mu)
+
+    counts = np.zeros(bins)
+    sums = np.zeros((bins, 3))
+    phase_sums = np.zeros(bins)
+    for phase, index, _, zeta in pieces():
+        counts += np.bincount(index, minlength=bins)
+        phase_sums += np.bincount(index, phase, minlength=bins)
+        for j in range(3):
+            sums[:, j] += np.bincount(index, zeta[:, j], minlength=bins)
     held = counts > 0
-    n = np.maximum(counts, 1)
-    mean = np.column_stack([np.bincount(index, zeta[:, j], minlength=bins) for j in range(3)])
-    mean = mean / n[:, None]
-    centre = np.bincount(index, phase, minlength=bins) / n
+    safe = np.maximum(counts, 1.0)
+    mean = sums / safe[:, None]
+    centre = phase_sums / safe
     slope = np.column_stack(
         [np.interp(centre, profile.phi, profile.dzeta[:, j], period=2.0 * np.pi) for j in range(3)]
     )
-    local = mean[index] + slope[index] * (phase - centre[index])[:, None]
-    dist = quat.geodesic_distance(profile.demo.q_wxyz, quat.exp_mu(local, profile.mu))
+    squares = 0.0
+    for phase, index, q, _ in pieces():
+        local = mean[index] + slope[index] * (phase - centre[index])[:, None]
+        squares += float(np.sum(quat.geodesic_distance(q, quat.exp_mu(local, profile.mu)) ** 2))
+    dist_rms = np.sqrt(squares / n)
     cycles = len(profile.demo) * profile.step_s / profile.period_s
     return CycleSpread(
         cycles=max(1, int(np.floor(cycles + 1e-6))),
-        spread_rms_rad=float(np.sqrt(np.mean(dist**2))),
+        spread_rms_rad=float(dist_rms),
         phase=centre[held],
         mean_q_wxyz=quat.exp_mu(mean[held], profile.mu),
     )

@@ -43,16 +43,16 @@ def forcing_target(
 
 
 def step_matrices(
-    alpha_z: float, beta_z: float, omega: float, h: float
+    alpha_z: float, beta_z: float, omega: float, step_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact one-step maps of ``x = [y, z]`` under a quadratic input hold.
 
     Returns ``Phi`` (2, 2) and ``Gamma_0, Gamma_mid, Gamma_1`` (2,) such that
-    ``x(t + h) = Phi x(t) + Gamma_0 u(t) + Gamma_mid u(t + h/2) + Gamma_1 u(t + h)`` exactly when
-    the input ``u`` is quadratic in time over the step.
+    ``x(t + s) = Phi x(t) + Gamma_0 u(t) + Gamma_mid u(t + s/2) + Gamma_1 u(t + s)``
+    (``s = step_s``, seconds) exactly when the input ``u`` is quadratic in time over the step.
     """
-    f = omega * h * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
-    g = omega * h * np.array([0.0, 1.0])
+    f = omega * step_s * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
+    g = omega * step_s * np.array([0.0, 1.0])
     # Augmented exponential: columns 2..4 give int_0^1 e^{F(1-s)} g s^j / j! ds for j = 0, 1, 2.
     z = np.zeros((5, 5))
     z[:2, :2] = f
@@ -86,7 +86,8 @@ def rollout(
     progress: Callable[[int, int], None] | None = None,
     first_step: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate the periodic DMP from phase ``first_step h Omega`` (0 by default).
+    """Integrate the periodic DMP from phase ``first_step step_s Omega`` (0 by default), with
+    integration steps ``step_s = dt / substeps`` seconds.
 
     Parameters
     ----------
@@ -98,14 +99,14 @@ def rollout(
     substeps : int, integration steps per output sample
     progress : callable or None, called as ``progress(steps_done, steps_total)`` after each chunk
     first_step : int, integration steps already taken before ``y0, z0`` (a continued rollout:
-        the phase is ``(first_step + k) h Omega`` exactly, as in one long run)
+        the phase is ``(first_step + k) step_s Omega`` exactly, as in one long run)
 
     Returns
     -------
     y, z : ndarray, shape (n_samples, d)
     """
     d = weights.shape[1]
-    h = dt / substeps
+    step_s = dt / substeps
     n_steps = (n_samples - 1) * substeps
     y_out = np.empty((n_samples, d))
     z_out = np.empty((n_samples, d))
@@ -114,9 +115,9 @@ def rollout(
     y_out[0], z_out[0] = y, z
     bias = alpha_z * beta_z * np.asarray(goal, dtype=float)
     if integrator == "exact":
-        phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, h)
-    half_steps = StepForcing(0.5 * h * omega, weights, h_width, amplitude)
-    full_steps = StepForcing(h * omega, weights, h_width, amplitude)
+        phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, step_s)
+    half_steps = StepForcing(0.5 * step_s * omega, weights, h_width, amplitude)
+    full_steps = StepForcing(step_s * omega, weights, h_width, amplitude)
     fast = native.kernels()
     recurrence = _linear_recurrence if fast is None else fast.linear_recurrence
     for start in range(0, n_steps, _CHUNK):
@@ -136,8 +137,8 @@ def rollout(
             f = full_steps(first_step + start, stop - start)
             for k in range(stop - start):
                 y, z = (
-                    y + h * omega * z,
-                    z + h * omega * (alpha_z * (beta_z * (goal - y) - z) + f[k]),
+                    y + step_s * omega * z,
+                    z + step_s * omega * (alpha_z * (beta_z * (goal - y) - z) + f[k]),
                 )
                 step = start + k + 1
                 if step % substeps == 0:
