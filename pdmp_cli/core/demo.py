@@ -304,9 +304,9 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
     found = failure.cycles if failure is not None else None
     if found is not None and found >= MIN_CYCLES:
         raise InputError(
-            f"{failure}; a recording of {found:.0f} cycles is not fitted as one: give --period "
-            "(or --phase oscillator for a drifting rhythm), or crop to its steady part with "
-            "--start/--end"
+            f"{failure}; with a spectral peak of {found:.0f} cycles the record is not fitted as "
+            "one cycle: give --period (or --phase oscillator for a drifting rhythm), or crop to "
+            "its steady part with --start/--end"
         )
     gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
     mean = quat.karcher_mean(demo.q_wxyz)

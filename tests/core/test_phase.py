@@ -184,7 +184,9 @@ class TestThePeriodRule:
         from pdmp_cli.core.phase import NoClearPeriod
 
         failure = NoClearPeriod("no clear period: autocorrelation 0.31", 0.1, 0.31, 20.0)
-        with pytest.raises(InputError, match=r"0\.31.*20 cycles is not fitted as one"):
+        with pytest.raises(
+            InputError, match=r"0\.31.*peak of 20 cycles the record is not fitted as one cycle"
+        ):
             self.rule(monkeypatch, failure)
 
     def test_no_multi_cycle_evidence_and_a_closed_demo_is_one_cycle(self, monkeypatch) -> None:
