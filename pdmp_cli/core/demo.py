@@ -283,24 +283,18 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
         est, failure = None, exc
     else:
         failure = None
-    if est is not None and est.cycles >= MIN_CYCLES:
+    if est is not None and (est.cycles >= MIN_CYCLES or est.confidence >= CLEAR_CONFIDENCE):
         notes = [
             f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
             f"{est.cycles:.1f} cycles); pass --period to override"
         ]
-        if est.confidence < CLEAR_CONFIDENCE:
+        if est.confidence < CLEAR_CONFIDENCE:  # many cycles, not clearly alike
             notes.append(
                 f"the cycles repeat with autocorrelation only {est.confidence:.2f} (clear from "
                 f"{CLEAR_CONFIDENCE}): the rhythm drifts or varies; --phase oscillator follows a "
                 "drifting rhythm"
             )
         return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, notes)
-    if est is not None and est.confidence >= CLEAR_CONFIDENCE:
-        note = (
-            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-            f"{est.cycles:.1f} cycles); pass --period to override"
-        )
-        return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, [note])
     found = failure.cycles if failure is not None else None
     if found is not None and found >= MIN_CYCLES:
         raise InputError(

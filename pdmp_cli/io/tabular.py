@@ -82,7 +82,6 @@ _TIME_BASES = ("t", "time", "timestamp", "stamp")
 _EPOCH_SECONDS = (9.466848e8, 4.1024448e9)
 """Unix seconds of 2000-01-01 and 2100-01-01: integer stamps in these bands, scaled by a unit,
 are read as epochs of that unit; other integer stamps without a unit are refused."""
-_QUAT_HINTS = ("q", "quat", "orientation", "rot", "rotation", "attitude")
 _POS_HINTS = ("p", "t", "pos", "position", "translation", "trans")
 _UNIT = re.compile(r"\s*[\[(]([^\])]*)[\])]\s*$")
 
