@@ -38,11 +38,11 @@ def check_command(
     checker = TrajectoryChecker(tol=tol)
     name, offset, t0 = trajectory, None, None
     for raw in read_sample_chunks(trajectory, columns=columns):
-        t = raw.t
         if t0 is None:
-            name, offset, t0 = raw.name, raw.row_offset, (t[0] if len(t) else 0)
-        t_s = (t - t0).astype(float) * 1e-9 if t.dtype.kind in "iu" else np.asarray(t, float)
-        checker.feed(t_s, raw.q_wxyz)
+            name, offset = raw.name, raw.row_offset
+            finite = raw.t[np.isfinite(raw.t)] if raw.t.dtype.kind == "f" else raw.t
+            t0 = finite[0] if len(finite) else 0  # a NaN first stamp is a fault, not the origin
+        checker.feed(raw.seconds_from(t0), raw.q_wxyz)
     report = checker.report()
     lines = [f"{name}: {report.samples} samples"]
     for r in report.results:

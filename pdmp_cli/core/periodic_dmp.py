@@ -43,7 +43,7 @@ def forcing_target(
 
 
 def step_matrices(
-    alpha_z: float, beta_z: float, omega: float, step_s: float
+    alpha_z: float, beta_z: float, big_omega: float, step_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Exact one-step maps of ``x = [y, z]`` under a quadratic input hold.
 
@@ -51,8 +51,8 @@ def step_matrices(
     ``x(t + s) = Phi x(t) + Gamma_0 u(t) + Gamma_mid u(t + s/2) + Gamma_1 u(t + s)``
     (``s = step_s``, seconds) exactly when the input ``u`` is quadratic in time over the step.
     """
-    f = omega * step_s * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
-    g = omega * step_s * np.array([0.0, 1.0])
+    f = big_omega * step_s * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
+    g = big_omega * step_s * np.array([0.0, 1.0])
     # Augmented exponential: columns 2..4 give int_0^1 e^{F(1-s)} g s^j / j! ds for j = 0, 1, 2.
     z = np.zeros((5, 5))
     z[:2, :2] = f
@@ -76,7 +76,7 @@ def rollout(
     goal: np.ndarray,
     alpha_z: float,
     beta_z: float,
-    omega: float,
+    big_omega: float,
     dt: float,
     n_samples: int,
     y0: np.ndarray,
@@ -92,7 +92,7 @@ def rollout(
     Parameters
     ----------
     weights : ndarray, shape (N, d)
-    omega : float, rad/s
+    big_omega : float, rad/s
     dt : float, output sample step, seconds
     n_samples : int, output samples at ``t = k dt``, ``k = 0..n_samples-1``
     y0, z0 : ndarray, shape (d,), state at t = 0 (``z = y_dot / Omega``)
@@ -115,9 +115,9 @@ def rollout(
     y_out[0], z_out[0] = y, z
     bias = alpha_z * beta_z * np.asarray(goal, dtype=float)
     if integrator == "exact":
-        phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, omega, step_s)
-    half_steps = StepForcing(0.5 * step_s * omega, weights, h_width, amplitude)
-    full_steps = StepForcing(step_s * omega, weights, h_width, amplitude)
+        phi_m, c0, cm, c1 = step_matrices(alpha_z, beta_z, big_omega, step_s)
+    half_steps = StepForcing(0.5 * step_s * big_omega, weights, h_width, amplitude)
+    full_steps = StepForcing(step_s * big_omega, weights, h_width, amplitude)
     fast = native.kernels()
     recurrence = _linear_recurrence if fast is None else fast.linear_recurrence
     for start in range(0, n_steps, _CHUNK):
@@ -137,8 +137,8 @@ def rollout(
             f = full_steps(first_step + start, stop - start)
             for k in range(stop - start):
                 y, z = (
-                    y + step_s * omega * z,
-                    z + step_s * omega * (alpha_z * (beta_z * (goal - y) - z) + f[k]),
+                    y + step_s * big_omega * z,
+                    z + step_s * big_omega * (alpha_z * (beta_z * (goal - y) - z) + f[k]),
                 )
                 step = start + k + 1
                 if step % substeps == 0:

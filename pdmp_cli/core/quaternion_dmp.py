@@ -393,7 +393,7 @@ class PeriodicQuaternionDmp:
             return None, None
         return position.rollout(
             self.hp_,
-            omega=spec.big_omega,
+            big_omega=spec.big_omega,
             dt=spec.dt,
             n_samples=spec.n_samples,
             substeps=1,

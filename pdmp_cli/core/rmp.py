@@ -99,7 +99,7 @@ class RmpDmp(PeriodicQuaternionDmp):
             goal=np.tile(self.goal_, r),
             alpha_z=hp["alpha_z"],
             beta_z=hp["beta_z"],
-            omega=spec.big_omega,
+            big_omega=spec.big_omega,
             dt=spec.dt,
             n_samples=spec.n_samples,
             y0=y0,
@@ -124,7 +124,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         progress: Callable[[int, int], None] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         hp = self.hp_
-        omega = spec.big_omega
+        big_omega = spec.big_omega
         zeta, z = periodic_dmp.rollout(
             weights=self.weights_,
             h_width=hp["h"],
@@ -132,7 +132,7 @@ class RmpDmp(PeriodicQuaternionDmp):
             goal=self.goal_,
             alpha_z=hp["alpha_z"],
             beta_z=hp["beta_z"],
-            omega=omega,
+            big_omega=big_omega,
             dt=spec.dt,
             n_samples=spec.n_samples,
             y0=quat.log_mu(q0, self.mu_),
@@ -144,7 +144,7 @@ class RmpDmp(PeriodicQuaternionDmp):
         )
         fast = native.kernels()
         if fast is not None:
-            q, w = fast.tangent_output(zeta, z, self.mu_, omega)
+            q, w = fast.tangent_output(zeta, z, self.mu_, big_omega)
             return q, w, z
         q = quat.exp_mu(zeta, self.mu_)
-        return q, quat.angular_velocity_from_tangent(zeta, omega * z), z
+        return q, quat.angular_velocity_from_tangent(zeta, big_omega * z), z

@@ -111,10 +111,13 @@ class RawSamples:
     @property
     def t_s(self) -> np.ndarray:
         """Float seconds from the first row (int64 nanoseconds subtracted before converting)."""
-        if len(self.t) == 0:
-            return np.zeros(0)
+        return self.seconds_from(self.t[0] if len(self.t) else 0)
+
+    def seconds_from(self, origin: float | int) -> np.ndarray:
+        """Float seconds from ``origin`` (a raw time in ``t``'s unit, e.g. the first row of an
+        earlier piece); int64 nanoseconds are subtracted before they become floats."""
         scale = 1e-9 if self.t.dtype.kind in "iu" else 1.0
-        return (self.t - self.t[0]).astype(float) * scale
+        return (self.t - self.t.dtype.type(origin)).astype(float) * scale
 
 
 def read_table(name: str, data: bytes, header: str, what: str) -> np.ndarray:
