@@ -164,10 +164,12 @@ def load_model(path: PathLike) -> PeriodicQuaternionDmp:
     """Read a model file (any version pdmp reads) into a fitted estimator, ready to
     ``.rollout(...)``."""
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.tabular import display_name, read_bytes
+    from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
 
     source = os.fspath(path)
-    model = model_json.loads(read_bytes(source), display_name(source))
+    model = model_json.loads(
+        read_bytes(source, limit=MODEL_MAX_BYTES, what="model file"), display_name(source)
+    )
     estimator = model_json.estimator_from_model(model)
     estimator.model_file_ = model
     return estimator

@@ -111,7 +111,12 @@ def generate_command(
     from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.io import model_json
     from pdmp_cli.io.export import write_trajectory
-    from pdmp_cli.io.tabular import display_name, read_bytes, rollouts_csv_bytes
+    from pdmp_cli.io.tabular import (
+        MODEL_MAX_BYTES,
+        display_name,
+        read_bytes,
+        rollouts_csv_bytes,
+    )
 
     cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
     frequency_scale, period = request.get("frequency_scale"), request.get("period")
@@ -133,7 +138,8 @@ def generate_command(
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
     name = display_name(model)
-    est = model_json.estimator_from_model(model_json.loads(read_bytes(model), name))
+    text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
+    est = model_json.estimator_from_model(model_json.loads(text, name))
     scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
     played = est.period_ / scale
     n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)

@@ -80,7 +80,7 @@ def plot_command(
         traj = load(demo, read_options(**read))
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
-    data = read_bytes(source)
+    data = read_bytes(source, limit=1 << 32, what="model or trajectory to plot")
     if looks_like_json(data):
         est = model_json.estimator_from_model(model_json.loads(data, name))
         if cycles is not None:
@@ -118,11 +118,12 @@ def _plot_convergence(name: str, data: bytes, model: str | None, output_path: st
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import model_json
     from pdmp_cli.io.plot import convergence_figure, save_figure
-    from pdmp_cli.io.tabular import read_bytes, read_table
+    from pdmp_cli.io.tabular import MODEL_MAX_BYTES, read_bytes, read_table
 
     if model is None:
         raise InputError(f"{name}: a many-rollout file needs --model MODEL (its limit cycle)")
-    est = model_json.estimator_from_model(model_json.loads(read_bytes(model), model))
+    text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
+    est = model_json.estimator_from_model(model_json.loads(text, model))
     header = data.split(b"\n", 1)[0].decode("utf-8", "replace").strip()
     table = read_table(name, data, header, "rollouts")
     try:

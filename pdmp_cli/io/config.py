@@ -17,7 +17,7 @@ import yaml
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.methods import METHODS, all_params, methods_of
 from pdmp_cli.core.schema import ParameterError, markdown_table
-from pdmp_cli.io.tabular import read_bytes
+from pdmp_cli.io.tabular import CONFIG_MAX_BYTES, read_bytes
 
 __all__ = ["default_yaml", "load_config", "options_markdown"]
 
@@ -28,7 +28,7 @@ def load_config(path: str) -> dict[str, Any]:
     Whether a key applies to the chosen method is checked when the method is known (flags may
     change it). Errors name the file and the key.
     """
-    data = read_bytes(path)
+    data = read_bytes(path, limit=CONFIG_MAX_BYTES, what="YAML config")
     try:
         raw = yaml.safe_load(data) if data.strip() else {}
     except yaml.YAMLError as exc:

@@ -124,6 +124,12 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
     path = Path(source)
     if not path.exists():
         raise InputError(f"{name}: no such file")
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        # Refused before hashing: a large folder would take its whole size to read.
+        raise InputError(
+            f"{name}: a folder without metadata.yaml is not a ROS 2 bag; expected a file, or a "
+            "rosbag2 folder"
+        )
     head = b""
     if path.is_file():
         with open(path, "rb") as fh:

@@ -13,7 +13,9 @@ from __future__ import annotations
 import codecs
 import hashlib
 import io
+import os
 import re
+import stat
 import sys
 import warnings
 from collections.abc import Iterator
@@ -140,8 +142,21 @@ def display_name(source: str) -> str:
     return "<stdin>" if source == "-" else source
 
 
-def read_bytes(source: str) -> bytes:
-    """All bytes of a file, or of stdin for ``-``; missing files raise :class:`InputError`."""
+MODEL_MAX_BYTES = 64 << 20
+"""Largest model file pdmp reads (a model of 1000 kernels is ~100 kB)."""
+CONFIG_MAX_BYTES = 1 << 20
+"""Largest YAML config pdmp reads."""
+
+
+def read_bytes(source: str, *, limit: int | None = None, what: str = "file") -> bytes:
+    """All bytes of a file, or of stdin for ``-``; missing files raise :class:`InputError`.
+
+    With ``limit`` (models, configs, start files): only a regular file or stdin is read (a
+    device such as /dev/zero or a FIFO would be read forever or block), and a larger one is
+    refused before it is read whole, naming both sizes.
+    """
+    if limit is not None:
+        return _read_bounded(source, limit, what)
     if source == "-":
         return sys.stdin.buffer.read()
     try:
@@ -152,6 +167,41 @@ def read_bytes(source: str) -> bytes:
         raise InputError(f"{source}: is a directory, expected a file") from None
     except OSError as exc:
         raise InputError(f"{source}: cannot read: {exc.strerror}") from None
+
+
+def _read_bounded(source: str, limit: int, what: str) -> bytes:
+    def too_large(size: str) -> InputError:
+        return InputError(
+            f"{display_name(source)}: {size} bytes, more than a {what} can be ({limit} bytes)"
+        )
+
+    if source == "-":
+        data = sys.stdin.buffer.read(limit + 1)
+        if len(data) > limit:
+            raise too_large(f"over {limit}")
+        return data
+    try:
+        st = os.stat(source)
+    except FileNotFoundError:
+        raise InputError(f"{source}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{source}: is a directory, expected a {what}")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(
+            f"{source}: not a regular file (a device or a pipe); expected a {what}, or - for stdin"
+        )
+    if st.st_size > limit:
+        raise too_large(str(st.st_size))
+    try:
+        with open(source, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise InputError(f"{source}: cannot read: {exc.strerror}") from None
+    if len(data) > limit:  # it grew while we looked
+        raise too_large(f"over {limit}")
+    return data
 
 
 def looks_like_json(data: bytes) -> bool:
@@ -316,7 +366,7 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     Returns ``(q_wxyz (R, 4), p_xyz (R, 3) or None)``.
     """
     name = display_name(source)
-    data = read_bytes(source)
+    data = read_bytes(source, limit=MODEL_MAX_BYTES, what="starts file")
     text = data.decode("utf-8-sig", errors="replace").strip()
     if not text:
         raise InputError(f"{name}: empty starts file, expected a header such as qw,qx,qy,qz")

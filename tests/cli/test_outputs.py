@@ -232,3 +232,29 @@ def test_names_from_files_cannot_drive_the_terminal(tmp_path: Path) -> None:
     text = out.stdout.decode()
     assert "\x1b" not in text and "\x07" not in text
     assert not any(line.startswith("pdmp: error: forged") for line in text.splitlines())
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["generate", "/dev/zero"], "/dev/zero: not a regular file"),
+        (["plot", "/dev/zero", "-o", "f.png"], "expected a model or trajectory to plot"),
+        (["fit", "demo.csv", "--config", "/dev/zero"], "expected a YAML config, or - for stdin"),
+        (["generate", "FIFO"], "FIFO: not a regular file (a device or a pipe)"),
+        (["fit", "DIR"], "a folder without metadata.yaml is not a ROS 2 bag"),
+        (["fit", "demo.csv", "--config", "big.yaml"], "more than a YAML config can be (1048576"),
+    ],
+)
+def test_inputs_that_would_hang_or_run_away_are_refused_before_reading(
+    tmp_path: Path, args: list[str], message: str
+) -> None:
+    """Issue 13: /dev/zero as a model, a FIFO with no writer, a large folder as DEMO and an
+    oversized config are refused at once (each would hang, exhaust memory or take minutes)."""
+    (tmp_path / "m.json").write_text(MODEL.read_text())
+    (tmp_path / "demo.csv").write_text((REPO / "sample_data" / "wiping.csv").read_text())
+    (tmp_path / "big.yaml").write_text(" " * 2_000_000)
+    (tmp_path / "DIR").mkdir()
+    os.mkfifo(tmp_path / "FIFO")
+    res = run(*args, cwd=tmp_path)
+    assert res.returncode == 3
+    assert message in one_line(res.stderr)
