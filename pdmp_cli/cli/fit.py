@@ -99,7 +99,7 @@ def fit_command(
     settings: dict,
     read: dict,
 ) -> None:
-    from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.cli.readers import load
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
     from pdmp_cli.core.schema import ParameterError
@@ -179,7 +179,7 @@ def fit_command(
             drop_invalid=read["drop_invalid"],
         )
         return
-    fit_and_write(load(demo, read_options(**read)))
+    fit_and_write(load(demo, read))
 
 
 def _fit_online(

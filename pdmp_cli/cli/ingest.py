@@ -64,12 +64,12 @@ def ingest_command(
     read: dict,
 ) -> None:
 
-    from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.cli.readers import load
     from pdmp_cli.io.export import write_trajectory
 
     output.refuse_overwrite(output_path, source)
     output.writer_for(output_path)  # an unknown suffix is refused before reading
-    traj = load(source, read_options(**read))
+    traj = load(source, read)
     write_trajectory(traj, output_path, emit_chunks=output.emit_chunks)
     for note in traj.notes:
         output.info(note)

@@ -187,14 +187,14 @@ def _option(name: str, annotation: Any, default: Any) -> inspect.Parameter:
 
 
 def _read_collect(values: dict[str, Any]) -> dict[str, Any]:
-    """The input options as :class:`pdmp_cli.io.sources.ReadOptions` keywords."""
+    """The input options as keywords of :func:`pdmp_cli.api.read_trajectory`."""
     return {
         "topic": values["topic"],
         "frame": values["frame"],
         "parent": values["parent"],
         "time": values["time"].value,
-        "start_s": values["start"],
-        "end_s": values["end"],
+        "start": values["start"],
+        "end": values["end"],
         "drop_invalid": values["drop_invalid"],
         "format": values["fmt"].value,
         "columns": values["columns"],
@@ -219,7 +219,7 @@ READ_OPTIONS = OptionGroup(
     _read_collect,
 )
 """How to take one orientation stream out of an input: every command that reads a
-demonstration takes these (received as ``read``, the keywords of ``ReadOptions``)."""
+demonstration takes these (received as ``read``, the keywords of ``read_trajectory``)."""
 
 
 def _schema_option(p: Param) -> inspect.Parameter:

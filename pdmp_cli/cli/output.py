@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import errno
 import os
 import sys
 from collections.abc import Iterable
@@ -121,20 +120,14 @@ def write_stdout(data: bytes) -> None:
     exit 141); any other write error (disk full, file-size limit, I/O error, a closed stdout) is
     an ``OutputError`` naming how many rows went out before it."""
     from pdmp_cli.core.errors import OutputError
+    from pdmp_cli.io.atomic import write_all
 
-    out, written = sys.stdout, 0
+    out, written = sys.stdout, [0]
     if out is None:
         raise OutputError("<stdout>: standard output is closed; give -o FILE")
     try:
-        # A write may take only part of the data (a file-size limit: Python ignores SIGXFSZ, and
-        # the buffered writer then returns a short count): write the rest until the OS says why.
         # Pieces of 1 MB keep the count of lines sent exact enough when a signal interrupts.
-        view = memoryview(data)
-        while written < len(data):
-            n = out.buffer.write(view[written : written + (1 << 20)])
-            if not n:
-                raise OSError(errno.EIO, "the write was refused (0 bytes written)")
-            written += n
+        write_all(out.buffer, data, piece=1 << 20, progress=written)
         out.buffer.flush()
     except BrokenPipeError:
         _silence_stdout()
@@ -142,13 +135,13 @@ def write_stdout(data: bytes) -> None:
     except (OSError, ValueError) as exc:
         _silence_stdout()
         reason = getattr(exc, "strerror", None) or str(exc)
-        rows = STDOUT_ROWS[0] + data[:written].count(b"\n")
+        rows = STDOUT_ROWS[0] + data[: written[0]].count(b"\n")
         raise OutputError(
             f"<stdout>: write failed after {rows} complete line(s): {reason}; the output is "
             "incomplete"
         ) from None
     finally:
-        STDOUT_ROWS[0] += data[:written].count(b"\n")
+        STDOUT_ROWS[0] += data[: written[0]].count(b"\n")
 
 
 def emit(data: bytes, path: str | None) -> None:

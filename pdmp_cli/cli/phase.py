@@ -39,7 +39,7 @@ def phase_command(
     read: dict,
     settings: dict,
 ) -> None:
-    from pdmp_cli.cli.readers import load, read_options
+    from pdmp_cli.cli.readers import load
     from pdmp_cli.core import quaternion as quat
     from pdmp_cli.core.demo import reach_problem, resolve_period
     from pdmp_cli.core.errors import InputError
@@ -51,7 +51,7 @@ def phase_command(
     defaults = {p.name: p.default for p in OSCILLATOR_OPTIONS}
     k, m, eta = (settings.get(n, defaults[n]) for n in ("k", "m", "eta"))
     period = settings.get("period")
-    traj = load(demo, read_options(**read))
+    traj = load(demo, read)
     traj = resample_uniform(traj)
     # The reach refusal and the period rule are fit's (one rule for both commands).
     problem = reach_problem(quat.log_mu(traj.q_wxyz, quat.karcher_mean(traj.q_wxyz)))

@@ -75,9 +75,9 @@ def plot_command(
         raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
     demo_series = None
     if demo is not None:
-        from pdmp_cli.cli.readers import load, read_options
+        from pdmp_cli.cli.readers import load
 
-        traj = load(demo, read_options(**read))
+        traj = load(demo, read)
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source, limit=1 << 32, what="model or trajectory to plot")

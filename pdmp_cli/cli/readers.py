@@ -19,17 +19,14 @@ def read_options(**kwargs: Any) -> ReadOptions:
     return ReadOptions(**clean)
 
 
-def load(source_arg: str, opts: ReadOptions) -> Trajectory:
-    """:func:`pdmp_cli.api.read_trajectory` with a progress indicator on a terminal; the
-    trajectory's ``source`` and ``sha256`` name the input."""
-    from dataclasses import asdict
-
+def load(source_arg: str, read: dict[str, Any]) -> Trajectory:
+    """:func:`pdmp_cli.api.read_trajectory` with the command's input options (``READ_OPTIONS``)
+    and a progress indicator on a terminal; the trajectory's ``source`` and ``sha256`` name the
+    input."""
     from pdmp_cli.api import read_trajectory
 
-    options = asdict(opts)
-    options["start"], options["end"] = options.pop("start_s"), options.pop("end_s")
     progress = output.Progress("reading")
     try:
-        return read_trajectory(source_arg, progress=progress, **options)
+        return read_trajectory(source_arg, progress=progress, **read)
     finally:
         progress.close()

@@ -78,19 +78,25 @@ def target_of(path: str | Path) -> OutputTarget:
     return OutputTarget(resolved, in_place=True, mode=None)  # device, FIFO, socket
 
 
-def write_all(fh: BinaryIO, data: bytes) -> None:
+def write_all(
+    fh: BinaryIO, data: bytes, *, piece: int | None = None, progress: list[int] | None = None
+) -> None:
     """Write all of ``data`` or raise the operating system's error.
 
     A buffered file's ``write`` may take only part of a large block and return the short count
     (at a file-size limit Python ignores SIGXFSZ); writing the rest makes the OS say why
-    (``EFBIG``, ``ENOSPC``), so a truncated file is never renamed into place.
+    (``EFBIG``, ``ENOSPC``), so a truncated file is never renamed into place. ``piece``: write at
+    most this many bytes at a time; ``progress[0]``: the bytes written so far, kept current
+    (so a caller interrupted by an error or a signal knows how much went out).
     """
-    view, done = memoryview(data), 0
-    while done < len(data):
-        n = fh.write(view[done:])
+    view = memoryview(data)
+    done = [0] if progress is None else progress
+    step = len(data) if piece is None else piece
+    while done[0] < len(data):
+        n = fh.write(view[done[0] : done[0] + step])
         if not n:
             raise OSError(errno.EIO, "the write was refused (0 bytes written)", fh.name)
-        done += n
+        done[0] += n
 
 
 def _temp_name(target: Path) -> tuple[str, str]:

@@ -494,7 +494,8 @@ def read_samples(
     body = _without_trailing_space(data)
     _check_field_counts(name, body, plan)
     frame = _parse(name, plan, io.BytesIO(body))
-    t, q, p = plan.samples(frame)
+    unit = plan.unit_of(frame[plan.t_col])  # decided once, for the samples and the note
+    t, q, p = plan.samples(frame, unit)
     return RawSamples(
         name=name,
         t=t,
@@ -502,7 +503,7 @@ def read_samples(
         sha256=digest,
         row_offset=plan.first + 2,
         p_xyz=p,
-        notes=_time_notes(plan, frame, t),
+        notes=_time_notes(plan, frame, t, unit),
     )
 
 
@@ -545,13 +546,12 @@ def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 <
         start = stop
 
 
-def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray) -> tuple[str, ...]:
-    """The note that announces a guessed time unit, with how to override it."""
+def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[str, ...]:
+    """The note that announces a guessed time unit (``unit``), with how to override it."""
     if plan.time_unit is not None or len(t) < 2:
         return ()
     column = frame[plan.t_col]
     if column.dtype.kind in "iu":
-        unit = plan.unit_of(column)
         return (
             f"read the integer times of column {plan.t_col!r} as Unix {unit} (they fall between "
             "2000 and 2100 only so); --time-unit overrides",
