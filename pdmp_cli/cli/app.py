@@ -68,7 +68,7 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
         except PdmpError as exc:
             if os.environ.get("PDMP_DEBUG"):
                 raise
-            output.error(str(exc))
+            output.error(exc)
             raise typer.Exit(exc.exit_code) from None
         except output.ClosedPipe:
             raise typer.Exit(EXIT_CLOSED_PIPE) from None

@@ -141,7 +141,7 @@ def fit_command(
                 **settings,
             )
         except InputError as exc:
-            raise InputError(f"{traj.source}: {exc}") from None
+            raise exc.prefixed(f"{traj.source}: ") from None
         report = estimator.fit_report_
         model = model_json.model_from_fit(estimator)
         output.emit(model_json.dumps(model).encode(), output_path)
@@ -167,7 +167,7 @@ def fit_command(
             report.mean_cycle_error_max_rad,
             report.max_error_rad,
         ):
-            output.info(f"warning: {warning}")
+            output.info(warning, prefix="warning: ")
 
     if online:
         _fit_online(
@@ -229,7 +229,7 @@ def _fit_online(
                 fit_and_write(replace(traj, source=name, sha256=digest))
             except InputError as exc:
                 if snap.final:
-                    raise InputError(
-                        f"{name}: {exc}" if not str(exc).startswith(name) else str(exc)
+                    raise (
+                        exc if str(exc).startswith(name) else exc.prefixed(f"{name}: ")
                     ) from None
-                output.info(f"checkpoint at {len(snap.t)} rows skipped: {exc}")
+                output.info(exc, prefix=f"checkpoint at {len(snap.t)} rows skipped: ")

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from collections.abc import Iterable
+from typing import Any
 
 import typer
 
@@ -40,15 +42,39 @@ def printable(text: str) -> str:
     return "".join(out)
 
 
-def info(message: str) -> None:
-    """A message for the user on stderr, prefixed ``pdmp:`` (one line, control characters
-    escaped)."""
-    typer.echo(f"pdmp: {printable(message)}", err=True)
+@functools.cache
+def _flags() -> dict[str, str]:
+    from pdmp_cli.core.methods import OSCILLATOR_OPTIONS, all_params
+
+    return {p.name: p.flag for p in (*OSCILLATOR_OPTIONS, *all_params())}
+
+
+def flag_spelling(name: str, value: Any) -> str:
+    """How the command line names an option a message suggests: ``--period 0.39``,
+    ``--force``, ``--start`` (see :func:`pdmp_cli.core.errors.option`)."""
+    flag = _flags().get(name) or "--" + name.replace("_", "-")
+    return flag if value is ... or value is True else f"{flag} {value}"
+
+
+def spelled(message: str) -> str:
+    """``message`` (a string, a core :class:`~pdmp_cli.core.errors.Message` or error) with its
+    option references spelled as flags."""
+    from pdmp_cli.core.errors import render
+
+    template = getattr(message, "template", None)
+    return str(message) if template is None else render(template, flag_spelling)
+
+
+def info(message: str, prefix: str = "") -> None:
+    """A message for the user on stderr, prefixed ``pdmp:`` (one line, options spelled as flags,
+    control characters escaped)."""
+    typer.echo(f"pdmp: {prefix}{printable(spelled(message))}", err=True)
 
 
 def error(message: str) -> None:
-    """The one-line error report on stderr (control characters escaped)."""
-    typer.echo(f"pdmp: error: {printable(message)}", err=True)
+    """The one-line error report on stderr (options spelled as flags, control characters
+    escaped)."""
+    typer.echo(f"pdmp: error: {printable(spelled(message))}", err=True)
 
 
 def refuse_overwrite(path: str | None, *inputs: str | None) -> None:

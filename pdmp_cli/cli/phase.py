@@ -61,7 +61,7 @@ def phase_command(
         choice = resolve_period(traj)
     except InputError as exc:
         if period is None or not oscillator:
-            raise InputError(f"{traj.source}: {exc}") from None
+            raise exc.prefixed(f"{traj.source}: ") from None
         choice = None
     if choice is None:
         summary = "no period estimate"

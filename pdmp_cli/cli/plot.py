@@ -129,7 +129,7 @@ def _plot_convergence(name: str, data: bytes, model: str | None, output_path: st
     try:
         t, distances, ids = distances_to_cycle(est, table[:, 0], table[:, 1], table[:, 2:6])
     except InputError as exc:
-        raise InputError(f"{name}: {exc}") from None
+        raise exc.prefixed(f"{name}: ") from None
     labels = [f"rollout {r}" for r in ids]
     save_figure(convergence_figure(t, distances, labels, title=name), output_path)
     output.info(f"wrote {output_path} ({len(labels)} rollouts)")

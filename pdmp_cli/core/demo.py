@@ -19,7 +19,7 @@ import numpy as np
 
 from pdmp_cli.core import fourier
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.methods import PERIOD
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
@@ -131,7 +131,7 @@ def build_profile(
         raise InputError(
             f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / np.median(steps):.0f}x the "
             f"median step): one demonstration must be sampled throughout; crop with "
-            "--start/--end"
+            f"{option('start')}/{option('end')}"
         )
     still = quat.geodesic_distance(traj.q_wxyz, traj.q_wxyz[0]).max()
     if still < 1e-9:
@@ -174,8 +174,8 @@ def build_profile(
     problem = reach_problem(zeta)
     if problem is not None:
         if not force:
-            raise InputError(f"{problem}; crop it, or --force to fit anyway")
-        notes.append(f"--force: {problem}")
+            raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
+        notes.append(Message(f"{option('force', True)}: {problem}"))
     coef = fourier.fit(phi, zeta, harmonics)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
@@ -285,22 +285,26 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
         failure = None
     if est is not None and (est.cycles >= MIN_CYCLES or est.confidence >= CLEAR_CONFIDENCE):
         notes = [
-            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-            f"{est.cycles:.1f} cycles); pass --period to override"
+            Message(
+                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+                f"{est.cycles:.1f} cycles); pass {option('period')} to override"
+            )
         ]
         if est.confidence < CLEAR_CONFIDENCE:  # many cycles, not clearly alike
             notes.append(
-                f"the cycles repeat with autocorrelation only {est.confidence:.2f} (clear from "
-                f"{CLEAR_CONFIDENCE}): the rhythm drifts or varies; --phase oscillator follows a "
-                "drifting rhythm"
+                Message(
+                    f"the cycles repeat with autocorrelation only {est.confidence:.2f} (clear "
+                    f"from {CLEAR_CONFIDENCE}): the rhythm drifts or varies; "
+                    f"{option('phase', 'oscillator')} follows a drifting rhythm"
+                )
             )
         return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, notes)
     found = failure.cycles if failure is not None else None
     if found is not None and found >= MIN_CYCLES:
         raise InputError(
             f"{failure}; with a spectral peak of {found:.0f} cycles the record is not fitted as "
-            "one cycle: give --period (or --phase oscillator for a drifting rhythm), or crop to "
-            "its steady part with --start/--end"
+            f"one cycle: give {option('period')} (or {option('phase', 'oscillator')} for a "
+            f"drifting rhythm), or crop to its steady part with {option('start')}/{option('end')}"
         )
     gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
     mean = quat.karcher_mean(demo.q_wxyz)
@@ -322,13 +326,16 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
         ]
         if est is not None:
             notes.append(
-                f"it might also be {est.cycles:.1f} cycles of {est.period_s:.6g} s "
-                f"(autocorrelation {est.confidence:.2f}); pass --period {est.period_s:.6g} to "
-                "fit those"
+                Message(
+                    f"it might also be {est.cycles:.1f} cycles of {est.period_s:.6g} s "
+                    f"(autocorrelation {est.confidence:.2f}); pass "
+                    f"{option('period', float(f'{est.period_s:.6g}'))} to fit those"
+                )
             )
         return PeriodChoice(demo.duration_s + step, "one-cycle", None, 1.0, notes)
     raise InputError(
         f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
         f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
-        "--period, or crop one cycle or the rhythmic part with --start/--end"
+        f"{option('period')}, or crop one cycle or the rhythmic part with "
+        f"{option('start')}/{option('end')}"
     )

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, Message, option
 
 if TYPE_CHECKING:
     from pdmp_cli.core.demo import DemoProfile
@@ -173,16 +173,22 @@ def fit_warnings(
     out = []
     if mean_cycle_error_max_rad > max(SPREAD_WARNING_RAD, 3.0 * spread_rms_rad):
         out.append(
-            f"the model's cycle is up to {mean_cycle_error_max_rad:.3g} rad from the "
-            f"demonstration's mean cycle, while its {cycles} cycle(s) spread only "
-            f"{spread_rms_rad:.3g} rad RMS about it: the period is likely wrong (--period), or "
-            "the motion too sharp for the kernels (--basis)"
+            Message(
+                f"the model's cycle is up to {mean_cycle_error_max_rad:.3g} rad from the "
+                f"demonstration's mean cycle, while its {cycles} cycle(s) spread only "
+                f"{spread_rms_rad:.3g} rad RMS about it: the period is likely wrong "
+                f"({option('period')}), or the motion too sharp for the kernels "
+                f"({option('n_basis')})"
+            )
         )
     if spread_rms_rad > SPREAD_WARNING_RAD:
         out.append(
-            f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
-            f"their mean cycle (training error max {train_max_rad:.3g} rad): no fixed-period "
-            "model does better; for a drifting rhythm try --phase oscillator, for a "
-            "non-rhythmic head or tail crop with --start/--end"
+            Message(
+                f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
+                f"their mean cycle (training error max {train_max_rad:.3g} rad): no fixed-period "
+                "model does better; for a drifting rhythm try "
+                f"{option('phase', 'oscillator')}, for a non-rhythmic head or tail crop with "
+                f"{option('start')}/{option('end')}"
+            )
         )
     return out

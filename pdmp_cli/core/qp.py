@@ -28,7 +28,7 @@ import numpy as np
 from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
@@ -87,7 +87,8 @@ class QpDmp(PeriodicQuaternionDmp):
                 f"goal: the demonstration comes {np.degrees(farthest):.0f} deg from the goal; "
                 f"QP-DMP converges only when every orientation of the cycle is within "
                 f"{np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring 2 Log(g * conj(q)) loses "
-                "its stiffness at 180 deg); use --goal mean or a goal nearer the movement"
+                f"its stiffness at 180 deg); use {option('goal', 'mean')} or a goal nearer the "
+                "movement"
             )
         w = profile.omega_phase
         dw = _spectral_derivative(w)

@@ -21,7 +21,7 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
-from pdmp_cli.core.errors import InputError, NotFittedError
+from pdmp_cli.core.errors import InputError, NotFittedError, option
 from pdmp_cli.core.methods import METHODS, method_spec
 from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import (
@@ -267,7 +267,8 @@ class PeriodicQuaternionDmp:
             raise InputError(
                 f"rate too low for the stiffness: {1 / dt:.6g} Hz with {substeps} substep(s) "
                 f"gives Omega sqrt(alpha_z beta_z) h = {stiffness * dt / substeps:.3g} > {limit} "
-                f"({self.hp_['integrator']} is unstable there); use --rate {min_rate:.6g} or more"
+                f"({self.hp_['integrator']} is unstable there); use "
+                f"{option('rate', float(f'{min_rate:.6g}'))} or more"
             )
         return substeps
 

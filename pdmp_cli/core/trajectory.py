@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 
 __all__ = [
     "MIN_SAMPLES",
@@ -168,7 +168,7 @@ def trajectory_from_samples(
         if not drop_invalid:
             raise InputError(
                 f"{len(bad)} row(s) with {what} (row {_rows(bad, row_offset)}); "
-                "use --drop-invalid to drop them"
+                f"use {option('drop_invalid', True)} to drop them"
             )
         keep[bad] = False
         notes.append(f"dropped {len(bad)} row(s) with {what} (row {_rows(bad, row_offset)})")
@@ -246,7 +246,9 @@ def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajec
     lo = -np.inf if start_s is None else start_s
     hi = np.inf if end_s is None else end_s
     if lo > hi:
-        raise InputError(f"--start {start_s:g} is after --end {end_s:g}")
+        raise InputError(
+            f"{option('start', start_s)} is after {option('end', end_s)}: expected start <= end"
+        )
     keep = (traj.t_s >= lo - 1e-9) & (traj.t_s <= hi + 1e-9)  # 1 ns: bounds given as decimals
     if keep.sum() < MIN_SAMPLES:
         raise InputError(

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.trajectory import Trajectory, crop, trajectory_from_samples
 from pdmp_cli.io.formats import INPUT_FORMATS, READERS
 
@@ -102,12 +102,14 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
 
     name = display_name(source)
     if fmt not in FORMATS:
-        raise InputError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+        raise InputError(f"{option('format')}: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     if source == "-":
         data = read_bytes(source)
         kind = detect(data[:16], None)
         if fmt in TEXT_FORMATS and kind != "text":
-            raise InputError(f"{name}: --format {fmt} given, but the input is a {kind} file")
+            raise InputError(
+                f"{name}: {option('format', fmt)} given, but the input is a {kind} file"
+            )
         if kind == "text":
             return Source(name, "text", data=data, sha256=hashlib.sha256(data).hexdigest())
         folder = Path(tempfile.mkdtemp(prefix="pdmp-stdin-"))
@@ -138,7 +140,9 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
     if fmt in TEXT_FORMATS:
         kind = "text"
     elif fmt != "auto" and READERS[fmt].container != kind:
-        raise InputError(f"{name}: --format {fmt} given, but this is not {READERS[fmt].noun}")
+        raise InputError(
+            f"{name}: {option('format', fmt)} given, but this is not {READERS[fmt].noun}"
+        )
     if kind == "text":
         data = read_bytes(source)
         return Source(name, "text", path=path, data=data, sha256=hashlib.sha256(data).hexdigest())
@@ -185,9 +189,9 @@ def _choose_topic(rec, opts: ReadOptions) -> str:
         if len(tf) == 1:
             return tf[0]
         if not tf:
-            raise InputError(f"{rec.name}: --frame given but the file has no TF topic")
+            raise InputError(f"{rec.name}: {option('frame')} given but the file has no TF topic")
         raise InputError(
-            f"{rec.name}: several TF topics ({', '.join(tf)}); choose one with --topic"
+            f"{rec.name}: several TF topics ({', '.join(tf)}); choose one with {option('topic')}"
         )
     candidates = [
         t for t, i in topics.items() if i.orientation and i.count > 0 and i.msgtype not in TF_TYPES
@@ -196,10 +200,12 @@ def _choose_topic(rec, opts: ReadOptions) -> str:
         return candidates[0]
     if not candidates:
         tf = [t for t, i in topics.items() if i.msgtype in TF_TYPES]
-        hint = f" (TF topics {', '.join(tf)}: choose a frame with --frame)" if tf else ""
+        hint = f" (TF topics {', '.join(tf)}: choose a frame with {option('frame')})" if tf else ""
         raise InputError(f"{rec.name}: no orientation topic{hint}; topics: {', '.join(topics)}")
     listing = ", ".join(f"{t} ({topics[t].msgtype})" for t in candidates)
-    raise InputError(f"{rec.name}: several orientation topics, choose one with --topic: {listing}")
+    raise InputError(
+        f"{rec.name}: several orientation topics, choose one with {option('topic')}: {listing}"
+    )
 
 
 def read_recording(
@@ -217,7 +223,8 @@ def read_recording(
             if opts.frame is None:
                 pairs = sorted({(e.parent, e.child) for e in rec.tf_edges(topic)})
                 raise InputError(
-                    f"{source.name}: topic {topic} is TF; choose a child frame with --frame "
+                    f"{source.name}: topic {topic} is TF; choose a child frame with "
+                    f"{option('frame')} "
                     f"(pairs: {', '.join(f'{p}->{c}' for p, c in pairs)})"
                 )
             static = []
@@ -231,7 +238,8 @@ def read_recording(
         t_ns = stream.header_ns if opts.time == "header" else stream.log_ns
         if opts.time == "header" and np.all(t_ns == 0):
             raise InputError(
-                f"{source.name}: topic {topic} has no header stamps (all zero); use --time log"
+                f"{source.name}: topic {topic} has no header stamps (all zero); use "
+                f"{option('time', 'log')}"
             )
         return t_ns, stream.q_wxyz, stream.p_xyz, f"{topic} ({info.msgtype})"
 
@@ -276,7 +284,7 @@ def load_trajectory(
     except InputError as exc:
         where = "" if what is None else f" {what}:"
         unit = "" if what is None else " (message numbers count from 1)"
-        raise InputError(f"{source.name}:{where} {exc}{unit}") from None
+        raise exc.prefixed(f"{source.name}:{where} ", unit) from None
     if what is not None:
         traj.notes.insert(0, f"read {len(t)} samples from {what}")
     traj.notes[:0] = time_notes
@@ -284,7 +292,7 @@ def load_trajectory(
         try:
             traj = crop(traj, opts.start_s, opts.end_s)
         except InputError as exc:
-            raise InputError(f"{source.name}: {exc}") from None
+            raise exc.prefixed(f"{source.name}: ") from None
     return traj
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.trajectory import Trajectory, trajectory_from_samples
 from pdmp_cli.io.fastcsv import format_table
 
@@ -255,7 +255,8 @@ def guess_time_unit(name: str, column: str, t_num: Any) -> str:
     raise InputError(
         f"{name}: column {column!r} holds integer times around {median:.3g} without a unit: not "
         "seconds, ms, us or ns since 1970 (between 2000 and 2100), so pdmp cannot tell their "
-        "unit; say it with --time-unit s|ms|us|ns (or a header such as 'time [ms]' or t_ns)"
+        f"unit; say it with {option('time_unit')} (s, ms, us or ns; or a header such as "
+        "'time [ms]' or t_ns)"
     )
 
 
@@ -278,13 +279,14 @@ def find_columns(
         wanted = [c.strip().lower() for c in columns.split(",")]
         if len(wanted) != 5:
             raise InputError(
-                f"--columns: expected 5 names 'time,w,x,y,z', got {len(wanted)} ({columns!r})"
+                f"{option('columns')}: expected 5 names 'time,w,x,y,z', got {len(wanted)} "
+                f"({columns!r})"
             )
         lookup = {h.strip().lower(): h for h in headers} | {n: h for h, (n, _) in norm.items()}
         missing = [c for c in wanted if c not in lookup]
         if missing:
             raise InputError(
-                f"{name}: --columns names {', '.join(missing)} not in the header "
+                f"{name}: {option('columns')} names {', '.join(missing)} not in the header "
                 f"({', '.join(headers)})"
             )
         t_col = lookup[wanted[0]]
@@ -310,11 +312,13 @@ def find_columns(
         raise InputError(
             f"{name}: no time column: expected a header named one of "
             f"{', '.join(TIME_SECONDS[:5])} (seconds) or t_ns (nanoseconds); got "
-            f"{', '.join(headers)}; use --columns time,w,x,y,z"
+            f"{', '.join(headers)}; use "
+            f"{option('columns', 'time,w,x,y,z')}"
         )
     if len(time_cols) > 1:
         raise InputError(
-            f"{name}: ambiguous time column ({', '.join(time_cols)}); use --columns time,w,x,y,z"
+            f"{name}: ambiguous time column ({', '.join(time_cols)}); use "
+            f"{option('columns', 'time,w,x,y,z')}"
         )
     t_col = time_cols[0]
     unit = time_unit_of(*norm[t_col])
@@ -336,7 +340,7 @@ def _quaternion_columns(
         if n[-1] in family:  # qw and QW: one name in two cases
             raise InputError(
                 f"{name}: columns {family[n[-1]]!r} and {h!r} name the same quaternion component; "
-                "use --columns time,w,x,y,z"
+                f"use {option('columns', 'time,w,x,y,z')}"
             )
         family[n[-1]] = h
     complete = {p: f for p, f in families.items() if len(f) == 4}
@@ -347,13 +351,13 @@ def _quaternion_columns(
         found = f" (found partial sets {'; '.join(partial)})" if partial else ""
         raise InputError(
             f"{name}: no quaternion columns: expected qw,qx,qy,qz (any order), w,x,y,z or "
-            f"orientation.w..z{found}; use --columns time,w,x,y,z"
+            f"orientation.w..z{found}; use {option('columns', 'time,w,x,y,z')}"
         )
     if len(complete) > 1:  # never guess, and never take a second set for positions
         sets = "; ".join(",".join(f[c] for c in "wxyz") for f in complete.values())
         raise InputError(
             f"{name}: ambiguous quaternion columns, {len(complete)} complete sets ({sets}); use "
-            "--columns time,w,x,y,z"
+            f"{option('columns', 'time,w,x,y,z')}"
         )
     fam = next(iter(complete.values()))
     return [fam[c] for c in "wxyz"]
@@ -485,7 +489,7 @@ def read_samples(
             raise InputError(
                 f"{name}: 8 numeric columns and no header: a TUM trajectory (timestamp tx ty tz "
                 "qx qy qz qw) or another layout (t x y z qw qx qy qz)? pdmp cannot tell from the "
-                "values; pass --format tum, name it .tum, or add a header row"
+                f"values; pass {option('format', 'tum')}, name it .tum, or add a header row"
             )
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
@@ -553,16 +557,20 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
     column = frame[plan.t_col]
     if column.dtype.kind in "iu":
         return (
-            f"read the integer times of column {plan.t_col!r} as Unix {unit} (they fall between "
-            "2000 and 2100 only so); --time-unit overrides",
+            Message(
+                f"read the integer times of column {plan.t_col!r} as Unix {unit} (they fall "
+                f"between 2000 and 2100 only so); {option('time_unit')} overrides"
+            ),
         )
     t_num = np.asarray(t, dtype=float)
     steps = np.diff(t_num[np.isfinite(t_num)])
     step = float(np.median(steps)) if len(steps) else 0.0
     if step >= 0.5:
         return (
-            f"read column {plan.t_col!r} as seconds: samples {step:.6g} s apart; if the times "
-            "are milliseconds (or us, ns), pass --time-unit ms",
+            Message(
+                f"read column {plan.t_col!r} as seconds: samples {step:.6g} s apart; if the "
+                f"times are milliseconds (or us, ns), pass {option('time_unit', 'ms')}"
+            ),
         )
     return ()
 
@@ -923,7 +931,7 @@ def read_trajectory(
             p_xyz=raw.p_xyz,
         )
     except InputError as exc:
-        raise InputError(f"{raw.name}: {exc}") from None
+        raise exc.prefixed(f"{raw.name}: ") from None
     return traj, raw
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.io.recordings import TfEdge
 
 __all__ = ["FrameStream", "select_frame"]
@@ -82,7 +82,7 @@ def select_frame(
         raise InputError(
             f"{name}: {len(movers)} edges between {root!r} and {frame!r} move "
             f"({', '.join(f'{parent_of[c]}->{c}' for c in movers)}); pdmp composes one moving "
-            "edge with static ones: choose --parent nearer the frame"
+            f"edge with static ones: choose {option('parent')} nearer the frame"
         )
     if not movers:
         raise InputError(f"{name}: nothing moves between {root!r} and {frame!r} (all edges static)")

@@ -240,7 +240,11 @@ def test_full_revolutions_are_refused_unless_forced() -> None:
     t = np.arange(800) / 200.0
     q = quat.exp(np.column_stack([0 * t, 0 * t, np.pi * t]))
     traj = trajectory_from_samples(t, q)
-    with pytest.raises(InputError, match=r"turns \d+ deg away from its centre.*--force"):
+    with pytest.raises(
+        InputError, match=r"turns \d+ deg away from its centre.*force=True to fit anyway"
+    ):
         RmpDmp().fit(traj, period=1.0)
     forced = RmpDmp().fit(traj, period=1.0, force=True)
-    assert any(n.startswith("--force: the demonstration turns") for n in forced.fit_report_.notes)
+    assert any(
+        n.startswith("force=True: the demonstration turns") for n in forced.fit_report_.notes
+    )

@@ -80,7 +80,7 @@ def test_bad_modulations_are_refused(model, kwargs, match) -> None:
 )
 def test_rate_too_low_for_fixed_substeps_is_refused(cls, integrator) -> None:
     model = cls(integrator=integrator, substeps=1).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
-    with pytest.raises(InputError, match=r"rate too low for the stiffness.*use --rate"):
+    with pytest.raises(InputError, match=r"rate too low for the stiffness.*use rate=\d"):
         model.rollout(n_samples=20, dt=0.2)  # 5 Hz for a 2 s cycle: Omega sqrt(ab) h = 15
     model.rollout(n_samples=20, dt=0.005)  # the demonstration's rate is fine
 

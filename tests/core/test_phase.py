@@ -176,7 +176,7 @@ class TestThePeriodRule:
 
         choice = self.rule(monkeypatch, PeriodEstimate(1.0, 0.6, 2.0))
         assert choice.source == "one-cycle"
-        assert "pass --period 1 to fit those" in choice.notes[1]
+        assert "pass period=1.0 to fit those" in choice.notes[1]
 
     def test_a_many_cycle_peak_below_the_floor_is_refused_never_one_cycle(
         self, monkeypatch

@@ -41,7 +41,7 @@ def test_bad_rows_are_refused_then_dropped(mutate, match) -> None:
     mutate(t, q)
     with pytest.raises(InputError, match=match) as err:
         trajectory_from_samples(t, q, row_offset=2)
-    assert "--drop-invalid" in str(err.value)
+    assert "use drop_invalid=True to drop them" in str(err.value)
     traj = trajectory_from_samples(t, q, drop_invalid=True)
     assert len(traj) == 19
     assert any("dropped 1 row" in n for n in traj.notes)

@@ -149,7 +149,7 @@ def test_tf_chain_with_a_static_edge(tmp_path: Path, container: str) -> None:
         r"base_footprint, base_link, odom",
     ):
         read(path, frame="nope")
-    with pytest.raises(InputError, match="choose a child frame with --frame"):
+    with pytest.raises(InputError, match="choose a child frame with frame="):
         read(path, topic="/tf")
 
 

@@ -76,7 +76,7 @@ def test_columns_override(tmp_path: Path) -> None:
         read_samples(str(path))
     raw = read_samples(str(path), columns="clock,a,b,c,d")
     np.testing.assert_allclose(raw.q_wxyz, Q)
-    with pytest.raises(InputError, match="--columns names e not in the header"):
+    with pytest.raises(InputError, match=r"columns=\.\.\. names e not in the header"):
         read_samples(str(path), columns="clock,a,b,c,e")
 
 
@@ -281,7 +281,7 @@ def test_time_units_from_the_header_the_values_or_the_option(
     if note is None:
         assert not raw.notes
     else:
-        assert note in raw.notes[0] and "--time-unit" in raw.notes[0]
+        assert note in raw.notes[0] and "time_unit=... overrides" in raw.notes[0]
 
 
 @pytest.mark.parametrize(
@@ -292,13 +292,13 @@ def test_time_units_from_the_header_the_values_or_the_option(
     ],
 )
 def test_integer_times_of_no_knowable_unit_are_refused(tmp_path: Path, stamps: list[str]) -> None:
-    with pytest.raises(InputError, match=r"without a unit.*--time-unit s\|ms\|us\|ns"):
+    with pytest.raises(InputError, match=r"without a unit.*time_unit=\.\.\. \(s, ms, us or ns"):
         read_samples(str(_timed(tmp_path, "t", stamps)))
 
 
 def test_float_times_seconds_apart_get_a_note(tmp_path: Path) -> None:
     raw = read_samples(str(_timed(tmp_path, "time", [f"{5.0 * i}" for i in range(12)])))
-    assert "samples 5 s apart" in raw.notes[0] and "--time-unit ms" in raw.notes[0]
+    assert "samples 5 s apart" in raw.notes[0] and "time_unit='ms'" in raw.notes[0]
 
 
 @pytest.mark.parametrize("bad_row", [0, 5, 11])
@@ -355,7 +355,7 @@ def test_a_headerless_file_is_tum_only_when_it_says_so(tmp_path: Path) -> None:
     """Issue 12: ``t x y z qw qx qy qz`` without a header was read as TUM (``qx qy qz qw``):
     any order of a unit quaternion is unit, so only the name or a comment can tell."""
     rows = [_cells(i, "{t} 0.1 0.2 0.3 {w} {x} {y} {z}") for i in range(12)]
-    with pytest.raises(InputError, match=r"8 numeric columns and no header.*--format tum"):
+    with pytest.raises(InputError, match=r"8 numeric columns and no header.*format='tum'"):
         read_samples(str(_write(tmp_path, "", rows, "d.txt")))
     tum_rows = [_cells(i, "{t} 0.1 0.2 0.3 {x} {y} {z} {w}") for i in range(12)]
     for path in (
