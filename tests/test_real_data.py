@@ -279,7 +279,9 @@ def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
     phase = _pdmp("phase", "b.csv", cwd=tmp_path)
     assert phase.returncode == 0, phase.stderr
     period = float(phase.stdout.split("period ")[1].split(" s")[0])
-    assert period == pytest.approx(0.392, abs=0.005)  # the window the issue measured
+    # The issue measured 0.392 s (from the tangent coordinates); from the rotation matrices
+    # (issue 18) 0.4096 s, where the cycles spread less: 0.788 rad RMS against 0.794 at 0.392.
+    assert period == pytest.approx(0.41, abs=0.01)
     fit = _pdmp("fit", "b.csv", "-o", "m.json", cwd=tmp_path)
     assert fit.returncode == 0, fit.stderr
     model = json.loads((tmp_path / "m.json").read_text())

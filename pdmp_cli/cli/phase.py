@@ -53,16 +53,21 @@ def phase_command(
     period = settings.get("period")
     traj = load(demo, read)
     traj = resample_uniform(traj)
-    # The reach refusal and the period rule are fit's (one rule for both commands).
-    problem = reach_problem(quat.log_mu(traj.q_wxyz, quat.karcher_mean(traj.q_wxyz)))
-    if problem is not None:
-        raise InputError(f"{traj.source}: {problem}; its period is not estimated")
+    # The period rule and the reach refusal are fit's (one rule for both commands).
     try:
         choice = resolve_period(traj)
     except InputError as exc:
         if period is None or not oscillator:
             raise exc.prefixed(f"{traj.source}: ") from None
         choice = None
+    cycle = period if period is not None else None if choice is None else choice.period_s
+    problem = reach_problem(
+        traj.q_wxyz,
+        quat.path_mean(traj.q_wxyz),
+        None if cycle is None else cycle / traj.median_step_s,
+    )
+    if problem is not None:
+        raise InputError(f"{traj.source}: {problem}; it has no phase pdmp can follow")
     if choice is None:
         summary = "no period estimate"
     elif choice.source == "one-cycle":

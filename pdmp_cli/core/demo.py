@@ -35,6 +35,7 @@ __all__ = [
     "build_profile",
     "reach_problem",
     "resolve_period",
+    "revolution_lag_dot",
 ]
 
 
@@ -171,7 +172,7 @@ def build_profile(
     phi = omega * demo.t_s if phase is None else phase - phase[0]
     mu = centre(demo.q_wxyz)
     zeta = quat.log_mu(demo.q_wxyz, mu)
-    problem = reach_problem(zeta)
+    problem = reach_problem(demo.q_wxyz, mu, per_cycle if phase is None else None)
     if problem is not None:
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
@@ -207,26 +208,61 @@ def build_profile(
 MAX_GAP_STEPS = 50.0
 """Largest time gap, in median sample steps, inside a demonstration that pdmp fits."""
 
-MAX_REACH_DEG = 175.0
-"""Farthest rotation (deg) from the tangent centre pdmp fits without ``force``: at 180 deg the
-sign-continuous demonstration reaches the antipode of the centre, where Log is singular."""
+MAX_REACH_DEG = 350.0
+"""Farthest rotation (deg) from the tangent centre, along the sign-continuous path, that pdmp fits
+without ``force``. The chart ``Log(q * conj(mu))`` holds every orientation but the antipode
+``-mu``, 360 deg along the path from the centre, where ``Log`` jumps; a back-and-forth turn of up
+to about 2 x 350 deg, centred on its path (:func:`~pdmp_cli.core.quaternion.path_mean`), fits."""
 
 CLOSED_FRACTION = 0.2
 """A demonstration closes when its last sample is within this fraction of its angular range of the
 first one."""
 
 
-def reach_problem(zeta: np.ndarray) -> str | None:
-    """Why a demonstration with tangent coordinates ``zeta`` (n, 3) at its centre cannot be
-    learned (it reaches past :data:`MAX_REACH_DEG`), or None."""
-    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(zeta, axis=1))))
+def revolution_lag_dot(q_wxyz: np.ndarray, samples_per_cycle: float) -> float:
+    """Median ``<q(t), q(t + T)>`` of a sign-continuous demonstration one period ``T`` apart
+    (``samples_per_cycle`` samples); the last against the first sample when the record is not
+    longer than a cycle. About 1 for a cycle that returns, about -1 for full revolutions (a
+    crank's sign-continuous quaternion ends each turn at ``-q``)."""
+    lag = round(samples_per_cycle)
+    n = len(q_wxyz)
+    if lag >= n or lag < 1:
+        return float(q_wxyz[-1] @ q_wxyz[0])
+    return float(np.median(np.einsum("ij,ij->i", q_wxyz[:-lag], q_wxyz[lag:])))
+
+
+def reach_problem(
+    q_wxyz: np.ndarray, mu: np.ndarray, samples_per_cycle: float | None = None
+) -> str | None:
+    """Why the sign-continuous demonstration ``q_wxyz`` (n, 4) cannot be held in the tangent
+    space at the centre ``mu`` (4,), or None.
+
+    Two things break it. Full revolutions: the cycle ends at ``-q`` of its start
+    (:func:`revolution_lag_dot` < 0 at the period, when ``samples_per_cycle`` is known), so its
+    tangent coordinates do not close. And a path that comes farther than :data:`MAX_REACH_DEG`
+    from the centre, near ``-mu``, where the chart jumps (a path that winds around S^3, as two
+    revolutions or more of a crank do, always does).
+    """
+    if samples_per_cycle is not None and revolution_lag_dot(q_wxyz, samples_per_cycle) < 0.0:
+        return (
+            "the demonstration is a crank turning full revolutions: over one cycle its "
+            "sign-continuous quaternion ends at -q of where it started, which neither the "
+            "tangent space at one centre (RMP-DMP) nor QP-DMP's spring can hold"
+        )
+    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(quat.log_mu(q_wxyz, mu), axis=1))))
     if reach <= MAX_REACH_DEG:
         return None
+    wound = float(np.linalg.norm(q_wxyz.mean(axis=0))) <= quat.PATH_MEAN_FLOOR
+    why = (
+        " (its path winds around the sphere of unit quaternions, as a crank turning full "
+        "revolutions does)"
+        if wound
+        else ""
+    )
     return (
-        f"the demonstration turns {reach:.0f} deg away from its centre: a movement reaching "
-        f"past {MAX_REACH_DEG:.0f} deg (a crank turning full revolutions, whose quaternion cycle "
-        "ends at -q) cannot be held in the tangent space at one centre (RMP-DMP) nor by QP-DMP's "
-        "spring"
+        f"the demonstration turns {reach:.0f} deg away from its centre along its path{why}: "
+        f"the tangent space at one centre holds up to {MAX_REACH_DEG:.0f} deg (at 360 deg the "
+        "path meets the centre's antipode, where Log jumps)"
     )
 
 
@@ -307,7 +343,7 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
             f"drifting rhythm), or crop to its steady part with {option('start')}/{option('end')}"
         )
     gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
-    mean = quat.karcher_mean(demo.q_wxyz)
+    mean = quat.path_mean(demo.q_wxyz)
     extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
     if extent == 0.0:
         raise InputError("no motion: the orientation is constant, so there is no cycle to learn")

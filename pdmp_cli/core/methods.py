@@ -181,11 +181,13 @@ METHODS: dict[str, MethodSpec] = {
             ),
             Param(
                 "centre",
-                "choice",
+                "orientation",
                 "mean",
-                "Tangent-space centre mu: the Karcher mean or the first sample.",
+                "Tangent-space centre mu: the mean of the demonstration's path, its first sample, "
+                "or a quaternion.",
                 "--centre",
                 choices=("mean", "first"),
+                metavar="CENTRE",
             ),
         ),
         "pdmp_cli.core.rmp:RmpDmp",
@@ -202,9 +204,10 @@ METHODS: dict[str, MethodSpec] = {
             ),
             Param(
                 "goal",
-                "goal",
+                "orientation",
                 "mean",
-                "Goal orientation g: the Karcher mean, the identity, or a quaternion.",
+                "Goal orientation g: the mean of the demonstration's path, the identity, or a "
+                "quaternion.",
                 "--goal",
                 choices=("mean", "identity"),
                 metavar="GOAL",

@@ -33,6 +33,7 @@ __all__ = [
     "adaptive_oscillator",
     "estimate_period",
     "oscillator_phase",
+    "period_signal",
     "phase_signal",
     "sample_phase",
 ]
@@ -70,13 +71,32 @@ class PeriodEstimate:
         return 1.0 / self.period_s
 
 
+def _detrended(x: np.ndarray) -> np.ndarray:
+    """``x`` (n, c) minus its mean and linear trend, per channel."""
+    n = len(x)
+    t = np.arange(n) - (n - 1) / 2.0
+    slope = (t @ (x - x.mean(axis=0))) / max(float(t @ t), 1e-300)
+    return x - x.mean(axis=0) - np.outer(t, slope)
+
+
 def phase_signal(q_wxyz: np.ndarray) -> np.ndarray:
-    """Tangent coordinates at the Karcher mean, linear trend removed per channel, shape (n, 3)."""
-    zeta = quat.log_mu(q_wxyz, quat.karcher_mean(q_wxyz))
-    n = len(zeta)
-    x = np.arange(n) - (n - 1) / 2.0
-    slope = (x @ (zeta - zeta.mean(axis=0))) / max(float(x @ x), 1e-300)
-    return zeta - zeta.mean(axis=0) - np.outer(x, slope)
+    """Tangent coordinates at the path's mean, linear trend removed per channel, shape (n, 3):
+    the adaptive oscillator's input (its first principal component)."""
+    return _detrended(quat.log_mu(q_wxyz, quat.path_mean(q_wxyz)))
+
+
+def period_signal(q_wxyz: np.ndarray) -> np.ndarray:
+    """The rotation matrices' entries, linear trend removed per channel, shape (n, 9): what the
+    period is estimated from.
+
+    A function of the rotation alone (``q`` and ``-q`` give the same rows) and smooth
+    everywhere: a crank repeats at each turn and a valve turned far and back at each cycle, with
+    no chart to leave. For small motions it is the tangent coordinates, to first order.
+    """
+    eye = np.eye(3)
+    return _detrended(
+        np.concatenate([quat.rotate_vectors(q_wxyz, eye[i]) for i in range(3)], axis=1)
+    )
 
 
 def _autocorrelation(signal: np.ndarray) -> np.ndarray:
@@ -123,7 +143,7 @@ def estimate_period(
     dt = float(np.median(np.diff(t_s)))
     if n < 32:
         raise InputError(f"too few samples to estimate a period: {n} (expected at least 32)")
-    signal = phase_signal(q_wxyz)
+    signal = period_signal(q_wxyz)
     if not np.any(signal):
         raise InputError("no motion: the orientation is constant, so there is no period")
     size = 1 << int(np.ceil(np.log2(8 * n)))

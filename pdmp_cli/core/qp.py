@@ -29,7 +29,7 @@ from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
 __all__ = ["QpDmp"]
@@ -83,12 +83,16 @@ class QpDmp(PeriodicQuaternionDmp):
         spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
         farthest = float(np.max(np.linalg.norm(spring, axis=1)))
         if farthest > MAX_GOAL_ANGLE:
+            other = (
+                f"{option('goal', 'mean')} (the middle of its path)"
+                if hp["goal"] != "mean"
+                else f"{option('method', 'rmp')} (whose chart holds up to {MAX_REACH_DEG:.0f} deg)"
+            )
             raise InputError(
-                f"goal: the demonstration comes {np.degrees(farthest):.0f} deg from the goal; "
-                f"QP-DMP converges only when every orientation of the cycle is within "
-                f"{np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring 2 Log(g * conj(q)) loses "
-                f"its stiffness at 180 deg); use {option('goal', 'mean')} or a goal nearer the "
-                "movement"
+                f"goal: the demonstration comes {np.degrees(farthest):.0f} deg from the goal "
+                f"along its path; QP-DMP converges only when every orientation of the cycle is "
+                f"within {np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring "
+                f"2 Log(g * conj(q)) loses its stiffness at 180 deg); use {other}"
             )
         w = profile.omega_phase
         dw = _spectral_derivative(w)

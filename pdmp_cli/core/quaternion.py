@@ -34,6 +34,7 @@ __all__ = [
     "make_continuous",
     "multiply",
     "normalize",
+    "path_mean",
     "rotate_vectors",
     "slerp_resample",
     "wxyz_from_xyzw",
@@ -230,6 +231,57 @@ def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> n
     return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
 
 
+PATH_MEAN_FLOOR = 0.05
+"""Norm of the chordal mean below which a path has no mean of its own (it winds around S^3)."""
+
+
+def path_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
+    """Mean of a sign-continuous path on S^3, taken as one curve: the centre of a demonstration.
+
+    :func:`karcher_mean` treats ``q`` and ``-q`` as one orientation, which is right for a set of
+    rotations and wrong for a path that turns far: a valve turned 257 deg and back reaches, on
+    S^3, 128 deg from its start, so folding signs moves its mean to the far side of the sphere,
+    nearly 180 deg of rotation from the middle of the path. Here the samples are taken as they
+    are: the normalised chordal mean, refined by Karcher steps whose ``Log`` does not fold
+    (``mean_t Log(q_t * conj(mu))`` with the norm up to pi), so that a back-and-forth of up to
+    nearly 360 deg along its path stays inside the chart at the result (docs/equations.md).
+    Within one hemisphere of the result the two means are the same.
+
+    A path that winds around S^3 (a crank turning two revolutions or more: its chordal mean is
+    shorter than :data:`PATH_MEAN_FLOOR`) has no such centre; then the folded
+    :func:`karcher_mean` is returned.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 4), w x y z, sign-continuous (:func:`make_continuous`)
+
+    Returns
+    -------
+    ndarray, shape (4,), unit, with ``sum_t <q_t, mu> >= 0``
+    """
+    q = np.asarray(q, dtype=float)
+    if len(q) > 4 * _CHUNK:
+        mu = path_mean(q[:: len(q) // _CHUNK], tol=tol, max_iter=max_iter)
+    else:
+        chord = q.mean(axis=0)
+        size = float(np.linalg.norm(chord))
+        if not size > PATH_MEAN_FLOOR:
+            return karcher_mean(q, tol=tol, max_iter=max_iter)
+        mu = chord / size
+    for _ in range(max_iter):
+        step = _mean_log_relative(q, mu, fold=False)
+        mu = multiply(exp(step), mu)
+        if np.linalg.norm(step) < tol:
+            break
+    else:
+        warnings.warn(
+            f"the path mean did not converge in {max_iter} iterations",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    return mu
+
+
 def _right_matrix(r: np.ndarray) -> np.ndarray:
     """The 4 x 4 ``M`` with ``q @ M = q * r`` for rows ``q`` (Hamilton product, w x y z)."""
     rw, rx, ry, rz = r
@@ -243,8 +295,9 @@ def _right_matrix(r: np.ndarray) -> np.ndarray:
     )
 
 
-def _mean_log_relative(q: np.ndarray, mu: np.ndarray) -> np.ndarray:
-    """``mean_t Log(±q_t * conj(mu))``, each term on the shortest arc (the sign making ``w >= 0``).
+def _mean_log_relative(q: np.ndarray, mu: np.ndarray, *, fold: bool = True) -> np.ndarray:
+    """``mean_t Log(±q_t * conj(mu))``, each term on the shortest arc (the sign making ``w >= 0``);
+    with ``fold=False`` the samples' own signs (``Log`` norms up to pi).
 
     One Karcher step, in chunks (O(chunk) memory for any n) and with the product as a 4 x 4
     matrix product: ``Log`` of the sign-corrected ``[w, u]`` is ``atan2(|u|, |w|) sign(w) u/|u|``.
@@ -255,8 +308,11 @@ def _mean_log_relative(q: np.ndarray, mu: np.ndarray) -> np.ndarray:
         rel = q[s : s + _CHUNK] @ m
         w, u = rel[:, 0], rel[:, 1:]
         n = np.sqrt(np.einsum("ij,ij->i", u, u))
-        factor = np.divide(np.arctan2(n, np.abs(w)), n, out=np.ones_like(n), where=n > 0.0)
-        total += np.where(w < 0.0, -factor, factor) @ u
+        if fold:
+            factor = np.divide(np.arctan2(n, np.abs(w)), n, out=np.ones_like(n), where=n > 0.0)
+            total += np.where(w < 0.0, -factor, factor) @ u
+        else:
+            total += np.divide(np.arctan2(n, w), n, out=np.ones_like(n), where=n > 0.0) @ u
     return total / len(q)
 
 

@@ -96,8 +96,8 @@ class PeriodicQuaternionDmp:
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit first")
 
     def _centre(self, q: np.ndarray) -> np.ndarray:
-        """Tangent-space centre used to smooth the demonstration (the Karcher mean)."""
-        return quat.karcher_mean(q)
+        """Tangent-space centre used to smooth the demonstration: the mean of its path."""
+        return quat.path_mean(q)
 
     def fit(
         self,

@@ -37,7 +37,13 @@ class RmpDmp(PeriodicQuaternionDmp):
     method = "rmp"
 
     def _centre(self, q: np.ndarray) -> np.ndarray:
-        return quat.karcher_mean(q) if self.hp_["centre"] == "mean" else q[0].copy()
+        centre = self.hp_["centre"]
+        if centre == "mean":
+            return quat.path_mean(q)
+        if centre == "first":
+            return q[0].copy()
+        mu = np.asarray(centre, dtype=float)
+        return mu if float(np.sum(q @ mu)) >= 0.0 else -mu  # the chart beside the path, not across
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         hp = self.hp_

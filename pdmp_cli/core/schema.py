@@ -20,7 +20,7 @@ from pdmp_cli.core.errors import InputError
 
 __all__ = ["Param", "ParameterError", "markdown_table", "numpydoc", "resolve"]
 
-Kind = Literal["float", "int", "choice", "amplitude", "goal"]
+Kind = Literal["float", "int", "choice", "amplitude", "orientation"]
 
 
 class ParameterError(InputError):
@@ -49,9 +49,9 @@ class Param:
     ----------
     name : str
         Key in configs, model files and estimator keyword arguments.
-    kind : {"float", "int", "choice", "amplitude", "goal"}
+    kind : {"float", "int", "choice", "amplitude", "orientation"}
         ``amplitude``: a positive number or three (one per axis), stored as three;
-        ``goal``: one of ``choices`` or a unit quaternion ``w, x, y, z``.
+        ``orientation``: one of ``choices`` or a unit quaternion ``w, x, y, z``.
     default : object
         Built-in default; ``None`` means "chosen by the rule ``auto``" (resolved by ``derive``
         where the rule needs only other hyperparameters, else at fit or rollout time).
@@ -97,7 +97,7 @@ class Param:
             return f"an integer in {self.bounds_text()}"
         if self.kind == "amplitude":
             return f"a number or 3 numbers, each in {self.bounds_text()}"
-        if self.kind == "goal":
+        if self.kind == "orientation":
             return ", ".join(self.choices) + " or a unit quaternion w,x,y,z"
         return f"a number in {self.bounds_text()}"
 
@@ -140,7 +140,7 @@ class Param:
                     self.name, f"expected {self.expected()}, got {len(values)} values"
                 )
             return [float(self._number(v, integer=False)) for v in values]
-        # goal: a named choice or a unit quaternion
+        # orientation: a named choice or a unit quaternion
         if isinstance(value, str):
             if value not in self.choices:
                 raise ParameterError(self.name, f"expected {self.expected()}, got {value!r}")
@@ -157,7 +157,7 @@ class Param:
     def parse_text(self, text: str) -> Any:
         """A command-line value (``"0.5"``, ``"1,1,2"``, ``"mean"``, ``"1,0,0,0"``) checked."""
         text = text.strip()
-        if self.kind == "amplitude" or (self.kind == "goal" and text not in self.choices):
+        if self.kind == "amplitude" or (self.kind == "orientation" and text not in self.choices):
             parts = [p for p in text.replace(" ", "").split(",") if p]
             try:
                 values = [float(p) for p in parts]

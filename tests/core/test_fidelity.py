@@ -235,16 +235,42 @@ def test_rls_learner_reproduces_a_multi_cycle_demo(method: str) -> None:
     assert error(regression="rls", forgetting=0.994) < 5e-2
 
 
-def test_full_revolutions_are_refused_unless_forced() -> None:
-    # A crank: one-way rotation about z, 4 revolutions (the quaternion cycle ends at -q).
-    t = np.arange(800) / 200.0
-    q = quat.exp(np.column_stack([0 * t, 0 * t, np.pi * t]))
+CRANK = r"crank turning full revolutions"
+WOUND = r"turns 359 deg away from its centre along its path"
+
+
+@pytest.mark.parametrize(
+    ("turns", "period", "why"),
+    [
+        (4.0, 1.0, CRANK),
+        (4.0, None, CRANK),
+        (1.0, None, CRANK),
+        (1.0, 1.0, CRANK),
+        (2.5, None, CRANK),
+        (3.0, 2.0, WOUND),  # a wrong period of two turns: each cycle meets -mu
+    ],
+    ids=[
+        "4 turns, period given",
+        "4 turns",
+        "one turn",
+        "one turn, period",
+        "2.5 turns",
+        "3 turns at 2T",
+    ],
+)
+def test_full_revolutions_are_refused_unless_forced(
+    turns: float, period: float | None, why: str
+) -> None:
+    # A crank: one-way rotation about a tilted axis (the quaternion cycle ends at -q), base far
+    # from the identity; the period given, estimated (from the rotation matrices, in which a
+    # crank repeats every turn), the record one turn, or a wrong period of two turns.
+    t = np.arange(round(turns * 200)) / 200.0
+    axis = np.array([0.2, -0.4, 0.9]) / np.linalg.norm([0.2, -0.4, 0.9])
+    q = quat.multiply(quat.exp(np.pi * t[:, None] * axis), quat.exp(np.array([0.9, 0.4, -0.6])))
     traj = trajectory_from_samples(t, q)
-    with pytest.raises(
-        InputError, match=r"turns \d+ deg away from its centre.*force=True to fit anyway"
-    ):
-        RmpDmp().fit(traj, period=1.0)
-    forced = RmpDmp().fit(traj, period=1.0, force=True)
-    assert any(
-        n.startswith("force=True: the demonstration turns") for n in forced.fit_report_.notes
-    )
+    with pytest.raises(InputError, match=why + r".*; crop it, or force=True to fit anyway$"):
+        RmpDmp().fit(traj, period=period)
+    with pytest.raises(InputError, match=why):
+        QpDmp().fit(traj, period=period)
+    forced = RmpDmp().fit(traj, period=period, force=True)
+    assert any(n.startswith("force=True: the demonstration") for n in forced.fit_report_.notes)
