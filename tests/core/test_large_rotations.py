@@ -64,14 +64,18 @@ def test_the_path_mean_is_the_middle_of_a_back_and_forth(turn: float) -> None:
 @settings(max_examples=40, deadline=None)
 @given(
     seed=st.integers(0, 2**31 - 1),
-    spread=st.floats(0.05, 1.2),
+    spread=st.floats(0.05, 2.0),
 )
 def test_the_path_mean_is_the_karcher_mean_within_a_hemisphere(seed: int, spread: float) -> None:
+    # A smooth random path within 2 rad (115 deg) of rotation of its base: every sample in the
+    # hemisphere of the mean, where folding signs changes nothing.
     rng = np.random.default_rng(seed)
     base = quat.wxyz_from_xyzw(Rotation.random(random_state=seed).as_quat())
-    q = quat.make_continuous(
-        quat.multiply(quat.exp(spread * rng.uniform(-1, 1, (200, 3)) / 2), base)
-    )
+    t = np.linspace(0.0, 2.0 * np.pi, 300)[:, None]
+    a, b = rng.uniform(-1, 1, (2, 3, 3))
+    path = sum(a[k] * np.sin((k + 1) * t) + b[k] * np.cos((k + 1) * t) for k in range(3))
+    path *= spread / (2.0 * np.linalg.norm(path, axis=1).max())
+    q = quat.multiply(quat.exp(path), base)
     np.testing.assert_allclose(quat.path_mean(q), quat.karcher_mean(q), atol=1e-12)
     # Equivariant: a fixed rotation of the path rotates its mean.
     r = quat.wxyz_from_xyzw(Rotation.random(random_state=seed + 1).as_quat())
