@@ -51,10 +51,10 @@ substeps: null
 # (the paper's scheme). One of exact, euler, rkmk4. null: rmp: exact; qp: rkmk4.
 integrator: null
 
-# Tangent-space centre mu: the Karcher mean or the first sample. (rmp only) One of mean, first.
-# null: mean.
+# Tangent-space centre mu: the mean of the demonstration's path, its first sample, or a
+# quaternion. (rmp only) Mean, first or a unit quaternion w,x,y,z. null: mean.
 centre: null
 
-# Goal orientation g: the Karcher mean, the identity, or a quaternion. (qp only) Mean, identity or
-# a unit quaternion w,x,y,z. null: mean.
+# Goal orientation g: the mean of the demonstration's path, the identity, or a quaternion. (qp
+# only) Mean, identity or a unit quaternion w,x,y,z. null: mean.
 goal: null

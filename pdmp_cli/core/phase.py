@@ -144,7 +144,7 @@ def estimate_period(
     if n < 32:
         raise InputError(f"too few samples to estimate a period: {n} (expected at least 32)")
     signal = period_signal(q_wxyz)
-    if not np.any(signal):
+    if not np.max(np.abs(signal)) > 1e-12:  # rotation-matrix entries: rounding is ~1e-16
         raise InputError("no motion: the orientation is constant, so there is no period")
     size = 1 << int(np.ceil(np.log2(8 * n)))
     window = np.hanning(n)[:, None]

@@ -125,7 +125,7 @@ def test_the_api_says_keywords_and_the_cli_says_flags(tmp_path: Path) -> None:
         text=True,
     )
     assert cli.returncode == 3
-    assert cli.stderr.startswith(f"pdmp: error: {demo}: the demonstration turns")
+    assert cli.stderr.startswith(f"pdmp: error: {demo}: the demonstration is a crank")
     assert cli.stderr.rstrip().endswith("crop it, or --force to fit anyway")
     assert "=True" not in cli.stderr and not (tmp_path / "m.json").exists()
 
