@@ -24,6 +24,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "METHODS",
+    "FollowState",
+    "Follower",
     "InputError",
     "ModelFormatError",
     "PdmpError",
@@ -42,6 +44,8 @@ __all__ = [
 
 _EXPORTS = {
     "METHODS": "pdmp_cli.core.methods",
+    "FollowState": "pdmp_cli.core.follow",
+    "Follower": "pdmp_cli.core.follow",
     "InputError": "pdmp_cli.core.errors",
     "ModelFormatError": "pdmp_cli.core.errors",
     "PdmpError": "pdmp_cli.core.errors",
@@ -60,6 +64,7 @@ _EXPORTS = {
 if TYPE_CHECKING:
     from pdmp_cli.api import fit, load_model, methods, read_trajectory, save_model
     from pdmp_cli.core.errors import InputError, ModelFormatError, PdmpError
+    from pdmp_cli.core.follow import Follower, FollowState
     from pdmp_cli.core.methods import METHODS
     from pdmp_cli.core.qp import QpDmp
     from pdmp_cli.core.rmp import RmpDmp

@@ -32,7 +32,11 @@ class PeriodicMotion:
 
     def tangent(self, t_s: np.ndarray) -> np.ndarray:
         """Tangent coordinates at the base, shape (n, 3)."""
-        phi = 2.0 * np.pi * np.asarray(t_s, dtype=float) / self.period_s
+        return self.tangent_at_phase(2.0 * np.pi * np.asarray(t_s, dtype=float) / self.period_s)
+
+    def tangent_at_phase(self, phi: np.ndarray) -> np.ndarray:
+        """Tangent coordinates at the base at phases ``phi`` (rad), shape (n, 3)."""
+        phi = np.asarray(phi, dtype=float)
         k = np.arange(1, len(self.coefficients) + 1)
         arg = phi[:, None] * k[None, :]
         return np.cos(arg) @ self.coefficients[:, :, 0] + np.sin(arg) @ self.coefficients[:, :, 1]
@@ -40,6 +44,10 @@ class PeriodicMotion:
     def q_wxyz(self, t_s: np.ndarray) -> np.ndarray:
         """Orientation at times ``t_s``, shape (n, 4), w x y z."""
         return quat.exp_mu(self.tangent(t_s), self.base_wxyz)
+
+    def q_at_phase(self, phi: np.ndarray) -> np.ndarray:
+        """Orientation at phases ``phi`` (rad), shape (n, 4), w x y z: a rhythm of any speed."""
+        return quat.exp_mu(self.tangent_at_phase(phi), self.base_wxyz)
 
 
 def wiping(base_wxyz: np.ndarray | None = None, period_s: float = 2.0) -> PeriodicMotion:

@@ -20,7 +20,7 @@ from typing import Annotated, Any
 import typer
 
 from pdmp_cli import __version__
-from pdmp_cli.cli import check, fit, generate, ingest, output, phase, plot
+from pdmp_cli.cli import check, fit, follow, generate, ingest, output, phase, plot
 
 EXIT_INTERNAL = 70
 EXIT_IO = 74
@@ -128,6 +128,7 @@ for _name, _help, _fn in (
     ("phase", phase.HELP, phase.phase_command),
     ("fit", fit.HELP, fit.fit_command),
     ("generate", generate.HELP, generate.generate_command),
+    ("follow", follow.HELP, follow.follow_command),
     ("check", check.HELP, check.check_command),
     ("plot", plot.HELP, plot.plot_command),
 ):

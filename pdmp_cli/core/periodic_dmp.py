@@ -183,3 +183,40 @@ def _linear_recurrence(phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.nda
     reach = min(k, m - 1)  # Phi^i x0 for i = 1 .. reach; beyond, below 1e-18
     states[:, 1 : reach + 1] += np.einsum("iab,bd->aid", kern[1 : reach + 1], x0)
     return states
+
+
+def phase_rk4(
+    y: list[float],
+    z: list[float],
+    forcing: list[list[float]],
+    alpha_z: float,
+    beta_z: float,
+    goal: list[float],
+    step: float,
+) -> tuple[list[float], list[float]]:
+    """Classical Runge-Kutta steps of the DMP *in phase* (``y' = z``, ``z' = alpha_z (beta_z (g -
+    y) - z) + f``, ``'`` = d/dphi), on plain floats: a follower's per-row step, where the phase
+    advances at a rate that changes from row to row (every term of the DMP is proportional to
+    Omega, so in phase it is the same system at any speed).
+
+    ``forcing`` holds ``2 S + 1`` rows of ``d`` values, the forcing term (amplitude included) at
+    the phases ``phi0 + j step / 2``; ``S`` steps of ``step`` radians are taken. ``y``, ``z`` and
+    ``goal`` have ``d`` entries; returns the new ``y, z``.
+    """
+    y, z = list(y), list(z)
+    ab = alpha_z * beta_z
+    hh, h6 = 0.5 * step, step / 6.0
+    for s in range(0, len(forcing) - 1, 2):
+        f0, fm, f1 = forcing[s], forcing[s + 1], forcing[s + 2]
+        for i in range(len(y)):
+            yi, zi, gi = y[i], z[i], goal[i]
+            k1y, k1z = zi, ab * (gi - yi) - alpha_z * zi + f0[i]
+            y2, z2 = yi + hh * k1y, zi + hh * k1z
+            k2y, k2z = z2, ab * (gi - y2) - alpha_z * z2 + fm[i]
+            y3, z3 = yi + hh * k2y, zi + hh * k2z
+            k3y, k3z = z3, ab * (gi - y3) - alpha_z * z3 + fm[i]
+            y4, z4 = yi + step * k3y, zi + step * k3z
+            k4y, k4z = z4, ab * (gi - y4) - alpha_z * z4 + f1[i]
+            y[i] = yi + h6 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            z[i] = zi + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z)
+    return y, z

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 __all__ = [
     "MIN_CONFIDENCE",
     "OSCILLATOR_OPTIONS",
+    "AdaptiveOscillator",
     "NoClearPeriod",
     "OscillatorTrack",
     "PeriodEstimate",
@@ -236,6 +237,56 @@ class OscillatorTrack:
         return self.omega / (2.0 * np.pi)
 
 
+class AdaptiveOscillator:
+    """The adaptive frequency oscillator, one input sample at a time (Petric 2011)::
+
+        phi_dot = Omega - K e sin(phi),   Omega_dot = -K e sin(phi),   e = u - U_hat
+        U_hat = sum_{c=0}^{M} alpha_c cos(c phi) + beta_c sin(c phi)
+        alpha_c_dot = eta cos(c phi) e,   beta_c_dot = eta sin(c phi) e
+
+    integrated with explicit Euler, the input held over each step. ``u`` should be of order one
+    (the callers normalise it) so that K and eta mean the same for any signal.
+
+    Attributes
+    ----------
+    phi : float, phase (rad, unwrapped)
+    big_omega : float, angular frequency (rad per unit of the caller's time)
+    alpha, beta : ndarray, shape (M + 1,), the learned Fourier series of the input
+    error : float, the last ``e``
+    """
+
+    def __init__(self, omega0: float, *, k: float = 10.0, m: int = 10, eta: float = 2.0) -> None:
+        if not (np.isfinite(k) and k > 0):
+            raise InputError(f"K: expected a positive coupling gain, got {k!r}")
+        if int(m) != m or m < 0:
+            raise InputError(f"M: expected a non-negative integer, got {m!r}")
+        if not (np.isfinite(eta) and eta > 0):
+            raise InputError(f"eta: expected a positive learning rate, got {eta!r}")
+        if not (np.isfinite(omega0) and omega0 > 0):
+            raise InputError(f"starting frequency: expected a positive number, got {omega0!r}")
+        self.k, self.eta = float(k), float(eta)
+        self.harmonics = np.arange(int(m) + 1, dtype=float)
+        self.alpha = np.zeros(int(m) + 1)
+        self.beta = np.zeros(int(m) + 1)
+        self.phi, self.big_omega, self.error = 0.0, float(omega0), 0.0
+
+    def step(self, u: float, dt: float, substeps: int) -> None:
+        """Advance by ``dt`` (in ``substeps`` Euler steps) with the input held at ``u``."""
+        h = dt / substeps
+        k, eta, harmonics, alpha, beta = self.k, self.eta, self.harmonics, self.alpha, self.beta
+        phi, big_omega, e = self.phi, self.big_omega, self.error
+        for _ in range(substeps):
+            c = np.cos(harmonics * phi)
+            s = np.sin(harmonics * phi)
+            e = u - (alpha @ c + beta @ s)
+            coupling = k * e * np.sin(phi)
+            alpha += h * eta * c * e
+            beta += h * eta * s * e
+            phi += h * (big_omega - coupling)
+            big_omega -= h * coupling
+        self.phi, self.big_omega, self.error = float(phi), float(big_omega), float(e)
+
+
 def adaptive_oscillator(
     t_s: np.ndarray,
     u: np.ndarray,
@@ -246,13 +297,8 @@ def adaptive_oscillator(
     eta: float = 2.0,
     substeps: int = 4,
 ) -> OscillatorTrack:
-    """Adaptive frequency oscillator with a Fourier-series model of the input (Petric 2011)::
+    """:class:`AdaptiveOscillator` over a recorded signal, ``substeps`` steps per sample.
 
-        phi_dot = Omega - K e sin(phi),   Omega_dot = -K e sin(phi),   e = u - U_hat
-        U_hat = sum_{c=0}^{M} alpha_c cos(c phi) + beta_c sin(c phi)
-        alpha_c_dot = eta cos(c phi) e,   beta_c_dot = eta sin(c phi) e
-
-    Integrated with explicit Euler, ``substeps`` steps per sample, the input held between samples.
     Started far from the true frequency it locks onto harmonics (docs/equations.md): start it from
     :func:`estimate_period`.
 
@@ -263,38 +309,19 @@ def adaptive_oscillator(
         and eta mean the same for any signal scale)
     omega0 : float, starting angular frequency, rad/s
     """
-    if not (np.isfinite(k) and k > 0):
-        raise InputError(f"K: expected a positive coupling gain, got {k!r}")
-    if int(m) != m or m < 0:
-        raise InputError(f"M: expected a non-negative integer, got {m!r}")
-    if not (np.isfinite(eta) and eta > 0):
-        raise InputError(f"eta: expected a positive learning rate, got {eta!r}")
-    if not (np.isfinite(omega0) and omega0 > 0):
-        raise InputError(f"starting frequency: expected a positive number, got {omega0!r}")
+    osc = AdaptiveOscillator(omega0, k=k, m=m, eta=eta)
     u = np.asarray(u, dtype=float)
     std = float(np.std(u))
     u = (u - u.mean()) / (std if std > 0 else 1.0)
     n = len(u)
     phase = np.empty(n)
     omega = np.empty(n)
-    harmonics = np.arange(int(m) + 1, dtype=float)
-    alpha = np.zeros(int(m) + 1)
-    beta = np.zeros(int(m) + 1)
-    phi, big_omega = 0.0, float(omega0)
     dts = np.diff(t_s, prepend=t_s[0])
     for i in range(n):
-        h = dts[i] / substeps
-        for _ in range(substeps if i else 0):
-            c = np.cos(harmonics * phi)
-            s = np.sin(harmonics * phi)
-            e = u[i] - (alpha @ c + beta @ s)
-            coupling = k * e * np.sin(phi)
-            alpha += h * eta * c * e
-            beta += h * eta * s * e
-            phi += h * (big_omega - coupling)
-            big_omega -= h * coupling
-        phase[i] = phi
-        omega[i] = big_omega
+        if i:
+            osc.step(u[i], dts[i], substeps)
+        phase[i] = osc.phi
+        omega[i] = osc.big_omega
     return OscillatorTrack(t_s=np.asarray(t_s, dtype=float), phase=phase, omega=omega)
 
 

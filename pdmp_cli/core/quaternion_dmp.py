@@ -19,10 +19,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.basis import forcing as basis_forcing
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
 from pdmp_cli.core.errors import InputError, NotFittedError, option
 from pdmp_cli.core.methods import METHODS, method_spec
+from pdmp_cli.core.periodic_dmp import phase_rk4
 from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import (
     AMPLITUDE,
@@ -578,6 +580,64 @@ class PeriodicQuaternionDmp:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Start orientation and velocity, the model's phase-0 state where not given."""
         return (self.q0_ if q0 is None else q0), (self.velocity0_ if v0 is None else v0)
+
+    # -- stepping in phase (a follower drives the model one input row at a time) -----------------
+    def phase_state(self) -> list[float]:
+        """The model's state at phase 0 of its limit cycle, as the flat list of floats that
+        :meth:`phase_step` advances (the method's own state, then the position DMP's)."""
+        self._check_fitted()
+        state = self._phase_state()
+        if self.position_ is not None:
+            state += [*map(float, self.position_.p0), *map(float, self.position_.velocity0)]
+        return state
+
+    def phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+        """Advance ``state`` by ``S`` integration steps of ``step`` radians of phase.
+
+        Every term of both DMPs is proportional to ``Omega``, so in phase they are the same
+        system at any speed: a rhythm whose frequency changes from row to row is followed by
+        stepping the phase it advanced. ``phases`` (``2 S + 1``,) are where the forcing term is
+        read: ``phi0 + j step / 2``, or any other sequence (a follower shifts it to stay aligned).
+        """
+        hp = self.hp_
+        n = self.PHASE_SIZE
+        head = self._phase_step(state[:n], phases, step)
+        if self.position_ is None:
+            return head
+        pos = self.position_
+        f = basis_forcing(phases, pos.weights, hp["h"], pos.scale).tolist()
+        y, z = phase_rk4(
+            state[n : n + 3],
+            state[n + 3 : n + 6],
+            f,
+            hp["alpha_z"],
+            hp["beta_z"],
+            pos.goal.tolist(),
+            step,
+        )
+        return head + y + z
+
+    def phase_output(
+        self, state: list[float], big_omega: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Orientation (4,) w x y z, world angular velocity (3,) rad/s at ``big_omega`` rad/s, and
+        position (3,) m or None, of a :meth:`phase_state`."""
+        n = self.PHASE_SIZE
+        q, omega = self._phase_output(state[:n], big_omega)
+        p = None if self.position_ is None else np.array(state[n : n + 3])
+        return q, omega, p
+
+    PHASE_SIZE: ClassVar[int]
+    """Length of the method's part of a :meth:`phase_state`."""
+
+    def _phase_state(self) -> list[float]:
+        raise NotImplementedError
+
+    def _phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+        raise NotImplementedError
+
+    def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
 
     def _sign_reference(self) -> np.ndarray:
         raise NotImplementedError

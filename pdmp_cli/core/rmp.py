@@ -12,8 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pdmp_cli.core import native, periodic_dmp
+from pdmp_cli.core import native, periodic_dmp, scalar
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.basis import forcing
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
@@ -63,6 +64,31 @@ class RmpDmp(PeriodicQuaternionDmp):
         "mu": ((4,), "quaternion"),
         "goal": ((3,), "vector"),
     }
+
+    PHASE_SIZE = 6  # the tangent coordinates y (at mu) and z = dy/dphi
+
+    def _phase_state(self) -> list[float]:
+        return [*map(float, quat.log_mu(self.q0_, self.mu_)), *map(float, self.velocity0_)]
+
+    def _phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+        hp = self.hp_
+        f = forcing(phases, self.weights_, hp["h"], np.asarray(hp["amplitude"])).tolist()
+        y, z = periodic_dmp.phase_rk4(
+            state[:3], state[3:], f, hp["alpha_z"], hp["beta_z"], self.goal_.tolist(), step
+        )
+        return y + z
+
+    def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
+        y, z = state[:3], state[3:]
+        q = scalar.exp_times(y, self._mu_floats)  # type: ignore[arg-type]
+        w = scalar.tangent_angular_velocity(
+            y, (big_omega * z[0], big_omega * z[1], big_omega * z[2])
+        )  # type: ignore[arg-type]
+        return np.array(q), np.array(w)
+
+    @property
+    def _mu_floats(self) -> tuple[float, ...]:
+        return tuple(map(float, self.mu_))
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         if self.hp_["integrator"] == "exact":

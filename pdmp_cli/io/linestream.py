@@ -16,7 +16,7 @@ import numpy as np
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io.tabular import find_columns, sniff_delimiter
 
-__all__ = ["Snapshot", "iter_snapshots"]
+__all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
 
 
 @dataclass(frozen=True)
@@ -29,10 +29,21 @@ class Snapshot:
     final: bool
 
 
-def iter_snapshots(
-    stream: TextIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
-) -> Iterator[Snapshot]:
-    """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
+@dataclass(frozen=True)
+class Row:
+    """One parsed row: its line number, time (float seconds, or int nanoseconds when the header
+    says ``ns``; NaN where unreadable) and quaternion w x y z (NaN where unreadable)."""
+
+    line: int
+    t: float | int
+    q_wxyz: tuple[float, float, float, float]
+
+
+def iter_rows(
+    stream: TextIO, name: str, *, columns: str | None = None
+) -> tuple[bool, Iterator[Row]]:
+    """Read the header of a CSV stream (columns found as for a whole file), then its rows as they
+    arrive. Returns whether times are integer nanoseconds, and the row iterator."""
     header = ""
     line_no = 0
     for raw in stream:
@@ -51,23 +62,43 @@ def iter_snapshots(
     is_ns = unit == "ns"
     idx_t = names.index(t_col)
     idx_q = [names.index(c) for c in q_cols]
+    nan4 = (float("nan"),) * 4
+
+    def rows() -> Iterator[Row]:
+        n = line_no
+        for raw in stream:
+            n += 1
+            if not raw.strip():
+                continue
+            cells = split(raw.strip())
+            try:
+                cell = cells[idx_t]
+                t: float | int = int(cell) if is_ns and cell.isdigit() else float(cell)
+            except (ValueError, IndexError):
+                t = float("nan")
+            try:
+                q = tuple(float(cells[i]) for i in idx_q)
+            except (ValueError, IndexError):
+                q = nan4
+            yield Row(n, t, q)  # type: ignore[arg-type]
+
+    return is_ns, rows()
+
+
+def iter_snapshots(
+    stream: TextIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
+) -> Iterator[Snapshot]:
+    """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
+    is_ns, rows = iter_rows(stream, name, columns=columns)
     ts: list[float] = []
     qs: list[list[float]] = []
     lines: list[int] = []
     next_at: float | None = None
-    for raw in stream:
-        line_no += 1
-        if not raw.strip():
-            continue
-        cells = split(raw.strip())
-        try:
-            t = float(cells[idx_t])
-            q = [float(cells[i]) for i in idx_q]
-        except (ValueError, IndexError):
-            t, q = float("nan"), [float("nan")] * 4
+    for row in rows:
+        t = float(row.t)
         ts.append(t)
-        qs.append(q)
-        lines.append(line_no)
+        qs.append(list(row.q_wxyz))
+        lines.append(row.line)
         if checkpoint_s is not None and np.isfinite(t):
             t_rel = (t - ts[0]) * (1e-9 if is_ns else 1.0)
             if next_at is None:

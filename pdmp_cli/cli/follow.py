@@ -1,0 +1,300 @@
+"""``pdmp follow``: a model driven by a live rhythm, one output row per input row."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, schema_options, with_options
+from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.schema import Param
+
+FOLLOW_OPTIONS = (
+    *(p for p in OSCILLATOR_OPTIONS if p.name != "period"),
+    Param(
+        "lead",
+        "float",
+        0.0,
+        "Output the state this many seconds ahead (delay compensation), at most one period.",
+        "--lead",
+        lo=0.0,
+        hi=1e4,
+        metavar="S",
+    ),
+)
+
+MAX_COLLECTED_ROWS = 20_000_000
+"""Most rows kept in memory for an output that is not streamed (a recording, TUM)."""
+
+NORM_TOLERANCE = 0.01
+"""An input quaternion whose norm is farther than this from 1 is a bad row (as for files)."""
+
+HELP = paragraphs(
+    """Follow a live rhythm: the adaptive oscillator locks onto the input's phase and frequency
+and drives the model, which reproduces its cycle in step with it.
+
+INPUT (default -, stdin) is a stream of CSV rows t,qw,qx,qy,qz (header first, as fit reads;
+rows may arrive one at a time through a pipe), or any recording pdmp reads, replayed as if live
+(--realtime: at its own time stamps). Each input row gives one output row, flushed at once:
+t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz (+ x,y,z for a pose model), t the input's time (s),
+phase the model's phase being played (rad, 0 to 2 pi), w the world angular velocity (rad/s).
+The summary on stderr gives the rows, when the oscillator locked in, and the final frequency.
+
+How: each orientation is projected on the main direction of the model's own cycle in its
+tangent space, normalised by that cycle's spread, and fed to the oscillator (K, M, eta; run in
+model periods from the model's frequency, held within 1/4 to 4 times it); the oscillator's phase
+is aligned to the model's by matching the waveform it learns to the model's; the DMP is stepped
+in phase by the phase the rhythm advanced (unit quaternions by construction).
+
+Examples:
+
+  my_imu_node | pdmp follow model.json - > commands.csv
+
+  pdmp follow model.json walk.bag --topic /imu/data --lead 0.05 -o followed.csv
+
+  pdmp follow model.json demo.csv --realtime | my_controller
+"""
+)
+
+
+@with_options(schema_options(FOLLOW_OPTIONS, "settings"), READ_OPTIONS)
+def follow_command(
+    model: Annotated[str, typer.Argument(help="Model JSON.", metavar="MODEL")],
+    source: Annotated[
+        str,
+        typer.Argument(
+            help="Live CSV rows on stdin (-), or a recording to replay.", metavar="INPUT"
+        ),
+    ] = "-",
+    output_path: Output = None,
+    realtime: Annotated[
+        bool,
+        typer.Option("--realtime", help="Replay a recording at the pace of its time stamps."),
+    ] = False,
+    *,
+    read: dict,
+    settings: dict,
+) -> None:
+    import itertools
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.follow import Follower
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
+
+    defaults = {p.name: p.default for p in FOLLOW_OPTIONS}
+    k, m, eta, lead = (settings.get(n, defaults[n]) for n in ("k", "m", "eta", "lead"))
+    live = source == "-"
+    if live:
+        given = [
+            flag
+            for key, flag in _FILE_ONLY.items()
+            if read.get(key) not in (None, False, "auto", "header")
+        ]
+        if given:
+            raise typer.BadParameter(
+                "applies to a recording file; a live stream on stdin is CSV rows",
+                param_hint=given[0],
+            )
+        if realtime:
+            raise typer.BadParameter(
+                "paces a recording's rows; rows on stdin are followed as they arrive",
+                param_hint="--realtime",
+            )
+    output.refuse_overwrite(output_path, model, None if live else source)
+    writer = output.writer_for(output_path)
+    name = display_name(model)
+    est = model_json.estimator_from_model(
+        model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
+    )
+    if m < 1:
+        raise typer.BadParameter("follow needs at least one harmonic (M >= 1)", param_hint="--m")
+    try:
+        follower = Follower(est, k=k, m=m, eta=eta, lead_s=lead)
+    except InputError as exc:
+        raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
+    rows = _live_rows(read) if live else _recording_rows(source, read, realtime)
+    pose = est.position_ is not None
+    header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz" + (",x,y,z" if pose else "")
+    stats = _Stats()
+    states = _follow(follower, rows, stats, drop_invalid=read["drop_invalid"])
+    first = next(states, None)  # refusals of the input come before any output
+    if first is None:
+        raise InputError(f"{display_name(source)}: no rows to follow")
+    states = itertools.chain([first], states)
+    if writer.name == "csv":
+        lines = (_csv_line(s) for s in states)
+        output.emit_chunks(_with_header(header, lines), output_path)
+    else:
+        _write_collected(states, output_path, pose)
+    lock = (
+        f"locked in at t = {follower.locked_since_s:.6g} s "
+        f"({follower.locked_since_s - stats.first_t:.4g} s after the first row)"
+        if follower.locked_since_s is not None
+        else "not locked in at the end (the input does not follow the model's rhythm, or too "
+        "few cycles)"
+    )
+    dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
+    output.info(
+        f"followed {stats.rows} row(s){dropped}: {lock}; final frequency "
+        f"{follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
+    )
+
+
+_FILE_ONLY = {
+    "topic": "--topic",
+    "frame": "--frame",
+    "parent": "--parent",
+    "start": "--start",
+    "end": "--end",
+    "time": "--time",
+    "format": "--format",
+}
+
+
+class _Stats:
+    def __init__(self) -> None:
+        self.rows = 0
+        self.dropped = 0
+        self.first_t = 0.0
+
+
+def _live_rows(read: dict):
+    """(where, t seconds, q) from CSV rows on stdin, as they arrive.
+
+    The time unit is the header's (``t_ns``, ``time [ms]``, ...) or ``--time-unit``'s; otherwise
+    seconds, refused when the first stamp is too large to be seconds (an integer epoch in ms, us
+    or ns), announced when rows are half a second or more apart (milliseconds read as seconds?).
+    """
+    import io
+    import sys
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.linestream import iter_rows
+
+    stream = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="replace")
+    is_ns, rows = iter_rows(stream, "<stdin>", columns=read["columns"])
+    unit = read["time_unit"] or ("ns" if is_ns else None)
+    scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit or "s"]
+    checked = unit is not None
+    previous = None
+    for row in rows:
+        where = f"<stdin>: line {row.line}"
+        t = row.t * scale
+        if not checked and t == t:  # the first finite stamp, in undeclared units
+            if abs(t) > MAX_SECONDS:
+                raise InputError(
+                    f"{where}: time {row.t!r} without a unit is too large for seconds (an "
+                    "integer epoch in ms, us or ns?); say it with --time-unit ms|us|ns or a "
+                    "header such as t_ns"
+                )
+            if previous is None:
+                previous = t
+            else:
+                checked = True
+                if t - previous >= 0.5:
+                    output.info(
+                        f"read the times as seconds: rows {t - previous:.6g} s apart; if they "
+                        "are milliseconds (or us, ns), pass --time-unit ms"
+                    )
+        yield where, t, row.q_wxyz
+
+
+MAX_SECONDS = 1e11
+"""Largest time a stream without a unit may give in seconds (year 5138): anything larger is an
+integer epoch in ms, us or ns."""
+
+
+def _recording_rows(source: str, read: dict, realtime: bool):
+    """(where, t, q) of a recording's samples; with ``realtime`` each at its own time."""
+    import time
+
+    from pdmp_cli.cli.readers import load
+
+    traj = load(source, read)
+    start = time.monotonic()
+    for i, (t, q) in enumerate(zip(traj.t_s.tolist(), traj.q_wxyz.tolist(), strict=True)):
+        if realtime:
+            wait = start + t - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+        yield f"{traj.source}: sample {i + 1}", t, q
+
+
+def _follow(follower, rows, stats: _Stats, *, drop_invalid: bool):
+    """The follower's state for each good row; a bad row is refused, or dropped and counted."""
+    import math
+
+    from pdmp_cli.core.errors import InputError
+
+    last_t = -math.inf
+    for where, t, q in rows:
+        norm = math.sqrt(sum(v * v for v in q))
+        problem = None
+        if not (math.isfinite(t) and all(map(math.isfinite, q))):
+            problem = "a missing or non-finite value"
+        elif abs(norm - 1.0) > NORM_TOLERANCE:
+            problem = f"a quaternion norm of {norm:.6g} (expected 1 within {NORM_TOLERANCE})"
+        elif not t > last_t:
+            problem = f"time {t!r} s not after the previous row's {last_t!r} s"
+        if problem is not None:
+            if not drop_invalid:
+                raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
+            stats.dropped += 1
+            continue
+        if stats.rows == 0:
+            stats.first_t = t
+        stats.rows += 1
+        last_t = t
+        yield follower.step(t, [v / norm for v in q])
+
+
+def _with_header(header: str, lines):
+    yield (header + "\n").encode()
+    yield from lines
+
+
+def _csv_line(s) -> bytes:
+    q, w = s.q_wxyz, s.omega
+    text = (
+        f"{s.t_s!r},{s.phase:.9f},{s.frequency_hz:.9g},"
+        f"{q[0]:.12f},{q[1]:.12f},{q[2]:.12f},{q[3]:.12f},{w[0]:.9g},{w[1]:.9g},{w[2]:.9g}"
+    )
+    if s.p_xyz is not None:
+        p = s.p_xyz
+        text += f",{p[0]:.9g},{p[1]:.9g},{p[2]:.9g}"
+    return (text + "\n").encode()
+
+
+def _write_collected(states, output_path: str | None, pose: bool) -> None:
+    """A recording or TUM file of the followed states (collected, then written atomically)."""
+    import numpy as np
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.rollout import Rollout
+    from pdmp_cli.io.export import write_trajectory
+
+    t, q, w, p = [], [], [], []
+    for s in states:
+        if len(t) >= MAX_COLLECTED_ROWS:
+            raise InputError(
+                f"{output_path}: more than {MAX_COLLECTED_ROWS} rows for a file written at the "
+                "end; write CSV (streamed) instead"
+            )
+        t.append(s.t_s)
+        q.append(s.q_wxyz)
+        w.append(s.omega)
+        if pose:
+            p.append(s.p_xyz)
+    if not t:
+        return
+    roll = Rollout(
+        t_s=np.asarray(t),
+        q_wxyz=np.asarray(q),
+        omega=np.asarray(w),
+        velocity=np.zeros((len(t), 3)),
+        p_xyz=np.asarray(p) if pose else None,
+    )
+    write_trajectory(roll, output_path, emit_chunks=output.emit_chunks)

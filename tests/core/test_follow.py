@@ -1,0 +1,132 @@
+"""The follower (issue 14): an adaptive oscillator drives a model in step with a live input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.follow import Follower
+from pdmp_cli.core.qp import QpDmp
+from pdmp_cli.core.rmp import RmpDmp
+
+RATE = 100.0
+
+
+def fitted(cls, period: float = 2.0, **kwargs):
+    motion = synthetic.wiping(period_s=period)
+    t = np.arange(int(200 * period)) / 200.0
+    return motion, cls(**kwargs).fit((t, motion.q_wxyz(t)), period=period)
+
+
+def follow(model, t: np.ndarray, q: np.ndarray, **kwargs):
+    follower = Follower(model, **kwargs)
+    return follower, [follower.step(a, b) for a, b in zip(t, q, strict=True)]
+
+
+def drifting(motion, seconds: float = 60.0, f0: float = 0.5, offset: float = 1.3):
+    """The motion with its speed drifting +-25 % (a 20 s sine), from a phase offset."""
+    t = np.arange(int(seconds * RATE)) / RATE
+    freq = f0 * (1.0 + 0.25 * np.sin(2.0 * np.pi * t / 20.0))
+    phi = 2.0 * np.pi * np.cumsum(freq) / RATE + offset
+    return t, motion.q_at_phase(phi)
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2)))
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+def test_a_drifting_rhythm_is_followed_far_better_than_any_fixed_replay(cls) -> None:
+    motion, model = fitted(cls)
+    t, q = drifting(motion)
+    follower, out = follow(model, t, q)
+    got = np.array([o.q_wxyz for o in out])
+    np.testing.assert_allclose(np.linalg.norm(got, axis=1), 1.0, atol=1e-12)
+    after = t >= 5.0
+    err = rms(quat.geodesic_distance(got[after], q[after]))
+    # The best fixed-period replay of the true cycle (period and phase offset searched).
+    best = min(
+        rms(quat.geodesic_distance(motion.q_at_phase(2 * np.pi * t[after] / p + off), q[after]))
+        for p in np.linspace(1.6, 2.4, 41)
+        for off in np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    )
+    assert err <= 0.2 * best  # measured 0.098 for both methods (issue: must 0.5, goal 0.1)
+    assert follower.locked_since_s is not None and follower.locked_since_s < 10.0
+
+
+def test_a_chirp_s_frequency_is_tracked() -> None:
+    motion, model = fitted(RmpDmp, period=1.0)
+    t = np.arange(40 * 200) / 200.0
+    freq = 0.8 + 0.4 * t / 40.0  # 0.8 -> 1.2 Hz
+    q = motion.q_at_phase(2 * np.pi * np.cumsum(freq) / 200.0 + 0.7)
+    _, out = follow(model, t, q)
+    got = np.array([o.frequency_hz for o in out])
+    late = t > 10.0
+    assert np.max(np.abs(got[late] - freq[late]) / freq[late]) < 0.01  # measured 0.0035
+    err = quat.geodesic_distance(np.array([o.q_wxyz for o in out])[late], q[late])
+    assert err.max() < 0.05
+
+
+@pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
+def test_a_steady_rhythm_is_played_in_phase_and_ahead_with_lead(cls) -> None:
+    motion, model = fitted(cls)
+    t = np.arange(int(40 * RATE)) / RATE
+    q = motion.q_at_phase(2 * np.pi * t / 2.0 + 2.0)  # the model's speed, another phase
+    _, out = follow(model, t, q)
+    late = t > 30.0
+    got = np.array([o.q_wxyz for o in out])
+    # Measured at 30-40 s: 1.6e-3 rad, phase within 2.5e-3 rad (3e-4 and 5e-4 at 38-40 s).
+    assert quat.geodesic_distance(got[late], q[late]).max() < 3e-3
+    phase = np.array([o.phase for o in out])[late]
+    want = (2 * np.pi * t[late] / 2.0 + 2.0) % (2 * np.pi)
+    assert np.max(np.abs(np.angle(np.exp(1j * (phase - want))))) < 5e-3
+    _, ahead = follow(model, t, q, lead_s=0.3)
+    got = np.array([o.q_wxyz for o in ahead])[late]
+    future = motion.q_at_phase(2 * np.pi * (t[late] + 0.3) / 2.0 + 2.0)
+    assert quat.geodesic_distance(got, future).max() < 3e-3
+
+
+def test_a_pose_model_follows_with_its_positions() -> None:
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(400) / 200.0
+    p = np.column_stack(
+        [0.1 * np.sin(np.pi * t), 0.05 * np.cos(np.pi * t), 0.02 * np.sin(2 * np.pi * t)]
+    )
+    model = RmpDmp().fit((t, motion.q_wxyz(t), p), period=2.0)
+    tt = np.arange(int(40 * RATE)) / RATE
+    _, out = follow(model, tt, motion.q_at_phase(2 * np.pi * tt / 2.0 + 1.0))
+    late = tt > 30.0
+    got = np.array([o.p_xyz for o in out])[late]
+    s = tt[late] + 1.0 / np.pi  # the input's phase offset of 1 rad, in seconds of this cycle
+    want = np.column_stack(
+        [0.1 * np.sin(np.pi * s), 0.05 * np.cos(np.pi * s), 0.02 * np.sin(2 * np.pi * s)]
+    )
+    assert np.abs(got - want).max() < 2e-3
+
+
+def test_gaps_and_bad_times() -> None:
+    motion, model = fitted(RmpDmp)
+    follower = Follower(model)
+    t = np.arange(1000) / RATE
+    for a, b in zip(t, motion.q_wxyz(t), strict=True):
+        follower.step(a, b)
+    out = follower.step(1000.0, motion.q_wxyz(np.array([1000.0]))[0])  # a 990 s gap
+    assert abs(np.linalg.norm(out.q_wxyz) - 1.0) < 1e-12 and np.all(np.isfinite(out.omega))
+    with pytest.raises(InputError, match="expected a time after the previous row"):
+        follower.step(1000.0, out.q_wxyz)
+    with pytest.raises(InputError, match="M >= 1"):
+        Follower(model, m=0)
+    with pytest.raises(InputError, match="lead"):
+        Follower(model, lead_s=5.0)
+
+
+def test_the_sign_of_the_input_does_not_matter() -> None:
+    motion, model = fitted(QpDmp)
+    t, q = drifting(motion, seconds=20.0)
+    flips = np.where(np.random.default_rng(1).random(len(q)) < 0.3, -1.0, 1.0)
+    _, a = follow(model, t, q)
+    _, b = follow(model, t, q * flips[:, None])
+    np.testing.assert_allclose([o.q_wxyz for o in a], [o.q_wxyz for o in b], atol=1e-12)
