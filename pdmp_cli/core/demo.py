@@ -76,6 +76,34 @@ class DemoProfile:
         """World-frame angular velocity per radian of phase, shape (m, 3)."""
         return quat.angular_velocity_from_tangent(self.zeta, self.dzeta)
 
+    def at_samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The demonstration as it goes, sample by sample: tangent coordinates at ``mu`` and
+        their first and second phase derivatives at every sample, shapes (n, 3).
+
+        Each quarter cycle of samples takes its values from the truncated Fourier series (the
+        profile's harmonics) fitted to the one cycle of samples around it: exact for a steady
+        rhythm, noise averaged over a cycle, and a change (an amplitude that switches) seen
+        within about a cycle. What a learner that takes the samples in time order (recursive
+        least squares with forgetting) learns from; the smoothed cycle averages the record.
+        """
+        zeta = quat.log_mu(self.demo.q_wxyz, self.mu)
+        phi = self.sample_phase
+        out = [np.empty_like(zeta) for _ in range(3)]
+        quarter = 0.5 * np.pi
+        lo, hi = float(phi[0]), float(phi[-1])
+        for start in np.arange(lo, hi + quarter, quarter):
+            block = (phi >= start) & ((phi < start + quarter) | (start + quarter > hi))
+            if not np.any(block):
+                continue
+            centre = min(max(start + 0.5 * quarter, lo + np.pi), hi - np.pi)
+            window = (phi >= centre - np.pi) & (phi < centre + np.pi)
+            if hi - lo < 2.0 * np.pi or np.count_nonzero(window) <= 2 * self.harmonics + 1:
+                window = np.ones(len(phi), dtype=bool)  # a cycle or less: the whole record
+            coef = fourier.fit(phi[window], zeta[window], self.harmonics)
+            for k in range(3):
+                out[k][block] = fourier.evaluate(coef, phi[block], k)
+        return out[0], out[1], out[2]
+
 
 @dataclass
 class FitReport:

@@ -94,10 +94,29 @@ class QpDmp(PeriodicQuaternionDmp):
                 f"within {np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring "
                 f"2 Log(g * conj(q)) loses its stiffness at 180 deg); use {other}"
             )
+        amplitude = np.asarray(hp["amplitude"])
+
+        def target(q: np.ndarray, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
+            spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+            return (dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)) / amplitude
+
+        def at_samples(zeta: np.ndarray, dzeta: np.ndarray, ddzeta: np.ndarray) -> np.ndarray:
+            # d omega / d phi from the local expansion zeta(phi +- e) of each sample's series.
+            e = 1e-4
+            ahead = quat.angular_velocity_from_tangent(
+                zeta + e * dzeta + 0.5 * e * e * ddzeta, dzeta + e * ddzeta
+            )
+            behind = quat.angular_velocity_from_tangent(
+                zeta - e * dzeta + 0.5 * e * e * ddzeta, dzeta - e * ddzeta
+            )
+            q_s = quat.exp_mu(zeta, profile.mu)
+            w_s = quat.angular_velocity_from_tangent(zeta, dzeta)
+            return target(q_s, w_s, (ahead - behind) / (2.0 * e))
+
         w = profile.omega_phase
-        dw = _spectral_derivative(w)
-        target = dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)
-        self.weights_ = self._solve_weights(profile, target / np.asarray(hp["amplitude"]))
+        self.weights_ = self._solve_weights(
+            profile, target(q, w, _spectral_derivative(w)), at_samples
+        )
         self.goal_ = goal
         self.q0_ = q[0].copy()
         self.velocity0_ = w[0].copy()

@@ -22,7 +22,7 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import forcing as basis_forcing
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
-from pdmp_cli.core.errors import InputError, NotFittedError, option
+from pdmp_cli.core.errors import InputError, Message, NotFittedError, option
 from pdmp_cli.core.methods import METHODS, method_spec
 from pdmp_cli.core.periodic_dmp import phase_rk4
 from pdmp_cli.core.regression import fit_weights
@@ -39,6 +39,9 @@ from pdmp_cli.core.rollout import (
 )
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
+
+RLS_RATE_LIMIT = 2000.0
+"""Samples per cycle beyond which a fit with forgetting says that its memory is short."""
 
 __all__ = ["MAX_REACH_DEG", "DemoProfile", "FitReport", "PeriodicQuaternionDmp", "Rollout"]
 
@@ -157,6 +160,18 @@ class PeriodicQuaternionDmp:
             traj.sha256 or hashlib.sha256(traj.t_s.tobytes() + traj.q_wxyz.tobytes()).hexdigest()
         )
         self._fit_profile(profile)
+        per_cycle = profile.period_s / profile.step_s
+        if hp["regression"] == "rls" and hp["forgetting"] < 1.0 and per_cycle > RLS_RATE_LIMIT:
+            memory = 1.0 / (1.0 - hp["forgetting"])
+            report.notes.append(
+                Message(
+                    f"{option('forgetting', hp['forgetting'])} remembers ~{memory:.0f} samples, "
+                    f"{memory / per_cycle:.2g} of a cycle of {per_cycle:.0f} samples: the "
+                    "recursive weights drift from the batch ones (about 1e-2 from 2000 samples "
+                    f"a cycle); {option('forgetting', round(1.0 - 1.0 / per_cycle, 6))} "
+                    "remembers about one cycle"
+                )
+            )
         self.position_ = None
         if position and profile.demo.p_xyz is not None:
             from pdmp_cli.core.position import fit_position
@@ -173,16 +188,21 @@ class PeriodicQuaternionDmp:
         smoothed cycle."""
         raise NotImplementedError
 
-    def _solve_weights(self, profile: DemoProfile, target: np.ndarray) -> np.ndarray:
+    def _solve_weights(
+        self,
+        profile: DemoProfile,
+        target: np.ndarray,
+        sample_target: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    ) -> np.ndarray:
         """Kernel weights for forcing ``target`` (on ``profile.phi``, already divided by the
-        amplitude); ``rls`` runs over the demonstration's own samples in time order instead."""
+        amplitude). ``rls`` learns from the demonstration's own samples in time order instead:
+        ``sample_target(zeta, dzeta, ddzeta)`` gives their targets from
+        :meth:`DemoProfile.at_samples`, so that forgetting forgets (a smoothed cycle would
+        show it the same targets every cycle)."""
         hp = self.hp_
         grid = profile.phi
         if hp["regression"] == "rls":
-            phase = np.mod(profile.sample_phase, 2.0 * np.pi)
-            target = np.column_stack(
-                [np.interp(phase, grid, target[:, j], period=2.0 * np.pi) for j in range(3)]
-            )
+            target = sample_target(*profile.at_samples())
             grid = profile.sample_phase
         return fit_weights(
             grid,

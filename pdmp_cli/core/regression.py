@@ -1,4 +1,5 @@
-"""Weight estimation for the periodic basis: global least squares (optional ridge) and LWR."""
+"""Weight estimation for the periodic basis: global least squares (optional ridge), LWR, and
+recursive least squares with forgetting."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from typing import Literal
 
 import numpy as np
 
-from pdmp_cli.core.basis import kernels
+from pdmp_cli.core.basis import kernels, normalized_kernels
 
 __all__ = ["Regression", "fit_weights", "rls_weights"]
 
@@ -35,7 +36,7 @@ def fit_weights(
     target : ndarray, shape (n, d), forcing values already divided by the amplitude
     """
     if method == "rls":
-        return rls_weights(phi, target, n_basis, h, forgetting=forgetting)
+        return rls_weights(phi, target, n_basis, h, forgetting=forgetting, ridge=ridge)
     psi = kernels(phi, n_basis, h)
     if method == "lwr":
         return (psi.T @ target) / psi.sum(axis=0)[:, None]
@@ -48,6 +49,11 @@ def fit_weights(
     return scipy.linalg.lstsq(design, target, lapack_driver="gelsd")[0]
 
 
+RLS_MIN_RIDGE = 1e-6
+"""The prior of recursive least squares: ``P0 = I / ridge`` with at least this ridge (a vague
+prior: with ``lambda = 1`` the result is the global least squares with this ridge)."""
+
+
 def rls_weights(
     phi: np.ndarray,
     target: np.ndarray,
@@ -55,33 +61,51 @@ def rls_weights(
     h: float,
     *,
     forgetting: float = 0.994,
-    p0: float = 1e4,
+    ridge: float = 0.0,
 ) -> np.ndarray:
-    """Per-kernel recursive least squares with forgetting (Gams et al. 2009), in sample order::
+    """Recursive least squares with exponential forgetting on the normalised basis, in sample
+    order: the paper's online learner, written for the global problem ``lstsq`` solves::
 
-        P_i <- (P_i - P_i^2 / (lambda / psi_i + P_i)) / lambda
-        w_i <- w_i + psi_i P_i (f_t - w_i)
+        k = P x / (lambda + x' P x),   w <- w + k (f_t - x' w),   P <- (P - k x' P) / lambda
 
-    Each kernel tracks an exponentially weighted mean of the targets it covers; with
-    ``lambda = 1`` it converges to locally weighted regression on the same samples.
+    with ``x`` the normalised kernels at the sample's phase and ``P0 = I / max(ridge,
+    RLS_MIN_RIDGE)``. With ``lambda = 1`` it is ``lstsq`` with that ridge, to rounding. With
+    ``lambda < 1`` a sample ``k`` samples old weighs ``lambda^k`` (the paper's 0.994: the last
+    ~170 samples), so the weights follow a demonstration that changes. The trace of ``P`` is held
+    at most its start, against wind-up in the directions a cycle's later samples do not excite;
+    beyond about 2000 samples per cycle the memory is a small part of a cycle and the weights
+    drift from the batch solution (measured on a two-harmonic cycle, N = 50: 4e-5 at 200
+    samples per cycle, 1e-3 at 1000, 3e-3 at 2000, 7e-2 at 5000; ``pdmp fit`` says so).
+
+    Per-kernel RLS (Gams et al. 2009; each kernel a running weighted mean, what the C++ periodic
+    DMP library's ``incrementalLearn`` runs) is locally weighted regression with forgetting and
+    shares its bias: measured with lambda = 0.994 on the peer demonstrations, 16 to 3700 times
+    less accurate than this (``bench/rls.py``).
 
     Parameters
     ----------
     phi : ndarray, shape (n,), sample phases in time order, radians
-    target : ndarray, shape (n, d)
+    target : ndarray, shape (n, d), each sample's own forcing target
     forgetting : float in (0, 1], the paper's lambda = 0.994
-    p0 : float, initial inverse confidence of every kernel: a weak prior towards w = 0 (Gams et
-        al. start at 1, which biases the weights of a short demonstration towards zero)
+    ridge : float, the prior's ridge (see above)
     """
     if not (0.0 < forgetting <= 1.0):
         raise ValueError(f"forgetting factor: expected 0 < lambda <= 1, got {forgetting!r}")
-    psi = kernels(phi, n_basis, h)
+    x_all = normalized_kernels(phi, n_basis, h)
     w = np.zeros((n_basis, target.shape[1]))
-    p = np.full(n_basis, float(p0))
+    p0 = 1.0 / max(float(ridge), RLS_MIN_RIDGE)
+    p = np.eye(n_basis) * p0
+    cap = p0 * n_basis
     lam = float(forgetting)
-    tiny = 1e-300
     for t in range(len(phi)):
-        ps = psi[t]
-        p = (p - p * p / (lam / np.maximum(ps, tiny) + p)) / lam
-        w += (ps * p)[:, None] * (target[t] - w)
+        x = x_all[t]
+        k = p @ x
+        k /= lam + x @ k
+        w += np.outer(k, target[t] - x @ w)
+        p -= np.outer(k, x @ p)
+        p /= lam
+        if lam < 1.0:
+            trace = np.trace(p)
+            if trace > cap:
+                p *= cap / trace
     return w

@@ -50,10 +50,14 @@ class RmpDmp(PeriodicQuaternionDmp):
         hp = self.hp_
         amplitude = np.asarray(hp["amplitude"])
         goal = profile.zeta.mean(axis=0)
-        target = periodic_dmp.forcing_target(
-            profile.zeta, profile.dzeta, profile.ddzeta, goal, hp["alpha_z"], hp["beta_z"]
+
+        def target(zeta: np.ndarray, dzeta: np.ndarray, ddzeta: np.ndarray) -> np.ndarray:
+            f = periodic_dmp.forcing_target(zeta, dzeta, ddzeta, goal, hp["alpha_z"], hp["beta_z"])
+            return f / amplitude
+
+        self.weights_ = self._solve_weights(
+            profile, target(profile.zeta, profile.dzeta, profile.ddzeta), target
         )
-        self.weights_ = self._solve_weights(profile, target / amplitude)
         self.mu_ = profile.mu
         self.goal_ = goal
         self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)

@@ -11,7 +11,7 @@ from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.qp import QpDmp
 from pdmp_cli.core.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
-from tests.conftest import rotate_by
+from tests.conftest import REPO, rotate_by
 
 BASES = {
     "near-identity": quat.exp(np.array([0.05, -0.02, 0.01])),
@@ -227,12 +227,37 @@ def test_rls_learner_reproduces_a_multi_cycle_demo(method: str) -> None:
         model = METHODS[method](**kw).fit(traj, period=motion.period_s)
         return last_cycle_error(model, motion, 300, start)[1]
 
-    lwr = error(regression="lwr")
-    # Stationary data: without forgetting the recursive learner reaches the batch (LWR) result.
-    assert error(regression="rls", forgetting=1.0) <= 1.05 * lwr
-    # With the paper's lambda = 0.994 each kernel weights its latest samples most (a memory of
-    # ~170 samples): still within 5e-2 rad here.
-    assert error(regression="rls", forgetting=0.994) < 5e-2
+    batch = error(regression="lstsq")
+    # Stationary data: without forgetting the recursive learner is the batch least squares.
+    assert error(regression="rls", forgetting=1.0) <= 1.05 * batch + 1e-6
+    # With the paper's lambda = 0.994 (a memory of ~170 samples) from each sample's own target.
+    assert error(regression="rls", forgetting=0.994) < 1e-3
+
+
+SWITCH_T = np.arange(8 * 200) / 200.0
+
+
+def _switching_demo() -> tuple[np.ndarray, np.ndarray]:
+    """A 1 s rotation about x whose amplitude switches from 0.3 to 0.6 rad halfway."""
+    amp = np.where(SWITCH_T < 4.0, 0.3, 0.6)
+    zeta = np.column_stack([amp * np.sin(2 * np.pi * SWITCH_T), 0 * SWITCH_T, 0 * SWITCH_T])
+    return SWITCH_T, quat.exp(zeta / 2.0)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_rls_forgets_an_amplitude_that_changed(method: str) -> None:
+    t, q = _switching_demo()
+
+    def replayed(**kw) -> float:
+        model = METHODS[method](**kw).fit((t, q), period=1.0)
+        out = model.rollout(cycles=3, rate=200.0)
+        centre = quat.path_mean(q[len(q) // 2 :])
+        return float(np.max(2 * np.linalg.norm(quat.log_mu(out.q_wxyz, centre), axis=1)))
+
+    # The issue measured 0.450 (batch), 0.446 (lambda 0.994) and 0.446 (0.9): no forgetting.
+    assert replayed(regression="lstsq") == pytest.approx(0.45, abs=0.01)
+    assert replayed(regression="rls", forgetting=1.0) == pytest.approx(0.45, abs=0.01)
+    assert replayed(regression="rls", forgetting=0.994) == pytest.approx(0.6, rel=0.05)  # 0.598
 
 
 CRANK = r"crank turning full revolutions"
@@ -274,3 +299,61 @@ def test_full_revolutions_are_refused_unless_forced(
         QpDmp().fit(traj, period=period)
     forced = RmpDmp().fit(traj, period=period, force=True)
     assert any(n.startswith("force=True: the demonstration") for n in forced.fit_report_.notes)
+
+
+def _peer_synthetic(t: np.ndarray) -> np.ndarray:
+    """The peer benchmark's large-amplitude cycle: two harmonics, 1.2 rad at most, period 1.3 s,
+    about a mean 170 deg from the identity (``../shared/peer-bench/make_demos.py``)."""
+    axis = np.array([1.0, -2.0, 0.5]) / np.linalg.norm([1.0, -2.0, 0.5])
+    mu = np.concatenate([[np.cos(np.radians(85.0))], np.sin(np.radians(85.0)) * axis])
+
+    def zeta(tt: np.ndarray) -> np.ndarray:
+        th = 2 * np.pi * tt / 1.3
+        return np.stack(
+            [
+                0.50 * np.sin(th) + 0.10 * np.sin(2 * th + 0.7),
+                0.30 * np.cos(th) + 0.15 * np.cos(2 * th),
+                0.12 * np.sin(th + 0.4) + 0.12 * np.sin(2 * th - 0.3),
+            ],
+            -1,
+        )
+
+    scale = 0.6 / np.linalg.norm(zeta(np.linspace(0, 1.3, 20001)), axis=1).max()
+    return quat.multiply(quat.exp(scale * zeta(np.asarray(t))), mu)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    ("demo", "cpp"),
+    [("wiping", 4.73e-2), ("shaking", 3.47e-2), ("synthetic", 4.55e-2)],
+)
+def test_one_rls_pass_beats_the_cpp_library(method: str, demo: str, cpp: float) -> None:
+    """Issue 14: N = 50, alpha_z = 48, lambda = 0.994, period given, a start 0.3 rad off, the
+    last of 5 cycles against the true motion; ``cpp`` is the C++ library's incrementalLearn on
+    the same demonstration (the peer benchmark, ../shared/peer-bench/results.md)."""
+    import pdmp_cli as pdmp
+
+    if demo == "synthetic":
+        period = 1.3
+        t = np.arange(2000) * period / 500
+        data, truth = (t, _peer_synthetic(t)), _peer_synthetic
+    else:
+        period = {"wiping": 2.0, "shaking": 0.8}[demo]
+        data = pdmp.read_trajectory(REPO / "sample_data" / f"{demo}.csv")
+        truth = getattr(synthetic, demo)(period_s=period).q_wxyz
+    model = pdmp.fit(
+        data,
+        method=method,
+        period=period,
+        regression="rls",
+        forgetting=0.994,
+        n_basis=50,
+        alpha_z=48.0,
+        beta_z=12.0,
+    )
+    start = quat.multiply(quat.exp(np.array([0.15, 0.0, 0.0])), model.q0_)
+    out = model.rollout(cycles=5, rate=model.rate_hz_, start=start)
+    last = out.t_s >= 4 * period - 1e-9
+    error = quat.geodesic_distance(out.q_wxyz[last], truth(out.t_s[last])).max()
+    # Measured (bench/rls.py): wiping 1.1e-5, shaking 3.2e-3, synthetic 3.3e-5 / 3.5e-5.
+    assert error < 0.2 * cpp

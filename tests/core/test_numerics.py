@@ -132,15 +132,16 @@ def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
     np.testing.assert_allclose(compiled().linear_recurrence(phi_m, x0, v), expected, atol=1e-12)
 
 
-def test_rls_without_forgetting_converges_to_batch_lwr() -> None:
-    from pdmp_cli.core.regression import rls_weights
+def test_rls_without_forgetting_is_batch_least_squares_with_its_prior() -> None:
+    from pdmp_cli.core.regression import RLS_MIN_RIDGE, rls_weights
 
     rng = np.random.default_rng(5)
     phi = np.mod(np.cumsum(rng.uniform(0.005, 0.02, 20000)), 2 * np.pi)  # many cycles, in order
     target = np.column_stack([np.sin(phi), np.cos(2 * phi), 0.3 + 0 * phi])
-    batch = fit_weights(phi, target, 25, 60.0, method="lwr")
-    rls = rls_weights(phi, target, 25, 60.0, forgetting=1.0, p0=1e6)
-    np.testing.assert_allclose(rls, batch, atol=1e-6)
+    for ridge in (0.0, 1e-3):
+        batch = fit_weights(phi, target, 25, 60.0, method="lstsq", ridge=max(ridge, RLS_MIN_RIDGE))
+        rls = rls_weights(phi, target, 25, 60.0, forgetting=1.0, ridge=ridge)
+        np.testing.assert_allclose(rls, batch, rtol=0, atol=1e-9)
 
 
 def test_rls_with_forgetting_follows_a_change() -> None:
@@ -150,10 +151,21 @@ def test_rls_with_forgetting_follows_a_change() -> None:
     target = np.where((np.arange(40000) < 20000)[:, None], 1.0, 2.0) * np.ones((40000, 1))
     remembering = rls_weights(phi, target, 20, 40.0, forgetting=1.0)
     forgetting = rls_weights(phi, target, 20, 40.0, forgetting=0.994)
-    assert np.all(np.abs(forgetting - 2.0) < 1e-3)  # tracks the new value
+    assert np.all(np.abs(forgetting - 2.0) < 1e-6)  # tracks the new value
     assert np.all(np.abs(remembering - 1.5) < 0.05)  # averages both halves
     with pytest.raises(ValueError, match="forgetting"):
         rls_weights(phi, target, 20, 40.0, forgetting=1.5)
+
+
+@pytest.mark.parametrize(("per_cycle", "bound"), [(200, 1e-4), (1000, 3e-3), (2000, 1e-2)])
+def test_rls_does_not_wind_up_at_higher_rates(per_cycle: int, bound: float) -> None:
+    # lambda^-2000 would grow P by 1.7e5 between two visits of a kernel without the trace bound.
+    from pdmp_cli.core.regression import rls_weights
+
+    phi = 2 * np.pi * np.arange(3 * per_cycle) / per_cycle
+    target = np.column_stack([np.sin(phi), np.cos(3 * phi)])
+    w = rls_weights(phi, target, 50, 125.0, forgetting=0.994)
+    assert np.abs(w - fit_weights(phi, target, 50, 125.0)).max() < bound  # 4e-5, 1e-3, 3e-3
 
 
 @pytest.mark.parametrize("steps_per_cycle", [400.0, 400.5])
