@@ -230,25 +230,27 @@ def _follow(follower, rows, stats: _Stats, *, drop_invalid: bool):
     from pdmp_cli.core.errors import InputError
 
     last_t = -math.inf
+    step = follower.step
     for where, t, q in rows:
-        norm = math.sqrt(sum(v * v for v in q))
-        problem = None
-        if not (math.isfinite(t) and all(map(math.isfinite, q))):
+        w, x, y, z = q
+        norm = math.sqrt(w * w + x * x + y * y + z * z)  # NaN or inf if any value is
+        if t > last_t and abs(norm - 1.0) <= NORM_TOLERANCE:
+            if stats.rows == 0:
+                stats.first_t = t
+            stats.rows += 1
+            last_t = t
+            yield step(t, (w / norm, x / norm, y / norm, z / norm))
+            continue
+        if not (math.isfinite(t) and math.isfinite(norm)):
             problem = "a missing or non-finite value"
         elif abs(norm - 1.0) > NORM_TOLERANCE:
             problem = f"a quaternion norm of {norm:.6g} (expected 1 within {NORM_TOLERANCE})"
-        elif not t > last_t:
+        else:
             problem = f"time {t!r} s not after the previous row's {last_t!r} s"
         if problem is not None:
             if not drop_invalid:
                 raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
             stats.dropped += 1
-            continue
-        if stats.rows == 0:
-            stats.first_t = t
-        stats.rows += 1
-        last_t = t
-        yield follower.step(t, [v / norm for v in q])
 
 
 def _with_header(header: str, lines):
@@ -256,14 +258,14 @@ def _with_header(header: str, lines):
     yield from lines
 
 
+_ROW = "%r,%.9f,%.9g,%.12f,%.12f,%.12f,%.12f,%.9g,%.9g,%.9g"
+
+
 def _csv_line(s) -> bytes:
-    q, w = s.q_wxyz, s.omega
-    text = (
-        f"{s.t_s!r},{s.phase:.9f},{s.frequency_hz:.9g},"
-        f"{q[0]:.12f},{q[1]:.12f},{q[2]:.12f},{q[3]:.12f},{w[0]:.9g},{w[1]:.9g},{w[2]:.9g}"
-    )
+    q, w = s.q_wxyz.tolist(), s.omega.tolist()
+    text = _ROW % (s.t_s, s.phase, s.frequency_hz, *q, *w)
     if s.p_xyz is not None:
-        p = s.p_xyz
+        p = s.p_xyz.tolist()
         text += f",{p[0]:.9g},{p[1]:.9g},{p[2]:.9g}"
     return (text + "\n").encode()
 

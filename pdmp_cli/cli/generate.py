@@ -100,6 +100,14 @@ def generate_command(
             metavar="W,X,Y,Z",
         ),
     ] = None,
+    realtime: Annotated[
+        bool,
+        typer.Option(
+            "--realtime",
+            help="Write each row to stdout at its own time from the first (flushed): a "
+            "controller reads it live. Late rows are counted in the summary, never skipped.",
+        ),
+    ] = False,
     *,
     request: dict,
 ) -> None:
@@ -137,6 +145,10 @@ def generate_command(
 
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
+    if realtime and (output_path not in (None, "-") or starts is not None):
+        raise typer.BadParameter(
+            "paces one rollout's rows on stdout; drop -o/--starts", param_hint="--realtime"
+        )
     name = display_name(model)
     text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
     est = model_json.estimator_from_model(model_json.loads(text, name))
@@ -203,18 +215,39 @@ def generate_command(
                 norm_dev = max(norm_dev, float(deviation))
                 yield roll
 
-        write_trajectory(
-            checked(),
-            output_path,
-            topic=topic,
-            frame_id=frame_id,
-            stamp_start_s=stamp_start,
-            emit_chunks=output.emit_chunks,
-        )
+        if realtime:
+            paced = output.write_paced(_rows(checked(), writer.load()), dt)
+        else:
+            write_trajectory(
+                checked(),
+                output_path,
+                topic=topic,
+                frame_id=frame_id,
+                stamp_start_s=stamp_start,
+                emit_chunks=output.emit_chunks,
+            )
     finally:
         progress.close()
+    if realtime:
+        output.info(
+            f"paced {paced['rows'] - 1} row(s) at {1 / dt:.6g} Hz: lateness median "
+            f"{paced['median_ms']:.3g} ms, p99 {paced['p99_ms']:.3g} ms, max "
+            f"{paced['max_ms']:.3g} ms; {paced['late']} row(s) later than one step"
+        )
     output.info(
         f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "
         f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(dt, played)} substep(s)), "
         f"max | |q| - 1 | = {norm_dev:.2g}"
     )
+
+
+def _rows(pieces, encode):
+    """``(t, line)`` for each row of the text encoding of ``pieces`` (the header with the first
+    row's time)."""
+    first = True
+    for piece in pieces:
+        lines = encode(piece, first=first).splitlines(keepends=True)
+        if first:
+            yield float(piece.t_s[0]), lines.pop(0)
+            first = False
+        yield from zip(piece.t_s.tolist(), lines, strict=True)

@@ -222,3 +222,38 @@ class Progress:
         if self.enabled and self._shown >= 0:
             sys.stderr.write("\r\033[K")
             sys.stderr.flush()
+
+
+def write_paced(rows: Iterable[tuple[float, bytes]], step_s: float) -> dict[str, float]:
+    """Write each ``(t, line)`` to stdout at ``t`` seconds after the first (monotonic clock),
+    flushed; a line whose time has passed is written at once, never skipped. Returns the
+    lateness statistics: ``rows``, ``median_ms``, ``p99_ms``, ``max_ms`` and ``late`` (rows
+    written more than ``step_s`` after their time)."""
+    import time
+
+    lateness: list[float] = []
+    start: float | None = None
+    t0 = 0.0
+    for t, line in rows:
+        now = time.monotonic()
+        if start is None:
+            start, t0 = now, t
+        due = start + (t - t0)
+        wait = due - now
+        if wait > 0.0005:
+            time.sleep(wait - 0.0003)  # the last fraction of a millisecond spun, not slept
+        while time.monotonic() < due:
+            pass
+        lateness.append(time.monotonic() - due)
+        write_stdout(line)
+    lateness.sort()
+    n = len(lateness)
+    if n == 0:
+        return {"rows": 0, "median_ms": 0.0, "p99_ms": 0.0, "max_ms": 0.0, "late": 0}
+    return {
+        "rows": n,
+        "median_ms": 1e3 * lateness[n // 2],
+        "p99_ms": 1e3 * lateness[min(n - 1, int(0.99 * n))],
+        "max_ms": 1e3 * lateness[-1],
+        "late": sum(1 for x in lateness if x > step_s),
+    }

@@ -41,6 +41,18 @@ __all__ = ["FollowState", "Follower"]
 
 TWO_PI = 2.0 * math.pi
 
+FORCING_TABLE = 16384
+"""Phase samples per cycle of the forcing table a follower interpolates."""
+
+WAVE_TABLE = 4096
+"""Phase samples per cycle of the model's projected waveform, for the offset's refinement."""
+
+HISTORY_STEP = TWO_PI / 256
+"""Phase between two kept (time, phase) points of the frequency estimate's history."""
+
+ALIGN_EVERY = TWO_PI / 64
+"""Phase (rad) between two updates of the phase offset: a rhythm's offset changes over cycles."""
+
 OSCILLATOR_STEP = 0.0025
 """Largest oscillator Euler step, in model periods (4 per row at 100 Hz for a 1 s rhythm)."""
 
@@ -71,7 +83,7 @@ LOCK_ERROR = 0.2
 period, is below this fraction of the input's variance."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FollowState:
     """A follower's output for one input row.
 
@@ -157,10 +169,23 @@ class Follower:
         self._shift_grid = grid
         self._shifts = np.exp(1j * np.outer(harmonics, grid))  # e^{i c delta}, (M, 256)
         self._model_energy = float(np.sum(np.abs(self._model_series) ** 2))
-        self._harmonics = harmonics.astype(float)
         self._slope_energy = 0.5 * float(np.sum((harmonics * np.abs(self._model_series)) ** 2))
+        # The model's waveform u_m(psi) = Re sum M_c e^{i c psi} and its slope, tabulated.
+        wave_grid = TWO_PI * np.arange(WAVE_TABLE + 1) / WAVE_TABLE
+        z = self._model_series[None, :] * np.exp(1j * np.outer(wave_grid, harmonics))
+        self._wave = z.real.sum(axis=1).tolist()
+        self._wave_slope = (-(z.imag @ harmonics)).tolist()
+        self._wave_scale = WAVE_TABLE / TWO_PI
+        # The forcing terms on a fine phase grid (one extra row closes the cycle): linear
+        # interpolation is within ~3e-6 of the exact forcing, far below the fit's error.
+        grid = TWO_PI * np.arange(FORCING_TABLE + 1) / FORCING_TABLE
+        table = model.phase_forcing(grid)
+        self._table = table.ravel().tolist()
+        self._table_width = table.shape[1]
+        self._table_scale = FORCING_TABLE / TWO_PI
         # State.
         self._state = model.phase_state()
+        self._since_align = 0.0
         self._delta = 0.0  # the waveform match's offset
         self._trim = 0.0  # its refinement on the input (see _update_trim)
         self._aligned = False
@@ -169,6 +194,7 @@ class Follower:
         self._error_var = 1.0
         self._input_var = 1.0
         self._history: deque[tuple[float, float]] = deque()  # (t, psi), the last two periods
+        self._psi_now = 0.0
         self.locked_since_s: float | None = None
         self.rows = 0
 
@@ -205,14 +231,21 @@ class Follower:
         lo, hi = FREQUENCY_RANGE
         osc.big_omega = min(max(osc.big_omega, lo * TWO_PI), hi * TWO_PI)
         osc.phi += osc.big_omega * (scaled - learned)  # a long gap: free-running past the limit
-        self._update_alignment()
+        self._since_align += osc.big_omega * learned
+        if self._since_align >= ALIGN_EVERY or not self._aligned:
+            self._update_alignment()
+            self._since_align = 0.0
         self._update_trim(u, learned)
         self._track_lock(u, osc.error, learned)
         end = osc.phi + self._delta + self._trim  # the model's phase psi
-        self._history.append((self._t_prev + dt, end))
-        window = 2.0 * self.period_s * TWO_PI / osc.big_omega  # two periods of the rhythm, s
-        while len(self._history) > 2 and self._history[1][0] <= self._history[-1][0] - window:
-            self._history.popleft()
+        self._psi_now = end
+        history = self._history
+        if not history or end - history[-1][1] >= HISTORY_STEP:
+            t_now = self._t_prev + dt
+            history.append((t_now, end))
+            window = 2.0 * self.period_s * TWO_PI / osc.big_omega  # two periods of the rhythm
+            while len(history) > 2 and history[1][0] <= t_now - window:
+                history.popleft()
         # The DMP steps along psi, never backwards (within a cycle the coupling term can turn phi
         # back briefly: the DMP then holds its state); after a long gap it steps MAX_GAP_CYCLES
         # cycles and the remainder, having long converged to its cycle by then.
@@ -223,12 +256,26 @@ class Follower:
         if advance > limit:
             advance = limit + (advance - limit) % TWO_PI
         n = max(1, math.ceil(advance / PHASE_STEP))
-        phases = end - advance + advance * np.arange(2 * n + 1) / (2 * n)
-        self._state = self.model.phase_step(self._state, phases, advance / n)
+        self._state = self.model.phase_step(
+            self._state, self._forcing(end - advance, advance / (2 * n), 2 * n + 1), advance / n
+        )
+
+    def _forcing(self, first: float, spacing: float, count: int) -> list[list[float]]:
+        """The model's forcing at ``count`` phases from ``first``, ``spacing`` apart, linearly
+        interpolated in its table."""
+        table, d, scale = self._table, self._table_width, self._table_scale
+        rows = []
+        for j in range(count):
+            x = ((first + j * spacing) % TWO_PI) * scale
+            i = int(x)
+            a = x - i
+            lo = i * d
+            rows.append([table[lo + c] + a * (table[lo + d + c] - table[lo + c]) for c in range(d)])
+        return rows
 
     def _update_alignment(self) -> None:
         osc = self.oscillator
-        series = osc.alpha[1:] - 1j * osc.beta[1:]  # O_c: U(phi) = Re sum O_c e^{i c phi}
+        series = osc.series[1:]  # O_c: U(phi) = Re sum O_c e^{i c phi}
         if not self._aligned:
             if float(np.sum(np.abs(series) ** 2)) < ALIGN_FROM * self._model_energy:
                 return
@@ -250,9 +297,11 @@ class Follower:
         if not self._aligned:
             return
         psi = self.oscillator.phi + self._delta + self._trim
-        z = self._model_series * np.exp(1j * self._harmonics * psi)
-        u_m = float(np.sum(z.real))
-        slope = -float(self._harmonics @ z.imag)
+        x = (psi % TWO_PI) * self._wave_scale
+        j = int(x)
+        a = x - j
+        u_m = self._wave[j] + a * (self._wave[j + 1] - self._wave[j])
+        slope = self._wave_slope[j] + a * (self._wave_slope[j + 1] - self._wave_slope[j])
         change = TRIM_RATE * cycles * (u - u_m) * slope / self._slope_energy
         self._trim += min(max(change, -MAX_TRIM_STEP), MAX_TRIM_STEP)
 
@@ -276,7 +325,8 @@ class Follower:
         h = self._history
         if len(h) < 5 or h[-1][0] - h[0][0] < 1.5 * self.period_s:
             return self.oscillator.big_omega / (TWO_PI * self.period_s)
-        (t0, p0), (t1, p1), (t2, p2) = h[0], h[len(h) // 2], h[-1]
+        (t0, p0), (t1, p1) = h[0], h[len(h) // 2]
+        t2, p2 = self._t_prev, self._psi_now
         # The mean rates over the last two periods (whole cycles: the coupling's ripple within a
         # cycle averages out), extrapolated linearly to now: a rhythm that speeds up is not
         # reported half a period late.
@@ -286,7 +336,8 @@ class Follower:
         return min(max(rate, lo * TWO_PI / self.period_s), hi * TWO_PI / self.period_s) / TWO_PI
 
     def _output(self, t_s: float) -> FollowState:
-        big_omega = TWO_PI * self.frequency_hz  # rad/s
+        frequency = self.frequency_hz
+        big_omega = TWO_PI * frequency  # rad/s
         phase = self.oscillator.phi + self._delta + self._trim
         q, omega, p = self.model.phase_output(self._state, big_omega)
         if self.lead_s > 0.0:
@@ -302,7 +353,7 @@ class Follower:
         return FollowState(
             t_s=t_s,
             phase=phase % TWO_PI,
-            frequency_hz=self.frequency_hz,
+            frequency_hz=frequency,
             q_wxyz=q,
             omega=omega,
             p_xyz=p,

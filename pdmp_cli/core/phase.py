@@ -11,6 +11,7 @@ that still overlaps half the record.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -252,6 +253,8 @@ class AdaptiveOscillator:
     phi : float, phase (rad, unwrapped)
     big_omega : float, angular frequency (rad per unit of the caller's time)
     alpha, beta : ndarray, shape (M + 1,), the learned Fourier series of the input
+    series : ndarray, shape (M + 1,), complex, ``alpha - i beta`` (``U_hat = Re sum series_c
+        e^{i c phi}``), how it is kept
     error : float, the last ``e``
     """
 
@@ -265,26 +268,32 @@ class AdaptiveOscillator:
         if not (np.isfinite(omega0) and omega0 > 0):
             raise InputError(f"starting frequency: expected a positive number, got {omega0!r}")
         self.k, self.eta = float(k), float(eta)
-        self.harmonics = np.arange(int(m) + 1, dtype=float)
-        self.alpha = np.zeros(int(m) + 1)
-        self.beta = np.zeros(int(m) + 1)
+        self._ik = 1j * np.arange(int(m) + 1, dtype=float)
+        self.series = np.zeros(int(m) + 1, dtype=complex)
         self.phi, self.big_omega, self.error = 0.0, float(omega0), 0.0
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return self.series.real.copy()
+
+    @property
+    def beta(self) -> np.ndarray:
+        return -self.series.imag
 
     def step(self, u: float, dt: float, substeps: int) -> None:
         """Advance by ``dt`` (in ``substeps`` Euler steps) with the input held at ``u``."""
         h = dt / substeps
-        k, eta, harmonics, alpha, beta = self.k, self.eta, self.harmonics, self.alpha, self.beta
+        k, rate, ik, series = self.k, h * self.eta, self._ik, self.series
         phi, big_omega, e = self.phi, self.big_omega, self.error
+        sin = math.sin
         for _ in range(substeps):
-            c = np.cos(harmonics * phi)
-            s = np.sin(harmonics * phi)
-            e = u - (alpha @ c + beta @ s)
-            coupling = k * e * np.sin(phi)
-            alpha += h * eta * c * e
-            beta += h * eta * s * e
+            wave = np.exp(ik * phi)  # cos(c phi) + i sin(c phi)
+            e = u - (series @ wave).real
+            coupling = k * e * sin(phi)
+            series += (rate * e) * wave.conj()  # alpha += h eta e cos, beta += h eta e sin
             phi += h * (big_omega - coupling)
             big_omega -= h * coupling
-        self.phi, self.big_omega, self.error = float(phi), float(big_omega), float(e)
+        self.phi, self.big_omega, self.error = phi, big_omega, float(e)
 
 
 def adaptive_oscillator(

@@ -27,7 +27,7 @@ import numpy as np
 
 from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.basis import StepForcing, forcing
+from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
@@ -141,11 +141,13 @@ class QpDmp(PeriodicQuaternionDmp):
     def _phase_state(self) -> list[float]:
         return [*map(float, self.q0_), *map(float, self.velocity0_)]
 
-    def _phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+    def _phase_step(
+        self, state: list[float], forcing: list[list[float]], step: float
+    ) -> list[float]:
         hp = self.hp_
-        f = forcing(phases, self.weights_, hp["h"], np.asarray(hp["amplitude"])).tolist()
         params = (1.0, float(hp["alpha_z"]), float(hp["beta_z"]), *map(float, self.goal_), step)
         one = _euler_step if hp["integrator"] == "euler" else _rkmk4_step
+        f = forcing
         for k in range(0, len(f) - 1, 2):
             state = one(state, f[k], f[k + 1], f[k + 2], params)
         return state

@@ -611,31 +611,46 @@ class PeriodicQuaternionDmp:
             state += [*map(float, self.position_.p0), *map(float, self.position_.velocity0)]
         return state
 
-    def phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+    def phase_forcing(self, phases: np.ndarray) -> np.ndarray:
+        """The forcing terms (amplitude included) at ``phases`` (rad), shape (n, 3) or (n, 6) for
+        a pose model (the position DMP's after the method's): what :meth:`phase_step` reads."""
+        hp = self.hp_
+        f = basis_forcing(phases, self.weights_, hp["h"], np.asarray(hp["amplitude"]))
+        if self.position_ is None:
+            return f
+        pos = self.position_
+        return np.hstack([f, basis_forcing(phases, pos.weights, hp["h"], pos.scale)])
+
+    def phase_step(
+        self, state: list[float], forcing: list[list[float]], step: float
+    ) -> list[float]:
         """Advance ``state`` by ``S`` integration steps of ``step`` radians of phase.
 
         Every term of both DMPs is proportional to ``Omega``, so in phase they are the same
         system at any speed: a rhythm whose frequency changes from row to row is followed by
-        stepping the phase it advanced. ``phases`` (``2 S + 1``,) are where the forcing term is
-        read: ``phi0 + j step / 2``, or any other sequence (a follower shifts it to stay aligned).
+        stepping the phase it advanced. ``forcing`` holds ``2 S + 1`` rows of
+        :meth:`phase_forcing` at ``phi0 + j step / 2`` (or at any other phases: a follower
+        shifts them to stay aligned).
         """
         hp = self.hp_
         n = self.PHASE_SIZE
-        head = self._phase_step(state[:n], phases, step)
+        head = self._phase_step(state[:n], forcing, step)
         if self.position_ is None:
             return head
-        pos = self.position_
-        f = basis_forcing(phases, pos.weights, hp["h"], pos.scale).tolist()
         y, z = phase_rk4(
             state[n : n + 3],
             state[n + 3 : n + 6],
-            f,
+            [row[3:] for row in forcing],
             hp["alpha_z"],
             hp["beta_z"],
-            pos.goal.tolist(),
+            self._position_goal,
             step,
         )
         return head + y + z
+
+    @property
+    def _position_goal(self) -> list[float]:
+        return self.position_.goal.tolist()
 
     def phase_output(
         self, state: list[float], big_omega: float
@@ -653,7 +668,10 @@ class PeriodicQuaternionDmp:
     def _phase_state(self) -> list[float]:
         raise NotImplementedError
 
-    def _phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+    def _phase_step(
+        self, state: list[float], forcing: list[list[float]], step: float
+    ) -> list[float]:
+        """The method's part of :meth:`phase_step` (forcing rows may carry more columns)."""
         raise NotImplementedError
 
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:

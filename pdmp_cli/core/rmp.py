@@ -14,7 +14,6 @@ import numpy as np
 
 from pdmp_cli.core import native, periodic_dmp, scalar
 from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.basis import forcing
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
 
@@ -74,13 +73,18 @@ class RmpDmp(PeriodicQuaternionDmp):
     def _phase_state(self) -> list[float]:
         return [*map(float, quat.log_mu(self.q0_, self.mu_)), *map(float, self.velocity0_)]
 
-    def _phase_step(self, state: list[float], phases: np.ndarray, step: float) -> list[float]:
+    def _phase_step(
+        self, state: list[float], forcing: list[list[float]], step: float
+    ) -> list[float]:
         hp = self.hp_
-        f = forcing(phases, self.weights_, hp["h"], np.asarray(hp["amplitude"])).tolist()
         y, z = periodic_dmp.phase_rk4(
-            state[:3], state[3:], f, hp["alpha_z"], hp["beta_z"], self.goal_.tolist(), step
+            state[:3], state[3:6], forcing, hp["alpha_z"], hp["beta_z"], self._goal_floats, step
         )
         return y + z
+
+    @property
+    def _goal_floats(self) -> list[float]:
+        return self.goal_.tolist()
 
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
         y, z = state[:3], state[3:]
@@ -92,7 +96,11 @@ class RmpDmp(PeriodicQuaternionDmp):
 
     @property
     def _mu_floats(self) -> tuple[float, ...]:
-        return tuple(map(float, self.mu_))
+        cached = self.__dict__.get("_mu_cache")
+        if cached is None or cached[0] is not self.mu_:
+            cached = (self.mu_, tuple(map(float, self.mu_)))
+            self.__dict__["_mu_cache"] = cached
+        return cached[1]
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         if self.hp_["integrator"] == "exact":

@@ -179,3 +179,19 @@ def test_milliseconds_read_as_seconds_are_announced(model: Path) -> None:
     assert b"--time-unit ms" in res.stderr
     ms = run("follow", str(model), "--time-unit", "ms", stdin=csv_text(t * 1000.0, q).encode())
     assert ms.returncode == 0 and b"--time-unit ms" not in ms.stderr
+
+
+def test_generate_realtime_paces_rows_and_reports_lateness(model: Path, tmp_path: Path) -> None:
+    start = time.monotonic()
+    res = run("generate", str(model), "--duration", "1", "--rate", "200", "--realtime")
+    assert res.returncode == 0, res.stderr.decode()
+    assert time.monotonic() - start >= 0.99  # the last of 200 rows at 0.995 s
+    lines = res.stdout.decode().splitlines()
+    assert lines[0] == "t,qw,qx,qy,qz,wx,wy,wz" and len(lines) == 201
+    free = run("generate", str(model), "--duration", "1", "--rate", "200")
+    assert free.stdout == res.stdout  # the same rows, only paced
+    err = res.stderr.decode()
+    assert "paced 200 row(s) at 200 Hz: lateness median" in err and "later than one step" in err
+    refused = run("generate", str(model), "--realtime", "-o", str(tmp_path / "x.csv"))
+    assert refused.returncode == 2 and b"--realtime" in refused.stderr
+    assert not (tmp_path / "x.csv").exists()
