@@ -158,42 +158,55 @@ def pacing(model: Path) -> str:
     return next(line for line in res.stderr.splitlines() if "paced" in line).removeprefix("pdmp: ")
 
 
+def row(*cells: str) -> None:
+    print("| " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--real", type=Path, default=ROOT.parent / "shared" / "real_data")
     args = ap.parse_args()
     err, fixed, ratio = synthetic_drift()
-    print("| figure | must | goal | measured |")
-    print("|---|---|---|---|")
-    print(
-        f"| follow ±25 % drift, RMS after 5 s ÷ best fixed replay | ≤ 0.5 | ≤ 0.1 | {ratio:.3f} ({err:.3g} / {fixed:.3g} rad) |"
-    )
+    row("figure", "must", "goal", "measured")
+    row("---", "---", "---", "---")
+    drift = "follow ±25 % drift, RMS after 5 s ÷ best fixed replay"
+    row(drift, "≤ 0.5", "≤ 0.1", f"{ratio:.3f} ({err:.3g} / {fixed:.3g} rad)")
     real = real_drift(args.real)
+    broad = "follow on a real drifting recording (BROAD 36-44 s) ÷ best fixed model"
     if real is None:
-        print(
-            f"| follow on a real drifting recording (BROAD 36-44 s) | ≤ 1.0 | ≤ 0.5 | not run: {args.real} absent |"
-        )
+        row(broad, "≤ 1.0", "≤ 0.5", f"not run: {args.real} absent")
     else:
-        print(
-            f"| follow on a real drifting recording (BROAD 36-44 s) ÷ best fixed model | ≤ 1.0 | ≤ 0.5 | {real[2]:.3f} ({real[0]:.3g} / {real[1]:.3g} rad) |"
-        )
-    print(
-        f"| chirp 0.8 → 1.2 Hz, max relative frequency error after 10 s | ≤ 2 % | ≤ 0.5 % | {100 * chirp():.2f} % |"
+        row(broad, "≤ 1.0", "≤ 0.5", f"{real[2]:.3f} ({real[0]:.3g} / {real[1]:.3g} rad)")
+    chirp_error = 100 * chirp()
+    row(
+        "chirp 0.8 → 1.2 Hz, max relative frequency error after 10 s",
+        "≤ 2 %",
+        "≤ 0.5 %",
+        f"{chirp_error:.2f} %",
     )
     with tempfile.TemporaryDirectory() as d:
         model, data, n = rows_file(Path(d))
         echo = throughput(ECHO, data, n)
         ours = throughput([*PDMP, "follow", str(model), "-"], data, n)
-        print(
-            f"| `pdmp follow` rows per second through a pipe ({n} rows, whole process) | ≥ 20,000 | ≥ 100,000 | {ours:,.0f} (echo baseline {echo:,.0f}: {ours / echo:.3f}×) |"
+        row(
+            f"`pdmp follow` rows per second through a pipe ({n} rows, whole process)",
+            "≥ 20,000",
+            "≥ 100,000",
+            f"{ours:,.0f} (echo baseline {echo:,.0f}: {ours / echo:.3f}×)",
         )
         med, p99 = latency([*PDMP, "follow", str(model), "-"], data)
         emed, ep99 = latency(ECHO, data)
-        print(
-            f"| latency, one row in to its row out, median / p99 | ≤ 2 / 10 ms | ≤ 0.3 / 2 ms | {med:.3f} / {p99:.3f} ms (echo {emed:.3f} / {ep99:.3f} ms) |"
+        row(
+            "latency, one row in to its row out, median / p99",
+            "≤ 2 / 10 ms",
+            "≤ 0.3 / 2 ms",
+            f"{med:.3f} / {p99:.3f} ms (echo {emed:.3f} / {ep99:.3f} ms)",
         )
-        print(
-            "| `--learn` on a clean 10-cycle demo, RMS over the last 3 cycles | ≤ 0.02 rad | ≤ 0.005 | not built yet |"
+        row(
+            "`--learn` on a clean 10-cycle demo, RMS over the last 3 cycles",
+            "≤ 0.02 rad",
+            "≤ 0.005",
+            "not built yet",
         )
         print()
         print(f"generate --realtime at 500 Hz for 20 s: {pacing(model)}")
