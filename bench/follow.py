@@ -99,6 +99,18 @@ def real_drift(real: Path) -> tuple[float, float, float] | None:
     return err, fixed, err / fixed
 
 
+def learn() -> float:
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(2000) / 100.0
+    q = motion.q_wxyz(t)
+    learner = OnlineLearner(1.8, "rmp")
+    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
+    last3 = t >= 14.0
+    return rms(quat.geodesic_distance(out[last3], q[last3]))
+
+
 def rows_file(tmp: Path, seconds: float = 200.0, rate: float = 500.0) -> tuple[Path, Path, int]:
     motion = synthetic.wiping(period_s=2.0)
     t0 = np.arange(400) / 200.0
@@ -206,7 +218,7 @@ def main() -> None:
             "`--learn` on a clean 10-cycle demo, RMS over the last 3 cycles",
             "≤ 0.02 rad",
             "≤ 0.005",
-            "not built yet",
+            f"{learn():.4f} rad (RMP, started 10 % off the period)",
         )
         print()
         print(f"generate --realtime at 500 Hz for 20 s: {pacing(model)}")

@@ -8,7 +8,7 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, schema_options, with_options
-from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
 FOLLOW_OPTIONS = (
@@ -24,6 +24,28 @@ FOLLOW_OPTIONS = (
         metavar="S",
     ),
 )
+
+LEARN_OPTIONS = (
+    FIT_OPTIONS[0],  # --method
+    next(p for p in OSCILLATOR_OPTIONS if p.name == "period"),
+    METHODS["rmp"].param("n_basis"),
+    METHODS["rmp"].param("forgetting"),
+    Param(
+        "checkpoint",
+        "float",
+        None,
+        "With --learn: write --save-model every this many seconds of data (atomically).",
+        "--checkpoint",
+        lo=0.0,
+        hi=1e9,
+        lo_open=True,
+        auto="only at the end",
+        metavar="S",
+    ),
+)
+"""What ``--learn`` takes: the method, the starting period, the kernels, the forgetting factor."""
+
+LEARN_FLAGS = {p.name: p.flag for p in LEARN_OPTIONS}
 
 MAX_COLLECTED_ROWS = 20_000_000
 """Most rows kept in memory for an output that is not streamed (a recording, TUM)."""
@@ -48,9 +70,16 @@ model periods from the model's frequency, held within 1/4 to 4 times it); the os
 is aligned to the model's by matching the waveform it learns to the model's; the DMP is stepped
 in phase by the phase the rhythm advanced (unit quaternions by construction).
 
+With --learn there is no model: the oscillator runs on the input from --period, the cycle is
+learned as a function of its phase and the weights by recursive least squares with forgetting,
+sample by sample (the paper's online learning); the output rows are the model as learned so far.
+--save-model writes the learned model (at the end, or every --checkpoint seconds of data).
+
 Examples:
 
   my_imu_node | pdmp follow model.json - > commands.csv
+
+  my_imu_node | pdmp follow --learn --period 1.2 --save-model learned.json > out.csv
 
   pdmp follow model.json walk.bag --topic /imu/data --lead 0.05 -o followed.csv
 
@@ -59,9 +88,15 @@ Examples:
 )
 
 
-@with_options(schema_options(FOLLOW_OPTIONS, "settings"), READ_OPTIONS)
+@with_options(
+    schema_options(FOLLOW_OPTIONS, "settings"),
+    schema_options(LEARN_OPTIONS, "learning"),
+    READ_OPTIONS,
+)
 def follow_command(
-    model: Annotated[str, typer.Argument(help="Model JSON.", metavar="MODEL")],
+    model: Annotated[
+        str | None, typer.Argument(help="Model JSON (none with --learn).", metavar="MODEL")
+    ] = None,
     source: Annotated[
         str,
         typer.Argument(
@@ -73,9 +108,17 @@ def follow_command(
         bool,
         typer.Option("--realtime", help="Replay a recording at the pace of its time stamps."),
     ] = False,
+    learn: Annotated[
+        bool, typer.Option("--learn", help="No model: learn one from the input as it comes.")
+    ] = False,
+    save_model: Annotated[
+        str | None,
+        typer.Option(help="With --learn: write the learned model here.", metavar="MODEL.json"),
+    ] = None,
     *,
     read: dict,
     settings: dict,
+    learning: dict,
 ) -> None:
     import itertools
 
@@ -86,6 +129,33 @@ def follow_command(
 
     defaults = {p.name: p.default for p in FOLLOW_OPTIONS}
     k, m, eta, lead = (settings.get(n, defaults[n]) for n in ("k", "m", "eta", "lead"))
+    if learn:
+        if model is not None and source == "-":
+            model, source = None, model  # the one positional is the input
+        if model is not None:
+            raise typer.BadParameter(
+                "--learn learns the model: give only INPUT", param_hint="MODEL"
+            )
+        if learning.get("period") is None:
+            raise typer.BadParameter(
+                "--learn needs the rhythm's approximate period, where the oscillator starts "
+                "(it adapts from there)",
+                param_hint="--period",
+            )
+        if "lead" in settings:
+            raise typer.BadParameter(
+                "applies to a fitted model, not to --learn", param_hint="--lead"
+            )
+    else:
+        if model is None:
+            raise typer.BadParameter(
+                "give a model file, or --learn to learn one", param_hint="MODEL"
+            )
+        given = next((LEARN_FLAGS[key] for key in learning), None)
+        if given is not None or save_model is not None:
+            raise typer.BadParameter("applies with --learn", param_hint=given or "--save-model")
+    if learning.get("checkpoint") is not None and save_model is None:
+        raise typer.BadParameter("writes --save-model: give it", param_hint="--checkpoint")
     live = source == "-"
     if live:
         given = [
@@ -104,22 +174,34 @@ def follow_command(
                 param_hint="--realtime",
             )
     output.refuse_overwrite(output_path, model, None if live else source)
+    output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
-    name = display_name(model)
-    est = model_json.estimator_from_model(
-        model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
-    )
     if m < 1:
         raise typer.BadParameter("follow needs at least one harmonic (M >= 1)", param_hint="--m")
-    try:
-        follower = Follower(est, k=k, m=m, eta=eta, lead_s=lead)
-    except InputError as exc:
-        raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
+    if learn:
+        from pdmp_cli.core.learn import OnlineLearner
+
+        hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
+        follower = OnlineLearner(
+            learning["period"], learning.get("method", "rmp"), k=k, m=m, eta=eta, **hyper
+        )
+        pose = False
+    else:
+        name = display_name(model)
+        est = model_json.estimator_from_model(
+            model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
+        )
+        try:
+            follower = Follower(est, k=k, m=m, eta=eta, lead_s=lead)
+        except InputError as exc:
+            raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
+        pose = est.position_ is not None
     rows = _live_rows(read) if live else _recording_rows(source, read, realtime)
-    pose = est.position_ is not None
     header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz" + (",x,y,z" if pose else "")
     stats = _Stats()
     states = _follow(follower, rows, stats, drop_invalid=read["drop_invalid"])
+    if learn and save_model is not None:
+        states = _checkpointed(states, follower, save_model, learning.get("checkpoint"))
     first = next(states, None)  # refusals of the input come before any output
     if first is None:
         raise InputError(f"{display_name(source)}: no rows to follow")
@@ -129,6 +211,17 @@ def follow_command(
         output.emit_chunks(_with_header(header, lines), output_path)
     else:
         _write_collected(states, output_path, pose)
+    if learn:
+        saved = ""
+        if save_model is not None:
+            _save(follower, save_model)
+            saved = f"; model -> {save_model}"
+        output.info(
+            f"learned from {stats.rows} row(s): period {follower.learned_period_s:.6g} s, the "
+            f"output {follower.recent_error_rad:.3g} rad RMS from the input over the last "
+            f"period{saved}"
+        )
+        return
     lock = (
         f"locked in at t = {follower.locked_since_s:.6g} s "
         f"({follower.locked_since_s - stats.first_t:.4g} s after the first row)"
@@ -141,6 +234,26 @@ def follow_command(
         f"followed {stats.rows} row(s){dropped}: {lock}; final frequency "
         f"{follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
     )
+
+
+def _save(learner, path: str) -> None:
+    from pdmp_cli.api import save_model
+
+    save_model(learner.model(), path)
+
+
+def _checkpointed(states, learner, path: str, every: float | None):
+    """The states, writing the learned model every ``every`` seconds of data."""
+    next_at = None
+    for state in states:
+        if every is not None:
+            if next_at is None:
+                next_at = state.t_s + every
+            elif state.t_s >= next_at:
+                _save(learner, path)
+                while next_at <= state.t_s:
+                    next_at += every
+        yield state
 
 
 _FILE_ONLY = {

@@ -44,6 +44,13 @@ rotation), which vanishes at 180 deg and turns negative beyond: the cycle stops 
 Measured: a 0.3 rad perturbation converges at 155 deg, and is not removed at 183 deg."""
 
 
+def _target(q: np.ndarray, w: np.ndarray, dw: np.ndarray, goal: np.ndarray, hp: dict) -> np.ndarray:
+    """QP-DMP's forcing target at orientations ``q`` with phase velocities ``w`` and their
+    derivatives ``dw`` (all (n, .)), amplitude divided out."""
+    spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+    return (dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)) / np.asarray(hp["amplitude"])
+
+
 def _spectral_derivative(x: np.ndarray) -> np.ndarray:
     """d/dphi of samples of a smooth periodic signal on a uniform grid over [0, 2 pi), axis 0."""
     m = len(x)
@@ -94,32 +101,48 @@ class QpDmp(PeriodicQuaternionDmp):
                 f"within {np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring "
                 f"2 Log(g * conj(q)) loses its stiffness at 180 deg); use {other}"
             )
-        amplitude = np.asarray(hp["amplitude"])
-
-        def target(q: np.ndarray, w: np.ndarray, dw: np.ndarray) -> np.ndarray:
-            spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
-            return (dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)) / amplitude
-
-        def at_samples(zeta: np.ndarray, dzeta: np.ndarray, ddzeta: np.ndarray) -> np.ndarray:
-            # d omega / d phi from the local expansion zeta(phi +- e) of each sample's series.
-            e = 1e-4
-            ahead = quat.angular_velocity_from_tangent(
-                zeta + e * dzeta + 0.5 * e * e * ddzeta, dzeta + e * ddzeta
-            )
-            behind = quat.angular_velocity_from_tangent(
-                zeta - e * dzeta + 0.5 * e * e * ddzeta, dzeta - e * ddzeta
-            )
-            q_s = quat.exp_mu(zeta, profile.mu)
-            w_s = quat.angular_velocity_from_tangent(zeta, dzeta)
-            return target(q_s, w_s, (ahead - behind) / (2.0 * e))
-
         w = profile.omega_phase
         self.weights_ = self._solve_weights(
-            profile, target(q, w, _spectral_derivative(w)), at_samples
+            profile,
+            _target(q, w, _spectral_derivative(w), goal, hp),
+            lambda z, dz, ddz: self._tangent_target(z, dz, ddz, profile.mu, goal, hp),
         )
         self.goal_ = goal
         self.q0_ = q[0].copy()
         self.velocity0_ = w[0].copy()
+
+    @staticmethod
+    def _tangent_target(
+        zeta: np.ndarray,
+        dzeta: np.ndarray,
+        ddzeta: np.ndarray,
+        mu: np.ndarray,
+        goal: np.ndarray,
+        hp: dict,
+    ) -> np.ndarray:
+        """Forcing targets (amplitude divided out) at samples given by their tangent coordinates
+        at ``mu`` and phase derivatives (n, 3): ``d omega / d phi`` from each sample's local
+        expansion ``zeta(phi +- e)``."""
+        e = 1e-4
+        ahead = quat.angular_velocity_from_tangent(
+            zeta + e * dzeta + 0.5 * e * e * ddzeta, dzeta + e * ddzeta
+        )
+        behind = quat.angular_velocity_from_tangent(
+            zeta - e * dzeta + 0.5 * e * e * ddzeta, dzeta - e * ddzeta
+        )
+        q = quat.exp_mu(zeta, mu)
+        w = quat.angular_velocity_from_tangent(zeta, dzeta)
+        return _target(q, w, (ahead - behind) / (2.0 * e), goal, hp)
+
+    def _online_goal(self, mu: np.ndarray, zeta_mean: np.ndarray) -> np.ndarray:
+        return quat.exp_mu(zeta_mean, mu)
+
+    def _online_set(self, mu: np.ndarray, goal: np.ndarray) -> None:
+        self.goal_ = goal
+
+    def _online_start(self, mu: np.ndarray, zeta0: np.ndarray, dzeta0: np.ndarray) -> None:
+        self.q0_ = quat.exp_mu(zeta0, mu)
+        self.velocity0_ = quat.angular_velocity_from_tangent(zeta0, dzeta0)
 
     STATE = {  # noqa: RUF012 (read-only table)
         **PeriodicQuaternionDmp.STATE,

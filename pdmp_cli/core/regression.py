@@ -9,7 +9,7 @@ import numpy as np
 
 from pdmp_cli.core.basis import kernels, normalized_kernels
 
-__all__ = ["Regression", "fit_weights", "rls_weights"]
+__all__ = ["RecursiveLeastSquares", "Regression", "fit_weights", "rls_weights"]
 
 Regression = Literal["lstsq", "lwr", "rls"]
 
@@ -89,23 +89,45 @@ def rls_weights(
     forgetting : float in (0, 1], the paper's lambda = 0.994
     ridge : float, the prior's ridge (see above)
     """
-    if not (0.0 < forgetting <= 1.0):
-        raise ValueError(f"forgetting factor: expected 0 < lambda <= 1, got {forgetting!r}")
+    learner = RecursiveLeastSquares(n_basis, h, target.shape[1], forgetting=forgetting, ridge=ridge)
     x_all = normalized_kernels(phi, n_basis, h)
-    w = np.zeros((n_basis, target.shape[1]))
-    p0 = 1.0 / max(float(ridge), RLS_MIN_RIDGE)
-    p = np.eye(n_basis) * p0
-    cap = p0 * n_basis
-    lam = float(forgetting)
     for t in range(len(phi)):
-        x = x_all[t]
+        learner.update_regressor(x_all[t], target[t])
+    return learner.weights
+
+
+class RecursiveLeastSquares:
+    """The state of :func:`rls_weights`, one sample at a time (an online learner's).
+
+    ``update(phi, f)`` takes a sample's phase (rad) and forcing target (d,); ``weights`` (N, d)
+    are the current estimate.
+    """
+
+    def __init__(
+        self, n_basis: int, h: float, d: int, *, forgetting: float = 0.994, ridge: float = 0.0
+    ) -> None:
+        if not (0.0 < forgetting <= 1.0):
+            raise ValueError(f"forgetting factor: expected 0 < lambda <= 1, got {forgetting!r}")
+        self.n_basis, self.h = n_basis, h
+        self.weights = np.zeros((n_basis, d))
+        p0 = 1.0 / max(float(ridge), RLS_MIN_RIDGE)
+        self._p = np.eye(n_basis) * p0
+        self._cap = p0 * n_basis
+        self._lam = float(forgetting)
+
+    def update(self, phi: float, target: np.ndarray) -> None:
+        """Learn from one sample at phase ``phi`` (rad) with forcing ``target`` (d,)."""
+        self.update_regressor(normalized_kernels(np.array([phi]), self.n_basis, self.h)[0], target)
+
+    def update_regressor(self, x: np.ndarray, target: np.ndarray) -> None:
+        """Learn from one sample given its normalised kernels ``x`` (N,)."""
+        p, lam = self._p, self._lam
         k = p @ x
         k /= lam + x @ k
-        w += np.outer(k, target[t] - x @ w)
+        self.weights += np.outer(k, target - x @ self.weights)
         p -= np.outer(k, x @ p)
         p /= lam
         if lam < 1.0:
             trace = np.trace(p)
-            if trace > cap:
-                p *= cap / trace
-    return w
+            if trace > self._cap:
+                p *= self._cap / trace

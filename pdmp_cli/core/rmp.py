@@ -47,20 +47,40 @@ class RmpDmp(PeriodicQuaternionDmp):
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         hp = self.hp_
-        amplitude = np.asarray(hp["amplitude"])
         goal = profile.zeta.mean(axis=0)
-
-        def target(zeta: np.ndarray, dzeta: np.ndarray, ddzeta: np.ndarray) -> np.ndarray:
-            f = periodic_dmp.forcing_target(zeta, dzeta, ddzeta, goal, hp["alpha_z"], hp["beta_z"])
-            return f / amplitude
-
         self.weights_ = self._solve_weights(
-            profile, target(profile.zeta, profile.dzeta, profile.ddzeta), target
+            profile,
+            self._tangent_target(profile.zeta, profile.dzeta, profile.ddzeta, profile.mu, goal, hp),
+            lambda z, dz, ddz: self._tangent_target(z, dz, ddz, profile.mu, goal, hp),
         )
         self.mu_ = profile.mu
         self.goal_ = goal
         self.q0_ = quat.exp_mu(profile.zeta[0], profile.mu)
         self.velocity0_ = profile.dzeta[0].copy()
+
+    @staticmethod
+    def _tangent_target(
+        zeta: np.ndarray,
+        dzeta: np.ndarray,
+        ddzeta: np.ndarray,
+        mu: np.ndarray,
+        goal: np.ndarray,
+        hp: dict,
+    ) -> np.ndarray:
+        """Forcing targets (amplitude divided out) of tangent coordinates and their phase
+        derivatives (n, 3); ``goal`` is the tangent goal."""
+        f = periodic_dmp.forcing_target(zeta, dzeta, ddzeta, goal, hp["alpha_z"], hp["beta_z"])
+        return f / np.asarray(hp["amplitude"])
+
+    def _online_goal(self, mu: np.ndarray, zeta_mean: np.ndarray) -> np.ndarray:
+        return zeta_mean
+
+    def _online_set(self, mu: np.ndarray, goal: np.ndarray) -> None:
+        self.mu_, self.goal_ = mu, goal
+
+    def _online_start(self, mu: np.ndarray, zeta0: np.ndarray, dzeta0: np.ndarray) -> None:
+        self.q0_ = quat.exp_mu(zeta0, mu)
+        self.velocity0_ = np.asarray(dzeta0, dtype=float).copy()
 
     STATE = {  # noqa: RUF012 (read-only table)
         **PeriodicQuaternionDmp.STATE,

@@ -195,3 +195,56 @@ def test_generate_realtime_paces_rows_and_reports_lateness(model: Path, tmp_path
     refused = run("generate", str(model), "--realtime", "-o", str(tmp_path / "x.csv"))
     assert refused.returncode == 2 and b"--realtime" in refused.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_learn_online_writes_rows_and_a_model_that_loads(tmp_path: Path) -> None:
+    import json
+
+    import pdmp_cli as pdmp
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(2000) / 100.0
+    q = motion.q_wxyz(t)
+    saved = tmp_path / "learned.json"
+    res = run(
+        "follow",
+        "--learn",
+        "--period",
+        "1.8",
+        "--save-model",
+        str(saved),
+        "--checkpoint",
+        "5",
+        stdin=csv_text(t, q).encode(),
+    )
+    assert res.returncode == 0, res.stderr.decode()
+    out = np.loadtxt(res.stdout.decode().splitlines()[1:], delimiter=",")
+    assert len(out) == len(t)
+    late = t >= 14.0
+    err = quat.geodesic_distance(out[late, 3:7], q[late])
+    assert np.sqrt(np.mean(err**2)) < 0.02
+    assert b"learned from 2000 row(s): period 2.0" in res.stderr
+    model = pdmp.load_model(saved)
+    assert model.period_ == pytest.approx(2.0, rel=0.01)
+    assert json.loads(saved.read_text())["diagnostics"]["period_source"] == "oscillator"
+    check = run("generate", str(saved), "--cycles", "2")
+    assert check.returncode == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--learn"], "--period"),
+        ([], "give a model file, or --learn"),
+        (["--learn", "--period", "1", "--lead", "0.1"], "not to --learn"),
+        (["--learn", "--period", "1", "--checkpoint", "2"], "writes --save-model"),
+    ],
+)
+def test_learn_options_are_checked(args: list[str], message: str) -> None:
+    res = run("follow", *args, stdin=b"t,qw,qx,qy,qz\n0,1,0,0,0\n")
+    assert res.returncode == 2 and message in res.stderr.decode()
+
+
+def test_learn_only_options_need_learn(model: Path) -> None:
+    res = run("follow", str(model), "--basis", "20", stdin=b"t,qw,qx,qy,qz\n0,1,0,0,0\n")
+    assert res.returncode == 2 and "applies with --learn" in res.stderr.decode()

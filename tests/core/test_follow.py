@@ -130,3 +130,25 @@ def test_the_sign_of_the_input_does_not_matter() -> None:
     _, a = follow(model, t, q)
     _, b = follow(model, t, q * flips[:, None])
     np.testing.assert_allclose([o.q_wxyz for o in a], [o.q_wxyz for o in b], atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["rmp", "qp"])
+def test_online_learning_from_a_clean_rhythm(method: str) -> None:
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(2000) / RATE  # 10 cycles
+    q = motion.q_wxyz(t)
+    learner = OnlineLearner(1.8, method)  # started 10 % off the true period
+    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), 1.0, atol=1e-12)
+    last3 = t >= 14.0
+    # Measured 0.0154 (RMP) rad RMS over the last 3 cycles (issue: must 0.02, goal 0.005).
+    assert rms(quat.geodesic_distance(out[last3], q[last3])) < 0.02
+    model = learner.model()
+    assert model.period_ == pytest.approx(2.0, rel=0.01)
+    cycle = model.rollout(cycles=1, rate=RATE).q_wxyz
+    # Its cycle is the demonstrated one at some phase offset.
+    truth = motion.q_wxyz(np.arange(200) / RATE)
+    best = min(quat.geodesic_distance(np.roll(cycle, s, axis=0), truth).max() for s in range(200))
+    assert best < 0.05

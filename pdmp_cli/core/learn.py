@@ -1,0 +1,227 @@
+"""Online learning as in the paper (§III-B): no model yet, only the live rhythm.
+
+Per input orientation ``q(t)``, with the first sample as the tangent centre ``mu``:
+
+1. ``zeta = Log(q * conj(mu))``; its mean and covariance are followed over about a period, and the
+   first principal direction ``d`` and spread ``sigma`` of that covariance give the oscillator's
+   input ``u = <zeta - mean, d> / sigma``.
+2. The :class:`~pdmp_cli.core.phase.AdaptiveOscillator` (K, M, eta) runs on ``u`` from the given
+   starting period, in units of that period.
+3. The cycle itself is learned as a function of the oscillator's phase ``phi``: a truncated Fourier
+   series per tangent axis, ``zeta_hat(phi) = Re sum_c Z_c e^{i c phi}``, adapted like the
+   oscillator's own (``Z_c += eta dt (zeta - zeta_hat) e^{-i c phi}``); it gives the sample's phase
+   derivatives exactly.
+4. The forcing target at ``phi`` from those derivatives (the method's, as a batch fit computes it)
+   updates the weights by recursive least squares with forgetting
+   (:class:`~pdmp_cli.core.regression.RecursiveLeastSquares`).
+5. The output is the model as learned so far, stepped in phase along ``phi`` (as a
+   :class:`~pdmp_cli.core.follow.Follower` steps a fitted one): unit quaternions by construction.
+
+:meth:`OnlineLearner.model` returns the learned model (a fitted estimator, ready to save).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.demo import FitReport
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.follow import (
+    FREQUENCY_RANGE,
+    MAX_GAP_CYCLES,
+    OSCILLATOR_STEP,
+    PHASE_STEP,
+    FollowState,
+)
+from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
+from pdmp_cli.core.phase import AdaptiveOscillator
+from pdmp_cli.core.regression import RecursiveLeastSquares
+
+__all__ = ["OnlineLearner"]
+
+TWO_PI = 2.0 * math.pi
+
+SERIES_RATE = 5.0
+"""Learning rate of the cycle's Fourier series, per model period (measured on a clean 10-cycle
+demo: 2 leaves 0.023 rad RMS over the last 3 cycles, 5 leaves 0.013, 10 leaves 0.022)."""
+
+
+class OnlineLearner:
+    """Learn a periodic DMP from a live orientation signal, sample by sample.
+
+    Parameters
+    ----------
+    period_s : the rhythm's approximate period (s), where the oscillator starts
+    method : a name of the method table (``"rmp"``, ``"qp"``)
+    k, m, eta : the adaptive oscillator's gains (``m`` also the harmonics of the learned cycle)
+    **hyperparameters : the method's (``n_basis``, ``forgetting``, ...); ``regression`` is RLS
+    """
+
+    def __init__(
+        self,
+        period_s: float,
+        method: str = DEFAULT_METHOD,
+        *,
+        k: float = 10.0,
+        m: int = 10,
+        eta: float = 2.0,
+        **hyperparameters,
+    ) -> None:
+        if not (math.isfinite(period_s) and period_s > 0):
+            raise InputError(f"period: expected a positive number of seconds, got {period_s!r}")
+        if int(m) != m or m < 1:
+            raise InputError(f"m: learning needs at least one Fourier term (M >= 1), got {m!r}")
+        hyperparameters.setdefault("regression", "rls")
+        est = method_spec(method).estimator_class()(**hyperparameters)
+        est.hp_ = hp = est.resolved_hyperparameters()
+        self.model_ = est
+        self.period_s = float(period_s)
+        self.oscillator = AdaptiveOscillator(TWO_PI, k=k, m=m, eta=eta)
+        self._ik = 1j * np.arange(int(m) + 1)
+        self._series = np.zeros((int(m) + 1, 3), dtype=complex)  # Z_c per axis
+        self._rls = RecursiveLeastSquares(
+            hp["n_basis"], hp["h"], 3, forgetting=hp["forgetting"], ridge=hp["ridge"]
+        )
+        est.weights_ = self._rls.weights  # the same array: the model is always the latest
+        est.position_ = None
+        est.period_ = self.period_s
+        self._mu: np.ndarray | None = None
+        self._mean = np.zeros(3)
+        self._cov = np.eye(3) * 1e-12
+        self._direction = np.array([1.0, 0.0, 0.0])
+        self._sigma = 1.0
+        self._state: list[float] | None = None
+        self._t_prev: float | None = None
+        self._t_first = 0.0
+        self._q_prev: np.ndarray | None = None
+        self._since_pca = 0.0
+        self._sq_error = 0.0  # over about the last period
+        self.rows = 0
+
+    def step(self, t_s: float, q_wxyz: np.ndarray) -> FollowState:
+        """Learn from the orientation ``q_wxyz`` (4,) at ``t_s`` (s, increasing) and return the
+        model's state as learned so far."""
+        q = np.asarray(q_wxyz, dtype=float)
+        est, osc = self.model_, self.oscillator
+        if self._q_prev is not None and float(q @ self._q_prev) < 0.0:
+            q = -q
+        if self._mu is None:
+            self._mu = q.copy()
+            est._online_set(self._mu, est._online_goal(self._mu, np.zeros(3)))
+            est._online_start(self._mu, np.zeros(3), np.zeros(3))
+            self._state = est.phase_state()
+            self._t_first = t_s
+        else:
+            dt = t_s - self._t_prev  # type: ignore[operator]
+            if not dt > 0.0:
+                raise InputError(
+                    f"t = {t_s!r} s: expected a time after the previous row's {self._t_prev!r} s"
+                )
+            self._learn(q, dt)
+        self._t_before = self._t_prev if self._t_prev is not None else float(t_s)
+        self._t_prev, self._q_prev = float(t_s), q
+        self.rows += 1
+        big_omega = osc.big_omega / self.period_s
+        q_out, omega, _ = est.phase_output(self._state, big_omega)  # type: ignore[arg-type]
+        if self.rows > 1:
+            a = min(1.0, (t_s - self._t_before) / self.period_s)
+            self._sq_error += a * (float(quat.geodesic_distance(q_out, q)) ** 2 - self._sq_error)
+        return FollowState(
+            t_s=float(t_s),
+            phase=osc.phi % TWO_PI,
+            frequency_hz=big_omega / TWO_PI,
+            q_wxyz=q_out,
+            omega=omega,
+            p_xyz=None,
+            locked=False,
+        )
+
+    def _learn(self, q: np.ndarray, dt: float) -> None:
+        est, osc = self.model_, self.oscillator
+        zeta = quat.log_mu(q, self._mu)
+        cycles = min(dt / self.period_s, MAX_GAP_CYCLES)
+        a = min(1.0, cycles)
+        centred = zeta - self._mean
+        self._mean += a * centred
+        self._cov += a * (np.outer(centred, centred) - self._cov)
+        self._since_pca += cycles
+        if self._since_pca >= 1.0 / 64.0 or self.rows < 3:
+            values, vectors = np.linalg.eigh(self._cov)
+            d = vectors[:, -1]
+            self._direction = d if float(d @ self._direction) >= 0.0 else -d
+            self._sigma = math.sqrt(max(values[-1], 1e-24))
+            self._since_pca = 0.0
+        u = float(centred @ self._direction) / self._sigma
+        phi0 = osc.phi
+        osc.step(u, cycles, max(1, math.ceil(cycles / OSCILLATOR_STEP)))
+        lo, hi = FREQUENCY_RANGE
+        osc.big_omega = min(max(osc.big_omega, lo * TWO_PI), hi * TWO_PI)
+        # The cycle's series at the new phase, and its phase derivatives.
+        wave = np.exp(self._ik * osc.phi)
+        series = self._series
+        estimate = (wave @ series).real
+        series += (SERIES_RATE * cycles) * np.outer(wave.conj(), zeta - estimate)
+        z0 = (wave @ series).real
+        z1 = ((self._ik * wave) @ series).real
+        z2 = ((self._ik * self._ik * wave) @ series).real
+        mean = series[0].real
+        goal = est._online_goal(self._mu, mean)
+        est._online_set(self._mu, goal)
+        target = est._tangent_target(z0[None], z1[None], z2[None], self._mu, goal, est.hp_)[0]
+        self._rls.update(osc.phi % TWO_PI, target)
+        advance = osc.phi - phi0
+        if advance <= 0.0:
+            return
+        n = max(1, math.ceil(advance / PHASE_STEP))
+        phases = phi0 + advance * np.arange(2 * n + 1) / (2 * n)
+        forcing = est.phase_forcing(phases).tolist()
+        self._state = est.phase_step(self._state, forcing, advance / n)  # type: ignore[arg-type]
+
+    @property
+    def learned_period_s(self) -> float:
+        """The rhythm's period as the oscillator has it now (s)."""
+        return self.period_s * TWO_PI / self.oscillator.big_omega
+
+    @property
+    def recent_error_rad(self) -> float:
+        """RMS geodesic distance of the output to the input over about the last period."""
+        return math.sqrt(self._sq_error)
+
+    def model(self):  # -> PeriodicQuaternionDmp
+        """The model learned so far: a fitted estimator (its phase-0 state taken on its own
+        limit cycle, as a batch fit does), ready for ``rollout`` or ``save_model``."""
+        if self._mu is None or self.rows < 2:
+            raise InputError("no model learned yet: expected at least two samples")
+        est = self.model_
+        cls = type(est)
+        period = self.learned_period_s
+        series = self._series
+        zeta0 = series.real.sum(axis=0)
+        dzeta0 = (self._ik[:, None] * series).real.sum(axis=0)
+        est._online_start(self._mu, zeta0, dzeta0)
+        est.rate_hz_ = (self.rows - 1) / max(self._t_prev - self._t_first, 1e-12)
+        state = {**est.learned_state(), "period": period, "weights": self._rls.weights.copy()}
+        model = cls.from_learned_state(dict(est.hp_), state)
+        model.position_ = None
+        per = 256
+        roll = model.rollout(n_samples=3 * per + 1, dt=period / per)
+        model.q0_, model.velocity0_ = roll.q_wxyz[2 * per].copy(), roll.velocity[2 * per].copy()
+        rms = self.recent_error_rad
+        model.fit_report_ = FitReport(
+            samples=self.rows,
+            duration_s=float(self._t_prev - self._t_first),
+            step_s=1.0 / state["rate_hz"],
+            harmonics=len(self._ik) - 1,
+            resampled=False,
+            max_error_rad=rms,
+            rms_error_rad=rms,
+            period_source="oscillator",
+        )
+        model.input_ = "<learned online>"
+        model.input_sha256_ = hashlib.sha256(repr((self.rows, period)).encode()).hexdigest()
+        model.rate_hz_ = state["rate_hz"]
+        return model
