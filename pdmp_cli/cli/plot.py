@@ -14,7 +14,9 @@ HELP = paragraphs(
 
 Panels: qw, qx, qy, qz (demonstration dashed, reproduction solid), angular velocity, angular
 acceleration and | |q| - 1 |. The format follows the file name: .png, .svg or .pdf. A phase track
-from pdmp phase --oscillator (t,phase,frequency_hz) is drawn as frequency over time.
+from pdmp phase --oscillator (t,phase,frequency_hz) is drawn as frequency over time; the output
+of pdmp follow as the paper's Fig. 4 (the components followed, the demonstration dashed, and the
+frequency).
 
 Examples:
 
@@ -94,6 +96,16 @@ def plot_command(
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
     elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
         _plot_convergence(name, data, model, output_path)
+        return
+    elif data.split(b"\n", 1)[0].strip().startswith(b"t,phase,frequency_hz,qw,qx,qy,qz"):
+        from pdmp_cli.io.plot import follow_figure
+
+        header = data.split(b"\n", 1)[0].decode().strip()
+        table = read_table(name, data, header, "followed run")
+        followed = Series("followed", table[:, 0], table[:, 3:7])
+        figure = follow_figure(followed, table[:, 2], demo_series, title=name)
+        save_figure(figure, output_path)
+        output.info(f"wrote {output_path}")
         return
     elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
         from pdmp_cli.io.plot import frequency_figure

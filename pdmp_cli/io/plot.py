@@ -22,6 +22,7 @@ __all__ = [
     "FORMATS",
     "Series",
     "convergence_figure",
+    "follow_figure",
     "frequency_figure",
     "orientation_figure",
     "save_figure",
@@ -145,6 +146,33 @@ def frequency_figure(t_s: np.ndarray, frequency_hz: np.ndarray, title: str = "")
     ax.legend(loc="lower right", fontsize="small")
     if title:
         ax.set_title(title)
+    return fig
+
+
+def follow_figure(
+    followed: Series, frequency_hz: np.ndarray, demo: Series | None = None, title: str = ""
+) -> Figure:
+    """The paper's Fig. 4 layout: the four quaternion components as demonstrated (dashed) and
+    followed or learned (solid), and the oscillator's frequency."""
+    fig = plt.figure(figsize=(8, 9), constrained_layout=True)
+    grid = fig.add_gridspec(5, 1)
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, 5)]
+    if demo is not None and float(demo.q_wxyz[0] @ followed.q_wxyz[0]) < 0.0:
+        demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega, demo.p_xyz)
+    for i, comp in enumerate(_COMPONENTS):
+        ax = axes[i]
+        if demo is not None:
+            ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="black", label=demo.label)
+        ax.plot(followed.t_s, followed.q_wxyz[:, i], "-", color="tab:blue", label=followed.label)
+        ax.set_ylabel(f"q{comp}")
+        ax.tick_params(labelbottom=False)
+    axes[0].legend(loc="upper right", fontsize="small")
+    axes[4].plot(followed.t_s, frequency_hz, "-", color="tab:red")
+    axes[4].set_ylabel("frequency (Hz)")
+    axes[4].set_xlabel("t (s)")
+    if title:
+        fig.suptitle(title)
     return fig
 
 

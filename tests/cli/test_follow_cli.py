@@ -248,3 +248,16 @@ def test_learn_options_are_checked(args: list[str], message: str) -> None:
 def test_learn_only_options_need_learn(model: Path) -> None:
     res = run("follow", str(model), "--basis", "20", stdin=b"t,qw,qx,qy,qz\n0,1,0,0,0\n")
     assert res.returncode == 2 and "applies with --learn" in res.stderr.decode()
+
+
+def test_a_followed_run_plots_as_the_paper_s_figure_4(model: Path, tmp_path: Path) -> None:
+    t, q = drifting_rows(seconds=10.0)
+    demo = tmp_path / "drift.csv"
+    demo.write_text(csv_text(t, q))
+    followed = tmp_path / "followed.csv"
+    assert run("follow", str(model), str(demo), "-o", str(followed)).returncode == 0
+    fig = tmp_path / "fig4.png"
+    res = run("plot", str(followed), "--demo", str(demo), "-o", str(fig))
+    assert res.returncode == 0, res.stderr.decode()
+    data = fig.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
