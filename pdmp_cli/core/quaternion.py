@@ -217,18 +217,24 @@ def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> n
         mu = normalize(aligned.mean(axis=0))
         if not np.all(np.isfinite(mu)):
             mu = aligned[0].copy()
+    mu = _karcher_steps(q, mu, fold=True, tol=tol, max_iter=max_iter, what="Karcher mean")
+    return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
+
+
+def _karcher_steps(
+    q: np.ndarray, mu: np.ndarray, *, fold: bool, tol: float, max_iter: int, what: str
+) -> np.ndarray:
+    """``mu <- Exp(mean_t Log(q_t conj(mu))) mu`` until the step is below ``tol`` (a warning
+    naming ``what`` if ``max_iter`` steps do not get there)."""
     for _ in range(max_iter):
-        step = _mean_log_relative(q, mu)
+        step = _mean_log_relative(q, mu, fold=fold)
         mu = multiply(exp(step), mu)
         if np.linalg.norm(step) < tol:
-            break
-    else:
-        warnings.warn(
-            f"Karcher mean did not converge in {max_iter} iterations",
-            ConvergenceWarning,
-            stacklevel=2,
-        )
-    return mu if float(np.sum(q @ mu)) >= 0.0 else -mu
+            return mu
+    warnings.warn(
+        f"{what} did not converge in {max_iter} iterations", ConvergenceWarning, stacklevel=3
+    )
+    return mu
 
 
 PATH_MEAN_FLOOR = 0.05
@@ -268,18 +274,7 @@ def path_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.n
         if not size > PATH_MEAN_FLOOR:
             return karcher_mean(q, tol=tol, max_iter=max_iter)
         mu = chord / size
-    for _ in range(max_iter):
-        step = _mean_log_relative(q, mu, fold=False)
-        mu = multiply(exp(step), mu)
-        if np.linalg.norm(step) < tol:
-            break
-    else:
-        warnings.warn(
-            f"the path mean did not converge in {max_iter} iterations",
-            ConvergenceWarning,
-            stacklevel=2,
-        )
-    return mu
+    return _karcher_steps(q, mu, fold=False, tol=tol, max_iter=max_iter, what="the path mean")
 
 
 def _right_matrix(r: np.ndarray) -> np.ndarray:

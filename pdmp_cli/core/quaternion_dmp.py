@@ -677,6 +677,33 @@ class PeriodicQuaternionDmp:
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    # -- what online learning (core/learn.py) asks of a method ------------------------------------
+    @staticmethod
+    def _tangent_target(
+        zeta: np.ndarray,
+        dzeta: np.ndarray,
+        ddzeta: np.ndarray,
+        mu: np.ndarray,
+        goal: np.ndarray,
+        hp: dict,
+    ) -> np.ndarray:
+        """Forcing targets (amplitude divided out), shape (n, 3), of samples given by their
+        tangent coordinates at ``mu`` and phase derivatives (n, 3) each; ``goal`` as
+        :meth:`_online_goal` gives it. Batch RLS fits and the online learner use it."""
+        raise NotImplementedError
+
+    def _online_goal(self, mu: np.ndarray, zeta_mean: np.ndarray) -> np.ndarray:
+        """The method's goal for a cycle of mean tangent coordinates ``zeta_mean`` at ``mu``."""
+        raise NotImplementedError
+
+    def _online_set(self, mu: np.ndarray, goal: np.ndarray) -> None:
+        """Set the learned centre and goal attributes."""
+        raise NotImplementedError
+
+    def _online_start(self, mu: np.ndarray, zeta0: np.ndarray, dzeta0: np.ndarray) -> None:
+        """Set ``q0_`` and ``velocity0_`` from the phase-0 tangent state."""
+        raise NotImplementedError
+
     def _sign_reference(self) -> np.ndarray:
         raise NotImplementedError
 
