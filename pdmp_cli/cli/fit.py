@@ -12,6 +12,7 @@ from pdmp_cli.cli.options import (
     READ_OPTIONS,
     Output,
     paragraphs,
+    refuse_recording_options,
     schema_options,
     with_options,
 )
@@ -170,6 +171,24 @@ def fit_command(
             output.info(warning, prefix="warning: ")
 
     if online:
+        refuse_recording_options(
+            read, "applies to a recording read whole; --online reads CSV rows as they come"
+        )
+        if demo != "-":
+            from pathlib import Path
+
+            from pdmp_cli.io.sources import detect
+
+            path = Path(demo)
+            head = b""
+            if path.is_file():
+                with open(path, "rb") as fh:
+                    head = fh.read(16)
+            if path.is_dir() or detect(head, path) != "text":
+                raise typer.BadParameter(
+                    "reads CSV rows as they come; a recording is read whole: drop --online",
+                    param_hint="--online",
+                )
         _fit_online(
             demo,
             fit_and_write,
@@ -193,7 +212,6 @@ def _fit_online(
 ) -> None:
     """Fit on CSV rows as they arrive: at every checkpoint of data time, and at the end."""
     import hashlib
-    import io
     import sys
     from dataclasses import replace
 
@@ -212,11 +230,7 @@ def _fit_online(
         )
     name = display_name(demo)
     try:
-        stream = (
-            io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="replace")
-            if demo == "-"
-            else open(demo, encoding="utf-8", errors="replace")
-        )
+        stream = sys.stdin.buffer if demo == "-" else open(demo, "rb")
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror}") from None
     with stream:

@@ -7,7 +7,14 @@ from typing import Annotated
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, schema_options, with_options
+from pdmp_cli.cli.options import (
+    READ_OPTIONS,
+    Output,
+    paragraphs,
+    refuse_recording_options,
+    schema_options,
+    with_options,
+)
 from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
@@ -158,16 +165,9 @@ def follow_command(
         raise typer.BadParameter("writes --save-model: give it", param_hint="--checkpoint")
     live = source == "-"
     if live:
-        given = [
-            flag
-            for key, flag in _FILE_ONLY.items()
-            if read.get(key) not in (None, False, "auto", "header")
-        ]
-        if given:
-            raise typer.BadParameter(
-                "applies to a recording file; a live stream on stdin is CSV rows",
-                param_hint=given[0],
-            )
+        refuse_recording_options(
+            read, "applies to a recording file; a live stream on stdin is CSV rows"
+        )
         if realtime:
             raise typer.BadParameter(
                 "paces a recording's rows; rows on stdin are followed as they arrive",
@@ -256,17 +256,6 @@ def _checkpointed(states, learner, path: str, every: float | None):
         yield state
 
 
-_FILE_ONLY = {
-    "topic": "--topic",
-    "frame": "--frame",
-    "parent": "--parent",
-    "start": "--start",
-    "end": "--end",
-    "time": "--time",
-    "format": "--format",
-}
-
-
 class _Stats:
     def __init__(self) -> None:
         self.rows = 0
@@ -281,14 +270,12 @@ def _live_rows(read: dict):
     seconds, refused when the first stamp is too large to be seconds (an integer epoch in ms, us
     or ns), announced when rows are half a second or more apart (milliseconds read as seconds?).
     """
-    import io
     import sys
 
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.linestream import iter_rows
 
-    stream = io.TextIOWrapper(sys.stdin.buffer, encoding="utf-8", errors="replace")
-    is_ns, rows = iter_rows(stream, "<stdin>", columns=read["columns"])
+    is_ns, rows = iter_rows(sys.stdin.buffer, "<stdin>", columns=read["columns"])
     unit = read["time_unit"] or ("ns" if is_ns else None)
     scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit or "s"]
     checked = unit is not None

@@ -222,6 +222,29 @@ READ_OPTIONS = OptionGroup(
 demonstration takes these (received as ``read``, the keywords of ``read_trajectory``)."""
 
 
+_RECORDING_ONLY = {
+    "topic": "--topic",
+    "frame": "--frame",
+    "parent": "--parent",
+    "start": "--start",
+    "end": "--end",
+    "time": "--time",
+    "format": "--format",
+}
+
+
+def refuse_recording_options(read: dict, why: str) -> None:
+    """A usage error naming the first of ``READ_OPTIONS`` given that a stream of CSV rows cannot
+    honour (``--topic``, ``--start``, ...): ``why`` says what reads that way."""
+    given = [
+        flag
+        for key, flag in _RECORDING_ONLY.items()
+        if read.get(key) not in (None, False, "auto", "header")
+    ]
+    if given:
+        raise typer.BadParameter(why, param_hint=given[0])
+
+
 def _schema_option(p: Param) -> inspect.Parameter:
     """The ``typer`` option of a schema entry (its flag, help and choices)."""
     if p.kind == "choice":

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TextIO
+from typing import BinaryIO
 
 import numpy as np
 
@@ -40,16 +40,17 @@ class Row:
 
 
 def iter_rows(
-    stream: TextIO, name: str, *, columns: str | None = None
+    stream: BinaryIO, name: str, *, columns: str | None = None
 ) -> tuple[bool, Iterator[Row]]:
     """Read the header of a CSV stream (columns found as for a whole file), then its rows as they
     arrive. Returns whether times are integer nanoseconds, and the row iterator."""
     header = ""
+    lines = _decoded(stream, name)
     line_no = 0
-    for raw in stream:
-        line_no += 1
+    for n, raw in lines:
         if raw.strip():
-            header = raw.strip()
+            header = raw.strip().lstrip("\ufeff")  # a byte-order mark, as the file reader takes
+            line_no = n
             break
     if not header:
         raise InputError(f"{name}: empty input, expected a CSV header such as t,qw,qx,qy,qz")
@@ -65,9 +66,7 @@ def iter_rows(
     nan4 = (float("nan"),) * 4
 
     def rows() -> Iterator[Row]:
-        n = line_no
-        for raw in stream:
-            n += 1
+        for n, raw in lines:
             if not raw.strip():
                 continue
             cells = split(raw.strip())
@@ -85,8 +84,20 @@ def iter_rows(
     return is_ns, rows()
 
 
+def _decoded(stream: BinaryIO, name: str) -> Iterator[tuple[int, str]]:
+    """``(line number, text)`` of each line as it arrives; a line that is not UTF-8 is refused,
+    naming it."""
+    for n, raw in enumerate(stream, start=1):
+        try:
+            yield n, raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError(
+                f"{name}: line {n} is not UTF-8 text; expected CSV rows t,qw,qx,qy,qz"
+            ) from None
+
+
 def iter_snapshots(
-    stream: TextIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
+    stream: BinaryIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
 ) -> Iterator[Snapshot]:
     """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
     is_ns, rows = iter_rows(stream, name, columns=columns)
@@ -104,7 +115,10 @@ def iter_snapshots(
             if next_at is None:
                 next_at = checkpoint_s
             if t_rel >= next_at:
-                next_at += checkpoint_s
+                # The next checkpoint is checkpoint_s of data after this one: a time jump (or a
+                # refused fit) does not turn every later row into a checkpoint.
+                while next_at <= t_rel:
+                    next_at += checkpoint_s
                 yield _snapshot(ts, qs, lines, is_ns, final=False)
     yield _snapshot(ts, qs, lines, is_ns, final=True)
 

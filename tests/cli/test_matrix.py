@@ -188,6 +188,22 @@ CASES += [
         "forgetting",
     ),
     (
+        "--online with a recording's option",
+        "fit",
+        lambda p: p.write_text(_demo_rows()),
+        ["--online", "--topic", "/ee_pose"],
+        2,
+        "--topic: applies to a recording read whole; --online reads CSV rows as they come",
+    ),
+    (
+        "--online on a recording",
+        "fit",
+        lambda p: p.write_bytes(b"#ROSBAG V2.0\n" + b"\0" * 64),
+        ["--online"],
+        2,
+        "--online: reads CSV rows as they come; a recording is read whole",
+    ),
+    (
         "a trajectory instead of a model",
         "generate",
         lambda p: p.write_text(_demo_rows()),
