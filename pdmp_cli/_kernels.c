@@ -200,6 +200,104 @@ void pdmp_qp_steps(const double *state, int64_t r, const double *f, const double
     }
 }
 
+/* ---- Following a rhythm: a DMP stepped in phase (twins of periodic_dmp.phase_rk4 and the QP
+ * steps of qp.QpDmp._phase_step, with core.follow.Follower._forcing's table interpolation), and
+ * one adaptive-oscillator step (twin of phase.AdaptiveOscillator.step). */
+
+/* The forcing at phase phi, columns col0 .. col0 + d - 1 of table (T + 1, width), linearly
+ * interpolated: table row i holds phase 2 pi i / T. */
+static void table_row(const double *table, int64_t T, int64_t width, int64_t col0, int64_t d,
+                      double phi, double *out)
+{
+    const double two_pi = 6.283185307179586;
+    double x = fmod(phi, two_pi);
+    if (x < 0.0) x += two_pi;
+    x *= (double)T / two_pi;
+    int64_t i = (int64_t)x;
+    if (i >= T) i = T - 1;
+    const double a = x - (double)i;
+    const double *lo = table + i * width + col0, *hi = lo + width;
+    for (int64_t c = 0; c < d; ++c) out[c] = lo[c] + a * (hi[c] - lo[c]);
+}
+
+/* n classical Runge-Kutta steps of `step` rad of the linear DMP y' = z,
+ * z' = alpha beta (g - y) - alpha z + f, d axes, the forcing read at first + j spacing. */
+void pdmp_phase_linear(double *y, double *z, int64_t d, const double *goal, double alpha,
+                       double beta, const double *table, int64_t T, int64_t width, int64_t col0,
+                       double first, double spacing, int64_t n, double step)
+{
+    const double ab = alpha * beta, hh = 0.5 * step, h6 = step / 6.0;
+    double f0[8], fm[8], f1[8];
+    if (d > 8) return;
+    table_row(table, T, width, col0, d, first, f0);
+    for (int64_t s = 0; s < n; ++s) {
+        table_row(table, T, width, col0, d, first + (2 * s + 1) * spacing, fm);
+        table_row(table, T, width, col0, d, first + (2 * s + 2) * spacing, f1);
+        for (int64_t i = 0; i < d; ++i) {
+            const double yi = y[i], zi = z[i], gi = goal[i];
+            const double k1y = zi, k1z = ab * (gi - yi) - alpha * zi + f0[i];
+            const double y2 = yi + hh * k1y, z2 = zi + hh * k1z;
+            const double k2y = z2, k2z = ab * (gi - y2) - alpha * z2 + fm[i];
+            const double y3 = yi + hh * k2y, z3 = zi + hh * k2z;
+            const double k3y = z3, k3z = ab * (gi - y3) - alpha * z3 + fm[i];
+            const double y4 = yi + step * k3y, z4 = zi + step * k3z;
+            const double k4y = z4, k4z = ab * (gi - y4) - alpha * z4 + f1[i];
+            y[i] = yi + h6 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
+            z[i] = zi + h6 * (k1z + 2.0 * k2z + 2.0 * k3z + k4z);
+        }
+        for (int64_t i = 0; i < d; ++i) f0[i] = f1[i];
+    }
+}
+
+/* n QP-DMP steps (RKMK4, or Euler) of state (7) in phase, p = (1, alpha, beta, g, step). */
+void pdmp_phase_qp(double *state, const double *p, int32_t euler, const double *table,
+                   int64_t T, int64_t width, double first, double spacing, int64_t n)
+{
+    double f0[3], fm[3], f1[3], next[7];
+    table_row(table, T, width, 0, 3, first, f0);
+    for (int64_t s = 0; s < n; ++s) {
+        table_row(table, T, width, 0, 3, first + (2 * s + 1) * spacing, fm);
+        table_row(table, T, width, 0, 3, first + (2 * s + 2) * spacing, f1);
+        if (euler)
+            euler_step(state, f0, p, next);
+        else
+            rkmk4_step(state, f0, fm, f1, p, next);
+        for (int i = 0; i < 7; ++i) state[i] = next[i];
+        for (int i = 0; i < 3; ++i) f0[i] = f1[i];
+    }
+}
+
+/* One oscillator step of `substeps` Euler steps of h with the input held at u; the series
+ * sum_c (re_c - i im_c)... kept as re + i im = alpha - i beta; s = (phi, Omega, error). */
+void pdmp_oscillator_step(double *re, double *im, int64_t m1, double *s, double u, double h,
+                          int64_t substeps, double k, double eta)
+{
+    double phi = s[0], big_omega = s[1], e = s[2];
+    const double rate = h * eta;
+    double cs[128], sn[128];
+    if (m1 > 128) return;
+    for (int64_t j = 0; j < substeps; ++j) {
+        double acc = 0.0;
+        for (int64_t c = 0; c < m1; ++c) {
+            cs[c] = cos((double)c * phi);
+            sn[c] = sin((double)c * phi);
+            acc += re[c] * cs[c] - im[c] * sn[c];
+        }
+        e = u - acc;
+        const double coupling = k * e * sin(phi);
+        const double re_e = rate * e;
+        for (int64_t c = 0; c < m1; ++c) {
+            re[c] += re_e * cs[c];
+            im[c] -= re_e * sn[c];
+        }
+        phi += h * (big_omega - coupling);
+        big_omega -= h * coupling;
+    }
+    s[0] = phi;
+    s[1] = big_omega;
+    s[2] = e;
+}
+
 /* ---- CSV: fixed-point rows (twin of io.fastcsv's NumPy path) ------------------------------
  * cols (c, n): column j, rows first .. first + count - 1, printed with decimals[j] fractional
  * digits, trailing zeros and a bare point dropped, '-' only on a non-zero rounded negative, ','

@@ -183,8 +183,11 @@ class Follower:
         self._table = table.ravel().tolist()
         self._table_width = table.shape[1]
         self._table_scale = FORCING_TABLE / TWO_PI
-        # State.
+        # State: a list of floats, or an array the compiled stepper advances in place.
         self._state = model.phase_state()
+        self._state_array = np.array(self._state)
+        self._table_array = np.ascontiguousarray(table)
+        self._stepper = model.phase_stepper(self._state_array, self._table_array)
         self._since_align = 0.0
         self._delta = 0.0  # the waveform match's offset
         self._trim = 0.0  # its refinement on the input (see _update_trim)
@@ -256,6 +259,10 @@ class Follower:
         if advance > limit:
             advance = limit + (advance - limit) % TWO_PI
         n = max(1, math.ceil(advance / PHASE_STEP))
+        if self._stepper is not None:
+            self._stepper(end - advance, advance / (2 * n), n, advance / n)
+            self._state = self._state_array.tolist()
+            return
         self._state = self.model.phase_step(
             self._state, self._forcing(end - advance, advance / (2 * n), 2 * n + 1), advance / n
         )

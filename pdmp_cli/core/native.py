@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 
-__all__ = ["Kernels", "kernels"]
+__all__ = ["Kernels", "kernels", "pointer"]
 
 _F64 = ctypes.POINTER(ctypes.c_double)
 _I64 = ctypes.POINTER(ctypes.c_int64)
@@ -25,6 +25,13 @@ _I64 = ctypes.POINTER(ctypes.c_int64)
 
 def _f64(a: np.ndarray) -> ctypes._Pointer:
     return a.ctypes.data_as(_F64)
+
+
+def pointer(a: np.ndarray) -> ctypes._Pointer:
+    """A float64 pointer to the C-contiguous float64 array ``a`` (keep ``a`` alive)."""
+    if a.dtype != np.float64 or not a.flags.c_contiguous:
+        raise ValueError("pointer: expected a C-contiguous float64 array")
+    return _f64(a)
 
 
 class Kernels:
@@ -70,7 +77,34 @@ class Kernels:
             ctypes.c_void_p,
         ]
         lib.pdmp_format_rows.restype = ctypes.c_int64
+        lib.pdmp_phase_linear.argtypes = [
+            _F64, _F64, ctypes.c_int64, _F64, ctypes.c_double, ctypes.c_double,
+            _F64, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64,
+            ctypes.c_double, ctypes.c_double, ctypes.c_int64, ctypes.c_double,
+        ]  # fmt: skip
+        lib.pdmp_phase_linear.restype = None
+        lib.pdmp_phase_qp.argtypes = [
+            _F64, _F64, ctypes.c_int32, _F64, ctypes.c_int64, ctypes.c_int64,
+            ctypes.c_double, ctypes.c_double, ctypes.c_int64,
+        ]  # fmt: skip
+        lib.pdmp_phase_qp.restype = None
+        lib.pdmp_oscillator_step.argtypes = [
+            _F64, _F64, ctypes.c_int64, _F64, ctypes.c_double, ctypes.c_double,
+            ctypes.c_int64, ctypes.c_double, ctypes.c_double,
+        ]  # fmt: skip
+        lib.pdmp_oscillator_step.restype = None
         self._lib = lib
+        self.phase_linear = lib.pdmp_phase_linear
+        """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
+        step)``: ``n`` RK4 steps in phase of the linear DMP on ``y``, ``z`` (d,) in place, the
+        forcing interpolated in ``table`` (T + 1, width) at ``first + j spacing`` (pointers from
+        :func:`pointer`; see ``periodic_dmp.phase_rk4``)."""
+        self.phase_qp = lib.pdmp_phase_qp
+        """``phase_qp(state, p, euler, table, T, width, first, spacing, n)``: QP-DMP's steps in
+        phase on ``state`` (7,) in place, ``p = (1, alpha, beta, g, step)``."""
+        self.oscillator_step = lib.pdmp_oscillator_step
+        """``oscillator_step(re, im, m + 1, s, u, h, substeps, k, eta)``: one
+        ``AdaptiveOscillator.step`` on the series ``re + i im`` and ``s = (phi, Omega, e)``."""
 
     def linear_recurrence(self, phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``x_{k+1} = Phi x_k + v_k``: ``phi`` (2, 2), ``x0`` (2, d), ``v`` (2, k, d); returns

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
@@ -269,31 +270,49 @@ class AdaptiveOscillator:
             raise InputError(f"starting frequency: expected a positive number, got {omega0!r}")
         self.k, self.eta = float(k), float(eta)
         self._ik = 1j * np.arange(int(m) + 1, dtype=float)
-        self.series = np.zeros(int(m) + 1, dtype=complex)
-        self.phi, self.big_omega, self.error = 0.0, float(omega0), 0.0
+        self._re = np.zeros(int(m) + 1)  # alpha
+        self._im = np.zeros(int(m) + 1)  # -beta
+        self._s = np.array([0.0, float(omega0), 0.0])  # phi, Omega, e
+        self._fast = native.kernels()
+        if self._fast is not None:
+            self._ptrs = tuple(native.pointer(a) for a in (self._re, self._im, self._s))
+
+    phi = property(lambda self: float(self._s[0]), lambda self, v: self._s.__setitem__(0, v))
+    big_omega = property(lambda self: float(self._s[1]), lambda self, v: self._s.__setitem__(1, v))
+    error = property(lambda self: float(self._s[2]))
+
+    @property
+    def series(self) -> np.ndarray:
+        return self._re + 1j * self._im
 
     @property
     def alpha(self) -> np.ndarray:
-        return self.series.real.copy()
+        return self._re.copy()
 
     @property
     def beta(self) -> np.ndarray:
-        return -self.series.imag
+        return -self._im
 
     def step(self, u: float, dt: float, substeps: int) -> None:
         """Advance by ``dt`` (in ``substeps`` Euler steps) with the input held at ``u``."""
         h = dt / substeps
-        k, rate, ik, series = self.k, h * self.eta, self._ik, self.series
-        phi, big_omega, e = self.phi, self.big_omega, self.error
+        if self._fast is not None:
+            re, im, s = self._ptrs
+            self._fast.oscillator_step(re, im, len(self._re), s, u, h, substeps, self.k, self.eta)
+            return
+        k, rate, ik, re, im = self.k, h * self.eta, self._ik, self._re, self._im
+        phi, big_omega, e = self._s
         sin = math.sin
         for _ in range(substeps):
             wave = np.exp(ik * phi)  # cos(c phi) + i sin(c phi)
-            e = u - (series @ wave).real
+            c, s = wave.real, wave.imag
+            e = u - (re @ c - im @ s)
             coupling = k * e * sin(phi)
-            series += (rate * e) * wave.conj()  # alpha += h eta e cos, beta += h eta e sin
+            re += (rate * e) * c  # alpha += h eta e cos
+            im -= (rate * e) * s  # beta += h eta e sin
             phi += h * (big_omega - coupling)
             big_omega -= h * coupling
-        self.phi, self.big_omega, self.error = phi, big_omega, float(e)
+        self._s[:] = (phi, big_omega, e)
 
 
 def adaptive_oscillator(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -174,6 +175,25 @@ class QpDmp(PeriodicQuaternionDmp):
         for k in range(0, len(f) - 1, 2):
             state = one(state, f[k], f[k + 1], f[k + 2], params)
         return state
+
+    def _phase_stepper(
+        self, fast: Any, part: np.ndarray, table: Any, t_rows: int, width: int
+    ) -> Callable[[float, float, int, float], None]:
+        from pdmp_cli.core import native
+
+        hp = self.hp_
+        params = np.array(
+            [1.0, float(hp["alpha_z"]), float(hp["beta_z"]), *map(float, self.goal_), 0.0]
+        )
+        sp, pp = native.pointer(part), native.pointer(params)
+        euler = int(hp["integrator"] == "euler")
+
+        def step(first: float, spacing: float, count: int, h: float) -> None:
+            params[7] = h
+            fast.phase_qp(sp, pp, euler, table, t_rows, width, first, spacing, count)
+            step.keep = (part, params)  # type: ignore[attr-defined]
+
+        return step
 
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
         return np.array(state[:4]), big_omega * np.array(state[4:])

@@ -648,6 +648,47 @@ class PeriodicQuaternionDmp:
         )
         return head + y + z
 
+    def phase_stepper(
+        self, state: np.ndarray, table: np.ndarray
+    ) -> Callable[[float, float, int, float], None] | None:
+        """The compiled twin of :meth:`phase_step` for a follower: a function ``step(first,
+        spacing, n, h)`` that advances ``state`` (a float64 array of a :meth:`phase_state`) in
+        place by ``n`` steps of ``h`` rad, the forcing interpolated linearly in ``table``
+        (:meth:`phase_forcing` at ``2 pi i / T``, ``i = 0..T``) at ``first + j spacing``. None
+        without the compiled kernels (the caller then uses :meth:`phase_step`)."""
+        from pdmp_cli.core import native
+
+        fast = native.kernels()
+        if fast is None:
+            return None
+        t_rows, width = len(table) - 1, table.shape[1]
+        tp = native.pointer(table)
+        n = self.PHASE_SIZE
+        head = self._phase_stepper(fast, state[:n], tp, t_rows, width)
+        if self.position_ is None:
+            return head
+        hp, pos = self.hp_, self.position_
+        y, z = state[n : n + 3], state[n + 3 : n + 6]
+        goal = np.ascontiguousarray(pos.goal, dtype=float)
+        yp, zp, gp = native.pointer(y), native.pointer(z), native.pointer(goal)
+        alpha, beta = float(hp["alpha_z"]), float(hp["beta_z"])
+
+        def step(first: float, spacing: float, count: int, h: float) -> None:
+            head(first, spacing, count, h)
+            fast.phase_linear(
+                yp, zp, 3, gp, alpha, beta, tp, t_rows, width, 3, first, spacing, count, h
+            )
+            step.keep = (y, z, goal, table)  # type: ignore[attr-defined]
+
+        return step
+
+    def _phase_stepper(
+        self, fast: Any, part: np.ndarray, table: Any, t_rows: int, width: int
+    ) -> Callable[[float, float, int, float], None]:
+        """The method's part of :meth:`phase_stepper` (``part`` the method's slice of the state,
+        ``table`` a pointer to the forcing table)."""
+        raise NotImplementedError
+
     @property
     def _position_goal(self) -> list[float]:
         return self.position_.goal.tolist()

@@ -9,6 +9,7 @@ The tangent goal ``g`` is the cycle mean of ``zeta`` (zero when ``mu`` is the Ka
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -101,6 +102,24 @@ class RmpDmp(PeriodicQuaternionDmp):
             state[:3], state[3:6], forcing, hp["alpha_z"], hp["beta_z"], self._goal_floats, step
         )
         return y + z
+
+    def _phase_stepper(
+        self, fast: Any, part: np.ndarray, table: Any, t_rows: int, width: int
+    ) -> Callable[[float, float, int, float], None]:
+        from pdmp_cli.core import native
+
+        y, z = part[:3], part[3:6]
+        goal = np.ascontiguousarray(self.goal_, dtype=float)
+        yp, zp, gp = native.pointer(y), native.pointer(z), native.pointer(goal)
+        alpha, beta = float(self.hp_["alpha_z"]), float(self.hp_["beta_z"])
+
+        def step(first: float, spacing: float, count: int, h: float) -> None:
+            fast.phase_linear(
+                yp, zp, 3, gp, alpha, beta, table, t_rows, width, 0, first, spacing, count, h
+            )
+            step.keep = (y, z, goal)  # type: ignore[attr-defined]
+
+        return step
 
     @property
     def _goal_floats(self) -> list[float]:

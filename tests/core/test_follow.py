@@ -152,3 +152,28 @@ def test_online_learning_from_a_clean_rhythm(method: str) -> None:
     truth = motion.q_wxyz(np.arange(200) / RATE)
     best = min(quat.geodesic_distance(np.roll(cycle, s, axis=0), truth).max() for s in range(200))
     assert best < 0.05
+
+
+@pytest.mark.parametrize("kind", ["rmp", "qp", "pose"])
+def test_the_compiled_follower_equals_the_reference(kind: str, monkeypatch) -> None:
+    from pdmp_cli.core import native
+
+    if native.kernels() is None:
+        pytest.fail("the compiled kernels are not built (pip install -e .)")
+    motion = synthetic.wiping(period_s=2.0)
+    t0 = np.arange(400) / 200.0
+    if kind == "pose":
+        p = np.column_stack([0.1 * np.sin(np.pi * t0), 0.05 * np.cos(np.pi * t0), 0 * t0])
+        model = RmpDmp().fit((t0, motion.q_wxyz(t0), p), period=2.0)
+    else:
+        model = (RmpDmp if kind == "rmp" else QpDmp)().fit((t0, motion.q_wxyz(t0)), period=2.0)
+    t, q = drifting(motion, seconds=20.0)
+    _, fast = follow(model, t, q)
+    monkeypatch.setattr(native, "kernels", lambda: None)
+    _, slow = follow(model, t, q)
+    for a, b in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(a.q_wxyz, b.q_wxyz, atol=1e-11)
+        np.testing.assert_allclose(a.omega, b.omega, atol=1e-9)
+        assert abs(a.phase - b.phase) < 1e-11 or abs(abs(a.phase - b.phase) - 2 * np.pi) < 1e-11
+        if kind == "pose":
+            np.testing.assert_allclose(a.p_xyz, b.p_xyz, atol=1e-12)
