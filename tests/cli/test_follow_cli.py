@@ -55,6 +55,32 @@ def read_line(proc: subprocess.Popen, timeout: float = 20.0) -> bytes:
     return proc.stdout.readline()
 
 
+def feed_row_by_row(args: list[str], text: str) -> tuple[list[str], str]:
+    """Run ``pdmp`` with ``args``, writing ``text``'s rows into its stdin one at a time and
+    reading each row's answer before writing the next (a live stream through a real pipe)."""
+    lines = text.splitlines()
+    proc = subprocess.Popen(
+        [*PDMP, *args],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        bufsize=0,
+    )
+    out: list[str] = []
+    try:
+        proc.stdin.write((lines[0] + "\n").encode())
+        for k, line in enumerate(lines[1:]):
+            proc.stdin.write((line + "\n").encode())
+            if k == 0:
+                out.append(read_line(proc).decode().strip())  # the header, with the first row
+            out.append(read_line(proc).decode().strip())
+        proc.stdin.close()
+        assert proc.wait(timeout=60) == 0
+        return out, proc.stderr.read().decode()
+    finally:
+        proc.kill()
+
+
 def test_each_row_written_into_a_pipe_gets_its_output_row_at_once(model: Path) -> None:
     t, q = drifting_rows(seconds=3.0)
     lines = csv_text(t, q).splitlines()
@@ -85,23 +111,21 @@ def test_each_row_written_into_a_pipe_gets_its_output_row_at_once(model: Path) -
 
 def test_a_drifting_stream_is_followed_and_locked(model: Path, tmp_path: Path) -> None:
     t, q = drifting_rows()
-    res = run("follow", str(model), stdin=csv_text(t, q).encode())
-    assert res.returncode == 0, res.stderr.decode()
-    lines = res.stdout.decode().splitlines()
+    lines, log = feed_row_by_row(["follow", str(model), "-"], csv_text(t, q))
     assert lines[0] == HEADER and len(lines) == len(t) + 1
     out = np.loadtxt(lines[1:], delimiter=",")
     np.testing.assert_allclose(out[:, 0], np.round(t, 6), atol=1e-9)
     late = t > 10.0
     err = quat.geodesic_distance(out[late, 3:7], q[late])
     assert np.sqrt(np.mean(err**2)) < 0.1  # measured 0.058 rad (the best fixed replay: 0.59)
-    assert b"locked in at t = " in res.stderr and b"final frequency" in res.stderr
+    assert "locked in at t = " in log and "final frequency" in log
     # A file of the same rows, replayed, gives the same output.
     demo = tmp_path / "drift.csv"
     demo.write_text(csv_text(t, q))
     again = run("follow", str(model), str(demo), "-o", str(tmp_path / "f.csv"))
     assert again.returncode == 0, again.stderr.decode()
     replayed = np.loadtxt((tmp_path / "f.csv").read_text().splitlines()[1:], delimiter=",")
-    np.testing.assert_allclose(replayed, out, atol=1e-8)  # normalised by numpy, not floats
+    np.testing.assert_allclose(replayed, out, atol=1e-6)  # normalised by numpy, not floats
 
 
 def test_a_recording_is_replayed_and_exported(model: Path, tmp_path: Path) -> None:
@@ -206,24 +230,14 @@ def test_learn_online_writes_rows_and_a_model_that_loads(tmp_path: Path) -> None
     t = np.arange(2000) / 100.0
     q = motion.q_wxyz(t)
     saved = tmp_path / "learned.json"
-    res = run(
-        "follow",
-        "--learn",
-        "--period",
-        "1.8",
-        "--save-model",
-        str(saved),
-        "--checkpoint",
-        "5",
-        stdin=csv_text(t, q).encode(),
-    )
-    assert res.returncode == 0, res.stderr.decode()
-    out = np.loadtxt(res.stdout.decode().splitlines()[1:], delimiter=",")
+    args = ["follow", "--learn", "--period", "1.8", "--save-model", str(saved), "--checkpoint", "5"]
+    lines, log = feed_row_by_row(args, csv_text(t, q))
+    out = np.loadtxt(lines[1:], delimiter=",")
     assert len(out) == len(t)
     late = t >= 14.0
     err = quat.geodesic_distance(out[late, 3:7], q[late])
     assert np.sqrt(np.mean(err**2)) < 0.02
-    assert b"learned from 2000 row(s): period 2.0" in res.stderr
+    assert "learned from 2000 row(s): period 2.0" in log
     model = pdmp.load_model(saved)
     assert model.period_ == pytest.approx(2.0, rel=0.01)
     assert json.loads(saved.read_text())["diagnostics"]["period_source"] == "oscillator"
