@@ -4,11 +4,13 @@ Every key is optional (``null`` or absent: the default); command-line flags over
 sets. The keys, their bounds and their documentation come from the method schemas
 (:func:`pdmp_cli.core.methods.all_params`); ``configs/default.yaml`` is :func:`default_yaml`'s
 output (``python -m pdmp_cli.io.config > configs/default.yaml`` rewrites it; a test keeps the two
-equal). YAML is read with ``yaml.safe_load`` only.
+equal). YAML is read with a ``yaml.SafeLoader`` (no Python objects) that refuses a key given
+twice and reads no base-60 numbers.
 """
 
 from __future__ import annotations
 
+import re
 import textwrap
 from typing import Any
 
@@ -22,6 +24,51 @@ from pdmp_cli.io.tabular import CONFIG_MAX_BYTES, read_bytes
 __all__ = ["default_yaml", "load_config", "options_markdown"]
 
 
+class _DuplicateKey(Exception):
+    """A mapping with one key twice (PyYAML would keep the last silently)."""
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.safe_load``'s loader with a key given twice refused and without YAML 1.1's base-60
+    numbers (``period: 1:30`` is the string "1:30", which the option then refuses, not 90)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: set = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise _DuplicateKey(key, key_node.start_mark.line + 1)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_StrictLoader.yaml_implicit_resolvers = {
+    first: [
+        (tag, regexp)
+        for tag, regexp in resolvers
+        if not (
+            tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") and ":" in regexp.pattern
+        )
+    ]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_YAML12_NUMBERS = (
+    (
+        "tag:yaml.org,2002:int",
+        r"^(?:[-+]?0b[0-1_]+|[-+]?0[0-7_]+|[-+]?(?:0|[1-9][0-9_]*)|[-+]?0x[0-9a-fA-F_]+)$",
+    ),
+    (
+        "tag:yaml.org,2002:float",
+        r"^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+][0-9]+)?|\.[0-9_]+(?:[eE][-+][0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+    ),
+)
+"""PyYAML's int and float patterns without their base-60 alternatives."""
+
+for _tag, _pattern in _YAML12_NUMBERS:
+    _StrictLoader.add_implicit_resolver(_tag, re.compile(_pattern), list("-+0123456789."))
+
+
 def load_config(path: str) -> dict[str, Any]:
     """The settings of a YAML config, each checked against its schema (``None`` left out).
 
@@ -30,7 +77,12 @@ def load_config(path: str) -> dict[str, Any]:
     """
     data = read_bytes(path, limit=CONFIG_MAX_BYTES, what="YAML config")
     try:
-        raw = yaml.safe_load(data) if data.strip() else {}
+        raw = yaml.load(data, Loader=_StrictLoader) if data.strip() else {}
+    except _DuplicateKey as exc:
+        key, line = exc.args
+        raise InputError(f"{path}: key {key!r} given twice (line {line}); give each once") from None
+    except RecursionError:
+        raise InputError(f"{path}: YAML nested too deeply for a config of options") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

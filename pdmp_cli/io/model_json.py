@@ -211,6 +211,19 @@ def _from_version_1(raw: dict[str, Any]) -> dict[str, Any]:
     return raw
 
 
+class _DuplicateKey(Exception):
+    """A JSON object with one key twice (``json`` would keep the last silently)."""
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
 def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
     """Parse and validate a model file (version 1 or 2; a version-1 file is returned as 2).
 
@@ -221,7 +234,17 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
         malformed field (named), or arrays of inconsistent shapes.
     """
     try:
-        raw = json.loads(text)
+        raw = json.loads(text, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:
+        raise ModelFormatError(
+            f"{name}: key {exc.args[0]!r} appears twice in one object; a model file has each "
+            "field once"
+        ) from None
+    except RecursionError:
+        raise ModelFormatError(
+            f"{name}: JSON nested too deeply to be a pdmp model (expected the JSON written by "
+            "pdmp fit)"
+        ) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         stripped = (
             text.lstrip()[:1] if isinstance(text, str) else text.lstrip()[:1].decode("latin-1")
@@ -234,6 +257,10 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
         if isinstance(exc, UnicodeDecodeError):
             raise ModelFormatError(f"{name}: not UTF-8 text, expected a JSON model") from None
         raise ModelFormatError(f"{name}: invalid JSON ({exc.msg} at line {exc.lineno})") from None
+    except ValueError:  # an integer beyond Python's 4300-digit conversion limit
+        raise ModelFormatError(
+            f"{name}: a number with more than 4300 digits; not a pdmp model"
+        ) from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise ModelFormatError(f'{name}: not a pdmp model (expected "format": "{FORMAT}")')
     version = raw.get("version")

@@ -55,7 +55,11 @@ def test_every_bundled_config_loads(path: Path) -> None:
         ("- 1\n- 2\n", "expected a mapping"),
         ("a: [1,\n", "invalid YAML"),
         ("goal: !!python/object/apply:os.system ['true']\n", "invalid YAML"),
+        ("n_basis: 30\nn_basis: 40\n", r"key 'n_basis' given twice \(line 2\); give each once"),
+        ("period: 1:30\n", "key period: expected a number in .*, got '1:30'"),  # not 90 (base 60)
+        ("[" * 100000 + "]" * 100000, "YAML nested too deeply"),
     ],
+    ids=lambda v: v[:40] if isinstance(v, str) else v,
 )
 def test_bad_configs_name_the_key(tmp_path: Path, text: str, match: str) -> None:
     path = tmp_path / "c.yaml"
@@ -85,3 +89,23 @@ def test_fit_help_lists_every_option_of_the_schema() -> None:
     for p in all_params():
         assert p.flag in out
         assert p.help.split(":")[0].split(" (")[0] in " ".join(out.split())
+
+
+def test_yaml_numbers_read_as_before_but_base_60() -> None:
+    import yaml
+
+    from pdmp_cli.io.config import _StrictLoader
+
+    for text in (
+        "a: 12",
+        "a: 1.5",
+        "a: -2",
+        "a: 2.5e-3",
+        "a: 0x1f",
+        "a: .inf",
+        "a: 1e3",
+        "a: 1_000",
+    ):
+        assert yaml.load(text, Loader=_StrictLoader) == yaml.safe_load(text), text
+    assert yaml.load("a: 1:30", Loader=_StrictLoader) == {"a": "1:30"}
+    assert yaml.safe_load("a: 1:30") == {"a": 90}  # what PyYAML's own loader does
