@@ -37,12 +37,15 @@ def check_command(
     # In pieces: `pdmp generate --duration 10000 | pdmp check -` runs in bounded memory.
     checker = TrajectoryChecker(tol=tol)
     name, offset, t0 = trajectory, None, None
-    for raw in read_sample_chunks(trajectory, columns=columns):
+    for raw in read_sample_chunks(trajectory, columns=columns, others=True):
         if t0 is None:
             name, offset = raw.name, raw.row_offset
             finite = raw.t[np.isfinite(raw.t)] if raw.t.dtype.kind == "f" else raw.t
             t0 = finite[0] if len(finite) else 0  # a NaN first stamp is a fault, not the origin
-        checker.feed(raw.seconds_from(t0), raw.q_wxyz)
+        others = dict(raw.others or {})
+        if raw.p_xyz is not None:
+            others.update(zip("xyz", raw.p_xyz.T, strict=True))
+        checker.feed(raw.seconds_from(t0), raw.q_wxyz, others)
     report = checker.report()
     lines = [f"{name}: {report.samples} samples"]
     for r in report.results:

@@ -59,14 +59,27 @@ class TrajectoryChecker:
         self._dot = (np.inf, None)  # smallest q_t . q_t+1 and the row t+1
         self._dt = (np.inf, None)  # smallest time step and its later row
         self._last: tuple[float, np.ndarray] | None = None
+        self._other_bad: dict[str, tuple[int, int]] = {}  # column -> (count, first row)
 
-    def feed(self, t: np.ndarray, q_wxyz: np.ndarray) -> None:
-        """Check the next ``len(t)`` rows (``t`` seconds, ``q_wxyz`` (n, 4) as read)."""
+    def feed(
+        self,
+        t: np.ndarray,
+        q_wxyz: np.ndarray,
+        others: dict[str, np.ndarray] | None = None,
+    ) -> None:
+        """Check the next ``len(t)`` rows (``t`` seconds, ``q_wxyz`` (n, 4) as read; ``others``
+        the file's other numeric columns, checked finite)."""
         t = np.asarray(t, dtype=float)
         q = np.asarray(q_wxyz, dtype=float).reshape(-1, 4)
         if not len(q):
             return
         base = self._n
+        for col, values in (others or {}).items():
+            bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
+            count, first = self._other_bad.get(col, (0, -1))
+            if len(bad):
+                first = first if first >= 0 else base + int(bad[0])
+            self._other_bad[col] = (count + len(bad), first)
         finite = np.all(np.isfinite(q), axis=1) & np.isfinite(t)
         bad = np.flatnonzero(~finite)
         if len(bad) and self._first_bad is None:
@@ -114,6 +127,20 @@ class TrajectoryChecker:
                 f"| |q| - 1 | <= {self.tol:g}",
             ),
         ]
+        if self._other_bad:
+            bad = {c: v for c, v in self._other_bad.items() if v[0]}
+            first = min((v[1] for v in bad.values()), default=None)
+            names = ", ".join(self._other_bad)
+            results.append(
+                CheckResult(
+                    "other columns finite",
+                    not bad,
+                    first,
+                    float(sum(v[0] for v in bad.values())),
+                    f"no NaN or infinite values in {names}"
+                    + (f" (bad: {', '.join(bad)})" if bad else ""),
+                )
+            )
         if self._n >= 2:
             results.append(
                 CheckResult(

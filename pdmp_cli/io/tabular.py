@@ -100,6 +100,8 @@ class RawSamples:
     sha256 : str, of the input bytes
     row_offset : int, file line number of data row 0, or the line number of every row
     p_xyz : ndarray, shape (n, 3), or None, positions where the file has one unambiguous set
+    others : dict of column name to float array (n,), the file's other numeric columns (NaN where
+        a cell is not a number), when asked for (``pdmp check`` checks them all); else None
     """
 
     name: str
@@ -109,6 +111,7 @@ class RawSamples:
     row_offset: int | np.ndarray
     p_xyz: np.ndarray | None = None
     notes: tuple[str, ...] = ()
+    others: dict[str, np.ndarray] | None = None
 
     @property
     def t_s(self) -> np.ndarray:
@@ -452,6 +455,7 @@ def read_samples(
     time: str = "header",
     sha256: str | None = None,
     time_unit: str | None = None,
+    others: bool = False,
 ) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
@@ -494,7 +498,7 @@ def read_samples(
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
-    plan = _csv_plan(name, data, columns, fmt, time, time_unit)
+    plan = _csv_plan(name, data, columns, fmt, time, time_unit, others)
     body = _without_trailing_space(data)
     _check_field_counts(name, body, plan)
     frame = _parse(name, plan, io.BytesIO(body))
@@ -508,6 +512,7 @@ def read_samples(
         row_offset=plan.first + 2,
         p_xyz=p,
         notes=_time_notes(plan, frame, t, unit),
+        others=plan.other_columns(frame) if others else None,
     )
 
 
@@ -587,10 +592,26 @@ class _CsvPlan:
     p_cols: list[str] | None
     time_unit: str | None  # declared by the header or --time-unit; None: from the values
     name: str = ""
+    others: tuple[str, ...] = ()  # the remaining columns, read when asked for
 
     @property
     def wanted(self) -> list[str]:
-        return [self.t_col, *self.q_cols, *(self.p_cols or [])]
+        return [self.t_col, *self.q_cols, *(self.p_cols or []), *self.others]
+
+    def other_columns(self, frame) -> dict[str, np.ndarray]:
+        """The :attr:`others` that hold numbers, as floats (a cell that is not a number: NaN);
+        a column of text (a frame id, a label) is left out."""
+        import pandas as pd
+
+        out = {}
+        for col in self.others:
+            series = frame[col]
+            if series.dtype.kind not in "iuf":
+                series = pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
+                if not series.notna().any():
+                    continue
+            out[col] = series.to_numpy(dtype=float)
+        return out
 
     def samples(
         self, frame, unit: str | None = None
@@ -627,7 +648,13 @@ class _CsvPlan:
 
 
 def _csv_plan(
-    name: str, data: bytes, columns: str | None, fmt: str, time: str, time_unit: str | None = None
+    name: str,
+    data: bytes,
+    columns: str | None,
+    fmt: str,
+    time: str,
+    time_unit: str | None = None,
+    others: bool = False,
 ) -> _CsvPlan:
     """Find the header line, the delimiter and the columns from the first lines of ``data``."""
     lines = _lines(data, 4096)
@@ -658,7 +685,9 @@ def _csv_plan(
         unit = "ns"
     if time_unit is not None:
         unit = time_unit
-    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, unit, name)
+    used = {t_col, *q_cols, *(p_cols or [])}
+    rest = tuple(h for h in header_names if h not in used) if others else ()
+    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, unit, name, rest)
 
 
 def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
@@ -695,7 +724,12 @@ _HEAD = 1 << 20
 
 
 def read_sample_chunks(
-    source: str, *, columns: str | None = None, time: str = "header", rows: int = 1 << 18
+    source: str,
+    *,
+    columns: str | None = None,
+    time: str = "header",
+    rows: int = 1 << 18,
+    others: bool = False,
 ) -> Iterator[RawSamples]:
     """:func:`read_samples` in pieces of at most ``rows`` rows, for inputs too large to hold (a
     long ``pdmp generate`` piped into ``pdmp check``): memory stays O(rows).
@@ -712,7 +746,9 @@ def read_sample_chunks(
     try:
         head = stream.read(_HEAD)
         if len(head) < _HEAD or head.isspace():
-            yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
+            yield read_samples(
+                source, columns=columns, data=head + stream.read(), time=time, others=others
+            )
             return
         if looks_like_json(head) or b"\x00" in head[:4096]:
             yield read_samples(source, columns=columns, data=head, time=time)  # its refusal
@@ -720,7 +756,7 @@ def read_sample_chunks(
         if columns is None and _looks_like_tum(_lines(head, 64)):
             yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
             return
-        plan = _csv_plan(name, head, columns, "csv", time)
+        plan = _csv_plan(name, head, columns, "csv", time, others=others)
         replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
         line, unit = plan.first + 2, None
         try:
@@ -728,7 +764,10 @@ def read_sample_chunks(
                 if unit is None:
                     unit = plan.unit_of(frame[plan.t_col])
                 t, q, p = plan.samples(frame, unit)
-                yield RawSamples(name=name, t=t, q_wxyz=q, sha256="", row_offset=line, p_xyz=p)
+                extra = plan.other_columns(frame) if others else None
+                yield RawSamples(
+                    name=name, t=t, q_wxyz=q, sha256="", row_offset=line, p_xyz=p, others=extra
+                )
                 line += len(frame)
         except UnicodeDecodeError:
             raise InputError(f"{name}: not UTF-8 text, expected a CSV trajectory") from None
