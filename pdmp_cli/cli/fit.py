@@ -212,13 +212,12 @@ def _fit_online(
 ) -> None:
     """Fit on CSV rows as they arrive: at every checkpoint of data time, and at the end."""
     import hashlib
-    import sys
     from dataclasses import replace
 
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.trajectory import trajectory_from_samples
     from pdmp_cli.io.linestream import iter_snapshots
-    from pdmp_cli.io.tabular import display_name
+    from pdmp_cli.io.tabular import display_name, stdin_bytes
 
     if checkpoint is not None and output_path in (None, "-"):
         raise typer.BadParameter(
@@ -230,7 +229,7 @@ def _fit_online(
         )
     name = display_name(demo)
     try:
-        stream = sys.stdin.buffer if demo == "-" else open(demo, "rb")
+        stream = stdin_bytes() if demo == "-" else open(demo, "rb")
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror}") from None
     with stream:

@@ -270,12 +270,12 @@ def _live_rows(read: dict):
     seconds, refused when the first stamp is too large to be seconds (an integer epoch in ms, us
     or ns), announced when rows are half a second or more apart (milliseconds read as seconds?).
     """
-    import sys
 
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.linestream import iter_rows
+    from pdmp_cli.io.tabular import stdin_bytes
 
-    is_ns, rows = iter_rows(sys.stdin.buffer, "<stdin>", columns=read["columns"])
+    is_ns, rows = iter_rows(stdin_bytes(), "<stdin>", columns=read["columns"])
     unit = read["time_unit"] or ("ns" if is_ns else None)
     scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit or "s"]
     checked = unit is not None

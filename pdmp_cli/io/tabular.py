@@ -161,7 +161,7 @@ def read_bytes(source: str, *, limit: int | None = None, what: str = "file") -> 
     if limit is not None:
         return _read_bounded(source, limit, what)
     if source == "-":
-        return sys.stdin.buffer.read()
+        return stdin_bytes().read()
     try:
         return Path(source).read_bytes()
     except FileNotFoundError:
@@ -179,7 +179,7 @@ def _read_bounded(source: str, limit: int, what: str) -> bytes:
         )
 
     if source == "-":
-        data = sys.stdin.buffer.read(limit + 1)
+        data = stdin_bytes().read(limit + 1)
         if len(data) > limit:
             raise too_large(f"over {limit}")
         return data
@@ -774,13 +774,25 @@ def read_sample_chunks(
         except pd.errors.ParserError as exc:
             raise InputError(f"{name}: cannot parse as CSV: {str(exc).splitlines()[0]}") from None
     finally:
-        if stream is not sys.stdin.buffer:
+        if source != "-":
             stream.close()
+
+
+def stdin_bytes():  # -> BinaryIO
+    """Standard input as bytes, or :class:`InputError` when it is closed (``pdmp fit - <&-``)."""
+    if sys.stdin is None:
+        raise InputError(
+            "<stdin>: standard input is closed; give a file, or pipe the data in (... | pdmp ...)"
+        )
+    try:
+        return sys.stdin.buffer
+    except (AttributeError, ValueError):
+        raise InputError("<stdin>: standard input is not readable as bytes") from None
 
 
 def _open_binary(source: str):
     if source == "-":
-        return sys.stdin.buffer
+        return stdin_bytes()
     try:
         return open(source, "rb")  # closed by the caller
     except FileNotFoundError:

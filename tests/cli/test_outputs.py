@@ -258,3 +258,31 @@ def test_inputs_that_would_hang_or_run_away_are_refused_before_reading(
     res = run(*args, cwd=tmp_path)
     assert res.returncode == 3
     assert message in one_line(res.stderr)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["fit", "-"],
+        ["fit", "-", "--online"],
+        ["ingest", "-"],
+        ["check", "-"],
+        ["phase", "-"],
+        ["generate", "-"],
+        ["plot", "-", "-o", "x.png"],
+    ],
+    ids=lambda a: " ".join(a),
+)
+def test_a_closed_stdin_is_one_line_not_an_internal_error(args: list[str], tmp_path: Path) -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "pdmp_cli", *args],
+        capture_output=True,
+        cwd=tmp_path,
+        preexec_fn=lambda: os.close(0),  # fd 0 closed, as the shell's `<&-`
+        timeout=60,
+    )
+    assert res.returncode == 3, res.stderr
+    assert res.stderr.decode().strip() == (
+        "pdmp: error: <stdin>: standard input is closed; give a file, or pipe the data in "
+        "(... | pdmp ...)"
+    )
