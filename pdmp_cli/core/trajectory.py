@@ -218,7 +218,19 @@ def trajectory_from_samples(
     # raw unit) for a crop that counts from there, which then restarts them at 0 (see crop).
     dt = t - (t[0] if origin is None else t.dtype.type(origin))
     t_s = dt.astype(float) * 1e-9 if np.issubdtype(t.dtype, np.integer) else dt.astype(float)
+    if len(t_s) >= 2:
+        step = float(np.median(np.diff(t_s)))
+        if not step >= MIN_STEP_S:  # subnormal stamps, or a unit read wrong
+            raise InputError(
+                f"time steps of {step:.3g} s (the median): below {MIN_STEP_S:g} s no recording "
+                f"is sampled, so these times are not seconds; say their unit with "
+                f"{option('time_unit')}"
+            )
     return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p)
+
+
+MIN_STEP_S = 1e-9
+"""The smallest median sample step (s) a trajectory may have: one nanosecond."""
 
 
 def is_uniform(t_s: np.ndarray, rtol: float = 1e-3) -> bool:

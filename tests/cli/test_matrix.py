@@ -146,6 +146,14 @@ CASES += [
         "no motion",
     ),
     (
+        "subnormal time stamps",
+        "fit",
+        lambda p: p.write_text(_demo_rows(lambda t, q: t.__setitem__(slice(None), t * 1e-321))),
+        [],
+        3,
+        "time steps of .* s \\(the median\\): below 1e-09 s no recording is sampled",
+    ),
+    (
         "huge time gap",
         "fit",
         lambda p: p.write_text(
