@@ -180,7 +180,6 @@ class Follower:
         # interpolation is within ~3e-6 of the exact forcing, far below the fit's error.
         grid = TWO_PI * np.arange(FORCING_TABLE + 1) / FORCING_TABLE
         table = model.phase_forcing(grid)
-        self._table = table.ravel().tolist()
         self._table_width = table.shape[1]
         self._table_scale = FORCING_TABLE / TWO_PI
         # State: a list of floats, or an array the compiled stepper advances in place.
@@ -188,6 +187,8 @@ class Follower:
         self._state_array = np.array(self._state)
         self._table_array = np.ascontiguousarray(table)
         self._stepper = model.phase_stepper(self._state_array, self._table_array)
+        # The reference path (no compiled kernels) reads the table as floats.
+        self._table = table.ravel().tolist() if self._stepper is None else []
         self._since_align = 0.0
         self._delta = 0.0  # the waveform match's offset
         self._trim = 0.0  # its refinement on the input (see _update_trim)

@@ -643,7 +643,7 @@ class PeriodicQuaternionDmp:
             [row[3:] for row in forcing],
             hp["alpha_z"],
             hp["beta_z"],
-            self._position_goal,
+            self.position_.goal.tolist(),
             step,
         )
         return head + y + z
@@ -688,10 +688,6 @@ class PeriodicQuaternionDmp:
         """The method's part of :meth:`phase_stepper` (``part`` the method's slice of the state,
         ``table`` a pointer to the forcing table)."""
         raise NotImplementedError
-
-    @property
-    def _position_goal(self) -> list[float]:
-        return self.position_.goal.tolist()
 
     def phase_output(
         self, state: list[float], big_omega: float

@@ -99,7 +99,7 @@ class RmpDmp(PeriodicQuaternionDmp):
     ) -> list[float]:
         hp = self.hp_
         y, z = periodic_dmp.phase_rk4(
-            state[:3], state[3:6], forcing, hp["alpha_z"], hp["beta_z"], self._goal_floats, step
+            state[:3], state[3:6], forcing, hp["alpha_z"], hp["beta_z"], self.goal_.tolist(), step
         )
         return y + z
 
@@ -121,25 +121,13 @@ class RmpDmp(PeriodicQuaternionDmp):
 
         return step
 
-    @property
-    def _goal_floats(self) -> list[float]:
-        return self.goal_.tolist()
-
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
         y, z = state[:3], state[3:]
-        q = scalar.exp_times(y, self._mu_floats)  # type: ignore[arg-type]
+        q = scalar.exp_times(y, self.mu_.tolist())  # type: ignore[arg-type]
         w = scalar.tangent_angular_velocity(
             y, (big_omega * z[0], big_omega * z[1], big_omega * z[2])
         )  # type: ignore[arg-type]
         return np.array(q), np.array(w)
-
-    @property
-    def _mu_floats(self) -> tuple[float, ...]:
-        cached = self.__dict__.get("_mu_cache")
-        if cached is None or cached[0] is not self.mu_:
-            cached = (self.mu_, tuple(map(float, self.mu_)))
-            self.__dict__["_mu_cache"] = cached
-        return cached[1]
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         if self.hp_["integrator"] == "exact":
