@@ -98,6 +98,7 @@ def fit(
     phase: Literal["time", "oscillator"] = "time",
     force: bool = False,
     position: bool = True,
+    segment: Literal["auto", "all"] = "auto",
     **hyperparameters: Any,
 ) -> PeriodicQuaternionDmp:
     """Learn a periodic DMP from a demonstration, as ``pdmp fit`` does.
@@ -113,6 +114,8 @@ def fit(
         demonstration whose speed drifts); the model replays at the frequency it settled on
     force : fit a demonstration beyond the methods' reach anyway (with a note)
     position : also learn the positions of a pose demonstration
+    segment : ``"auto"`` fits only the steady rhythmic part of a multi-cycle recording with a
+        clear non-rhythmic head or tail (a note names the window); ``"all"`` fits every sample
     **hyperparameters : the method's options (``n_basis=80``, ``alpha_z=48``, ...), as in
         ``configs/default.yaml``
 
@@ -132,7 +135,16 @@ def fit(
         sample_phase, period = oscillator(traj, period)
     elif phase != "time":
         raise ValueError(f"phase: expected 'time' or 'oscillator', got {phase!r}")
-    return estimator.fit(traj, period=period, phase=sample_phase, position=position, force=force)
+    if segment not in ("auto", "all"):
+        raise ValueError(f"segment: expected 'auto' or 'all', got {segment!r}")
+    return estimator.fit(
+        traj,
+        period=period,
+        phase=sample_phase,
+        position=position,
+        force=force,
+        segment=segment == "auto",
+    )
 
 
 def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:

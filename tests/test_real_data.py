@@ -220,7 +220,7 @@ def test_fes_walking_period_and_oscillator_fit(real_data: Path) -> None:
     locked = RmpDmp().fit(grid, phase=track.phase)
     fixed = min(
         (
-            RmpDmp().fit(grid, period=p).fit_report_.rms_error_rad
+            RmpDmp().fit(grid, period=p, segment=False).fit_report_.rms_error_rad
             for p in est.period_s * np.linspace(0.98, 1.02, 5)
         ),
     )
@@ -286,7 +286,15 @@ def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
     assert fit.returncode == 0, fit.stderr
     model = json.loads((tmp_path / "m.json").read_text())
     assert model["diagnostics"]["period_source"] == "estimated"
-    assert model["state"]["period"] == pytest.approx(period, rel=1e-6)  # the same rule
+    # The same rule: fit keeps the steady part pdmp phase names (the 0.22 s still head goes)
+    # and fits it at the period phase reports for that part.
+    report = json.loads(_pdmp("phase", "b.csv", "--json", cwd=tmp_path).stdout)
+    window = report["fit_window"]
+    assert window["start_s"] == pytest.approx(0.22, abs=0.05)  # b.csv's time starts at 0
+    assert window["end_s"] == pytest.approx(8.0, abs=0.05)
+    assert model["state"]["period"] == pytest.approx(window["period_s"], rel=1e-9)
+    assert window["period_s"] == pytest.approx(period, rel=0.01)
+    assert "kept the steady rhythmic part, 0.2" in fit.stderr
     assert "autocorrelation only" in fit.stderr and "--phase oscillator" in fit.stderr
     assert "one closed cycle" not in fit.stderr
 
@@ -298,3 +306,70 @@ def test_phase_refuses_full_revolutions_as_fit_does(real_data: Path, tmp_path: P
         assert res.returncode == 3, res.stderr
         assert "crank turning full revolutions" in res.stderr
         assert res.stderr.count("pdmp: error:") == 1
+
+
+def _limit_cycle(model, n: int = 720) -> np.ndarray:
+    return model.rollout(n_samples=8 * n, dt=model.period_ / n).q_wxyz[-n:]
+
+
+def _cycle_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance between two limit cycles (same sample count), best phase shift."""
+    return min(float(quat.geodesic_distance(a, np.roll(b, s, axis=0)).max()) for s in range(len(a)))
+
+
+def test_walking_tail_is_left_out_by_default(real_data: Path) -> None:
+    """Issue 12 section 2: the walking bag's last ~2.5 s are not gait. Fitted whole, its worst
+    training error was 1.92 rad (an omega-z spike each cycle); the rule keeps the gait."""
+    from pdmp_cli.api import fit
+    from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
+
+    traj = load_trajectory(open_source(str(real_data / WALKING)), ReadOptions())
+    auto = fit(traj)
+    whole = fit(traj, segment="all")
+    clean_traj = load_trajectory(open_source(str(real_data / WALKING)), ReadOptions(end_s=63.9))
+    clean = fit(clean_traj, segment="all")
+    note = next(n for n in auto.fit_report_.notes if n.startswith("kept the steady"))
+    end = float(note.split(" s of the recording")[0].split("-")[-1])
+    assert 63.0 <= end <= 65.0, note  # the issue's own crop ended at 63.9
+    # Measured: 0.59 rad (auto), 0.60 (the clean crop), 1.92 (everything).
+    assert auto.fit_report_.max_error_rad <= 1.2 * clean.fit_report_.max_error_rad
+    assert whole.fit_report_.max_error_rad >= 2.0 * clean.fit_report_.max_error_rad
+    # Measured: the limit cycle 0.066 rad from the clean crop's, against 0.18 fitted whole.
+    reference = _limit_cycle(clean)
+    near = _cycle_distance(_limit_cycle(auto), reference)
+    assert near <= 0.5 * _cycle_distance(_limit_cycle(whole), reference)
+
+
+def test_repoimu_two_header_rows_are_read(real_data: Path, tmp_path: Path) -> None:
+    """Issue 12 section 5: RepoIMU's 'Time (s);Vicon Orientation;;;;IMU Acceleration…' over
+    ';W;X;Y;Z;X;…' was refused; the Vicon W,X,Y,Z (scalar first, PROVENANCE) is read, and its
+    weak rhythm (autocorrelation 0.36 there) is refused, not fitted."""
+    from pdmp_cli.io.tabular import read_samples
+
+    path = real_data / "csv/repoimu_tstick_trial.csv"
+    raw = read_samples(str(path))
+    assert raw.header_rows == 2 and raw.columns[1:] == tuple(
+        f"Vicon Orientation.{c}" for c in "WXYZ"
+    )
+    assert len(raw.t) == 8993 and raw.t[0] == pytest.approx(0.08)
+    assert raw.q_wxyz[0] == pytest.approx([1.0, 0.0, 1.6232e-35, 0.0])
+    res = _pdmp("inspect", str(path), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "columns read (from 2 header rows): Time (s), Vicon Orientation.W" in res.stdout
+    fit = _pdmp("fit", str(path), "-o", "m.json", cwd=tmp_path)
+    assert fit.returncode == 3 and "no clear period" in fit.stderr
+
+
+def test_inspect_reports_what_would_be_dropped_and_the_median_rate(
+    real_data: Path, tmp_path: Path
+) -> None:
+    import json
+
+    res = _pdmp("inspect", str(real_data / BROAD), cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "1594 row(s) with missing, NaN or infinite values" in res.stdout
+    assert "median step 0.0035 s (285.7 Hz: the rate models use)" in res.stdout
+    report = json.loads(_pdmp("inspect", str(real_data / BROAD), "--json", cwd=tmp_path).stdout)
+    assert report["incomplete_rows"] == 1594
+    assert report["median_step_s"] == pytest.approx(0.0035, rel=1e-3)
+    assert report["columns"] == ["time_s", "qw", "qx", "qy", "qz"]

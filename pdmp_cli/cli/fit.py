@@ -24,15 +24,22 @@ class PhaseChoice(str, Enum):
     oscillator = "oscillator"
 
 
+class SegmentChoice(str, Enum):
+    auto = "auto"
+    all = "all"
+
+
 HELP = paragraphs(
     """Learn a periodic DMP from a demonstration and write the model (JSON).
 
 DEMO is anything pdmp ingest reads (CSV/TUM/EuRoC text, ROS1/ROS2 bags, MCAP), with the same
 --topic/--frame/--start/--end options.
 
-By default the demonstration is one closed cycle (period = span + one sample step); for a
-recording of several cycles give --period. Columns are found by header name (t/time/timestamp
-and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
+The period is estimated from a recording of several cycles, or the demonstration is one closed
+cycle (period = span + one sample step); a note says which, and --period overrides it. A
+recording with a still or non-rhythmic head or tail is fitted on its steady rhythmic part (a note
+names the window; --segment all keeps everything). Columns are found by header name
+(t/time/timestamp and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
 
 Examples:
 
@@ -68,6 +75,13 @@ def fit_command(
             "(for a demonstration whose speed drifts)."
         ),
     ] = PhaseChoice.time,
+    segment: Annotated[
+        SegmentChoice,
+        typer.Option(
+            help="auto: fit the steady rhythmic part of a recording with a still or "
+            "non-rhythmic head or tail (a note names it); all: every sample."
+        ),
+    ] = SegmentChoice.auto,
     force: Annotated[
         bool,
         typer.Option(
@@ -139,6 +153,7 @@ def fit_command(
                 phase=phase.value,
                 force=force,
                 position=not orientation_only,
+                segment=segment.value,
                 **settings,
             )
         except InputError as exc:

@@ -106,9 +106,21 @@ def inspect_command(
     lines = [f"{report['file']} ({report['format']})"]
     if "topics" not in report:
         lines.append(
-            f"  {report['samples']} samples, {report['duration_s']:.6g} s, "
-            f"{report['rate_hz']:.4g} Hz, position: {'yes' if report['position'] else 'no'}"
+            f"  {report['samples']} samples, {report['duration_s']:.6g} s, mean rate "
+            f"{report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s "
+            f"({report['median_rate_hz']:.4g} Hz: the rate models use), position: "
+            f"{'yes' if report['position'] else 'no'}"
         )
+        if report["incomplete_rows"]:
+            lines.append(
+                f"  {report['incomplete_rows']} row(s) with missing, NaN or infinite values: "
+                "refused, or dropped with --drop-invalid"
+            )
+        header = {0: " (TUM, no header)", 1: ""}.get(
+            report["header_rows"], f" (from {report['header_rows']} header rows)"
+        )
+        names = ", ".join(c.strip() for c in report["columns"])
+        lines.append(f"  columns read{header}: {names}")
     else:
         rows = [("topic", "type", "count", "duration s", "rate Hz", "orientation")]
         for t in report["topics"]:
@@ -128,4 +140,9 @@ def inspect_command(
         for t in report["topics"]:
             for parent, child in t["tf_pairs"]:
                 lines.append(f"  {t['topic']}: {parent} -> {child}")
+            if len(t["message_types"]) > 1:
+                lines.append(f"  {t['topic']}: mixed types {', '.join(t['message_types'])}")
+            if len(t["publishers"]) > 1:
+                nodes = ", ".join(f"{p['node']} ({p['count']})" for p in t["publishers"])
+                lines.append(f"  {t['topic']}: {len(t['publishers'])} publishers: {nodes}")
     output.emit(("\n".join(output.printable(line) for line in lines) + "\n").encode(), None)

@@ -88,7 +88,11 @@ Frame = Annotated[
 ]
 Parent = Annotated[
     str | None,
-    typer.Option(help="TF parent frame (default: the root above --frame).", metavar="PARENT"),
+    typer.Option(
+        help="TF parent frame (default: the root above --frame); for a pose topic, keep the "
+        "messages whose header.frame_id is PARENT.",
+        metavar="PARENT",
+    ),
 ]
 _CROP = (
     "seconds from the recording's first sample or message, counted whether or not "

@@ -13,13 +13,18 @@ from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
 HELP = paragraphs(
     """Estimate the period of a rhythmic demonstration, or track its phase and frequency.
 
-Prints the period, frequency and confidence (the autocorrelation at the period). With --oscillator
-runs the paper's adaptive oscillator (K, M, eta), started from that estimate, and writes
-t,phase,frequency_hz per sample; pdmp plot draws it (the paper's Fig. 4).
+Prints the period, frequency and confidence (the autocorrelation at the period), found by the
+same rule as pdmp fit, and the steady rhythmic segments: the stretches that repeat at the period
+and move (start and end in seconds from the recording's first sample or message, as --start/--end
+count; cycles and period of each), and the window pdmp fit would keep. --json prints the same as
+one JSON object. With --oscillator runs the paper's adaptive oscillator (K, M, eta), started from
+that estimate, and writes t,phase,frequency_hz per sample; pdmp plot draws it (the paper's Fig. 4).
 
 Examples:
 
   pdmp phase sample_data/shaking.csv
+
+  pdmp phase walk.bag --topic /imu/data --json | jq .segments
 
   pdmp phase walk.bag --topic /imu/data --oscillator -o track.csv && pdmp plot track.csv -o f.png
 """
@@ -35,6 +40,10 @@ def phase_command(
     oscillator: Annotated[
         bool, typer.Option("--oscillator", help="Run the adaptive oscillator; write its track.")
     ] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option("--json", help="Print the period and segments as one JSON object."),
+    ] = False,
     *,
     read: dict,
     settings: dict,
@@ -48,6 +57,10 @@ def phase_command(
     from pdmp_cli.io.fastcsv import format_table
 
     output.refuse_overwrite(output_path, demo)
+    if as_json and oscillator:
+        raise typer.BadParameter(
+            "--oscillator writes a track; --json prints the period: choose one", param_hint="--json"
+        )
     defaults = {p.name: p.default for p in OSCILLATOR_OPTIONS}
     k, m, eta = (settings.get(n, defaults[n]) for n in ("k", "m", "eta"))
     period = settings.get("period")
@@ -83,7 +96,16 @@ def phase_command(
     for note in [] if choice is None else choice.notes[1:]:
         output.info(note)
     if not oscillator:
-        output.emit(f"{traj.source}: {summary}\n".encode(), output_path)
+        report = _segment_report(traj, cycle, None if period is not None else choice)
+        if as_json:
+            import json
+
+            text = json.dumps({"file": traj.source, **report}, indent=2) + "\n"
+        else:
+            text = f"{traj.source}: {summary}\n" + "".join(
+                f"  {line}\n" for line in _segment_lines(report)
+            )
+        output.emit(text.encode(), output_path)
         return
     start_period = period if period is not None else choice.period_s  # type: ignore[union-attr]
     track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
@@ -97,3 +119,77 @@ def phase_command(
         f"oscillator (K={k:g}, M={m}, eta={eta:g}) from {1 / start_period:.6g} Hz: "
         f"{last.mean():.6g} Hz over the second half (min {last.min():.4g}, max {last.max():.4g})"
     )
+
+
+def _segment_report(traj, period_s: float, choice) -> dict:
+    """Period, rhythmic segments (recording time) and the window fit keeps, for text or JSON."""
+    from pdmp_cli.core.demo import keep_steady, steady_part
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.phase import estimate_period
+    from pdmp_cli.core.segment import rhythmic_segments
+    from pdmp_cli.core.trajectory import crop
+
+    report: dict = {
+        "period_s": period_s,
+        "frequency_hz": 1.0 / period_s,
+        "period_source": "given" if choice is None else choice.source,
+        "confidence": None if choice is None else choice.confidence,
+        "cycles": traj.duration_s / period_s,
+        "start_s": traj.start_s,
+        "end_s": traj.start_s + traj.duration_s,
+        "segments": [],
+        "fit_window": None,
+    }
+    if report["period_source"] == "one-cycle":
+        return report
+    for seg in rhythmic_segments(traj.t_s, traj.q_wxyz, period_s):
+        part = crop(traj, traj.start_s + seg.start_s, traj.start_s + seg.end_s)
+        try:
+            own = estimate_period(part.t_s, part.q_wxyz).period_s
+        except InputError:
+            own = period_s
+        report["segments"].append(
+            {
+                "start_s": traj.start_s + seg.start_s,
+                "end_s": traj.start_s + seg.end_s,
+                "cycles": (seg.end_s - seg.start_s) / own,
+                "period_s": own,
+            }
+        )
+    if choice is None:  # --period given: fit keeps the window at that period
+        kept, note = keep_steady(traj, period_s)
+        kept_period = period_s
+    else:
+        kept, note, kept_choice = steady_part(traj, choice)
+        kept_period = kept_choice.period_s
+    if note is not None:
+        report["fit_window"] = {
+            "start_s": kept.start_s,
+            "end_s": kept.start_s + kept.duration_s,
+            "period_s": kept_period,
+        }
+    return report
+
+
+def _segment_lines(report: dict) -> list[str]:
+    """The text form of :func:`_segment_report`'s segments."""
+    if report["period_source"] == "one-cycle":
+        return []
+    segments = report["segments"]
+    if not segments:
+        return ["no steady rhythmic segment of two cycles or more (fit uses every sample)"]
+    lines = [
+        f"rhythmic segment {s['start_s']:.6g}-{s['end_s']:.6g} s: {s['cycles']:.1f} cycles, "
+        f"period {s['period_s']:.6g} s"
+        for s in segments
+    ]
+    window = report["fit_window"]
+    if window is None:
+        lines.append("fit uses every sample (no clear non-rhythmic head or tail)")
+    else:
+        lines.append(
+            f"fit keeps {window['start_s']:.6g}-{window['end_s']:.6g} s at period "
+            f"{window['period_s']:.6g} s (--segment all keeps {report['start_s']:.6g}-"
+            f"{report['end_s']:.6g} s)"
+        )
+    return lines

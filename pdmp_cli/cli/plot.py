@@ -83,8 +83,14 @@ def plot_command(
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source, limit=1 << 32, what="model or trajectory to plot")
+    spread = None
     if looks_like_json(data):
-        est = model_json.estimator_from_model(model_json.loads(data, name))
+        model_file = model_json.loads(data, name)
+        est = model_json.estimator_from_model(model_file)
+        spread = model_file.diagnostics.cycle_spread_rms_rad
+        window = model_file.diagnostics.fit_window_s
+        if demo_series is not None and window is not None:
+            demo_series = _fitted_window(traj, window, name)
         if cycles is not None:
             n, dt = est.samples_for(cycles=cycles)
         elif demo_series is not None:
@@ -120,8 +126,29 @@ def plot_command(
             raise InputError(f"{name}: expected at least 2 samples to plot, got {len(raw.t)}")
         repro = Series("trajectory", raw.t_s, raw.q_wxyz)
         title = name
-    save_figure(orientation_figure(repro, demo_series, title=title), output_path)
+    save_figure(orientation_figure(repro, demo_series, title=title, spread_rad=spread), output_path)
     output.info(f"wrote {output_path}")
+
+
+def _fitted_window(traj, window: list[float], name: str):
+    """The part of the demonstration a model was fitted on (its ``fit_window_s``, recording
+    time), as the series to draw against the reproduction (both start at phase 0)."""
+    from pdmp_cli.core.trajectory import crop
+    from pdmp_cli.io.plot import Series
+
+    first, last = traj.start_s, traj.start_s + traj.duration_s
+    if window[0] < first - 1e-6 or window[1] > last + 1e-6:
+        output.info(
+            f"{name} was fitted on {window[0]:.6g}-{window[1]:.6g} s of its recording; the "
+            f"demonstration spans {first:.6g}-{last:.6g} s, so it is drawn whole"
+        )
+        return Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
+    part = crop(traj, window[0] - 1e-6, window[1] + 1e-6)
+    output.info(
+        f"{name} was fitted on {window[0]:.6g}-{window[1]:.6g} s of the recording (its steady "
+        "rhythmic part): drawing that part of the demonstration"
+    )
+    return Series("demonstration (fitted part)", part.t_s, part.q_wxyz, p_xyz=part.p_xyz)
 
 
 def _plot_convergence(name: str, data: bytes, model: str | None, output_path: str) -> None:

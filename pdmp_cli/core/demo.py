@@ -13,7 +13,7 @@ passed explicitly to the method (no state kept between the steps of a fit).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -124,6 +124,7 @@ class FitReport:
     cycles: int | None = None
     cycle_spread_rms_rad: float | None = None
     mean_cycle_error_max_rad: float | None = None
+    window_s: tuple[float, float] | None = None  # recording time fitted, when a part was kept
 
 
 def build_profile(
@@ -135,6 +136,7 @@ def build_profile(
     period: float | None,
     phase: np.ndarray | None,
     force: bool,
+    segment: bool = True,
 ) -> tuple[DemoProfile, FitReport]:
     """Phase, centre and smoothed cycle of a demonstration, and the report a fit starts from.
 
@@ -147,6 +149,9 @@ def build_profile(
     period : seconds, or None (estimated, or from ``phase``)
     phase : the phase of every sample (rad, unwrapped), or None for ``2 pi t / period``
     force : fit a demonstration reaching past :data:`MAX_REACH_DEG` anyway, with a note
+    segment : keep only the steady rhythmic part of a multi-cycle recording with a clear
+        non-rhythmic head or tail (:func:`~pdmp_cli.core.segment.steady_window`; the README's
+        "Segment rule"), with a note; False keeps everything. Not with ``phase``.
 
     Raises
     ------
@@ -173,7 +178,7 @@ def build_profile(
         notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
         if phase is not None:
             phase = np.interp(demo.t_s, traj.t_s, phase)
-    source, confidence = "given", None
+    source, confidence, kept = "given", None, None
     if phase is not None:
         phase = np.asarray(phase, dtype=float)
         turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
@@ -185,16 +190,26 @@ def build_profile(
     elif period is None:
         choice = resolve_period(demo)
         period, source, confidence = choice.period_s, choice.source, choice.confidence
+        if segment and source == "estimated":
+            demo, kept, choice = steady_part(demo, choice)
+            period, confidence = choice.period_s, choice.confidence
+            if kept is not None:
+                notes.append(kept)
         notes.extend(choice.notes)
     else:
         period = PERIOD.check(period)
+        if segment:
+            demo, kept = keep_steady(demo, period)
+            if kept is not None:
+                notes.append(kept)
     per_cycle = period / step
     if per_cycle < 16:
         raise InputError(
             f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
             f"({period:.6g} s at a {step:.6g} s step)"
         )
-    if harmonics is None:
+    chosen = harmonics is None
+    if chosen:
         harmonics = max(1, min(n_basis // 2, int((per_cycle - 1) // 2)))
     omega = 2.0 * np.pi / period
     phi = omega * demo.t_s if phase is None else phase - phase[0]
@@ -205,7 +220,18 @@ def build_profile(
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
         notes.append(Message(f"{option('force', True)}: {problem}"))
-    coef = fourier.fit(phi, zeta, harmonics)
+    gram, rhs, yy = fourier.normal_equations(phi, zeta, harmonics)
+    if chosen:  # the data's own order: noise must not leak into the cycle
+        selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
+        if selected is not None and selected[0] < harmonics:
+            notes.append(
+                Message(
+                    f"smoothed with {selected[0]} harmonics, chosen by generalised "
+                    f"cross-validation (of up to {harmonics}); {option('harmonics')} sets them"
+                )
+            )
+            harmonics = selected[0]
+    coef = fourier.fit_selected(gram, rhs, harmonics)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
     profile = DemoProfile(
@@ -221,16 +247,73 @@ def build_profile(
         step_s=step,
     )
     report = FitReport(
-        samples=len(traj),
-        duration_s=traj.duration_s,
+        samples=len(demo) if kept is not None else len(traj),
+        duration_s=demo.duration_s if kept is not None else traj.duration_s,
         step_s=step,
         harmonics=harmonics,
         resampled=resampled,
         notes=notes,
         period_source=source,
         period_confidence=confidence,
+        window_s=None if kept is None else (demo.start_s, demo.start_s + demo.duration_s),
     )
     return profile, report
+
+
+def _short_decimal(lo: float, hi: float, *, toward_lo: bool) -> float:
+    """The number with the fewest decimals in ``[lo, hi]``, nearest ``lo`` (or ``hi``) among
+    those; that end itself when none has 9 or fewer decimals. One end may be infinite (the one
+    not moved toward)."""
+    for digits in range(10):
+        scale = 10.0**digits
+        x = np.ceil(lo * scale) / scale if toward_lo else np.floor(hi * scale) / scale
+        if lo <= x <= hi:
+            return float(round(x, digits))
+    return float(lo if toward_lo else hi)
+
+
+def keep_steady(demo: Trajectory, period_s: float) -> tuple[Trajectory, Message | None]:
+    """``demo`` cropped to its steady rhythmic window and the note saying so, or ``demo`` and
+    None when it has no clear non-rhythmic head or tail (:func:`~pdmp_cli.core.segment.
+    steady_window`, with at least :data:`MIN_CYCLES` cycles kept)."""
+    from pdmp_cli.core.segment import steady_window
+    from pdmp_cli.core.trajectory import crop
+
+    window = steady_window(demo.t_s, demo.q_wxyz, period_s, min_cycles=MIN_CYCLES)
+    if window is None:
+        return demo, None
+    rec = demo.start_s + demo.t_s
+    i = int(np.searchsorted(demo.t_s, window.start_s - 1e-12))
+    j = int(np.searchsorted(demo.t_s, window.end_s + 1e-12)) - 1
+    # The shortest decimals that select exactly these samples (crop has a 1 ns tolerance).
+    start = _short_decimal(rec[i - 1] + 2e-9 if i > 0 else -np.inf, rec[i], toward_lo=False)
+    end = _short_decimal(rec[j], rec[j + 1] - 2e-9 if j + 1 < len(rec) else np.inf, toward_lo=True)
+    first, last = float(rec[0]), float(rec[-1])
+    left = [f"{a:.10g}-{b:.10g} s" for a, b in ((first, start), (end, last)) if b - a > 1e-9]
+    kept = crop(demo, start, end)
+    note = Message(
+        f"kept the steady rhythmic part, {start:.10g}-{end:.10g} s of the recording "
+        f"({window.cycles:.1f} cycles at {period_s:.4g} s); {' and '.join(left)} did not repeat "
+        f"at the period or did not move: {option('start', start)} {option('end', end)} "
+        f"chooses a window yourself, {option('segment', 'all')} fits everything"
+    )
+    return replace(kept, notes=list(demo.notes)), note
+
+
+def steady_part(
+    demo: Trajectory, choice: PeriodChoice
+) -> tuple[Trajectory, Message | None, PeriodChoice]:
+    """The part of a demonstration a fit at an estimated period keeps (:func:`keep_steady`),
+    the note saying so, and the period rule's answer on that part (the whole record's when the
+    part alone has no clear period). ``pdmp phase`` reports the same window and period."""
+    kept, note = keep_steady(demo, choice.period_s)
+    if note is None:
+        return demo, None, choice
+    try:
+        choice = resolve_period(kept)
+    except InputError:
+        pass
+    return kept, note, choice
 
 
 MAX_GAP_STEPS = 50.0

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["design", "evaluate", "fit"]
+__all__ = ["design", "evaluate", "fit", "fit_selected", "normal_equations", "select_harmonics"]
 
 _CHUNK = 65536
 
@@ -37,11 +37,11 @@ def design(phi: np.ndarray, harmonics: int) -> np.ndarray:
     return rows.T
 
 
-def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
-    """Least-squares coefficients, shape (2K + 1, d), for samples ``y`` (n, d) at phases ``phi``.
-
-    Normal equations are accumulated in chunks so memory stays O(K^2) for any n.
-    """
+def normal_equations(
+    phi: np.ndarray, y: np.ndarray, harmonics: int
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """``A^T A`` (2K + 1, 2K + 1), ``A^T y`` (2K + 1, d) and ``sum y^2`` of the design ``A`` of
+    :func:`design`, accumulated in chunks so memory stays O(K^2) for any n."""
     m = 2 * harmonics + 1
     gram = np.zeros((m, m))
     rhs = np.zeros((m, y.shape[1]))
@@ -49,7 +49,44 @@ def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
         a = design(phi[s : s + _CHUNK], harmonics)
         gram += a.T @ a
         rhs += a.T @ y[s : s + _CHUNK]
+    return gram, rhs, float(np.sum(np.square(y)))
+
+
+def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
+    """Least-squares coefficients, shape (2K + 1, d), for samples ``y`` (n, d) at phases ``phi``."""
+    gram, rhs, _ = normal_equations(phi, y, harmonics)
     return np.linalg.lstsq(gram, rhs, rcond=None)[0]
+
+
+def select_harmonics(
+    gram: np.ndarray, rhs: np.ndarray, yy: float, n: int
+) -> tuple[int, np.ndarray] | None:
+    """The number of harmonics ``K`` (1 to the normal equations' own) minimising generalised
+    cross-validation, ``GCV(K) = RSS_K / (n d) / (1 - (2K + 1) / n)^2``, and the GCV of every
+    ``K``; None when the normal equations are too ill-conditioned to tell (then keep them all).
+
+    The series are nested (the design's columns are ordered by harmonic), so one Cholesky factor
+    ``L`` of ``A^T A`` gives every residual: ``RSS_K = y^T y - |L_K^-1 (A^T y)_K|^2``.
+    """
+    try:
+        chol = np.linalg.cholesky(gram)
+    except np.linalg.LinAlgError:
+        return None
+    z = np.linalg.solve(chol, rhs)  # lower triangular: L z = A^T y
+    explained = np.cumsum(np.sum(z**2, axis=1))
+    ks = np.arange(1, (len(gram) - 1) // 2 + 1)
+    m = 2 * ks + 1
+    if not np.all(m < n):
+        return None
+    rss = np.maximum(yy - explained[m - 1], 0.0)
+    gcv = rss / (n * rhs.shape[1]) / (1.0 - m / n) ** 2
+    return int(ks[int(np.argmin(gcv))]), gcv
+
+
+def fit_selected(gram: np.ndarray, rhs: np.ndarray, harmonics: int) -> np.ndarray:
+    """Coefficients of the first ``harmonics`` harmonics from larger normal equations."""
+    m = 2 * harmonics + 1
+    return np.linalg.lstsq(gram[:m, :m], rhs[:m], rcond=None)[0]
 
 
 def evaluate(coef: np.ndarray, phi: np.ndarray, derivative: int = 0) -> np.ndarray:

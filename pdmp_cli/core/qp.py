@@ -36,6 +36,7 @@ from pdmp_cli.core.rollout import Rollout, RolloutSpec
 __all__ = ["QpDmp"]
 
 _CHUNK = 32768
+_SETTLE_CYCLES = 8  # most cycles integrated to find the limit cycle at another amplitude
 
 MAX_GOAL_ANGLE = np.pi - 0.2
 """Largest rotation (rad) between the goal and any orientation of the cycle that QP-DMP accepts.
@@ -197,6 +198,85 @@ class QpDmp(PeriodicQuaternionDmp):
 
     def _phase_output(self, state: list[float], big_omega: float) -> tuple[np.ndarray, np.ndarray]:
         return np.array(state[:4]), big_omega * np.array(state[4:])
+
+    def _request(self, *args: Any, **kwargs: Any) -> RolloutSpec:
+        spec = super()._request(*args, **kwargs)
+        if spec.amplitude != 1.0:
+            self._amplitude_cycle(spec.amplitude)  # refuses an amplitude past the spring's reach
+        return spec
+
+    def _start_state(
+        self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # The nonlinear spring does not scale: the default start is the phase-0 state of the
+        # limit cycle at this amplitude (found by integrating), not the unscaled one.
+        if amplitude == 1.0 or (q0 is not None and v0 is not None):
+            return super()._start_state(q0, v0, amplitude)
+        qa, va, _ = self._amplitude_cycle(amplitude)
+        return (qa if q0 is None else q0), (va if v0 is None else v0)
+
+    def _amplitude_cycle(self, amplitude: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """The phase-0 orientation and velocity of the limit cycle at ``amplitude`` (times the
+        model's ``A_r``) and its farthest angle (rad) from the goal; refuses an amplitude whose
+        cycle comes farther than :data:`MAX_GOAL_ANGLE`, naming the largest one that does not.
+        Cached per amplitude (a streamed rollout asks once per piece)."""
+        cache = self.__dict__.setdefault("_amplitude_cycles", {})
+        if amplitude not in cache:
+            cache[amplitude] = self._settle_cycle(amplitude)
+        q, v, farthest = cache[amplitude]
+        if farthest > MAX_GOAL_ANGLE:
+            safe = self._largest_safe_amplitude(amplitude)
+            raise InputError(
+                f"{option('amplitude', amplitude)}: QP-DMP's cycle would come "
+                f"{np.degrees(farthest):.0f} deg from its goal, past the "
+                f"{np.degrees(MAX_GOAL_ANGLE):.0f} deg where the spring 2 Log(g * conj(q)) "
+                f"loses its stiffness (the cycle would no longer attract); the largest safe "
+                f"amplitude is {safe:.3g}"
+            )
+        return q, v, farthest
+
+    def _settle_cycle(self, amplitude: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Integrate from the scaled phase-0 state (the tangent excursion about the goal and
+        the velocity times ``amplitude``) until a whole cycle returns to its start: the
+        transformation system contracts by about ``exp(-pi alpha_z)`` a cycle, so two cycles
+        settle it to rounding; up to :data:`_SETTLE_CYCLES` if not."""
+        m = 256
+        period = self.period_
+        spec = RolloutSpec(
+            n_samples=m + 1,
+            dt=period / m,
+            period_s=period,
+            amplitude=float(amplitude),
+            substeps=self.substeps_for(period / m, period),
+        )
+        offset = quat.multiply(self.q0_, quat.conjugate(self.goal_))
+        excursion = quat.log(offset if offset[0] >= 0.0 else -offset)
+        q = quat.multiply(quat.exp(amplitude * excursion), self.goal_)
+        state = np.concatenate([q, amplitude * self.velocity0_])[None, :]
+        farthest = 0.0
+        for cycle in range(_SETTLE_CYCLES):
+            q_out, eta_out = self._steps(state, spec, None)
+            end = np.concatenate([q_out[-1, 0], eta_out[-1, 0]])
+            moved = float(np.max(np.abs(end - state[0])))
+            state = end[None, :]
+            farthest = float(np.max(quat.geodesic_distance(q_out[:, 0], self.goal_)))
+            if not np.all(np.isfinite(end)):
+                return end[:4], end[4:], np.inf
+            if cycle >= 1 and moved < 1e-12:
+                break
+        return state[0, :4].copy(), state[0, 4:].copy(), farthest
+
+    def _largest_safe_amplitude(self, unsafe: float) -> float:
+        """Bisection between 1 (the fitted cycle) and ``unsafe`` for the largest amplitude
+        whose cycle stays within :data:`MAX_GOAL_ANGLE` of the goal (to 0.1 %)."""
+        lo, hi = min(1.0, unsafe), unsafe
+        while hi - lo > 1e-3 * hi:
+            mid = 0.5 * (lo + hi)
+            if self._settle_cycle(mid)[2] > MAX_GOAL_ANGLE:
+                hi = mid
+            else:
+                lo = mid
+        return lo
 
     def _auto_substeps(self, dt: float, period: float) -> int:
         stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])

@@ -113,6 +113,7 @@ class PeriodicQuaternionDmp:
         phase: np.ndarray | None = None,
         position: bool = True,
         force: bool = False,
+        segment: bool = True,
     ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
@@ -137,6 +138,9 @@ class PeriodicQuaternionDmp:
         force : bool
             Fit a demonstration that reaches farther than :data:`MAX_REACH_DEG` from its centre
             anyway (with a note) instead of refusing it.
+        segment : bool
+            Fit only the steady rhythmic part of a multi-cycle recording that has a clear
+            non-rhythmic head or tail (with a note naming the window); False fits every sample.
 
         Returns
         -------
@@ -152,6 +156,7 @@ class PeriodicQuaternionDmp:
             period=period,
             phase=phase,
             force=force,
+            segment=segment,
         )
         self.period_ = profile.period_s
         self.rate_hz_ = 1.0 / profile.step_s

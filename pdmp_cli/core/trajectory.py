@@ -50,6 +50,10 @@ class Trajectory:
         Where it was read from (a file name, ``-``), or ``""`` for arrays; a model's provenance.
     sha256 : str
         SHA-256 of the source's bytes (``""``: of the arrays, computed when fitted).
+    start_s : float
+        Recording time of the first sample: seconds from the recording's first sample or message,
+        whether or not that one was dropped (what ``--start``/``--end`` count from); 0 unless
+        rows were dropped at the start or the trajectory was cropped.
     """
 
     t_s: np.ndarray
@@ -58,6 +62,7 @@ class Trajectory:
     p_xyz: np.ndarray | None = None
     source: str = ""
     sha256: str = ""
+    start_s: float = 0.0
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -141,9 +146,9 @@ def trajectory_from_samples(
     p_xyz : ndarray, shape (n, 3), or None
         Positions, validated (finite) and kept alongside.
     origin : float or int or None
-        Measure times from this raw time (the recording's first, in ``t``'s unit) instead of
-        from the first kept sample, for a :func:`crop` that counts from the recording's start
-        whether or not its first rows were dropped; ``crop`` then restarts them at 0.
+        The recording's first time (in ``t``'s unit), kept or dropped: the trajectory's
+        ``start_s`` is its first kept sample's time from there (:func:`crop` counts from it).
+        None: the first kept sample is the origin.
 
     Raises
     ------
@@ -214,10 +219,10 @@ def trajectory_from_samples(
     flips = int(np.count_nonzero(np.any(continuous != q, axis=1)))
     if flips:
         notes.append(f"flipped the sign of {flips} quaternion(s) for continuity (q and -q agree)")
-    # Times from the first kept sample; from ``origin`` (the recording's first time, in the
-    # raw unit) for a crop that counts from there, which then restarts them at 0 (see crop).
-    dt = t - (t[0] if origin is None else t.dtype.type(origin))
-    t_s = dt.astype(float) * 1e-9 if np.issubdtype(t.dtype, np.integer) else dt.astype(float)
+    # Times from the first kept sample, subtracted in the raw unit (int64 ns keep precision).
+    scale = 1e-9 if np.issubdtype(t.dtype, np.integer) else 1.0
+    t_s = (t - t[0]).astype(float) * scale
+    start_s = 0.0 if origin is None else float(t[0] - t.dtype.type(origin)) * scale
     if len(t_s) >= 2:
         step = float(np.median(np.diff(t_s)))
         if not step >= MIN_STEP_S:  # subnormal stamps, or a unit read wrong
@@ -226,7 +231,7 @@ def trajectory_from_samples(
                 f"is sampled, so these times are not seconds; say their unit with "
                 f"{option('time_unit')}"
             )
-    return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p)
+    return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p, start_s=start_s)
 
 
 MIN_STEP_S = 1e-9
@@ -253,24 +258,28 @@ def resample_uniform(traj: Trajectory, step_s: float | None = None) -> Trajector
 
 
 def crop(traj: Trajectory, start_s: float | None, end_s: float | None) -> Trajectory:
-    """Keep samples with ``start_s <= t <= end_s`` (seconds from the first sample); time restarts
-    at the first kept sample."""
+    """Keep samples with ``start_s <= t <= end_s`` in recording time (seconds from the
+    recording's first sample or message: ``traj.start_s + traj.t_s``); time restarts at the first
+    kept sample, whose recording time becomes the result's ``start_s``."""
     lo = -np.inf if start_s is None else start_s
     hi = np.inf if end_s is None else end_s
     if lo > hi:
         raise InputError(
             f"{option('start', start_s)} is after {option('end', end_s)}: expected start <= end"
         )
-    keep = (traj.t_s >= lo - 1e-9) & (traj.t_s <= hi + 1e-9)  # 1 ns: bounds given as decimals
+    rec = traj.start_s + traj.t_s
+    keep = (rec >= lo - 1e-9) & (rec <= hi + 1e-9)  # 1 ns: bounds given as decimals
     if keep.sum() < MIN_SAMPLES:
         raise InputError(
             f"crop [{start_s}, {end_s}] s keeps {int(keep.sum())} samples of {len(traj)} "
-            f"(recording spans 0 to {traj.duration_s:.6g} s); expected at least {MIN_SAMPLES}"
+            f"(recording spans {traj.start_s:.6g} to {rec[-1]:.6g} s); expected at least "
+            f"{MIN_SAMPLES}"
         )
     t = traj.t_s[keep]
     return replace(
         traj,
         t_s=t - t[0],
+        start_s=float(rec[keep][0]),
         q_wxyz=traj.q_wxyz[keep],
         notes=[*traj.notes, f"cropped to {int(keep.sum())} of {len(traj)} samples"],
         p_xyz=None if traj.p_xyz is None else traj.p_xyz[keep],

@@ -30,6 +30,7 @@ class Series:
     frame_id: str | list[str] = "map"
     child_frame_id: str = "tool"
     log_offset_ns: int = 1_000_000  # log time = stamp + offset (received slightly later)
+    callerid: str | None = None  # the publishing node, recorded by ROS1 bags
 
 
 def _time(ts: Any, ns: int) -> Any:
@@ -125,8 +126,13 @@ def write_recording(path: Path, container: Container, series: list[Series]) -> P
         writer = Writer2(path, version=9, storage_plugin=plugin)
     with writer:
         events = []
+        conns: dict[tuple, Any] = {}  # series of one topic, type (and ROS1 node) share one
         for s in series:
-            conn = writer.add_connection(s.topic, s.msgtype, typestore=ts)
+            extra = {"callerid": s.callerid} if ros1 and s.callerid else {}
+            key = (s.topic, s.msgtype, extra.get("callerid"))
+            if key not in conns:
+                conns[key] = writer.add_connection(s.topic, s.msgtype, typestore=ts, **extra)
+            conn = conns[key]
             for i in range(len(s.stamp_ns)):
                 events.append((int(s.stamp_ns[i]) + s.log_offset_ns, conn, s, i))
         events.sort(key=lambda e: e[0])

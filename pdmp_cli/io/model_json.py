@@ -76,6 +76,8 @@ class Diagnostics(_Strict):
     cycles: Annotated[int, Field(ge=1)] | None = None
     cycle_spread_rms_rad: Annotated[float, Field(ge=0)] | None = None
     mean_cycle_error_max_rad: Annotated[float, Field(ge=0)] | None = None
+    # Recording time (s) of the first and last sample fitted, when the segment rule kept a part.
+    fit_window_s: Annotated[list[Bounded], Field(min_length=2, max_length=2)] | None = None
 
 
 class Provenance(_Strict):
@@ -152,6 +154,7 @@ def model_from_fit(
                 cycles=report.cycles,
                 cycle_spread_rms_rad=report.cycle_spread_rms_rad,
                 mean_cycle_error_max_rad=report.mean_cycle_error_max_rad,
+                fit_window_s=None if report.window_s is None else list(report.window_s),
             ),
             provenance=Provenance(
                 input=input_name,

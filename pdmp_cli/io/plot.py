@@ -26,6 +26,7 @@ __all__ = [
     "frequency_figure",
     "orientation_figure",
     "save_figure",
+    "tracking_error",
 ]
 
 FORMATS = ("png", "svg", "pdf")
@@ -50,14 +51,35 @@ class Series:
         return quat.angular_velocity(self.t_s, self.q_wxyz)
 
 
-def orientation_figure(reproduction: Series, demo: Series | None = None, title: str = "") -> Figure:
-    """Seven stacked panels: qw, qx, qy, qz, angular velocity, angular acceleration, | |q| - 1 |.
+def tracking_error(reproduction: Series, demo: Series) -> tuple[np.ndarray, np.ndarray]:
+    """Geodesic distance (rad) of the reproduction, slerped to the demonstration's times, from
+    the demonstration, over the times both cover: ``(t_s, error)``."""
+    inside = (demo.t_s >= reproduction.t_s[0]) & (demo.t_s <= reproduction.t_s[-1])
+    t = demo.t_s[inside]
+    if len(t) == 0:
+        return t, np.zeros(0)
+    at = quat.slerp_resample(reproduction.t_s, reproduction.q_wxyz, t)
+    return t, quat.geodesic_distance(at, demo.q_wxyz[inside])
 
-    The demonstration's signs are aligned to the reproduction's first sample before drawing.
+
+def orientation_figure(
+    reproduction: Series,
+    demo: Series | None = None,
+    title: str = "",
+    spread_rad: float | None = None,
+) -> Figure:
+    """Stacked panels: qw, qx, qy, qz, angular velocity, angular acceleration, | |q| - 1 |; with a
+    demonstration, the error of the reproduction against it over time (rad), with the
+    demonstration's cycle spread ``spread_rad`` (the floor of any fixed-period model) drawn as a
+    level; with positions, a position panel and the 3-D path.
+
+    The demonstration is drawn thick and dashed under the thin solid reproduction, so it stays
+    visible where the two coincide; its signs are aligned to the reproduction's first sample.
     """
     pose = reproduction.p_xyz is not None
-    rows = 8 if pose else 7
-    fig = plt.figure(figsize=(8, 12 + 5.6 * pose), constrained_layout=True)
+    error = demo is not None
+    rows = 7 + error + pose
+    fig = plt.figure(figsize=(8, 12 + 1.7 * error + 5.6 * pose), constrained_layout=True)
     grid = fig.add_gridspec(rows + pose, 1, height_ratios=[1.0] * rows + [3.5] * pose)
     axes = [fig.add_subplot(grid[0])]
     axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, rows)]
@@ -67,24 +89,27 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
         demo = Series(demo.label, demo.t_s, -demo.q_wxyz, demo.omega, demo.p_xyz)
     for i, comp in enumerate(_COMPONENTS):
         ax = axes[i]
+        if demo is not None:
+            ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="0.35", lw=2.6, label=demo.label)
         ax.plot(
             reproduction.t_s,
             reproduction.q_wxyz[:, i],
             "-",
             color="tab:blue",
+            lw=1.1,
             label=reproduction.label,
         )
-        if demo is not None:
-            ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="black", label=demo.label)
         ax.set_ylabel(f"q{comp}")
     axes[0].legend(loc="upper right", fontsize="small")
-    series = [(reproduction, "-")] + ([(demo, "--")] if demo is not None else [])
-    for s, style in series:
+    series = ([(demo, "--", 2.4)] if demo is not None else []) + [(reproduction, "-", 1.0)]
+    for s, style, width in series:
         omega = s.angular_velocity()
         alpha = np.gradient(omega, s.t_s, axis=0)
         for j, axis in enumerate(_AXES):
-            axes[4].plot(s.t_s, omega[:, j], style, color=_COLOURS[j], label=f"ω{axis} {s.label}")
-            axes[5].plot(s.t_s, alpha[:, j], style, color=_COLOURS[j])
+            axes[4].plot(
+                s.t_s, omega[:, j], style, color=_COLOURS[j], lw=width, label=f"ω{axis} {s.label}"
+            )
+            axes[5].plot(s.t_s, alpha[:, j], style, color=_COLOURS[j], lw=width)
     axes[4].set_ylabel("ω (rad/s)")
     axes[4].legend(loc="upper right", fontsize="x-small", ncol=2)
     axes[5].set_ylabel("ω̇ (rad/s²)")
@@ -93,8 +118,20 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
     axes[6].set_ylabel("| ‖q‖ − 1 |")
     axes[6].set_xlabel("t (s)")
     axes[6].ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
-    if pose:
+    if error:
         ax = axes[7]
+        t_err, err = tracking_error(reproduction, demo)  # type: ignore[arg-type]
+        ax.plot(t_err, err, "-", color="tab:orange", lw=1.0, label="reproduction vs demonstration")
+        if spread_rad is not None:
+            ax.axhline(
+                spread_rad, ls=":", color="0.3", label=f"cycle spread {spread_rad:.3g} rad RMS"
+            )
+        ax.set_ylabel("error (rad)")
+        ax.legend(loc="upper right", fontsize="x-small")
+        axes[6].set_xlabel("")
+        ax.set_xlabel("t (s)")
+    if pose:
+        ax = axes[7 + error]
         for j, axis in enumerate(_AXES):
             ax.plot(
                 reproduction.t_s,
@@ -107,7 +144,7 @@ def orientation_figure(reproduction: Series, demo: Series | None = None, title: 
                 ax.plot(demo.t_s, demo.p_xyz[:, j], "--", color=_COLOURS[j])
         ax.set_ylabel("p (m)")
         ax.legend(loc="upper right", fontsize="x-small", ncol=3)
-        axes[6].set_xlabel("")
+        axes[6 + error].set_xlabel("")
         ax.set_xlabel("t (s)")
         path3d = fig.add_subplot(grid[rows], projection="3d")
         path3d.plot(*reproduction.p_xyz.T, "-", color="tab:blue", label=reproduction.label)

@@ -37,12 +37,38 @@ LAYOUTS: dict[str, tuple[tuple, ...]] = {
 @dataclass(frozen=True)
 class Decoded:
     """Fields of n messages: header stamps (int64 ns), quaternions (n, 4) w x y z, positions or
-    None, and the first orientation covariance entry (Imu only, else None)."""
+    None, the first orientation covariance entry (Imu only, else None), and the header frame ids:
+    the distinct ones in order of first appearance and each message's index into them."""
 
     stamp_ns: np.ndarray
     q_wxyz: np.ndarray
     p_xyz: np.ndarray | None
     cov0: np.ndarray | None
+    frame_names: tuple[str, ...] = ()
+    frame_index: np.ndarray | None = None
+
+
+_MAX_FRAME_ID = 256  # longer header frame ids take the slow path
+
+
+def _frame_ids(
+    buf: np.ndarray, pos: np.ndarray, length: np.ndarray
+) -> tuple[tuple[str, ...], np.ndarray] | None:
+    """The distinct strings of ``length`` bytes at ``pos`` (in order of first appearance) and
+    each message's index into them; None when one is too long for this path."""
+    width = int(length.max()) if len(length) else 0
+    if width > _MAX_FRAME_ID:
+        return None
+    if width == 0:
+        return ("",), np.zeros(len(pos), dtype=np.int64)
+    cells = _gather(buf, pos, width)
+    cells[np.arange(width)[None, :] >= length[:, None]] = 0
+    rows, first, inverse = np.unique(cells, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # first appearance, not byte order
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    names = tuple(bytes(rows[k]).rstrip(b"\x00").decode("utf-8", "replace") for k in order)
+    return names, rank[inverse.reshape(-1)]
 
 
 def _gather(buf: np.ndarray, pos: np.ndarray, nbytes: int) -> np.ndarray:
@@ -83,7 +109,11 @@ def decode(raws: Sequence[bytes], msgtype: str, *, cdr: bool) -> Decoded | None:
         sec = _gather(buf, base, 4).view("<i4")[:, 0].astype(np.int64)
         nsec = u32(base + 4)
         pos = base + 8
-        pos = pos + 4 + u32(pos)  # frame_id: length (with NUL) then bytes
+        frame_len = u32(pos)  # frame_id: length (with NUL) then bytes
+        if np.any(pos + 4 + frame_len > ends):
+            return None
+        frames = _frame_ids(buf, pos + 4, np.maximum(frame_len - 1, 0))
+        pos = pos + 4 + frame_len
     else:
         if np.any(lengths < 16):
             return None
@@ -94,7 +124,13 @@ def decode(raws: Sequence[bytes], msgtype: str, *, cdr: bool) -> Decoded | None:
         sec = u32(starts + 4)
         nsec = u32(starts + 8)
         pos = starts + 12
-        pos = pos + 4 + u32(pos)
+        frame_len = u32(pos)
+        if np.any(pos + 4 + frame_len > ends):
+            return None
+        frames = _frame_ids(buf, pos + 4, frame_len)
+        pos = pos + 4 + frame_len
+    if frames is None or np.any(pos > ends):
+        return None
 
     fields: dict[str, np.ndarray] = {}
     for step in layout:
@@ -118,4 +154,6 @@ def decode(raws: Sequence[bytes], msgtype: str, *, cdr: bool) -> Decoded | None:
         q_wxyz=wxyz_from_xyzw(q_xyzw),
         p_xyz=fields["p"].copy() if "p" in fields else None,
         cov0=fields["cov0"][:, 0].copy() if "cov0" in fields else None,
+        frame_names=frames[0],
+        frame_index=frames[1],
     )

@@ -47,6 +47,10 @@ class TopicInfo:
     start_ns: int | None = None
     end_ns: int | None = None
     tf_pairs: list[tuple[str, str]] = field(default_factory=list)
+    # Where the container records them: every message type on the topic, and (ROS1 bags) the
+    # publishing nodes with their message counts.
+    msgtypes: tuple[str, ...] = ()
+    publishers: tuple[tuple[str, int], ...] = ()
 
     @property
     def orientation(self) -> bool:
@@ -73,6 +77,8 @@ class Stream:
     header_ns, log_ns : ndarray, shape (n,), int64 nanoseconds (header stamp; bag log time)
     q_wxyz : ndarray, shape (n, 4), w x y z, as recorded (not normalised)
     p_xyz : ndarray, shape (n, 3), or None
+    frame_names : the distinct ``header.frame_id`` values, in order of first appearance
+    frame_index : ndarray, shape (n,), each message's index into ``frame_names``
     """
 
     topic: str
@@ -81,6 +87,8 @@ class Stream:
     log_ns: np.ndarray
     q_wxyz: np.ndarray
     p_xyz: np.ndarray | None
+    frame_names: tuple[str, ...] = ()
+    frame_index: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -144,8 +152,30 @@ class Recording:
         self.close()
 
     # -- what users ask for -----------------------------------------------------------------
+    def check_one_source(self, topic: str) -> None:
+        """Refuse a topic that mixes message types, or (not TF, where many nodes publish by
+        design) a topic with several publishers: their samples would interleave into one
+        stream."""
+        info = self.topics[topic]
+        if len(info.msgtypes) > 1:
+            raise InputError(
+                f"{self.name}: topic {topic} carries {len(info.msgtypes)} message types "
+                f"({', '.join(info.msgtypes)}): one demonstration is one type from one source; "
+                "record them on separate topics, or split the recording by type"
+            )
+        if len(info.publishers) > 1 and info.msgtype not in TF_TYPES:
+            listed = ", ".join(f"{p} ({n} messages)" for p, n in info.publishers)
+            first = info.publishers[0][0]
+            raise InputError(
+                f"{self.name}: topic {topic} has {len(info.publishers)} publishers ({listed}), "
+                "whose samples would interleave into one stream; keep one, e.g. rosbag filter "
+                f"IN.bag OUT.bag \"topic == '{topic}' and "
+                f"m._connection_header['callerid'] == '{first}'\""
+            )
+
     def stream(self, topic: str, progress: Callable[[int, int], None] | None = None) -> Stream:
         """Orientation samples of a pose-like topic (not TF, see :meth:`tf_edges`)."""
+        self.check_one_source(topic)
         info = self.topics[topic]
         log_ns: list[int] = []
         raws: list[bytes] = []
@@ -162,7 +192,16 @@ class Recording:
         if info.encoding in ("cdr", "ros1"):
             fast = rawdecode.decode(raws, info.msgtype, cdr=info.encoding == "cdr")
         if fast is not None:
-            stream = Stream(topic, info.msgtype, fast.stamp_ns, log, fast.q_wxyz, fast.p_xyz)
+            stream = Stream(
+                topic,
+                info.msgtype,
+                fast.stamp_ns,
+                log,
+                fast.q_wxyz,
+                fast.p_xyz,
+                fast.frame_names,
+                fast.frame_index,
+            )
             cov0 = fast.cov0
         else:
             stream, cov0 = self._stream_slow(topic, info.msgtype, raws, log)
@@ -182,13 +221,20 @@ class Recording:
     def _stream_slow(
         self, topic: str, msgtype: str, raws: list[bytes], log: np.ndarray
     ) -> tuple[Stream, np.ndarray | None]:
-        stamps, qs, ps, cov0 = [], [], [], []
+        stamps, qs, ps, cov0, frames = [], [], [], [], []
         for data in raws:
             msg = self.deserialize(topic, data)
             if msgtype == "foxglove.PosesInFrame":
                 poses = msg.get("poses") or [{}]
-                msg = {"timestamp": msg.get("timestamp", {}), "pose": poses[0]}
+                msg = {
+                    "timestamp": msg.get("timestamp", {}),
+                    "pose": poses[0],
+                    "frame_id": msg.get("frame_id", ""),
+                }
             header_stamp, q, p = _pose_of(msgtype, msg)
+            frames.append(
+                str(msg.get("frame_id", "")) if isinstance(msg, dict) else msg.header.frame_id
+            )
             stamps.append(header_stamp)
             qs.append(q)
             ps.append(p)
@@ -203,11 +249,13 @@ class Recording:
             log,
             np.asarray(qs, dtype=float),
             p_arr,
+            *_indexed(frames),
         )
         return stream, (np.asarray(cov0) if cov0 else None)
 
     def tf_edges(self, topic: str) -> list[TfEdge]:
         """Every transform in a TF topic (``tf2_msgs/TFMessage`` or Foxglove FrameTransform)."""
+        self.check_one_source(topic)
         msgtype = self.topics[topic].msgtype
         edges: list[TfEdge] = []
         for log, data in self.raw(topic):
@@ -239,6 +287,13 @@ class Recording:
                         )
                     )
         return edges
+
+
+def _indexed(values: list[str]) -> tuple[tuple[str, ...], np.ndarray]:
+    """The distinct values in order of first appearance, and each one's index into them."""
+    order: dict[str, int] = {}
+    index = np.fromiter((order.setdefault(v, len(order)) for v in values), np.int64, len(values))
+    return tuple(order), index
 
 
 def _pose_of(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None]:
@@ -294,10 +349,21 @@ class _RosbagsRecording(Recording):
         for c in self._reader.connections:
             self._conns.setdefault(c.topic, []).append(c)
         encoding = "cdr" if self._reader.is2 else "ros1"
-        self.topics = {
-            t: TopicInfo(t, conns[0].msgtype, encoding, count=sum(c.msgcount for c in conns))
-            for t, conns in sorted(self._conns.items())
-        }
+        self.topics = {}
+        for t, conns in sorted(self._conns.items()):
+            publishers: dict[str, int] = {}
+            for c in conns:
+                caller = getattr(c.ext, "callerid", None)  # ROS1 connection headers have it
+                if caller:
+                    publishers[caller] = publishers.get(caller, 0) + c.msgcount
+            self.topics[t] = TopicInfo(
+                t,
+                conns[0].msgtype,
+                encoding,
+                count=sum(c.msgcount for c in conns),
+                msgtypes=tuple(dict.fromkeys(c.msgtype for c in conns)),
+                publishers=tuple(publishers.items()),
+            )
 
     def raw(self, topic: str) -> Iterator[tuple[int, bytes]]:
         try:
@@ -346,13 +412,23 @@ class _McapRecording(Recording):
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
         self.topics = {}
         self._channel_of: dict[str, int] = {}
-        for cid, ch in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
+        for cid, ch in sorted(summary.channels.items(), key=lambda kv: (kv[1].topic, kv[0])):
             schema = summary.schemas.get(ch.schema_id)
             msgtype = _normalise_type(schema.name if schema else "")
-            self.topics[ch.topic] = TopicInfo(
-                ch.topic, msgtype, ch.message_encoding, count=int(counts.get(cid, 0))
-            )
-            self._channel_of[ch.topic] = cid
+            info = self.topics.get(ch.topic)
+            if info is None:  # the first channel of a topic decides its type and encoding
+                self.topics[ch.topic] = TopicInfo(
+                    ch.topic,
+                    msgtype,
+                    ch.message_encoding,
+                    count=int(counts.get(cid, 0)),
+                    msgtypes=(msgtype,),
+                )
+                self._channel_of[ch.topic] = cid
+            else:  # more channels on it: every one's messages are read, so all must agree
+                info.count += int(counts.get(cid, 0))
+                if msgtype not in info.msgtypes:
+                    info.msgtypes = (*info.msgtypes, msgtype)
 
     def raw(self, topic: str) -> Iterator[tuple[int, bytes]]:
         try:

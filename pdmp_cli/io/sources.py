@@ -234,14 +234,59 @@ def read_recording(
             fs = select_frame(rec.tf_edges(topic), static, opts.frame, opts.parent, source.name)
             t_ns = fs.header_ns if opts.time == "header" else fs.log_ns
             return t_ns, fs.q_wxyz, fs.p_xyz, f"{topic} {fs.parent}->{fs.frame}"
-        stream = rec.stream(topic, progress)
+        stream = _one_frame(rec.stream(topic, progress), opts.parent, source.name)
         t_ns = stream.header_ns if opts.time == "header" else stream.log_ns
         if opts.time == "header" and np.all(t_ns == 0):
             raise InputError(
                 f"{source.name}: topic {topic} has no header stamps (all zero); use "
                 f"{option('time', 'log')}"
             )
-        return t_ns, stream.q_wxyz, stream.p_xyz, f"{topic} ({info.msgtype})"
+        what = f"{topic} ({info.msgtype})"
+        if opts.parent is not None:
+            what = f"{topic} ({info.msgtype}, header.frame_id {opts.parent!r})"
+        return t_ns, stream.q_wxyz, stream.p_xyz, what
+
+
+def _one_frame(stream, parent: str | None, name: str):
+    """The messages of a pose stream in one frame: those whose ``header.frame_id`` is
+    ``parent`` when given; refused when the frame id changes and none was chosen (samples
+    expressed in two frames are not one motion)."""
+    from dataclasses import replace
+
+    if stream.frame_index is None:
+        return stream
+    # "/map" and "map" are one frame (ROS1's leading slash).
+    names = list(dict.fromkeys(n.lstrip("/") for n in stream.frame_names))
+    of_raw = np.array([names.index(n.lstrip("/")) for n in stream.frame_names], dtype=np.int64)
+    index = of_raw[stream.frame_index]
+    if parent is None and len(names) <= 1:
+        return stream
+    counts = np.bincount(index, minlength=len(names))
+    listed = ", ".join(
+        f"{n or '(empty)'!r}: {int(c)} messages" for n, c in zip(names, counts, strict=True)
+    )
+    if parent is None:
+        raise InputError(
+            f"{name}: topic {stream.topic}: header.frame_id changes mid-recording ({listed}); "
+            f"one demonstration is in one frame: keep one with {option('parent', names[0])}"
+        )
+    want = parent.lstrip("/")
+    if want not in names:
+        raise InputError(
+            f"{name}: topic {stream.topic}: no message has header.frame_id {want!r} ({listed})"
+        )
+    keep = index == names.index(want)
+    if keep.all():
+        return stream
+    return replace(
+        stream,
+        header_ns=stream.header_ns[keep],
+        log_ns=stream.log_ns[keep],
+        q_wxyz=stream.q_wxyz[keep],
+        p_xyz=None if stream.p_xyz is None else stream.p_xyz[keep],
+        frame_names=(want,),
+        frame_index=np.zeros(int(keep.sum()), dtype=np.int64),
+    )
 
 
 def _read_text(source: Source, opts: ReadOptions):
@@ -273,10 +318,9 @@ def load_trajectory(
     else:
         t, q, p, what = read_recording(source, opts, progress)
         offset, time_notes = 1, []
-    cropping = opts.start_s is not None or opts.end_s is not None
     finite = np.flatnonzero(np.isfinite(t)) if t.dtype.kind == "f" else np.arange(min(len(t), 1))
     # --start/--end count from the recording's first sample or message, dropped or not.
-    origin = t[finite[0]] if cropping and len(finite) else None
+    origin = t[finite[0]] if len(finite) else None
     try:
         traj = trajectory_from_samples(
             t, q, drop_invalid=opts.drop_invalid, row_offset=offset, p_xyz=p, origin=origin
@@ -304,13 +348,27 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
     if source.kind == "text":
         raw = _read_text(source, opts)
         t = raw.t
-        span = float((t[-1] - t[0]) * (1e-9 if t.dtype.kind in "iu" else 1.0)) if len(t) else 0.0
+        usable = np.all(np.isfinite(raw.q_wxyz), axis=1)
+        if t.dtype.kind == "f":
+            usable &= np.isfinite(t)
+        if raw.p_xyz is not None:
+            usable &= np.all(np.isfinite(raw.p_xyz), axis=1)
+        kept = raw.seconds_from(t[usable][0]) if usable.any() else np.zeros(0)
+        kept = kept[usable]
+        span = float(kept[-1] - kept[0]) if len(kept) else 0.0
+        steps = np.diff(kept)
+        median = float(np.median(steps)) if len(steps) else 0.0
         return {
             "file": source.name,
             "format": "text",
             "samples": len(t),
+            "incomplete_rows": int(len(t) - usable.sum()),
             "duration_s": span,
-            "rate_hz": (len(t) - 1) / span if span > 0 else 0.0,
+            "rate_hz": (len(kept) - 1) / span if span > 0 else 0.0,
+            "median_step_s": median,
+            "median_rate_hz": 1.0 / median if median > 0 else 0.0,
+            "columns": list(raw.columns),
+            "header_rows": raw.header_rows,
             "position": raw.p_xyz is not None,
         }
     assert source.path is not None
@@ -336,6 +394,8 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
                     "rate_hz": info.rate_hz,
                     "orientation": info.orientation,
                     "tf_pairs": [list(p) for p in info.tf_pairs],
+                    "message_types": list(info.msgtypes),
+                    "publishers": [{"node": n, "count": c} for n, c in info.publishers],
                 }
             )
     return {"file": source.name, "format": source.kind, "topics": topics}

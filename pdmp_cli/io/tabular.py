@@ -102,6 +102,8 @@ class RawSamples:
     p_xyz : ndarray, shape (n, 3), or None, positions where the file has one unambiguous set
     others : dict of column name to float array (n,), the file's other numeric columns (NaN where
         a cell is not a number), when asked for (``pdmp check`` checks them all); else None
+    columns : the names of the columns read: time, w, x, y, z (and x, y, z of a position)
+    header_rows : lines of header (2: group names over field names, joined as ``group.field``)
     """
 
     name: str
@@ -112,6 +114,8 @@ class RawSamples:
     p_xyz: np.ndarray | None = None
     notes: tuple[str, ...] = ()
     others: dict[str, np.ndarray] | None = None
+    columns: tuple[str, ...] = ()
+    header_rows: int = 1
 
     @property
     def t_s(self) -> np.ndarray:
@@ -509,10 +513,12 @@ def read_samples(
         t=t,
         q_wxyz=q,
         sha256=digest,
-        row_offset=plan.first + 2,
+        row_offset=plan.data_line + 1,
         p_xyz=p,
         notes=_time_notes(plan, frame, t, unit),
         others=plan.other_columns(frame) if others else None,
+        columns=(plan.t_col, *plan.q_cols, *(plan.p_cols or [])),
+        header_rows=plan.header_rows,
     )
 
 
@@ -527,11 +533,11 @@ def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 <
         return
     sep, want = ord(plan.sep), plan.n_fields - 1
     start = 0
-    for _ in range(plan.first + 1):  # skip the header line
+    for _ in range(plan.data_line):  # skip the header line(s)
         start = data.find(b"\n", start) + 1
         if start == 0:
             return
-    line_no = plan.first + 2
+    line_no = plan.data_line + 1
     while start < len(data):
         stop = data.find(b"\n", min(len(data), start + block))
         stop = len(data) if stop < 0 else stop + 1
@@ -584,7 +590,7 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
 class _CsvPlan:
     """Where the rows of a headed CSV are and which columns pdmp reads (from its first lines)."""
 
-    first: int  # 0-based line index of the header
+    first: int  # 0-based line index of the (first) header line
     sep: str
     n_fields: int
     t_col: str
@@ -593,6 +599,13 @@ class _CsvPlan:
     time_unit: str | None  # declared by the header or --time-unit; None: from the values
     name: str = ""
     others: tuple[str, ...] = ()  # the remaining columns, read when asked for
+    names: tuple[str, ...] = ()  # every column's name (two header rows: joined)
+    header_rows: int = 1
+
+    @property
+    def data_line(self) -> int:
+        """0-based line index of the first row of data."""
+        return self.first + self.header_rows
 
     @property
     def wanted(self) -> list[str]:
@@ -678,8 +691,21 @@ def _csv_plan(
             "t,qw,qx,qy,qz"
         )
     header_names = [c.strip() if sep == r"\s+" else c for c in cells]
+    header_rows = 1
+    below = _field_row(lines, first + 1, sep, len(cells))
+    if below is not None and _has_groups(header_names):
+        header_names, header_rows = _joined_header(header_names, below), 2
+    n_fields = len(cells)
+    data_cells = _split(lines[first + header_rows], sep) if first + header_rows < len(lines) else []
+    if not header_names[-1].strip() and len(data_cells) == n_fields - 1:
+        # The header ends with a separator the rows do not have (``...;X;Y;Z;``).
+        header_names, n_fields = header_names[:-1], n_fields - 1
     if len(header_names) != len(set(header_names)):
-        raise InputError(f"{name}: duplicate column names in the header")
+        twice = sorted({h for h in header_names if header_names.count(h) > 1})
+        raise InputError(
+            f"{name}: duplicate column names in the header ({', '.join(map(repr, twice))}); "
+            f"rename them, or name the columns to read with {option('columns', 'time,w,x,y,z')}"
+        )
     t_col, q_cols, unit, p_cols = find_columns(name, header_names, columns, time)
     if fmt == "euroc":
         unit = "ns"
@@ -687,7 +713,55 @@ def _csv_plan(
         unit = time_unit
     used = {t_col, *q_cols, *(p_cols or [])}
     rest = tuple(h for h in header_names if h not in used) if others else ()
-    return _CsvPlan(first, sep, len(cells), t_col, q_cols, p_cols, unit, name, rest)
+    return _CsvPlan(
+        first,
+        sep,
+        n_fields,
+        t_col,
+        q_cols,
+        p_cols,
+        unit,
+        name,
+        rest,
+        tuple(header_names),
+        header_rows,
+    )
+
+
+def _split(line: str, sep: str) -> list[str]:
+    return re.split(sep, line.strip()) if sep == r"\s+" else line.rstrip("\r\n").split(sep)
+
+
+def _has_groups(names: list[str]) -> bool:
+    """Whether a header line is a row of group names over a row of fields: some name, then an
+    empty cell before the last named one (``Time (s);Vicon Orientation;;;;IMU …``)."""
+    named = [i for i, n in enumerate(names) if n.strip()]
+    return len(named) >= 2 and any(not names[i].strip() for i in range(named[0], named[-1]))
+
+
+def _field_row(lines: list[str], index: int, sep: str, n_cells: int) -> list[str] | None:
+    """The line at ``index`` split into cells when it is a second header row (the same cell
+    count, some name that is not a number), else None."""
+    if index >= len(lines) or not lines[index].strip():
+        return None
+    cells = _split(lines[index], sep)
+    if len(cells) != n_cells:
+        return None
+    if all(_is_number(c) or not c.strip() for c in cells):
+        return None
+    return cells
+
+
+def _joined_header(groups: list[str], fields: list[str]) -> list[str]:
+    """One name per column from two header rows: the group (carried right over empty cells)
+    and the field, ``Vicon Orientation.W``; a column with no field keeps the group's name."""
+    names, group = [], ""
+    for g, f in zip(groups, fields, strict=True):
+        if g.strip():
+            group = g.strip()
+        field = f.strip()
+        names.append(f"{group}.{field}" if group and field else field or (g.strip()))
+    return names
 
 
 def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
@@ -706,7 +780,9 @@ def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
                 encoding="utf-8-sig",
                 sep=plan.sep,
                 engine="c" if plan.sep != r"\s+" else "python",
-                skiprows=plan.first,
+                skiprows=plan.data_line,
+                header=None,
+                names=list(plan.names),
                 usecols=plan.wanted,
                 skip_blank_lines=False,
                 index_col=False,
@@ -758,7 +834,7 @@ def read_sample_chunks(
             return
         plan = _csv_plan(name, head, columns, "csv", time, others=others)
         replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
-        line, unit = plan.first + 2, None
+        line, unit = plan.data_line + 1, None
         try:
             for frame in _parse(name, plan, replay, chunksize=rows):
                 if unit is None:
@@ -953,6 +1029,17 @@ def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
         sha256=digest,
         row_offset=np.asarray(numbers) + 1,
         p_xyz=table[:, 1:4],
+        columns=(
+            "timestamp",
+            "qw",
+            "qx",
+            "qy",
+            "qz",
+            "tx",
+            "ty",
+            "tz",
+        ),  # TUM's columns 1, 8, 5-7, 2-4
+        header_rows=0,
     )
 
 

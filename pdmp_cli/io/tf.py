@@ -45,16 +45,27 @@ def select_frame(
     """
     frame = frame.lstrip("/")
     parent = None if parent is None else parent.lstrip("/")
-    parent_of: dict[str, str] = {}
-    moving_edges: dict[str, list[TfEdge]] = {}
-    for e in moving:
-        parent_of.setdefault(e.child, e.parent)
-        moving_edges.setdefault(e.child, []).append(e)
-    static_edge: dict[str, TfEdge] = {}
-    for e in static:
-        parent_of.setdefault(e.child, e.parent)
-        static_edge[e.child] = e
-    frames = sorted(set(parent_of) | set(parent_of.values()))
+    parents: dict[str, dict[str, int]] = {}  # child -> {parent: transforms}, first seen first
+    for e in [*moving, *static]:
+        seen = parents.setdefault(e.child, {})
+        seen[e.parent] = seen.get(e.parent, 0) + 1
+    frames = sorted(set(parents) | {p for ps in parents.values() for p in ps})
+
+    def parent_of(child: str) -> str:
+        """The parent of ``child``: its only one, or the one ``--parent`` names; a frame on the
+        path published under several parents is refused."""
+        seen = parents[child]
+        if len(seen) == 1:
+            return next(iter(seen))
+        if parent is not None and parent in seen:
+            return parent
+        listed = ", ".join(f"{p!r} ({n} transforms)" for p, n in seen.items())
+        raise InputError(
+            f"{name}: frame {child!r} is published under {len(seen)} parents ({listed}), whose "
+            f"transforms would interleave into one stream; choose one with "
+            f"{option('parent', next(iter(seen)))}"
+        )
+
     if frame not in frames:
         raise InputError(
             f"{name}: frame {frame!r} is not in the TF tree; frames: {', '.join(frames)}"
@@ -64,8 +75,8 @@ def select_frame(
             f"{name}: parent frame {parent!r} is not in the TF tree; frames: {', '.join(frames)}"
         )
     path = [frame]
-    while path[-1] in parent_of and path[-1] != parent:
-        path.append(parent_of[path[-1]])
+    while path[-1] in parents and path[-1] != parent:
+        path.append(parent_of(path[-1]))
         if len(path) > len(frames) + 1:
             raise InputError(f"{name}: the TF tree has a cycle through {frame!r}")
     root = path[-1]
@@ -77,11 +88,20 @@ def select_frame(
     if len(path) == 1:
         raise InputError(f"{name}: {frame!r} is a root of the TF tree; give a child frame")
     children = path[:-1]  # each child's edge goes to the next element
+    above = dict(zip(children, path[1:], strict=True))
+    moving_edges: dict[str, list[TfEdge]] = {}
+    for e in moving:
+        if above.get(e.child) == e.parent:
+            moving_edges.setdefault(e.child, []).append(e)
+    static_edge: dict[str, TfEdge] = {}
+    for e in static:
+        if above.get(e.child) == e.parent:
+            static_edge[e.child] = e
     movers = [c for c in children if c in moving_edges and c not in static_edge]
     if len(movers) > 1:
         raise InputError(
             f"{name}: {len(movers)} edges between {root!r} and {frame!r} move "
-            f"({', '.join(f'{parent_of[c]}->{c}' for c in movers)}); pdmp composes one moving "
+            f"({', '.join(f'{above[c]}->{c}' for c in movers)}); pdmp composes one moving "
             f"edge with static ones: choose {option('parent')} nearer the frame"
         )
     if not movers:

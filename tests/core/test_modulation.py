@@ -89,3 +89,38 @@ def test_exact_rmp_step_is_stable_at_any_rate() -> None:
     model = RmpDmp(substeps=1).fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
     roll = model.rollout(n_samples=40, dt=0.25)  # 4 samples per cycle
     assert np.all(np.isfinite(roll.q_wxyz))
+
+
+@pytest.mark.parametrize("amplitude", [0.5, 1.5, 2.0])
+def test_qp_amplitude_starts_on_the_scaled_cycle(amplitude: float) -> None:
+    """Issue 12 section 6: QP-DMP started from the unscaled phase-0 state, its first cycle 0.30
+    rad off the scaled one. The default start is now the limit cycle's own phase-0 state."""
+    model = QpDmp().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    n = 400
+    roll = model.rollout(n_samples=6 * n + 1, dt=model.period_ / n, amplitude=amplitude)
+    first, settled = roll.q_wxyz[:n], roll.q_wxyz[5 * n : 6 * n]
+    assert quat.geodesic_distance(first, settled).max() <= 1e-5  # measured 5e-7 (1.5)
+    # Streamed in pieces, the same start and the same motion.
+    pieces = model.rollout_stream(
+        n_samples=2 * n, dt=model.period_ / n, chunk_samples=333, amplitude=amplitude
+    )
+    joined = np.concatenate([p.q_wxyz for p in pieces])
+    assert quat.geodesic_distance(joined, roll.q_wxyz[: 2 * n]).max() <= 1e-12
+
+
+def test_qp_amplitude_past_the_spring_is_refused_with_the_largest_safe_one() -> None:
+    """The spring 2 Log(g * conj(q)) loses its stiffness near 180 deg: an amplitude whose cycle
+    comes past MAX_GOAL_ANGLE from the goal is refused, naming the largest that is not."""
+    from pdmp_cli.core.qp import MAX_GOAL_ANGLE
+
+    model = QpDmp().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
+    with pytest.raises(InputError, match=r"amplitude=20.0: .* the largest safe amplitude is") as e:
+        model.rollout(n_samples=10, dt=0.01, amplitude=20.0)
+    safe = float(str(e.value).rsplit(" ", 1)[-1])
+    assert 1.0 < safe < 20.0
+    ok = model.rollout(n_samples=801, dt=model.period_ / 400, amplitude=safe * 0.99)
+    assert quat.geodesic_distance(ok.q_wxyz, model.goal_).max() <= MAX_GOAL_ANGLE
+    with pytest.raises(InputError, match="largest safe amplitude"):
+        model.rollout(n_samples=10, dt=0.01, amplitude=safe * 1.02)
+    with pytest.raises(InputError, match="largest safe amplitude"):
+        model.rollout_many(np.tile(model.q0_, (2, 1)), n_samples=10, dt=0.01, amplitude=20.0)

@@ -49,8 +49,9 @@ def read(path: Path, **kw) -> object:
 @pytest.mark.parametrize("container", CONTAINERS)
 @pytest.mark.parametrize("msgtype", POSE_TYPES + ORIENTATION_ONLY)
 def test_every_message_type_round_trips(tmp_path: Path, container: str, msgtype: str) -> None:
-    # Frame ids of changing length exercise the per-message offsets of the vectorised decoder.
-    frames = [f"frame{'x' * (i % 4)}" for i in range(N)]
+    # Frame ids of changing length exercise the per-message offsets of the vectorised decoder
+    # ("/map" and "map" are one frame: ROS1's leading slash).
+    frames = ["/" * (i % 4) + "map" for i in range(N)]
     path = write_recording(
         path_for(tmp_path, container),
         container,
@@ -86,6 +87,9 @@ def test_fast_decoder_matches_rosbags_deserialisation(
         slow, _ = rec._stream_slow("/s", msgtype, raws, np.zeros(N, dtype=np.int64))
     np.testing.assert_array_equal(fast.stamp_ns, slow.header_ns)
     np.testing.assert_array_equal(fast.q_wxyz, slow.q_wxyz)
+    assert fast.frame_names == slow.frame_names == ("w", "/world")
+    np.testing.assert_array_equal(fast.frame_index, slow.frame_index)
+    np.testing.assert_array_equal(fast.frame_index, [int(i % 3 != 0) for i in range(N)])
     if msgtype in POSE_TYPES:
         np.testing.assert_array_equal(fast.p_xyz, slow.p_xyz)
 
@@ -325,3 +329,181 @@ def test_mcap_with_a_json_channel_next_to_a_ros2_one(tmp_path: Path) -> None:
         read(path)
     np.testing.assert_allclose(read(path, topic="/q").q_wxyz, Q, atol=1e-15)
     np.testing.assert_allclose(read(path, topic="/pose").q_wxyz, Q, atol=1e-15)
+
+
+def test_two_publishers_on_one_topic_are_refused(tmp_path: Path) -> None:
+    """Issue 12 section 5: a ROS1 bag records each connection's publishing node; two nodes on
+    one topic were interleaved into one stream."""
+    half = N // 2
+    path = write_recording(
+        tmp_path / "two.bag",
+        "ros1",
+        [
+            Series(
+                "/pose",
+                "geometry_msgs/msg/PoseStamped",
+                STAMPS[:half],
+                Q[:half],
+                P[:half],
+                callerid="/arm_a",
+            ),
+            Series(
+                "/pose",
+                "geometry_msgs/msg/PoseStamped",
+                STAMPS[half:],
+                Q[half:],
+                P[half:],
+                callerid="/arm_b",
+            ),
+        ],
+    )
+    with pytest.raises(
+        InputError,
+        match=r"topic /pose has 2 publishers \(/arm_a \(30 messages\), /arm_b \(30 messages\)\)"
+        r".*rosbag filter",
+    ):
+        read(path, topic="/pose")
+
+
+@pytest.mark.parametrize("container", ["ros1", "mcap_bare"])
+def test_two_message_types_on_one_topic_are_refused(tmp_path: Path, container: str) -> None:
+    """Issue 13 section 3: a PoseStamped and an Imu on one topic were decoded as one type
+    ('norm farther than 0.01'); the message names the two types."""
+    half = N // 2
+    series = [
+        Series("/x", "geometry_msgs/msg/PoseStamped", STAMPS[:half], Q[:half], P[:half]),
+        Series("/x", "sensor_msgs/msg/Imu", STAMPS[half:], Q[half:]),
+    ]
+    if container == "ros1":
+        path = write_recording(tmp_path / "mixed.bag", "ros1", series)
+    else:  # a bare MCAP file with two channels (two schemas) on one topic
+        folder = write_recording(
+            tmp_path / "rec_mcap",
+            "mcap",
+            [Series("/x", s.msgtype, s.stamp_ns, s.q_wxyz, s.p_xyz) for s in series[:1]],
+        )
+        path = _mcap_with_second_channel(tmp_path, next(folder.glob("*.mcap")), series[1])
+    with pytest.raises(
+        InputError,
+        match=r"topic /x carries 2 message types \(geometry_msgs/msg/PoseStamped, "
+        r"sensor_msgs/msg/Imu\)",
+    ):
+        read(path, topic="/x")
+
+
+def _mcap_with_second_channel(tmp_path: Path, source: Path, extra: Series) -> Path:
+    """``source`` (a ROS 2 MCAP file) rewritten with one more channel on the same topic."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    out = tmp_path / "mixed.mcap"
+    with open(source, "rb") as fin, open(out, "wb") as fout:
+        reader = make_reader(fin)
+        writer = Writer(fout)
+        writer.start()
+        summary = reader.get_summary()
+        schema_ids, channel_ids = {}, {}
+        for sid, sc in summary.schemas.items():
+            schema_ids[sid] = writer.register_schema(sc.name, sc.encoding, sc.data)
+        for cid, ch in summary.channels.items():
+            channel_ids[cid] = writer.register_channel(
+                ch.topic, ch.message_encoding, schema_ids[ch.schema_id], ch.metadata
+            )
+        for _, ch, msg in reader.iter_messages():
+            writer.add_message(channel_ids[ch.id], msg.log_time, msg.data, msg.publish_time)
+        imu_def = (
+            "std_msgs/Header header\ngeometry_msgs/Quaternion orientation\n"
+            "float64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\n"
+            "float64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\n"
+            "float64[9] linear_acceleration_covariance"
+        )
+        sid = writer.register_schema("sensor_msgs/msg/Imu", "ros2msg", imu_def.encode())
+        cid = writer.register_channel("/x", "cdr", sid)
+        t = ts.types
+        for i in range(len(extra.stamp_ns)):
+            w, x, y, z = extra.q_wxyz[i]
+            stamp = int(extra.stamp_ns[i])
+            msg = t["sensor_msgs/msg/Imu"](
+                header=t["std_msgs/msg/Header"](
+                    stamp=t["builtin_interfaces/msg/Time"](
+                        sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000
+                    ),
+                    frame_id="imu",
+                ),
+                orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+                orientation_covariance=np.zeros(9),
+                angular_velocity=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=t["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+                linear_acceleration_covariance=np.zeros(9),
+            )
+            data = bytes(ts.serialize_cdr(msg, "sensor_msgs/msg/Imu"))
+            writer.add_message(cid, stamp + 1_000_000, data, stamp)
+        writer.finish()
+    return out
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+def test_a_frame_id_change_is_refused_and_parent_keeps_one(tmp_path: Path, container: str) -> None:
+    """Issue 12 section 5: a header.frame_id that changes mid-recording was interleaved into
+    one motion; --parent FRAME keeps the messages expressed in that frame."""
+    frames = ["map"] * 40 + ["odom"] * 20
+    path = write_recording(
+        path_for(tmp_path, container),
+        container,
+        [Series("/pose", "geometry_msgs/msg/PoseStamped", STAMPS, Q, P, frame_id=frames)],
+    )
+    with pytest.raises(
+        InputError,
+        match=r"header.frame_id changes mid-recording \('map': 40 messages, 'odom': 20 "
+        r"messages\); one demonstration is in one frame: keep one with parent='map'",
+    ):
+        read(path, topic="/pose")
+    odom = read(path, topic="/pose", parent="odom")
+    np.testing.assert_allclose(odom.q_wxyz, Q[40:], atol=1e-15)
+    np.testing.assert_array_equal(odom.p_xyz, P[40:])
+    assert read(path, topic="/pose", parent="/map").duration_s == pytest.approx(0.39)
+    with pytest.raises(InputError, match=r"no message has header.frame_id 'world'"):
+        read(path, topic="/pose", parent="world")
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+def test_a_tf_child_under_two_parents_is_refused(tmp_path: Path, container: str) -> None:
+    """Issue 12 section 5: 'base' published under 'odom' and under 'map' (two localisers) was
+    read as one stream of edges; --parent chooses one."""
+    other = quat.multiply(quat.exp(np.array([0.0, 0.0, 0.4])), Q)
+    path = write_recording(
+        path_for(tmp_path, container),
+        container,
+        [
+            Series(
+                "/tf",
+                "tf2_msgs/msg/TFMessage",
+                STAMPS,
+                Q,
+                P,
+                frame_id="odom",
+                child_frame_id="base",
+            ),
+            Series(
+                "/tf",
+                "tf2_msgs/msg/TFMessage",
+                STAMPS + 5_000_000,
+                other,
+                P,
+                frame_id="map",
+                child_frame_id="base",
+                callerid="/amcl",
+            ),
+        ],
+    )
+    with pytest.raises(
+        InputError,
+        match=r"frame 'base' is published under 2 parents \('odom' \(60 transforms\), 'map' "
+        r"\(60 transforms\)\).*choose one with parent='odom'",
+    ):
+        read(path, frame="base")
+    np.testing.assert_allclose(read(path, frame="base", parent="map").q_wxyz, other, atol=1e-15)
+    np.testing.assert_allclose(read(path, frame="base", parent="odom").q_wxyz, Q, atol=1e-15)

@@ -383,3 +383,52 @@ def test_a_crop_counts_from_the_first_row_even_when_it_is_dropped(tmp_path: Path
     traj = load_trajectory(src, opts)
     assert len(traj) == 51 and traj.t_s[0] == 0.0  # rows at 1.50 ... 2.00 s of the file
     np.testing.assert_allclose(traj.q_wxyz[0], q[150], atol=1e-12)
+
+
+def _grouped_csv(path: Path, trailing: bool) -> Path:
+    """RepoIMU's layout: ';', a row of group names over a row of fields, optional trailing ';'."""
+    end = ";" if trailing else ""
+    lines = [
+        "Time (s);Vicon Orientation;;;;IMU Acceleration;;" + end,
+        ";W;X;Y;Z;X;Y;Z" + end,
+    ]
+    for t, q in zip(T, Q, strict=True):
+        lines.append(";".join(f"{v:.17g}" for v in [t, *q, 0.1, 0.2, 9.8]))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("trailing", [False, True])
+def test_two_header_rows_are_joined_as_group_dot_field(tmp_path: Path, trailing: bool) -> None:
+    """Issue 12: the group row over the field row was refused as 'duplicate column names'. The
+    joined names are 'Vicon Orientation.W', ...; the accelerations are never positions."""
+    raw = read_samples(str(_grouped_csv(tmp_path / "g.csv", trailing)))
+    assert raw.header_rows == 2
+    assert raw.columns == (
+        "Time (s)",
+        "Vicon Orientation.W",
+        "Vicon Orientation.X",
+        "Vicon Orientation.Y",
+        "Vicon Orientation.Z",
+    )
+    np.testing.assert_allclose(raw.q_wxyz, Q, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(raw.t, T, rtol=0, atol=1e-15)
+    assert raw.p_xyz is None
+    assert raw.row_offset == 3  # the first data row is line 3
+
+
+def test_a_data_row_under_a_header_is_not_a_second_header(tmp_path: Path) -> None:
+    """A complete header over a row that is not numbers: the row is data (refused as missing
+    values, by line), never joined into the names."""
+    path = tmp_path / "h.csv"
+    path.write_text("t,qw,qx,qy,qz\nstart,x,x,x,x\n0,1,0,0,0\n0.1,1,0,0,0\n")
+    raw = read_samples(str(path))
+    assert raw.header_rows == 1 and raw.columns[0] == "t"
+    assert np.isnan(raw.q_wxyz[0]).all()
+
+
+def test_duplicate_names_are_named(tmp_path: Path) -> None:
+    path = tmp_path / "d.csv"
+    path.write_text("t,qw,qx,qy,qz,qx\n0,1,0,0,0,0\n")
+    with pytest.raises(InputError, match=r"duplicate column names in the header \('qx'\)"):
+        read_samples(str(path))
