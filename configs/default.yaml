@@ -39,7 +39,8 @@ ridge: 0.0
 forgetting: 0.994
 
 # Fourier harmonics kept when smoothing the demonstration (fewer smooth more noise). An integer in
-# [1, 500]. null: min(N / 2, (samples per cycle - 1) / 2).
+# [1, 500]. null: chosen by generalised cross-validation, up to min(N / 2, (samples per cycle - 1)
+# / 2).
 harmonics: null
 
 # Integration steps per output sample. An integer in [1, 1000]. null: chosen from the stiffness

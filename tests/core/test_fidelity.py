@@ -357,3 +357,48 @@ def test_one_rls_pass_beats_the_cpp_library(method: str, demo: str, cpp: float) 
     error = quat.geodesic_distance(out.q_wxyz[last], truth(out.t_s[last])).max()
     # Measured (bench/rls.py): wiping 1.1e-5, shaking 3.2e-3, synthetic 3.3e-5 / 3.5e-5.
     assert error < 0.2 * cpp
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(("demo", "per_cycle", "order"), [("wiping", 300, 3), ("shaking", 200, 5)])
+def test_harmonics_are_chosen_from_the_data(
+    method: str, demo: str, per_cycle: int, order: int
+) -> None:
+    """Issue 12 section 4: with the fixed default order (25) the noise of an 8-cycle demo
+    leaked into the cycle (2.0-2.2 mrad from the truth, bench/harmonics.py); generalised
+    cross-validation picks the motion's own order (3 for wiping, 5 for shaking) and the
+    reproduction comes within 2 mrad (measured 0.64 and 1.07). --harmonics still overrides."""
+    rng = np.random.default_rng(7)
+    motion = getattr(synthetic, demo)(BASES["generic"], period_s=1.0)
+    t = np.arange(8 * per_cycle) * motion.period_s / per_cycle
+    q = quat.multiply(quat.exp(rng.normal(scale=0.004 / 2, size=(len(t), 3))), motion.q_wxyz(t))
+    traj = trajectory_from_samples(t, q)
+    model = METHODS[method]().fit(traj, period=motion.period_s)
+    assert model.fit_report_.harmonics == order
+    assert any("chosen by generalised cross-validation" in n for n in model.fit_report_.notes)
+    _, err = last_cycle_error(model, motion, per_cycle, rotate_by(q[0], 0.3))
+    assert err <= 2e-3
+    fixed = METHODS[method](harmonics=25).fit(traj, period=motion.period_s)
+    assert fixed.fit_report_.harmonics == 25
+    assert not any("cross-validation" in n for n in fixed.fit_report_.notes)
+    _, err_fixed = last_cycle_error(fixed, motion, per_cycle, rotate_by(q[0], 0.3))
+    assert err_fixed > 1.5 * err  # what the choice is for
+
+
+def test_gcv_finds_the_order_of_a_noisy_series() -> None:
+    from pdmp_cli.core import fourier
+
+    rng = np.random.default_rng(1)
+    phi = np.linspace(0, 16 * np.pi, 4000, endpoint=False)
+    clean = np.column_stack([np.sin(phi) + 0.3 * np.cos(4 * phi), 0.2 * np.sin(2 * phi)])
+    gram, rhs, yy = fourier.normal_equations(phi, clean + rng.normal(0, 0.01, clean.shape), 20)
+    order, gcv = fourier.select_harmonics(gram, rhs, yy, len(phi))
+    assert order == 4 and len(gcv) == 20
+    coef = fourier.fit_selected(gram, rhs, order)
+    assert np.max(np.abs(fourier.evaluate(coef, phi) - clean)) < 5e-3
+    # Noise-free: any order from 4 up reproduces the series; the one chosen does.
+    gram, rhs, yy = fourier.normal_equations(phi, clean, 20)
+    order, _ = fourier.select_harmonics(gram, rhs, yy, len(phi))
+    assert order >= 4
+    coef = fourier.fit_selected(gram, rhs, order)
+    assert np.max(np.abs(fourier.evaluate(coef, phi) - clean)) < 1e-9
