@@ -122,7 +122,8 @@ SHARED: tuple[Param, ...] = (
         "--harmonics",
         lo=1,
         hi=500,
-        auto="chosen by generalised cross-validation, up to min(N / 2, (samples per cycle - 1) / 2)",
+        auto="chosen by generalised cross-validation, up to "
+        "min(N / 2, (samples per cycle - 1) / 2)",
     ),
     Param(
         "substeps",
