@@ -36,7 +36,7 @@ def last_cycle_error(model, motion, per_cycle: int, start: np.ndarray) -> float:
 
 
 def demo(name: str, cycles: int, noise: float):
-    motion = (synthetic.wiping(BASE, 1.5) if name == "wiping" else synthetic.shaking(BASE, 0.8))
+    motion = synthetic.wiping(BASE, 1.5) if name == "wiping" else synthetic.shaking(BASE, 0.8)
     per_cycle = 300 if name == "wiping" else 200
     t = np.arange(cycles * per_cycle) * motion.period_s / per_cycle
     q = motion.q_wxyz(t)

@@ -43,6 +43,7 @@ def read_trajectory(
     format: str = "auto",
     columns: str | None = None,
     time_unit: Literal["s", "ms", "us", "ns"] | None = None,
+    msg_type: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Trajectory:
     """Read one orientation stream from any input pdmp reads.
@@ -59,6 +60,9 @@ def read_trajectory(
     columns : ``"time,w,x,y,z"`` header names of a text file
     time_unit : the unit of a text file's time column (default: the header's, else float
         seconds, or an integer epoch in the unit that places it between 2000 and 2100)
+    msg_type : headerless text rows are ``ros2 topic echo --csv`` of this type (e.g.
+        ``"sensor_msgs/msg/Imu"``); a headerless file whose first row fits exactly one known
+        stamped type is read so without it, with a note
     progress : called as ``progress(done, total)`` while a recording is read
 
     Returns
@@ -81,6 +85,7 @@ def read_trajectory(
         format=format,
         columns=columns,
         time_unit=time_unit,
+        msg_type=msg_type,
     )
     src = open_source(os.fspath(source), opts.format)
     try:
@@ -91,7 +96,7 @@ def read_trajectory(
 
 
 def fit(
-    demo: Trajectory | tuple | PathLike,
+    demo: Trajectory | tuple | PathLike | list,
     *,
     method: str = DEFAULT_METHOD,
     period: float | None = None,
@@ -106,7 +111,11 @@ def fit(
     Parameters
     ----------
     demo : a :class:`Trajectory`, arrays ``(t_s, q_wxyz)`` or ``(t_s, q_wxyz, p_xyz)``, or a
-        path (read with :func:`read_trajectory`'s defaults)
+        path (read with :func:`read_trajectory`'s defaults); or a list of them: several
+        demonstrations of one task, each with its own period (or ``period``) and steady part,
+        phase-aligned to the first and fitted as one cycle
+        (:func:`~pdmp_cli.core.combine.combine_demonstrations`; periods more than 5 % apart are
+        refused); the model's provenance lists every input
     method : a name of :data:`pdmp_cli.core.methods.METHODS` (``"rmp"``, ``"qp"``)
     period : seconds; ``None`` estimates it from several cycles, or takes a closed
         demonstration as one cycle (the fit's notes say which)
@@ -125,9 +134,16 @@ def fit(
     ``.fit_report_`` (errors, notes), ...
     """
     spec = method_spec(method)
-    traj = read_trajectory(demo) if isinstance(demo, (str, os.PathLike)) else as_trajectory(demo)
     estimator = spec.estimator_class()(**hyperparameters)
     estimator.resolved_hyperparameters()  # bad values are refused before any work
+    if segment not in ("auto", "all"):
+        raise ValueError(f"segment: expected 'auto' or 'all', got {segment!r}")
+    if isinstance(demo, list):
+        demos = [_as_demo(d) for d in demo]
+        if len(demos) > 1:
+            return _fit_several(estimator, demos, period, phase, force, position, segment)
+        demo = demos[0]
+    traj = _as_demo(demo)
     sample_phase = None
     if phase == "oscillator":
         from pdmp_cli.core.phase import sample_phase as oscillator
@@ -135,8 +151,6 @@ def fit(
         sample_phase, period = oscillator(traj, period)
     elif phase != "time":
         raise ValueError(f"phase: expected 'time' or 'oscillator', got {phase!r}")
-    if segment not in ("auto", "all"):
-        raise ValueError(f"segment: expected 'auto' or 'all', got {segment!r}")
     return estimator.fit(
         traj,
         period=period,
@@ -145,6 +159,43 @@ def fit(
         force=force,
         segment=segment == "auto",
     )
+
+
+def _as_demo(demo: Trajectory | tuple | PathLike) -> Trajectory:
+    if isinstance(demo, (str, os.PathLike)):
+        return read_trajectory(demo)
+    return as_trajectory(demo)
+
+
+def _fit_several(
+    estimator: PeriodicQuaternionDmp,
+    demos: list[Trajectory],
+    period: float | None,
+    phase: str,
+    force: bool,
+    position: bool,
+    segment: str,
+) -> PeriodicQuaternionDmp:
+    """Fit one model on several demonstrations (see :func:`fit`)."""
+    from pdmp_cli.core.combine import combine_demonstrations
+    from pdmp_cli.core.errors import InputError
+
+    if phase != "time":
+        raise InputError(
+            "phase='oscillator' follows one demonstration's drift; with several demonstrations "
+            "each is phased by its own period (phase='time')"
+        )
+    combined = combine_demonstrations(demos, period=period, segment=segment == "auto")
+    estimator.fit(
+        combined.traj,
+        period=combined.period_s,
+        phase=combined.phase,
+        position=position,
+        force=force,
+    )
+    estimator.fit_report_.period_source = combined.source
+    estimator.inputs_ = combined.inputs
+    return estimator
 
 
 def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:

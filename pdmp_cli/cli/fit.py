@@ -18,6 +18,9 @@ from pdmp_cli.cli.options import (
 )
 from pdmp_cli.core.methods import all_params
 
+MAX_DEMOS = 100
+"""Most demonstrations one fit combines."""
+
 
 class PhaseChoice(str, Enum):
     time = "time"
@@ -38,8 +41,11 @@ DEMO is anything pdmp ingest reads (CSV/TUM/EuRoC text, ROS1/ROS2 bags, MCAP), w
 The period is estimated from a recording of several cycles, or the demonstration is one closed
 cycle (period = span + one sample step); a note says which, and --period overrides it. A
 recording with a still or non-rhythmic head or tail is fitted on its steady rhythmic part (a note
-names the window; --segment all keeps everything). Columns are found by header name
-(t/time/timestamp and qw,qx,qy,qz in any order, w,x,y,z, orientation.w, ...).
+names the window; --segment all keeps everything). Several demonstrations of one task (the input
+options apply to each) make one model: each is phased by its own period, aligned to the first by
+cross-correlation and all their cycles averaged; periods more than 5 % apart are refused.
+Columns are found by header name (t/time/timestamp and qw,qx,qy,qz in any order, w,x,y,z,
+orientation.w, ...).
 
 Examples:
 
@@ -48,6 +54,8 @@ Examples:
   pdmp fit shaking.csv --method qp --period 0.8 --config configs/shaking.yaml -o shaking.json
 
   cat demo.csv | pdmp fit - | pdmp generate - --cycles 5
+
+  pdmp fit wipe1.csv wipe2.bag wipe3.mcap --topic /ee_pose -o wiping.json
 
   pdmp fit rec.bag --topic /ee_pose --start 5 --end 35 --period 1.2 -o model.json
 
@@ -58,10 +66,13 @@ Examples:
 
 @with_options(schema_options(all_params()), READ_OPTIONS)
 def fit_command(
-    demo: Annotated[
-        str,
+    demos: Annotated[
+        list[str],
         typer.Argument(
-            help="Demonstration (CSV, TUM, bag, MCAP, ...), or - for stdin.", metavar="DEMO"
+            help="Demonstration (CSV, TUM, bag, MCAP, ...), or - for stdin; several "
+            "demonstrations of one task make one model.",
+            metavar="DEMO...",
+            show_default=False,
         ),
     ],
     output_path: Output = None,
@@ -121,7 +132,24 @@ def fit_command(
     from pdmp_cli.io import model_json
     from pdmp_cli.io.config import load_config
 
-    output.refuse_overwrite(output_path, demo, config)
+    if len(demos) > MAX_DEMOS:
+        raise typer.BadParameter(
+            f"{len(demos)} demonstrations, at most {MAX_DEMOS}", param_hint="DEMO"
+        )
+    if demos.count("-") > 1:
+        raise typer.BadParameter("stdin (-) can be read once", param_hint="DEMO")
+    if len(set(demos)) < len(demos):
+        twice = sorted({d for d in demos if demos.count(d) > 1})
+        raise typer.BadParameter(
+            f"{', '.join(twice)} given twice: each demonstration counts once", param_hint="DEMO"
+        )
+    demo = demos[0]
+    if config == "-" and "-" in demos:
+        raise typer.BadParameter(
+            "- and DEMO - both read standard input: give one of them as a file",
+            param_hint="--config",
+        )
+    output.refuse_overwrite(output_path, *demos, config)
     settings = (load_config(config) if config else {}) | settings
     chosen = settings.pop("method", DEFAULT_METHOD)
     fit_period = settings.pop("period", None)
@@ -157,6 +185,8 @@ def fit_command(
                 **settings,
             )
         except InputError as exc:
+            if isinstance(traj, list):  # each message names its demonstration itself
+                raise
             raise exc.prefixed(f"{traj.source}: ") from None
         report = estimator.fit_report_
         model = model_json.model_from_fit(estimator)
@@ -185,6 +215,8 @@ def fit_command(
         ):
             output.info(warning, prefix="warning: ")
 
+    if online and len(demos) > 1:
+        raise typer.BadParameter("reads one live stream: give one DEMO", param_hint="--online")
     if online:
         refuse_recording_options(
             read, "applies to a recording read whole; --online reads CSV rows as they come"
@@ -211,9 +243,19 @@ def fit_command(
             output_path=output_path,
             columns=read["columns"],
             drop_invalid=read["drop_invalid"],
+            msg_type=read["msg_type"],
         )
         return
-    fit_and_write(load(demo, read))
+    if len(demos) == 1:
+        fit_and_write(load(demo, read))
+        return
+    if phase is PhaseChoice.oscillator:
+        raise typer.BadParameter(
+            "follows one demonstration's drift; several demonstrations are phased by their own "
+            "periods",
+            param_hint="--phase oscillator",
+        )
+    fit_and_write([load(d, read) for d in demos])
 
 
 def _fit_online(
@@ -224,6 +266,7 @@ def _fit_online(
     output_path: str | None,
     columns: str | None,
     drop_invalid: bool,
+    msg_type: str | None = None,
 ) -> None:
     """Fit on CSV rows as they arrive: at every checkpoint of data time, and at the end."""
     import hashlib
@@ -248,7 +291,14 @@ def _fit_online(
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror}") from None
     with stream:
-        for snap in iter_snapshots(stream, name, checkpoint_s=checkpoint, columns=columns):
+        notes: list = []
+        snaps = iter_snapshots(
+            stream, name, checkpoint_s=checkpoint, columns=columns, msg_type=msg_type, notes=notes
+        )
+        for snap in snaps:
+            for note in notes:
+                output.info(note)
+            notes.clear()
             try:
                 traj = trajectory_from_samples(
                     snap.t, snap.q_wxyz, drop_invalid=drop_invalid, row_offset=snap.lines

@@ -275,7 +275,12 @@ def _live_rows(read: dict):
     from pdmp_cli.io.linestream import iter_rows
     from pdmp_cli.io.tabular import stdin_bytes
 
-    is_ns, rows = iter_rows(stdin_bytes(), "<stdin>", columns=read["columns"])
+    notes: list = []
+    is_ns, rows = iter_rows(
+        stdin_bytes(), "<stdin>", columns=read["columns"], msg_type=read["msg_type"], notes=notes
+    )
+    for note in notes:
+        output.info(note)
     unit = read["time_unit"] or ("ns" if is_ns else None)
     scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit or "s"]
     checked = unit is not None

@@ -116,7 +116,7 @@ def inspect_command(
                 f"  {report['incomplete_rows']} row(s) with missing, NaN or infinite values: "
                 "refused, or dropped with --drop-invalid"
             )
-        header = {0: " (TUM, no header)", 1: ""}.get(
+        header = {0: f" ({report['layout']}, no header)", 1: ""}.get(
             report["header_rows"], f" (from {report['header_rows']} header rows)"
         )
         names = ", ".join(c.strip() for c in report["columns"])

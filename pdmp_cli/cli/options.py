@@ -133,6 +133,33 @@ TimeUnitOption = Annotated[
         "t_ns; else float values are seconds and integers an epoch between 2000 and 2100).",
     ),
 ]
+
+
+def _check_msg_type(value: str | None) -> str | None:
+    """A usage error for a type whose rows pdmp cannot lay out (checked before any reading)."""
+    if value is None:
+        return None
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.rostext import echo_layout
+
+    try:
+        echo_layout(value)
+    except InputError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--msg-type") from None
+    return value
+
+
+MsgTypeOption = Annotated[
+    str | None,
+    typer.Option(
+        "--msg-type",
+        callback=_check_msg_type,
+        help="Headerless text rows are ros2 topic echo --csv of this message type (e.g. "
+        "geometry_msgs/msg/PoseStamped, sensor_msgs/msg/Imu, nav_msgs/msg/Odometry; ROS 1 names "
+        "too); the layout comes from the type's definition.",
+        metavar="TYPE",
+    ),
+]
 FormatOption = Annotated[
     InputFormat,
     typer.Option(
@@ -203,6 +230,7 @@ def _read_collect(values: dict[str, Any]) -> dict[str, Any]:
         "format": values["fmt"].value,
         "columns": values["columns"],
         "time_unit": None if values["time_unit"] is None else values["time_unit"].value,
+        "msg_type": values["msg_type"],
     }
 
 
@@ -218,6 +246,7 @@ READ_OPTIONS = OptionGroup(
         _option("fmt", FormatOption, InputFormat("auto")),
         _option("columns", Columns, None),
         _option("time_unit", TimeUnitOption, None),
+        _option("msg_type", MsgTypeOption, None),
         _option("drop_invalid", DropInvalid, False),
     ),
     _read_collect,

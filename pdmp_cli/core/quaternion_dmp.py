@@ -161,6 +161,7 @@ class PeriodicQuaternionDmp:
         self.period_ = profile.period_s
         self.rate_hz_ = 1.0 / profile.step_s
         self.input_ = traj.source or "<arrays>"
+        self.inputs_: list[tuple[str, str, int]] | None = None  # several demonstrations: each
         self.input_sha256_ = (
             traj.sha256 or hashlib.sha256(traj.t_s.tobytes() + traj.q_wxyz.tobytes()).hexdigest()
         )

@@ -204,6 +204,16 @@ def trajectory_from_samples(
     q = q[keep]
     t = t[keep]
     p = None if p is None else p[keep]
+    if np.issubdtype(t.dtype, np.integer) and len(t) >= 2:
+        # In Python integers: int64 ``t - t[0]`` would wrap around beyond 292 years.
+        span = int(t[-1]) - int(t[0])
+        if span > MAX_SPAN_NS:
+            rows = np.flatnonzero(keep)
+            raise InputError(
+                f"time stamps span {span / 3.15576e16:.3g} years (row {_rows(rows[:1], row_offset)}"
+                f" to row {_rows(rows[-1:], row_offset)}): not one recording; a stamp is "
+                "corrupt, or the time column is not nanoseconds"
+            )
     if len(t) < min_samples:
         raise InputError(f"too few samples: expected at least {min_samples}, got {len(t)}")
     norms = norms[keep]
@@ -233,6 +243,9 @@ def trajectory_from_samples(
             )
     return Trajectory(t_s=t_s, q_wxyz=continuous, notes=notes, p_xyz=p, start_s=start_s)
 
+
+MAX_SPAN_NS = 100 * 31_557_600 * 10**9
+"""Longest span of integer (nanosecond) stamps one trajectory may have: a century."""
 
 MIN_STEP_S = 1e-9
 """The smallest median sample step (s) a trajectory may have: one nanosecond."""

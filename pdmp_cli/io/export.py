@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, OutputError
 from pdmp_cli.io.bagwriter import Series, write_recording
 from pdmp_cli.io.formats import Writer, writer_for
 
@@ -117,7 +117,10 @@ def write_export(
             log_offset_ns=0,
         )
     ]
-    work = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+    try:
+        work = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=parent))
+    except OSError as exc:  # read-only, no permission, no space: about the user's path
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         if kind == "bag":
             written = write_recording(work / target.name, "ros1", series)

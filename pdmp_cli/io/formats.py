@@ -59,8 +59,11 @@ READERS: dict[str, Reader] = {
     "csv": Reader(
         "csv",
         "text",
-        "header CSV (comma, semicolon, tab or space separated); `rostopic echo -p` CSV",
-        "text with a header row naming a time column and a quaternion set",
+        "header CSV (comma, semicolon, tab or space separated; a two-row group/field header); "
+        "`rostopic echo -p` CSV; headerless `ros2 topic echo --csv` rows of a stamped pose, "
+        "quaternion, transform, Imu or Odometry message (`--msg-type`)",
+        "text with a header row naming a time column and a quaternion set; headerless rows whose "
+        "first fits exactly one message layout",
         "a CSV file",
     ),
     "tum": Reader(

@@ -13,7 +13,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.io.tabular import find_columns, sniff_delimiter
 
 __all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
@@ -40,10 +40,21 @@ class Row:
 
 
 def iter_rows(
-    stream: BinaryIO, name: str, *, columns: str | None = None
+    stream: BinaryIO,
+    name: str,
+    *,
+    columns: str | None = None,
+    msg_type: str | None = None,
+    notes: list | None = None,
 ) -> tuple[bool, Iterator[Row]]:
     """Read the header of a CSV stream (columns found as for a whole file), then its rows as they
-    arrive. Returns whether times are integer nanoseconds, and the row iterator."""
+    arrive. Returns whether times are integer nanoseconds, and the row iterator.
+
+    Headerless ``ros2 topic echo --csv`` rows are read by the layout of ``msg_type``, or of the
+    one known stamped type the first row fits (a note is appended to ``notes``); their times are
+    integer nanoseconds."""
+    from pdmp_cli.io import rostext
+
     header = ""
     lines = _decoded(stream, name)
     line_no = 0
@@ -54,6 +65,18 @@ def iter_rows(
             break
     if not header:
         raise InputError(f"{name}: empty input, expected a CSV header such as t,qw,qx,qy,qz")
+    layout = None
+    if msg_type is not None:
+        try:
+            layout = rostext.echo_layout(msg_type)
+        except InputError as exc:
+            raise exc.prefixed(f"{option('msg_type', msg_type)}: ") from None
+    elif columns is None and _number(header.split(",")[0]):
+        layout = rostext.detect_layout(header.split(","))
+        if layout is not None and notes is not None:
+            notes.append(rostext.detected_note(layout))
+    if layout is not None:
+        return True, _echo_rows(name, layout, line_no, header, lines)
     sep = sniff_delimiter(header)
     if sep is None:
         raise InputError(f"{name}: line {line_no} has a single column; expected a CSV header")
@@ -84,6 +107,28 @@ def iter_rows(
     return is_ns, rows()
 
 
+def _number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterator[Row]:
+    """Rows of ``ros2 topic echo --csv`` output, the first one already read."""
+    from pdmp_cli.io import rostext
+
+    def one(n: int, text: str) -> Row:
+        t, q, _ = rostext.parse_rows(name, [(n, text.split(","))], layout)
+        return Row(n, int(t[0]), tuple(float(v) for v in q[0]))  # type: ignore[arg-type]
+
+    yield one(first_line, first)
+    for n, raw in lines:
+        if raw.strip():
+            yield one(n, raw.strip())
+
+
 def _decoded(stream: BinaryIO, name: str) -> Iterator[tuple[int, str]]:
     """``(line number, text)`` of each line as it arrives; a line that is not UTF-8 is refused,
     naming it."""
@@ -97,21 +142,27 @@ def _decoded(stream: BinaryIO, name: str) -> Iterator[tuple[int, str]]:
 
 
 def iter_snapshots(
-    stream: BinaryIO, name: str, *, checkpoint_s: float | None, columns: str | None = None
+    stream: BinaryIO,
+    name: str,
+    *,
+    checkpoint_s: float | None,
+    columns: str | None = None,
+    msg_type: str | None = None,
+    notes: list | None = None,
 ) -> Iterator[Snapshot]:
     """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
-    is_ns, rows = iter_rows(stream, name, columns=columns)
-    ts: list[float] = []
+    is_ns, rows = iter_rows(stream, name, columns=columns, msg_type=msg_type, notes=notes)
+    ts: list[float | int] = []
     qs: list[list[float]] = []
     lines: list[int] = []
     next_at: float | None = None
     for row in rows:
-        t = float(row.t)
+        t = row.t
         ts.append(t)
         qs.append(list(row.q_wxyz))
         lines.append(row.line)
         if checkpoint_s is not None and np.isfinite(t):
-            t_rel = (t - ts[0]) * (1e-9 if is_ns else 1.0)
+            t_rel = float(t - ts[0]) * (1e-9 if is_ns else 1.0)  # ints: exact until subtracted
             if next_at is None:
                 next_at = checkpoint_s
             if t_rel >= next_at:
@@ -124,11 +175,12 @@ def iter_snapshots(
 
 
 def _snapshot(
-    ts: list[float], qs: list[list[float]], lines: list[int], is_ns: bool, *, final: bool
+    ts: list[float | int], qs: list[list[float]], lines: list[int], is_ns: bool, *, final: bool
 ) -> Snapshot:
-    t = np.asarray(ts, dtype=float)
-    if is_ns and np.all(np.isfinite(t)):
-        t = t.astype(np.int64)
+    if is_ns and all(isinstance(v, int) for v in ts):
+        t = np.asarray(ts, dtype=np.int64)  # nanoseconds stay int64 until subtracted
+    else:
+        t = np.asarray(ts, dtype=float)
     return Snapshot(
         t=t,
         q_wxyz=np.asarray(qs, dtype=float).reshape(-1, 4),

@@ -80,12 +80,21 @@ class Diagnostics(_Strict):
     fit_window_s: Annotated[list[Bounded], Field(min_length=2, max_length=2)] | None = None
 
 
+class InputRecord(_Strict):
+    """One of several demonstrations a model was fitted on."""
+
+    input: str
+    sha256: str
+    samples: Annotated[int, Field(ge=1)]
+
+
 class Provenance(_Strict):
     input: str
     sha256: str
     samples: Annotated[int, Field(ge=1)]
     duration_s: Annotated[float, Field(ge=0)]
     pdmp_version: str
+    inputs: Annotated[list[InputRecord], Field(min_length=2, max_length=1000)] | None = None
 
 
 class ModelFile(_Strict):
@@ -162,6 +171,9 @@ def model_from_fit(
                 samples=report.samples,
                 duration_s=report.duration_s,
                 pdmp_version=__version__,
+                inputs=None
+                if getattr(est, "inputs_", None) is None
+                else [InputRecord(input=n, sha256=h, samples=k) for n, h, k in est.inputs_],
             ),
         )
         _check_content(model, "the fitted model")

@@ -103,28 +103,71 @@ class TfEdge:
     p_xyz: tuple[float, float, float]
 
 
-def _wxyz_of(o: Any) -> tuple[float, float, float, float]:
+class _BadPayload(ValueError):
+    """A JSON message whose shape is not the schema's (named by the field's path)."""
+
+
+_JSON_SCALARS = (list, str, int, float, bool, type(None))
+
+
+def _json_kind(value: Any) -> str:
+    return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
+        type(value), "a number" if isinstance(value, (int, float)) else type(value).__name__
+    )
+
+
+def _object(value: Any, what: str) -> dict | None:
+    """``value`` as a JSON object, None for a ROS message object; refused for any other JSON
+    value (an array, a string, null, a number)."""
+    if isinstance(value, dict):
+        return value
+    if isinstance(value, _JSON_SCALARS):
+        raise _BadPayload(f"{what}: expected an object, got {_json_kind(value)}")
+    return None
+
+
+def _number(o: dict, key: str, what: str) -> float:
+    value = o.get(key, 0.0)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _BadPayload(f"{what}.{key}: expected a number, got {_json_kind(value)}")
+    return float(value)
+
+
+def _wxyz_of(o: Any, what: str = "orientation") -> tuple[float, float, float, float]:
     """The ``w, x, y, z`` of a ROS/Foxglove quaternion (a message or a JSON object, fields named
     ``x, y, z, w``): the one place a message's quaternion order is converted."""
-    if isinstance(o, dict):
+    d = _object(o, what)
+    if d is not None:
         return (
-            float(o.get("w", 0.0)),
-            float(o.get("x", 0.0)),
-            float(o.get("y", 0.0)),
-            float(o.get("z", 0.0)),
+            _number(d, "w", what),
+            _number(d, "x", what),
+            _number(d, "y", what),
+            _number(d, "z", what),
         )
     return (float(o.w), float(o.x), float(o.y), float(o.z))
 
 
-def _vec(o: Any) -> tuple[float, float, float]:
-    if isinstance(o, dict):
-        return (float(o.get("x", 0.0)), float(o.get("y", 0.0)), float(o.get("z", 0.0)))
+def _vec(o: Any, what: str = "position") -> tuple[float, float, float]:
+    d = _object(o, what)
+    if d is not None:
+        return (_number(d, "x", what), _number(d, "y", what), _number(d, "z", what))
     return (float(o.x), float(o.y), float(o.z))
 
 
-def _stamp(o: Any) -> int:
-    if isinstance(o, dict):
-        return int(o.get("sec", 0)) * 1_000_000_000 + int(o.get("nsec", o.get("nanosec", 0)))
+_MAX_SEC = 2**33  # seconds: beyond year 2242, and far inside int64 nanoseconds
+
+
+def _stamp(o: Any, what: str = "timestamp") -> int:
+    d = _object(o, what)
+    if d is not None:
+        sec = _number(d, "sec", what)
+        nsec = _number(d, "nsec" if "nsec" in d else "nanosec", what)
+        if not (abs(sec) <= _MAX_SEC and 0 <= nsec <= 1e9):
+            raise _BadPayload(
+                f"{what}: sec {sec:g}, nsec {nsec:g} out of range (sec within {_MAX_SEC} of 0, "
+                "nsec from 0 to 1e9)"
+            )
+        return int(sec) * 1_000_000_000 + int(nsec)
     return int(o.sec) * 1_000_000_000 + int(o.nanosec)
 
 
@@ -222,22 +265,16 @@ class Recording:
         self, topic: str, msgtype: str, raws: list[bytes], log: np.ndarray
     ) -> tuple[Stream, np.ndarray | None]:
         stamps, qs, ps, cov0, frames = [], [], [], [], []
-        for data in raws:
+        for number, data in enumerate(raws, start=1):
             msg = self.deserialize(topic, data)
-            if msgtype == "foxglove.PosesInFrame":
-                poses = msg.get("poses") or [{}]
-                msg = {
-                    "timestamp": msg.get("timestamp", {}),
-                    "pose": poses[0],
-                    "frame_id": msg.get("frame_id", ""),
-                }
-            header_stamp, q, p = _pose_of(msgtype, msg)
-            frames.append(
-                str(msg.get("frame_id", "")) if isinstance(msg, dict) else msg.header.frame_id
-            )
+            try:
+                header_stamp, q, p, frame = _pose_fields(msgtype, msg)
+            except _BadPayload as exc:
+                raise InputError(f"{self.name}: topic {topic}, message {number}: {exc}") from None
             stamps.append(header_stamp)
             qs.append(q)
             ps.append(p)
+            frames.append(frame)
             if msgtype == "sensor_msgs/msg/Imu":
                 cov0.append(float(msg.orientation_covariance[0]))
         has_p = any(p is not None for p in ps)
@@ -258,35 +295,74 @@ class Recording:
         self.check_one_source(topic)
         msgtype = self.topics[topic].msgtype
         edges: list[TfEdge] = []
-        for log, data in self.raw(topic):
+        for number, (log, data) in enumerate(self.raw(topic), start=1):
             msg = self.deserialize(topic, data)
-            if msgtype == "tf2_msgs/msg/TFMessage":
-                for tr in msg.transforms:
-                    edges.append(
-                        TfEdge(
-                            tr.header.frame_id.lstrip("/"),
-                            tr.child_frame_id.lstrip("/"),
-                            _stamp(tr.header.stamp),
-                            log,
-                            _wxyz_of(tr.transform.rotation),
-                            _vec(tr.transform.translation),
-                        )
-                    )
-            else:
-                many = msgtype == "foxglove.FrameTransforms"
-                items = msg.get("transforms", []) if many else [msg]
-                for tr in items:
-                    edges.append(
-                        TfEdge(
-                            str(tr.get("parent_frame_id", "")).lstrip("/"),
-                            str(tr.get("child_frame_id", "")).lstrip("/"),
-                            _stamp(tr.get("timestamp", {})),
-                            log,
-                            _wxyz_of(tr.get("rotation", {})),
-                            _vec(tr.get("translation", {})),
-                        )
-                    )
+            try:
+                edges.extend(_transforms(msgtype, msg, log))
+            except _BadPayload as exc:
+                raise InputError(f"{self.name}: topic {topic}, message {number}: {exc}") from None
         return edges
+
+
+def _transforms(msgtype: str, msg: Any, log: int) -> list[TfEdge]:
+    """The transforms of one TF message (ROS, or Foxglove JSON)."""
+    if msgtype == "tf2_msgs/msg/TFMessage":
+        return [
+            TfEdge(
+                tr.header.frame_id.lstrip("/"),
+                tr.child_frame_id.lstrip("/"),
+                _stamp(tr.header.stamp),
+                log,
+                _wxyz_of(tr.transform.rotation),
+                _vec(tr.transform.translation),
+            )
+            for tr in msg.transforms
+        ]
+    root = _object(msg, "message") or {}
+    if msgtype == "foxglove.FrameTransforms":
+        items = root.get("transforms", [])
+        if not isinstance(items, list):
+            raise _BadPayload(f"transforms: expected an array, got {_json_kind(items)}")
+    else:
+        items = [root]
+    edges = []
+    for k, item in enumerate(items):
+        where = "" if msgtype != "foxglove.FrameTransforms" else f"transforms[{k}]."
+        tr = _object(item, where.rstrip(".") or "message") or {}
+        edges.append(
+            TfEdge(
+                str(tr.get("parent_frame_id", "")).lstrip("/"),
+                str(tr.get("child_frame_id", "")).lstrip("/"),
+                _stamp(tr.get("timestamp", {}), f"{where}timestamp"),
+                log,
+                _wxyz_of(tr.get("rotation", {}), f"{where}rotation"),
+                _vec(tr.get("translation", {}), f"{where}translation"),
+            )
+        )
+    return edges
+
+
+def _pose_fields(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None, str]:
+    """Header stamp (ns), quaternion w x y z, position (or None) and frame id of one decoded
+    pose-like message (ROS, or Foxglove JSON, whose shape is checked)."""
+    root = _object(msg, "message")
+    if root is None:
+        stamp, q, p = _pose_of(msgtype, msg)
+        return stamp, q, p, msg.header.frame_id
+    if msgtype == "foxglove.PosesInFrame":
+        poses = root.get("poses") or [{}]
+        if not isinstance(poses, list):
+            raise _BadPayload(f"poses: expected an array, got {_json_kind(poses)}")
+        pose, where = poses[0], "poses[0]"
+    else:
+        pose, where = root.get("pose", {}), "pose"
+    pose = _object(pose, where) or {}
+    return (
+        _stamp(root.get("timestamp", {})),
+        _wxyz_of(pose.get("orientation", {}), f"{where}.orientation"),
+        _vec(pose.get("position", {}), f"{where}.position"),
+        str(root.get("frame_id", "")),
+    )
 
 
 def _indexed(values: list[str]) -> tuple[tuple[str, ...], np.ndarray]:
@@ -298,13 +374,6 @@ def _indexed(values: list[str]) -> tuple[tuple[str, ...], np.ndarray]:
 
 def _pose_of(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None]:
     """Header stamp (ns), quaternion w x y z and position (or None) of one decoded message."""
-    if msgtype == "foxglove.PoseInFrame" or msgtype == "foxglove.PosesInFrame":
-        pose = msg.get("pose", {})
-        return (
-            _stamp(msg.get("timestamp", {})),
-            _wxyz_of(pose.get("orientation", {})),
-            _vec(pose.get("position", {})),
-        )
     stamp = _stamp(msg.header.stamp)
     if msgtype == "geometry_msgs/msg/PoseStamped":
         return stamp, _wxyz_of(msg.pose.orientation), _vec(msg.pose.position)

@@ -49,6 +49,7 @@ class ReadOptions:
     format: Format = "auto"
     columns: str | None = None
     time_unit: str | None = None
+    msg_type: str | None = None
 
 
 @dataclass
@@ -216,6 +217,12 @@ def read_recording(
     from pdmp_cli.io.tf import select_frame
 
     assert source.path is not None
+    if opts.msg_type is not None:
+        raise InputError(
+            f"{source.name}: {option('msg_type')} says how to read headerless text rows; a "
+            "recording names the type of every topic (choose one with "
+            f"{option('topic')})"
+        )
     with open_recording(source.path, source.name) as rec:
         topic = _choose_topic(rec, opts)
         info = rec.topics[topic]
@@ -301,6 +308,7 @@ def _read_text(source: Source, opts: ReadOptions):
         time=opts.time,
         sha256=source.sha256 or None,
         time_unit=opts.time_unit,
+        msg_type=opts.msg_type,
     )
 
 
@@ -369,6 +377,7 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
             "median_rate_hz": 1.0 / median if median > 0 else 0.0,
             "columns": list(raw.columns),
             "header_rows": raw.header_rows,
+            "layout": raw.layout or None,
             "position": raw.p_xyz is not None,
         }
     assert source.path is not None

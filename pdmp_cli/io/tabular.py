@@ -85,6 +85,7 @@ _EPOCH_SECONDS = (9.466848e8, 4.1024448e9)
 """Unix seconds of 2000-01-01 and 2100-01-01: integer stamps in these bands, scaled by a unit,
 are read as epochs of that unit; other integer stamps without a unit are refused."""
 _POS_HINTS = ("p", "t", "pos", "position", "translation", "trans")
+_DECIMAL_COMMA = r"[-+]?\d+,\d+(?:[eE][-+]?\d+)?"
 _UNIT = re.compile(r"\s*[\[(]([^\])]*)[\])]\s*$")
 
 
@@ -104,6 +105,8 @@ class RawSamples:
         a cell is not a number), when asked for (``pdmp check`` checks them all); else None
     columns : the names of the columns read: time, w, x, y, z (and x, y, z of a position)
     header_rows : lines of header (2: group names over field names, joined as ``group.field``)
+    layout : for a headerless file, what its columns were read as (``TUM``, or ``ros2 topic
+        echo --csv of TYPE``)
     """
 
     name: str
@@ -116,6 +119,7 @@ class RawSamples:
     others: dict[str, np.ndarray] | None = None
     columns: tuple[str, ...] = ()
     header_rows: int = 1
+    layout: str = ""  # a headerless layout: "TUM" or "CSV rows of ros2 topic echo, TYPE"
 
     @property
     def t_s(self) -> np.ndarray:
@@ -385,8 +389,19 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     sep = sniff_delimiter(lines[0])
     split = (lambda ln: ln.split()) if sep in (None, r"\s+") else (lambda ln: ln.split(sep))
     headers = [h.strip() for h in split(lines[0])]
+    if headers and all(_is_number(h) for h in headers if h):
+        raise InputError(
+            f"{name}: no header row (line 1 is numbers); a starts file names its columns: "
+            "qw,qx,qy,qz (any order), and x,y,z for a pose model"
+        )
     norm = {h: _normalise(h) for h in headers}
-    q_cols = _quaternion_columns(name, norm, set())
+    try:
+        q_cols = _quaternion_columns(name, norm, set())
+    except InputError:
+        raise InputError(
+            f"{name}: no quaternion columns in the header ({', '.join(headers)}); expected "
+            "qw,qx,qy,qz (any order), w,x,y,z or orientation.w..z"
+        ) from None
     p_cols = _position_columns(norm, set(q_cols), name)
     rows = []
     for i, line in enumerate(lines[1:], start=2):
@@ -460,6 +475,7 @@ def read_samples(
     sha256: str | None = None,
     time_unit: str | None = None,
     others: bool = False,
+    msg_type: str | None = None,
 ) -> RawSamples:
     """Read a CSV (or whitespace/semicolon separated) trajectory with a header row.
 
@@ -474,6 +490,9 @@ def read_samples(
     time_unit : "s", "ms", "us", "ns" or None: the time column's unit, overriding the header's
         (``time [ms]``, ``t_us``) and the guess from the values (floats are seconds, integers
         an epoch between 2000 and 2100 in the unit that places them there, else refused)
+    msg_type : the rows are headerless ``ros2 topic echo --csv`` of this message type
+        (:mod:`pdmp_cli.io.rostext`); without it, a headerless first row that fits exactly one
+        known stamped type is read so, with a note
 
     Raises
     ------
@@ -492,6 +511,9 @@ def read_samples(
         raise InputError(f"{name}: binary data, expected a CSV trajectory")
     _check_utf8(name, data)
     head = _lines(data, 64)
+    echo = _echo_layout(head, msg_type, fmt, columns)
+    if echo is not None:
+        return _read_echo(name, data, echo, digest, detected=msg_type is None)
     if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(head)):
         if fmt != "tum" and not _says_tum(source, head):
             raise InputError(
@@ -519,6 +541,53 @@ def read_samples(
         others=plan.other_columns(frame) if others else None,
         columns=(plan.t_col, *plan.q_cols, *(plan.p_cols or [])),
         header_rows=plan.header_rows,
+    )
+
+
+def _echo_layout(head: list[str], msg_type: str | None, fmt: str, columns: str | None):
+    """The ``ros2 topic echo --csv`` layout to read a text input by: ``msg_type``'s, or one
+    detected from a headerless first row (auto format, no ``--columns``), or None."""
+    from pdmp_cli.io import rostext
+
+    if msg_type is not None:
+        try:
+            return rostext.echo_layout(msg_type)
+        except InputError as exc:
+            raise exc.prefixed(f"{option('msg_type', msg_type)}: ") from None
+    if fmt != "auto" or columns is not None:
+        return None
+    first = next((ln for ln in head if ln.strip()), "")
+    cells = first.strip().split(",")
+    if len(cells) < 7 or first.lstrip().startswith("#"):
+        return None
+    if not _is_number(cells[0]):  # a header row names its first column
+        return None
+    return rostext.detect_layout(cells)
+
+
+def _read_echo(name: str, data: bytes, layout, digest: str, *, detected: bool) -> RawSamples:
+    """Headerless ``ros2 topic echo --csv`` rows of one message type."""
+    from pdmp_cli.io import rostext
+
+    rows = [(i + 1, line.strip().split(",")) for i, line in enumerate(_lines(data)) if line.strip()]
+    if not rows:
+        raise InputError(f"{name}: no rows of {layout.msgtype}")
+    t, q, p = rostext.parse_rows(name, rows, layout)
+    return RawSamples(
+        name=name,
+        t=t,
+        q_wxyz=q,
+        sha256=digest,
+        row_offset=np.array([line for line, _ in rows]),
+        p_xyz=p,
+        notes=(rostext.detected_note(layout),) if detected else (),
+        columns=(
+            "header.stamp",
+            *(layout.fields[i] for i in (layout.q_xyzw[3], *layout.q_xyzw[:3])),
+            *(() if layout.p_xyz is None else (layout.fields[i] for i in layout.p_xyz)),
+        ),
+        header_rows=0,
+        layout=f"CSV rows of ros2 topic echo, {layout.msgtype}",
     )
 
 
@@ -638,7 +707,16 @@ class _CsvPlan:
             series = frame[col]
             if series.dtype.kind in "iuf":
                 return series
-            return pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
+            text = series.astype(str).str.strip()
+            values = pd.to_numeric(text, errors="coerce")
+            failed = text[values.isna() & series.notna()]
+            if len(failed) and failed.str.fullmatch(_DECIMAL_COMMA).mean() > 0.5:
+                raise InputError(
+                    f"{self.name}: column {col!r} holds numbers with a decimal comma (e.g. "
+                    f"{failed.iloc[0]!r}); pdmp reads a decimal point: convert the file (e.g. "
+                    "sed 's/,/./g' on a ';'-separated file)"
+                )
+            return values
 
         q = np.column_stack([numeric(c) for c in self.q_cols]).astype(float, copy=False)
         t_num = numeric(self.t_col)
@@ -829,7 +907,9 @@ def read_sample_chunks(
         if looks_like_json(head) or b"\x00" in head[:4096]:
             yield read_samples(source, columns=columns, data=head, time=time)  # its refusal
             return
-        if columns is None and _looks_like_tum(_lines(head, 64)):
+        if columns is None and (
+            _looks_like_tum(_lines(head, 64)) or _echo_layout(_lines(head, 64), None, "auto", None)
+        ):  # headerless: TUM, or ros2 topic echo --csv rows (read whole, by line)
             yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
             return
         plan = _csv_plan(name, head, columns, "csv", time, others=others)
@@ -1040,6 +1120,7 @@ def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
             "tz",
         ),  # TUM's columns 1, 8, 5-7, 2-4
         header_rows=0,
+        layout="TUM",
     )
 
 

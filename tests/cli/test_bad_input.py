@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pdmp_cli.core import quaternion as quat
-from tests.conftest import write_csv
+from tests.conftest import REPO, write_csv
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
 
@@ -249,3 +249,28 @@ def test_ctrl_c_during_ingest_from_a_stalled_pipe_writes_nothing(tmp_path: Path)
     assert proc.returncode == 130, err.decode()
     assert b"interrupted; no output written" in err and b"Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.bag"]
+
+
+def test_a_starts_file_without_a_header_says_so(tmp_path: Path) -> None:
+    """Issue 13: was 'no quaternion columns ...; use --columns', an option generate lacks."""
+    model = tmp_path / "m.json"
+    model.write_bytes((REPO / "tests" / "data" / "wiping_rmp_v1.json").read_bytes())
+    starts = tmp_path / "starts.csv"
+    starts.write_text("1,0,0,0\n0.9,0.1,0,0\n")
+    res = subprocess.run(
+        [*PDMP, "generate", str(model), "--starts", str(starts)], capture_output=True, text=True
+    )
+    assert res.returncode == 3
+    assert "no header row (line 1 is numbers); a starts file names its columns" in res.stderr
+    assert "--columns" not in res.stderr
+
+
+def test_config_and_demo_both_from_stdin_is_a_usage_error(wiping_csv: Path) -> None:
+    """Issue 13: was 'expected a mapping of hyperparameters, got str' (the CSV read as YAML)."""
+    res = subprocess.run(
+        [*PDMP, "fit", "-", "--config", "-"],
+        input=wiping_csv.read_bytes(),
+        capture_output=True,
+    )
+    assert res.returncode == 2
+    assert b"both read standard input" in res.stderr and res.stdout == b""

@@ -75,6 +75,61 @@ def _model(path: Path, mutate: Callable[[dict], None] | None = None) -> None:
     demo.unlink()
 
 
+def _json_mcap(path: Path, payloads: list, schema: str = "foxglove.PoseInFrame") -> None:
+    """A JSON MCAP file whose messages are ``payloads`` (any JSON values), on topic /p."""
+    import json
+
+    from mcap.writer import Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="pdmp tests")
+        sid = w.register_schema(name=schema, encoding="jsonschema", data=b'{"type": "object"}')
+        ch = w.register_channel(topic="/p", message_encoding="json", schema_id=sid)
+        for i, m in enumerate(payloads):
+            t = 10**18 + i * 10_000_000
+            w.add_message(channel_id=ch, log_time=t, data=json.dumps(m).encode(), publish_time=t)
+        w.finish()
+
+
+def _pose_json(i: int, **change) -> dict:
+    msg = {
+        "timestamp": {"sec": 1, "nsec": i * 10_000_000},
+        "frame_id": "map",
+        "pose": {
+            "position": {"x": 0, "y": 0, "z": 0},
+            "orientation": {"x": 0, "y": 0, "z": 0, "w": 1},
+        },
+    }
+    msg.update(change)
+    return msg
+
+
+def _mixed_bag(path: Path, kind: str) -> None:
+    """A ROS1 bag whose /pose mixes two sources: two types, two publishers or two frames."""
+    t = np.arange(200, dtype=np.int64) * 5_000_000 + 10**18
+    q = MOTION.q_wxyz(np.arange(200) / 200.0)
+    pose = "geometry_msgs/msg/PoseStamped"
+    if kind == "types":
+        series = [
+            Series("/pose", pose, t[:100], q[:100]),
+            Series("/pose", "sensor_msgs/msg/Imu", t[100:], q[100:]),
+        ]
+    elif kind == "publishers":
+        series = [
+            Series("/pose", pose, t[:100], q[:100], callerid="/a"),
+            Series("/pose", pose, t[100:], q[100:], callerid="/b"),
+        ]
+    else:
+        series = [Series("/pose", pose, t, q, frame_id=["map"] * 120 + ["odom"] * 80)]
+    write_recording(path, "ros1", series)
+
+
+def _decimal_comma(path: Path) -> None:
+    rows = _demo_rows().replace(",", ";").replace(".", ",")
+    path.write_text(rows)
+
+
 # what, command, file maker, extra args, exit code, message pattern
 DEMO_COMMANDS = ("fit", "ingest", "phase")
 CASES: list[tuple[str, str, Callable[[Path], None], list[str], int, str]] = []
@@ -123,6 +178,51 @@ DEMO_INPUTS = [
     ("a model instead of a demo", lambda p: _model(p), 3, "JSON"),
     ("bag cut mid-chunk", lambda p: _bag(p, cut=True), 3, "cannot read"),
     ("unknown topic", lambda p: _bag(p), 3, "no topic '/nope'"),
+    ("decimal-comma CSV", _decimal_comma, 3, "decimal comma"),
+    (
+        "integer stamps spanning centuries",
+        lambda p: p.write_text(
+            "t_ns,qw,qx,qy,qz\n-9223372036854775000,1,0,0,0\n"
+            + "".join(f"{9 * 10**18 + i * 10**7},1,0,0,0\n" for i in range(40))
+        ),
+        3,
+        "time stamps span 577 years",
+    ),
+    ("two message types on one bag topic", lambda p: _mixed_bag(p, "types"), 3, "2 message types"),
+    ("two publishers on one bag topic", lambda p: _mixed_bag(p, "publishers"), 3, "2 publishers"),
+    (
+        "a bag topic whose frame id changes",
+        lambda p: _mixed_bag(p, "frames"),
+        3,
+        r"header.frame_id changes mid-recording \('map': 120 messages, 'odom': 80",
+    ),
+    (
+        "JSON MCAP message that is an array",
+        lambda p: _json_mcap(p, [[1, 2, 3]] * 20),
+        3,
+        "message 1: message: expected an object, got an array",
+    ),
+    (
+        "JSON MCAP orientation that is a string",
+        lambda p: _json_mcap(p, [_pose_json(i, pose={"orientation": "abc"}) for i in range(20)]),
+        3,
+        "pose.orientation: expected an object, got a string",
+    ),
+    (
+        "JSON MCAP quaternion field that is text",
+        lambda p: _json_mcap(
+            p, [_pose_json(i, pose={"orientation": {"w": "abc"}}) for i in range(20)]
+        ),
+        3,
+        "pose.orientation.w: expected a number, got a string",
+    ),
+    (
+        "JSON MCAP stamp of 1e300 s",
+        lambda p: _json_mcap(p, [_pose_json(i, timestamp={"sec": 1e300}) for i in range(20)]),
+        3,
+        "timestamp: sec 1e.300, nsec 0 out of range",
+    ),
+    ("JSON MCAP null message", lambda p: _json_mcap(p, [None] * 20), 3, "got null"),
 ]
 for what, make, code, pattern in DEMO_INPUTS:
     for command in DEMO_COMMANDS:
@@ -317,6 +417,25 @@ CASES += [
         "does not write '.json'",
     ),
 ]
+for command in DEMO_COMMANDS:
+    CASES += [
+        (
+            "--msg-type of a TF message (no fixed row layout)",
+            command,
+            lambda p: p.write_text("1,0,map\n"),
+            ["--msg-type", "tf2_msgs/msg/TFMessage"],
+            2,
+            "--msg-type: tf2_msgs/msg/TFMessage has a variable-length field .* ros2 bag record",
+        ),
+        (
+            "echo rows of another message type than --msg-type",
+            command,
+            lambda p: p.write_text("1700000000,0,map,0.0,0.0,0.0,0.0,0.0,0.0,1.0\n" * 40),
+            ["--msg-type", "sensor_msgs/msg/Imu"],
+            3,
+            "line 1 has 10 fields; a sensor_msgs/msg/Imu row has 40",
+        ),
+    ]
 OUT_NAMES = {"unknown plot format": "out.gif", "unknown output format": "out.json"}
 WRITES = {"fit", "ingest", "generate", "plot", "phase"}
 
@@ -330,6 +449,8 @@ def run_case(case, tmp_path: Path) -> subprocess.CompletedProcess:
     suffix = (
         ".bag"
         if "bag" in what or what == "unknown topic"
+        else ".mcap"
+        if "MCAP" in what
         else (
             ".json" if command == "generate" or ("model" in what and command != "fit") else ".csv"
         )

@@ -286,3 +286,47 @@ def test_a_closed_stdin_is_one_line_not_an_internal_error(args: list[str], tmp_p
         "pdmp: error: <stdin>: standard input is closed; give a file, or pipe the data in "
         "(... | pdmp ...)"
     )
+
+
+def _read_only_mount(tmp_path: Path) -> list[str] | None:
+    """A command prefix that runs a command with ``tmp_path/ro`` a read-only tmpfs (a user and
+    mount namespace: no root needed), or None where the kernel does not allow one."""
+    import shutil
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    unshare = shutil.which("unshare")
+    if unshare is None:
+        return None
+    probe = subprocess.run(
+        [unshare, "-rm", "sh", "-c", f"mount -t tmpfs -o ro,size=1m tmpfs {ro} && touch {ro}/x"],
+        capture_output=True,
+        text=True,
+    )
+    if "Read-only file system" not in probe.stderr:
+        return None
+    return [
+        unshare,
+        "-rm",
+        "sh",
+        "-c",
+        f'mount -t tmpfs -o ro,size=1m tmpfs {ro} && exec "$@"',
+        "sh",
+    ]
+
+
+@pytest.mark.parametrize("name", ["out.csv", "out.mcap", "out.bag", "dir/"])
+def test_a_read_only_file_system_is_one_line_naming_the_path(tmp_path: Path, name: str) -> None:
+    """Issue 13: EROFS on -o is the user's problem, reported in one line naming the path the
+    user gave (not a temporary name), exit 74."""
+    prefix = _read_only_mount(tmp_path)
+    if prefix is None:
+        pytest.skip(
+            "this kernel allows no user mount namespace (unshare -rm) for a read-only tmpfs"
+        )
+    target = f"{tmp_path}/ro/{name}"
+    res = subprocess.run(
+        [*prefix, *PDMP, "generate", str(MODEL), "-o", target], capture_output=True, timeout=300
+    )
+    assert res.returncode == 74, res.stderr
+    assert one_line(res.stderr) == f"pdmp: error: {target}: cannot write: Read-only file system\n"

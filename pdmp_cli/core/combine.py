@@ -1,0 +1,200 @@
+"""Several demonstrations of one task, made one set of phased samples to fit.
+
+Each demonstration gets its own period (the period rule, or the one given) and, when estimated,
+its steady rhythmic part (the segment rule). Periods that differ by more than
+:data:`MAX_PERIOD_SPREAD` are refused: one model replays one period. The phases are then aligned
+to the first demonstration's: each one's mean cycle (a Fourier series of its tangent signal at
+the common centre, the path mean of all samples) is circularly cross-correlated with the first
+one's, and its samples are moved by the best shift. The model's period is the sample-weighted
+mean of the periods; every sample keeps the phase of its own demonstration, so the Fourier fit
+averages all their cycles.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pdmp_cli.core import fourier
+from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.trajectory import Trajectory, resample_uniform
+
+__all__ = ["MAX_PERIOD_SPREAD", "Combined", "combine_demonstrations"]
+
+MAX_PERIOD_SPREAD = 0.05
+"""Largest relative difference between the demonstrations' periods (max / min - 1)."""
+
+_GRID = 1024  # phase grid of the cross-correlation
+_HARMONICS = 10  # of each demonstration's mean cycle (its shape, for the alignment)
+
+
+@dataclass(frozen=True)
+class Combined:
+    """Samples of several demonstrations on one time grid, with aligned phases.
+
+    Attributes
+    ----------
+    traj : Trajectory, the samples one demonstration after another (uniform step; its times only
+        order the samples, the phases carry the motion)
+    phase : ndarray, shape (n,), each sample's aligned phase (rad, increasing)
+    period_s : float, the model's period (sample-weighted mean of the demonstrations')
+    periods_s : list of float, each demonstration's period
+    shifts_rad : list of float, the phase each demonstration was moved by (0 for the first)
+    source : str, "estimated" or "given"
+    inputs : list of (name, sha256, samples) per demonstration
+    """
+
+    traj: Trajectory
+    phase: np.ndarray
+    period_s: float
+    periods_s: list[float]
+    shifts_rad: list[float]
+    source: str
+    inputs: list[tuple[str, str, int]]
+
+
+def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
+    """A demonstration's period and the part of it to use (the segment rule's), and notes."""
+    from pdmp_cli.core.demo import keep_steady, resolve_period, steady_part
+
+    if period is not None:
+        if not segment:
+            return demo, period, []
+        kept, note = keep_steady(demo, period)
+        return kept, period, [] if note is None else [note]
+    choice = resolve_period(demo)
+    if choice.source != "estimated":
+        raise InputError(
+            f"no period estimate (it reads as {choice.cycles:g} closed cycle): to combine "
+            f"demonstrations each must hold several cycles, or give {option('period')}"
+        )
+    if segment:
+        kept, note, choice = steady_part(demo, choice)
+        return kept, choice.period_s, [] if note is None else [note]
+    return demo, choice.period_s, []
+
+
+def _mean_cycle(demo: Trajectory, period: float, mu: np.ndarray) -> np.ndarray:
+    """The demonstration's mean cycle in the tangent space at ``mu`` on the phase grid (m, 3)."""
+    phi = 2.0 * np.pi * demo.t_s / period
+    zeta = quat.log_mu(demo.q_wxyz, mu)
+    per_cycle = period / demo.median_step_s
+    k = max(1, min(_HARMONICS, int((per_cycle - 1) // 2)))
+    coef = fourier.fit(phi, zeta, k)
+    return fourier.evaluate(coef, 2.0 * np.pi * np.arange(_GRID) / _GRID)
+
+
+def _best_shift(reference: np.ndarray, cycle: np.ndarray) -> float:
+    """The phase ``s`` (rad) maximising ``sum <reference(phi), cycle(phi + s)>`` (parabolic
+    refinement of the best grid shift)."""
+    spec = np.conj(np.fft.rfft(reference, axis=0)) * np.fft.rfft(cycle, axis=0)
+    corr = np.fft.irfft(spec, n=len(reference), axis=0).sum(axis=1)
+    k = int(np.argmax(corr))
+    y0, y1, y2 = corr[k - 1], corr[k], corr[(k + 1) % len(corr)]
+    denom = y0 - 2.0 * y1 + y2
+    frac = 0.5 * (y0 - y2) / denom if denom < 0 else 0.0
+    return 2.0 * np.pi * (k + float(np.clip(frac, -0.5, 0.5))) / len(reference)
+
+
+def combine_demonstrations(
+    demos: list[Trajectory], *, period: float | None = None, segment: bool = True
+) -> Combined:
+    """Several demonstrations of one rhythmic task as one set of phased samples.
+
+    Parameters
+    ----------
+    demos : two or more validated trajectories (each sign-continuous)
+    period : seconds for all of them, or None to estimate each one's
+    segment : apply the segment rule to each (see :mod:`pdmp_cli.core.segment`)
+
+    Raises
+    ------
+    InputError
+        A demonstration without a clear period; periods that differ by more than
+        :data:`MAX_PERIOD_SPREAD` (each one named with its period).
+    """
+    if len(demos) < 2:
+        raise InputError("expected two or more demonstrations to combine")
+    parts, periods, notes = [], [], []
+    for demo in demos:
+        uniform = resample_uniform(demo)
+        try:
+            part, p, more = _period_and_part(uniform, period, segment)
+        except InputError as exc:
+            raise exc.prefixed(f"{demo.source}: " if demo.source else "") from None
+        parts.append(part)
+        periods.append(p)
+        notes.extend(Message(f"{demo.source}: {getattr(n, 'template', n)}") for n in more)
+    spread = max(periods) / min(periods) - 1.0
+    if spread > MAX_PERIOD_SPREAD:
+        listed = ", ".join(
+            f"{d.source or f'#{i + 1}'} {p:.4g} s"
+            for i, (d, p) in enumerate(zip(demos, periods, strict=True))
+        )
+        raise InputError(
+            f"the demonstrations' periods differ by {100 * spread:.0f} % ({listed}), more than "
+            f"{100 * MAX_PERIOD_SPREAD:.0f} %: one model replays one period; fit them "
+            f"separately, or give {option('period')} to fit them all at one"
+        )
+    # One hemisphere and one centre for all: a demonstration recorded as -q is the same motion.
+    reference = quat.path_mean(parts[0].q_wxyz)
+    for i, part in enumerate(parts):
+        if float(quat.path_mean(part.q_wxyz) @ reference) < 0.0:
+            parts[i] = replace(part, q_wxyz=-part.q_wxyz)
+    mu = quat.path_mean(np.concatenate([p.q_wxyz for p in parts]))
+    first = _mean_cycle(parts[0], periods[0], mu)
+    shifts = [0.0] + [
+        _best_shift(first, _mean_cycle(p, T, mu))
+        for p, T in zip(parts[1:], periods[1:], strict=True)
+    ]
+    step = min(p.median_step_s for p in parts)
+    pieces_q, pieces_p, phases = [], [], []
+    turn = 0.0
+    for part, T, shift in zip(parts, periods, shifts, strict=True):
+        grid = resample_uniform(part, step)
+        phi = 2.0 * np.pi * grid.t_s / T - shift  # its phase psi is the first one's psi - s
+        phi = phi + turn - 2.0 * np.pi * np.floor(phi[0] / (2.0 * np.pi))
+        turn = 2.0 * np.pi * np.ceil(phi[-1] / (2.0 * np.pi) + 1.0)
+        phases.append(phi)
+        pieces_q.append(grid.q_wxyz)
+        pieces_p.append(grid.p_xyz)
+    q = quat.make_continuous(np.concatenate(pieces_q))
+    p_all = None
+    if all(p is not None for p in pieces_p):
+        p_all = np.concatenate(pieces_p)
+    elif any(p is not None for p in pieces_p):
+        notes.append("not every demonstration has positions: the model is orientation-only")
+    weights = np.array([len(x) for x in phases], dtype=float)
+    model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
+    notes.append(
+        Message(
+            f"combined {len(demos)} demonstrations ("
+            + ", ".join(
+                f"{d.source or f'#{i + 1}'}: {len(x)} samples, period {T:.6g} s, phase "
+                f"{np.degrees(s):+.1f} deg"
+                for i, (d, x, T, s) in enumerate(zip(demos, phases, periods, shifts, strict=True))
+            )
+            + f"), aligned to the first; replayed at {model_period:.6g} s"
+        )
+    )
+    n = len(q)
+    combined = Trajectory(
+        t_s=np.arange(n) * step,
+        q_wxyz=q,
+        notes=[n for d in demos for n in d.notes] + notes,
+        p_xyz=p_all,
+        source=" + ".join(d.source or f"#{i + 1}" for i, d in enumerate(demos)),
+        sha256=hashlib.sha256("+".join(d.sha256 for d in demos).encode()).hexdigest(),
+    )
+    return Combined(
+        traj=combined,
+        phase=np.concatenate(phases),
+        period_s=model_period,
+        periods_s=periods,
+        shifts_rad=shifts,
+        source="given" if period is not None else "estimated",
+        inputs=[(d.source, d.sha256, len(d)) for d in demos],
+    )
