@@ -18,6 +18,7 @@ pydmps rows need ``pip install '.[bench]'`` (they are left out, saying so, witho
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -33,11 +34,19 @@ PY = sys.executable
 PDMP = [PY, "-m", "pdmp_cli"]
 
 
+# Children run as an installed package does: with compiled bytecode (pip writes .pyc files at
+# install; a PYTHONDONTWRITEBYTECODE environment would make every start recompile pdmp's modules).
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def wall(cmd: list[str], repeat: int) -> float:
+    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)  # warm
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(
+            cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV
+        )
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 
@@ -146,6 +155,52 @@ def in_process_rows(r: int, steps: int) -> tuple[list[tuple[str, ...]], float | 
     return rows, pyd_step
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
+    """Issue 15's start-up figures: small whole-process commands against
+    ``python -c "import numpy, typer"``, and the in-process fit of the one-cycle sample demo."""
+    from pdmp_cli.api import fit, read_trajectory
+
+    base = wall([PY, "-c", "import numpy, typer"], r)
+    model, gen = tmp_path / "lat.json", tmp_path / "lat.csv"
+    wiping, shaking = ROOT / "sample_data" / "wiping.csv", ROOT / "sample_data" / "shaking.csv"
+    commands = [
+        ("pdmp fit sample_data/wiping.csv -o m.json", ["fit", str(wiping), "-o", str(model)]),
+        ("pdmp generate m.json -o g.csv (one cycle)", ["generate", str(model), "-o", str(gen)]),
+        ("pdmp check g.csv", ["check", str(gen)]),
+        ("pdmp phase sample_data/shaking.csv", ["phase", str(shaking)]),
+    ]
+    rows = []
+    for label, args in commands:
+        t = wall([*PDMP, *args], r)
+        rows.append(
+            (
+                label,
+                f"{t * 1e3:.0f} ms",
+                'python -c "import numpy, typer"',
+                f"{base * 1e3:.0f} ms",
+                f"{t / base:.2f}x",
+            )
+        )
+    traj = read_trajectory(wiping)
+    fit(traj)  # first call: lazy imports
+    lstsq = median_time(lambda: np.linalg.lstsq(np.ones((400, 50)), np.ones((400, 3))), 5 * r)
+    for method in ("rmp", "qp"):
+        t = median_time(lambda m=method: fit(traj, method=m), 5 * r)
+        rows.append(
+            (
+                f"{method.upper()}-DMP fit in-process, one-cycle wiping (400 samples)",
+                f"{t * 1e3:.2f} ms",
+                "numpy lstsq of a 400 x 50 design",
+                f"{lstsq * 1e3:.2f} ms",
+                f"{t / lstsq:.1f}x",
+            )
+        )
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
@@ -169,6 +224,7 @@ def main() -> None:
                 f"{help_t / typer_t:.2f}x",
             )
         )
+        rows.extend(latency_rows(tmp_path, r))
         library_rows, pyd_step = in_process_rows(r, big_steps)
         small = demo_csv(tmp_path / "small.csv", 1, 1000, noise=0.0)
         pass_t = wall([PY, "-c", "pass"], r)

@@ -130,7 +130,6 @@ def fit_command(
     from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
     from pdmp_cli.core.schema import ParameterError
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.config import load_config
 
     if len(demos) > MAX_DEMOS:
         raise typer.BadParameter(
@@ -150,7 +149,10 @@ def fit_command(
             param_hint="--config",
         )
     output.refuse_overwrite(output_path, *demos, config)
-    settings = (load_config(config) if config else {}) | settings
+    if config:
+        from pdmp_cli.io.config import load_config  # yaml: only with --config
+
+        settings = load_config(config) | settings
     chosen = settings.pop("method", DEFAULT_METHOD)
     fit_period = settings.pop("period", None)
     spec = METHODS[chosen]

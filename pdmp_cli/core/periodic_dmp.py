@@ -59,9 +59,9 @@ def step_matrices(
     z[:2, 2] = g
     z[2, 3] = 1.0
     z[3, 4] = 1.0
-    import scipy.linalg  # here: a QP-DMP rollout never needs it
+    from pdmp_cli.core.expm import expm
 
-    e = scipy.linalg.expm(z)
+    e = expm(z)
     phi = e[:2, :2]
     g0, g1, g2 = e[:2, 2], e[:2, 3], 2.0 * e[:2, 4]
     # u(s) = u0 + (-3u0 + 4um - u1) s + (2u0 - 4um + 2u1) s^2 on s in [0, 1].

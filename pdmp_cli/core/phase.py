@@ -208,9 +208,8 @@ def estimate_period(
 
 def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics: int) -> float:
     """The period minimising the least-squares residual of a ``harmonics``-term Fourier fit."""
-    from scipy.optimize import minimize_scalar
-
     from pdmp_cli.core import fourier
+    from pdmp_cli.core.brent import minimize_bounded
 
     harmonics = max(1, harmonics)
 
@@ -219,11 +218,7 @@ def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics:
         coef = fourier.fit(phi, signal, harmonics)
         return float(np.sum((signal - fourier.evaluate(coef, phi)) ** 2))
 
-    lo, hi = 0.98 * period0, 1.02 * period0
-    res = minimize_scalar(
-        residual, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8 * period0}
-    )
-    return float(res.x)
+    return minimize_bounded(residual, 0.98 * period0, 1.02 * period0, xatol=1e-8 * period0)
 
 
 @dataclass(frozen=True)

@@ -41,12 +41,12 @@ def fit_weights(
     if method == "lwr":
         return (psi.T @ target) / psi.sum(axis=0)[:, None]
     design = psi / psi.sum(axis=1, keepdims=True)
-    import scipy.linalg  # here: rollouts and --help never need it
-
     if ridge > 0.0:
         gram = design.T @ design + ridge * np.eye(n_basis)
-        return scipy.linalg.solve(gram, design.T @ target, assume_a="pos")
-    return scipy.linalg.lstsq(design, target, lapack_driver="gelsd")[0]
+        chol = np.linalg.cholesky(gram)  # positive definite: ridge > 0
+        return np.linalg.solve(chol.T, np.linalg.solve(chol, design.T @ target))
+    # LAPACK's gelsd (SVD), as numpy calls it: minimum-norm where the kernels are redundant.
+    return np.linalg.lstsq(design, target, rcond=None)[0]
 
 
 RLS_MIN_RIDGE = 1e-6

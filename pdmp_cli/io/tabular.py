@@ -527,7 +527,9 @@ def read_samples(
     plan = _csv_plan(name, data, columns, fmt, time, time_unit, others)
     body = _without_trailing_space(data)
     _check_field_counts(name, body, plan)
-    frame = _parse(name, plan, io.BytesIO(body))
+    frame = _parse_small(plan, body)
+    if frame is None:
+        frame = _parse(name, plan, io.BytesIO(body))
     unit = plan.unit_of(frame[plan.t_col])  # decided once, for the samples and the note
     t, q, p = plan.samples(frame, unit)
     return RawSamples(
@@ -683,16 +685,16 @@ class _CsvPlan:
     def other_columns(self, frame) -> dict[str, np.ndarray]:
         """The :attr:`others` that hold numbers, as floats (a cell that is not a number: NaN);
         a column of text (a frame id, a label) is left out."""
-        import pandas as pd
-
         out = {}
         for col in self.others:
             series = frame[col]
             if series.dtype.kind not in "iuf":
+                import pandas as pd
+
                 series = pd.to_numeric(series.astype(str).str.strip(), errors="coerce")
                 if not series.notna().any():
                     continue
-            out[col] = series.to_numpy(dtype=float)
+            out[col] = np.asarray(series, dtype=float)
         return out
 
     def samples(
@@ -701,12 +703,13 @@ class _CsvPlan:
         """``t``, ``q`` (n, 4) and ``p`` (n, 3) or None from parsed rows: ``t`` int64
         nanoseconds for integer stamps in ms/us/ns, else float seconds. ``unit`` overrides the
         decision (a continued chunk keeps the first chunk's)."""
-        import pandas as pd
 
-        def numeric(col: str) -> pd.Series:
+        def numeric(col: str):  # -> ndarray or pandas Series of numbers
             series = frame[col]
             if series.dtype.kind in "iuf":
                 return series
+            import pandas as pd
+
             text = series.astype(str).str.strip()
             values = pd.to_numeric(text, errors="coerce")
             failed = text[values.isna() & series.notna()]
@@ -723,9 +726,9 @@ class _CsvPlan:
         integral = t_num.dtype.kind in "iu"
         unit = unit or self.unit_of(t_num)
         if integral and unit != "s":
-            t = t_num.to_numpy(dtype=np.int64) * np.int64(round(TIME_UNITS[unit] * 1e9))
+            t = np.asarray(t_num, dtype=np.int64) * np.int64(round(TIME_UNITS[unit] * 1e9))
         else:
-            t = t_num.to_numpy(dtype=float) * TIME_UNITS[unit]
+            t = np.asarray(t_num, dtype=float) * TIME_UNITS[unit]
         p = None
         if self.p_cols is not None:
             p = np.column_stack([numeric(c) for c in self.p_cols]).astype(float, copy=False)
@@ -842,6 +845,51 @@ def _joined_header(groups: list[str], fields: list[str]) -> list[str]:
     return names
 
 
+SMALL_CSV_BYTES = 1 << 18
+"""Text of at most this many bytes is parsed in Python (no pandas import: ~0.2 s of a small
+fit); larger files, and any with a cell Python's float() does not read, go to pandas."""
+
+_INT = re.compile(r"\s*[-+]?\d{1,19}\s*")
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+def _parse_small(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
+    """The planned columns of a small CSV as numpy arrays, parsed as pandas would (blank lines
+    are rows of NaN, a column of integers without gaps is int64, empty cells NaN), or None
+    when pandas should parse it (a large file, quotes, a multi-character separator, a cell that
+    is not a plain number, e.g. 'NA' or text)."""
+    if len(body) > SMALL_CSV_BYTES or len(plan.sep) != 1 or b'"' in body:
+        return None
+    text = body.decode("utf-8-sig", errors="strict")
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")[plan.data_line :]
+    if lines and lines[-1] == "":  # the newline that ends the last row is not a row
+        lines.pop()
+    names = list(plan.names)
+    index = {c: names.index(c) for c in plan.wanted}
+    cells: dict[str, list[str]] = {c: [] for c in plan.wanted}
+    for line in lines:
+        if not line.strip():
+            for c in cells:
+                cells[c].append("")
+            continue
+        row = line.split(plan.sep)
+        for c, i in index.items():
+            cells[c].append(row[i] if i < len(row) else "")
+    out = {}
+    for c, values in cells.items():
+        if values and all(_INT.fullmatch(v) for v in values):
+            ints = [int(v) for v in values]
+            if min(ints) < _INT64[0] or max(ints) > _INT64[1]:
+                return None  # beyond int64: pandas decides (as before)
+            out[c] = np.array(ints, dtype=np.int64)
+            continue
+        try:
+            out[c] = np.array([float(v) if v.strip() else np.nan for v in values], dtype=float)
+        except ValueError:
+            return None
+    return out
+
+
 def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):
     """pandas' C parser over ``stream`` (bytes): the planned columns, as one frame or, with
     ``chunksize``, an iterator of frames. Blank lines inside the data are rows (of missing
@@ -893,7 +941,6 @@ def read_sample_chunks(
     stream in chunks; trailing whitespace is dropped as :func:`read_samples` drops it. Each
     piece's ``row_offset`` is the file line of its first row; ``sha256`` is left empty.
     """
-    import pandas as pd
 
     name = display_name(source)
     stream = _open_binary(source)
@@ -912,6 +959,8 @@ def read_sample_chunks(
         ):  # headerless: TUM, or ros2 topic echo --csv rows (read whole, by line)
             yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
             return
+        import pandas as pd  # a file of over 1 MB: pandas' C parser, in chunks
+
         plan = _csv_plan(name, head, columns, "csv", time, others=others)
         replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
         line, unit = plan.data_line + 1, None

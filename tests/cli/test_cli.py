@@ -174,8 +174,8 @@ def test_check_streams_a_long_file_and_names_the_bad_line(model: Path, tmp_path:
         peak, code = map(int, res.stdout.split())
         return peak, code, res.stderr.decode()
 
-    small = tmp_path / "small.csv"
-    run("generate", str(model), "-o", str(small))
+    small = tmp_path / "small.csv"  # 2.3 MB: read in pieces by pandas, as the long one is
+    run("generate", str(model), "--duration", "20", "--rate", "1000", "-o", str(small))
     base, code, _ = check_peak(small)
     assert code == 0
     peak, code, report = check_peak(out)

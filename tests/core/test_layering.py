@@ -40,3 +40,40 @@ def test_help_does_not_import_numerical_libraries(command: str) -> None:
     mods = loaded_after(code)
     assert "typer" in mods
     assert not mods & set(HEAVY_FOR_HELP)
+
+
+HEAVY_FOR_SMALL_WORK = ("scipy", "pandas", "matplotlib", "yaml", "rosbags", "mcap")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["fit", "{wiping}", "-o", "{tmp}/m.json"],
+        ["generate", "{model}", "-o", "{tmp}/g.csv"],
+        ["check", "{model_csv}"],
+        ["phase", "{shaking}"],
+    ],
+)
+def test_small_work_does_not_import_what_it_does_not_need(argv: list[str], tmp_path) -> None:
+    """Issue 15: a fit of the 400-sample sample demo, a one-cycle rollout, a check and a period
+    estimate load neither pandas (a small CSV is parsed in Python) nor scipy (pdmp's own expm
+    and Brent minimisation), nor the readers and writers of recordings, nor yaml."""
+    from tests.conftest import REPO
+
+    model = REPO / "tests" / "data" / "wiping_rmp_v1.json"
+    values = {
+        "wiping": str(REPO / "sample_data" / "wiping.csv"),
+        "shaking": str(REPO / "sample_data" / "shaking.csv"),
+        "model": str(model),
+        "model_csv": str(REPO / "tests" / "data" / "wiping_rmp_v1.rollout.csv"),
+        "tmp": str(tmp_path),
+    }
+    args = ", ".join(repr(a.format(**values)) for a in argv)
+    code = (
+        "import sys\nfrom pdmp_cli.cli.app import app\n"
+        f"sys.argv = ['pdmp', {args}]\n"
+        "try:\n    app()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code"
+    )
+    mods = loaded_after(code)
+    assert "numpy" in mods  # the check can fail: the work does load numpy
+    assert not mods & set(HEAVY_FOR_SMALL_WORK), mods & set(HEAVY_FOR_SMALL_WORK)

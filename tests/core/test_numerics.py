@@ -198,3 +198,74 @@ def test_compiled_qp_kernel_matches_the_reference_step(euler: bool) -> None:
         for k in range(50):
             ref = step(ref, f[2 * k].tolist(), f[2 * k + 1].tolist(), f[2 * k + 2].tolist(), params)
             np.testing.assert_allclose(jit[k, i], ref, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 0.1, 1.0, 3.0, 20.0, 300.0])
+def test_expm_matches_scipy(scale: float) -> None:
+    """pdmp's own expm (Higham's scaling and squaring, Pade degrees 3-13) against scipy's."""
+    import scipy.linalg
+
+    from pdmp_cli.core.expm import expm
+
+    rng = np.random.default_rng(int(scale * 1000) % 2**31)
+    for n in (1, 2, 5, 8):
+        a = rng.normal(size=(n, n)) * scale / n
+        want = scipy.linalg.expm(a)
+        np.testing.assert_allclose(
+            expm(a), want, rtol=1e-12 * max(1.0, scale), atol=1e-14 * np.abs(want).max()
+        )
+
+
+def test_expm_of_the_dmp_step_matrix_matches_scipy() -> None:
+    """The augmented 5x5 matrix the exact RMP step exponentiates, at every rate the tests use."""
+    import scipy.linalg
+
+    from pdmp_cli.core.expm import expm
+
+    for alpha, step in ((48.0, 1e-4), (48.0, 0.01), (48.0, 0.2), (500.0, 0.05), (4.0, 2.0)):
+        beta = alpha / 4.0
+        z = np.zeros((5, 5))
+        z[:2, :2] = step * np.array([[0.0, 1.0], [-alpha * beta, -alpha]])
+        z[:2, 2] = step * np.array([0.0, 1.0])
+        z[2, 3] = z[3, 4] = 1.0
+        np.testing.assert_allclose(expm(z), scipy.linalg.expm(z), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("f", "lo", "hi"),
+    [
+        (lambda x: (x - 0.3) ** 2, -1.0, 2.0),
+        (lambda x: np.cos(3 * x) + 0.1 * x, 0.0, 2.0),
+        (lambda x: abs(x - 1.234567), 1.0, 1.5),
+        (lambda x: x, 0.0, 1.0),  # the minimum at the lower end
+    ],
+)
+def test_brent_matches_scipy_bounded(f, lo: float, hi: float) -> None:
+    from scipy.optimize import minimize_scalar
+
+    from pdmp_cli.core.brent import minimize_bounded
+
+    want = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}).x
+    got = minimize_bounded(f, lo, hi, xatol=1e-10)
+    assert got == pytest.approx(want, abs=1e-8)
+    assert f(got) <= f(want) + 1e-12
+
+
+@pytest.mark.parametrize(("alpha", "step"), [(48.0, 0.2), (500.0, 0.05), (48.0, 1.0), (48.0, 3.0)])
+def test_expm_of_a_critically_damped_step_matches_the_closed_form(
+    alpha: float, step: float
+) -> None:
+    """With beta = alpha / 4 the step matrix F has one eigenvalue l twice and F - l I is
+    nilpotent: exp(F) = e^l (I + F - l I), exactly. (A stiff, non-normal case: ||F|| up to
+    3125 while |l| <= 72.)"""
+    from pdmp_cli.core.expm import expm
+
+    f = step * np.array([[0.0, 1.0], [-alpha * alpha / 4.0, -alpha]])
+    lam = -step * alpha / 2.0
+    exact = np.exp(lam) * (np.eye(2) + f - lam * np.eye(2))
+    z = np.zeros((5, 5))
+    z[:2, :2] = f
+    z[:2, 2] = step * np.array([0.0, 1.0])
+    z[2, 3] = z[3, 4] = 1.0
+    got = expm(z)[:2, :2]
+    assert np.abs(got - exact).max() <= 1e-12 * np.abs(exact).max()  # measured <= 2.2e-13

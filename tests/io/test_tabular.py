@@ -432,3 +432,35 @@ def test_duplicate_names_are_named(tmp_path: Path) -> None:
     path.write_text("t,qw,qx,qy,qz,qx\n0,1,0,0,0,0\n")
     with pytest.raises(InputError, match=r"duplicate column names in the header \('qx'\)"):
         read_samples(str(path))
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "t,qw,qx,qy,qz\n0,1,0,0,0\n1,0.5,0.5,0.5,0.5\n",
+        "t,qw,qx,qy,qz\r\n0.0,1,0,0,0\r\n\r\n0.2, 1e-3 ,-0,+0.5,1E2\r\n",
+        "t_ns;qw;qx;qy;qz\n1700000000000000000;1;0;0;0\n1700000000005000000;1;;0;0\n",
+        "a,t,qw,qx,qy,qz,b\n7,-3,1,0,0,0,x1\n8,-2,nan,inf,-inf,0,2\n",
+        "t\tqw\tqx\tqy\tqz\n0\t1\t0\t0\t0\n\n\n0.1\t1\t0\t0\t0\n",
+    ],
+)
+def test_the_small_file_parser_reads_as_pandas_does(text: str) -> None:
+    """Issue 15: files under 256 KB are parsed in Python (no pandas import); the columns, their
+    dtypes (int64 for a column of integers without gaps) and values equal pandas' reading, or
+    the parser hands the file to pandas (a cell float() cannot read)."""
+    import io
+
+    from pdmp_cli.io import tabular
+
+    data = text.encode()
+    plan = tabular._csv_plan("x", data, None, "auto", "header", None, True)
+    body = tabular._without_trailing_space(data)
+    small = tabular._parse_small(plan, body)
+    frame = tabular._parse("x", plan, io.BytesIO(body))
+    if small is None:
+        assert any(frame[c].dtype.kind == "O" for c in plan.wanted)
+        return
+    for col in plan.wanted:
+        want = frame[col].to_numpy()
+        assert small[col].dtype == want.dtype, col
+        np.testing.assert_array_equal(small[col], want)
