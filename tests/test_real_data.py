@@ -331,10 +331,10 @@ def test_walking_tail_is_left_out_by_default(real_data: Path) -> None:
     note = next(n for n in auto.fit_report_.notes if n.startswith("kept the steady"))
     end = float(note.split(" s of the recording")[0].split("-")[-1])
     assert 63.0 <= end <= 65.0, note  # the issue's own crop ended at 63.9
-    # Measured: 0.59 rad (auto), 0.60 (the clean crop), 1.92 (everything).
+    # Measured: 0.62 rad (auto, 3.06-64.63 s), 0.61 (the clean crop), 1.93 (everything).
     assert auto.fit_report_.max_error_rad <= 1.2 * clean.fit_report_.max_error_rad
     assert whole.fit_report_.max_error_rad >= 2.0 * clean.fit_report_.max_error_rad
-    # Measured: the limit cycle 0.066 rad from the clean crop's, against 0.18 fitted whole.
+    # Measured: the limit cycle 0.066 rad from the clean crop's, against 0.16 fitted whole.
     reference = _limit_cycle(clean)
     near = _cycle_distance(_limit_cycle(auto), reference)
     assert near <= 0.5 * _cycle_distance(_limit_cycle(whole), reference)
