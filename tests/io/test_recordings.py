@@ -112,6 +112,13 @@ def test_fast_decoder_refuses_truncated_messages() -> None:
     assert rawdecode.decode([big_endian], "geometry_msgs/msg/QuaternionStamped", cdr=True) is None
 
 
+def _tf(stamps, q, p, parent: str, child: str, topic: str = "/tf", **kw) -> Series:
+    """Transforms ``parent -> child`` on a TF topic, one per stamp."""
+    return Series(
+        topic, "tf2_msgs/msg/TFMessage", stamps, q, p, frame_id=parent, child_frame_id=child, **kw
+    )
+
+
 @pytest.mark.parametrize("container", CONTAINERS)
 def test_tf_chain_with_a_static_edge(tmp_path: Path, container: str) -> None:
     static_q = quat.exp(np.array([[0.0, 0.0, 0.3]]))
@@ -119,23 +126,14 @@ def test_tf_chain_with_a_static_edge(tmp_path: Path, container: str) -> None:
         path_for(tmp_path, container),
         container,
         [
-            Series(
-                "/tf",
-                "tf2_msgs/msg/TFMessage",
-                STAMPS,
-                Q,
-                P,
-                frame_id="odom",
-                child_frame_id="base_footprint",
-            ),
-            Series(
-                "/tf_static",
-                "tf2_msgs/msg/TFMessage",
+            _tf(STAMPS, Q, P, "odom", "base_footprint"),
+            _tf(
                 STAMPS[:1],
                 static_q,
                 np.array([[0.0, 0.0, 0.1]]),
-                frame_id="base_footprint",
-                child_frame_id="base_link",
+                "base_footprint",
+                "base_link",
+                topic="/tf_static",
             ),
         ],
     )
@@ -478,25 +476,8 @@ def test_a_tf_child_under_two_parents_is_refused(tmp_path: Path, container: str)
         path_for(tmp_path, container),
         container,
         [
-            Series(
-                "/tf",
-                "tf2_msgs/msg/TFMessage",
-                STAMPS,
-                Q,
-                P,
-                frame_id="odom",
-                child_frame_id="base",
-            ),
-            Series(
-                "/tf",
-                "tf2_msgs/msg/TFMessage",
-                STAMPS + 5_000_000,
-                other,
-                P,
-                frame_id="map",
-                child_frame_id="base",
-                callerid="/amcl",
-            ),
+            _tf(STAMPS, Q, P, "odom", "base"),
+            _tf(STAMPS + 5_000_000, other, P, "map", "base", callerid="/amcl"),
         ],
     )
     with pytest.raises(
