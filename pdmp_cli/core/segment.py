@@ -46,7 +46,8 @@ MISMATCH_FLOOR = 0.02
 mean): noise-free recordings have a typical mismatch near zero, which is no scale."""
 
 REFERENCE_QUANTILE = 0.5
-"""The typical mismatch: this quantile over the record (a majority need not be steady)."""
+"""The typical mismatch: this quantile over the record (the median: most of a recording is its
+rhythm; a lower quantile trimmed the walking bag's irregular but genuine gait cycles)."""
 
 STILL_FRACTION = 0.2
 """A sample whose period-averaged quarter-period rotation is below this fraction of the busy level
