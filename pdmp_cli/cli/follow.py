@@ -8,8 +8,10 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
+    DEFAULT_DISTRO,
     READ_OPTIONS,
     Output,
+    RosDistroOption,
     paragraphs,
     refuse_recording_options,
     schema_options,
@@ -111,6 +113,7 @@ def follow_command(
         ),
     ] = "-",
     output_path: Output = None,
+    ros_distro: RosDistroOption = DEFAULT_DISTRO,
     realtime: Annotated[
         bool,
         typer.Option("--realtime", help="Replay a recording at the pace of its time stamps."),
@@ -210,7 +213,7 @@ def follow_command(
         lines = (_csv_line(s) for s in states)
         output.emit_chunks(_with_header(header, lines), output_path)
     else:
-        _write_collected(states, output_path, pose)
+        _write_collected(states, output_path, pose, ros_distro.value)
     if learn:
         saved = ""
         if save_model is not None:
@@ -375,7 +378,7 @@ def _csv_line(s) -> bytes:
     return (text + "\n").encode()
 
 
-def _write_collected(states, output_path: str | None, pose: bool) -> None:
+def _write_collected(states, output_path: str | None, pose: bool, ros_distro: str) -> None:
     """A recording or TUM file of the followed states (collected, then written atomically)."""
     import numpy as np
 
@@ -404,4 +407,4 @@ def _write_collected(states, output_path: str | None, pose: bool) -> None:
         velocity=np.zeros((len(t), 3)),
         p_xyz=np.asarray(p) if pose else None,
     )
-    write_trajectory(roll, output_path, emit_chunks=output.emit_chunks)
+    write_trajectory(roll, output_path, emit_chunks=output.emit_chunks, ros_distro=ros_distro)

@@ -8,7 +8,9 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
+    DEFAULT_DISTRO,
     Output,
+    RosDistroOption,
     paragraphs,
     parse_floats,
     parse_quaternion,
@@ -81,6 +83,7 @@ def generate_command(
         str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")
     ] = "/pdmp/pose",
     frame_id: Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")] = "world",
+    ros_distro: RosDistroOption = DEFAULT_DISTRO,
     starts: Annotated[
         str | None,
         typer.Option(
@@ -224,6 +227,7 @@ def generate_command(
                 topic=topic,
                 frame_id=frame_id,
                 stamp_start_s=stamp_start,
+                ros_distro=ros_distro.value,
                 emit_chunks=output.emit_chunks,
             )
     finally:

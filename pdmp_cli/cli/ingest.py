@@ -8,11 +8,13 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import (
+    DEFAULT_DISTRO,
     READ_OPTIONS,
     Columns,
     FormatOption,
     InputFormat,
     Output,
+    RosDistroOption,
     paragraphs,
     with_options,
 )
@@ -60,17 +62,17 @@ def ingest_command(
         str, typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE")
     ],
     output_path: Output = None,
+    ros_distro: RosDistroOption = DEFAULT_DISTRO,
     *,
     read: dict,
 ) -> None:
-
     from pdmp_cli.cli.readers import load
     from pdmp_cli.io.export import write_trajectory
 
     output.refuse_overwrite(output_path, source)
     output.writer_for(output_path)  # an unknown suffix is refused before reading
     traj = load(source, read)
-    write_trajectory(traj, output_path, emit_chunks=output.emit_chunks)
+    write_trajectory(traj, output_path, emit_chunks=output.emit_chunks, ros_distro=ros_distro.value)
     for note in traj.notes:
         output.info(note)
     where = f" -> {output_path}" if output_path not in (None, "-") else ""

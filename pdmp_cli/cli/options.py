@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from pdmp_cli.io.formats import INPUT_FORMATS
+from pdmp_cli.io.formats import DEFAULT_ROS2_DISTRO, INPUT_FORMATS, ROS2_DISTROS
 
 if TYPE_CHECKING:
     from pdmp_cli.core.schema import Param
@@ -148,6 +148,23 @@ def _check_msg_type(value: str | None) -> str | None:
         raise typer.BadParameter(str(exc), param_hint="--msg-type") from None
     return value
 
+
+RosDistro = Enum(  # type: ignore[misc]
+    "RosDistro", {name: name for name in ROS2_DISTROS}, type=str
+)
+"""``--ros-distro`` choices: :data:`pdmp_cli.io.formats.ROS2_DISTROS`."""
+
+DEFAULT_DISTRO = RosDistro(DEFAULT_ROS2_DISTRO)
+
+RosDistroOption = Annotated[
+    RosDistro,
+    typer.Option(
+        "--ros-distro",
+        help="ROS 2 distribution an exported ROS 2 bag folder or MCAP file must open in "
+        "(humble and iron read rosbag2 metadata version 8, jazzy and later 9); the default opens "
+        "in every supported one.",
+    ),
+]
 
 MsgTypeOption = Annotated[
     str | None,

@@ -13,6 +13,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from pdmp_cli.io.formats import DEFAULT_ROS2_DISTRO, ROS2_DISTROS
+
 __all__ = ["Container", "Series", "write_recording"]
 
 Container = Literal["ros1", "sqlite3", "mcap"]
@@ -99,9 +101,12 @@ def _message(ts: Any, ros1: bool, s: Series, i: int) -> Any:
     raise ValueError(f"cannot write {s.msgtype}")
 
 
-def write_recording(path: Path, container: Container, series: list[Series]) -> Path:
+def write_recording(
+    path: Path, container: Container, series: list[Series], *, ros_distro: str | None = None
+) -> Path:
     """Write ``series`` as a ROS1 bag (``path`` ending .bag), or a rosbag2 folder (sqlite3 or
-    mcap storage). Returns the path written."""
+    mcap storage) in the metadata version ``ros_distro`` reads (:data:`ROS2_DISTROS`; default
+    :data:`DEFAULT_ROS2_DISTRO`). Returns the path written."""
     from rosbags.typesys import Stores, get_typestore
 
     ros1 = container == "ros1"
@@ -123,7 +128,13 @@ def write_recording(path: Path, container: Container, series: list[Series]) -> P
         from rosbags.rosbag2 import Writer as Writer2
 
         plugin = StoragePlugin.MCAP if container == "mcap" else StoragePlugin.SQLITE3
-        writer = Writer2(path, version=9, storage_plugin=plugin)
+        distro = DEFAULT_ROS2_DISTRO if ros_distro is None else ros_distro
+        if distro not in ROS2_DISTROS:
+            raise ValueError(
+                f"ros_distro: expected one of {', '.join(ROS2_DISTROS)}, got {distro!r}"
+            )
+        version = ROS2_DISTROS[distro]
+        writer = Writer2(path, version=version, storage_plugin=plugin)  # type: ignore[arg-type]
     with writer:
         events = []
         conns: dict[tuple, Any] = {}  # series of one topic, type (and ROS1 node) share one

@@ -34,6 +34,7 @@ def write_trajectory(
     frame_id: str = "world",
     stamp_start_s: float | None = None,
     emit_chunks: Callable[[Iterator[bytes], str | None], None] | None = None,
+    ros_distro: str | None = None,
 ) -> Writer:
     """Write a trajectory or reproduction in the format its name asks for.
 
@@ -48,6 +49,8 @@ def write_trajectory(
         TUM (CSV keeps ``t`` from the start)
     emit_chunks : how text is delivered (the CLI passes its stdout-or-atomic-file writer);
         default: the file, atomically
+    ros_distro : the ROS 2 distribution a ROS 2 bag folder or MCAP file must open in
+        (:data:`~pdmp_cli.io.bagwriter.ROS2_DISTROS`; default: the oldest LTS in service)
 
     Returns
     -------
@@ -81,7 +84,16 @@ def write_trajectory(
     q = np.concatenate([p.q_wxyz for p in parts])
     p_xyz = None if parts[0].p_xyz is None else np.concatenate([p.p_xyz for p in parts])
     stamp_ns = time.time_ns() if stamp_start_s is None else round(stamp_start_s * 1e9)
-    writer.load()(path, t, q, p_xyz, topic=topic, frame_id=frame_id, stamp_start_ns=stamp_ns)
+    writer.load()(
+        path,
+        t,
+        q,
+        p_xyz,
+        topic=topic,
+        frame_id=frame_id,
+        stamp_start_ns=stamp_ns,
+        ros_distro=ros_distro,
+    )
     return writer
 
 
@@ -94,6 +106,7 @@ def write_export(
     topic: str,
     frame_id: str,
     stamp_start_ns: int,
+    ros_distro: str | None = None,
 ) -> Path:
     """Write the samples as PoseStamped messages (the format from the name: ``.mcap``, ``.bag``,
     ``folder/``); returns the path written."""
@@ -125,10 +138,10 @@ def write_export(
         if kind == "bag":
             written = write_recording(work / target.name, "ros1", series)
         elif kind == "mcap":
-            folder = write_recording(work / "bag", "mcap", series)
+            folder = write_recording(work / "bag", "mcap", series, ros_distro=ros_distro)
             written = next(folder.glob("*.mcap"))
         elif kind == "folder":
-            written = write_recording(work / target.name, "sqlite3", series)
+            written = write_recording(work / target.name, "sqlite3", series, ros_distro=ros_distro)
         else:
             raise InputError(f"{path}: expected a .mcap, .bag or folder/ output for a recording")
         if target.exists() and target.is_file():

@@ -55,6 +55,19 @@ class Writer:
         return getattr(importlib.import_module(module), name)
 
 
+ROS2_DISTROS: dict[str, int] = {"humble": 8, "iron": 8, "jazzy": 9, "kilted": 9, "rolling": 9}
+"""The rosbag2 metadata version each ROS 2 distribution reads, of the two rosbags writes (8, 9).
+
+From rosbag2's sources: Humble writes version 5 and reads ``offered_qos_profiles`` as a YAML
+string for any version from 4 (``rosbag2_storage/src/rosbag2_storage/metadata_io.cpp``, branch
+``humble``), ignoring the keys later versions add, so it reads version 8, whose QoS is that
+string, but not version 9, whose QoS is a YAML sequence; Jazzy and later write 9 and read both
+(``rosbag2_storage/include/rosbag2_storage/yaml.hpp``, branch ``jazzy``). Iron writes 7."""
+
+DEFAULT_ROS2_DISTRO = "humble"
+"""The oldest ROS 2 LTS still in service (to May 2027): what every supported distro opens."""
+
+
 READERS: dict[str, Reader] = {
     "csv": Reader(
         "csv",

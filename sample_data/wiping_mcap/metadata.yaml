@@ -22,7 +22,7 @@ rosbag2_bagfile_information:
   - message_count: 1200
     topic_metadata:
       name: /ee_pose
-      offered_qos_profiles: []
+      offered_qos_profiles: ''
       serialization_format: cdr
       type: geometry_msgs/msg/PoseStamped
       type_description_hash: 
@@ -30,9 +30,9 @@ rosbag2_bagfile_information:
   - message_count: 1200
     topic_metadata:
       name: /imu
-      offered_qos_profiles: []
+      offered_qos_profiles: ''
       serialization_format: cdr
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  version: 9
+  version: 8

@@ -488,3 +488,105 @@ def test_a_tf_child_under_two_parents_is_refused(tmp_path: Path, container: str)
         read(path, frame="base")
     np.testing.assert_allclose(read(path, frame="base", parent="map").q_wxyz, other, atol=1e-15)
     np.testing.assert_allclose(read(path, frame="base", parent="odom").q_wxyz, Q, atol=1e-15)
+
+
+@pytest.mark.parametrize("distro", ["humble", "iron", "jazzy", "kilted", "rolling", None])
+@pytest.mark.parametrize("kind", ["folder", "mcap"])
+def test_exports_declare_the_version_their_ros_distro_reads(
+    tmp_path: Path, distro: str | None, kind: str
+) -> None:
+    """Issue 16: ROS 2 exports were always rosbag2 version 9, whose QoS (a YAML sequence) Humble
+    cannot read. Humble and Iron get version 8 (QoS as a string, what Humble decodes), Jazzy and
+    later 9; the default is Humble's. rosbags' reader opens every variant."""
+    import yaml
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    from pdmp_cli.io.export import write_export
+    from pdmp_cli.io.formats import ROS2_DISTROS
+
+    target = f"{tmp_path}/out/" if kind == "folder" else str(tmp_path / "out.mcap")
+    t = (STAMPS - STAMPS[0]) * 1e-9
+    written = write_export(
+        target,
+        t,
+        Q,
+        P,
+        topic="/p",
+        frame_id="map",
+        stamp_start_ns=int(STAMPS[0]),
+        ros_distro=distro,
+    )
+    want = ROS2_DISTROS[distro or "humble"]
+    if kind == "folder":
+        meta = yaml.safe_load((written / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"
+        ]
+    else:
+        with open(written, "rb") as fh:
+            (record,) = [m for m in make_reader(fh).iter_metadata() if m.name == "rosbag2"]
+        meta = yaml.safe_load(record.metadata["serialized_metadata"])
+    assert meta["version"] == want
+    qos = meta["topics_with_message_count"][0]["topic_metadata"]["offered_qos_profiles"]
+    assert isinstance(qos, str if want == 8 else list)
+    if kind == "folder":
+        with AnyReader([written]) as reader:
+            msgs = [reader.deserialize(d, c.msgtype) for c, _, d in reader.messages()]
+        got = np.array(
+            [
+                [
+                    m.pose.orientation.w,
+                    m.pose.orientation.x,
+                    m.pose.orientation.y,
+                    m.pose.orientation.z,
+                ]
+                for m in msgs
+            ]
+        )
+        np.testing.assert_allclose(got, Q, atol=1e-15)
+    np.testing.assert_allclose(read(written, topic="/p").q_wxyz, Q, atol=1e-15)
+
+
+def test_the_cli_takes_ros_distro(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    import yaml
+
+    model = Path(__file__).resolve().parents[1] / "data" / "wiping_rmp_v1.json"
+    for distro, version in (("jazzy", 9), ("humble", 8)):
+        out = tmp_path / distro
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pdmp_cli",
+                "generate",
+                str(model),
+                "-o",
+                f"{out}/",
+                "--ros-distro",
+                distro,
+            ],
+            capture_output=True,
+            text=True,
+        )
+        assert res.returncode == 0, res.stderr
+        meta = yaml.safe_load((out / "metadata.yaml").read_text())
+        assert meta["rosbag2_bagfile_information"]["version"] == version
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pdmp_cli",
+            "generate",
+            str(model),
+            "-o",
+            f"{tmp_path}/x/",
+            "--ros-distro",
+            "foxy",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 2 and "'foxy' is not one of 'humble'" in res.stderr

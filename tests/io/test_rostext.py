@@ -122,6 +122,17 @@ def test_each_type_round_trips_exactly(tmp_path: Path, msgtype: str) -> None:
         else:
             assert raw.p_xyz is None
         assert raw.notes == ()
+    # To the canonical CSV: times in seconds from the first stamp to the nanosecond.
+    res = subprocess.run(
+        [*PDMP, "ingest", str(path), "--msg-type", msgtype, "-o", str(tmp_path / "c.csv")],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    table = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(np.round(table[:, 0] * 1e9).astype(np.int64), STAMPS - STAMPS[0])
+    sign = np.sign(np.sum(table[:, 1:5] * Q, axis=1))[:, None]
+    np.testing.assert_allclose(table[:, 1:5] * sign, Q, rtol=0, atol=1e-12)
     # Without --msg-type the one layout that fits is found, and a note says so.
     raw = read_samples(str(path))
     np.testing.assert_array_equal(raw.t, STAMPS)
@@ -225,3 +236,61 @@ def test_msg_type_on_a_recording_is_refused(tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert res.returncode == 3 and "says how to read headerless text rows" in res.stderr
+
+
+def _readme_example(name: str) -> str:
+    from tests.conftest import REPO
+
+    text = (REPO / "README.md").read_text()
+    block = text.split(f"<!-- ros-example:{name} -->\n```\n", 1)[1]
+    return block.split("\n```", 1)[0].strip()
+
+
+def test_the_readme_ros_examples_run_as_written(tmp_path: Path) -> None:
+    """The README's two ROS pipelines, minus the ROS binaries: `ros2 topic echo --csv /ee_pose`
+    becomes the rows it prints (PoseStamped at 200 Hz, a 1.2 s rhythm), `ros2 bag play` the
+    bag's reader."""
+    import shlex
+
+    from rosbags.highlevel import AnyReader
+
+    live = _readme_example("live")
+    producer, consumer = (part.strip() for part in live.split("|", 1))
+    assert producer == "ros2 topic echo --csv /ee_pose"
+    motion = synthetic.wiping(period_s=1.2)
+    t = np.arange(round(24 / 0.005)) * 0.005  # 24 s: two checkpoints and the end
+    q = motion.q_wxyz(t)
+    store = _store().types
+    lines = []
+    for i, ti in enumerate(t):
+        ns = STAMP0 + round(ti * 1e9)
+        w, x, y, z = (float(v) for v in q[i])
+        msg = store["geometry_msgs/msg/PoseStamped"](
+            header=store["std_msgs/msg/Header"](
+                stamp=store["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                frame_id="base",
+            ),
+            pose=store["geometry_msgs/msg/Pose"](
+                position=store["geometry_msgs/msg/Point"](x=0.5, y=0.0, z=0.2),
+                orientation=store["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+            ),
+        )
+        lines.append(message_to_csv(msg))
+    args = shlex.split(consumer)
+    assert args[0] == "pdmp"
+    res = _feed(args[1:], lines, tmp_path)
+    assert res.returncode == 0, res.stderr.decode()
+    model = json.loads((tmp_path / "model.json").read_text())
+    assert model["state"]["period"] == 1.2
+    assert model["diagnostics"]["train_max_error_rad"] < 1e-3
+    play = _readme_example("play")
+    command, ros = (part.strip() for part in play.split("&&", 1))
+    assert ros == "ros2 bag play replay/"
+    args = shlex.split(command)
+    res = subprocess.run([*PDMP, *args[1:]], capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    with AnyReader([tmp_path / "replay"]) as reader:
+        (conn,) = reader.connections
+        assert (conn.topic, conn.msgtype) == ("/ee_target", "geometry_msgs/msg/PoseStamped")
+        count = sum(1 for _ in reader.messages())
+    assert count == round(20 * 1.2 * 200)
