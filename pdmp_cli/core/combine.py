@@ -57,24 +57,17 @@ class Combined:
 
 
 def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
-    """A demonstration's period and the part of it to use (the segment rule's), and notes."""
-    from pdmp_cli.core.demo import keep_steady, resolve_period, steady_part
+    """A demonstration's part to use, its period, and the notes: fit's rules
+    (:func:`~pdmp_cli.core.demo.period_and_part`), refusing a one-closed-cycle reading."""
+    from pdmp_cli.core.demo import period_and_part
 
-    if period is not None:
-        if not segment:
-            return demo, period, []
-        kept, note = keep_steady(demo, period)
-        return kept, period, [] if note is None else [note]
-    choice = resolve_period(demo)
-    if choice.source != "estimated":
+    part, note, choice = period_and_part(demo, period, segment=segment)
+    if choice.source == "one-cycle":
         raise InputError(
             f"no period estimate (it reads as {choice.cycles:g} closed cycle): to combine "
             f"demonstrations each must hold several cycles, or give {option('period')}"
         )
-    if segment:
-        kept, note, choice = steady_part(demo, choice)
-        return kept, choice.period_s, [] if note is None else [note]
-    return demo, choice.period_s, []
+    return part, choice.period_s, [] if note is None else [note]
 
 
 def _mean_cycle(demo: Trajectory, period: float, mu: np.ndarray) -> np.ndarray:

@@ -33,9 +33,12 @@ __all__ = [
     "FitReport",
     "PeriodChoice",
     "build_profile",
+    "keep_steady",
+    "period_and_part",
     "reach_problem",
     "resolve_period",
     "revolution_lag_dot",
+    "steady_part",
 ]
 
 
@@ -187,21 +190,12 @@ def build_profile(
         if period is None:
             period = demo.duration_s / turns
         source = "oscillator"
-    elif period is None:
-        choice = resolve_period(demo)
-        period, source, confidence = choice.period_s, choice.source, choice.confidence
-        if segment and source == "estimated":
-            demo, kept, choice = steady_part(demo, choice)
-            period, confidence = choice.period_s, choice.confidence
-            if kept is not None:
-                notes.append(kept)
-        notes.extend(choice.notes)
     else:
-        period = PERIOD.check(period)
-        if segment:
-            demo, kept = keep_steady(demo, period)
-            if kept is not None:
-                notes.append(kept)
+        demo, kept, choice = period_and_part(demo, period, segment=segment)
+        period, source, confidence = choice.period_s, choice.source, choice.confidence
+        if kept is not None:
+            notes.append(kept)
+        notes.extend(choice.notes)
     per_cycle = period / step
     if per_cycle < 16:
         raise InputError(
@@ -314,6 +308,26 @@ def steady_part(
     except InputError:
         pass
     return kept, note, choice
+
+
+def period_and_part(
+    demo: Trajectory, period: float | None, *, segment: bool
+) -> tuple[Trajectory, Message | None, PeriodChoice]:
+    """The part of a uniformly sampled demonstration a fit uses, the note naming it (None: all
+    of it), and its period: ``period`` when given (``source`` "given"), else the period rule's
+    answer on that part. ``segment`` applies the segment rule (to a given period, or to an
+    estimated multi-cycle one; a one-closed-cycle demonstration is used whole)."""
+    if period is not None:
+        period = PERIOD.check(period)
+        given = PeriodChoice(period, "given", None, demo.duration_s / period, [])
+        if not segment:
+            return demo, None, given
+        kept, note = keep_steady(demo, period)
+        return kept, note, given
+    choice = resolve_period(demo)
+    if segment and choice.source == "estimated":
+        return steady_part(demo, choice)
+    return demo, None, choice
 
 
 MAX_GAP_STEPS = 50.0

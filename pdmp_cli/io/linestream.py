@@ -13,8 +13,8 @@ from typing import BinaryIO
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.io.tabular import find_columns, sniff_delimiter
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io.tabular import echo_layout_for, find_columns, sniff_delimiter
 
 __all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
 
@@ -65,16 +65,9 @@ def iter_rows(
             break
     if not header:
         raise InputError(f"{name}: empty input, expected a CSV header such as t,qw,qx,qy,qz")
-    layout = None
-    if msg_type is not None:
-        try:
-            layout = rostext.echo_layout(msg_type)
-        except InputError as exc:
-            raise exc.prefixed(f"{option('msg_type', msg_type)}: ") from None
-    elif columns is None and _number(header.split(",")[0]):
-        layout = rostext.detect_layout(header.split(","))
-        if layout is not None and notes is not None:
-            notes.append(rostext.detected_note(layout))
+    layout = echo_layout_for([header], msg_type, "auto", columns)  # the file reader's rule
+    if layout is not None and msg_type is None and notes is not None:
+        notes.append(rostext.detected_note(layout))
     if layout is not None:
         return True, _echo_rows(name, layout, line_no, header, lines)
     sep = sniff_delimiter(header)
@@ -105,14 +98,6 @@ def iter_rows(
             yield Row(n, t, q)  # type: ignore[arg-type]
 
     return is_ns, rows()
-
-
-def _number(cell: str) -> bool:
-    try:
-        float(cell)
-    except ValueError:
-        return False
-    return True
 
 
 def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterator[Row]:

@@ -103,6 +103,7 @@ def _flatten(store, msgtype: str, prefix: str, out: list[tuple[str, str]]) -> No
             )
 
 
+@cache  # a type's layout never changes; detection tries six on every headerless file
 def echo_layout(msgtype: str) -> EchoLayout:
     """The flattened layout of ``msgtype`` (ROS 1 or ROS 2 name).
 

@@ -511,7 +511,7 @@ def read_samples(
         raise InputError(f"{name}: binary data, expected a CSV trajectory")
     _check_utf8(name, data)
     head = _lines(data, 64)
-    echo = _echo_layout(head, msg_type, fmt, columns)
+    echo = echo_layout_for(head, msg_type, fmt, columns)
     if echo is not None:
         return _read_echo(name, data, echo, digest, detected=msg_type is None)
     if fmt == "tum" or (fmt == "auto" and columns is None and _looks_like_tum(head)):
@@ -546,9 +546,10 @@ def read_samples(
     )
 
 
-def _echo_layout(head: list[str], msg_type: str | None, fmt: str, columns: str | None):
-    """The ``ros2 topic echo --csv`` layout to read a text input by: ``msg_type``'s, or one
-    detected from a headerless first row (auto format, no ``--columns``), or None."""
+def echo_layout_for(head: list[str], msg_type: str | None, fmt: str, columns: str | None):
+    """The ``ros2 topic echo --csv`` layout to read a text input by (its first lines ``head``):
+    ``msg_type``'s, or one detected from a headerless first row (auto format, no ``--columns``),
+    or None. The whole-file and the line-by-line readers both decide by this."""
     from pdmp_cli.io import rostext
 
     if msg_type is not None:
@@ -860,8 +861,7 @@ def _parse_small(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
     is not a plain number, e.g. 'NA' or text)."""
     if len(body) > SMALL_CSV_BYTES or len(plan.sep) != 1 or b'"' in body:
         return None
-    text = body.decode("utf-8-sig", errors="strict")
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")[plan.data_line :]
+    lines = _lines(body)[plan.data_line :]
     if lines and lines[-1] == "":  # the newline that ends the last row is not a row
         lines.pop()
     names = list(plan.names)
@@ -955,7 +955,8 @@ def read_sample_chunks(
             yield read_samples(source, columns=columns, data=head, time=time)  # its refusal
             return
         if columns is None and (
-            _looks_like_tum(_lines(head, 64)) or _echo_layout(_lines(head, 64), None, "auto", None)
+            _looks_like_tum(_lines(head, 64))
+            or echo_layout_for(_lines(head, 64), None, "auto", None)
         ):  # headerless: TUM, or ros2 topic echo --csv rows (read whole, by line)
             yield read_samples(source, columns=columns, data=head + stream.read(), time=time)
             return

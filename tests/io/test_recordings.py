@@ -554,39 +554,17 @@ def test_the_cli_takes_ros_distro(tmp_path: Path) -> None:
     import yaml
 
     model = Path(__file__).resolve().parents[1] / "data" / "wiping_rmp_v1.json"
-    for distro, version in (("jazzy", 9), ("humble", 8)):
-        out = tmp_path / distro
-        res = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "pdmp_cli",
-                "generate",
-                str(model),
-                "-o",
-                f"{out}/",
-                "--ros-distro",
-                distro,
-            ],
-            capture_output=True,
-            text=True,
+
+    def generate(out: Path, distro: str) -> subprocess.CompletedProcess:
+        args = ["generate", str(model), "-o", f"{out}/", "--ros-distro", distro]
+        return subprocess.run(
+            [sys.executable, "-m", "pdmp_cli", *args], capture_output=True, text=True
         )
+
+    for distro, version in (("jazzy", 9), ("humble", 8)):
+        res = generate(tmp_path / distro, distro)
         assert res.returncode == 0, res.stderr
-        meta = yaml.safe_load((out / "metadata.yaml").read_text())
+        meta = yaml.safe_load((tmp_path / distro / "metadata.yaml").read_text())
         assert meta["rosbag2_bagfile_information"]["version"] == version
-    res = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pdmp_cli",
-            "generate",
-            str(model),
-            "-o",
-            f"{tmp_path}/x/",
-            "--ros-distro",
-            "foxy",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    res = generate(tmp_path / "x", "foxy")
     assert res.returncode == 2 and "'foxy' is not one of 'humble'" in res.stderr
