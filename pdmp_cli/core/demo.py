@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pdmp_cli.core import fourier
+from pdmp_cli.core import fourier, stats
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.methods import PERIOD
@@ -163,10 +163,10 @@ def build_profile(
     """
     steps = np.diff(traj.t_s)
     gap = float(steps.max())
-    if gap > MAX_GAP_STEPS * float(np.median(steps)):
+    if gap > MAX_GAP_STEPS * float(stats.median(steps)):
         at = float(traj.t_s[int(np.argmax(steps))])
         raise InputError(
-            f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / np.median(steps):.0f}x the "
+            f"a time gap of {gap:.6g} s at t = {at:.6g} s ({gap / stats.median(steps):.0f}x the "
             f"median step): one demonstration must be sampled throughout; crop with "
             f"{option('start')}/{option('end')}"
         )
@@ -353,7 +353,7 @@ def revolution_lag_dot(q_wxyz: np.ndarray, samples_per_cycle: float) -> float:
     n = len(q_wxyz)
     if lag >= n or lag < 1:
         return float(q_wxyz[-1] @ q_wxyz[0])
-    return float(np.median(np.einsum("ij,ij->i", q_wxyz[:-lag], q_wxyz[lag:])))
+    return float(stats.median(np.einsum("ij,ij->i", q_wxyz[:-lag], q_wxyz[lag:])))
 
 
 def reach_problem(

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pdmp_cli.core import native
+from pdmp_cli.core import native, stats
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
@@ -143,7 +143,7 @@ def estimate_period(
         cycle, or an autocorrelation at the period below :data:`MIN_CONFIDENCE`.
     """
     n = len(t_s)
-    dt = float(np.median(np.diff(t_s)))
+    dt = float(stats.median(np.diff(t_s)))
     if n < 32:
         raise InputError(f"too few samples to estimate a period: {n} (expected at least 32)")
     signal = period_signal(q_wxyz)

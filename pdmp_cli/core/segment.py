@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core import stats
 
 __all__ = [
     "MIN_SEGMENT_CYCLES",
@@ -165,7 +166,7 @@ def rhythmic_segments(t_s: np.ndarray, q_wxyz: np.ndarray, period_s: float) -> l
     the record is shorter than that).
     """
     n = len(t_s)
-    dt = float(np.median(np.diff(t_s))) if n > 1 else 0.0
+    dt = float(stats.median(np.diff(t_s))) if n > 1 else 0.0
     if n < 2 or not dt > 0 or period_s * MIN_SEGMENT_CYCLES > t_s[-1] - t_s[0] + dt:
         return []
     stride = max(1, int((period_s / dt) // _PER_PERIOD))
@@ -184,11 +185,11 @@ def rhythmic_segments(t_s: np.ndarray, q_wxyz: np.ndarray, period_s: float) -> l
     mismatch = np.minimum(forward, backward)
     mismatch[~np.isfinite(mismatch)] = np.pi  # a record shorter than a period on both sides
     error = np.sqrt(_moving_mean(mismatch**2, round(lag / 4)))
-    extent = float(np.quantile(quat.geodesic_distance(q, quat.path_mean(q)), 0.95))
+    extent = float(stats.quantile(quat.geodesic_distance(q, quat.path_mean(q)), 0.95))
     if extent == 0.0:
         return []
     limit = max(
-        MISMATCH_FACTOR * float(np.quantile(error, REFERENCE_QUANTILE)), MISMATCH_FLOOR * extent
+        MISMATCH_FACTOR * float(stats.quantile(error, REFERENCE_QUANTILE)), MISMATCH_FLOOR * extent
     )
     # How far each sample moves in a quarter period (not the per-step speed, which noise
     # dominates at a high sample rate), averaged over a period.
@@ -197,7 +198,7 @@ def rhythmic_segments(t_s: np.ndarray, q_wxyz: np.ndarray, period_s: float) -> l
     travel[:-quarter] = quat.geodesic_distance(q[:-quarter], q[quarter:])
     travel[-quarter:] = travel[-2 * quarter : -quarter] if nd > 2 * quarter else 0.0
     activity = _moving_mean(travel, round(lag))
-    busy = float(np.quantile(activity, 0.9))
+    busy = float(stats.quantile(activity, 0.9))
     moving = activity >= STILL_FRACTION * busy
     steady = (error <= limit) & moving
     _bridge(steady, round(lag * BRIDGE_CYCLES))

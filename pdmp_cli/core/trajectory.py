@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core import stats
 from pdmp_cli.core.errors import InputError, option
 
 __all__ = [
@@ -75,7 +76,7 @@ class Trajectory:
     @property
     def median_step_s(self) -> float:
         """Median sample spacing, seconds."""
-        return float(np.median(np.diff(self.t_s)))
+        return float(stats.median(np.diff(self.t_s)))
 
 
 def as_trajectory(
@@ -234,7 +235,7 @@ def trajectory_from_samples(
     t_s = (t - t[0]).astype(float) * scale
     start_s = 0.0 if origin is None else float(t[0] - t.dtype.type(origin)) * scale
     if len(t_s) >= 2:
-        step = float(np.median(np.diff(t_s)))
+        step = float(stats.median(np.diff(t_s)))
         if not step >= MIN_STEP_S:  # subnormal stamps, or a unit read wrong
             raise InputError(
                 f"time steps of {step:.3g} s (the median): below {MIN_STEP_S:g} s no recording "
@@ -254,7 +255,7 @@ MIN_STEP_S = 1e-9
 def is_uniform(t_s: np.ndarray, rtol: float = 1e-3) -> bool:
     """Whether sample spacing deviates from its median by at most ``rtol`` (relative)."""
     d = np.diff(t_s)
-    med = np.median(d)
+    med = stats.median(d)
     return bool(np.max(np.abs(d - med)) <= rtol * med)
 
 

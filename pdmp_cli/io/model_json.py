@@ -10,12 +10,14 @@ evaluates anything named in the file.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
-from typing import Annotated, Any, Literal
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli import __version__
 from pdmp_cli.core.demo import FitReport
@@ -44,71 +46,259 @@ LIMIT = 1e9
 
 RATE_MAX_HZ = 1e7
 
-Bounded = Annotated[float, Field(ge=-LIMIT, le=LIMIT, allow_inf_nan=False)]
-Vec3 = Annotated[list[Bounded], Field(min_length=3, max_length=3)]
-Array = Bounded | list[Bounded] | list[list[Bounded]]
+# The structure of a model file is checked by the small validators below, not by pydantic:
+# importing pydantic and building its validators cost ~90 ms, more than the whole rollout of a
+# short model (issue 15). The rules are pydantic's strict mode (``"2.0"`` is not a number, ``true``
+# is not 1, integers are accepted as floats and stored as floats, unknown keys are refused), and
+# ``tests/io/test_model_schema.py`` holds them to pydantic models of the same schema over
+# thousands of mutated model files: the same files accepted, the same values, the same first
+# problem.
+
+Path = tuple[Any, ...]
+Problems = list[tuple[Path, str]]
+Check = Callable[[Any, Path, Problems], Any]
+_BAD = object()
 
 
-class _Strict(BaseModel):
-    # strict: "2.0" is not a number, true is not 1
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
+def _number(ge: float = -LIMIT, le: float = LIMIT) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            problems.append((where, "Input should be a valid number"))
+            return _BAD
+        value = float(value)
+        if not math.isfinite(value):
+            problems.append((where, "Input should be a finite number"))
+        elif value < ge:
+            problems.append((where, f"Input should be greater than or equal to {ge:g}"))
+        elif value > le:
+            problems.append((where, f"Input should be less than or equal to {le:g}"))
+        else:
+            return value
+        return _BAD
+
+    return check
 
 
-class PositionModel(_Strict):
+def _integer(ge: int) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if isinstance(value, bool) or not isinstance(value, int):
+            problems.append((where, "Input should be a valid integer"))
+        elif value < ge:
+            problems.append((where, f"Input should be greater than or equal to {ge}"))
+        else:
+            return value
+        return _BAD
+
+    return check
+
+
+def _kind(kind: type, name: str) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if type(value) is not kind:
+            problems.append((where, f"Input should be a valid {name}"))
+            return _BAD
+        return value
+
+    return check
+
+
+def _literal(*choices: Any) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if not any(type(value) is type(c) and value == c for c in choices):
+            want = " or ".join(repr(c) for c in choices)
+            problems.append((where, f"Input should be {want}"))
+            return _BAD
+        return value
+
+    return check
+
+
+def _optional(inner: Check) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        return None if value is None else inner(value, where, problems)
+
+    return check
+
+
+def _items(value: Any, inner: Check, where: Path, problems: Problems) -> Any:
+    out = [inner(v, (*where, i), problems) for i, v in enumerate(value)]
+    return _BAD if any(v is _BAD for v in out) else out
+
+
+def _list(inner: Check, min_length: int = 0, max_length: int | None = None) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if not isinstance(value, list):
+            problems.append((where, "Input should be a valid list"))
+            return _BAD
+        if len(value) < min_length:
+            problems.append(
+                (where, f"List should have at least {min_length} items, not {len(value)}")
+            )
+            return _BAD
+        if max_length is not None and len(value) > max_length:
+            problems.append(
+                (where, f"List should have at most {max_length} items, not {len(value)}")
+            )
+            return _BAD
+        return _items(value, inner, where, problems)
+
+    return check
+
+
+_BOUNDED = _number()
+_NONNEGATIVE = _number(ge=0.0, le=math.inf)
+_VEC3 = _list(_BOUNDED, 3, 3)
+
+
+def _array(value: Any, where: Path, problems: Problems) -> Any:
+    """A learned array: a number, a list of numbers or a list of lists of numbers (a matrix;
+    its shape is checked against the method's state table afterwards)."""
+    if not isinstance(value, list):
+        return _BOUNDED(value, where, problems)
+    if all(isinstance(v, list) for v in value) and value:
+        return _items(value, _list(_BOUNDED), where, problems)
+    if any(isinstance(v, list) for v in value):
+        problems.append((where, "Input should be a list of numbers or a list of lists of numbers"))
+        return _BAD
+    return _items(value, _BOUNDED, where, problems)
+
+
+def _mapping(inner: Check | None) -> Check:
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if not isinstance(value, dict):
+            problems.append((where, "Input should be a valid dictionary"))
+            return _BAD
+        if inner is None:
+            return dict(value)
+        out = {k: inner(v, (*where, k), problems) for k, v in value.items()}
+        return _BAD if any(v is _BAD for v in out.values()) else out
+
+    return check
+
+
+def _rule(check: Check) -> dict[str, Check]:
+    """The metadata of a model-file field: its validator."""
+    return {"check": check}
+
+
+def _record(cls: type) -> Check:
+    """The validator of a record class: every field by its own rule, unknown keys refused."""
+    fields = dataclasses.fields(cls)
+    names = {f.name for f in fields}
+
+    def check(value: Any, where: Path, problems: Problems) -> Any:
+        if not isinstance(value, dict):
+            problems.append((where, "Input should be a valid dictionary or instance"))
+            return _BAD
+        before = len(problems)
+        out = {}
+        for f in fields:
+            if f.name in value:
+                out[f.name] = f.metadata["check"](value[f.name], (*where, f.name), problems)
+            elif f.default is dataclasses.MISSING:
+                problems.append(((*where, f.name), "Field required"))
+        problems.extend(
+            ((*where, k), "Extra inputs are not permitted") for k in value if k not in names
+        )
+        return _BAD if len(problems) > before else cls(**out)
+
+    return check
+
+
+@dataclass(kw_only=True)
+class PositionModel:
     """The position DMP of a pose model (metres): kernel weights, goal, phase-0 state."""
 
-    weights: list[Vec3]
-    goal: Vec3
-    scale: Vec3
-    p0: Vec3
-    velocity0: Vec3
-    train_max_error_m: Annotated[float, Field(ge=0)]
-    train_rms_error_m: Annotated[float, Field(ge=0)]
+    weights: list[list[float]] = field(metadata=_rule(_list(_VEC3)))
+    goal: list[float] = field(metadata=_rule(_VEC3))
+    scale: list[float] = field(metadata=_rule(_VEC3))
+    p0: list[float] = field(metadata=_rule(_VEC3))
+    velocity0: list[float] = field(metadata=_rule(_VEC3))
+    train_max_error_m: float = field(metadata=_rule(_NONNEGATIVE))
+    train_rms_error_m: float = field(metadata=_rule(_NONNEGATIVE))
 
 
-class Diagnostics(_Strict):
-    train_max_error_rad: Annotated[float, Field(ge=0)]
-    train_rms_error_rad: Annotated[float, Field(ge=0)]
-    harmonics: Annotated[int, Field(ge=1)]
-    resampled: bool
-    period_source: Literal["given", "estimated", "one-cycle", "oscillator"] = "given"
-    period_confidence: Annotated[float, Field(ge=-1, le=1)] | None = None
-    cycles: Annotated[int, Field(ge=1)] | None = None
-    cycle_spread_rms_rad: Annotated[float, Field(ge=0)] | None = None
-    mean_cycle_error_max_rad: Annotated[float, Field(ge=0)] | None = None
+@dataclass(kw_only=True)
+class Diagnostics:
+    train_max_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
+    train_rms_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
+    harmonics: int = field(metadata=_rule(_integer(1)))
+    resampled: bool = field(metadata=_rule(_kind(bool, "boolean")))
+    period_source: str = field(
+        default="given", metadata=_rule(_literal("given", "estimated", "one-cycle", "oscillator"))
+    )
+    period_confidence: float | None = field(
+        default=None, metadata=_rule(_optional(_number(-1.0, 1.0)))
+    )
+    cycles: int | None = field(default=None, metadata=_rule(_optional(_integer(1))))
+    cycle_spread_rms_rad: float | None = field(
+        default=None, metadata=_rule(_optional(_NONNEGATIVE))
+    )
+    mean_cycle_error_max_rad: float | None = field(
+        default=None, metadata=_rule(_optional(_NONNEGATIVE))
+    )
     # Recording time (s) of the first and last sample fitted, when the segment rule kept a part.
-    fit_window_s: Annotated[list[Bounded], Field(min_length=2, max_length=2)] | None = None
+    fit_window_s: list[float] | None = field(
+        default=None, metadata=_rule(_optional(_list(_BOUNDED, 2, 2)))
+    )
 
 
-class InputRecord(_Strict):
+_STRING = _kind(str, "string")
+_SAMPLES = _integer(1)
+
+
+@dataclass(kw_only=True)
+class InputRecord:
     """One of several demonstrations a model was fitted on."""
 
-    input: str
-    sha256: str
-    samples: Annotated[int, Field(ge=1)]
+    input: str = field(metadata=_rule(_STRING))
+    sha256: str = field(metadata=_rule(_STRING))
+    samples: int = field(metadata=_rule(_SAMPLES))
 
 
-class Provenance(_Strict):
-    input: str
-    sha256: str
-    samples: Annotated[int, Field(ge=1)]
-    duration_s: Annotated[float, Field(ge=0)]
-    pdmp_version: str
-    inputs: Annotated[list[InputRecord], Field(min_length=2, max_length=1000)] | None = None
+@dataclass(kw_only=True)
+class Provenance:
+    input: str = field(metadata=_rule(_STRING))
+    sha256: str = field(metadata=_rule(_STRING))
+    samples: int = field(metadata=_rule(_SAMPLES))
+    duration_s: float = field(metadata=_rule(_NONNEGATIVE))
+    pdmp_version: str = field(metadata=_rule(_STRING))
+    inputs: list[InputRecord] | None = field(
+        default=None, metadata=_rule(_optional(_list(_record(InputRecord), 2, 1000)))
+    )
 
 
-class ModelFile(_Strict):
+@dataclass(kw_only=True)
+class ModelFile:
     """A fitted periodic quaternion DMP (all quaternions w x y z)."""
 
-    format: Literal["pdmp-model"]
-    version: Literal[2]
-    method: str  # a name of the method table, checked by _check_content
-    quaternion_order: Literal["wxyz"]
-    hyperparameters: dict[str, Any]
-    state: dict[str, Array]
-    position: PositionModel | None = None
-    diagnostics: Diagnostics
-    provenance: Provenance
+    format: str = field(metadata=_rule(_literal(FORMAT)))
+    version: int = field(metadata=_rule(_literal(2)))
+    # a name of the method table, checked by _check_content
+    method: str = field(metadata=_rule(_STRING))
+    quaternion_order: str = field(metadata=_rule(_literal("wxyz")))
+    hyperparameters: dict[str, Any] = field(metadata=_rule(_mapping(None)))
+    state: dict[str, Any] = field(metadata=_rule(_mapping(_array)))
+    position: PositionModel | None = field(
+        default=None, metadata=_rule(_optional(_record(PositionModel)))
+    )
+    diagnostics: Diagnostics = field(metadata=_rule(_record(Diagnostics)))
+    provenance: Provenance = field(metadata=_rule(_record(Provenance)))
+
+
+_MODEL = _record(ModelFile)
+
+
+def validate(raw: Any) -> tuple[ModelFile | None, Problems]:
+    """A model file's structure checked: the model (ints in float fields made floats) and no
+    problems, or None and every problem as (path of keys and indices, message)."""
+    problems: Problems = []
+    model = _MODEL(raw, (), problems)
+    return (None, problems) if model is _BAD else (model, problems)
+
+
+def _where(path: Path) -> str:
+    return ".".join(str(p) for p in path)
 
 
 def model_from_fit(
@@ -133,57 +323,58 @@ def model_from_fit(
         k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in est.learned_state().items()
     }
     pos = getattr(est, "position_", None)
-    try:
-        position = None
-        if pos is not None:
-            position = PositionModel(
-                weights=pos.weights.tolist(),
-                goal=pos.goal.tolist(),
-                scale=pos.scale.tolist(),
-                p0=pos.p0.tolist(),
-                velocity0=pos.velocity0.tolist(),
-                train_max_error_m=report.position_max_error_m or 0.0,
-                train_rms_error_m=report.position_rms_error_m or 0.0,
-            )
-        model = ModelFile(
-            format=FORMAT,
-            version=VERSION,
-            method=est.method,
-            quaternion_order="wxyz",
-            hyperparameters=dict(est.hp_),
-            state=state,
-            position=position,
-            diagnostics=Diagnostics(
-                train_max_error_rad=report.max_error_rad,
-                train_rms_error_rad=report.rms_error_rad,
-                harmonics=report.harmonics,
-                resampled=report.resampled,
-                period_source=report.period_source,  # type: ignore[arg-type]
-                period_confidence=report.period_confidence,
-                cycles=report.cycles,
-                cycle_spread_rms_rad=report.cycle_spread_rms_rad,
-                mean_cycle_error_max_rad=report.mean_cycle_error_max_rad,
-                fit_window_s=None if report.window_s is None else list(report.window_s),
-            ),
-            provenance=Provenance(
-                input=input_name,
-                sha256=sha256,
-                samples=report.samples,
-                duration_s=report.duration_s,
-                pdmp_version=__version__,
-                inputs=None
-                if getattr(est, "inputs_", None) is None
-                else [InputRecord(input=n, sha256=h, samples=k) for n, h, k in est.inputs_],
-            ),
-        )
-        _check_content(model, "the fitted model")
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"])
+    position = None
+    if pos is not None:
+        position = {
+            "weights": pos.weights.tolist(),
+            "goal": pos.goal.tolist(),
+            "scale": pos.scale.tolist(),
+            "p0": pos.p0.tolist(),
+            "velocity0": pos.velocity0.tolist(),
+            "train_max_error_m": report.position_max_error_m or 0.0,
+            "train_rms_error_m": report.position_rms_error_m or 0.0,
+        }
+    inputs = getattr(est, "inputs_", None)
+    raw = {
+        "format": FORMAT,
+        "version": VERSION,
+        "method": est.method,
+        "quaternion_order": "wxyz",
+        "hyperparameters": dict(est.hp_),
+        "state": state,
+        "position": position,
+        "diagnostics": {
+            "train_max_error_rad": report.max_error_rad,
+            "train_rms_error_rad": report.rms_error_rad,
+            "harmonics": report.harmonics,
+            "resampled": report.resampled,
+            "period_source": report.period_source,
+            "period_confidence": report.period_confidence,
+            "cycles": report.cycles,
+            "cycle_spread_rms_rad": report.cycle_spread_rms_rad,
+            "mean_cycle_error_max_rad": report.mean_cycle_error_max_rad,
+            "fit_window_s": None if report.window_s is None else list(report.window_s),
+        },
+        "provenance": {
+            "input": input_name,
+            "sha256": sha256,
+            "samples": report.samples,
+            "duration_s": report.duration_s,
+            "pdmp_version": __version__,
+            "inputs": None
+            if inputs is None
+            else [{"input": n, "sha256": h, "samples": k} for n, h, k in inputs],
+        },
+    }
+    model, problems = validate(raw)
+    if model is None:
+        where, message = problems[0]
         raise InputError(
-            f"the fit produced a value a model file cannot hold ({where}: {err['msg']}); "
+            f"the fit produced a value a model file cannot hold ({_where(where)}: {message}); "
             "the demonstration or the hyperparameters are degenerate"
-        ) from None
+        )
+    try:
+        _check_content(model, "the fitted model")
     except ModelFormatError as exc:
         raise InputError(f"the fit produced an invalid model: {exc}") from None
     return model
@@ -191,7 +382,7 @@ def model_from_fit(
 
 def dumps(model: ModelFile) -> str:
     """JSON text of a model; floats are written with ``repr`` so they load back bit for bit."""
-    return json.dumps(model.model_dump(mode="json"), indent=1) + "\n"
+    return json.dumps(dataclasses.asdict(model), indent=1) + "\n"
 
 
 def _unit(q: Any, where: str) -> None:
@@ -290,14 +481,13 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
         )
     if version == 1:
         raw = _from_version_1(raw)
-    try:
-        model = ModelFile.model_validate(raw)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        where = ".".join(str(p) for p in err["loc"]) or "(top level)"
+    model, problems = validate(raw)
+    if model is None:
+        where, message = problems[0]
         raise ModelFormatError(
-            f"{name}: field {where}: {err['msg']} ({len(exc.errors())} problem(s) in all)"
-        ) from None
+            f"{name}: field {_where(where) or '(top level)'}: {message} "
+            f"({len(problems)} problem(s) in all)"
+        )
     _check_content(model, name)
     return model
 

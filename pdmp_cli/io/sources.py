@@ -19,6 +19,7 @@ from typing import Literal
 
 import numpy as np
 
+from pdmp_cli.core import stats
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.trajectory import Trajectory, crop, trajectory_from_samples
 from pdmp_cli.io.formats import INPUT_FORMATS, READERS
@@ -365,7 +366,7 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
         kept = kept[usable]
         span = float(kept[-1] - kept[0]) if len(kept) else 0.0
         steps = np.diff(kept)
-        median = float(np.median(steps)) if len(steps) else 0.0
+        median = float(stats.median(steps)) if len(steps) else 0.0
         return {
             "file": source.name,
             "format": "text",

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core import stats
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.trajectory import Trajectory, trajectory_from_samples
 from pdmp_cli.io.fastcsv import format_table
@@ -258,7 +259,7 @@ def guess_time_unit(name: str, column: str, t_num: Any) -> str:
     epoch (2000-2100) in the one unit that places them there; other integers are refused."""
     if t_num.dtype.kind not in "iu" or len(t_num) < 2:
         return "s"  # floats; or too few samples to time anything (refused later as such)
-    median = float(np.median(np.abs(np.asarray(t_num, dtype=float))))
+    median = float(stats.median(np.abs(np.asarray(t_num, dtype=float))))
     for unit, per_second in (("s", 1.0), ("ms", 1e3), ("us", 1e6), ("ns", 1e9)):
         lo, hi = _EPOCH_SECONDS[0] * per_second, _EPOCH_SECONDS[1] * per_second
         if lo <= median <= hi:
@@ -647,7 +648,7 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
         )
     t_num = np.asarray(t, dtype=float)
     steps = np.diff(t_num[np.isfinite(t_num)])
-    step = float(np.median(steps)) if len(steps) else 0.0
+    step = float(stats.median(steps)) if len(steps) else 0.0
     if step >= 0.5:
         return (
             Message(

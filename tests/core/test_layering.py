@@ -18,7 +18,8 @@ def loaded_after(code: str) -> set[str]:
         capture_output=True,
         text=True,
     ).stdout
-    return {m.split(".")[0] for m in out.split()}
+    # Top-level packages and the submodules named in the lists above (numpy.ma).
+    return {m.split(".")[0] for m in out.split()} | {m for m in out.split() if m == "numpy.ma"}
 
 
 def test_core_imports_no_io_or_cli_libraries() -> None:
@@ -42,7 +43,16 @@ def test_help_does_not_import_numerical_libraries(command: str) -> None:
     assert not mods & set(HEAVY_FOR_HELP)
 
 
-HEAVY_FOR_SMALL_WORK = ("scipy", "pandas", "matplotlib", "yaml", "rosbags", "mcap")
+HEAVY_FOR_SMALL_WORK = (
+    "scipy",
+    "pandas",
+    "matplotlib",
+    "yaml",
+    "rosbags",
+    "mcap",
+    "pydantic",  # typer 0.29 loads it for option parsing; the model file has its own validator
+    "numpy.ma",  # loaded by np.median / np.quantile; pdmp's core.stats computes them instead
+)
 
 
 @pytest.mark.parametrize(
@@ -57,7 +67,8 @@ HEAVY_FOR_SMALL_WORK = ("scipy", "pandas", "matplotlib", "yaml", "rosbags", "mca
 def test_small_work_does_not_import_what_it_does_not_need(argv: list[str], tmp_path) -> None:
     """Issue 15: a fit of the 400-sample sample demo, a one-cycle rollout, a check and a period
     estimate load neither pandas (a small CSV is parsed in Python) nor scipy (pdmp's own expm
-    and Brent minimisation), nor the readers and writers of recordings, nor yaml."""
+    and Brent minimisation), nor the readers and writers of recordings, nor yaml, nor pydantic,
+    nor numpy's masked arrays."""
     from tests.conftest import REPO
 
     model = REPO / "tests" / "data" / "wiping_rmp_v1.json"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -199,7 +200,7 @@ def test_negating_a_stored_quaternion_changes_no_orientation(path: Path) -> None
     for key, (_, kind) in kinds.items():
         if kind != "quaternion":
             continue
-        flipped = model.model_copy(deep=True)
+        flipped = copy.deepcopy(model)
         flipped.state[key] = [-v for v in flipped.state[key]]
         roll = model_json.estimator_from_model(flipped).rollout(cycles=2)
         dots = np.abs(np.sum(roll.q_wxyz * ref.q_wxyz, axis=1))
