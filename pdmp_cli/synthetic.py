@@ -12,7 +12,7 @@ import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 
-__all__ = ["PeriodicMotion", "shaking", "wiping"]
+__all__ = ["PeriodicMotion", "StiffnessProfile", "shaking", "stiffness", "wiping"]
 
 
 @dataclass(frozen=True)
@@ -70,3 +70,36 @@ def shaking(base_wxyz: np.ndarray | None = None, period_s: float = 0.8) -> Perio
     coef[4] = [[0.0, 0.02], [0.0, 0.0], [0.0, 0.0]]
     coef[1] = [[0.03, 0.0], [0.04, 0.0], [0.0, 0.03]]
     return PeriodicMotion(base_wxyz=quat.normalize(base_wxyz), coefficients=coef, period_s=period_s)
+
+
+@dataclass(frozen=True)
+class StiffnessProfile:
+    """A smooth periodic 3 x 3 stiffness (N/m): ``K = R diag(lambda) R^T`` with eigenvalues
+    ``lambda_i(phi)`` between about 150 and 1950 N/m and principal axes ``R(phi)`` rotating with
+    the phase, so the exact matrix is known at every time."""
+
+    period_s: float = 2.0
+
+    def at_phase(self, phi: np.ndarray) -> np.ndarray:
+        """Matrices at phases ``phi`` (rad), shape (n, 3, 3)."""
+        phi = np.asarray(phi, dtype=float)
+        lam = np.column_stack(
+            [
+                300.0 * (1.0 + 0.5 * np.sin(phi)),
+                800.0 * (1.0 + 0.4 * np.cos(phi)),
+                1500.0 * (1.0 + 0.3 * np.sin(2.0 * phi)),
+            ]
+        )
+        axes = quat.exp(np.column_stack([0.3 * np.cos(phi), 0.1 * np.sin(phi), 0.5 * np.sin(phi)]))
+        r = np.stack([quat.rotate_vectors(axes, e) for e in np.eye(3)], axis=-1)
+        k = (r * lam[:, None, :]) @ np.swapaxes(r, -1, -2)
+        return 0.5 * (k + np.swapaxes(k, -1, -2))
+
+    def k(self, t_s: np.ndarray) -> np.ndarray:
+        """Matrices at times ``t_s`` (s), shape (n, 3, 3)."""
+        return self.at_phase(2.0 * np.pi * np.asarray(t_s, dtype=float) / self.period_s)
+
+
+def stiffness(period_s: float = 2.0) -> StiffnessProfile:
+    """The sample stiffness profile (variable impedance while wiping)."""
+    return StiffnessProfile(period_s)

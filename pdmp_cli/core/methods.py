@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from pdmp_cli.core.schema import Param
 
 if TYPE_CHECKING:
-    from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
+    from pdmp_cli.core.estimator import Estimator
 
 __all__ = [
     "AMPLITUDE",
@@ -161,7 +161,7 @@ class MethodSpec:
     params: tuple[Param, ...]
     estimator: str
 
-    def estimator_class(self) -> type[PeriodicQuaternionDmp]:
+    def estimator_class(self) -> type[Estimator]:
         module, _, cls = self.estimator.partition(":")
         return getattr(importlib.import_module(module), cls)
 
@@ -215,6 +215,30 @@ METHODS: dict[str, MethodSpec] = {
             ),
         ),
         "pdmp_cli.core.qp:QpDmp",
+    ),
+    "spd": MethodSpec(
+        "spd",
+        "SPD-DMP: a periodic DMP of a symmetric positive-definite matrix profile (stiffness, "
+        "damping) in the affine-invariant tangent space at its mean",
+        (
+            *(p for p in SHARED if p.name != "amplitude"),
+            _integrator(
+                ("exact", "euler"),
+                "exact (exact linear step, quadratic hold of the forcing term) or euler (the "
+                "paper's explicit Euler).",
+            ),
+            Param(
+                "size",
+                "int",
+                None,
+                "Matrix size n of an SPD profile.",
+                "--matrix-size",
+                lo=2,
+                hi=6,
+                auto="from the demonstration's columns",
+            ),
+        ),
+        "pdmp_cli.core.spd:SpdDmp",
     ),
 }
 

@@ -35,6 +35,7 @@ __all__ = [
     "PeriodEstimate",
     "adaptive_oscillator",
     "estimate_period",
+    "estimate_signal_period",
     "oscillator_phase",
     "period_signal",
     "phase_signal",
@@ -142,13 +143,27 @@ def estimate_period(
         No clear period: no spectral peak with at least ``min_cycles`` cycles and 8 samples per
         cycle, or an autocorrelation at the period below :data:`MIN_CONFIDENCE`.
     """
+    if len(t_s) < 32:
+        raise InputError(f"too few samples to estimate a period: {len(t_s)} (expected at least 32)")
+    signal = period_signal(q_wxyz)
+    if not np.max(np.abs(signal)) > 1e-12:  # rotation-matrix entries: rounding is ~1e-16
+        raise InputError("no motion: the orientation is constant, so there is no period")
+    return estimate_signal_period(t_s, signal, min_cycles=min_cycles, detrend=False)
+
+
+def estimate_signal_period(
+    t_s: np.ndarray, signal: np.ndarray, *, min_cycles: float = 2.0, detrend: bool = True
+) -> PeriodEstimate:
+    """Period of a uniformly sampled multi-channel signal (n, c), first detrended per channel
+    unless ``detrend`` is False (the rule of :func:`estimate_period`, for any smooth
+    coordinates: an SPD profile's, say)."""
     n = len(t_s)
     dt = float(stats.median(np.diff(t_s)))
     if n < 32:
         raise InputError(f"too few samples to estimate a period: {n} (expected at least 32)")
-    signal = period_signal(q_wxyz)
-    if not np.max(np.abs(signal)) > 1e-12:  # rotation-matrix entries: rounding is ~1e-16
-        raise InputError("no motion: the orientation is constant, so there is no period")
+    signal = _detrended(np.asarray(signal, dtype=float)) if detrend else signal
+    if not np.max(np.abs(signal)) > 1e-12:
+        raise InputError("no motion: the signal is constant, so there is no period")
     size = 1 << int(np.ceil(np.log2(8 * n)))
     window = np.hanning(n)[:, None]
     power = (np.abs(np.fft.rfft(signal * window, n=size, axis=0)) ** 2).sum(axis=1)

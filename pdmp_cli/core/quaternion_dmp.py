@@ -22,22 +22,18 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import forcing as basis_forcing
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
-from pdmp_cli.core.errors import InputError, Message, NotFittedError, option
-from pdmp_cli.core.methods import METHODS, method_spec
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.periodic_dmp import phase_rk4
 from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import (
     AMPLITUDE,
-    CYCLES,
-    DURATION,
     FREQUENCY_SCALE,
     MAX_ROLLOUT_SAMPLES,
-    RATE,
     Rollout,
     RolloutSpec,
     check_positive,
 )
-from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
 RLS_RATE_LIMIT = 2000.0
@@ -49,56 +45,13 @@ DIAGNOSTIC_CYCLES = 3
 """Cycles rolled out after fitting; the last one is compared with the demonstration."""
 
 
-class PeriodicQuaternionDmp:
+class PeriodicQuaternionDmp(Estimator):
     """Base of :class:`~pdmp_cli.core.rmp.RmpDmp` and :class:`~pdmp_cli.core.qp.QpDmp`.
 
     Keyword hyperparameters are those of the method's schema in
     :data:`pdmp_cli.core.methods.METHODS` (listed in each subclass's docstring); they are stored
     unchanged and checked by :meth:`resolved_hyperparameters` (scikit-learn's convention).
     """
-
-    method: ClassVar[str] = ""
-
-    def __init_subclass__(cls, **kwargs: Any) -> None:
-        super().__init_subclass__(**kwargs)
-        if cls.method in METHODS:  # the documentation of the hyperparameters is the schema's
-            cls.__doc__ = (cls.__doc__ or "") + numpydoc(METHODS[cls.method].params)
-
-    def __init__(self, **hyperparameters: Any) -> None:
-        spec = method_spec(self.method)
-        names = {p.name for p in spec.params}
-        for key in hyperparameters:
-            if key not in names:
-                raise ParameterError(
-                    key, f"not an option of method {self.method} (options: {', '.join(names)})"
-                )
-        for p in spec.params:
-            setattr(self, p.name, hyperparameters.get(p.name, p.default))
-
-    @classmethod
-    def schema(cls) -> tuple[Param, ...]:
-        """The method's hyperparameters (:class:`~pdmp_cli.core.schema.Param`)."""
-        return method_spec(cls.method).params
-
-    @classmethod
-    def integrators(cls) -> tuple[str, ...]:
-        """The integrators the method offers, its default first."""
-        return method_spec(cls.method).param("integrator").choices
-
-    def get_params(self) -> dict[str, Any]:
-        """The hyperparameters as given (``None``: the schema's rule)."""
-        return {p.name: getattr(self, p.name) for p in self.schema()}
-
-    # -- hyperparameters ---------------------------------------------------------------------
-    def resolved_hyperparameters(self) -> dict[str, Any]:
-        """Hyperparameters with every default filled in and checked against the schema
-        (:class:`~pdmp_cli.core.schema.ParameterError` names the first bad one)."""
-        return resolve(self.schema(), self.get_params(), owner=f"method {self.method}")
-
-    # -- fitting -----------------------------------------------------------------------------
-    def _check_fitted(self) -> None:
-        if not hasattr(self, "weights_"):
-            raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit first")
 
     def _centre(self, q: np.ndarray) -> np.ndarray:
         """Tangent-space centre used to smooth the demonstration: the mean of its path."""
@@ -245,7 +198,6 @@ class PeriodicQuaternionDmp:
             self.position_.p0 = roll.p_xyz[k].copy()
             self.position_.velocity0 = roll.p_velocity[k].copy()
 
-    # -- learned state (what a model file stores) -------------------------------------------------
     STATE: ClassVar[dict[str, tuple[tuple[int | str, ...], str]]] = {
         "period": ((), "seconds"),
         "rate_hz": ((), "hertz"),
@@ -253,31 +205,7 @@ class PeriodicQuaternionDmp:
         "q0": ((4,), "quaternion"),
         "velocity0": ((3,), "vector"),
     }
-    """What ``fit`` learns, by name (the attribute has a trailing ``_``): shape (``"n_basis"``
-    stands for that hyperparameter) and kind (``quaternion``: unit, w x y z; ``seconds``,
-    ``hertz``: positive scalars; ``vector``: finite numbers). Subclasses extend it; the model
-    file stores it under ``"state"`` without a key list of its own."""
-
-    def learned_state(self) -> dict[str, np.ndarray | float]:
-        """Everything ``fit`` learned (:attr:`STATE`), as arrays and floats."""
-        self._check_fitted()
-        return {name: getattr(self, name + "_") for name in self.STATE}
-
-    @classmethod
-    def from_learned_state(
-        cls, hyperparameters: dict[str, Any], state: dict[str, Any]
-    ) -> PeriodicQuaternionDmp:
-        """Rebuild a fitted estimator from hyperparameters and :meth:`learned_state` output
-        (e.g. a model file); shapes are checked against :attr:`STATE`."""
-        est = cls(**hyperparameters)
-        est.hp_ = est.resolved_hyperparameters()
-        for name, (shape, _) in cls.STATE.items():
-            value = np.asarray(state[name], dtype=float)
-            want = tuple(est.hp_[d] if isinstance(d, str) else d for d in shape)
-            if value.shape != want:
-                raise InputError(f"state {name}: expected shape {want}, got {value.shape}")
-            setattr(est, name + "_", float(value) if not shape else value)
-        return est
+    """See :attr:`Estimator.STATE`; subclasses extend it."""
 
     # -- generation --------------------------------------------------------------------------
     def substeps_for(self, dt: float, period: float | None = None) -> int:
@@ -306,29 +234,6 @@ class PeriodicQuaternionDmp:
     def _stability_limit(self) -> float | None:
         """Largest ``Omega sqrt(alpha_z beta_z) h`` the integrator is stable at (None: any)."""
         return {"euler": 1.0, "rkmk4": 2.5}.get(self.hp_["integrator"])
-
-    def samples_for(
-        self,
-        *,
-        cycles: float | None = None,
-        duration: float | None = None,
-        rate: float | None = None,
-        frequency_scale: float = 1.0,
-    ) -> tuple[int, float]:
-        """``(n_samples, dt)`` of a rollout ``cycles`` long (default 1) or ``duration`` seconds
-        long, at ``rate`` Hz (default: the demonstration's), samples at ``t = k dt`` for
-        ``0 <= t < length`` (at least one)."""
-        self._check_fitted()
-        if cycles is not None and duration is not None:
-            raise InputError("length: give cycles or duration, not both")
-        rate = self.rate_hz_ if rate is None else RATE.check(rate)
-        frequency_scale = FREQUENCY_SCALE.check(frequency_scale)
-        if duration is None:
-            played = self.period_ / frequency_scale
-            length = (1.0 if cycles is None else CYCLES.check(cycles)) * played
-        else:
-            length = DURATION.check(duration)
-        return max(1, round(length * rate)), 1.0 / rate
 
     def rollout(
         self,

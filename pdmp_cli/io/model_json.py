@@ -2,7 +2,7 @@
 
 Format ``pdmp-model``, version 2 (the README's "Model file" section documents every key):
 ``hyperparameters`` are checked against the method's schema (:mod:`pdmp_cli.core.methods`) and
-``state`` against the estimator's :attr:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp.STATE`
+``state`` against the estimator's :attr:`~pdmp_cli.core.estimator.Estimator.STATE`
 table, so no key list of a method is repeated here. Version-1 files (state keys at the top level)
 still load. The loader maps ``method`` through the closed method table and never imports or
 evaluates anything named in the file.
@@ -23,7 +23,7 @@ from pdmp_cli import __version__
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, ModelFormatError
 from pdmp_cli.core.methods import METHODS, PERIOD
-from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
+from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [
@@ -302,7 +302,7 @@ def _where(path: Path) -> str:
 
 
 def model_from_fit(
-    est: PeriodicQuaternionDmp,
+    est: Estimator,
     report: FitReport | None = None,
     *,
     input_name: str | None = None,
@@ -389,6 +389,19 @@ def _unit(q: Any, where: str) -> None:
     n = math.sqrt(sum(v * v for v in q))
     if abs(n - 1.0) > 1e-9:
         raise ModelFormatError(f"{where}: expected a unit quaternion, got norm {n:.12g}")
+
+
+def _spd(m: Any, where: str) -> None:
+    a = np.asarray(m, dtype=float)
+    scale = float(np.max(np.abs(a)))
+    if not np.all(a == a.T):
+        raise ModelFormatError(f"{where}: expected a symmetric matrix")
+    lam = np.linalg.eigvalsh(a)
+    if not (lam[0] > 0.0 and lam[-1] <= 1e8 * lam[0]):
+        raise ModelFormatError(
+            f"{where}: expected a positive-definite matrix with condition number at most 1e8, "
+            f"got eigenvalues {lam[0]:.6g} to {lam[-1]:.6g} (largest entry {scale:.6g})"
+        )
 
 
 def _from_version_1(raw: dict[str, Any]) -> dict[str, Any]:
@@ -504,7 +517,8 @@ def _check_content(model: ModelFile, name: str) -> None:
         hp = resolve(spec.params, model.hyperparameters, owner=f"method {model.method}")
     except ParameterError as exc:
         raise ModelFormatError(f"{name}: field hyperparameters.{exc.param}: {exc.reason}") from None
-    table = spec.estimator_class().STATE
+    cls = spec.estimator_class()
+    table = cls.STATE
     for key in model.state:
         if key not in table:
             raise ModelFormatError(
@@ -514,7 +528,12 @@ def _check_content(model: ModelFile, name: str) -> None:
     for key, (shape, kind) in table.items():
         if key not in model.state:
             raise ModelFormatError(f"{name}: field state.{key}: required for method {model.method}")
-        want = tuple(hp[d] if isinstance(d, str) else d for d in shape)
+        try:
+            want = cls.state_shape(key, hp)
+        except KeyError as exc:
+            raise ModelFormatError(
+                f"{name}: field hyperparameters.{exc.args[0]}: required for method {model.method}"
+            ) from None
         got = _shape(model.state[key])
         if got != want:
             dims = " x ".join(str(d) for d in shape)
@@ -525,6 +544,8 @@ def _check_content(model: ModelFile, name: str) -> None:
         value = model.state[key]
         if kind == "quaternion":
             _unit(value, f"{name}: field state.{key}")
+        elif kind == "spd":
+            _spd(value, f"{name}: field state.{key}")
         elif kind == "seconds":
             try:
                 PERIOD.check(value)
@@ -558,7 +579,7 @@ def _shape_text(shape: tuple[int, ...] | None) -> str:
     return " x ".join(map(str, shape)) or "a number"
 
 
-def estimator_from_model(model: ModelFile) -> PeriodicQuaternionDmp:
+def estimator_from_model(model: ModelFile) -> Any:
     """A fitted estimator of the model's method from a validated model file."""
     cls = METHODS[model.method].estimator_class()
     est = cls.from_learned_state(model.hyperparameters, model.state)

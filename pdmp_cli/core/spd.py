@@ -1,0 +1,551 @@
+"""Periodic DMPs on symmetric positive-definite matrices (stiffness and damping profiles).
+
+Geometry: the affine-invariant metric (docs/equations.md, "SPD profiles"). With ``S = Sigma^1/2``
+the square root of the Frechet (Karcher) mean ``Sigma`` of the demonstration, a matrix ``K`` has
+the whitened tangent coordinates::
+
+    xi = vec(logm(S^-1 K S^-1))        K = S expm(mat(xi)) S
+
+where ``vec`` is Mandel's notation (the upper triangle row by row, off-diagonal entries times
+sqrt 2), so that ``|xi|`` is the affine-invariant distance from ``Sigma`` to ``K``. One periodic
+DMP per coordinate on a common phase (the RMP-DMP construction,
+:mod:`pdmp_cli.core.periodic_dmp`) learns ``xi``; every output ``S expm(.) S`` is symmetric
+positive definite by construction. Matrix functions use symmetric eigendecompositions, batched
+over samples (no general ``expm``/``logm``).
+
+Matrices are ``(..., n, n)`` arrays, ``2 <= n <= 6``; time in seconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from pdmp_cli.core import fourier, periodic_dmp, stats
+from pdmp_cli.core.demo import FitReport
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.estimator import Estimator
+from pdmp_cli.core.regression import fit_weights
+from pdmp_cli.core.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
+
+__all__ = [
+    "MAX_CONDITION",
+    "MAX_SIZE",
+    "SpdDmp",
+    "SpdRollout",
+    "check_spd",
+    "distance",
+    "exp_at",
+    "from_mandel",
+    "karcher_mean",
+    "log_at",
+    "mandel_size",
+    "to_mandel",
+]
+
+MAX_SIZE = 6
+"""Largest matrix size n (21 tangent coordinates)."""
+
+MAX_CONDITION = 1e8
+"""Largest condition number of a demonstrated matrix (beyond it the logarithm is noise)."""
+
+SYMMETRY_TOL = 1e-9
+"""Largest ``|K - K^T| / |K|`` (Frobenius) of a matrix given in full."""
+
+
+def mandel_size(n: int) -> int:
+    """Tangent coordinates of an n x n symmetric matrix: n (n + 1) / 2."""
+    return n * (n + 1) // 2
+
+
+def matrix_size(d: int) -> int:
+    """The n with n (n + 1) / 2 = d."""
+    n = int(round((np.sqrt(8 * d + 1) - 1) / 2))
+    if mandel_size(n) != d:
+        raise ValueError(f"{d} is not n (n + 1) / 2 for any n")
+    return n
+
+
+def _upper(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rows, cols = np.triu_indices(n)
+    return rows, cols, np.where(rows == cols, 1.0, np.sqrt(2.0))
+
+
+def to_mandel(s: np.ndarray) -> np.ndarray:
+    """Symmetric ``(..., n, n)`` to Mandel coordinates ``(..., n (n + 1) / 2)``: the upper
+    triangle row by row (``s11, s12, ..., s1n, s22, ...``), off-diagonals times sqrt 2."""
+    rows, cols, scale = _upper(s.shape[-1])
+    return s[..., rows, cols] * scale
+
+
+def from_mandel(v: np.ndarray) -> np.ndarray:
+    """Mandel coordinates ``(..., d)`` to the symmetric matrix ``(..., n, n)``."""
+    n = matrix_size(v.shape[-1])
+    rows, cols, scale = _upper(n)
+    out = np.empty((*v.shape[:-1], n, n))
+    out[..., rows, cols] = v / scale
+    out[..., cols, rows] = v / scale
+    return out
+
+
+def _symmetric(m: np.ndarray) -> np.ndarray:
+    return 0.5 * (m + np.swapaxes(m, -1, -2))
+
+
+def _eigh_apply(s: np.ndarray, fn: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """``V diag(fn(w)) V^T`` of symmetric ``s = V diag(w) V^T``, batched."""
+    w, v = np.linalg.eigh(s)
+    return _symmetric((v * fn(w)[..., None, :]) @ np.swapaxes(v, -1, -2))
+
+
+def sqrtm(s: np.ndarray) -> np.ndarray:
+    """Principal square root of SPD ``s``."""
+    return _eigh_apply(s, np.sqrt)
+
+
+def inv_sqrtm(s: np.ndarray) -> np.ndarray:
+    """Inverse principal square root of SPD ``s``."""
+    return _eigh_apply(s, lambda w: 1.0 / np.sqrt(w))
+
+
+def logm(s: np.ndarray) -> np.ndarray:
+    """Principal logarithm of SPD ``s`` (symmetric)."""
+    return _eigh_apply(s, np.log)
+
+
+def expm(s: np.ndarray) -> np.ndarray:
+    """Exponential of symmetric ``s`` (SPD)."""
+    return _eigh_apply(s, np.exp)
+
+
+def log_at(root: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Whitened tangent coordinates ``vec(logm(S^-1 K S^-1))`` of ``k`` (..., n, n) at the
+    point with square root ``root = S`` (n, n); shape (..., n (n + 1) / 2)."""
+    inv_root = _symmetric(np.linalg.inv(root))
+    return to_mandel(logm(_symmetric(inv_root @ k @ inv_root)))
+
+
+def exp_at(root: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``S expm(mat(xi)) S`` for coordinates ``xi`` (..., d) at the point with square root
+    ``root = S``; symmetric (exactly) and positive definite."""
+    w, v = np.linalg.eigh(from_mandel(xi))
+    b = root @ (v * np.exp(0.5 * w)[..., None, :])  # K = B B^T
+    return _symmetric(b @ np.swapaxes(b, -1, -2))
+
+
+def distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Affine-invariant distance ``|logm(A^-1/2 B A^-1/2)|_F``, batched (shape (...))."""
+    r = inv_sqrtm(a)
+    w = np.linalg.eigvalsh(_symmetric(r @ b @ r))
+    return np.sqrt(np.sum(np.log(w) ** 2, axis=-1))
+
+
+def karcher_mean(k: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
+    """Frechet mean of SPD matrices ``k`` (m, n, n) under the affine-invariant metric, by the
+    fixed-point iteration ``Sigma <- S expm(mean_j logm(S^-1 K_j S^-1)) S`` (``S = Sigma^1/2``)
+    from the log-Euclidean mean; returns ``Sigma`` (n, n)."""
+    sigma = expm(np.mean(logm(k), axis=0))
+    for _ in range(max_iter):
+        root = sqrtm(sigma)
+        step = np.mean(log_at(root, k), axis=0)
+        sigma = exp_at(root, step)
+        if float(np.linalg.norm(step)) < tol:
+            break
+    return sigma
+
+
+def check_spd(
+    k: np.ndarray, *, max_condition: float = MAX_CONDITION
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues ``(m, n)`` of symmetric ``k`` (m, n, n) and a mask of the rows that are
+    positive definite with condition number at most ``max_condition`` (finite entries)."""
+    finite = np.all(np.isfinite(k), axis=(-2, -1))
+    safe = np.where(finite[:, None, None], k, np.eye(k.shape[-1]))
+    lam = np.linalg.eigvalsh(safe)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ok = finite & (lam[:, 0] > 0.0) & (lam[:, -1] <= max_condition * lam[:, 0])
+    return np.where(finite[:, None], lam, np.nan), ok
+
+
+@dataclass(frozen=True)
+class SpdRollout:
+    """A reproduced SPD profile: times (n,) s, matrices (n, size, size), their eigenvalues in
+    ascending order (n, size) and the DMP state ``xi`` (n, d) and ``z = dxi/dphi`` (n, d)."""
+
+    t_s: np.ndarray
+    k: np.ndarray
+    eigenvalues: np.ndarray
+    xi: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True)
+class SpdDemo:
+    """A demonstrated SPD profile: times (n,) s, increasing, and matrices (n, size, size)."""
+
+    t_s: np.ndarray
+    k: np.ndarray
+    source: str = "<array>"
+    sha256: str = ""
+
+
+DIAGNOSTIC_CYCLES = 3
+
+
+class SpdDmp(Estimator):
+    """Periodic DMP of an SPD matrix profile (variable stiffness or damping).
+
+    Attributes (after ``fit``)
+    --------------------------
+    weights_ : ndarray, shape (N, d), d = n (n + 1) / 2
+    mean_ : ndarray, shape (n, n), the Karcher mean Sigma (``root_``: its square root)
+    goal_ : ndarray, shape (d,), the cycle mean of the coordinates
+    period_ : float, seconds
+    rate_hz_ : float, the demonstration's sample rate
+    y0_, velocity0_ : phase-0 state on the limit cycle (d,), ``z = dxi/dphi``
+    """
+
+    method = "spd"
+
+    STATE: ClassVar[dict[str, tuple[tuple[int | str, ...], str]]] = {
+        "period": ((), "seconds"),
+        "rate_hz": ((), "hertz"),
+        "weights": (("n_basis", "coordinates"), "vector"),
+        "mean": (("size", "size"), "spd"),
+        "goal": (("coordinates",), "vector"),
+        "y0": (("coordinates",), "vector"),
+        "velocity0": (("coordinates",), "vector"),
+    }
+
+    @classmethod
+    def dimensions(cls, hp: dict[str, Any]) -> dict[str, int]:
+        dims = super().dimensions(hp)
+        if hp.get("size") is not None:
+            dims["coordinates"] = mandel_size(int(hp["size"]))
+        return dims
+
+    position_ = None
+    inputs_ = None
+
+    @property
+    def root_(self) -> np.ndarray:
+        """The square root ``S`` of the mean (computed once from ``mean_``)."""
+        root = getattr(self, "_root", None)
+        if root is None:
+            root = self._root = sqrtm(self.mean_)
+        return root
+
+    # -- fitting -----------------------------------------------------------------------------
+    def fit(self, demo: SpdDemo, *, period: float | None = None) -> SpdDmp:
+        """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`).
+
+        ``period`` in seconds; None estimates it from a recording of several cycles, or takes a
+        closed profile as one cycle (period = span + one sample step), with a note.
+        """
+        t = np.asarray(demo.t_s, dtype=float)
+        k = np.asarray(demo.k, dtype=float)
+        n = k.shape[-1]
+        given = self.get_params().get("size")
+        if given is not None and int(given) != n:
+            raise InputError(f"the demonstration holds {n} x {n} matrices, not {given} x {given}")
+        self.size = n
+        hp = self.hp_ = self.resolved_hyperparameters()
+        if len(t) < 16:
+            raise InputError(f"too few samples: {len(t)} (expected at least 16)")
+        steps = np.diff(t)
+        if not np.all(steps > 0):
+            raise InputError("time: expected strictly increasing timestamps")
+        step = stats.median(steps)
+        sigma = karcher_mean(k)
+        root = sqrtm(sigma)
+        xi = log_at(root, k)
+        notes: list[Message] = []
+        confidence = None
+        if period is None:
+            period, source, confidence, notes = _period(t, xi, step)
+        else:
+            source = "given"
+        per_cycle = period / step
+        if per_cycle < 16:
+            raise InputError(
+                f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
+                f"({period:.6g} s at a {step:.6g} s step)"
+            )
+        harmonics = hp["harmonics"]
+        chosen = harmonics is None
+        if chosen:
+            harmonics = max(1, min(hp["n_basis"] // 2, int((per_cycle - 1) // 2)))
+        phi = 2.0 * np.pi * (t - t[0]) / period
+        gram, rhs, yy = fourier.normal_equations(phi, xi, harmonics)
+        if chosen:
+            selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
+            if selected is not None and selected[0] < harmonics:
+                notes.append(
+                    Message(
+                        f"smoothed with {selected[0]} harmonics, chosen by generalised "
+                        f"cross-validation (of up to {harmonics}); {option('harmonics')} sets them"
+                    )
+                )
+                harmonics = selected[0]
+        coef = fourier.fit_selected(gram, rhs, harmonics)
+        m = max(16 * hp["n_basis"], 1024)
+        grid = 2.0 * np.pi * np.arange(m) / m
+        if hp["regression"] == "rls":  # the samples in time order, so that forgetting forgets
+            grid = phi
+        y, dy, ddy = (fourier.evaluate(coef, grid, j) for j in range(3))
+        goal = coef[0].copy()  # the cycle mean of the smoothed coordinates
+        target = periodic_dmp.forcing_target(y, dy, ddy, goal, hp["alpha_z"], hp["beta_z"])
+        self.weights_ = fit_weights(
+            grid,
+            target,
+            hp["n_basis"],
+            hp["h"],
+            method=hp["regression"],
+            ridge=hp["ridge"],
+            forgetting=hp["forgetting"],
+        )
+        self.mean_ = sigma
+        self._root = root
+        self.goal_ = goal
+        self.period_ = float(period)
+        self.rate_hz_ = 1.0 / step
+        self.y0_ = fourier.evaluate(coef, np.zeros(1))[0]
+        self.velocity0_ = fourier.evaluate(coef, np.zeros(1), 1)[0]
+        report = FitReport(
+            samples=len(t),
+            duration_s=float(t[-1] - t[0]),
+            step_s=step,
+            harmonics=harmonics,
+            resampled=False,
+            notes=notes,
+            period_source=source,
+            period_confidence=confidence,
+        )
+        self._settle(t, k, phi, report)
+        self.fit_report_ = report
+        self.input_ = demo.source
+        self.input_sha256_ = demo.sha256 or hashlib.sha256(t.tobytes() + k.tobytes()).hexdigest()
+        return self
+
+    def _settle(self, t: np.ndarray, k: np.ndarray, phi: np.ndarray, report: FitReport) -> None:
+        """Start later rollouts on the limit cycle, and measure the last of a few cycles against
+        every demonstrated sample (affine-invariant distance)."""
+        per_cycle = max(16, round(self.period_ * self.rate_hz_))
+        dt = self.period_ / per_cycle
+        y, z = self._integrate(self.y0_, self.velocity0_, DIAGNOSTIC_CYCLES * per_cycle + 1, dt)
+        first = (DIAGNOSTIC_CYCLES - 1) * per_cycle
+        self.y0_, self.velocity0_ = y[first].copy(), z[first].copy()
+        # The last cycle at the samples' phases (linear in the coordinates between steps).
+        grid = np.arange(per_cycle + 1) * (2.0 * np.pi / per_cycle)
+        at = np.mod(phi, 2.0 * np.pi)
+        model_xi = np.column_stack(
+            [np.interp(at, grid, y[first:, j]) for j in range(y.shape[1])]
+        )
+        errors = distance(exp_at(self.root_, model_xi), k)
+        report.max_error_rad = float(np.max(errors))
+        report.rms_error_rad = float(np.sqrt(np.mean(errors**2)))
+        cycles = int(np.floor((t[-1] - t[0]) / self.period_ + 1e-6))
+        report.cycles = max(1, cycles)
+
+    # -- generation --------------------------------------------------------------------------
+    def _integrate(
+        self,
+        y0: np.ndarray,
+        z0: np.ndarray,
+        n_samples: int,
+        dt: float,
+        *,
+        frequency_scale: float = 1.0,
+        amplitude: float = 1.0,
+        first_sample: int = 0,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The DMP state ``(xi, z)`` at ``n_samples`` output samples from ``(y0, z0)``, the
+        state at output sample ``first_sample`` of a run (so pieces continue one run exactly)."""
+        hp = self.hp_
+        big_omega = 2.0 * np.pi * frequency_scale / self.period_
+        substeps = self.substeps_for(dt, frequency_scale)
+        return periodic_dmp.rollout(
+            weights=self.weights_,
+            h_width=hp["h"],
+            amplitude=np.full(self.weights_.shape[1], float(amplitude)),
+            goal=self.goal_,
+            alpha_z=hp["alpha_z"],
+            beta_z=hp["beta_z"],
+            big_omega=big_omega,
+            dt=dt,
+            n_samples=n_samples,
+            y0=y0,
+            z0=z0,
+            substeps=substeps,
+            integrator=hp["integrator"],
+            progress=progress,
+            first_step=first_sample * substeps,
+        )
+
+    def substeps_for(self, dt: float, frequency_scale: float = 1.0) -> int:
+        """Integration steps per output sample: the ``substeps`` hyperparameter, else 1 for the
+        exact integrator and, for Euler, enough to keep ``Omega sqrt(alpha_z beta_z) h <= 0.1``
+        (RMP-DMP's rule)."""
+        hp = self.hp_
+        if hp["substeps"] is not None:
+            return int(hp["substeps"])
+        if hp["integrator"] == "exact":
+            return 1
+        big_omega = 2.0 * np.pi * frequency_scale / self.period_
+        stiff = big_omega * np.sqrt(hp["alpha_z"] * hp["beta_z"])
+        return max(1, int(np.ceil(stiff * dt / 0.1)))
+
+    def coordinates(self, k: np.ndarray) -> np.ndarray:
+        """Tangent coordinates ``xi`` of matrices ``k`` (..., n, n) at the model's mean."""
+        self._check_fitted()
+        return log_at(self.root_, np.asarray(k, dtype=float))
+
+    def rollout_stream(
+        self,
+        *,
+        n_samples: int,
+        dt: float,
+        frequency_scale: float = 1.0,
+        amplitude: float = 1.0,
+        start: np.ndarray | None = None,
+        chunk_samples: int = 1 << 16,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> Iterator[SpdRollout]:
+        """The rollout of :meth:`rollout` in pieces of ``chunk_samples`` (memory bounded for
+        any length); the pieces are one run, exactly."""
+        self._check_fitted()
+        amplitude = AMPLITUDE.check(amplitude)
+        y0 = self.goal_ + amplitude * (self.y0_ - self.goal_)
+        z0 = amplitude * self.velocity0_
+        if start is not None:
+            start = np.asarray(start, dtype=float)
+            size = self.mean_.shape[0]
+            if start.shape != (size, size):
+                raise InputError(f"start: expected a {size} x {size} matrix, got {start.shape}")
+            if not np.allclose(start, start.T, rtol=SYMMETRY_TOL, atol=0.0):
+                raise InputError("start: expected a symmetric matrix")
+            lam, ok = check_spd(_symmetric(start)[None])
+            if not ok[0]:
+                raise InputError(
+                    f"start: expected a positive-definite matrix with condition number at most "
+                    f"{MAX_CONDITION:.0e}, got eigenvalues {lam[0, 0]:.6g} to {lam[0, -1]:.6g}"
+                )
+            y0 = self.coordinates(_symmetric(start))
+        done = 0
+        while done < n_samples:
+            count = min(chunk_samples, n_samples - done)
+            # One sample more than the piece: its last state starts the next piece.
+            y, z = self._integrate(
+                y0,
+                z0,
+                count + 1 if done + count < n_samples else count,
+                dt,
+                frequency_scale=frequency_scale,
+                amplitude=amplitude,
+                first_sample=done,
+            )
+            if len(y) > count:
+                y0, z0 = y[count].copy(), z[count].copy()
+                y, z = y[:count], z[:count]
+            k = exp_at(self.root_, y)
+            yield SpdRollout(
+                t_s=(done + np.arange(count)) * dt,
+                k=k,
+                eigenvalues=np.linalg.eigvalsh(k),
+                xi=y,
+                velocity=z,
+            )
+            done += count
+            if progress is not None:
+                progress(done, n_samples)
+
+    def rollout(
+        self,
+        *,
+        cycles: float | None = None,
+        duration: float | None = None,
+        rate: float | None = None,
+        frequency_scale: float = 1.0,
+        amplitude: float = 1.0,
+        start: np.ndarray | None = None,
+    ) -> SpdRollout:
+        """Reproduce the profile: ``cycles`` (default 1) or ``duration`` seconds at ``rate`` Hz
+        (default the demonstration's), ``frequency_scale`` times faster, the cycle's coordinates
+        scaled by ``amplitude`` about their mean, from ``start`` (an SPD matrix; default the
+        limit cycle's phase-0 state) at the limit cycle's phase-0 velocity."""
+        n, dt = self.samples_for(
+            cycles=cycles, duration=duration, rate=rate, frequency_scale=frequency_scale
+        )
+        if n > MAX_ROLLOUT_SAMPLES:
+            raise InputError(
+                f"rollout of {n} samples: more than {MAX_ROLLOUT_SAMPLES} in one piece; use "
+                "rollout_stream"
+            )
+        pieces = list(
+            self.rollout_stream(
+                n_samples=n,
+                dt=dt,
+                frequency_scale=frequency_scale,
+                amplitude=amplitude,
+                start=start,
+                chunk_samples=n,
+            )
+        )
+        return pieces[0]
+
+
+def _period(
+    t: np.ndarray, xi: np.ndarray, step: float
+) -> tuple[float, str, float | None, list[Message]]:
+    """Period of a profile from its coordinates, by the orientation rule
+    (:func:`~pdmp_cli.core.demo.resolve_period`): estimated over several cycles, else one closed
+    cycle (its last sample within a fifth of its range of the first), else refused."""
+    from pdmp_cli.core.demo import CLEAR_CONFIDENCE, CLOSED_FRACTION, MIN_CYCLES
+    from pdmp_cli.core.phase import NoClearPeriod, estimate_signal_period
+
+    uniform = np.arange(len(t)) * step
+    resampled = np.column_stack(
+        [np.interp(uniform + t[0], t, xi[:, j]) for j in range(xi.shape[1])]
+    )
+    try:
+        est = estimate_signal_period(uniform, resampled)
+    except NoClearPeriod as exc:
+        est, failure = None, exc
+    else:
+        failure = None
+    if est is not None and (est.cycles >= MIN_CYCLES or est.confidence >= CLEAR_CONFIDENCE):
+        note = Message(
+            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
+            f"{est.cycles:.1f} cycles); pass {option('period')} to override"
+        )
+        return est.period_s, "estimated", est.confidence, [note]
+    found = failure.cycles if failure is not None else None
+    if found is not None and found >= MIN_CYCLES:
+        raise InputError(f"{failure}; give {option('period')}")
+    extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
+    if extent == 0.0:
+        raise InputError("no change: the matrix is constant, so there is no cycle to learn")
+    gap = float(distance_of_coordinates(xi[0], xi[-1]))
+    if gap <= CLOSED_FRACTION * 2.0 * extent:
+        period = float(t[-1] - t[0] + step)
+        note = Message(
+            f"fitted as one closed cycle (period = span + one step = {period:.6g} s; it closes "
+            f"to {gap:.3g}, affine-invariant); pass {option('period')} to override"
+        )
+        return period, "one-cycle", None, [note]
+    raise InputError(
+        f"no clear period: the profile neither repeats nor closes (its last sample is {gap:.3g} "
+        f"from the first, affine-invariant, over a {2 * extent:.3g} range); give "
+        f"{option('period')}"
+    )
+
+
+def distance_of_coordinates(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Affine-invariant distance between the matrices of coordinates ``a`` and ``b`` (..., d)
+    at one point (it does not depend on the point)."""
+    return distance(expm(from_mandel(a)), expm(from_mandel(b)))
