@@ -201,6 +201,32 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
     return rows
 
 
+def spd_row(tmp_path: Path, r: int, big_steps: int, rmp_step: float) -> tuple[str, ...]:
+    """Issue 17: an SPD-DMP (3 x 3 stiffness) rollout per step, whole process, CSV with the
+    upper triangle and the eigenvalues, against RMP-DMP's per step in the same run."""
+    model = tmp_path / "spd.json"
+    subprocess.run(
+        [*PDMP, "fit", str(ROOT / "sample_data" / "stiffness.csv"), "--method", "spd"]
+        + ["-o", str(model)],
+        check=True,
+        capture_output=True,
+    )
+    out = tmp_path / "spd.csv"
+
+    def gen(steps: int, repeat: int) -> float:
+        args = ["generate", str(model), "--duration", str(steps / 1000), "--rate", "1000"]
+        return wall([*PDMP, *args, "-o", str(out)], repeat)
+
+    per_step = (gen(big_steps, max(1, r // 2)) - gen(1000, r)) / (big_steps - 1000)
+    return (
+        "generate SPD-DMP 3 x 3, per step (whole process, CSV)",
+        f"{per_step * 1e6:.2f} us",
+        "generate RMP-DMP, per step (same run)",
+        f"{rmp_step * 1e6:.2f} us",
+        f"{per_step / rmp_step:.2f}x",
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
@@ -228,6 +254,7 @@ def main() -> None:
         library_rows, pyd_step = in_process_rows(r, big_steps)
         small = demo_csv(tmp_path / "small.csv", 1, 1000, noise=0.0)
         pass_t = wall([PY, "-c", "pass"], r)
+        step_of: dict[str, float] = {}
         for method in ("rmp", "qp"):
             model = tmp_path / f"{method}.json"
             subprocess.run(
@@ -265,6 +292,7 @@ def main() -> None:
                 max(1, r // 2),
             )
             per_step = (big_t - small_t) / (big_steps - 1000)
+            step_of[method] = per_step
             rows.append(
                 (
                     f"generate {method.upper()}-DMP, per step (whole process, CSV)",
@@ -283,6 +311,7 @@ def main() -> None:
                     f"{small_t / pass_t:.1f}x",
                 )
             )
+        rows.append(spd_row(tmp_path, r, big_steps, step_of["rmp"]))
         rows.extend(library_rows)
         demo_small = demo_csv(tmp_path / "fit_small.csv", 10, 200)
         demo_big = demo_csv(tmp_path / "fit_big.csv", fit_n / 200, 200)

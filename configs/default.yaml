@@ -5,7 +5,9 @@
 # comment.
 
 # Formulation: rmp (RMP-DMP: a classic periodic DMP in the tangent space at a centre); qp (QP-DMP:
-# a periodic DMP integrated directly on unit quaternions). One of rmp, qp.
+# a periodic DMP integrated directly on unit quaternions); spd (SPD-DMP: a periodic DMP of a
+# symmetric positive-definite matrix profile (stiffness, damping) in the affine-invariant tangent
+# space at its mean). One of rmp, qp, spd.
 method: rmp
 
 # Period of the demonstration in seconds. A number in [0.001, 1e+06]. null: estimated from several
@@ -24,9 +26,9 @@ n_basis: 50
 # Kernel width h of psi_i = exp(h (cos(phi - c_i) - 1)). A number in (0, 1e+06]. null: 2.5 N.
 h: null
 
-# Amplitude modulation r (diagonal of A_r), per axis. A number or 3 numbers, each in [0.001,
-# 1000].
-amplitude: 1.0
+# Amplitude modulation r (diagonal of A_r), per axis. (rmp, qp only) A number or 3 numbers, each
+# in [0.001, 1000]. null: 1.
+amplitude: null
 
 # Weights: lstsq (global least squares), lwr (locally weighted regression) or rls (recursive least
 # squares over the samples in time order, with forgetting). One of lstsq, lwr, rls.
@@ -49,7 +51,9 @@ substeps: null
 
 # Integrator: rmp: exact (exact linear step, quadratic hold of the forcing term) or euler (the
 # paper's explicit Euler); qp: rkmk4 (Runge-Kutta-Munthe-Kaas, order 4, on the sphere) or euler
-# (the paper's scheme). One of exact, euler, rkmk4. null: rmp: exact; qp: rkmk4.
+# (the paper's scheme); spd: exact (exact linear step, quadratic hold of the forcing term) or
+# euler (the paper's explicit Euler). One of exact, euler, rkmk4. null: rmp: exact; qp: rkmk4;
+# spd: exact.
 integrator: null
 
 # Tangent-space centre mu: the mean of the demonstration's path, its first sample, or a
@@ -59,3 +63,7 @@ centre: null
 # Goal orientation g: the mean of the demonstration's path, the identity, or a quaternion. (qp
 # only) Mean, identity or a unit quaternion w,x,y,z. null: mean.
 goal: null
+
+# Matrix size n of an SPD profile. (spd only) An integer in [2, 6]. null: from the demonstration's
+# columns.
+size: null

@@ -11,6 +11,9 @@
 - ``shaking.csv``: 8 cycles of a shaking-like rotation, period 0.8 s at 250 Hz, with 0.004 rad
   orientation noise and random sign flips, columns ``t,qx,qy,qz,qw`` (ROS order). Fit it with
   ``--period 0.8``.
+- ``stiffness.csv``: 4 cycles of a 3 x 3 stiffness profile (N/m, eigenvalues about 150-1950
+  with principal axes turning with the phase), period 2 s at 100 Hz, columns
+  ``t,k11,k12,k13,k22,k23,k33`` (the upper triangle). Fit it with ``--method spd``.
 
 Deterministic (fixed seed); the files are exactly what this script writes.
 """
@@ -68,6 +71,12 @@ def main() -> None:
     q = quat.multiply(noise, shaking.q_wxyz(t))
     q *= np.where(rng.random(len(t)) < 0.1, -1.0, 1.0)[:, None]
     _write(HERE / "shaking.csv", "t,qx,qy,qz,qw", np.column_stack([t, q[:, 1:], q[:, :1]]))
+
+    t = np.arange(4 * 200) / 100.0
+    k = synthetic.stiffness(period_s=2.0).k(t)
+    rows, cols = np.triu_indices(3)
+    header = "t," + ",".join(f"k{i + 1}{j + 1}" for i, j in zip(rows, cols, strict=True))
+    _write(HERE / "stiffness.csv", header, np.column_stack([t, k[:, rows, cols]]))
 
 
 if __name__ == "__main__":

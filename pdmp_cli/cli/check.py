@@ -12,12 +12,19 @@ from pdmp_cli.cli.options import Columns, paragraphs
 HELP = paragraphs(
     """Check a trajectory CSV: unit norm, sign continuity, finite values, increasing time.
 
+An SPD profile (columns t,k11,k12,..., as pdmp generate writes for an spd model) is checked for
+symmetry, positive definiteness (the smallest eigenvalue), the condition number (at most 1e8),
+the eigenvalue columns l1..ln against the matrices (relative --tol), finite values and
+increasing time.
+
 Prints one line per check (worst line of the file and its value); exit 0 when all pass, 1 when
 one fails.
 
-Example:
+Examples:
 
   pdmp generate model.json --cycles 10 | pdmp check - --tol 1e-12
+
+  pdmp generate stiffness.json --cycles 10 | pdmp check -
 """
 )
 
@@ -32,6 +39,11 @@ def check_command(
     import numpy as np
 
     from pdmp_cli.core.checks import TrajectoryChecker
+    from pdmp_cli.io.spd_table import is_spd_header
+
+    if is_spd_header(_first_line(trajectory)):
+        _check_spd(trajectory, tol)
+        return
     from pdmp_cli.io.tabular import read_sample_chunks
 
     # In pieces: `pdmp generate --duration 10000 | pdmp check -` runs in bounded memory.
@@ -58,4 +70,76 @@ def check_command(
     lines.append("PASS" if report.ok else "FAIL")
     output.emit(("\n".join(lines) + "\n").encode(), None)
     if not report.ok:
+        raise typer.Exit(1)
+
+
+def _first_line(source: str) -> str:
+    """The header line of a file or of stdin (peeked, not consumed)."""
+    import sys
+
+    try:
+        if source == "-":
+            head = sys.stdin.buffer.peek(1 << 16) if hasattr(sys.stdin.buffer, "peek") else b""
+        else:
+            with open(source, "rb") as fh:
+                head = fh.read(1 << 16)
+    except OSError:
+        return ""  # the trajectory reader names the problem
+    return head.split(b"\n", 1)[0].decode("utf-8", "replace")
+
+
+def _check_spd(source: str, tol: float) -> None:
+    """``pdmp check`` of an SPD profile: one line per check, exit 1 when one fails."""
+    import numpy as np
+
+    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL
+    from pdmp_cli.io.spd_table import read_matrices
+
+    table = read_matrices(source)
+    k, lines = table.k, table.lines
+    finite = np.all(np.isfinite(k), axis=(1, 2)) & np.isfinite(table.t_s)
+    sym = 0.5 * (k + np.swapaxes(k, 1, 2))
+    lam = np.linalg.eigvalsh(np.where(finite[:, None, None], sym, np.eye(k.shape[-1])))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.where(lam[:, 0] > 0, lam[:, -1] / lam[:, 0], np.inf)
+    results = [
+        ("finite", "every entry and time finite", ~finite, None),
+        (
+            "symmetric",
+            f"|K - K^T| / |K| <= {SYMMETRY_TOL:g}",
+            ~(table.asymmetry <= SYMMETRY_TOL),
+            table.asymmetry,
+        ),
+        ("positive definite", "smallest eigenvalue > 0", ~(lam[:, 0] > 0), lam[:, 0]),
+        (
+            "condition number",
+            f"largest / smallest eigenvalue <= {MAX_CONDITION:.0e}",
+            ~(cond <= MAX_CONDITION),
+            cond,
+        ),
+    ]
+    if len(k) > 1:
+        steps = np.diff(table.t_s)
+        results.append(("time", "strictly increasing", np.r_[False, ~(steps > 0)], None))
+    if table.eigenvalues is not None:
+        scale = np.maximum(np.abs(lam[:, -1]), 1e-300)
+        dev = np.max(np.abs(table.eigenvalues - lam), axis=1) / scale
+        results.append(("eigenvalues", f"l1..ln match the matrices within {tol:g}", dev > tol, dev))
+    out = [f"{table.name}: {len(k)} samples, {k.shape[-1]} x {k.shape[-1]} matrices"]
+    out.append(
+        f"  smallest eigenvalue {np.min(lam[:, 0]):.6g}, largest {np.max(lam[:, -1]):.6g}, "
+        f"largest condition number {np.max(cond):.6g}"
+    )
+    ok = True
+    for label, expected, bad, value in results:
+        where = ""
+        if np.any(bad):
+            ok = False
+            row = int(np.argmax(bad))
+            shown = "" if value is None else f": {value[row]:.3g}"
+            where = f" (first at line {lines[row]}{shown})"
+        out.append(f"  {'FAIL' if np.any(bad) else 'ok  '} {label}: {expected}{where}")
+    out.append("PASS" if ok else "FAIL")
+    output.emit(("\n".join(out) + "\n").encode(), None)
+    if not ok:
         raise typer.Exit(1)

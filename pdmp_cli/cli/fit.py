@@ -171,6 +171,19 @@ def fit_command(
     except ParameterError as exc:
         raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
 
+    if chosen == "spd":
+        _fit_spd(
+            demos,
+            settings,
+            period=fit_period,
+            output_path=output_path,
+            read=read,
+            phase=phase,
+            online=online,
+            force=force,
+        )
+        return
+
     def fit_and_write(traj) -> None:
         from pdmp_cli.api import fit
         from pdmp_cli.core.diagnostics import fit_warnings
@@ -313,3 +326,56 @@ def _fit_online(
                         exc if str(exc).startswith(name) else exc.prefixed(f"{name}: ")
                     ) from None
                 output.info(exc, prefix=f"checkpoint at {len(snap.t)} rows skipped: ")
+
+
+def _fit_spd(
+    demos: list[str],
+    settings: dict,
+    *,
+    period: float | None,
+    output_path: str | None,
+    read: dict,
+    phase: PhaseChoice,
+    online: bool,
+    force: bool,
+) -> None:
+    """``pdmp fit --method spd``: an SPD profile CSV (``t,k11,k12,...``) to a model file."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.spd import SpdDmp
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.spd_table import read_spd
+
+    why = "an SPD profile is read from a CSV file (t,k11,k12,...)"
+    refuse_recording_options(read, why)
+    for flag, given in (
+        ("--online", online),
+        ("--force", force),
+        ("--phase oscillator", phase is PhaseChoice.oscillator),
+        ("--columns", read.get("columns") is not None),
+        ("--msg-type", read.get("msg_type") is not None),
+        ("--time-unit", read.get("time_unit") is not None),
+    ):
+        if given:
+            raise typer.BadParameter(f"does not apply to --method spd ({why})", param_hint=flag)
+    if len(demos) > 1:
+        raise typer.BadParameter(
+            "--method spd fits one profile (several demonstrations: not yet)", param_hint="DEMO"
+        )
+    demo, notes = read_spd(demos[0], drop_invalid=read.get("drop_invalid", False))
+    try:
+        estimator = SpdDmp(**settings).fit(demo, period=period)
+    except InputError as exc:
+        raise exc.prefixed(f"{demo.source}: ") from None
+    report = estimator.fit_report_
+    model = model_json.model_from_fit(estimator)
+    output.emit(model_json.dumps(model).encode(), output_path)
+    for note in [*notes, *report.notes]:
+        output.info(note)
+    n = estimator.mean_.shape[0]
+    where = f" -> {output_path}" if output_path not in (None, "-") else ""
+    output.info(
+        f"fitted spd model{where}: {n} x {n} matrices, period {estimator.period_:.6g} s, "
+        f"{report.samples} samples, {report.cycles} cycle(s), N={estimator.hp_['n_basis']}, "
+        f"training error (affine-invariant) max {report.max_error_rad:.3g}, "
+        f"rms {report.rms_error_rad:.3g}"
+    )

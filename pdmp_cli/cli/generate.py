@@ -134,7 +134,6 @@ def generate_command(
     amplitude, stamp_start = request.get("amplitude"), request.get("stamp_start")
     if cycles is not None and duration is not None:
         raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
-    start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
     start_p = (
         None
@@ -155,6 +154,22 @@ def generate_command(
     name = display_name(model)
     text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
     est = model_json.estimator_from_model(model_json.loads(text, name))
+    if est.method == "spd":
+        for flag, given in (
+            ("--goal", goal),
+            ("--starts", starts),
+            ("--start-position", start_position),
+            ("--realtime", realtime),
+        ):
+            if given:
+                raise typer.BadParameter("does not apply to an SPD model", param_hint=flag)
+        if writer.name != "csv":
+            raise typer.BadParameter(
+                "an SPD profile is written as CSV (t,k11,k12,...,l1..ln)", param_hint="-o"
+            )
+        _generate_spd(est, request, start, output_path)
+        return
+    start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
     played = est.period_ / scale
     n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)
@@ -255,3 +270,56 @@ def _rows(pieces, encode):
             yield float(piece.t_s[0]), lines.pop(0)
             first = False
         yield from zip(piece.t_s.tolist(), lines, strict=True)
+
+
+def _generate_spd(est, request: dict, start: str | None, output_path: str | None) -> None:
+    """``pdmp generate`` of an SPD model: ``t``, the upper triangle and the eigenvalues."""
+    import itertools
+
+    import numpy as np
+
+    from pdmp_cli.core.spd import from_mandel, mandel_size
+    from pdmp_cli.io.spd_table import spd_csv_piece
+
+    cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
+    frequency_scale, period = request.get("frequency_scale"), request.get("period")
+    amplitude = request.get("amplitude")
+    scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
+    n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)
+    size = est.mean_.shape[0]
+    start_k = None
+    if start is not None:
+        values = parse_floats(start, mandel_size(size), "--start")
+        rows, cols = np.triu_indices(size)
+        scaled = np.where(rows == cols, 1.0, np.sqrt(2.0)) * np.array(values)
+        start_k = from_mandel(scaled)
+    output.refuse_if_it_cannot_fit(output_path, n * MIN_BYTES_PER_ROW)
+    progress = output.Progress("generating")
+    pieces = est.rollout_stream(
+        n_samples=n,
+        dt=dt,
+        frequency_scale=scale,
+        amplitude=1.0 if amplitude is None else amplitude,
+        start=start_k,
+        progress=progress,
+    )
+    worst = {"min": np.inf, "cond": 0.0, "asym": 0.0}
+    try:
+        first = next(pieces)  # every refusal happens here, before any output
+        digits = int(np.clip(14 - np.floor(np.log10(np.max(np.abs(first.k)))), 0, 15))
+
+        def chunks():
+            for i, piece in enumerate(itertools.chain([first], pieces)):
+                lam = piece.eigenvalues
+                worst["min"] = min(worst["min"], float(np.min(lam[:, 0])))
+                worst["cond"] = max(worst["cond"], float(np.max(lam[:, -1] / lam[:, 0])))
+                yield spd_csv_piece(piece, first=i == 0, digits=digits)
+
+        output.emit_chunks(chunks(), output_path)
+    finally:
+        progress.close()
+    output.info(
+        f"generated {n} steps ({n * dt * scale / est.period_:.4g} cycles of "
+        f"{est.period_ / scale:.6g} s at {1 / dt:.6g} Hz, spd {size} x {size}), smallest "
+        f"eigenvalue {worst['min']:.6g}, largest condition number {worst['cond']:.4g}"
+    )

@@ -64,7 +64,7 @@ def mandel_size(n: int) -> int:
 
 def matrix_size(d: int) -> int:
     """The n with n (n + 1) / 2 = d."""
-    n = int(round((np.sqrt(8 * d + 1) - 1) / 2))
+    n = round(float(np.sqrt(8 * d + 1) - 1) / 2)
     if mandel_size(n) != d:
         raise ValueError(f"{d} is not n (n + 1) / 2 for any n")
     return n
@@ -342,14 +342,11 @@ class SpdDmp(Estimator):
         # The last cycle at the samples' phases (linear in the coordinates between steps).
         grid = np.arange(per_cycle + 1) * (2.0 * np.pi / per_cycle)
         at = np.mod(phi, 2.0 * np.pi)
-        model_xi = np.column_stack(
-            [np.interp(at, grid, y[first:, j]) for j in range(y.shape[1])]
-        )
+        model_xi = np.column_stack([np.interp(at, grid, y[first:, j]) for j in range(y.shape[1])])
         errors = distance(exp_at(self.root_, model_xi), k)
         report.max_error_rad = float(np.max(errors))
         report.rms_error_rad = float(np.sqrt(np.mean(errors**2)))
-        cycles = int(np.floor((t[-1] - t[0]) / self.period_ + 1e-6))
-        report.cycles = max(1, cycles)
+        report.cycles = max(1, round((t[-1] - t[0] + 1.0 / self.rate_hz_) / self.period_))
 
     # -- generation --------------------------------------------------------------------------
     def _integrate(
@@ -508,12 +505,18 @@ def _period(
     from pdmp_cli.core.demo import CLEAR_CONFIDENCE, CLOSED_FRACTION, MIN_CYCLES
     from pdmp_cli.core.phase import NoClearPeriod, estimate_signal_period
 
+    extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
+    if not extent > 1e-12:
+        raise InputError("no change: the matrix is constant, so there is no cycle to learn")
     uniform = np.arange(len(t)) * step
     resampled = np.column_stack(
         [np.interp(uniform + t[0], t, xi[:, j]) for j in range(xi.shape[1])]
     )
     try:
-        est = estimate_signal_period(uniform, resampled)
+        # The mean removed but no linear trend: over a whole number of cycles the trend fit of a
+        # periodic signal is not zero, and removing it biased the period (7e-5 relative on the
+        # sample profile, against 1e-8 without).
+        est = estimate_signal_period(uniform, resampled - resampled.mean(axis=0), detrend=False)
     except NoClearPeriod as exc:
         est, failure = None, exc
     else:
@@ -527,9 +530,6 @@ def _period(
     found = failure.cycles if failure is not None else None
     if found is not None and found >= MIN_CYCLES:
         raise InputError(f"{failure}; give {option('period')}")
-    extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
-    if extent == 0.0:
-        raise InputError("no change: the matrix is constant, so there is no cycle to learn")
     gap = float(distance_of_coordinates(xi[0], xi[-1]))
     if gap <= CLOSED_FRACTION * 2.0 * extent:
         period = float(t[-1] - t[0] + step)

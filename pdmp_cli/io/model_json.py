@@ -22,8 +22,8 @@ import numpy as np
 from pdmp_cli import __version__
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.methods import METHODS, PERIOD
 from pdmp_cli.core.estimator import Estimator
+from pdmp_cli.core.methods import METHODS, PERIOD
 from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [

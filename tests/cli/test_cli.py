@@ -307,7 +307,7 @@ def test_shell_completion_completes_commands_options_and_choices() -> None:
 
     assert complete("pdmp ge", 1) == ["generate"]
     assert complete("pdmp fit --meth", 2) == ["--method"]
-    assert complete("pdmp fit demo.csv --method ", 4) == ["rmp", "qp"]
+    assert complete("pdmp fit demo.csv --method ", 4) == ["rmp", "qp", "spd"]
     assert b"--install-completion" in run("--help").stdout
 
 

@@ -1,0 +1,246 @@
+"""SPD profiles as CSV: ``t`` plus a matrix's entries by name, read and written.
+
+Columns ``k11,k12,...`` (one letter or word then the row and column, 1-based, e.g. ``k12``,
+``d_23``): the upper (or lower) triangle, n (n + 1) / 2 columns in any order, or all n^2 entries
+(checked symmetric within :data:`~pdmp_cli.core.spd.SYMMETRY_TOL` relative, then symmetrised).
+Time as the orientation reader takes it (seconds, or a declared unit such as ``t_ns``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.spd import (
+    MAX_CONDITION,
+    MAX_SIZE,
+    SYMMETRY_TOL,
+    SpdDemo,
+    SpdRollout,
+    check_spd,
+)
+from pdmp_cli.io.fastcsv import format_table
+from pdmp_cli.io.tabular import _normalise, display_name, read_bytes, time_unit_of
+
+__all__ = ["MatrixTable", "is_spd_header", "read_matrices", "read_spd", "spd_csv_piece"]
+
+_ENTRY = re.compile(r"^([a-z]+)_?([1-9])([1-9])$")
+_TIMES = ("t", "time", "timestamp", "stamp", "t_s", "time_s")
+_PER_SECOND = {"s": 1, "ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000}
+MAX_BYTES = 1 << 30
+
+
+def _entries(names: list[str]) -> dict[tuple[str, int, int], int]:
+    found = {}
+    for j, raw in enumerate(names):
+        m = _ENTRY.match(_normalise(raw)[0])
+        if m:
+            found[(m.group(1), int(m.group(2)), int(m.group(3)))] = j
+    return found
+
+
+def is_spd_header(line: str) -> bool:
+    """Whether a CSV header names matrix entries (``k11, k12, ...``) and no quaternion."""
+    names = [c.strip() for c in line.split(",")]
+    lowered = {_normalise(c)[0] for c in names}
+    return len(_entries(names)) >= 3 and not lowered & {"qw", "w", "qx", "x"}
+
+
+def read_spd(source: str, *, drop_invalid: bool = False) -> tuple[SpdDemo, list[Message]]:
+    """An SPD profile from a CSV file (or ``-``), and the notes to print.
+
+    Raises
+    ------
+    InputError
+        No time or matrix columns, a missing entry, a non-symmetric full matrix, a row that is
+        not positive definite or whose condition number exceeds :data:`MAX_CONDITION` (the line
+        and its smallest eigenvalue named; ``drop_invalid`` drops such rows with a note).
+    """
+    table = read_matrices(source)
+    name, k, t, lines = table.name, table.k, table.t_s, table.lines
+    bad = ~(table.asymmetry <= SYMMETRY_TOL)
+    if np.any(bad):
+        row = int(np.argmax(bad))
+        raise InputError(
+            f"{name}: line {lines[row]}: the matrix is not symmetric (|K - K^T| / |K| = "
+            f"{table.asymmetry[row]:.3g}, expected at most {SYMMETRY_TOL:g})"
+        )
+    k = 0.5 * (k + np.swapaxes(k, 1, 2))
+    notes: list[Message] = []
+    lam, ok = check_spd(k)
+    if not np.all(ok):
+        if not drop_invalid:
+            row = int(np.argmin(ok))
+            raise InputError(f"{name}: line {lines[row]}: {_why(lam[row])}; {_drop_hint()}")
+        notes.append(
+            Message(
+                f"{option('drop_invalid', True)}: dropped {int(np.sum(~ok))} of {len(ok)} rows "
+                "whose matrix is not positive definite or is ill-conditioned"
+            )
+        )
+        k, t, lines = k[ok], t[ok], lines[ok]
+    if len(t) > 1 and not np.all(np.diff(t) > 0):
+        row = int(np.argmin(np.diff(t) > 0)) + 1
+        raise InputError(f"{name}: line {lines[row]}: time does not increase")
+    return SpdDemo(t_s=t, k=k, source=name, sha256=table.sha256), notes
+
+
+@dataclass(frozen=True)
+class MatrixTable:
+    """The matrices of an SPD CSV as written (before any check): ``k`` (m, n, n), ``t_s`` (m,)
+    from the first row, the file line of each row, ``|K - K^T| / |K|`` per row (0 for a
+    triangle), the eigenvalue columns ``l1..ln`` when present (m, n)."""
+
+    name: str
+    t_s: np.ndarray
+    k: np.ndarray
+    lines: np.ndarray
+    asymmetry: np.ndarray
+    eigenvalues: np.ndarray | None
+    sha256: str
+
+
+def read_matrices(source: str) -> MatrixTable:
+    """Parse an SPD CSV's time and matrix columns (names as the module says)."""
+    import pandas as pd
+
+    name = display_name(source)
+    data = read_bytes(source, limit=MAX_BYTES, what="SPD profile")
+    try:
+        frame = pd.read_csv(io.BytesIO(data), skipinitialspace=True)
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise InputError(f"{name}: cannot read as CSV: {exc}") from None
+    names = [str(c) for c in frame.columns]
+    time_col = next((c for c in names if _normalise(c)[0] in _TIMES or _is_unit_time(c)), None)
+    if time_col is None:
+        raise InputError(
+            f"{name}: no time column: expected t (seconds) or t_ns, time [ms], ... beside the "
+            f"matrix entries"
+        )
+    found = {key: j for key, j in _entries(names).items() if key[0] != "l"}
+    letters = sorted({key[0] for key in found})
+    if not letters:
+        raise InputError(
+            f"{name}: no matrix columns: expected entries named k11,k12,k13,k22,k23,k33 (the "
+            "upper triangle) or k11..k33 (all of them)"
+        )
+    if len(letters) > 1:
+        raise InputError(
+            f"{name}: columns of {len(letters)} matrices ({', '.join(letters)}): one profile "
+            "per file"
+        )
+    letter = letters[0]
+    n = max(max(i, j) for _, i, j in found)
+    if n > MAX_SIZE:
+        raise InputError(f"{name}: a {n} x {n} matrix: at most {MAX_SIZE} x {MAX_SIZE}")
+    if n < 2:
+        raise InputError(f"{name}: a 1 x 1 matrix is a number, not an SPD profile")
+    full = all((letter, i, j) in found for i in range(1, n + 1) for j in range(1, n + 1))
+    k = np.empty((len(frame), n, n))
+    for i in range(1, n + 1):
+        for j in range(i, n + 1):
+            key = (letter, i, j) if (letter, i, j) in found else (letter, j, i)
+            if key not in found:
+                expected = ",".join(
+                    f"{letter}{a}{b}" for a in range(1, n + 1) for b in range(a, n + 1)
+                )
+                raise InputError(
+                    f"{name}: column {letter}{i}{j} missing: expected {expected} (the upper "
+                    f"triangle of the {n} x {n} matrix) or all {n * n} entries"
+                )
+            k[:, i - 1, j - 1] = k[:, j - 1, i - 1] = _numbers(frame, found[key], name)
+            if full and i != j:
+                k[:, j - 1, i - 1] = _numbers(frame, found[(letter, j, i)], name)
+    asymmetry = np.zeros(len(frame))
+    if full:
+        norm = np.linalg.norm(k, axis=(1, 2))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            asymmetry = np.linalg.norm(k - np.swapaxes(k, 1, 2), axis=(1, 2)) / norm
+    normalised = [_normalise(c)[0] for c in names]
+    eigenvalues = None
+    if all(f"l{i + 1}" in normalised for i in range(n)):
+        eigenvalues = np.column_stack(
+            [_numbers(frame, normalised.index(f"l{i + 1}"), name) for i in range(n)]
+        )
+    return MatrixTable(
+        name=name,
+        t_s=_seconds(frame, names.index(time_col), name),
+        k=k,
+        lines=np.arange(len(frame)) + 2,  # the header is line 1
+        asymmetry=asymmetry,
+        eigenvalues=eigenvalues,
+        sha256=hashlib.sha256(data).hexdigest(),
+    )
+
+
+def _is_unit_time(column: str) -> bool:
+    base, unit = _normalise(column)
+    return time_unit_of(base, unit) is not None
+
+
+def _numbers(frame, j: int, name: str) -> np.ndarray:
+    import pandas as pd
+
+    series, column = frame.iloc[:, j], str(frame.columns[j])
+    values = pd.to_numeric(series, errors="coerce").to_numpy(dtype=float)
+    bad = ~np.isfinite(values)
+    if np.any(bad):
+        row = int(np.argmax(bad))
+        raise InputError(
+            f"{name}: line {row + 2}: column {column}: expected a finite number, got "
+            f"{series.iloc[row]!r}"
+        )
+    return values
+
+
+def _seconds(frame, j: int, name: str) -> np.ndarray:
+    """Seconds from the first sample; integer stamps in a declared unit stay exact integers
+    until subtracted."""
+    series, column = frame.iloc[:, j], str(frame.columns[j])
+    base, unit = _normalise(column)
+    declared = time_unit_of(base, unit) or "s"
+    if series.dtype.kind in "iu":
+        ticks = series.to_numpy(dtype=np.int64)
+        return (ticks - ticks[0]) / _PER_SECOND[declared]
+    values = _numbers(frame, j, name)
+    return (values - values[0]) / _PER_SECOND[declared]
+
+
+def _why(lam: np.ndarray) -> str:
+    if not np.all(np.isfinite(lam)):
+        return "the matrix has non-finite entries"
+    if lam[0] <= 0.0:
+        return (
+            f"the matrix is not positive definite (smallest eigenvalue {lam[0]:.6g}, largest "
+            f"{lam[-1]:.6g})"
+        )
+    return (
+        f"the matrix is ill-conditioned (condition number {lam[-1] / lam[0]:.3g}, at most "
+        f"{MAX_CONDITION:.0e}; eigenvalues {lam[0]:.6g} to {lam[-1]:.6g})"
+    )
+
+
+def _drop_hint() -> str:
+    return f"{option('drop_invalid', True)} drops such rows"
+
+
+def spd_csv_piece(
+    piece: SpdRollout, *, first: bool = True, digits: int = 9, letter: str = "k"
+) -> bytes:
+    """CSV of a reproduced profile: ``t`` (s, 9 decimals), the upper triangle ``k11,k12,...``
+    and the eigenvalues ``l1..ln`` in ascending order (``digits`` decimals: 15 significant
+    digits of the largest entry, chosen once per output so that every piece agrees); the
+    header only on the ``first`` piece."""
+    n = piece.k.shape[-1]
+    rows, cols = np.triu_indices(n)
+    names = ["t", *(f"{letter}{i + 1}{j + 1}" for i, j in zip(rows, cols, strict=True))]
+    names += [f"l{i + 1}" for i in range(n)]
+    columns = [piece.t_s, *(piece.k[:, i, j] for i, j in zip(rows, cols, strict=True))]
+    columns += list(piece.eigenvalues.T)
+    decimals = [9] + [digits] * (len(columns) - 1)
+    return format_table(columns, decimals, ",".join(names) if first else None)

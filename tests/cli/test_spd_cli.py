@@ -1,0 +1,144 @@
+"""``pdmp fit --method spd``, ``generate`` and ``check`` of SPD profiles (issue 17), as a user
+runs them: real CSV files, real processes, exit codes and one-line refusals."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import spd
+from tests.conftest import REPO
+
+PDMP = [sys.executable, "-m", "pdmp_cli"]
+SAMPLE = REPO / "sample_data" / "stiffness.csv"
+
+
+def run(*args: str, stdin: bytes | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([*PDMP, *args], input=stdin, capture_output=True)
+
+
+def write_profile(path: Path, k: np.ndarray, t: np.ndarray, full: bool = False) -> Path:
+    n = k.shape[-1]
+    if full:
+        pairs = [(i, j) for i in range(n) for j in range(n)]
+    else:
+        pairs = [(i, j) for i in range(n) for j in range(i, n)]
+    header = "t," + ",".join(f"k{i + 1}{j + 1}" for i, j in pairs)
+    rows = [
+        ",".join([repr(float(ti)), *(repr(float(m[i, j])) for i, j in pairs)])
+        for ti, m in zip(t, k, strict=True)
+    ]
+    path.write_text("\n".join([header, *rows]) + "\n")
+    return path
+
+
+def test_sample_profile_fits_generates_and_checks(tmp_path: Path) -> None:
+    model = tmp_path / "stiffness.json"
+    fit = run("fit", str(SAMPLE), "--method", "spd", "-o", str(model))
+    assert fit.returncode == 0, fit.stderr
+    assert b"period 2 s" in fit.stderr and b"3 x 3 matrices" in fit.stderr
+    gen = run("generate", str(model), "--cycles", "10")
+    assert gen.returncode == 0, gen.stderr
+    header = gen.stdout.split(b"\n", 1)[0].decode()
+    assert header == "t,k11,k12,k13,k22,k23,k33,l1,l2,l3"
+    table = np.loadtxt(gen.stdout.decode().splitlines()[1:], delimiter=",")
+    assert table.shape == (2000, 10)
+    truth = synthetic.stiffness(2.0).k(table[:, 0])
+    rows, cols = np.triu_indices(3)
+    k = np.zeros((len(table), 3, 3))
+    k[:, rows, cols] = k[:, cols, rows] = table[:, 1:7]
+    assert float(np.max(spd.distance(k, truth))) < 1e-4
+    check = run("check", "-", stdin=gen.stdout)
+    assert check.returncode == 0, check.stdout
+    assert b"PASS" in check.stdout and b"eigenvalues: l1..ln match" in check.stdout
+
+
+def test_full_matrices_are_read_and_a_start_converges(tmp_path: Path) -> None:
+    profile = synthetic.stiffness(2.0)
+    t = np.arange(400) / 100.0
+    demo = write_profile(tmp_path / "full.csv", profile.k(t), t, full=True)
+    model = tmp_path / "m.json"
+    assert (
+        run("fit", str(demo), "--method", "spd", "--basis", "100", "-o", str(model)).returncode == 0
+    )
+    out = run("generate", str(model), "--cycles", "5", "--start", "360,0,0,1500,0,1650")
+    assert out.returncode == 0, out.stderr
+    table = np.loadtxt(out.stdout.decode().splitlines()[1:], delimiter=",")
+    assert table[0, 1] == pytest.approx(360.0) and table[0, 4] == pytest.approx(1500.0)
+    rows, cols = np.triu_indices(3)
+    k = np.zeros((200, 3, 3))
+    k[:, rows, cols] = k[:, cols, rows] = table[-200:, 1:7]
+    assert float(np.max(spd.distance(k, profile.k(table[-200:, 0])))) < 1e-5
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ("indefinite", b"line 5: the matrix is not positive definite (smallest eigenvalue"),
+        ("asymmetric", b"line 5: the matrix is not symmetric"),
+        ("ill", b"line 5: the matrix is ill-conditioned"),
+        ("missing", b"column k23 missing: expected k11,k12,k13,k22,k23,k33"),
+        ("text", b"line 5: column k11: expected a finite number"),
+    ],
+)
+def test_bad_profiles_are_refused_in_one_line(tmp_path: Path, edit: str, message: bytes) -> None:
+    profile = synthetic.stiffness(2.0)
+    t = np.arange(400) / 100.0
+    k = profile.k(t)
+    if edit == "indefinite":
+        k[3] = np.diag([100.0, -1.0, 100.0])
+    if edit == "ill":
+        k[3] = np.diag([1e-7, 1.0, 100.0])
+    demo = write_profile(tmp_path / "bad.csv", k, t, full=edit == "asymmetric")
+    text = demo.read_text().splitlines()
+    cells = text[4].split(",")
+    if edit == "asymmetric":
+        cells[2] = repr(float(cells[2]) + 50.0)
+    if edit == "text":
+        cells[1] = "abc"
+    text[4] = ",".join(cells)
+    if edit == "missing":
+        text = [",".join(c for j, c in enumerate(r.split(",")) if j != 5) for r in text]
+    demo.write_text("\n".join(text) + "\n")
+    model = tmp_path / "m.json"
+    res = run("fit", str(demo), "--method", "spd", "-o", str(model))
+    assert res.returncode == 3, res.stderr
+    assert message in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and b"Traceback" not in res.stderr
+    assert not model.exists()
+    if edit in ("indefinite", "ill"):
+        again = run("fit", str(demo), "--method", "spd", "--drop-invalid", "-o", str(model))
+        assert again.returncode == 0, again.stderr
+        assert b"dropped 1 of 400 rows" in again.stderr
+        check = run("check", str(demo))
+        assert check.returncode == 1 and b"FAIL" in check.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "hint"),
+    [
+        (["--topic", "/k"], b"--topic"),
+        (["--online"], b"--online"),
+        (["--phase", "oscillator"], b"--phase oscillator"),
+    ],
+)
+def test_orientation_options_are_refused_for_spd(tmp_path: Path, args, hint: bytes) -> None:
+    res = run("fit", str(SAMPLE), "--method", "spd", *args, "-o", str(tmp_path / "m.json"))
+    assert res.returncode == 2 and hint in res.stderr, res.stderr
+
+
+def test_generate_refuses_orientation_options_for_an_spd_model(tmp_path: Path) -> None:
+    model = tmp_path / "m.json"
+    assert run("fit", str(SAMPLE), "--method", "spd", "-o", str(model)).returncode == 0
+    for args, hint in (
+        (["--goal", "1,0,0,0"], b"--goal"),
+        (["-o", str(tmp_path / "x.mcap")], b"-o"),
+        (["--start", "1,2,3"], b"--start"),
+    ):
+        res = run("generate", str(model), *args)
+        assert res.returncode == 2 and hint in res.stderr, (args, res.stderr)

@@ -1,0 +1,158 @@
+"""Periodic DMPs on SPD matrices (issue 17): the geometry against scipy, the known commuting case,
+and the method's accuracy and guarantees on a profile with a known truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pdmp_cli import synthetic
+from pdmp_cli.core import spd
+from pdmp_cli.core.errors import InputError
+from pdmp_cli.io import model_json
+
+
+def random_spd(rng: np.random.Generator, n: int, spread: float = 2.0) -> np.ndarray:
+    a = rng.normal(size=(n, n))
+    q, _ = np.linalg.qr(a)
+    lam = np.exp(rng.uniform(-spread, spread, n))
+    return (q * lam) @ q.T
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 6))
+def test_maps_match_scipy_expm_logm(seed: int, n: int) -> None:
+    """Log and Exp at a point, built from scipy's general expm/logm/sqrtm, equal pdmp's
+    eigendecomposition maps; Mandel coordinates carry the metric's norm."""
+    rng = np.random.default_rng(seed)
+    sigma, k = random_spd(rng, n), random_spd(rng, n)
+    root = scipy.linalg.sqrtm(sigma).real
+    inv_root = np.linalg.inv(root)
+    w = scipy.linalg.logm(inv_root @ k @ inv_root).real
+    xi = spd.log_at(spd.sqrtm(sigma), k)
+    np.testing.assert_allclose(spd.from_mandel(xi), w, atol=1e-9 * max(1.0, np.abs(w).max()))
+    np.testing.assert_allclose(np.linalg.norm(xi), np.linalg.norm(w, "fro"), rtol=1e-9)
+    back = spd.exp_at(spd.sqrtm(sigma), xi)
+    np.testing.assert_allclose(back, k, rtol=1e-9, atol=1e-9 * np.abs(k).max())
+    np.testing.assert_allclose(
+        back, root @ scipy.linalg.expm(w) @ root, rtol=1e-8, atol=1e-9 * np.abs(k).max()
+    )
+    assert spd.distance(sigma, k) == pytest.approx(np.linalg.norm(w, "fro"), rel=1e-9)
+
+
+def test_commuting_matrices_follow_the_log_euclidean_geodesic() -> None:
+    """For commuting A, B the affine-invariant geodesic is exp((1-s) log A + s log B) and the
+    distance is |log A - log B|_F."""
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    a = (q * np.array([100.0, 500.0, 2000.0])) @ q.T
+    b = (q * np.array([300.0, 150.0, 1200.0])) @ q.T
+    log_euclid = np.linalg.norm(spd.logm(a) - spd.logm(b), "fro")
+    assert spd.distance(a, b) == pytest.approx(log_euclid, rel=1e-12)
+    root = spd.sqrtm(a)
+    v = spd.log_at(root, b)
+    for s in (0.25, 0.5, 0.75):
+        geodesic = spd.exp_at(root, s * v)
+        expected = spd.expm((1 - s) * spd.logm(a) + s * spd.logm(b))
+        np.testing.assert_allclose(geodesic, expected, rtol=1e-11)
+
+
+def test_karcher_mean_is_the_stationary_point() -> None:
+    rng = np.random.default_rng(5)
+    k = np.stack([random_spd(rng, 3, 1.0) for _ in range(20)])
+    sigma = spd.karcher_mean(k)
+    assert np.linalg.norm(spd.log_at(spd.sqrtm(sigma), k).mean(axis=0)) < 1e-12
+    scale = 7.0  # affine invariance: the mean of c K is c times the mean
+    np.testing.assert_allclose(spd.karcher_mean(scale * k), scale * sigma, rtol=1e-11)
+
+
+def fitted(n_basis: int = 100, cycles: int = 4) -> tuple[spd.SpdDmp, synthetic.StiffnessProfile]:
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(cycles * 200) / 100.0
+    return spd.SpdDmp(n_basis=n_basis).fit(spd.SpdDemo(t, profile.k(t))), profile
+
+
+def test_converges_to_the_cycle_from_a_start_20_percent_off() -> None:
+    """Issue 17's target: noiseless profile, eigenvalues 150-1950 N/m turning with the phase,
+    last of 5 cycles from a start 20 % off: affine-invariant distance <= 1e-5 (N = 100; the
+    default N = 50 reaches 1.7e-5 on this profile, measured below)."""
+    est, profile = fitted()
+    assert est.period_ == pytest.approx(2.0, rel=1e-7)
+    start = 1.2 * profile.k(np.zeros(1))[0]
+    roll = est.rollout(cycles=5, start=start)
+    assert spd.distance(roll.k[0], start) < 1e-12
+    assert spd.distance(roll.k[0], profile.k(np.zeros(1))[0]) > 0.1
+    last = slice(-200, None)
+    assert float(np.max(spd.distance(roll.k[last], profile.k(roll.t_s[last])))) <= 1e-5
+    default, _ = fitted(n_basis=50)
+    assert 5e-6 < default.fit_report_.max_error_rad < 5e-5
+
+
+def test_every_output_is_spd_and_exactly_symmetric_over_a_million_steps() -> None:
+    est, _ = fitted(n_basis=50)
+    n, dt = est.samples_for(duration=1_000_000 / est.rate_hz_)
+    assert n == 1_000_000
+    worst_min, worst_asym = np.inf, 0.0
+    for piece in est.rollout_stream(n_samples=n, dt=dt, chunk_samples=1 << 17):
+        k = piece.k
+        worst_asym = max(worst_asym, float(np.max(np.abs(k - np.swapaxes(k, 1, 2)))))
+        worst_min = min(worst_min, float(np.min(np.linalg.eigvalsh(k)[:, 0])))
+    assert worst_asym == 0.0  # symmetrised: exactly symmetric
+    assert worst_min > 140.0  # the profile's smallest eigenvalue is 150
+
+
+def test_pieces_are_one_run_and_the_model_file_round_trips_exactly() -> None:
+    est, _ = fitted(n_basis=20)
+    whole = est.rollout(cycles=3)
+    n, dt = est.samples_for(cycles=3)
+    pieces = list(est.rollout_stream(n_samples=n, dt=dt, chunk_samples=77))
+    np.testing.assert_array_equal(np.concatenate([p.k for p in pieces]), whole.k)
+    text = model_json.dumps(model_json.model_from_fit(est))
+    again = model_json.estimator_from_model(model_json.loads(text, "m.json"))
+    np.testing.assert_array_equal(again.rollout(cycles=3).k, whole.k)
+    assert model_json.dumps(model_json.model_from_fit(est)) == text
+
+
+def test_a_model_file_with_a_non_spd_mean_is_refused() -> None:
+    import json
+
+    est, _ = fitted(n_basis=20)
+    doc = json.loads(model_json.dumps(model_json.model_from_fit(est)))
+    doc["state"]["mean"][0][0] = -1.0
+    with pytest.raises(Exception, match=r"state\.mean: expected a positive-definite"):
+        model_json.loads(json.dumps(doc), "m.json")
+
+
+def test_amplitude_scales_the_cycle_about_its_mean() -> None:
+    est, _ = fitted(n_basis=50)
+    base = est.rollout(cycles=1)
+    double = est.rollout(cycles=1, amplitude=2.0)
+    np.testing.assert_allclose(
+        double.xi - est.goal_, 2.0 * (base.xi - est.goal_), atol=1e-9, rtol=1e-9
+    )
+
+
+def test_period_is_found_or_one_closed_cycle_or_refused() -> None:
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(200) / 100.0
+    one = spd.SpdDmp(n_basis=50).fit(spd.SpdDemo(t, profile.k(t)))
+    assert one.fit_report_.period_source == "one-cycle"
+    assert one.period_ == pytest.approx(2.0)
+    half = np.arange(100) / 100.0  # half a cycle: neither repeats nor closes
+    with pytest.raises(InputError, match="neither repeats nor closes"):
+        spd.SpdDmp().fit(spd.SpdDemo(half, profile.k(half)))
+    with pytest.raises(InputError, match="no change"):
+        spd.SpdDmp().fit(spd.SpdDemo(t, np.repeat(np.eye(3)[None], len(t), axis=0)))
+
+
+def test_bad_starts_are_refused() -> None:
+    est, _ = fitted(n_basis=20)
+    with pytest.raises(InputError, match="3 x 3"):
+        est.rollout(start=np.eye(2))
+    with pytest.raises(InputError, match="positive-definite"):
+        est.rollout(start=np.diag([1.0, -1.0, 1.0]))
+    with pytest.raises(InputError, match="symmetric"):
+        est.rollout(start=np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]))
