@@ -205,9 +205,9 @@ def spd_row(tmp_path: Path, r: int, big_steps: int, rmp_step: float) -> tuple[st
     """Issue 17: an SPD-DMP (3 x 3 stiffness) rollout per step, whole process, CSV with the
     upper triangle and the eigenvalues, against RMP-DMP's per step in the same run."""
     model = tmp_path / "spd.json"
+    demo = ROOT / "sample_data" / "stiffness.csv"
     subprocess.run(
-        [*PDMP, "fit", str(ROOT / "sample_data" / "stiffness.csv"), "--method", "spd"]
-        + ["-o", str(model)],
+        [*PDMP, "fit", str(demo), "--method", "spd", "-o", str(model)],
         check=True,
         capture_output=True,
     )

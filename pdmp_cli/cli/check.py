@@ -79,11 +79,12 @@ def _first_line(source: str) -> str:
 
     try:
         if source == "-":
-            head = sys.stdin.buffer.peek(1 << 16) if hasattr(sys.stdin.buffer, "peek") else b""
+            stream = getattr(sys.stdin, "buffer", None)  # None: stdin closed
+            head = stream.peek(1 << 16) if hasattr(stream, "peek") else b""
         else:
             with open(source, "rb") as fh:
                 head = fh.read(1 << 16)
-    except OSError:
+    except (OSError, ValueError):
         return ""  # the trajectory reader names the problem
     return head.split(b"\n", 1)[0].decode("utf-8", "replace")
 
