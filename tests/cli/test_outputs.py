@@ -201,7 +201,10 @@ def test_ctrl_c_while_streaming_to_stdout_says_rows_went_out(tmp_path: Path) -> 
         stderr=subprocess.PIPE,
     )
     assert proc.stdout is not None
-    proc.stdout.read(1 << 20)  # rows have gone out
+    # Rows have gone out: stdout is written in 1 MB pieces and counted when a piece's write
+    # returns, so after 3 MB at least two pieces are counted (after 1 MB the signal could land
+    # between the first write and its count: seen once in CI).
+    proc.stdout.read(3 << 20)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
