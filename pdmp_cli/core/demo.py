@@ -130,6 +130,35 @@ class FitReport:
     window_s: tuple[float, float] | None = None  # recording time fitted, when a part was kept
 
 
+def smoothed_cycle(
+    phi: np.ndarray,
+    y: np.ndarray,
+    harmonics: int | None,
+    n_basis: int,
+    per_cycle: float,
+    notes: list[Message],
+) -> tuple[np.ndarray, int]:
+    """Fourier coefficients (2K + 1, d) of the cycle of samples ``y`` (n, d) at phases ``phi``
+    and their ``K``: ``harmonics`` when given, else at most ``min(N / 2, (samples per cycle -
+    1) / 2)``, lowered by generalised cross-validation (the data's own order: noise must not
+    leak into the cycle) with a note appended to ``notes``."""
+    chosen = harmonics is None
+    if chosen:
+        harmonics = max(1, min(n_basis // 2, int((per_cycle - 1) // 2)))
+    gram, rhs, yy = fourier.normal_equations(phi, y, harmonics)
+    if chosen:
+        selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
+        if selected is not None and selected[0] < harmonics:
+            notes.append(
+                Message(
+                    f"smoothed with {selected[0]} harmonics, chosen by generalised "
+                    f"cross-validation (of up to {harmonics}); {option('harmonics')} sets them"
+                )
+            )
+            harmonics = selected[0]
+    return fourier.fit_selected(gram, rhs, harmonics), harmonics
+
+
 def build_profile(
     traj: Trajectory,
     *,
@@ -202,9 +231,6 @@ def build_profile(
             f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
             f"({period:.6g} s at a {step:.6g} s step)"
         )
-    chosen = harmonics is None
-    if chosen:
-        harmonics = max(1, min(n_basis // 2, int((per_cycle - 1) // 2)))
     omega = 2.0 * np.pi / period
     phi = omega * demo.t_s if phase is None else phase - phase[0]
     mu = centre(demo.q_wxyz)
@@ -214,18 +240,7 @@ def build_profile(
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
         notes.append(Message(f"{option('force', True)}: {problem}"))
-    gram, rhs, yy = fourier.normal_equations(phi, zeta, harmonics)
-    if chosen:  # the data's own order: noise must not leak into the cycle
-        selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
-        if selected is not None and selected[0] < harmonics:
-            notes.append(
-                Message(
-                    f"smoothed with {selected[0]} harmonics, chosen by generalised "
-                    f"cross-validation (of up to {harmonics}); {option('harmonics')} sets them"
-                )
-            )
-            harmonics = selected[0]
-    coef = fourier.fit_selected(gram, rhs, harmonics)
+    coef, harmonics = smoothed_cycle(phi, zeta, harmonics, n_basis, per_cycle, notes)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
     profile = DemoProfile(

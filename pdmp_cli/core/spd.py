@@ -26,7 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pdmp_cli.core import fourier, periodic_dmp, stats
-from pdmp_cli.core.demo import FitReport
+from pdmp_cli.core.demo import FitReport, smoothed_cycle
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.regression import fit_weights
@@ -275,23 +275,8 @@ class SpdDmp(Estimator):
                 f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
                 f"({period:.6g} s at a {step:.6g} s step)"
             )
-        harmonics = hp["harmonics"]
-        chosen = harmonics is None
-        if chosen:
-            harmonics = max(1, min(hp["n_basis"] // 2, int((per_cycle - 1) // 2)))
         phi = 2.0 * np.pi * (t - t[0]) / period
-        gram, rhs, yy = fourier.normal_equations(phi, xi, harmonics)
-        if chosen:
-            selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
-            if selected is not None and selected[0] < harmonics:
-                notes.append(
-                    Message(
-                        f"smoothed with {selected[0]} harmonics, chosen by generalised "
-                        f"cross-validation (of up to {harmonics}); {option('harmonics')} sets them"
-                    )
-                )
-                harmonics = selected[0]
-        coef = fourier.fit_selected(gram, rhs, harmonics)
+        coef, harmonics = smoothed_cycle(phi, xi, hp["harmonics"], hp["n_basis"], per_cycle, notes)
         m = max(16 * hp["n_basis"], 1024)
         grid = 2.0 * np.pi * np.arange(m) / m
         if hp["regression"] == "rls":  # the samples in time order, so that forgetting forgets
