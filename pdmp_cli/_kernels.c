@@ -365,3 +365,267 @@ int64_t pdmp_format_rows(const double *cols, int64_t n, int64_t c, int64_t first
     }
     return pos - buf;
 }
+
+/* ---- The forcing term at uniformly spaced phases (twin of basis.forcing) ------------------
+ * f(phi) = amplitude * sum_i psi_i w_i / sum_i psi_i, psi_i = exp(h (cos(phi - c_i) - 1)),
+ * c_i = 2 pi i / N, at phi = (first + k) delta, k = 0 .. count - 1.  cos(phi - c_i) is
+ * expanded as cos(phi) cos(c_i) + sin(phi) sin(c_i) (two trigonometric calls per phase, not N),
+ * and only the kernels within 40 of the largest exponent are summed (psi_i / psi_max >= 4e-18;
+ * the others' share of either sum is below rounding): walking out from the nearest centre,
+ * where the exponent falls monotonically on both sides.  weights (N, d), amplitude (d,),
+ * out (count, d), d <= 64; cc, sc (N,) hold cos(c_i), sin(c_i). */
+void pdmp_forcing_steps(int64_t first, int64_t count, double delta, const double *weights,
+                        int64_t nb, int64_t d, double h, const double *amplitude,
+                        const double *cc, const double *sc, double *out)
+{
+    const double two_pi = 6.283185307179586;
+    double num[64];
+    if (d > 64 || nb < 1) return;
+    for (int64_t k = 0; k < count; ++k) {
+        const double phi = (double)(first + k) * delta;
+        const double c = cos(phi), s = sin(phi);
+        double x = fmod(phi, two_pi);
+        if (x < 0.0) x += two_pi;
+        const int64_t i0 = (int64_t)floor(x * (double)nb / two_pi + 0.5) % nb;
+        const double top = h * ((c * cc[i0] + s * sc[i0]) - 1.0);
+        double den = exp(top);
+        for (int64_t j = 0; j < d; ++j) num[j] = den * weights[i0 * d + j];
+        int left = 1, right = 1;
+        for (int64_t step = 1; 2 * step <= nb && (left || right); ++step) {
+            const int64_t both = 2 * step == nb; /* the opposite centre: visit it once */
+            for (int side = 0; side < 2; ++side) {
+                if (side == 0 ? !left : (!right || both)) continue;
+                const int64_t i = side == 0 ? (i0 - step + nb) % nb : (i0 + step) % nb;
+                const double arg = h * ((c * cc[i] + s * sc[i]) - 1.0);
+                if (arg < top - 40.0) {
+                    if (side == 0) left = 0; else right = 0;
+                    continue;
+                }
+                const double psi = exp(arg);
+                den += psi;
+                for (int64_t j = 0; j < d; ++j) num[j] += psi * weights[i * d + j];
+            }
+        }
+        for (int64_t j = 0; j < d; ++j) out[k * d + j] = num[j] / den * amplitude[j];
+    }
+}
+
+/* ---- Symmetric eigendecomposition of a small matrix by cyclic Jacobi rotations -------------
+ * a (n, n) symmetric, n <= 6, overwritten; w (n,) the eigenvalues ascending; v (n, n) the
+ * eigenvectors as columns (v may be NULL for the values only).  Jacobi rotations are accurate
+ * to a few ulps of the matrix norm, like LAPACK's eigh which the reference paths use. */
+static void jacobi_eigh(double *a, int n, double *w, double *v)
+{
+    if (v)
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) v[i * n + j] = i == j ? 1.0 : 0.0;
+    for (int sweep = 0; sweep < 60; ++sweep) {
+        double off = 0.0, diag = 0.0;
+        for (int p = 0; p < n; ++p) {
+            diag += a[p * n + p] * a[p * n + p];
+            for (int q = p + 1; q < n; ++q) off += a[p * n + q] * a[p * n + q];
+        }
+        if (off <= 1e-36 * diag || off == 0.0) break;
+        for (int p = 0; p < n; ++p) {
+            for (int q = p + 1; q < n; ++q) {
+                const double apq = a[p * n + q];
+                if (apq == 0.0) continue;
+                const double app = a[p * n + p], aqq = a[q * n + q];
+                const double theta = (aqq - app) / (2.0 * apq);
+                double t = 1.0 / (fabs(theta) + sqrt(theta * theta + 1.0));
+                if (fabs(theta) > 1e150) t = 0.5 / fabs(theta);
+                if (theta < 0.0) t = -t;
+                const double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
+                for (int r = 0; r < n; ++r) {
+                    const double arp = a[r * n + p], arq = a[r * n + q];
+                    a[r * n + p] = c * arp - s * arq;
+                    a[r * n + q] = s * arp + c * arq;
+                }
+                for (int r = 0; r < n; ++r) {
+                    const double apr = a[p * n + r], aqr = a[q * n + r];
+                    a[p * n + r] = c * apr - s * aqr;
+                    a[q * n + r] = s * apr + c * aqr;
+                }
+                a[p * n + q] = a[q * n + p] = 0.0;
+                if (v)
+                    for (int r = 0; r < n; ++r) {
+                        const double vrp = v[r * n + p], vrq = v[r * n + q];
+                        v[r * n + p] = c * vrp - s * vrq;
+                        v[r * n + q] = s * vrp + c * vrq;
+                    }
+            }
+        }
+    }
+    for (int i = 0; i < n; ++i) w[i] = a[i * n + i];
+    for (int i = 1; i < n; ++i) /* insertion sort, ascending, the vectors along */
+        for (int j = i; j > 0 && w[j] < w[j - 1]; --j) {
+            const double tw = w[j];
+            w[j] = w[j - 1];
+            w[j - 1] = tw;
+            if (v)
+                for (int r = 0; r < n; ++r) {
+                    const double tv = v[r * n + j];
+                    v[r * n + j] = v[r * n + j - 1];
+                    v[r * n + j - 1] = tv;
+                }
+        }
+}
+
+/* 3 x 3 symmetric Jacobi on LANES matrices at once, in lockstep: a[e][l] holds entry e
+ * (a00 a01 a02 a11 a12 a22) of matrix l.  Each lane stops (its rotations become the identity,
+ * exactly: t = 0 gives c = 1, s = 0) when its own off-diagonal part is negligible, so a lane's
+ * result does not depend on its neighbours: only the independent chains of divisions and square
+ * roots of the lanes overlap, which is what makes this faster than one matrix at a time. */
+#define LANES 4
+
+static void jrot_lanes(double a[6][LANES], double v[9][LANES], const int *on, int ip, int iq,
+                       int ipq, int irp, int irq, int P, int Q)
+{
+    for (int l = 0; l < LANES; ++l) {
+        const double apq = a[ipq][l];
+        const int live = on[l] && apq != 0.0;
+        const double safe = live ? apq : 1.0;
+        const double theta = (a[iq][l] - a[ip][l]) / (2.0 * safe);
+        double t = fabs(theta) > 1e150 ? 0.5 / fabs(theta)
+                                       : 1.0 / (fabs(theta) + sqrt(theta * theta + 1.0));
+        if (theta < 0.0) t = -t;
+        if (!live) t = 0.0;
+        const double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
+        a[ip][l] -= t * apq;
+        a[iq][l] += t * apq;
+        if (live) a[ipq][l] = 0.0;
+        const double rp = a[irp][l], rq = a[irq][l];
+        a[irp][l] = c * rp - s * rq;
+        a[irq][l] = s * rp + c * rq;
+        if (v)
+            for (int r = 0; r < 3; ++r) {
+                const double vp = v[3 * r + P][l], vq = v[3 * r + Q][l];
+                v[3 * r + P][l] = c * vp - s * vq;
+                v[3 * r + Q][l] = s * vp + c * vq;
+            }
+    }
+}
+
+static void jacobi3_lanes(double a[6][LANES], double w[3][LANES], double v[9][LANES])
+{
+    int on[LANES];
+    if (v)
+        for (int e = 0; e < 9; ++e)
+            for (int l = 0; l < LANES; ++l) v[e][l] = e % 4 == 0 ? 1.0 : 0.0;
+    for (int l = 0; l < LANES; ++l) on[l] = 1;
+    for (int sweep = 0; sweep < 60; ++sweep) {
+        int active = 0;
+        for (int l = 0; l < LANES; ++l) {
+            const double off = a[1][l] * a[1][l] + a[2][l] * a[2][l] + a[4][l] * a[4][l];
+            const double diag = a[0][l] * a[0][l] + a[3][l] * a[3][l] + a[5][l] * a[5][l];
+            if (off <= 1e-36 * diag || off == 0.0) on[l] = 0;
+            active |= on[l];
+        }
+        if (!active) break;
+        jrot_lanes(a, v, on, 0, 3, 1, 2, 4, 0, 1);
+        jrot_lanes(a, v, on, 0, 5, 2, 1, 4, 0, 2);
+        jrot_lanes(a, v, on, 3, 5, 4, 1, 2, 1, 2);
+    }
+    for (int l = 0; l < LANES; ++l) {
+        double ww[3] = {a[0][l], a[3][l], a[5][l]};
+        int idx[3] = {0, 1, 2};
+        for (int i = 1; i < 3; ++i)
+            for (int j = i; j > 0 && ww[j] < ww[j - 1]; --j) {
+                const double tw = ww[j]; ww[j] = ww[j - 1]; ww[j - 1] = tw;
+                const int ti = idx[j]; idx[j] = idx[j - 1]; idx[j - 1] = ti;
+            }
+        for (int i = 0; i < 3; ++i) w[i][l] = ww[i];
+        if (v) {
+            double col[9];
+            for (int r = 0; r < 3; ++r)
+                for (int j = 0; j < 3; ++j) col[3 * r + j] = v[3 * r + idx[j]][l];
+            for (int e = 0; e < 9; ++e) v[e][l] = col[e];
+        }
+    }
+}
+
+/* Rows of 3 x 3 SPD output, LANES at a time (pdmp_spd_output for n = 3). */
+static void spd_output3(const double *xi, int64_t m, const double *root, double *k, double *lam)
+{
+    const double r2 = 1.4142135623730951;
+    double a[6][LANES], w[3][LANES], v[9][LANES];
+    for (int64_t first = 0; first < m; first += LANES) {
+        const int live = m - first < LANES ? (int)(m - first) : LANES;
+        for (int l = 0; l < LANES; ++l) {
+            const double *x = xi + (first + (l < live ? l : 0)) * 6;
+            a[0][l] = x[0]; a[1][l] = x[1] / r2; a[2][l] = x[2] / r2;
+            a[3][l] = x[3]; a[4][l] = x[4] / r2; a[5][l] = x[5];
+        }
+        jacobi3_lanes(a, w, v);
+        for (int l = 0; l < LANES; ++l) {
+            double b[9];
+            for (int j = 0; j < 3; ++j) {
+                const double e = exp(0.5 * w[j][l]);
+                for (int i = 0; i < 3; ++i) {
+                    double acc = 0.0;
+                    for (int q = 0; q < 3; ++q) acc += root[3 * i + q] * v[3 * q + j][l];
+                    b[3 * i + j] = acc * e;
+                }
+            }
+            double kk[9];
+            for (int i = 0; i < 3; ++i)
+                for (int j = i; j < 3; ++j) {
+                    double acc = 0.0;
+                    for (int q = 0; q < 3; ++q) acc += b[3 * i + q] * b[3 * j + q];
+                    kk[3 * i + j] = kk[3 * j + i] = acc;
+                }
+            a[0][l] = kk[0]; a[1][l] = kk[1]; a[2][l] = kk[2];
+            a[3][l] = kk[4]; a[4][l] = kk[5]; a[5][l] = kk[8];
+            if (l < live)
+                for (int e = 0; e < 9; ++e) k[(first + l) * 9 + e] = kk[e];
+        }
+        jacobi3_lanes(a, w, (double (*)[LANES])0);
+        for (int l = 0; l < live; ++l)
+            for (int i = 0; i < 3; ++i) lam[(first + l) * 3 + i] = w[i][l];
+    }
+}
+
+/* ---- SPD-DMP output (twin of spd.exp_at followed by numpy.linalg.eigvalsh) ----------------
+ * For each row of Mandel coordinates xi (m, n (n + 1) / 2): X = mat(xi), X = V diag(w) V^T,
+ * B = root V diag(exp(w / 2)), K = B B^T (written symmetric: the upper triangle mirrored) and
+ * its eigenvalues ascending.  root (n, n); k (m, n, n), lam (m, n) out; n <= 6. */
+void pdmp_spd_output(const double *xi, int64_t m, int64_t n, const double *root, double *k,
+                     double *lam)
+{
+    const double r2 = 1.4142135623730951;
+    double a[36], v[36], b[36], w[6];
+    const int nn = (int)n;
+    if (n > 6 || n < 1) return;
+    if (n == 3) {
+        spd_output3(xi, m, root, k, lam);
+        return;
+    }
+    const int64_t dd = n * (n + 1) / 2;
+    for (int64_t row = 0; row < m; ++row) {
+        const double *x = xi + row * dd;
+        int64_t idx = 0;
+        for (int i = 0; i < nn; ++i)
+            for (int j = i; j < nn; ++j, ++idx) {
+                const double val = i == j ? x[idx] : x[idx] / r2;
+                a[i * nn + j] = a[j * nn + i] = val;
+            }
+        jacobi_eigh(a, nn, w, v);
+        for (int j = 0; j < nn; ++j) {
+            const double e = exp(0.5 * w[j]);
+            for (int i = 0; i < nn; ++i) {
+                double acc = 0.0;
+                for (int l = 0; l < nn; ++l) acc += root[i * nn + l] * v[l * nn + j];
+                b[i * nn + j] = acc * e;
+            }
+        }
+        double *kr = k + row * n * n;
+        for (int i = 0; i < nn; ++i)
+            for (int j = i; j < nn; ++j) {
+                double acc = 0.0;
+                for (int l = 0; l < nn; ++l) acc += b[i * nn + l] * b[j * nn + l];
+                kr[i * nn + j] = kr[j * nn + i] = acc;
+                a[i * nn + j] = a[j * nn + i] = acc;
+            }
+        jacobi_eigh(a, nn, lam + row * n, (double *)0);
+    }
+}

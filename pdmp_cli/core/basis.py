@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pdmp_cli.core import native
+
 __all__ = ["centres", "default_width", "forcing", "kernels", "normalized_kernels"]
 
 
@@ -55,7 +57,8 @@ class StepForcing:
 
     When ``2 pi / delta`` is an integer ``m`` (the usual case: a rollout at the demonstration's rate
     takes a whole number of steps per cycle), the values repeat every ``m`` steps and are computed
-    once; otherwise each chunk is evaluated directly. Either way the values are exact.
+    once; otherwise each chunk is evaluated directly, by the compiled kernel when there is one
+    (``native.Kernels.forcing_steps``: the same values to 1e-13, about 20 times faster).
     """
 
     def __init__(self, delta: float, weights: np.ndarray, h: float, amplitude: np.ndarray) -> None:
@@ -71,6 +74,11 @@ class StepForcing:
     def __call__(self, first: int, count: int) -> np.ndarray:
         """Forcing at steps ``first .. first + count - 1``, shape (count, d)."""
         if self.period_steps is None:
+            fast = native.kernels()
+            if fast is not None and self.weights.shape[1] <= 64:
+                return fast.forcing_steps(
+                    first, count, self.delta, self.weights, self.h, self.amplitude
+                )
             phi = np.arange(first, first + count) * self.delta
             return forcing(phi, self.weights, self.h, self.amplitude)
         if self._table is None:

@@ -93,6 +93,13 @@ class Kernels:
             ctypes.c_int64, ctypes.c_double, ctypes.c_double,
         ]  # fmt: skip
         lib.pdmp_oscillator_step.restype = None
+        lib.pdmp_forcing_steps.argtypes = [
+            ctypes.c_int64, ctypes.c_int64, ctypes.c_double, _F64, ctypes.c_int64,
+            ctypes.c_int64, ctypes.c_double, _F64, _F64, _F64, _F64,
+        ]  # fmt: skip
+        lib.pdmp_forcing_steps.restype = None
+        lib.pdmp_spd_output.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64, _F64, _F64]
+        lib.pdmp_spd_output.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -126,6 +133,39 @@ class Kernels:
         q, omega = np.empty((n, 4)), np.empty((n, 3))
         self._lib.pdmp_tangent_output(_f64(zeta), _f64(z), n, _f64(mu), scale, _f64(q), _f64(omega))
         return q, omega
+
+    def forcing_steps(
+        self, first: int, count: int, delta: float, weights: np.ndarray, h: float,
+        amplitude: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """The forcing term at phases ``(first + k) delta``, ``k < count``: (count, d) (see
+        ``basis.forcing``). Measured against 80-bit sums: within 2e-14 of the largest weight at
+        any phase; the reference, which rounds ``phi - c_i``, drifts to 1e-12 by 3000 rad."""
+        weights = np.ascontiguousarray(weights, dtype=float)
+        amplitude = np.ascontiguousarray(np.broadcast_to(amplitude, weights.shape[1:]), dtype=float)
+        nb, d = weights.shape
+        if d > 64:
+            raise ValueError("forcing_steps: at most 64 dimensions")
+        centres = 2.0 * np.pi * np.arange(nb) / nb
+        cc, sc = np.cos(centres), np.sin(centres)
+        out = np.empty((count, d))
+        self._lib.pdmp_forcing_steps(
+            first, count, delta, _f64(weights), nb, d, h, _f64(amplitude), _f64(cc), _f64(sc),
+            _f64(out),
+        )  # fmt: skip
+        return out
+
+    def spd_output(self, xi: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """SPD matrices ``root expm(mat(xi)) root`` (m, n, n) of Mandel coordinates ``xi``
+        (m, n (n + 1) / 2) and their eigenvalues ascending (m, n), by Jacobi rotations (see
+        ``spd.exp_at`` and ``numpy.linalg.eigvalsh``); ``root`` (n, n), n <= 6."""
+        xi, root = (np.ascontiguousarray(a, dtype=float) for a in (xi, root))
+        m, n = len(xi), root.shape[0]
+        if n > 6 or root.shape != (n, n) or xi.shape[1:] != (n * (n + 1) // 2,):
+            raise ValueError("spd_output: inconsistent shapes")
+        k, lam = np.empty((m, n, n)), np.empty((m, n))
+        self._lib.pdmp_spd_output(_f64(xi), m, n, _f64(root), _f64(k), _f64(lam))
+        return k, lam
 
     def qp_steps(
         self, state: np.ndarray, f: np.ndarray, p: np.ndarray, count: int, euler: bool

@@ -269,3 +269,63 @@ def test_expm_of_a_critically_damped_step_matches_the_closed_form(
     z[2, 3] = z[3, 4] = 1.0
     got = expm(z)[:2, :2]
     assert np.abs(got - exact).max() <= 1e-12 * np.abs(exact).max()  # measured <= 2.2e-13
+
+
+def _forcing_80bit(phi: np.ndarray, w: np.ndarray, h: float, amp: np.ndarray) -> np.ndarray:
+    """The forcing term summed in x87 extended precision: the oracle for both float64 paths."""
+    phi = phi.astype(np.longdouble)
+    c = 2 * np.pi * np.arange(len(w), dtype=np.longdouble) / len(w)
+    psi = np.exp(h * (np.cos(phi[:, None] - c[None, :]) - 1))
+    return ((psi @ w.astype(np.longdouble)) / psi.sum(axis=1)[:, None] * amp).astype(float)
+
+
+@pytest.mark.parametrize(
+    ("n_basis", "d", "h"),
+    [(50, 6, 125.0), (20, 3, 50.0), (101, 3, 250.0), (5, 2, 2.0), (1, 2, 3.0)],
+)
+@pytest.mark.parametrize(("first", "delta"), [(0, 0.01), (10**6, 0.00314159), (-500, 0.1)])
+def test_compiled_forcing_at_steps_equals_the_kernel_sum(
+    n_basis: int, d: int, h: float, first: int, delta: float
+) -> None:
+    rng = np.random.default_rng(n_basis + d)
+    w, amp = rng.normal(size=(n_basis, d)), rng.uniform(0.5, 2.0, d)
+    phi = np.arange(first, first + 700) * delta
+    exact = _forcing_80bit(phi, w, h, amp)
+    got = compiled().forcing_steps(first, 700, delta, w, h, amp)
+    scale = np.abs(w).max() * amp.max()
+    assert np.abs(got - exact).max() <= 5e-14 * scale  # measured 2.4e-14 at worst
+    # The float64 reference rounds phi - c_i: 1e-12 off by 3000 rad, 1e-14 near 0.
+    assert np.abs(basis.forcing(phi, w, h, amp) - exact).max() <= 5e-12 * scale
+    if abs(first * delta) < 100:
+        np.testing.assert_allclose(got, basis.forcing(phi, w, h, amp), rtol=0, atol=5e-14 * scale)
+
+
+def test_step_forcing_without_whole_steps_uses_the_compiled_sum() -> None:
+    w = np.random.default_rng(3).normal(size=(30, 3))
+    delta = 2 * np.pi / 400.5
+    sf = basis.StepForcing(delta, w, 75.0, np.ones(3))
+    np.testing.assert_array_equal(
+        sf(12345, 1000), compiled().forcing_steps(12345, 1000, delta, w, 75.0, np.ones(3))
+    )
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+def test_compiled_spd_output_equals_eigh_based_maps(n: int) -> None:
+    from pdmp_cli.core import spd
+
+    rng = np.random.default_rng(20 + n)
+    xi = rng.normal(size=(503, n * (n + 1) // 2)) * 2.0  # condition numbers up to ~1e6
+    a = rng.normal(size=(n, n))
+    root = spd.sqrtm(a @ a.T + n * np.eye(n))
+    k, lam = compiled().spd_output(xi, root)
+    ref = spd.exp_at(root, xi)
+    ref_lam = np.linalg.eigvalsh(ref)
+    np.testing.assert_array_equal(k, np.swapaxes(k, 1, 2))  # exactly symmetric
+    big = np.abs(ref).max(axis=(1, 2))
+    assert np.all(np.abs(k - ref).max(axis=(1, 2)) <= 1e-13 * big)
+    assert np.all(np.abs(lam - ref_lam).max(axis=1) <= 1e-13 * ref_lam[:, -1])
+    assert np.all(np.diff(lam, axis=1) >= 0) and np.all(lam > 0)
+    # Rows are independent of how they are grouped (the 3 x 3 path works four at a time).
+    part_k, part_lam = compiled().spd_output(xi[5:82], root)
+    np.testing.assert_array_equal(part_k, k[5:82])
+    np.testing.assert_array_equal(part_lam, lam[5:82])

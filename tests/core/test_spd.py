@@ -116,6 +116,20 @@ def test_pieces_are_one_run_and_the_model_file_round_trips_exactly() -> None:
     assert model_json.dumps(model_json.model_from_fit(est)) == text
 
 
+def test_the_compiled_and_reference_rollouts_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pdmp_cli.core import native
+
+    est, _ = fitted(n_basis=20)
+    kw = {"duration": 7.3, "rate": 333.0}  # not a whole number of steps per cycle
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    fast = est.rollout(**kw)
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    slow = est.rollout(**kw)
+    scale = np.abs(slow.k).max()
+    np.testing.assert_allclose(fast.k, slow.k, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(fast.eigenvalues, slow.eigenvalues, rtol=0, atol=1e-12 * scale)
+
+
 def test_a_model_file_with_a_non_spd_mean_is_refused() -> None:
     import json
 
