@@ -8,6 +8,7 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import Columns, paragraphs
+from pdmp_cli.cli.readers import first_line
 
 HELP = paragraphs(
     """Check a trajectory CSV: unit norm, sign continuity, finite values, increasing time.
@@ -41,7 +42,7 @@ def check_command(
     from pdmp_cli.core.checks import TrajectoryChecker
     from pdmp_cli.io.spd_table import is_spd_header
 
-    if is_spd_header(_first_line(trajectory)):
+    if is_spd_header(first_line(trajectory)):
         _check_spd(trajectory, tol)
         return
     from pdmp_cli.io.tabular import read_sample_chunks
@@ -71,22 +72,6 @@ def check_command(
     output.emit(("\n".join(lines) + "\n").encode(), None)
     if not report.ok:
         raise typer.Exit(1)
-
-
-def _first_line(source: str) -> str:
-    """The header line of a file or of stdin (peeked, not consumed)."""
-    import sys
-
-    try:
-        if source == "-":
-            stream = getattr(sys.stdin, "buffer", None)  # None: stdin closed
-            head = stream.peek(1 << 16) if hasattr(stream, "peek") else b""
-        else:
-            with open(source, "rb") as fh:
-                head = fh.read(1 << 16)
-    except (OSError, ValueError):
-        return ""  # the trajectory reader names the problem
-    return head.split(b"\n", 1)[0].decode("utf-8", "replace")
 
 
 def _check_spd(source: str, tol: float) -> None:

@@ -18,11 +18,18 @@ from pdmp phase --oscillator (t,phase,frequency_hz) is drawn as frequency over t
 of pdmp follow as the paper's Fig. 4 (the components followed, the demonstration dashed, and the
 frequency).
 
+An SPD model (pdmp fit --method spd) or SPD profile (t,k11,k12,...) is drawn as its matrix
+entries, its eigenvalues over time (log scale), the affine-invariant error against --demo (an
+SPD profile too), and for 3 x 3 (2 x 2) matrices the stiffness ellipsoids (ellipses) at phases
+0, 1/4, 1/2 and 3/4 of the first cycle.
+
 Examples:
 
   pdmp plot model.json --demo demo.csv -o fig.png
 
   pdmp generate model.json --cycles 3 --start 1,0,0,0 | pdmp plot - -o convergence.svg
+
+  pdmp plot stiffness.json --demo sample_data/stiffness.csv -o stiffness.png
 """
 )
 
@@ -75,17 +82,37 @@ def plot_command(
         )
     if cycles is not None and cycles <= 0:
         raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
+    from pdmp_cli.cli.readers import first_line
+    from pdmp_cli.io.spd_table import is_spd_header
+
     demo_series = None
-    if demo is not None:
+    demo_spd = demo is not None and is_spd_header(first_line(demo))
+    if demo is not None and not demo_spd:
         from pdmp_cli.cli.readers import load
 
         traj = load(demo, read)
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source, limit=1 << 32, what="model or trajectory to plot")
+    header = data.split(b"\n", 1)[0].decode("utf-8", "replace")
     spread = None
-    if looks_like_json(data):
-        model_file = model_json.loads(data, name)
+    model_file = model_json.loads(data, name) if looks_like_json(data) else None
+    if (model_file is not None and model_file.method == "spd") or (
+        model_file is None and is_spd_header(header)
+    ):
+        if demo is not None and not demo_spd:
+            raise InputError(
+                f"{demo}: expected an SPD profile (t,k11,k12,...) as the demonstration of "
+                f"{name}, an SPD profile or model"
+            )
+        _plot_spd(name, data, model_file, demo if demo_spd else None, cycles, output_path)
+        return
+    if demo_spd:
+        raise InputError(
+            f"{demo}: an SPD profile (t,k11,...) is the demonstration of an spd model, not of "
+            f"{name}"
+        )
+    if model_file is not None:
         est = model_json.estimator_from_model(model_file)
         spread = model_file.diagnostics.cycle_spread_rms_rad
         window = model_file.diagnostics.fit_window_s
@@ -128,6 +155,50 @@ def plot_command(
         title = name
     save_figure(orientation_figure(repro, demo_series, title=title, spread_rad=spread), output_path)
     output.info(f"wrote {output_path}")
+
+
+def _plot_spd(
+    name: str, data: bytes, model_file, demo: str | None, cycles: float | None, output_path: str
+) -> None:
+    """An SPD model's reproduction, or an SPD profile, against an SPD demonstration."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.plot import save_figure
+    from pdmp_cli.io.spd_plot import MatrixSeries, spd_figure
+    from pdmp_cli.io.spd_table import read_spd
+
+    demo_series = None
+    if demo is not None:
+        profile, _ = read_spd(demo)
+        demo_series = MatrixSeries("demonstration", profile.t_s - profile.t_s[0], profile.k)
+    period = None
+    if model_file is not None:
+        est = model_json.estimator_from_model(model_file)
+        if cycles is not None:
+            roll = est.rollout(cycles=cycles)
+        elif demo_series is not None:
+            roll = est.rollout(duration=float(demo_series.t_s[-1]) + 1.0 / est.rate_hz_)
+        else:
+            roll = est.rollout(cycles=2.0)
+        if len(roll.t_s) < 2:
+            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(roll.t_s)}")
+        n = est.mean_.shape[0]
+        repro = MatrixSeries("SPD-DMP", roll.t_s, roll.k)
+        period = est.period_
+        title = f"{name}: SPD-DMP {n} x {n}, period {est.period_:.4g} s"
+    else:
+        if cycles is not None:
+            raise typer.BadParameter(
+                "applies to a model file, not to an SPD profile", param_hint="--cycles"
+            )
+        profile, _ = read_spd(name, data=data)
+        if len(profile.t_s) < 2:
+            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(profile.t_s)}")
+        repro = MatrixSeries("profile", profile.t_s - profile.t_s[0], profile.k)
+        title = name
+    save_figure(spd_figure(repro, demo_series, period_s=period, title=title), output_path)
+    shapes = "" if repro.k.shape[-1] in (2, 3) else " (no ellipsoids above 3 x 3)"
+    output.info(f"wrote {output_path}{shapes}")
 
 
 def _fitted_window(traj, window: list[float], name: str):

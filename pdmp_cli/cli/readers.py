@@ -30,3 +30,19 @@ def load(source_arg: str, read: dict[str, Any]) -> Trajectory:
         return read_trajectory(source_arg, progress=progress, **read)
     finally:
         progress.close()
+
+
+def first_line(source: str) -> str:
+    """The header line of a file or of stdin (peeked, not consumed)."""
+    import sys
+
+    try:
+        if source == "-":
+            stream = getattr(sys.stdin, "buffer", None)  # None: stdin closed
+            head = stream.peek(1 << 16) if hasattr(stream, "peek") else b""
+        else:
+            with open(source, "rb") as fh:
+                head = fh.read(1 << 16)
+    except (OSError, ValueError):
+        return ""  # the trajectory reader names the problem
+    return head.split(b"\n", 1)[0].decode("utf-8", "replace")

@@ -51,8 +51,11 @@ def is_spd_header(line: str) -> bool:
     return len(_entries(names)) >= 3 and not lowered & {"qw", "w", "qx", "x"}
 
 
-def read_spd(source: str, *, drop_invalid: bool = False) -> tuple[SpdDemo, list[Message]]:
-    """An SPD profile from a CSV file (or ``-``), and the notes to print.
+def read_spd(
+    source: str, *, drop_invalid: bool = False, data: bytes | None = None
+) -> tuple[SpdDemo, list[Message]]:
+    """An SPD profile from a CSV file (or ``-``; ``data``: its bytes, already read), and the
+    notes to print.
 
     Raises
     ------
@@ -61,7 +64,7 @@ def read_spd(source: str, *, drop_invalid: bool = False) -> tuple[SpdDemo, list[
         not positive definite or whose condition number exceeds :data:`MAX_CONDITION` (the line
         and its smallest eigenvalue named; ``drop_invalid`` drops such rows with a note).
     """
-    table = read_matrices(source)
+    table = read_matrices(source, data=data)
     name, k, t, lines = table.name, table.k, table.t_s, table.lines
     bad = ~(table.asymmetry <= SYMMETRY_TOL)
     if np.any(bad):
@@ -105,12 +108,14 @@ class MatrixTable:
     sha256: str
 
 
-def read_matrices(source: str) -> MatrixTable:
-    """Parse an SPD CSV's time and matrix columns (names as the module says)."""
+def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
+    """Parse an SPD CSV's time and matrix columns (names as the module says); ``data``: the
+    source's bytes when the caller has read them already."""
     import pandas as pd
 
     name = display_name(source)
-    data = read_bytes(source, limit=MAX_BYTES, what="SPD profile")
+    if data is None:
+        data = read_bytes(source, limit=MAX_BYTES, what="SPD profile")
     try:
         frame = pd.read_csv(io.BytesIO(data), skipinitialspace=True)
     except (ValueError, pd.errors.ParserError) as exc:

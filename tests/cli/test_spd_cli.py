@@ -142,3 +142,40 @@ def test_generate_refuses_orientation_options_for_an_spd_model(tmp_path: Path) -
     ):
         res = run("generate", str(model), *args)
         assert res.returncode == 2 and hint in res.stderr, (args, res.stderr)
+
+
+def test_plot_of_an_spd_model_against_its_demo_writes_a_real_png(tmp_path: Path) -> None:
+    import matplotlib.image
+
+    model = tmp_path / "k.json"
+    assert run("fit", str(SAMPLE), "--method", "spd", "-o", str(model)).returncode == 0
+    fig = tmp_path / "k.png"
+    res = run("plot", str(model), "--demo", str(SAMPLE), "-o", str(fig))
+    assert res.returncode == 0, res.stderr
+    image = matplotlib.image.imread(fig)
+    assert image.ndim == 3 and image.shape[0] > 1000  # panels plus the ellipsoid row
+    # A generated profile on stdin, and a 2 x 2 profile file, plot too.
+    gen = run("generate", str(model), "--cycles", "2")
+    piped = run("plot", "-", "-o", str(tmp_path / "g.svg"), stdin=gen.stdout)
+    assert piped.returncode == 0, piped.stderr
+    assert b"<svg" in (tmp_path / "g.svg").read_bytes()[:400]
+    t = np.arange(200) / 100.0
+    k2 = np.stack([np.diag([100 + 50 * np.sin(np.pi * ti), 200.0]) for ti in t])
+    two = write_profile(tmp_path / "two.csv", k2, t)
+    assert run("plot", str(two), "-o", str(tmp_path / "two.png")).returncode == 0
+
+
+def test_plot_refuses_mixing_spd_and_orientation_files(tmp_path: Path) -> None:
+    model = tmp_path / "k.json"
+    assert run("fit", str(SAMPLE), "--method", "spd", "-o", str(model)).returncode == 0
+    wiping = REPO / "sample_data" / "wiping.csv"
+    fig = tmp_path / "x.png"
+    res = run("plot", str(model), "--demo", str(wiping), "-o", str(fig))
+    assert res.returncode != 0 and b"expected an SPD profile (t,k11,k12,...)" in res.stderr
+    orientation = tmp_path / "w.json"
+    assert run("fit", str(wiping), "-o", str(orientation)).returncode == 0
+    res = run("plot", str(orientation), "--demo", str(SAMPLE), "-o", str(fig))
+    assert res.returncode != 0 and b"is the demonstration of an spd model" in res.stderr
+    res = run("plot", str(SAMPLE), "--cycles", "2", "-o", str(fig))
+    assert res.returncode == 2 and b"applies to a model file" in res.stderr
+    assert not fig.exists()

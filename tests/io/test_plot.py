@@ -81,3 +81,48 @@ def test_pose_figure_adds_a_position_panel() -> None:
     assert len(fig.axes[8].get_lines()) == 6
     path3d = fig.axes[9]
     assert path3d.name == "3d" and len(path3d.get_lines()) == 2  # reproduction and demo paths
+
+
+def _profile(n: int, t: np.ndarray, offset: float = 0.0) -> np.ndarray:
+    from pdmp_cli import synthetic
+
+    if n == 3:
+        return synthetic.stiffness().k(t + offset)
+    phi = 2 * np.pi * (t + offset) / 2.0
+    lam = np.exp(np.column_stack([np.sin(phi + i) + i for i in range(n)]))
+    return np.stack([np.diag(row) for row in lam])
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_spd_figure_draws_entries_eigenvalues_error_and_ellipsoids(n: int) -> None:
+    from pdmp_cli.core import spd
+    from pdmp_cli.io.spd_plot import ELLIPSOID_PHASES, MatrixSeries, spd_figure
+
+    t = np.linspace(0.0, 4.0, 401)
+    truth = _profile(n, t)
+    off = np.diag(np.full(n, np.exp(0.05)))  # 0.05 sqrt(n) away from a diagonal matrix
+    repro = MatrixSeries("repro", t, off @ truth)  # diagonal scaling commutes with diagonals
+    fig = spd_figure(repro, MatrixSeries("demo", t[::2], truth[::2]), period_s=2.0)
+    entries, eig, err = fig.axes[:3]
+    labels = [a.get_ylabel() for a in (entries, eig, err)]
+    assert labels == ["entries", "eigenvalues (log)", "error"]
+    rows, cols = np.triu_indices(n)
+    solid = [line for line in entries.get_lines() if line.get_linestyle() == "-"]
+    assert len(solid) == len(rows)  # one per entry of the upper triangle
+    np.testing.assert_allclose(solid[-1].get_ydata(), (off @ truth)[:, rows[-1], cols[-1]])
+    assert eig.get_yscale() == "log"
+    assert len(eig.get_lines()) == 2 * n  # demonstration and reproduction
+    (error,) = err.get_lines()
+    if n == 3:  # a general profile: the distance of the scaled matrices is not constant
+        expected = spd.distance(off @ truth[::2], truth[::2])
+    else:
+        expected = np.full(len(t[::2]), 0.05 * np.sqrt(n))
+    np.testing.assert_allclose(error.get_ydata(), expected, atol=1e-9)
+    shapes = fig.axes[3:]
+    assert len(shapes) == (len(ELLIPSOID_PHASES) if n in (2, 3) else 0)
+    for ax, f in zip(shapes, ELLIPSOID_PHASES, strict=False):
+        assert f"t = {2.0 * f:.3g} s" in ax.get_title()
+    if n == 2:  # the ellipse K u of the unit circle: its extent is the largest eigenvalue
+        curve = shapes[0].get_lines()[0]
+        radius = np.hypot(curve.get_xdata(), curve.get_ydata())
+        np.testing.assert_allclose(radius.max(), np.linalg.eigvalsh(off @ truth[0])[-1], rtol=1e-3)
