@@ -357,15 +357,19 @@ def _fit_spd(
     ):
         if given:
             raise typer.BadParameter(f"does not apply to --method spd ({why})", param_hint=flag)
-    if len(demos) > 1:
-        raise typer.BadParameter(
-            "--method spd fits one profile (several demonstrations: not yet)", param_hint="DEMO"
-        )
-    demo, notes = read_spd(demos[0], drop_invalid=read.get("drop_invalid", False))
+    profiles, notes = [], []
+    for path in demos:
+        profile, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
+        profiles.append(profile)
+        notes.extend(more)
     try:
-        estimator = SpdDmp(**settings).fit(demo, period=period)
+        estimator = SpdDmp(**settings).fit(
+            profiles[0] if len(profiles) == 1 else profiles, period=period
+        )
     except InputError as exc:
-        raise exc.prefixed(f"{demo.source}: ") from None
+        if len(profiles) > 1:
+            raise
+        raise exc.prefixed(f"{profiles[0].source}: ") from None
     report = estimator.fit_report_
     model = model_json.model_from_fit(estimator)
     output.emit(model_json.dumps(model).encode(), output_path)

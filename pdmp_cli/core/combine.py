@@ -22,7 +22,13 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.trajectory import Trajectory, resample_uniform
 
-__all__ = ["MAX_PERIOD_SPREAD", "Combined", "combine_demonstrations"]
+__all__ = [
+    "MAX_PERIOD_SPREAD",
+    "Combined",
+    "best_shift",
+    "combine_demonstrations",
+    "mean_cycle_on_grid",
+]
 
 MAX_PERIOD_SPREAD = 0.05
 """Largest relative difference between the demonstrations' periods (max / min - 1)."""
@@ -73,14 +79,18 @@ def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
 def _mean_cycle(demo: Trajectory, period: float, mu: np.ndarray) -> np.ndarray:
     """The demonstration's mean cycle in the tangent space at ``mu`` on the phase grid (m, 3)."""
     phi = 2.0 * np.pi * demo.t_s / period
-    zeta = quat.log_mu(demo.q_wxyz, mu)
-    per_cycle = period / demo.median_step_s
+    return mean_cycle_on_grid(phi, quat.log_mu(demo.q_wxyz, mu), period / demo.median_step_s)
+
+
+def mean_cycle_on_grid(phi: np.ndarray, y: np.ndarray, per_cycle: float) -> np.ndarray:
+    """The mean cycle of samples ``y`` (n, d) at phases ``phi`` (rad) on the alignment's phase
+    grid (m, d): a Fourier series of at most ten harmonics (its shape, for the alignment)."""
     k = max(1, min(_HARMONICS, int((per_cycle - 1) // 2)))
-    coef = fourier.fit(phi, zeta, k)
+    coef = fourier.fit(phi, y, k)
     return fourier.evaluate(coef, 2.0 * np.pi * np.arange(_GRID) / _GRID)
 
 
-def _best_shift(reference: np.ndarray, cycle: np.ndarray) -> float:
+def best_shift(reference: np.ndarray, cycle: np.ndarray) -> float:
     """The phase ``s`` (rad) maximising ``sum <reference(phi), cycle(phi + s)>`` (parabolic
     refinement of the best grid shift)."""
     spec = np.conj(np.fft.rfft(reference, axis=0)) * np.fft.rfft(cycle, axis=0)
@@ -140,7 +150,7 @@ def combine_demonstrations(
     mu = quat.path_mean(np.concatenate([p.q_wxyz for p in parts]))
     first = _mean_cycle(parts[0], periods[0], mu)
     shifts = [0.0] + [
-        _best_shift(first, _mean_cycle(p, T, mu))
+        best_shift(first, _mean_cycle(p, T, mu))
         for p, T in zip(parts[1:], periods[1:], strict=True)
     ]
     step = min(p.median_step_s for p in parts)

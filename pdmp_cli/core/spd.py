@@ -19,7 +19,7 @@ Matrices are ``(..., n, n)`` arrays, ``2 <= n <= 6``; time in seconds.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -240,42 +240,72 @@ class SpdDmp(Estimator):
         return root
 
     # -- fitting -----------------------------------------------------------------------------
-    def fit(self, demo: SpdDemo, *, period: float | None = None) -> SpdDmp:
-        """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`).
+    def fit(self, demo: SpdDemo | Sequence[SpdDemo], *, period: float | None = None) -> SpdDmp:
+        """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`), or of
+        several demonstrations of one task (a sequence of :class:`SpdDemo`).
 
         ``period`` in seconds; None estimates it from a recording of several cycles, or takes a
-        closed profile as one cycle (period = span + one sample step), with a note.
+        closed profile as one cycle (period = span + one sample step), with a note. Several
+        demonstrations each need several cycles (or ``period``); their periods may differ by
+        :data:`~pdmp_cli.core.combine.MAX_PERIOD_SPREAD` at most, and their phases are aligned
+        to the first one's by the cross-correlation of their mean cycles (as for orientations,
+        :mod:`pdmp_cli.core.combine`).
         """
-        t = np.asarray(demo.t_s, dtype=float)
-        k = np.asarray(demo.k, dtype=float)
-        n = k.shape[-1]
+        demos = [demo] if isinstance(demo, SpdDemo) else list(demo)
+        if not demos:
+            raise InputError("expected at least one demonstration")
+        sizes = {np.shape(d.k)[-1] for d in demos}
+        if len(sizes) > 1:
+            raise InputError(
+                "the demonstrations hold matrices of different sizes: "
+                + ", ".join(f"{d.source} {np.shape(d.k)[-1]} x {np.shape(d.k)[-1]}" for d in demos)
+            )
+        n = sizes.pop()
         given = self.get_params().get("size")
         if given is not None and int(given) != n:
             raise InputError(f"the demonstration holds {n} x {n} matrices, not {given} x {given}")
         self.size = n
         hp = self.hp_ = self.resolved_hyperparameters()
-        if len(t) < 16:
-            raise InputError(f"too few samples: {len(t)} (expected at least 16)")
-        steps = np.diff(t)
-        if not np.all(steps > 0):
-            raise InputError("time: expected strictly increasing timestamps")
-        step = stats.median(steps)
+        times, steps = [], []
+        for d in demos:
+            t = np.asarray(d.t_s, dtype=float)
+            where = f"{d.source}: " if len(demos) > 1 else ""
+            if len(t) < 16:
+                raise InputError(f"{where}too few samples: {len(t)} (expected at least 16)")
+            if not np.all(np.diff(t) > 0):
+                raise InputError(f"{where}time: expected strictly increasing timestamps")
+            times.append(t)
+            steps.append(stats.median(np.diff(t)))
+        k = np.concatenate([np.asarray(d.k, dtype=float) for d in demos])
         sigma = karcher_mean(k)
         root = sqrtm(sigma)
         xi = log_at(root, k)
         notes: list[Message] = []
         confidence = None
-        if period is None:
-            period, source, confidence, notes = _period(t, xi, step)
+        if len(demos) == 1:
+            step = steps[0]
+            if period is None:
+                period, source, confidence, notes = _period(times[0], xi, step)
+            else:
+                source = "given"
+            phi = 2.0 * np.pi * (times[0] - times[0][0]) / period
+            cycles = max(1, round((times[0][-1] - times[0][0] + step) / period))
         else:
-            source = "given"
+            xis = np.split(xi, np.cumsum([len(t) for t in times])[:-1])
+            source = "given" if period is not None else "estimated"
+            period, phi, notes = _combine(demos, times, xis, steps, period)
+            step = min(steps)
+            cycles = sum(
+                max(1, round((t[-1] - t[0] + s) / period))
+                for t, s in zip(times, steps, strict=True)
+            )
+            self.inputs_ = [(d.source, _digest(d), len(d.t_s)) for d in demos]
         per_cycle = period / step
         if per_cycle < 16:
             raise InputError(
                 f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
                 f"({period:.6g} s at a {step:.6g} s step)"
             )
-        phi = 2.0 * np.pi * (t - t[0]) / period
         coef, harmonics = smoothed_cycle(phi, xi, hp["harmonics"], hp["n_basis"], per_cycle, notes)
         m = max(16 * hp["n_basis"], 1024)
         grid = 2.0 * np.pi * np.arange(m) / m
@@ -301,8 +331,8 @@ class SpdDmp(Estimator):
         self.y0_ = fourier.evaluate(coef, np.zeros(1))[0]
         self.velocity0_ = fourier.evaluate(coef, np.zeros(1), 1)[0]
         report = FitReport(
-            samples=len(t),
-            duration_s=float(t[-1] - t[0]),
+            samples=len(k),
+            duration_s=float(sum(t[-1] - t[0] for t in times)),
             step_s=step,
             harmonics=harmonics,
             resampled=False,
@@ -310,13 +340,19 @@ class SpdDmp(Estimator):
             period_source=source,
             period_confidence=confidence,
         )
-        self._settle(t, k, phi, report)
+        self._settle(k, phi, report)
+        report.cycles = cycles
         self.fit_report_ = report
-        self.input_ = demo.source
-        self.input_sha256_ = demo.sha256 or hashlib.sha256(t.tobytes() + k.tobytes()).hexdigest()
+        if len(demos) == 1:
+            self.input_, self.input_sha256_ = demos[0].source, _digest(demos[0])
+        else:
+            self.input_ = " + ".join(d.source for d in demos)
+            self.input_sha256_ = hashlib.sha256(
+                "+".join(_digest(d) for d in demos).encode()
+            ).hexdigest()
         return self
 
-    def _settle(self, t: np.ndarray, k: np.ndarray, phi: np.ndarray, report: FitReport) -> None:
+    def _settle(self, k: np.ndarray, phi: np.ndarray, report: FitReport) -> None:
         """Start later rollouts on the limit cycle, and measure the last of a few cycles against
         every demonstrated sample (affine-invariant distance)."""
         per_cycle = max(16, round(self.period_ * self.rate_hz_))
@@ -324,14 +360,22 @@ class SpdDmp(Estimator):
         y, z = self._integrate(self.y0_, self.velocity0_, DIAGNOSTIC_CYCLES * per_cycle + 1, dt)
         first = (DIAGNOSTIC_CYCLES - 1) * per_cycle
         self.y0_, self.velocity0_ = y[first].copy(), z[first].copy()
-        # The last cycle at the samples' phases (linear in the coordinates between steps).
+        # The last cycle at the samples' phases: read off where they fall on its steps, else
+        # its Fourier series (linear interpolation between steps would add h^2 y''/8, 5e-4 on
+        # the sample profile, to the error of samples between steps: several demonstrations).
         grid = np.arange(per_cycle + 1) * (2.0 * np.pi / per_cycle)
         at = np.mod(phi, 2.0 * np.pi)
-        model_xi = np.column_stack([np.interp(at, grid, y[first:, j]) for j in range(y.shape[1])])
+        index = at * (per_cycle / (2.0 * np.pi))
+        if np.all(np.abs(index - np.round(index)) < 1e-6):
+            model_xi = np.column_stack(
+                [np.interp(at, grid, y[first:, j]) for j in range(y.shape[1])]
+            )
+        else:
+            order = min((per_cycle - 1) // 2, 2 * self.hp_["n_basis"])
+            model_xi = fourier.evaluate(fourier.fit(grid[:-1], y[first:-1], order), at)
         errors = distance(exp_at(self.root_, model_xi), k)
         report.max_error_rad = float(np.max(errors))
         report.rms_error_rad = float(np.sqrt(np.mean(errors**2)))
-        report.cycles = max(1, round((t[-1] - t[0] + 1.0 / self.rate_hz_) / self.period_))
 
     # -- generation --------------------------------------------------------------------------
     def _integrate(
@@ -538,6 +582,79 @@ def _period(
         f"from the first, affine-invariant, over a {2 * extent:.3g} range); give "
         f"{option('period')}"
     )
+
+
+def _digest(demo: SpdDemo) -> str:
+    """The demonstration's file digest, else one of its arrays."""
+    if demo.sha256:
+        return demo.sha256
+    t, k = np.asarray(demo.t_s, dtype=float), np.asarray(demo.k, dtype=float)
+    return hashlib.sha256(t.tobytes() + k.tobytes()).hexdigest()
+
+
+def _combine(
+    demos: list[SpdDemo],
+    times: list[np.ndarray],
+    xis: list[np.ndarray],
+    steps: list[float],
+    period: float | None,
+) -> tuple[float, np.ndarray, list[Message]]:
+    """The model period and every sample's aligned phase (increasing over the demonstrations,
+    one after another) of several profiles, by the orientation rule
+    (:func:`pdmp_cli.core.combine.combine_demonstrations`): each one's period (estimated, or
+    ``period``; one closed cycle refused), periods within ``MAX_PERIOD_SPREAD``, phases
+    aligned to the first's by the cross-correlation of the mean cycles, the period the
+    sample-weighted mean."""
+    from pdmp_cli.core.combine import MAX_PERIOD_SPREAD, best_shift, mean_cycle_on_grid
+
+    periods, notes = [], []
+    for d, t, xi, step in zip(demos, times, xis, steps, strict=True):
+        if period is not None:
+            periods.append(float(period))
+            continue
+        try:
+            p, source, _, more = _period(t, xi, step)
+        except InputError as exc:
+            raise exc.prefixed(f"{d.source}: ") from None
+        if source == "one-cycle":
+            raise InputError(
+                f"{d.source}: no period estimate (it reads as one closed cycle): to combine "
+                f"demonstrations each must hold several cycles, or give {option('period')}"
+            )
+        periods.append(p)
+        notes.extend(Message(f"{d.source}: {getattr(m, 'template', m)}") for m in more)
+    spread = max(periods) / min(periods) - 1.0
+    if spread > MAX_PERIOD_SPREAD:
+        listed = ", ".join(f"{d.source} {p:.4g} s" for d, p in zip(demos, periods, strict=True))
+        raise InputError(
+            f"the demonstrations' periods differ by {100 * spread:.0f} % ({listed}), more than "
+            f"{100 * MAX_PERIOD_SPREAD:.0f} %: one model replays one period; fit them "
+            f"separately, or give {option('period')} to fit them all at one"
+        )
+    cycles = [
+        mean_cycle_on_grid(2.0 * np.pi * (t - t[0]) / p, xi, p / step)
+        for t, xi, p, step in zip(times, xis, periods, steps, strict=True)
+    ]
+    shifts = [0.0] + [best_shift(cycles[0], c) for c in cycles[1:]]
+    phases, turn = [], 0.0
+    for t, p, shift in zip(times, periods, shifts, strict=True):
+        phi = 2.0 * np.pi * (t - t[0]) / p - shift  # its phase psi is the first one's psi - s
+        phi = phi + turn - 2.0 * np.pi * np.floor(phi[0] / (2.0 * np.pi))
+        turn = 2.0 * np.pi * np.ceil(phi[-1] / (2.0 * np.pi) + 1.0)
+        phases.append(phi)
+    weights = np.array([len(t) for t in times], dtype=float)
+    model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
+    notes.append(
+        Message(
+            f"combined {len(demos)} demonstrations ("
+            + ", ".join(
+                f"{d.source}: {len(t)} samples, period {p:.6g} s, phase {np.degrees(s):+.1f} deg"
+                for d, t, p, s in zip(demos, times, periods, shifts, strict=True)
+            )
+            + f"), aligned to the first; replayed at {model_period:.6g} s"
+        )
+    )
+    return model_period, np.concatenate(phases), notes
 
 
 def distance_of_coordinates(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -179,3 +179,23 @@ def test_plot_refuses_mixing_spd_and_orientation_files(tmp_path: Path) -> None:
     res = run("plot", str(SAMPLE), "--cycles", "2", "-o", str(fig))
     assert res.returncode == 2 and b"applies to a model file" in res.stderr
     assert not fig.exists()
+
+
+def test_fit_of_several_spd_demonstrations(tmp_path: Path) -> None:
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(700) / 100.0
+    a = write_profile(tmp_path / "a.csv", profile.k(t), t)
+    b = write_profile(tmp_path / "b.csv", profile.k(t + 0.5), t, full=True)
+    model = tmp_path / "k.json"
+    res = run("fit", str(a), str(b), "--method", "spd", "-o", str(model))
+    assert res.returncode == 0, res.stderr
+    assert b"combined 2 demonstrations" in res.stderr and b"phase +270.0 deg" in res.stderr
+    import json
+
+    saved = json.loads(model.read_text())
+    assert [i["input"] for i in saved["provenance"]["inputs"]] == [str(a), str(b)]
+    assert saved["diagnostics"]["train_max_error_rad"] < 1e-4
+    fast = write_profile(tmp_path / "c.csv", synthetic.stiffness(period_s=1.5).k(t), t)
+    res = run("fit", str(a), str(fast), "--method", "spd", "-o", str(tmp_path / "x.json"))
+    assert res.returncode == 3 and res.stderr.count(b"\n") == 1
+    assert b"periods differ by 33 %" in res.stderr and not (tmp_path / "x.json").exists()

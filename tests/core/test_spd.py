@@ -170,3 +170,45 @@ def test_bad_starts_are_refused() -> None:
         est.rollout(start=np.diag([1.0, -1.0, 1.0]))
     with pytest.raises(InputError, match="symmetric"):
         est.rollout(start=np.array([[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]))
+
+
+def test_several_demonstrations_are_aligned_and_fitted_as_one_cycle() -> None:
+    """Two recordings of one profile, the second started 0.7 s (126 deg) into the cycle and 2 %
+    slower: the model is the profile's cycle from the first one's phase 0, and its training
+    error (the second's samples fall between the diagnostic rollout's steps) is as small."""
+    profile = synthetic.stiffness(period_s=2.0)
+    t1 = np.arange(800) / 100.0
+    t2 = np.arange(900) / 100.0
+    slow = synthetic.stiffness(period_s=2.04)
+    second = slow.k(t2 + 0.7 * 1.02)
+    est = spd.SpdDmp(n_basis=100).fit(
+        [spd.SpdDemo(t1, profile.k(t1), "a.csv"), spd.SpdDemo(t2, second, "b.csv")]
+    )
+    weighted = (800 * 2.0 + 900 * 2.04) / 1700
+    assert est.period_ == pytest.approx(weighted, rel=1e-5)
+    notes = " ".join(str(n) for n in est.fit_report_.notes)
+    assert "combined 2 demonstrations" in notes and "phase +234.0 deg" in notes  # -126 deg
+    roll = est.rollout(cycles=1, rate=100.0)
+    truth = profile.at_phase(2 * np.pi * roll.t_s / est.period_)
+    assert float(np.max(spd.distance(roll.k, truth))) < 1e-5  # measured 3.4e-7
+    assert est.fit_report_.max_error_rad < 1e-5  # 3.0e-7; 5.4e-4 if interpolated linearly
+    assert [name for name, _, _ in est.inputs_] == ["a.csv", "b.csv"]
+    assert est.fit_report_.cycles == 4 + 4  # 8 s / 2 s and 9 s / 2.04 s
+
+
+def test_several_demonstrations_that_disagree_are_refused() -> None:
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(800) / 100.0
+    a = spd.SpdDemo(t, profile.k(t), "a.csv")
+    fast = synthetic.stiffness(period_s=1.8)
+    with pytest.raises(InputError, match=r"periods differ by 11 % \(a.csv 2 s, b.csv 1.8 s\)"):
+        spd.SpdDmp().fit([a, spd.SpdDemo(t, fast.k(t), "b.csv")])
+    one = np.arange(200) / 100.0
+    with pytest.raises(InputError, match=r"b\.csv: no period estimate .* one closed cycle"):
+        spd.SpdDmp().fit([a, spd.SpdDemo(one, profile.k(one), "b.csv")])
+    two = np.stack([np.diag([100.0 + np.sin(x), 200.0]) for x in t])
+    with pytest.raises(InputError, match=r"different sizes: a\.csv 3 x 3, c\.csv 2 x 2"):
+        spd.SpdDmp().fit([a, spd.SpdDemo(t, two, "c.csv")])
+    # With a period given, a one-cycle demonstration joins.
+    est = spd.SpdDmp().fit([a, spd.SpdDemo(one, profile.k(one), "b.csv")], period=2.0)
+    assert est.period_ == 2.0 and est.fit_report_.period_source == "given"
