@@ -350,7 +350,6 @@ def _fit_spd(
     for flag, given in (
         ("--online", online),
         ("--force", force),
-        ("--phase oscillator", phase is PhaseChoice.oscillator),
         ("--columns", read.get("columns") is not None),
         ("--msg-type", read.get("msg_type") is not None),
         ("--time-unit", read.get("time_unit") is not None),
@@ -362,10 +361,22 @@ def _fit_spd(
         profile, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
         profiles.append(profile)
         notes.extend(more)
-    try:
-        estimator = SpdDmp(**settings).fit(
-            profiles[0] if len(profiles) == 1 else profiles, period=period
+    if phase is PhaseChoice.oscillator and len(profiles) > 1:
+        raise typer.BadParameter(
+            "follows one demonstration's drift; several demonstrations are phased by their own "
+            "periods",
+            param_hint="--phase oscillator",
         )
+    try:
+        if phase is PhaseChoice.oscillator:
+            from pdmp_cli.core.spd import sample_phase
+
+            phases, settled = sample_phase(profiles[0], period)
+            estimator = SpdDmp(**settings).fit(profiles[0], period=settled, phase=phases)
+        else:
+            estimator = SpdDmp(**settings).fit(
+                profiles[0] if len(profiles) == 1 else profiles, period=period
+            )
     except InputError as exc:
         if len(profiles) > 1:
             raise

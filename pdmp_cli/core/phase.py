@@ -40,6 +40,7 @@ __all__ = [
     "period_signal",
     "phase_signal",
     "sample_phase",
+    "signal_oscillator_phase",
 ]
 
 
@@ -380,11 +381,25 @@ def oscillator_phase(
     oscillator starts at ``2 pi / period_s`` (an estimate, see :func:`estimate_period`) and runs
     in time scaled by that frequency.
     """
+    return signal_oscillator_phase(t_s, phase_signal(q_wxyz), period_s=period_s, k=k, m=m, eta=eta)
+
+
+def signal_oscillator_phase(
+    t_s: np.ndarray,
+    signal: np.ndarray,
+    *,
+    period_s: float,
+    k: float = 10.0,
+    m: int = 10,
+    eta: float = 2.0,
+) -> OscillatorTrack:
+    """The adaptive oscillator of :func:`oscillator_phase` on any rhythmic signal (n, d) at
+    uniform times ``t_s`` (s): driven by its first principal component (the signal's mean
+    removed by the caller), started at ``2 pi / period_s``."""
     checked = resolve(OSCILLATOR_OPTIONS, {"k": k, "m": m, "eta": eta, "period": period_s})
     k, m, eta, period_s = checked["k"], checked["m"], checked["eta"], checked["period"]
     if period_s is None:
         raise InputError("period: the oscillator needs a start period")
-    signal = phase_signal(q_wxyz)
     direction = np.linalg.svd(signal, full_matrices=False)[2][0]
     # The paper's K, M, eta suit rhythms near 1 Hz; run the oscillator in time measured in
     # starting periods, so they behave alike for a 0.2 Hz gait and a 3 Hz shake.

@@ -44,6 +44,7 @@ __all__ = [
     "karcher_mean",
     "log_at",
     "mandel_size",
+    "sample_phase",
     "to_mandel",
 ]
 
@@ -240,7 +241,13 @@ class SpdDmp(Estimator):
         return root
 
     # -- fitting -----------------------------------------------------------------------------
-    def fit(self, demo: SpdDemo | Sequence[SpdDemo], *, period: float | None = None) -> SpdDmp:
+    def fit(
+        self,
+        demo: SpdDemo | Sequence[SpdDemo],
+        *,
+        period: float | None = None,
+        phase: np.ndarray | None = None,
+    ) -> SpdDmp:
         """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`), or of
         several demonstrations of one task (a sequence of :class:`SpdDemo`).
 
@@ -250,10 +257,19 @@ class SpdDmp(Estimator):
         :data:`~pdmp_cli.core.combine.MAX_PERIOD_SPREAD` at most, and their phases are aligned
         to the first one's by the cross-correlation of their mean cycles (as for orientations,
         :mod:`pdmp_cli.core.combine`).
+
+        ``phase``: the phase of every sample of one demonstration (rad, unwrapped; e.g.
+        :func:`sample_phase`, the adaptive oscillator's) instead of ``2 pi t / period``; the
+        period replayed is then ``period``, else the record's span over its turns.
         """
         demos = [demo] if isinstance(demo, SpdDemo) else list(demo)
         if not demos:
             raise InputError("expected at least one demonstration")
+        if phase is not None and len(demos) > 1:
+            raise InputError(
+                "phase: follows one demonstration's drift; several demonstrations are phased by "
+                "their own periods"
+            )
         sizes = {np.shape(d.k)[-1] for d in demos}
         if len(sizes) > 1:
             raise InputError(
@@ -282,7 +298,20 @@ class SpdDmp(Estimator):
         xi = log_at(root, k)
         notes: list[Message] = []
         confidence = None
-        if len(demos) == 1:
+        if phase is not None:
+            step = steps[0]
+            phi = np.asarray(phase, dtype=float)
+            turns = (phi[-1] - phi[0]) / (2.0 * np.pi) if len(phi) == len(k) else 0.0
+            if not (np.all(np.isfinite(phi)) and turns > 0 and np.all(np.diff(phi) >= 0)):
+                raise InputError(
+                    f"phase: expected {len(k)} finite phases that advance over the record"
+                )
+            if period is None:
+                period = float(times[0][-1] - times[0][0]) / turns
+            phi = phi - phi[0]
+            source = "oscillator"
+            cycles = max(1, round(turns))
+        elif len(demos) == 1:
             step = steps[0]
             if period is None:
                 period, source, confidence, notes = _period(times[0], xi, step)
@@ -582,6 +611,37 @@ def _period(
         f"from the first, affine-invariant, over a {2 * extent:.3g} range); give "
         f"{option('period')}"
     )
+
+
+def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarray, float]:
+    """The adaptive oscillator's phase at every sample of an SPD profile (rad, unwrapped) and
+    the period it settled on (s): what ``fit --method spd --phase oscillator`` fits with.
+
+    The oscillator (:func:`pdmp_cli.core.phase.signal_oscillator_phase`) is driven by the
+    profile's tangent coordinates at its Karcher mean, resampled to a uniform grid, from
+    ``period_s`` (default: the estimate of :meth:`SpdDmp.fit`, which must come from several
+    cycles); the replay period is its mean frequency over the second half of the record.
+    """
+    from pdmp_cli.core.phase import signal_oscillator_phase
+
+    t = np.asarray(demo.t_s, dtype=float)
+    k = np.asarray(demo.k, dtype=float)
+    if len(t) < 16 or not np.all(np.diff(t) > 0):
+        raise InputError("time: expected at least 16 strictly increasing timestamps")
+    xi = log_at(sqrtm(karcher_mean(k)), k)
+    step = stats.median(np.diff(t))
+    if period_s is None:
+        period_s, source, _, _ = _period(t, xi, step)
+        if source != "estimated":
+            raise InputError(
+                "the oscillator needs a start period and the profile reads as one closed "
+                f"cycle: give {option('period')}"
+            )
+    uniform = t[0] + np.arange(max(2, int((t[-1] - t[0]) / step) + 1)) * step
+    signal = np.column_stack([np.interp(uniform, t, xi[:, j]) for j in range(xi.shape[1])])
+    track = signal_oscillator_phase(uniform - t[0], signal - signal.mean(axis=0), period_s=period_s)
+    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
+    return np.interp(t, uniform, track.phase), settled
 
 
 def _digest(demo: SpdDemo) -> str:

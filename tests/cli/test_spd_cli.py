@@ -124,7 +124,7 @@ def test_bad_profiles_are_refused_in_one_line(tmp_path: Path, edit: str, message
     [
         (["--topic", "/k"], b"--topic"),
         (["--online"], b"--online"),
-        (["--phase", "oscillator"], b"--phase oscillator"),
+        (["--force"], b"--force"),
     ],
 )
 def test_orientation_options_are_refused_for_spd(tmp_path: Path, args, hint: bytes) -> None:
@@ -199,3 +199,28 @@ def test_fit_of_several_spd_demonstrations(tmp_path: Path) -> None:
     res = run("fit", str(a), str(fast), "--method", "spd", "-o", str(tmp_path / "x.json"))
     assert res.returncode == 3 and res.stderr.count(b"\n") == 1
     assert b"periods differ by 33 %" in res.stderr and not (tmp_path / "x.json").exists()
+
+
+def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
+    """A profile whose period drifts from 2 s to 2.3 s over 20 cycles: no fixed period fits it;
+    the adaptive oscillator's phase does, but for its lock-in over the first cycle (the largest
+    error stays there, as for orientations; the RMS is what improves)."""
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(4300) / 100.0
+    f0, f1 = 1 / 2.0, 1 / 2.3  # Hz, linearly from the first sample to the last
+    phase = 2 * np.pi * (f0 * t + (f1 - f0) * t**2 / (2 * t[-1]))
+    demo = write_profile(tmp_path / "drift.csv", profile.at_phase(phase), t)
+    fixed, tracked = tmp_path / "fixed.json", tmp_path / "tracked.json"
+    res = run("fit", str(demo), "--method", "spd", "--period", "2.15", "-o", str(fixed))
+    assert res.returncode == 0, res.stderr
+    res = run("fit", str(demo), "--method", "spd", "--phase", "oscillator", "-o", str(tracked))
+    assert res.returncode == 0, res.stderr
+    import json
+
+    err_fixed = json.loads(fixed.read_text())["diagnostics"]["train_rms_error_rad"]
+    saved = json.loads(tracked.read_text())
+    err_tracked = saved["diagnostics"]["train_rms_error_rad"]
+    assert saved["diagnostics"]["period_source"] == "oscillator"
+    assert err_tracked < 0.5 * err_fixed, (err_tracked, err_fixed)  # measured 0.19 vs 0.71
+    two = run("fit", str(demo), str(SAMPLE), "--method", "spd", "--phase", "oscillator")
+    assert two.returncode == 2 and b"follows one demonstration's drift" in two.stderr
