@@ -261,6 +261,8 @@ def fit_command(
             msg_type=read["msg_type"],
         )
         return
+    for path in demos:
+        _note_ignored_matrix_columns(path)
     if len(demos) == 1:
         fit_and_write(load(demo, read))
         return
@@ -328,6 +330,32 @@ def _fit_online(
                 output.info(exc, prefix=f"checkpoint at {len(snap.t)} rows skipped: ")
 
 
+def _mixed_columns(path: str) -> tuple[list[str], list[str]]:
+    """Matrix-entry and quaternion column names of a CSV's header (empty for other inputs)."""
+    import re
+
+    from pdmp_cli.cli.readers import first_line
+
+    line = first_line(path)
+    if not re.search(r"(^|,)\s*[A-Za-z]+_?[1-9][1-9]\s*(,|$)", line):
+        return [], []  # no matrix entry: the orientation path imports nothing more
+    from pdmp_cli.io.spd_table import matrix_and_quaternion_columns
+
+    return matrix_and_quaternion_columns(line)
+
+
+def _note_ignored_matrix_columns(path: str) -> None:
+    """Say so when an orientation demonstration also holds a matrix profile: the orientation
+    model does not learn it (never silently)."""
+    matrix, quaternion = _mixed_columns(path)
+    if matrix and quaternion:
+        output.info(
+            f"{path}: the matrix columns ({', '.join(matrix)}) are not part of an orientation "
+            "model and are ignored; fit them with --method spd (one model carrying both is not "
+            "built yet)"
+        )
+
+
 def _fit_spd(
     demos: list[str],
     settings: dict,
@@ -358,6 +386,13 @@ def _fit_spd(
             raise typer.BadParameter(f"does not apply to --method spd ({why})", param_hint=flag)
     profiles, notes = [], []
     for path in demos:
+        matrix, quaternion = _mixed_columns(path)
+        if matrix and quaternion:
+            output.info(
+                f"{path}: fitting the matrix columns ({', '.join(matrix)}); its orientation "
+                f"columns ({', '.join(quaternion)}) are not part of an spd model (fit them "
+                "without --method spd: one model carrying both is not built yet)"
+            )
         profile, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
         profiles.append(profile)
         notes.extend(more)

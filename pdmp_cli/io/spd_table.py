@@ -27,7 +27,14 @@ from pdmp_cli.core.spd import (
 from pdmp_cli.io.fastcsv import format_table
 from pdmp_cli.io.tabular import _normalise, display_name, read_bytes, time_unit_of
 
-__all__ = ["MatrixTable", "is_spd_header", "read_matrices", "read_spd", "spd_csv_piece"]
+__all__ = [
+    "MatrixTable",
+    "is_spd_header",
+    "matrix_and_quaternion_columns",
+    "read_matrices",
+    "read_spd",
+    "spd_csv_piece",
+]
 
 _ENTRY = re.compile(r"^([a-z]+)_?([1-9])([1-9])$")
 _TIMES = ("t", "time", "timestamp", "stamp", "t_s", "time_s")
@@ -42,6 +49,15 @@ def _entries(names: list[str]) -> dict[tuple[str, int, int], int]:
         if m:
             found[(m.group(1), int(m.group(2)), int(m.group(3)))] = j
     return found
+
+
+def matrix_and_quaternion_columns(line: str) -> tuple[list[str], list[str]]:
+    """The matrix-entry columns (``k11, k12, ...``; not the eigenvalues ``l1..``) and the
+    quaternion columns (``qw, qx, qy, qz`` or ``w, x, y, z`` style) a CSV header names."""
+    names = [c.strip() for c in line.split(",")]
+    matrix = [names[j] for key, j in sorted(_entries(names).items()) if key[0] != "l"]
+    quaternion = [c for c in names if _normalise(c)[0] in {"qw", "qx", "qy", "qz"}]
+    return matrix, quaternion
 
 
 def is_spd_header(line: str) -> bool:

@@ -224,3 +224,29 @@ def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
     assert err_tracked < 0.5 * err_fixed, (err_tracked, err_fixed)  # measured 0.19 vs 0.71
     two = run("fit", str(demo), str(SAMPLE), "--method", "spd", "--phase", "oscillator")
     assert two.returncode == 2 and b"follows one demonstration's drift" in two.stderr
+
+
+def test_a_file_with_orientation_and_matrix_columns_says_what_each_fit_ignores(
+    tmp_path: Path,
+) -> None:
+    """An orientation model does not carry a stiffness profile yet: neither fit drops the other
+    half of such a file silently."""
+    from pdmp_cli.core import quaternion as quat
+
+    t = np.arange(800) / 100.0
+    k = synthetic.stiffness(period_s=2.0).k(t)
+    q = quat.exp(np.column_stack([0.3 * np.sin(np.pi * t), 0.2 * np.cos(np.pi * t), 0 * t]))
+    path = write_profile(tmp_path / "pose_k.csv", k, t)
+    lines = path.read_text().splitlines()
+    rows = [f"{a},{w},{x},{y},{z}" for a, (w, x, y, z) in zip(lines[1:], q, strict=True)]
+    path.write_text("\n".join([lines[0] + ",qw,qx,qy,qz", *rows]) + "\n")
+    res = run("fit", str(path), "-o", str(tmp_path / "q.json"))
+    assert res.returncode == 0, res.stderr
+    assert b"the matrix columns (k11, k12, k13, k22, k23, k33) are not part of an orientation" in (
+        res.stderr
+    )
+    res = run("fit", str(path), "--method", "spd", "-o", str(tmp_path / "k.json"))
+    assert res.returncode == 0, res.stderr
+    assert b"its orientation columns (qw, qx, qy, qz) are not part of an spd model" in res.stderr
+    plain = run("fit", str(REPO / "sample_data" / "wiping.csv"), "-o", str(tmp_path / "w.json"))
+    assert b"matrix columns" not in plain.stderr
