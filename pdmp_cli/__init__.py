@@ -32,11 +32,14 @@ __all__ = [
     "QpDmp",
     "RmpDmp",
     "Rollout",
+    "SpdDemo",
+    "SpdDmp",
     "Trajectory",
     "__version__",
     "fit",
     "load_model",
     "methods",
+    "read_spd_profile",
     "read_trajectory",
     "save_model",
     "write_trajectory",
@@ -52,23 +55,34 @@ _EXPORTS = {
     "QpDmp": "pdmp_cli.core.qp",
     "RmpDmp": "pdmp_cli.core.rmp",
     "Rollout": "pdmp_cli.core.rollout",
+    "SpdDemo": "pdmp_cli.core.spd",
+    "SpdDmp": "pdmp_cli.core.spd",
     "Trajectory": "pdmp_cli.core.trajectory",
     "fit": "pdmp_cli.api",
     "load_model": "pdmp_cli.api",
     "methods": "pdmp_cli.api",
+    "read_spd_profile": "pdmp_cli.api",
     "read_trajectory": "pdmp_cli.api",
     "save_model": "pdmp_cli.api",
     "write_trajectory": "pdmp_cli.io.export",
 }
 
 if TYPE_CHECKING:
-    from pdmp_cli.api import fit, load_model, methods, read_trajectory, save_model
+    from pdmp_cli.api import (
+        fit,
+        load_model,
+        methods,
+        read_spd_profile,
+        read_trajectory,
+        save_model,
+    )
     from pdmp_cli.core.errors import InputError, ModelFormatError, PdmpError
     from pdmp_cli.core.follow import Follower, FollowState
     from pdmp_cli.core.methods import METHODS
     from pdmp_cli.core.qp import QpDmp
     from pdmp_cli.core.rmp import RmpDmp
     from pdmp_cli.core.rollout import Rollout
+    from pdmp_cli.core.spd import SpdDemo, SpdDmp
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

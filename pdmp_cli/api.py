@@ -25,7 +25,7 @@ from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
-__all__ = ["fit", "load_model", "methods", "read_trajectory", "save_model"]
+__all__ = ["fit", "load_model", "methods", "read_spd_profile", "read_trajectory", "save_model"]
 
 PathLike = str | os.PathLike[str]
 
@@ -104,6 +104,7 @@ def fit(
     force: bool = False,
     position: bool = True,
     segment: Literal["auto", "all"] = "auto",
+    stiffness: Any = None,
     **hyperparameters: Any,
 ) -> PeriodicQuaternionDmp:
     """Learn a periodic DMP from a demonstration, as ``pdmp fit`` does.
@@ -125,6 +126,9 @@ def fit(
     position : also learn the positions of a pose demonstration
     segment : ``"auto"`` fits only the steady rhythmic part of a multi-cycle recording with a
         clear non-rhythmic head or tail (a note names the window); ``"all"`` fits every sample
+    stiffness : a :class:`~pdmp_cli.core.spd.SpdDemo` recorded with one demonstration (times
+        in its recording time), learned on the motion's phase and carried by the model
+        (``.stiffness_``; rollouts gain ``.stiffness``)
     **hyperparameters : the method's options (``n_basis=80``, ``alpha_z=48``, ...), as in
         ``configs/default.yaml``
 
@@ -141,6 +145,8 @@ def fit(
     if isinstance(demo, list):
         demos = [_as_demo(d) for d in demo]
         if len(demos) > 1:
+            if stiffness is not None:
+                raise ValueError("stiffness: carried by a model of one demonstration")
             return _fit_several(estimator, demos, period, phase, force, position, segment)
         demo = demos[0]
     traj = _as_demo(demo)
@@ -158,6 +164,7 @@ def fit(
         position=position,
         force=force,
         segment=segment == "auto",
+        stiffness=stiffness,
     )
 
 
@@ -236,6 +243,17 @@ def load_model(path: PathLike) -> PeriodicQuaternionDmp:
     estimator = model_json.estimator_from_model(model)
     estimator.model_file_ = model
     return estimator
+
+
+def read_spd_profile(source: PathLike, *, drop_invalid: bool = False) -> Any:
+    """An SPD profile (stiffness, damping) from a CSV file: ``t`` and the matrix entries by name
+    (``k11,k12,...``, the upper triangle or all n^2), as ``pdmp fit --method spd`` reads it; a
+    :class:`~pdmp_cli.core.spd.SpdDemo` for ``SpdDmp().fit`` or ``fit(..., stiffness=)``.
+    Rows that are not symmetric positive definite are refused (``drop_invalid`` drops them)."""
+    from pdmp_cli.io.spd_table import read_spd
+
+    demo, _ = read_spd(os.fspath(source), drop_invalid=drop_invalid)
+    return demo
 
 
 def methods() -> dict[str, str]:

@@ -159,3 +159,23 @@ def test_a_method_registered_in_the_table_fits_saves_and_loads(
     np.testing.assert_allclose(
         again.rollout(cycles=1).q_wxyz, rmp.rollout(cycles=1).q_wxyz, rtol=0, atol=1e-14
     )
+
+
+def test_spd_profiles_through_the_public_api(tmp_path: Path) -> None:
+    """Read a stiffness profile, fit it alone and carried by a motion, save and load both."""
+    from pdmp_cli import synthetic
+
+    profile = pdmp.read_spd_profile(REPO / "sample_data" / "stiffness.csv")
+    alone = pdmp.SpdDmp().fit(profile)
+    pdmp.save_model(alone, tmp_path / "k.json")
+    again = pdmp.load_model(tmp_path / "k.json")
+    np.testing.assert_array_equal(again.rollout(cycles=2).k, alone.rollout(cycles=2).k)
+    t = profile.t_s
+    motion = synthetic.wiping(period_s=2.0)
+    model = pdmp.fit((t, motion.q_wxyz(t)), period=2.0, stiffness=profile)
+    pdmp.save_model(model, tmp_path / "m.json")
+    loaded = pdmp.load_model(tmp_path / "m.json")
+    roll = loaded.rollout(cycles=1)
+    np.testing.assert_array_equal(roll.stiffness.k, model.rollout(cycles=1).stiffness.k)
+    with pytest.raises(ValueError, match="carried by a model of one demonstration"):
+        pdmp.fit([(t, motion.q_wxyz(t))] * 2, period=2.0, stiffness=profile)

@@ -42,19 +42,29 @@ def check_command(
     from pdmp_cli.core.checks import TrajectoryChecker
     from pdmp_cli.io.spd_table import is_spd_header
 
-    if is_spd_header(first_line(trajectory)):
+    header = first_line(trajectory)
+    if is_spd_header(header):
         _check_spd(trajectory, tol)
         return
+    from pdmp_cli.io.spd_table import matrix_and_quaternion_columns
+
+    carried = all(matrix_and_quaternion_columns(header))
     from pdmp_cli.io.tabular import read_sample_chunks
 
     # In pieces: `pdmp generate --duration 10000 | pdmp check -` runs in bounded memory.
     checker = TrajectoryChecker(tol=tol)
+    stiffness = _spd_checker(tol) if carried else None
     name, offset, t0 = trajectory, None, None
     for raw in read_sample_chunks(trajectory, columns=columns, others=True):
         if t0 is None:
             name, offset = raw.name, raw.row_offset
             finite = raw.t[np.isfinite(raw.t)] if raw.t.dtype.kind == "f" else raw.t
             t0 = finite[0] if len(finite) else 0  # a NaN first stamp is a fault, not the origin
+        if stiffness is not None:
+            from pdmp_cli.io.spd_table import matrices_from_columns
+
+            k, asymmetry, eigenvalues = matrices_from_columns(dict(raw.others or {}), name)
+            stiffness.feed(k, asymmetry=asymmetry, eigenvalues=eigenvalues)
         others = dict(raw.others or {})
         if raw.p_xyz is not None:
             others.update(zip("xyz", raw.p_xyz.T, strict=True))
@@ -68,64 +78,57 @@ def check_command(
             line = offset[r.worst_row] if np.ndim(offset) else r.worst_row + offset
             where = f" (worst at line {line}: {r.worst_value:.3g})"
         lines.append(f"  {'ok  ' if r.ok else 'FAIL'} {r.name}: {r.expected}{where}")
-    lines.append("PASS" if report.ok else "FAIL")
+    ok = report.ok
+    if stiffness is not None and stiffness.size is not None:
+
+        def line_of(row: int) -> int:
+            return int(offset[row]) if np.ndim(offset) else row + offset
+
+        more, spd_ok = _spd_lines(stiffness, line_of)
+        n = stiffness.size
+        lines.append(f"  stiffness {n} x {n}:" + more[0].removeprefix(" "))
+        lines.extend("  " + line for line in more[1:])
+        ok = ok and spd_ok
+    lines.append("PASS" if ok else "FAIL")
     output.emit(("\n".join(lines) + "\n").encode(), None)
-    if not report.ok:
+    if not ok:
         raise typer.Exit(1)
 
 
 def _check_spd(source: str, tol: float) -> None:
     """``pdmp check`` of an SPD profile: one line per check, exit 1 when one fails."""
-    import numpy as np
-
-    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL
     from pdmp_cli.io.spd_table import read_matrices
 
     table = read_matrices(source)
-    k, lines = table.k, table.lines
-    finite = np.all(np.isfinite(k), axis=(1, 2)) & np.isfinite(table.t_s)
-    sym = 0.5 * (k + np.swapaxes(k, 1, 2))
-    lam = np.linalg.eigvalsh(np.where(finite[:, None, None], sym, np.eye(k.shape[-1])))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(lam[:, 0] > 0, lam[:, -1] / lam[:, 0], np.inf)
-    results = [
-        ("finite", "every entry and time finite", ~finite, None),
-        (
-            "symmetric",
-            f"|K - K^T| / |K| <= {SYMMETRY_TOL:g}",
-            ~(table.asymmetry <= SYMMETRY_TOL),
-            table.asymmetry,
-        ),
-        ("positive definite", "smallest eigenvalue > 0", ~(lam[:, 0] > 0), lam[:, 0]),
-        (
-            "condition number",
-            f"largest / smallest eigenvalue <= {MAX_CONDITION:.0e}",
-            ~(cond <= MAX_CONDITION),
-            cond,
-        ),
-    ]
-    if len(k) > 1:
-        steps = np.diff(table.t_s)
-        results.append(("time", "strictly increasing", np.r_[False, ~(steps > 0)], None))
-    if table.eigenvalues is not None:
-        scale = np.maximum(np.abs(lam[:, -1]), 1e-300)
-        dev = np.max(np.abs(table.eigenvalues - lam), axis=1) / scale
-        results.append(("eigenvalues", f"l1..ln match the matrices within {tol:g}", dev > tol, dev))
-    out = [f"{table.name}: {len(k)} samples, {k.shape[-1]} x {k.shape[-1]} matrices"]
-    out.append(
-        f"  smallest eigenvalue {np.min(lam[:, 0]):.6g}, largest {np.max(lam[:, -1]):.6g}, "
-        f"largest condition number {np.max(cond):.6g}"
-    )
-    ok = True
-    for label, expected, bad, value in results:
-        where = ""
-        if np.any(bad):
-            ok = False
-            row = int(np.argmax(bad))
-            shown = "" if value is None else f": {value[row]:.3g}"
-            where = f" (first at line {lines[row]}{shown})"
-        out.append(f"  {'FAIL' if np.any(bad) else 'ok  '} {label}: {expected}{where}")
-    out.append("PASS" if ok else "FAIL")
-    output.emit(("\n".join(out) + "\n").encode(), None)
+    n = table.k.shape[-1]
+    checker = _spd_checker(tol)
+    checker.feed(table.k, t=table.t_s, asymmetry=table.asymmetry, eigenvalues=table.eigenvalues)
+    lines, ok = _spd_lines(checker, lambda row: int(table.lines[row]))
+    head = f"{table.name}: {len(table.k)} samples, {n} x {n} matrices"
+    output.emit(("\n".join([head, *lines, "PASS" if ok else "FAIL"]) + "\n").encode(), None)
     if not ok:
         raise typer.Exit(1)
+
+
+def _spd_checker(tol: float):
+    from pdmp_cli.core.checks import SpdChecker
+    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL
+
+    return SpdChecker(tol=tol, symmetry_tol=SYMMETRY_TOL, max_condition=MAX_CONDITION)
+
+
+def _spd_lines(checker, line_of) -> tuple[list[str], bool]:
+    """A summary line and one line per check of an :class:`SpdChecker`; whether all pass."""
+    out = [
+        f"  smallest eigenvalue {checker.smallest:.6g}, largest {checker.largest:.6g}, "
+        f"largest condition number {checker.condition:.6g}"
+    ]
+    ok = True
+    for r in checker.report():
+        where = ""
+        if not r.ok:
+            ok = False
+            shown = "" if r.worst_value != r.worst_value else f": {r.worst_value:.3g}"  # NaN
+            where = f" (first at line {line_of(r.worst_row)}{shown})"
+        out.append(f"  {'ok  ' if r.ok else 'FAIL'} {r.name}: {r.expected}{where}")
+    return out, ok

@@ -184,7 +184,7 @@ def fit_command(
         )
         return
 
-    def fit_and_write(traj) -> None:
+    def fit_and_write(traj, stiffness=None) -> None:
         from pdmp_cli.api import fit
         from pdmp_cli.core.diagnostics import fit_warnings
 
@@ -197,6 +197,7 @@ def fit_command(
                 force=force,
                 position=not orientation_only,
                 segment=segment.value,
+                stiffness=stiffness,
                 **settings,
             )
         except InputError as exc:
@@ -221,6 +222,12 @@ def fit_command(
             f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
             f"rms {report.rms_error_rad:.3g} rad, cycle spread {report.cycle_spread_rms_rad:.3g}"
             f" rad, mean-cycle error {report.mean_cycle_error_max_rad:.3g} rad{pose}"
+            + (
+                ""
+                if report.stiffness_max_error is None
+                else f"; stiffness (affine-invariant) max {report.stiffness_max_error:.3g}, "
+                f"rms {report.stiffness_rms_error:.3g}"
+            )
         )
         for warning in fit_warnings(
             report.cycles,
@@ -261,10 +268,27 @@ def fit_command(
             msg_type=read["msg_type"],
         )
         return
+    stiffness = None
     for path in demos:
-        _note_ignored_matrix_columns(path)
+        matrix, quaternion = _mixed_columns(path)
+        if not (matrix and quaternion):
+            continue
+        why = "--orientation-only" if orientation_only else "several demonstrations"
+        if path == "-":
+            why = "read from stdin once; give the file"
+        if orientation_only or len(demos) > 1 or path == "-":
+            output.info(
+                f"{path}: the matrix columns ({', '.join(matrix)}) are ignored ({why}: the "
+                "model carries no stiffness profile)"
+            )
+        else:
+            from pdmp_cli.io.spd_table import read_spd
+
+            stiffness, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
+            for note in more:
+                output.info(note)
     if len(demos) == 1:
-        fit_and_write(load(demo, read))
+        fit_and_write(load(demo, read), stiffness)
         return
     if phase is PhaseChoice.oscillator:
         raise typer.BadParameter(
@@ -344,18 +368,6 @@ def _mixed_columns(path: str) -> tuple[list[str], list[str]]:
     return matrix_and_quaternion_columns(line)
 
 
-def _note_ignored_matrix_columns(path: str) -> None:
-    """Say so when an orientation demonstration also holds a matrix profile: the orientation
-    model does not learn it (never silently)."""
-    matrix, quaternion = _mixed_columns(path)
-    if matrix and quaternion:
-        output.info(
-            f"{path}: the matrix columns ({', '.join(matrix)}) are not part of an orientation "
-            "model and are ignored; fit them with --method spd (one model carrying both is not "
-            "built yet)"
-        )
-
-
 def _fit_spd(
     demos: list[str],
     settings: dict,
@@ -389,9 +401,9 @@ def _fit_spd(
         matrix, quaternion = _mixed_columns(path)
         if matrix and quaternion:
             output.info(
-                f"{path}: fitting the matrix columns ({', '.join(matrix)}); its orientation "
-                f"columns ({', '.join(quaternion)}) are not part of an spd model (fit them "
-                "without --method spd: one model carrying both is not built yet)"
+                f"{path}: fitting the matrix columns ({', '.join(matrix)}) alone; its "
+                f"orientation columns ({', '.join(quaternion)}) are not part of an spd model "
+                "(without --method spd the orientation model carries the profile)"
             )
         profile, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
         profiles.append(profile)

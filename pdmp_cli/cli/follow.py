@@ -194,6 +194,12 @@ def follow_command(
         est = model_json.estimator_from_model(
             model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
         )
+        if est.method == "spd":
+            raise InputError(
+                f"{name}: an spd model is a stiffness profile without a motion, so there is no "
+                "rhythm to follow; fit the motion with its stiffness columns (one CSV, no "
+                "--method spd) and follow that model"
+            )
         try:
             follower = Follower(est, k=k, m=m, eta=eta, lead_s=lead)
         except InputError as exc:
@@ -201,6 +207,16 @@ def follow_command(
         pose = est.position_ is not None
     rows = _live_rows(read) if live else _recording_rows(source, read, realtime)
     header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz" + (",x,y,z" if pose else "")
+    carried = None if learn else getattr(est, "stiffness_", None)
+    if carried is not None:
+        n = carried.mean_.shape[0]
+        header += "".join(f",k{i + 1}{j + 1}" for i in range(n) for j in range(i, n))
+        header += "".join(f",l{i + 1}" for i in range(n))
+        if writer.name != "csv":
+            output.info(
+                f"{name} carries a stiffness profile; a {writer.name} file has no place for it, "
+                "so it is not written (write CSV for the k.. and l.. columns)"
+            )
     stats = _Stats()
     states = _follow(follower, rows, stats, drop_invalid=read["drop_invalid"])
     if learn and save_model is not None:
@@ -375,6 +391,13 @@ def _csv_line(s) -> bytes:
     if s.p_xyz is not None:
         p = s.p_xyz.tolist()
         text += f",{p[0]:.9g},{p[1]:.9g},{p[2]:.9g}"
+    if s.stiffness is not None:
+        import numpy as np
+
+        k = s.stiffness
+        n = len(k)
+        text += "".join(f",{k[i, j]:.12g}" for i in range(n) for j in range(i, n))
+        text += "".join(f",{v:.12g}" for v in np.linalg.eigvalsh(k).tolist())
     return (text + "\n").encode()
 
 

@@ -169,6 +169,12 @@ def generate_command(
             )
         _generate_spd(est, request, start, output_path)
         return
+    if getattr(est, "stiffness_", None) is not None and (writer.name != "csv" or starts):
+        where = "--starts rollouts" if starts else f"a {writer.name} file"
+        output.info(
+            f"{name} carries a stiffness profile; {where} has no place for it, so it is not "
+            "written (write one rollout as CSV for the k.. and l.. columns)"
+        )
     start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
     played = est.period_ / scale

@@ -127,6 +127,11 @@ def plot_command(
         roll = est.rollout(n_samples=max(2, n), dt=dt)
         repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
+        if getattr(est, "stiffness_", None) is not None:
+            output.info(
+                f"{name} carries a stiffness profile; this figure draws the motion (the profile: "
+                "pdmp generate writes its k.. and l.. columns)"
+            )
     elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
         _plot_convergence(name, data, model, output_path)
         return

@@ -1,4 +1,5 @@
-"""Checks of a generated (or any) orientation trajectory: unit norm, sign continuity, time order."""
+"""Checks of a generated (or any) orientation trajectory: unit norm, sign continuity, time order;
+and of an SPD profile: symmetry, positive definiteness, condition number."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CheckReport", "CheckResult", "TrajectoryChecker", "check_trajectory"]
+__all__ = ["CheckReport", "CheckResult", "SpdChecker", "TrajectoryChecker", "check_trajectory"]
 
 
 @dataclass(frozen=True)
@@ -161,3 +162,90 @@ class TrajectoryChecker:
                 )
             )
         return CheckReport(samples=self._n, results=tuple(results))
+
+
+class SpdChecker:
+    """Checks of an SPD profile (stiffness, damping) over consecutive pieces, in O(piece)
+    memory: finite entries and times, symmetry (of matrices given in full), positive
+    definiteness, condition number, time order, and eigenvalue columns against the matrices.
+    ``feed`` each piece in order, then ``report``; a failed check names its first bad row
+    (0-based over all pieces) and value."""
+
+    def __init__(self, *, tol: float = 1e-9, symmetry_tol: float, max_condition: float) -> None:
+        self.tol, self.symmetry_tol, self.max_condition = tol, symmetry_tol, max_condition
+        self._n = 0
+        self._first: dict[str, tuple[int, float]] = {}  # check -> first bad row and its value
+        self._seen: set[str] = set()
+        self._last_t: float | None = None
+        self.smallest = np.inf
+        self.largest = -np.inf
+        self.condition = 0.0
+        self.size: int | None = None
+
+    def _mark(self, name: str, bad: np.ndarray, value: np.ndarray | None) -> None:
+        self._seen.add(name)
+        if name in self._first or not np.any(bad):
+            return
+        row = int(np.argmax(bad))
+        self._first[name] = (self._n + row, np.nan if value is None else float(value[row]))
+
+    def feed(
+        self,
+        k: np.ndarray,
+        *,
+        t: np.ndarray | None = None,
+        asymmetry: np.ndarray | None = None,
+        eigenvalues: np.ndarray | None = None,
+    ) -> None:
+        """Check the next rows: matrices ``k`` (m, n, n) as read, their times (s), their
+        ``|K - K^T| / |K|`` when given in full, and eigenvalue columns (m, n) when present."""
+        k = np.asarray(k, dtype=float)
+        if not len(k):
+            return
+        self.size = k.shape[-1]
+        finite = np.all(np.isfinite(k), axis=(1, 2))
+        if t is not None:
+            finite &= np.isfinite(np.asarray(t, dtype=float))
+        self._mark("finite", ~finite, None)
+        if asymmetry is not None:
+            self._mark("symmetric", ~(asymmetry <= self.symmetry_tol), asymmetry)
+        sym = 0.5 * (k + np.swapaxes(k, 1, 2))
+        lam = np.linalg.eigvalsh(np.where(finite[:, None, None], sym, np.eye(k.shape[-1])))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = np.where(lam[:, 0] > 0, lam[:, -1] / lam[:, 0], np.inf)
+        self._mark("positive definite", ~(lam[:, 0] > 0), lam[:, 0])
+        self._mark("condition number", ~(cond <= self.max_condition), cond)
+        if np.any(finite):
+            self.smallest = min(self.smallest, float(np.min(lam[finite, 0])))
+            self.largest = max(self.largest, float(np.max(lam[finite, -1])))
+            self.condition = max(self.condition, float(np.max(cond[finite])))
+        if t is not None:
+            t = np.asarray(t, dtype=float)
+            before = np.r_[np.nan if self._last_t is None else self._last_t, t[:-1]]
+            self._mark("time", ~(t > before) & ~np.isnan(before), None)
+            if self._n == 0 and len(t) == 1:
+                self._seen.discard("time")
+            self._last_t = float(t[-1])
+        if eigenvalues is not None:
+            scale = np.maximum(np.abs(lam[:, -1]), 1e-300)
+            dev = np.max(np.abs(np.asarray(eigenvalues, dtype=float) - lam), axis=1) / scale
+            self._mark("eigenvalues", ~(dev <= self.tol), dev)
+        self._n += len(k)
+
+    def report(self) -> tuple[CheckResult, ...]:
+        """One result per check that applied, in a fixed order."""
+        expected = {
+            "finite": "every entry and time finite",
+            "symmetric": f"|K - K^T| / |K| <= {self.symmetry_tol:g}",
+            "positive definite": "smallest eigenvalue > 0",
+            "condition number": f"largest / smallest eigenvalue <= {self.max_condition:.0e}",
+            "time": "strictly increasing",
+            "eigenvalues": f"l1..ln match the matrices within {self.tol:g}",
+        }
+        results = []
+        for name, text in expected.items():
+            if name not in self._seen:
+                continue
+            row, value = self._first.get(name, (None, np.nan))
+            results.append(CheckResult(name, row is None, row, value, text))
+        return tuple(results)

@@ -128,6 +128,8 @@ class FitReport:
     cycle_spread_rms_rad: float | None = None
     mean_cycle_error_max_rad: float | None = None
     window_s: tuple[float, float] | None = None  # recording time fitted, when a part was kept
+    stiffness_max_error: float | None = None  # affine-invariant, of a carried stiffness profile
+    stiffness_rms_error: float | None = None
 
 
 def smoothed_cycle(

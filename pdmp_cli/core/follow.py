@@ -47,6 +47,10 @@ FORCING_TABLE = 16384
 WAVE_TABLE = 4096
 """Phase samples per cycle of the model's projected waveform, for the offset's refinement."""
 
+STIFFNESS_TABLE = 4096
+"""Phase samples per cycle of a carried stiffness profile's limit cycle (tangent coordinates,
+linearly interpolated: within ~1e-6, affine-invariant, of the cycle for the sample profile)."""
+
 HISTORY_STEP = TWO_PI / 256
 """Phase between two kept (time, phase) points of the frequency estimate's history."""
 
@@ -96,6 +100,8 @@ class FollowState:
     omega : ndarray, shape (3,), world-frame angular velocity, rad/s
     p_xyz : ndarray, shape (3,), metres, or None for an orientation model
     locked : bool, whether the oscillator has locked onto the input (see :data:`LOCK_ERROR`)
+    stiffness : ndarray, shape (n, n), or None: the stiffness profile the model carries, on its
+        limit cycle at ``phase`` (see :data:`STIFFNESS_TABLE`)
     """
 
     t_s: float
@@ -105,6 +111,7 @@ class FollowState:
     omega: np.ndarray
     p_xyz: np.ndarray | None
     locked: bool
+    stiffness: np.ndarray | None = None
 
 
 class Follower:
@@ -134,6 +141,11 @@ class Follower:
         lead_s: float = 0.0,
         cycle_samples: int = 1024,
     ) -> None:
+        if not isinstance(model, PeriodicQuaternionDmp):
+            raise InputError(
+                f"model: expected an orientation model (rmp, qp) to follow, got "
+                f"{getattr(model, 'method', type(model).__name__)}"
+            )
         model._check_fitted()
         if int(m) != m or m < 1:
             raise InputError(f"m: following needs at least one Fourier term (M >= 1), got {m!r}")
@@ -151,6 +163,14 @@ class Follower:
         self._cycle_q = cycle.q_wxyz
         self._cycle_w = cycle.omega * (period / TWO_PI)  # per radian of phase
         self._cycle_p = cycle.p_xyz
+        self._stiffness_xi: np.ndarray | None = None
+        carried = getattr(model, "stiffness_", None)
+        if carried is not None:
+            (piece,) = carried.rollout_stream(
+                n_samples=STIFFNESS_TABLE + 1, dt=period / STIFFNESS_TABLE, chunk_samples=1 << 20
+            )
+            self._stiffness_xi = piece.xi  # phase 0 .. 2 pi inclusive
+            self._stiffness_root = carried.root_
         self._centre = model._frame_reference()
         zeta = quat.log_mu(self._cycle_q, self._centre)
         self._zeta_mean = zeta.mean(axis=0)
@@ -366,7 +386,18 @@ class Follower:
             omega=omega,
             p_xyz=p,
             locked=self.locked_since_s is not None,
+            stiffness=None if self._stiffness_xi is None else self._stiffness_at(phase),
         )
+
+    def _stiffness_at(self, phase: float) -> np.ndarray:
+        """The carried stiffness on its limit cycle at ``phase`` (n, n)."""
+        from pdmp_cli.core.spd import exp_at
+
+        x = (phase % TWO_PI) / TWO_PI * STIFFNESS_TABLE
+        j = min(int(x), STIFFNESS_TABLE - 1)
+        a = x - j
+        xi = (1.0 - a) * self._stiffness_xi[j] + a * self._stiffness_xi[j + 1]
+        return exp_at(self._stiffness_root, xi[None])[0]
 
     def _cycle_at(self, phase: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """The model's cycle at ``phase``: q (4,), angular velocity per radian (3,), p (3,)."""

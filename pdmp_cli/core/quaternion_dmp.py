@@ -67,6 +67,7 @@ class PeriodicQuaternionDmp(Estimator):
         position: bool = True,
         force: bool = False,
         segment: bool = True,
+        stiffness: Any = None,
     ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
@@ -94,6 +95,12 @@ class PeriodicQuaternionDmp(Estimator):
         segment : bool
             Fit only the steady rhythmic part of a multi-cycle recording that has a clear
             non-rhythmic head or tail (with a note naming the window); False fits every sample.
+        stiffness : SpdDemo or None
+            A stiffness (or damping) profile recorded with the motion
+            (:class:`pdmp_cli.core.spd.SpdDemo`, times in recording time: seconds from the
+            recording's first sample, as ``traj.start_s + traj.t_s``): learned as an SPD-DMP
+            on the motion's phase and period (``stiffness_``), so one model drives a
+            variable-impedance controller. Its samples outside the fitted part are dropped.
 
         Returns
         -------
@@ -139,8 +146,49 @@ class PeriodicQuaternionDmp(Estimator):
                 profile.sample_phase, profile.demo.p_xyz, profile.harmonics, profile.phi, hp
             )
         self._settle(profile, report)
+        self.stiffness_ = None
+        if stiffness is not None:
+            self.stiffness_ = self._fit_stiffness(stiffness, profile, report)
         self.fit_report_ = report
         return self
+
+    def _fit_stiffness(self, stiffness: Any, profile: DemoProfile, report: FitReport) -> Any:
+        """An SPD-DMP of ``stiffness`` on the orientation's phase: each sample at the phase the
+        motion had at its time, the orientation's period; its fit errors in ``report``."""
+        from pdmp_cli.core.spd import SpdDemo, SpdDmp
+
+        demo = profile.demo
+        motion_t = demo.start_s + demo.t_s
+        t = np.asarray(stiffness.t_s, dtype=float)
+        inside = (t >= motion_t[0] - 1e-9) & (t <= motion_t[-1] + 1e-9)
+        if inside.sum() < 16:
+            raise InputError(
+                f"stiffness: {int(inside.sum())} of its {len(t)} samples fall within the fitted "
+                f"motion ({motion_t[0]:.6g} to {motion_t[-1]:.6g} s); expected at least 16"
+            )
+        if not inside.all():
+            report.notes.append(
+                Message(
+                    f"stiffness: fitted the {int(inside.sum())} of {len(t)} samples within the "
+                    "motion's fitted part"
+                )
+            )
+        phase = np.interp(t[inside], motion_t, profile.sample_phase)
+        hp = self.hp_
+        settings = {
+            key: hp[key]
+            for key in ("n_basis", "h", "alpha_z", "beta_z", "harmonics", "regression", "ridge")
+        }
+        settings["forgetting"] = hp["forgetting"]
+        settings["integrator"] = "euler" if hp.get("integrator") == "euler" else "exact"
+        part = SpdDemo(
+            t[inside], np.asarray(stiffness.k, dtype=float)[inside], stiffness.source,
+            stiffness.sha256,
+        )  # fmt: skip
+        model = SpdDmp(**settings).fit(part, period=self.period_, phase=phase, zero_phase=False)
+        report.stiffness_max_error = model.fit_report_.max_error_rad
+        report.stiffness_rms_error = model.fit_report_.rms_error_rad
+        return model
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         """Set the method's learned state (weights, centre or goal, phase-0 state) from the
@@ -252,6 +300,7 @@ class PeriodicQuaternionDmp(Estimator):
         progress: Callable[[int, int], None] | None = None,
         start_sample: int = 0,
         start_p_velocity: np.ndarray | None = None,
+        with_stiffness: bool = True,
     ) -> Rollout:
         """Generate ``n_samples`` samples at ``t = k dt`` from phase 0 (``k`` from
         ``start_sample``).
@@ -287,6 +336,11 @@ class PeriodicQuaternionDmp(Estimator):
             ``start_p_velocity`` its state there); see :meth:`rollout_stream`.
         start_p_velocity : ndarray, shape (3,), or None
             Phase velocity of the position part at the start (default: the phase-0 one).
+        with_stiffness : bool
+            Also reproduce the stiffness profile the model carries (``Rollout.stiffness``, from
+            its limit cycle at phase 0, at ``frequency_scale``; not scaled by ``amplitude`` nor
+            rotated by ``goal``); only for a rollout from sample 0 (``rollout_stream`` carries
+            it across pieces).
         """
         if start_sample < 0:
             raise InputError(f"start sample: expected >= 0, got {start_sample}")
@@ -311,8 +365,22 @@ class PeriodicQuaternionDmp(Estimator):
         if rotation is not None:
             q, omega = self._rotated(rotation, q, omega, start)
         p, pz = self._position(spec, start_position, start_p_velocity)
+        carried = None
+        if with_stiffness and start_sample == 0 and getattr(self, "stiffness_", None) is not None:
+            (carried,) = self.stiffness_.rollout_stream(
+                n_samples=spec.n_samples,
+                dt=spec.dt,
+                frequency_scale=frequency_scale,
+                chunk_samples=spec.n_samples,
+            )
         return Rollout(
-            t_s=spec.t_s, q_wxyz=q, omega=omega, velocity=velocity, p_xyz=p, p_velocity=pz
+            t_s=spec.t_s,
+            q_wxyz=q,
+            omega=omega,
+            velocity=velocity,
+            p_xyz=p,
+            p_velocity=pz,
+            stiffness=carried,
         )
 
     def _position(
@@ -405,6 +473,14 @@ class PeriodicQuaternionDmp(Estimator):
         """
         if chunk_samples < 1:
             raise InputError(f"chunk samples: expected at least 1, got {chunk_samples}")
+        carried = None
+        if getattr(self, "stiffness_", None) is not None and n_samples >= 1:
+            carried = self.stiffness_.rollout_stream(
+                n_samples=n_samples,
+                dt=dt,
+                frequency_scale=kwargs.get("frequency_scale", 1.0),
+                chunk_samples=chunk_samples,
+            )
         done = 0
         while True:
             # A continued piece starts on the last sample of the one before.
@@ -427,9 +503,13 @@ class PeriodicQuaternionDmp(Estimator):
                 start_position=start_position,
                 progress=report,
                 start_sample=offset,
+                with_stiffness=False,
                 **kwargs,
             )
-            yield roll if not extra else roll.tail(1)
+            piece = roll if not extra else roll.tail(1)
+            if carried is not None:
+                piece = replace(piece, stiffness=next(carried))
+            yield piece
             done += count
             if done >= n_samples:
                 return

@@ -4,6 +4,7 @@ rollouts) and what comes out (:class:`Rollout`)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -93,6 +94,8 @@ class Rollout:
         (RMP: ``z = zeta_dot / Omega``; QP: ``eta = omega / Omega``)
     p_xyz : ndarray, shape (n, 3), or None: positions (metres) of a pose model
     p_velocity : ndarray, shape (n, 3), or None: their phase velocities ``p_dot / Omega``
+    stiffness : SpdRollout or None: the stiffness profile a model carries, at the same times
+        (:class:`pdmp_cli.core.spd.SpdRollout`)
     """
 
     t_s: np.ndarray
@@ -101,8 +104,16 @@ class Rollout:
     velocity: np.ndarray
     p_xyz: np.ndarray | None = None
     p_velocity: np.ndarray | None = None
+    stiffness: Any = None
 
     def tail(self, start: int) -> Rollout:
         """The samples from index ``start`` on."""
-        arrays = (getattr(self, f.name) for f in fields(self))
-        return Rollout(*(None if a is None else a[start:] for a in arrays))
+        values = []
+        for f in fields(self):
+            a = getattr(self, f.name)
+            if a is not None and not isinstance(a, np.ndarray):  # a profile: each of its arrays
+                a = type(a)(*(getattr(a, g.name)[start:] for g in fields(a)))
+            elif a is not None:
+                a = a[start:]
+            values.append(a)
+        return Rollout(*values)

@@ -247,6 +247,7 @@ class SpdDmp(Estimator):
         *,
         period: float | None = None,
         phase: np.ndarray | None = None,
+        zero_phase: bool = True,
     ) -> SpdDmp:
         """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`), or of
         several demonstrations of one task (a sequence of :class:`SpdDemo`).
@@ -260,7 +261,9 @@ class SpdDmp(Estimator):
 
         ``phase``: the phase of every sample of one demonstration (rad, unwrapped; e.g.
         :func:`sample_phase`, the adaptive oscillator's) instead of ``2 pi t / period``; the
-        period replayed is then ``period``, else the record's span over its turns.
+        period replayed is then ``period``, else the record's span over its turns. The model's
+        phase 0 is the first sample's (``zero_phase``) or the phase 0 of ``phase`` itself (a
+        profile carried on another model's phase).
         """
         demos = [demo] if isinstance(demo, SpdDemo) else list(demo)
         if not demos:
@@ -308,7 +311,8 @@ class SpdDmp(Estimator):
                 )
             if period is None:
                 period = float(times[0][-1] - times[0][0]) / turns
-            phi = phi - phi[0]
+            if zero_phase:
+                phi = phi - phi[0]
             source = "oscillator"
             cycles = max(1, round(turns))
         elif len(demos) == 1:

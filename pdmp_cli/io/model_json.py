@@ -219,6 +219,17 @@ class PositionModel:
 
 
 @dataclass(kw_only=True)
+class StiffnessModel:
+    """The stiffness (or damping) profile a model carries on its phase: an ``spd`` model's
+    hyperparameters and learned state, and its fit errors (affine-invariant)."""
+
+    hyperparameters: dict[str, Any] = field(metadata=_rule(_mapping(None)))
+    state: dict[str, Any] = field(metadata=_rule(_mapping(_array)))
+    train_max_error: float = field(metadata=_rule(_NONNEGATIVE))
+    train_rms_error: float = field(metadata=_rule(_NONNEGATIVE))
+
+
+@dataclass(kw_only=True)
 class Diagnostics:
     train_max_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
     train_rms_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
@@ -282,6 +293,9 @@ class ModelFile:
     position: PositionModel | None = field(
         default=None, metadata=_rule(_optional(_record(PositionModel)))
     )
+    stiffness: StiffnessModel | None = field(
+        default=None, metadata=_rule(_optional(_record(StiffnessModel)))
+    )
     diagnostics: Diagnostics = field(metadata=_rule(_record(Diagnostics)))
     provenance: Provenance = field(metadata=_rule(_record(Provenance)))
 
@@ -335,6 +349,18 @@ def model_from_fit(
             "train_rms_error_m": report.position_rms_error_m or 0.0,
         }
     inputs = getattr(est, "inputs_", None)
+    carried = getattr(est, "stiffness_", None)
+    stiffness = None
+    if carried is not None:
+        stiffness = {
+            "hyperparameters": dict(carried.hp_),
+            "state": {
+                k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                for k, v in carried.learned_state().items()
+            },
+            "train_max_error": carried.fit_report_.max_error_rad,
+            "train_rms_error": carried.fit_report_.rms_error_rad,
+        }
     raw = {
         "format": FORMAT,
         "version": VERSION,
@@ -343,6 +369,7 @@ def model_from_fit(
         "hyperparameters": dict(est.hp_),
         "state": state,
         "position": position,
+        "stiffness": stiffness,
         "diagnostics": {
             "train_max_error_rad": report.max_error_rad,
             "train_rms_error_rad": report.rms_error_rad,
@@ -381,8 +408,12 @@ def model_from_fit(
 
 
 def dumps(model: ModelFile) -> str:
-    """JSON text of a model; floats are written with ``repr`` so they load back bit for bit."""
-    return json.dumps(dataclasses.asdict(model), indent=1) + "\n"
+    """JSON text of a model; floats are written with ``repr`` so they load back bit for bit.
+    ``stiffness`` is left out when the model carries none (files as before it existed)."""
+    raw = dataclasses.asdict(model)
+    if raw["stiffness"] is None:
+        del raw["stiffness"]
+    return json.dumps(raw, indent=1) + "\n"
 
 
 def _unit(q: Any, where: str) -> None:
@@ -507,60 +538,84 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
 
 def _check_content(model: ModelFile, name: str) -> None:
     """What the structure cannot say: hyperparameters against the method's schema, the state
-    against the estimator's table (shapes, unit quaternions, bounds)."""
-    spec = METHODS.get(model.method)
-    if spec is None:
+    against the estimator's table (shapes, unit quaternions, bounds); a carried stiffness
+    profile as an ``spd`` model on the same period."""
+    if model.method not in METHODS:
         raise ModelFormatError(
             f"{name}: field method: expected one of {', '.join(METHODS)}, got {model.method!r}"
         )
-    try:
-        hp = resolve(spec.params, model.hyperparameters, owner=f"method {model.method}")
-    except ParameterError as exc:
-        raise ModelFormatError(f"{name}: field hyperparameters.{exc.param}: {exc.reason}") from None
-    cls = spec.estimator_class()
-    table = cls.STATE
-    for key in model.state:
-        if key not in table:
+    hp = _check_state(model.method, model.hyperparameters, model.state, name, "")
+    if model.stiffness is not None:
+        if model.method == "spd":
             raise ModelFormatError(
-                f"{name}: field state.{key}: not part of a {model.method} model "
-                f"(expected {', '.join(table)})"
+                f"{name}: field stiffness: an spd model is a profile itself (expected null)"
             )
-    for key, (shape, kind) in table.items():
-        if key not in model.state:
-            raise ModelFormatError(f"{name}: field state.{key}: required for method {model.method}")
-        try:
-            want = cls.state_shape(key, hp)
-        except KeyError as exc:
+        carried = model.stiffness
+        _check_state("spd", carried.hyperparameters, carried.state, name, "stiffness.")
+        if carried.state["period"] != model.state["period"]:
             raise ModelFormatError(
-                f"{name}: field hyperparameters.{exc.args[0]}: required for method {model.method}"
-            ) from None
-        got = _shape(model.state[key])
-        if got != want:
-            dims = " x ".join(str(d) for d in shape)
-            raise ModelFormatError(
-                f"{name}: field state.{key}: expected shape {' x '.join(map(str, want))} "
-                f"({dims}), got {_shape_text(got)}"
-            )
-        value = model.state[key]
-        if kind == "quaternion":
-            _unit(value, f"{name}: field state.{key}")
-        elif kind == "spd":
-            _spd(value, f"{name}: field state.{key}")
-        elif kind == "seconds":
-            try:
-                PERIOD.check(value)
-            except ParameterError as exc:
-                raise ModelFormatError(f"{name}: field state.{key}: {exc.reason}") from None
-        elif kind == "hertz" and not 0.0 < value <= RATE_MAX_HZ:
-            raise ModelFormatError(
-                f"{name}: field state.{key}: expected a rate in (0, {RATE_MAX_HZ:.0e}] Hz, "
-                f"got {value!r}"
+                f"{name}: field stiffness.state.period: expected the model's period "
+                f"{model.state['period']!r}, got {carried.state['period']!r}"
             )
     if model.position is not None and len(model.position.weights) != hp["n_basis"]:
         raise ModelFormatError(
             f"{name}: field position.weights: expected {hp['n_basis']} x 3 (n_basis x 3), got "
             f"{len(model.position.weights)} x 3"
         )
+
+
+def _check_state(
+    method: str, hyperparameters: dict, state: dict, name: str, prefix: str
+) -> dict[str, Any]:
+    """Hyperparameters against ``method``'s schema and the state against its estimator's table;
+    fields named ``prefix`` + key. Returns the resolved hyperparameters."""
+    spec = METHODS[method]
+    try:
+        hp = resolve(spec.params, hyperparameters, owner=f"method {method}")
+    except ParameterError as exc:
+        raise ModelFormatError(
+            f"{name}: field {prefix}hyperparameters.{exc.param}: {exc.reason}"
+        ) from None
+    cls = spec.estimator_class()
+    table = cls.STATE
+    for key in state:
+        if key not in table:
+            raise ModelFormatError(
+                f"{name}: field {prefix}state.{key}: not part of a {method} model "
+                f"(expected {', '.join(table)})"
+            )
+    for key, (shape, kind) in table.items():
+        where = f"{name}: field {prefix}state.{key}"
+        if key not in state:
+            raise ModelFormatError(f"{where}: required for method {method}")
+        try:
+            want = cls.state_shape(key, hp)
+        except KeyError as exc:
+            raise ModelFormatError(
+                f"{name}: field {prefix}hyperparameters.{exc.args[0]}: required for method {method}"
+            ) from None
+        got = _shape(state[key])
+        if got != want:
+            dims = " x ".join(str(d) for d in shape)
+            raise ModelFormatError(
+                f"{where}: expected shape {' x '.join(map(str, want))} ({dims}), got "
+                f"{_shape_text(got)}"
+            )
+        value = state[key]
+        if kind == "quaternion":
+            _unit(value, where)
+        elif kind == "spd":
+            _spd(value, where)
+        elif kind == "seconds":
+            try:
+                PERIOD.check(value)
+            except ParameterError as exc:
+                raise ModelFormatError(f"{where}: {exc.reason}") from None
+        elif kind == "hertz" and not 0.0 < value <= RATE_MAX_HZ:
+            raise ModelFormatError(
+                f"{where}: expected a rate in (0, {RATE_MAX_HZ:.0e}] Hz, got {value!r}"
+            )
+    return hp
 
 
 def _shape(value: Any) -> tuple[int, ...] | None:
@@ -594,5 +649,11 @@ def estimator_from_model(model: ModelFile) -> Any:
             p0=np.asarray(mp.p0, dtype=float),
             velocity0=np.asarray(mp.velocity0, dtype=float),
             scale=np.asarray(mp.scale, dtype=float),
+        )
+    est.stiffness_ = None
+    if model.stiffness is not None:
+        carried = METHODS["spd"].estimator_class()
+        est.stiffness_ = carried.from_learned_state(
+            model.stiffness.hyperparameters, model.stiffness.state
         )
     return est

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import io
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,7 @@ from pdmp_cli.io.tabular import _normalise, display_name, read_bytes, time_unit_
 __all__ = [
     "MatrixTable",
     "is_spd_header",
+    "matrices_from_columns",
     "matrix_and_quaternion_columns",
     "read_matrices",
     "read_spd",
@@ -143,6 +145,26 @@ def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
             f"{name}: no time column: expected t (seconds) or t_ns, time [ms], ... beside the "
             f"matrix entries"
         )
+    k, asymmetry, eigenvalues = _assemble(
+        names, lambda j: _numbers(frame, j, name), len(frame), name
+    )
+    return MatrixTable(
+        name=name,
+        t_s=_seconds(frame, names.index(time_col), name),
+        k=k,
+        lines=np.arange(len(frame)) + 2,  # the header is line 1
+        asymmetry=asymmetry,
+        eigenvalues=eigenvalues,
+        sha256=hashlib.sha256(data).hexdigest(),
+    )
+
+
+def _assemble(
+    names: list[str], column: Callable[[int], np.ndarray], rows: int, name: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Matrices ``k`` (rows, n, n) from the entry columns among ``names`` (``column(j)`` gives
+    column j's numbers), their ``|K - K^T| / |K|`` (0 for a triangle) and the eigenvalue
+    columns ``l1..ln`` when all are present."""
     found = {key: j for key, j in _entries(names).items() if key[0] != "l"}
     letters = sorted({key[0] for key in found})
     if not letters:
@@ -162,7 +184,7 @@ def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
     if n < 2:
         raise InputError(f"{name}: a 1 x 1 matrix is a number, not an SPD profile")
     full = all((letter, i, j) in found for i in range(1, n + 1) for j in range(1, n + 1))
-    k = np.empty((len(frame), n, n))
+    k = np.empty((rows, n, n))
     for i in range(1, n + 1):
         for j in range(i, n + 1):
             key = (letter, i, j) if (letter, i, j) in found else (letter, j, i)
@@ -174,10 +196,10 @@ def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
                     f"{name}: column {letter}{i}{j} missing: expected {expected} (the upper "
                     f"triangle of the {n} x {n} matrix) or all {n * n} entries"
                 )
-            k[:, i - 1, j - 1] = k[:, j - 1, i - 1] = _numbers(frame, found[key], name)
+            k[:, i - 1, j - 1] = k[:, j - 1, i - 1] = column(found[key])
             if full and i != j:
-                k[:, j - 1, i - 1] = _numbers(frame, found[(letter, j, i)], name)
-    asymmetry = np.zeros(len(frame))
+                k[:, j - 1, i - 1] = column(found[(letter, j, i)])
+    asymmetry = np.zeros(rows)
     if full:
         norm = np.linalg.norm(k, axis=(1, 2))
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -186,17 +208,19 @@ def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
     eigenvalues = None
     if all(f"l{i + 1}" in normalised for i in range(n)):
         eigenvalues = np.column_stack(
-            [_numbers(frame, normalised.index(f"l{i + 1}"), name) for i in range(n)]
+            [column(normalised.index(f"l{i + 1}")) for i in range(n)]
         )
-    return MatrixTable(
-        name=name,
-        t_s=_seconds(frame, names.index(time_col), name),
-        k=k,
-        lines=np.arange(len(frame)) + 2,  # the header is line 1
-        asymmetry=asymmetry,
-        eigenvalues=eigenvalues,
-        sha256=hashlib.sha256(data).hexdigest(),
-    )
+    return k, asymmetry, eigenvalues
+
+
+def matrices_from_columns(
+    columns: dict[str, np.ndarray], name: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The matrices, asymmetries and eigenvalue columns (as :func:`read_matrices`) of a piece
+    whose columns were read by name (e.g. the other columns of an orientation file)."""
+    names = list(columns)
+    rows = len(next(iter(columns.values()))) if columns else 0
+    return _assemble(names, lambda j: np.asarray(columns[names[j]], dtype=float), rows, name)
 
 
 def _is_unit_time(column: str) -> bool:

@@ -1212,12 +1212,16 @@ def rollout_csv_bytes(
     p_xyz: np.ndarray | None = None,
     *,
     header: bool = True,
+    stiffness: Any = None,
 ) -> bytes:
-    """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz[,x,y,z]`` (seconds, w x y z,
-    rad/s, metres); ``header=False`` for the rows of a continued piece.
+    """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz[,x,y,z][,k11,...,l1..ln]``
+    (seconds, w x y z, rad/s, metres, and a carried stiffness profile: the upper triangle and
+    the eigenvalues ascending, from :class:`~pdmp_cli.core.spd.SpdRollout`); ``header=False``
+    for the rows of a continued piece.
 
     Fixed point: 9 decimals for time (ns), angular velocity and positions, 15 for quaternion
-    components (so ``| |q| - 1 |`` stays ~1e-15), trailing zeros dropped.
+    components (so ``| |q| - 1 |`` stays ~1e-15), 15 significant digits of the piece's largest
+    eigenvalue for the stiffness columns, trailing zeros dropped.
     """
     cols = [t_s, *np.asarray(q_wxyz).T, *np.asarray(omega).T]
     names, decimals = "t,qw,qx,qy,qz,wx,wy,wz", [9, 15, 15, 15, 15, 9, 9, 9]
@@ -1225,6 +1229,16 @@ def rollout_csv_bytes(
         cols += list(np.asarray(p_xyz).T)
         names += ",x,y,z"
         decimals += [9, 9, 9]
+    if stiffness is not None:
+        n = stiffness.k.shape[-1]
+        rows, colidx = np.triu_indices(n)
+        cols += [stiffness.k[:, i, j] for i, j in zip(rows, colidx, strict=True)]
+        cols += list(stiffness.eigenvalues.T)
+        names += "".join(f",k{i + 1}{j + 1}" for i, j in zip(rows, colidx, strict=True))
+        names += "".join(f",l{i + 1}" for i in range(n))
+        top = float(np.max(np.abs(stiffness.eigenvalues)))
+        digits = int(np.clip(14 - np.floor(np.log10(top)), 0, 15))
+        decimals += [digits] * (len(rows) + n)
     return format_table(cols, decimals, names if header else None)
 
 
@@ -1241,7 +1255,14 @@ def csv_piece(piece: Any, *, first: bool = True, stamp_start_s: float = 0.0) -> 
     from the start (``stamp_start_s`` is for the stamped formats)."""
     omega = getattr(piece, "omega", None)
     if omega is not None:
-        return rollout_csv_bytes(piece.t_s, piece.q_wxyz, omega, piece.p_xyz, header=first)
+        return rollout_csv_bytes(
+            piece.t_s,
+            piece.q_wxyz,
+            omega,
+            piece.p_xyz,
+            header=first,
+            stiffness=getattr(piece, "stiffness", None),
+        )
     cols = [piece.t_s, *piece.q_wxyz.T]
     header, decimals = "t,qw,qx,qy,qz", [9, 15, 15, 15, 15]
     if piece.p_xyz is not None:

@@ -226,27 +226,105 @@ def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
     assert two.returncode == 2 and b"follows one demonstration's drift" in two.stderr
 
 
-def test_a_file_with_orientation_and_matrix_columns_says_what_each_fit_ignores(
-    tmp_path: Path,
-) -> None:
-    """An orientation model does not carry a stiffness profile yet: neither fit drops the other
-    half of such a file silently."""
+def write_pose_with_stiffness(path: Path, cycles: float) -> Path:
+    """A wiping-like motion (2 s period, 100 Hz) with positions and the sample stiffness."""
     from pdmp_cli.core import quaternion as quat
 
-    t = np.arange(800) / 100.0
+    t = np.arange(round(cycles * 200)) / 100.0
     k = synthetic.stiffness(period_s=2.0).k(t)
     q = quat.exp(np.column_stack([0.3 * np.sin(np.pi * t), 0.2 * np.cos(np.pi * t), 0 * t]))
-    path = write_profile(tmp_path / "pose_k.csv", k, t)
+    write_profile(path, k, t)
     lines = path.read_text().splitlines()
-    rows = [f"{a},{w},{x},{y},{z}" for a, (w, x, y, z) in zip(lines[1:], q, strict=True)]
-    path.write_text("\n".join([lines[0] + ",qw,qx,qy,qz", *rows]) + "\n")
-    res = run("fit", str(path), "-o", str(tmp_path / "q.json"))
+    rows = [
+        f"{a},{w},{x},{y},{z},{0.1 * np.sin(np.pi * ti)},0,0"
+        for a, (w, x, y, z), ti in zip(lines[1:], q, t, strict=True)
+    ]
+    path.write_text("\n".join([lines[0] + ",qw,qx,qy,qz,x,y,z", *rows]) + "\n")
+    return path
+
+
+def test_a_pose_csv_with_stiffness_columns_gives_one_model_for_a_variable_impedance_controller(
+    tmp_path: Path,
+) -> None:
+    """Orientation, position and stiffness columns together: one model; generate writes all of
+    them, check verifies the stiffness too; what cannot carry the profile says so."""
+    import json
+
+    path = write_pose_with_stiffness(tmp_path / "pose_k.csv", cycles=4)
+    model = tmp_path / "m.json"
+    res = run("fit", str(path), "--period", "2", "--basis", "100", "-o", str(model))
     assert res.returncode == 0, res.stderr
-    assert b"the matrix columns (k11, k12, k13, k22, k23, k33) are not part of an orientation" in (
-        res.stderr
+    assert b"stiffness (affine-invariant) max" in res.stderr
+    saved = json.loads(model.read_text())
+    assert saved["position"] is not None and saved["stiffness"]["train_max_error"] < 1e-5
+    gen = tmp_path / "g.csv"
+    assert run("generate", str(model), "--cycles", "2", "-o", str(gen)).returncode == 0
+    header = gen.read_text().splitlines()[0]
+    assert header == "t,qw,qx,qy,qz,wx,wy,wz,x,y,z,k11,k12,k13,k22,k23,k33,l1,l2,l3"
+    table = np.loadtxt(gen, delimiter=",", skiprows=1)
+    got = spd.from_mandel(
+        table[:, 11:17] * np.where(np.triu_indices(3)[0] == np.triu_indices(3)[1], 1, np.sqrt(2))
     )
+    assert float(np.max(spd.distance(got, synthetic.stiffness(period_s=2.0).k(table[:, 0])))) < 1e-5
+    check = run("check", str(gen))
+    assert check.returncode == 0 and b"stiffness 3 x 3: smallest eigenvalue 150" in check.stdout
+    piped = run("check", "-", stdin=gen.read_bytes())
+    assert piped.returncode == 0 and b"ok   eigenvalues: l1..ln match" in piped.stdout
+    bad = gen.read_text().splitlines()
+    cells = bad[5].split(",")
+    cells[14] = str(-float(cells[14]))  # k22 negative: not positive definite
+    bad[5] = ",".join(cells)
+    (tmp_path / "bad.csv").write_text("\n".join(bad) + "\n")
+    failed = run("check", str(tmp_path / "bad.csv"))
+    assert failed.returncode == 1 and b"FAIL positive definite" in failed.stdout
+    assert b"(first at line 6: " in failed.stdout  # the header is line 1
+    assert failed.stdout == run(
+        "check", "-", stdin=(tmp_path / "bad.csv").read_bytes()
+    ).stdout.replace(b"<stdin>", str(tmp_path / "bad.csv").encode())
+    tum = run("generate", str(model), "--cycles", "1", "-o", str(tmp_path / "g.tum"))
+    assert tum.returncode == 0 and b"carries a stiffness profile; a tum file has no place" in (
+        tum.stderr
+    )
+    only = run("fit", str(path), "--period", "2", "--orientation-only", "-o", str(model))
+    assert only.returncode == 0 and b"are ignored (--orientation-only" in only.stderr
+    assert "stiffness" not in json.loads(model.read_text())
     res = run("fit", str(path), "--method", "spd", "-o", str(tmp_path / "k.json"))
     assert res.returncode == 0, res.stderr
     assert b"its orientation columns (qw, qx, qy, qz) are not part of an spd model" in res.stderr
-    plain = run("fit", str(REPO / "sample_data" / "wiping.csv"), "-o", str(tmp_path / "w.json"))
-    assert b"matrix columns" not in plain.stderr
+
+
+def test_follow_plays_the_carried_stiffness_at_the_followed_phase(tmp_path: Path) -> None:
+    """pdmp follow of a model carrying a stiffness: every row's stiffness is the profile at the
+    phase that row plays (the model's phase 0 is the demonstration's), whatever the lock."""
+    demo = write_pose_with_stiffness(tmp_path / "pose_k.csv", cycles=6)
+    model = tmp_path / "m.json"
+    assert (
+        run("fit", str(demo), "--period", "2", "--basis", "100", "-o", str(model)).returncode == 0
+    )
+    out = tmp_path / "f.csv"
+    res = run("follow", str(model), str(demo), "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[-9:] == ["k11", "k12", "k13", "k22", "k23", "k33", "l1", "l2", "l3"]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    rows, cols = np.triu_indices(3)
+    k = np.zeros((len(table), 3, 3))
+    k[:, rows, cols] = table[:, -9:-3]
+    k[:, cols, rows] = table[:, -9:-3]
+    truth = synthetic.stiffness(period_s=2.0).at_phase(table[:, 1])
+    assert float(np.max(spd.distance(k, truth))) < 1e-5
+    np.testing.assert_allclose(table[:, -3:], np.linalg.eigvalsh(k), rtol=1e-9)
+    tum = run("follow", str(model), str(demo), "-o", str(tmp_path / "f.tum"))
+    assert tum.returncode == 0 and b"a tum file has no place for it" in tum.stderr
+    alone = tmp_path / "k.json"
+    assert run("fit", str(SAMPLE), "--method", "spd", "-o", str(alone)).returncode == 0
+    refused = run("follow", str(alone), str(demo), "-o", str(tmp_path / "x.csv"))
+    assert refused.returncode == 3 and b"no rhythm to follow" in refused.stderr
+    assert refused.stderr.count(b"\n") == 1 and not (tmp_path / "x.csv").exists()
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.follow import Follower
+    from pdmp_cli.io import model_json
+
+    est = model_json.estimator_from_model(model_json.loads(alone.read_bytes(), "k.json"))
+    with pytest.raises(InputError, match="expected an orientation model"):
+        Follower(est)

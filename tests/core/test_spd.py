@@ -3,6 +3,8 @@ and the method's accuracy and guarantees on a profile with a known truth."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -22,6 +24,9 @@ def random_spd(rng: np.random.Generator, n: int, spread: float = 2.0) -> np.ndar
     return (q * lam) @ q.T
 
 
+# scipy's general logm (the oracle) warns when its own error estimate reaches ~2e-13: far below
+# the 1e-9 the comparison allows.
+@pytest.mark.filterwarnings("ignore:logm result may be inaccurate")
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 6))
 def test_maps_match_scipy_expm_logm(seed: int, n: int) -> None:
@@ -212,3 +217,69 @@ def test_several_demonstrations_that_disagree_are_refused() -> None:
     # With a period given, a one-cycle demonstration joins.
     est = spd.SpdDmp().fit([a, spd.SpdDemo(one, profile.k(one), "b.csv")], period=2.0)
     assert est.period_ == 2.0 and est.fit_report_.period_source == "given"
+
+
+@pytest.mark.parametrize("method", ["rmp", "qp"])
+def test_a_pose_model_carries_a_stiffness_profile_on_its_phase(method: str) -> None:
+    """The motion and a stiffness recorded with it, one model: the stiffness is replayed on the
+    motion's phase (also when only part of the motion has stiffness samples), streamed in the
+    same pieces, and saved and loaded with the model."""
+    from pdmp_cli.core.qp import QpDmp
+    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.trajectory import trajectory_from_samples
+
+    motion = synthetic.wiping(period_s=2.0)
+    profile = synthetic.stiffness(period_s=2.0)
+    t = np.arange(1200) / 200.0
+    traj = trajectory_from_samples(t, motion.q_wxyz(t), p_xyz=0.1 * np.sin(np.c_[t, t, t]))
+    cls = RmpDmp if method == "rmp" else QpDmp
+    late = t >= 1.3  # the stiffness recorded from 1.3 s on: its phase still follows the motion
+    est = cls(n_basis=100).fit(traj, period=2.0, stiffness=spd.SpdDemo(t[late], profile.k(t[late])))
+    assert est.stiffness_.period_ == est.period_ == 2.0
+    assert est.fit_report_.stiffness_max_error < 1e-5
+    roll = est.rollout(cycles=2.5, rate=333.0, frequency_scale=1.25)
+    truth = profile.k(1.25 * roll.t_s)
+    assert float(np.max(spd.distance(roll.stiffness.k, truth))) < 1e-5
+    n, dt = est.samples_for(cycles=2.5, rate=333.0, frequency_scale=1.25)
+    pieces = list(est.rollout_stream(n_samples=n, dt=dt, chunk_samples=97, frequency_scale=1.25))
+    np.testing.assert_array_equal(np.concatenate([p.stiffness.k for p in pieces]), roll.stiffness.k)
+    text = model_json.dumps(model_json.model_from_fit(est))
+    again = model_json.estimator_from_model(model_json.loads(text, "m.json"))
+    back = again.rollout(cycles=2.5, rate=333.0, frequency_scale=1.25)
+    np.testing.assert_array_equal(back.stiffness.k, roll.stiffness.k)
+    np.testing.assert_array_equal(back.q_wxyz, roll.q_wxyz)
+    plain = cls(n_basis=100).fit(traj, period=2.0)
+    assert "stiffness" not in model_json.dumps(model_json.model_from_fit(plain))
+
+
+def test_a_carried_stiffness_that_disagrees_with_its_model_is_refused() -> None:
+    import json
+
+    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.trajectory import trajectory_from_samples
+    from pdmp_cli.io.model_json import ModelFormatError
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(800) / 200.0
+    k = spd.SpdDemo(t, synthetic.stiffness(period_s=2.0).k(t))
+    est = RmpDmp().fit(trajectory_from_samples(t, motion.q_wxyz(t)), period=2.0, stiffness=k)
+    good = json.loads(model_json.dumps(model_json.model_from_fit(est)))
+    cases = [
+        (("state", "period"), 2.5, "stiffness.state.period: expected the model's period"),
+        (("state", "mean"), [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "positive-def"),
+        (("hyperparameters", "n_basis"), 0, "stiffness.hyperparameters.n_basis"),
+        (("state", "weights"), [[0.0] * 6], "stiffness.state.weights: expected shape 50 x 6"),
+    ]
+    for (part, key), value, message in cases:
+        doc = json.loads(json.dumps(good))
+        doc["stiffness"][part][key] = value
+        with pytest.raises(
+            ModelFormatError, match=re.escape(message) if "." in message else message
+        ):
+            model_json.loads(json.dumps(doc), "m.json")
+    with pytest.raises(InputError, match="fall within the fitted motion"):
+        RmpDmp().fit(
+            trajectory_from_samples(t, motion.q_wxyz(t)),
+            period=2.0,
+            stiffness=spd.SpdDemo(t + 100.0, k.k),
+        )

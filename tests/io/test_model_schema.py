@@ -47,6 +47,13 @@ class PositionModel(_Strict):
     train_rms_error_m: NonNegative
 
 
+class StiffnessModel(_Strict):
+    hyperparameters: dict[str, Any]
+    state: dict[str, Array]
+    train_max_error: NonNegative
+    train_rms_error: NonNegative
+
+
 class Diagnostics(_Strict):
     train_max_error_rad: NonNegative
     train_rms_error_rad: NonNegative
@@ -83,16 +90,20 @@ class ModelFile(_Strict):
     hyperparameters: dict[str, Any]
     state: dict[str, Array]
     position: PositionModel | None = None
+    stiffness: StiffnessModel | None = None
     diagnostics: Diagnostics
     provenance: Provenance
 
 
-def _fitted(cls: type, pose: bool, several: bool) -> dict[str, Any]:
+def _fitted(cls: type, pose: bool, several: bool, stiffness: bool = False) -> dict[str, Any]:
+    from pdmp_cli.core.spd import SpdDemo
+
     motion = synthetic.wiping()
     t = np.linspace(0.0, 2.0, 200, endpoint=False)
     p = 0.1 * np.sin(np.c_[t, 2 * t, 3 * t]) if pose else None
     traj = trajectory_from_samples(t, motion.q_wxyz(t), p_xyz=p)
-    est = cls(n_basis=8).fit(traj, period=2.0)
+    k = SpdDemo(t, synthetic.stiffness(period_s=2.0).k(t)) if stiffness else None
+    est = cls(n_basis=8).fit(traj, period=2.0, stiffness=k)
     if several:
         est.inputs_ = [("a.csv", "0" * 64, 100), ("b.csv", "1" * 64, 100)]
     return json.loads(model_json.dumps(model_json.model_from_fit(est)))
@@ -102,6 +113,7 @@ VALID = [
     _fitted(RmpDmp, False, False),
     _fitted(QpDmp, True, False),
     _fitted(RmpDmp, True, True),
+    _fitted(QpDmp, True, False, stiffness=True),
 ]
 
 # Values a hand-edited or corrupted file may hold in any position.
@@ -190,7 +202,9 @@ def _compare(doc: dict[str, Any]) -> None:
     assert ours == theirs
 
 
-@pytest.mark.parametrize("doc", VALID, ids=["rmp", "qp-pose", "rmp-pose-several"])
+@pytest.mark.parametrize(
+    "doc", VALID, ids=["rmp", "qp-pose", "rmp-pose-several", "qp-pose-stiffness"]
+)
 def test_fitted_models_validate_alike(doc: dict[str, Any]) -> None:
     _compare(doc)
     model, problems = model_json.validate(doc)
