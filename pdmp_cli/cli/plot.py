@@ -59,6 +59,13 @@ def plot_command(
             help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0
         ),
     ] = None,
+    stiffness: Annotated[
+        bool,
+        typer.Option(
+            "--stiffness",
+            help="Draw the stiffness profile the model carries (its matrix columns in --demo).",
+        ),
+    ] = False,
     *,
     read: dict,
 ) -> None:
@@ -85,6 +92,9 @@ def plot_command(
     from pdmp_cli.cli.readers import first_line
     from pdmp_cli.io.spd_table import is_spd_header
 
+    if stiffness:
+        _plot_carried(source, demo, cycles, output_path)
+        return
     demo_series = None
     demo_spd = demo is not None and is_spd_header(first_line(demo))
     if demo is not None and not demo_spd:
@@ -129,8 +139,8 @@ def plot_command(
         title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
         if getattr(est, "stiffness_", None) is not None:
             output.info(
-                f"{name} carries a stiffness profile; this figure draws the motion (the profile: "
-                "pdmp generate writes its k.. and l.. columns)"
+                f"{name} carries a stiffness profile; this figure draws the motion (--stiffness "
+                "draws the profile)"
             )
     elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
         _plot_convergence(name, data, model, output_path)
@@ -168,7 +178,6 @@ def _plot_spd(
     """An SPD model's reproduction, or an SPD profile, against an SPD demonstration."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.plot import save_figure
     from pdmp_cli.io.spd_plot import MatrixSeries, spd_figure
     from pdmp_cli.io.spd_table import read_spd
 
@@ -176,34 +185,80 @@ def _plot_spd(
     if demo is not None:
         profile, _ = read_spd(demo)
         demo_series = MatrixSeries("demonstration", profile.t_s - profile.t_s[0], profile.k)
-    period = None
     if model_file is not None:
         est = model_json.estimator_from_model(model_file)
-        if cycles is not None:
-            roll = est.rollout(cycles=cycles)
-        elif demo_series is not None:
-            roll = est.rollout(duration=float(demo_series.t_s[-1]) + 1.0 / est.rate_hz_)
-        else:
-            roll = est.rollout(cycles=2.0)
-        if len(roll.t_s) < 2:
-            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(roll.t_s)}")
-        n = est.mean_.shape[0]
-        repro = MatrixSeries("SPD-DMP", roll.t_s, roll.k)
-        period = est.period_
-        title = f"{name}: SPD-DMP {n} x {n}, period {est.period_:.4g} s"
+        _draw_spd_model(name, est, demo_series, cycles, output_path, "SPD-DMP")
+        return
+    if cycles is not None:
+        raise typer.BadParameter(
+            "applies to a model file, not to an SPD profile", param_hint="--cycles"
+        )
+    profile, _ = read_spd(name, data=data)
+    if len(profile.t_s) < 2:
+        raise InputError(f"{name}: expected at least 2 samples to plot, got {len(profile.t_s)}")
+    repro = MatrixSeries("profile", profile.t_s - profile.t_s[0], profile.k)
+    _save_spd(spd_figure(repro, demo_series, title=name), repro, output_path)
+
+
+def _draw_spd_model(name, est, demo_series, cycles, output_path: str, label: str) -> None:
+    """An SPD model's reproduction (``cycles``, else the demonstration's span, else 2 cycles)
+    against an SPD demonstration."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.spd_plot import MatrixSeries, spd_figure
+
+    if cycles is not None:
+        roll = est.rollout(cycles=cycles)
+    elif demo_series is not None:
+        roll = est.rollout(duration=float(demo_series.t_s[-1]) + 1.0 / est.rate_hz_)
     else:
-        if cycles is not None:
-            raise typer.BadParameter(
-                "applies to a model file, not to an SPD profile", param_hint="--cycles"
-            )
-        profile, _ = read_spd(name, data=data)
-        if len(profile.t_s) < 2:
-            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(profile.t_s)}")
-        repro = MatrixSeries("profile", profile.t_s - profile.t_s[0], profile.k)
-        title = name
-    save_figure(spd_figure(repro, demo_series, period_s=period, title=title), output_path)
+        roll = est.rollout(cycles=2.0)
+    if len(roll.t_s) < 2:
+        raise InputError(f"{name}: expected at least 2 samples to plot, got {len(roll.t_s)}")
+    n = est.mean_.shape[0]
+    repro = MatrixSeries(label, roll.t_s, roll.k)
+    title = f"{name}: {label} {n} x {n}, period {est.period_:.4g} s"
+    _save_spd(spd_figure(repro, demo_series, period_s=est.period_, title=title), repro, output_path)
+
+
+def _save_spd(figure, repro, output_path: str) -> None:
+    from pdmp_cli.io.plot import save_figure
+
+    save_figure(figure, output_path)
     shapes = "" if repro.k.shape[-1] in (2, 3) else " (no ellipsoids above 3 x 3)"
     output.info(f"wrote {output_path}{shapes}")
+
+
+def _plot_carried(source: str, demo: str | None, cycles: float | None, output_path: str) -> None:
+    """``--stiffness``: the stiffness profile a model carries, against the matrix columns of
+    ``demo`` (the demonstration it was fitted on)."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.spd_plot import MatrixSeries
+    from pdmp_cli.io.spd_table import read_spd
+    from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, looks_like_json, read_bytes
+
+    name = display_name(source)
+    data = read_bytes(source, limit=MODEL_MAX_BYTES, what="model file")
+    if not looks_like_json(data):
+        raise InputError(f"{name}: --stiffness draws a model's carried profile: expected a model")
+    model_file = model_json.loads(data, name)
+    est = model_json.estimator_from_model(model_file)
+    carried = getattr(est, "stiffness_", None)
+    if carried is None:
+        raise InputError(
+            f"{name}: carries no stiffness profile (fit a CSV with matrix columns k11..k33 "
+            "beside the orientation)"
+        )
+    demo_series = None
+    if demo is not None:
+        # The model's phase 0 is the first sample of the motion it was fitted on: the
+        # recording's first, or the first of the part the segment rule kept.
+        window = model_file.diagnostics.fit_window_s
+        origin = 0.0 if window is None else float(window[0])
+        profile, _ = read_spd(demo)
+        keep = profile.t_s >= origin - 1e-9
+        demo_series = MatrixSeries("demonstration", profile.t_s[keep] - origin, profile.k[keep])
+    _draw_spd_model(name, carried, demo_series, cycles, output_path, "carried stiffness")
 
 
 def _fitted_window(traj, window: list[float], name: str):

@@ -207,9 +207,7 @@ def _assemble(
     normalised = [_normalise(c)[0] for c in names]
     eigenvalues = None
     if all(f"l{i + 1}" in normalised for i in range(n)):
-        eigenvalues = np.column_stack(
-            [column(normalised.index(f"l{i + 1}")) for i in range(n)]
-        )
+        eigenvalues = np.column_stack([column(normalised.index(f"l{i + 1}")) for i in range(n)])
     return k, asymmetry, eigenvalues
 
 

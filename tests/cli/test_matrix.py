@@ -436,6 +436,92 @@ for command in DEMO_COMMANDS:
             "line 1 has 10 fields; a sensor_msgs/msg/Imu row has 40",
         ),
     ]
+
+
+def _spd_rows(edit: Callable[[np.ndarray], None] | None = None, full: bool = False) -> str:
+    """An SPD profile CSV (the sample stiffness, 2 cycles at 100 Hz), ``edit`` applied to the
+    matrices (m, 3, 3) first; the upper triangle, or all nine entries."""
+    t = np.arange(400) / 100.0
+    k = synthetic.stiffness(period_s=2.0).k(t)
+    if edit is not None:
+        edit(k)
+    pairs = [(i, j) for i in range(3) for j in range(3) if full or j >= i]
+    rows = ["t," + ",".join(f"k{i + 1}{j + 1}" for i, j in pairs)]
+    rows += [
+        ",".join([repr(float(a)), *(repr(float(m[i, j])) for i, j in pairs)])
+        for a, m in zip(t, k, strict=True)
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def _spd_set(row: int, value) -> Callable[[np.ndarray], None]:
+    def edit(k: np.ndarray) -> None:
+        k[row] = value
+
+    return edit
+
+
+SPD_FIT = ["--method", "spd"]
+CASES += [
+    (
+        "SPD profile: a matrix that is not positive definite",
+        "fit",
+        lambda p: p.write_text(_spd_rows(_spd_set(7, np.diag([100.0, -5.0, 300.0])))),
+        SPD_FIT,
+        3,
+        r"line 9: the matrix is not positive definite \(smallest eigenvalue -5, .*--drop-invalid",
+    ),
+    (
+        "SPD profile: a full matrix that is not symmetric",
+        "fit",
+        lambda p: p.write_text(
+            _spd_rows(lambda k: k.__setitem__((3, 0, 1), k[3, 0, 1] + 50.0), full=True)
+        ),
+        SPD_FIT,
+        3,
+        r"line 5: the matrix is not symmetric \(\|K - K\^T\| / \|K\| = .*at most 1e-09\)",
+    ),
+    (
+        "SPD profile: condition number beyond 1e8",
+        "fit",
+        lambda p: p.write_text(_spd_rows(_spd_set(2, np.diag([1e-6, 100.0, 300.0])))),
+        SPD_FIT,
+        3,
+        r"line 4: the matrix is ill-conditioned \(condition number 3e\+08, at most 1e\+08",
+    ),
+    (
+        "SPD profile: an entry missing",
+        "fit",
+        lambda p: p.write_text(_spd_rows().replace("k23,", "note,", 1)),
+        SPD_FIT,
+        3,
+        "column k23 missing: expected k11,k12,k13,k22,k23,k33",
+    ),
+    (
+        "SPD profile: a 7 x 7 matrix",
+        "fit",
+        lambda p: p.write_text("t,k11,k17,k77\n0,1,0,1\n"),
+        SPD_FIT,
+        3,
+        "a 7 x 7 matrix: at most 6 x 6",
+    ),
+    (
+        "SPD profile: time going back",
+        "fit",
+        lambda p: p.write_text(_spd_rows().replace("\n0.05,", "\n0.01,", 1)),
+        SPD_FIT,
+        3,
+        "line 7: time does not increase",
+    ),
+    (
+        "SPD profile: constant",
+        "fit",
+        lambda p: p.write_text(_spd_rows(lambda k: k.__setitem__(slice(None), k[0]))),
+        SPD_FIT,
+        3,
+        "no change: the matrix is constant",
+    ),
+]
 OUT_NAMES = {"unknown plot format": "out.gif", "unknown output format": "out.json"}
 WRITES = {"fit", "ingest", "generate", "plot", "phase"}
 
@@ -494,7 +580,8 @@ def render_table(messages: dict[str, str]) -> str:
     for what, command, _, _, code, _ in CASES:
         seen.setdefault((what, code), []).append(command)
     for (what, code), commands in seen.items():
-        rows.append(f"| {what} | {', '.join(commands)} | {code} | {messages[what]} |")
+        said = messages[what].replace("|", "\\|")  # a literal bar, not a column
+        rows.append(f"| {what} | {', '.join(commands)} | {code} | {said} |")
     return "\n".join(rows)
 
 

@@ -328,3 +328,22 @@ def test_follow_plays_the_carried_stiffness_at_the_followed_phase(tmp_path: Path
     est = model_json.estimator_from_model(model_json.loads(alone.read_bytes(), "k.json"))
     with pytest.raises(InputError, match="expected an orientation model"):
         Follower(est)
+
+
+def test_plot_draws_a_carried_stiffness_with_the_stiffness_flag(tmp_path: Path) -> None:
+    import matplotlib.image
+
+    demo = write_pose_with_stiffness(tmp_path / "pose_k.csv", cycles=3)
+    model = tmp_path / "m.json"
+    assert run("fit", str(demo), "--period", "2", "-o", str(model)).returncode == 0
+    fig = tmp_path / "k.png"
+    res = run("plot", str(model), "--stiffness", "--demo", str(demo), "-o", str(fig))
+    assert res.returncode == 0, res.stderr
+    assert matplotlib.image.imread(fig).shape[0] > 1000
+    motion = run("plot", str(model), "-o", str(tmp_path / "q.png"))
+    assert motion.returncode == 0 and b"--stiffness draws the profile" in motion.stderr
+    plain = tmp_path / "w.json"
+    assert run("fit", str(REPO / "sample_data" / "wiping.csv"), "-o", str(plain)).returncode == 0
+    res = run("plot", str(plain), "--stiffness", "-o", str(tmp_path / "x.png"))
+    assert res.returncode == 3 and b"carries no stiffness profile" in res.stderr
+    assert not (tmp_path / "x.png").exists()
