@@ -223,6 +223,8 @@ def generate_command(
     )
     # Text streams piece by piece (memory stays bounded for any length); a recording is one piece.
     pieces = est.rollout_stream(chunk_samples=(1 << 17) if writer.streams else n, **kwargs)
+    if writer.streams and n > 1 << 17:
+        pieces = output.prefetched(pieces)
     try:
         first = next(pieces)  # every refusal happens here, before any output
         if start_p is not None and first.p_xyz is None:
@@ -309,6 +311,8 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
         start=start_k,
         progress=progress,
     )
+    if n > 1 << 16:  # more than one piece: the next one is integrated while this one is written
+        pieces = output.prefetched(pieces)
     worst = {"min": np.inf, "cond": 0.0, "asym": 0.0}
     try:
         first = next(pieces)  # every refusal happens here, before any output

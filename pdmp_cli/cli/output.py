@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 import typer
@@ -195,6 +195,27 @@ def emit_chunks(chunks: Iterable[bytes], path: str | None) -> None:
                 write_all(fh, chunk)
 
     write_atomic(path, write)
+
+
+def prefetched(pieces: Iterator[Any]) -> Iterator[Any]:
+    """The items of ``pieces``, each next one computed on a worker thread while the caller
+    formats and writes the current one (the compiled kernels and NumPy's large operations
+    release the GIL, so integration and output overlap). Errors surface where the item would
+    have; at most one item is computed ahead."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    done = object()
+    pool = ThreadPoolExecutor(1, thread_name_prefix="pdmp-prefetch")
+    try:
+        future = pool.submit(next, pieces, done)
+        while True:
+            item = future.result()
+            if item is done:
+                return
+            future = pool.submit(next, pieces, done)
+            yield item
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 class Progress:

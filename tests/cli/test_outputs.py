@@ -333,3 +333,29 @@ def test_a_read_only_file_system_is_one_line_naming_the_path(tmp_path: Path, nam
     )
     assert res.returncode == 74, res.stderr
     assert one_line(res.stderr) == f"pdmp: error: {target}: cannot write: Read-only file system\n"
+
+
+def test_prefetched_pieces_come_in_order_with_errors_where_they_happen() -> None:
+    import threading
+
+    from pdmp_cli.cli.output import prefetched
+
+    made: list[str] = []
+
+    def pieces():
+        for i in range(5):
+            made.append(threading.current_thread().name)
+            if i == 3:
+                raise ValueError("piece 3")
+            yield i
+
+    got = []
+    with pytest.raises(ValueError, match="piece 3"):
+        for item in prefetched(pieces()):
+            got.append(item)
+    assert got == [0, 1, 2]  # every piece before the failing one, in order
+    assert all(name.startswith("pdmp-prefetch") for name in made)  # computed on the worker
+    stream = prefetched(iter(range(10)))
+    assert next(stream) == 0
+    stream.close()  # an early stop ends the worker (no thread left behind)
+    assert not [t for t in threading.enumerate() if t.name.startswith("pdmp-prefetch")]
