@@ -10,6 +10,8 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
 
 /* ---- RMP-DMP: the exact linear step (twin of periodic_dmp._linear_recurrence) -------------
  * x_{i+1} = Phi x_i + v_i.  phi (2, 2), x0 (2, d), v (2, k, d); out (2, k + 1, d) = x_0 .. x_k. */
@@ -628,4 +630,152 @@ void pdmp_spd_output(const double *xi, int64_t m, int64_t n, const double *root,
             }
         jacobi_eigh(a, nn, lam + row * n, (double *)0);
     }
+}
+
+/* ---- CSV: plain numeric columns (twin of io.tabular._parse_small, the Python parser) --------
+ * buf[0 .. len) holds the data rows of a CSV (no header), one per '\n' ("\r\n" too), fields
+ * split by `sep`.  For each of the nw wanted field indices fields[c], the column is written to
+ * out[c * max_rows + row] as a double (strtod, correctly rounded, as Python's float()); a
+ * missing or empty field (or a blank line) is NaN.  Columns with ints[c] >= 0 are candidates
+ * for int64: each cell that is a plain integer is also written to iout[ints[c] * max_rows + row],
+ * and is_int[c] is cleared as soon as a cell is not one (or is missing).  Returns the number of
+ * rows, or -1 when a cell is not a plain decimal number ([+-]digits[.digits][e[+-]digits],
+ * spaces around it allowed; 'NA', 'nan', 'inf', text, ...): the caller then lets pandas parse
+ * the file, as before.  -2: more rows than max_rows. */
+static const double POW10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                               1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                               1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+/* The cell at s, up to the separator `sep` or `e`: 0 empty, 1 a number (*value; *integer and
+ * *ivalue when it is a plain integer), -1 not a plain decimal number ([+-]digits[.digits]
+ * [e[+-]digits], spaces around it) or an integer beyond int64.  *next is where the cell ends (its
+ * separator, or e).  Clinger's fast path: digits forming m < 10^15 < 2^53 and a power of ten
+ * 10^k, k <= 22, give m / 10^k in one correctly rounded IEEE operation, the value strtod
+ * gives; anything else goes through strtod. */
+static int parse_cell(const char *s, const char *e, char sep, const char **next, double *value,
+                      int64_t *ivalue, int *integer)
+{
+    const char *p = s;
+    while (p < e && (*p == ' ' || *p == '\t')) ++p;
+    if (p == e || *p == sep) {
+        *next = p;
+        return 0;
+    }
+    const char *first = p;
+    int negative = 0;
+    if (*p == '+' || *p == '-') negative = *p++ == '-';
+    uint64_t m = 0;
+    int sig = 0, scale = 0, digits = 0, point = 0, exponent = 0;
+    unsigned d;
+    while (p < e && (d = (unsigned)(*p - '0')) < 10) {
+        if (m | d) {
+            if (sig < 19) m = 10 * m + d;
+            ++sig;
+        }
+        ++digits;
+        ++p;
+    }
+    const int int_digits = digits;
+    if (p < e && *p == '.') {
+        point = 1;
+        ++p;
+        while (p < e && (d = (unsigned)(*p - '0')) < 10) {
+            if (m | d) {
+                if (sig < 19) m = 10 * m + d;
+                ++sig;
+            }
+            ++scale;
+            ++digits;
+            ++p;
+        }
+    }
+    if (digits == 0) return -1;
+    if (p < e && (*p == 'e' || *p == 'E')) {
+        exponent = 1;
+        ++p;
+        if (p < e && (*p == '+' || *p == '-')) ++p;
+        const char *x = p;
+        while (p < e && (unsigned)(*p - '0') < 10) ++p;
+        if (p == x) return -1;
+    }
+    const char *last = p;
+    while (p < e && (*p == ' ' || *p == '\t')) ++p;
+    if (p < e && *p != sep) return -1;
+    *next = p;
+    (void)int_digits;
+    *integer = 0;
+    if (!point && !exponent) { /* an integer: int64, or beyond it (the caller's parser) */
+        if (sig > 19 || m > (negative ? (uint64_t)1 << 63 : ((uint64_t)1 << 63) - 1)) return -1;
+        *integer = 1;
+        *ivalue = negative ? (int64_t)(0 - m) : (int64_t)m;
+    }
+    if (!exponent && sig <= 15 && scale <= 22) {
+        const double v = scale ? (double)m / POW10[scale] : (double)m;
+        *value = negative ? -v : v;
+        return 1;
+    }
+    char tmp[128];
+    const int64_t n = last - first;
+    if (n >= (int64_t)sizeof tmp) return -1;
+    memcpy(tmp, first, (size_t)n);
+    tmp[n] = '\0';
+    *value = strtod(tmp, (char **)0);
+    return 1;
+}
+
+int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t *fields,
+                           int64_t nw, const int64_t *ints, int64_t max_rows, double *out,
+                           int64_t *iout, int32_t *is_int)
+{
+    int64_t want[256], max_field = 0, row = 0, pos = 0;
+    for (int i = 0; i < 256; ++i) want[i] = -1;
+    for (int64_t c = 0; c < nw; ++c) {
+        if (fields[c] < 0 || fields[c] >= 256) return -1;
+        want[fields[c]] = c;
+        if (fields[c] > max_field) max_field = fields[c];
+    }
+    while (pos < len) {
+        if (row >= max_rows) return -2;
+        const char *nl = memchr(buf + pos, '\n', (size_t)(len - pos));
+        const int64_t end = nl ? (int64_t)(nl - buf) : len;
+        const char *e = buf + end;
+        if (e > buf + pos && e[-1] == '\r') --e;
+        const char *p = buf + pos;
+        int64_t field = 0, found = 0;
+        for (;;) {
+            const int64_t c = want[field];
+            if (c >= 0) {
+                double *o = out + c * max_rows + row;
+                const char *next = p;
+                int integer = 0;
+                int64_t iv = 0;
+                const int kind = parse_cell(p, e, sep, &next, o, &iv, &integer);
+                if (kind < 0) return -1;
+                if (kind == 0) {
+                    *o = NAN;
+                    is_int[c] = 0;
+                } else if (ints[c] >= 0) {
+                    if (integer) iout[ints[c] * max_rows + row] = iv;
+                    else is_int[c] = 0;
+                }
+                ++found;
+                p = next;
+            } else {
+                const char *q = memchr(p, sep, (size_t)(e - p));
+                p = q ? q : e;
+            }
+            if (field == max_field || p >= e) break;
+            ++p; /* past the separator */
+            ++field;
+        }
+        if (found < nw) /* a short row (or a blank line): its missing cells are NaN */
+            for (int64_t f = field + 1; f <= max_field; ++f)
+                if (want[f] >= 0) {
+                    out[want[f] * max_rows + row] = NAN;
+                    is_int[want[f]] = 0;
+                }
+        ++row;
+        pos = end + 1;
+    }
+    return row;
 }

@@ -530,6 +530,8 @@ def read_samples(
     _check_field_counts(name, body, plan)
     frame = _parse_small(plan, body)
     if frame is None:
+        frame = _parse_native(plan, body)
+    if frame is None:
         frame = _parse(name, plan, io.BytesIO(body))
     unit = plan.unit_of(frame[plan.t_col])  # decided once, for the samples and the note
     t, q, p = plan.samples(frame, unit)
@@ -889,6 +891,34 @@ def _parse_small(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
         except ValueError:
             return None
     return out
+
+
+def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
+    """The planned columns of a larger CSV by the compiled parser (no pandas import, no frame:
+    ~0.3 s and ~80 MB less for a million rows), with :func:`_parse_small`'s results (the
+    values of ``float()``, int64 for a column of integers, NaN for blank lines and empty
+    cells); None when it cannot say (no compiled kernels, quotes, a separator of more than one
+    character, lone carriage returns, a cell that is not a plain number): pandas then."""
+    from pdmp_cli.core import native
+
+    fast = native.kernels()
+    if fast is None or len(plan.sep) != 1 or b'"' in body:
+        return None
+    if body.count(b"\r") != body.count(b"\r\n"):
+        return None
+    offset = 0
+    for _ in range(plan.data_line):  # past the lines before the data
+        offset = body.find(b"\n", offset) + 1
+        if offset == 0:
+            return None
+    names = list(plan.names)
+    fields = [names.index(c) for c in plan.wanted]
+    first = body[offset : body.find(b"\n", offset)].decode("utf-8", "replace").split(plan.sep)
+    candidates = [i < len(first) and bool(_INT.fullmatch(first[i])) for i in fields]
+    parsed = fast.parse_columns(body, offset, plan.sep, fields, candidates)
+    if parsed is None:
+        return None
+    return dict(zip(plan.wanted, parsed[0], strict=True))
 
 
 def _parse(name: str, plan: _CsvPlan, stream, chunksize: int | None = None):

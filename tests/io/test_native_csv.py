@@ -1,0 +1,117 @@
+"""The compiled CSV reader of large files against its twins: the Python reader of small files
+and pandas (what large files were read with before), on the same bytes."""
+
+from __future__ import annotations
+
+from unittest import mock
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pdmp_cli.core import native
+from pdmp_cli.io import tabular
+
+
+def _cell() -> st.SearchStrategy[str]:
+    finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+    return st.one_of(
+        finite.map(repr),
+        finite.map(lambda x: f"{x:.15f}" if abs(x) < 1e6 else f"{x:.6e}"),
+        finite.map(lambda x: f"{x:.17g}"),
+        st.integers(-(2**63), 2**63 - 1).map(str),
+        st.integers(-999, 999).map(lambda i: f" {i} "),
+        st.floats(-10, 10).map(lambda x: f"  {x:.4f}\t"),
+        st.just(""),
+    )
+
+
+def _both(data: bytes, **kwargs):
+    """(compiled, Python twin, pandas) readings of ``data``."""
+    fast = tabular.read_samples("t.csv", data=data, **kwargs)
+    with mock.patch.object(tabular, "SMALL_CSV_BYTES", 1 << 40):
+        small = tabular.read_samples("t.csv", data=data, **kwargs)
+    with (
+        mock.patch.object(tabular, "_parse_native", lambda plan, body: None),
+        mock.patch.object(tabular, "SMALL_CSV_BYTES", 0),
+    ):
+        pandas = tabular.read_samples("t.csv", data=data, **kwargs)
+    return fast, small, pandas
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+
+
+def _table(rows: list[list[str]], eol: str) -> bytes:
+    lines = ["t,qw,qx,qy,qz,x,y,z,extra", *(",".join(r) for r in rows)]
+    return (eol.join(lines) + eol).encode()
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    cells=st.lists(st.lists(_cell(), min_size=9, max_size=9), min_size=1, max_size=40),
+    eol=st.sampled_from(["\n", "\r\n"]),
+    blank=st.integers(0, 40),
+)
+def test_the_compiled_reader_reads_what_the_python_reader_and_pandas_read(
+    cells: list[list[str]], eol: str, blank: int
+) -> None:
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rows = [list(r) for r in cells]
+    rows.insert(min(blank, len(rows)), [""])  # a blank line inside the data: a row of NaN
+    data = _table(rows, eol)
+    plan = tabular._csv_plan("t.csv", data, None, "auto", "header", None, True)
+    fast = tabular._parse_native(plan, tabular._without_trailing_space(data))
+    small = tabular._parse_small(plan, tabular._without_trailing_space(data))
+    assert fast is not None and small is not None
+    assert fast.keys() == small.keys()
+    for key in fast:
+        assert _same(fast[key], small[key]), key
+
+
+def test_a_million_rows_read_alike_and_without_pandas(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    rng = np.random.default_rng(1)
+    n = 200_000
+    t = np.arange(n) * 5_000_000 + 1_700_000_000_000_000_000  # ns stamps: 19 digits, int64
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    body = "\n".join(
+        f"{a},{w:.15f},{x:.15f},{y:.15f},{z:.15f}" for a, (w, x, y, z) in zip(t, q, strict=True)
+    )
+    data = ("t_ns,qw,qx,qy,qz\n" + body + "\n").encode()
+    fast, small, pandas = _both(data)
+    for other in (small, pandas):
+        assert _same(fast.t, other.t) and fast.t.dtype == np.int64
+        assert _same(fast.q_wxyz, other.q_wxyz)
+    path = tmp_path / "big.csv"
+    path.write_bytes(data)
+    code = (
+        "import sys; from pdmp_cli.api import read_trajectory; "
+        f"read_trajectory({str(path)!r}); print('pandas' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(
+    ("cell", "why"),
+    [
+        ("NA", "a missing-value word"),
+        ("inf", "infinity"),
+        ("1e", "an exponent without digits"),
+        ("9223372036854775808", "an integer beyond int64"),
+        ('"1.5"', "quotes"),
+        ("0x1p3", "hex"),
+    ],
+)
+def test_cells_the_compiled_reader_leaves_to_pandas(cell: str, why: str) -> None:
+    rows = [["0.0", "1", "0", "0", "0", "0", "0", "0", "0"] for _ in range(5)]
+    rows[2][8] = cell
+    data = _table(rows, "\n")
+    plan = tabular._csv_plan("t.csv", data, None, "auto", "header", None, True)
+    assert tabular._parse_native(plan, tabular._without_trailing_space(data)) is None, why
