@@ -635,7 +635,7 @@ void pdmp_spd_output(const double *xi, int64_t m, int64_t n, const double *root,
 /* ---- CSV: plain numeric columns (twin of io.tabular._parse_small, the Python parser) --------
  * buf[0 .. len) holds the data rows of a CSV (no header), one per '\n' ("\r\n" too), fields
  * split by `sep`.  For each of the nw wanted field indices fields[c], the column is written to
- * out[c * max_rows + row] as a double (strtod, correctly rounded, as Python's float()); a
+ * outs[c][row * strides[c]] as a double (strtod, correctly rounded, as Python's float()); a
  * missing or empty field (or a blank line) is NaN.  Columns with ints[c] >= 0 are candidates
  * for int64: each cell that is a plain integer is also written to iout[ints[c] * max_rows + row],
  * and is_int[c] is cleared as soon as a cell is not one (or is missing).  Returns the number of
@@ -724,8 +724,8 @@ static int parse_cell(const char *s, const char *e, char sep, const char **next,
 }
 
 int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t *fields,
-                           int64_t nw, const int64_t *ints, int64_t max_rows, double *out,
-                           int64_t *iout, int32_t *is_int)
+                           int64_t nw, const int64_t *ints, int64_t max_rows, double *const *outs,
+                           const int64_t *strides, int64_t *iout, int32_t *is_int)
 {
     int64_t want[256], max_field = 0, row = 0, pos = 0;
     for (int i = 0; i < 256; ++i) want[i] = -1;
@@ -745,7 +745,7 @@ int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t
         for (;;) {
             const int64_t c = want[field];
             if (c >= 0) {
-                double *o = out + c * max_rows + row;
+                double *o = outs[c] + row * strides[c];
                 const char *next = p;
                 int integer = 0;
                 int64_t iv = 0;
@@ -771,7 +771,7 @@ int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t
         if (found < nw) /* a short row (or a blank line): its missing cells are NaN */
             for (int64_t f = field + 1; f <= max_field; ++f)
                 if (want[f] >= 0) {
-                    out[want[f] * max_rows + row] = NAN;
+                    outs[want[f]][row * strides[want[f]]] = NAN;
                     is_int[want[f]] = 0;
                 }
         ++row;

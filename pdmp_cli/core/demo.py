@@ -237,7 +237,7 @@ def build_profile(
     phi = omega * demo.t_s if phase is None else phase - phase[0]
     mu = centre(demo.q_wxyz)
     zeta = quat.log_mu(demo.q_wxyz, mu)
-    problem = reach_problem(demo.q_wxyz, mu, per_cycle if phase is None else None)
+    problem = reach_problem(demo.q_wxyz, mu, per_cycle if phase is None else None, zeta=zeta)
     if problem is not None:
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
@@ -374,7 +374,10 @@ def revolution_lag_dot(q_wxyz: np.ndarray, samples_per_cycle: float) -> float:
 
 
 def reach_problem(
-    q_wxyz: np.ndarray, mu: np.ndarray, samples_per_cycle: float | None = None
+    q_wxyz: np.ndarray,
+    mu: np.ndarray,
+    samples_per_cycle: float | None = None,
+    zeta: np.ndarray | None = None,
 ) -> str | None:
     """Why the sign-continuous demonstration ``q_wxyz`` (n, 4) cannot be held in the tangent
     space at the centre ``mu`` (4,), or None.
@@ -391,7 +394,9 @@ def reach_problem(
             "sign-continuous quaternion ends at -q of where it started, which neither the "
             "tangent space at one centre (RMP-DMP) nor QP-DMP's spring can hold"
         )
-    reach = float(np.degrees(2.0 * np.max(np.linalg.norm(quat.log_mu(q_wxyz, mu), axis=1))))
+    if zeta is None:
+        zeta = quat.log_mu(q_wxyz, mu)
+    reach = float(np.degrees(2.0 * np.sqrt(np.max(np.einsum("ij,ij->i", zeta, zeta)))))
     if reach <= MAX_REACH_DEG:
         return None
     wound = float(np.linalg.norm(q_wxyz.mean(axis=0))) <= quat.PATH_MEAN_FLOOR

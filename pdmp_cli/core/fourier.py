@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["design", "evaluate", "fit", "fit_selected", "normal_equations", "select_harmonics"]
 
-_CHUNK = 65536
+_CHUNK = 8192  # rows of the design at a time: 3 MB at K = 25 (a 1e6-sample fit stays small)
 
 
 def design(phi: np.ndarray, harmonics: int) -> np.ndarray:

@@ -102,7 +102,7 @@ class Kernels:
         lib.pdmp_spd_output.restype = None
         lib.pdmp_parse_columns.argtypes = [
             ctypes.c_void_p, ctypes.c_int64, ctypes.c_char, _I64, ctypes.c_int64, _I64,
-            ctypes.c_int64, _F64, _I64, ctypes.POINTER(ctypes.c_int32),
+            ctypes.c_int64, ctypes.POINTER(_F64), _I64, _I64, ctypes.POINTER(ctypes.c_int32),
         ]  # fmt: skip
         lib.pdmp_parse_columns.restype = ctypes.c_int64
         self._lib = lib
@@ -173,34 +173,53 @@ class Kernels:
         return k, lam
 
     def parse_columns(
-        self, data: bytes, offset: int, sep: str, fields: list[int], int_candidates: list[bool]
+        self,
+        data: bytes,
+        offset: int,
+        sep: str,
+        fields: list[int],
+        int_candidates: list[bool],
+        groups: list[int] | None = None,
     ) -> tuple[list[np.ndarray], list[bool]] | None:
         """The numeric columns ``fields`` (0-based) of the CSV data rows in ``data[offset:]``
         (read in place, not copied): float64 arrays, or int64 where a candidate column holds
         only integers; a blank line or a missing cell is NaN. None when a cell is not a plain
         decimal number or an integer beyond int64 (the caller's general parser decides then).
-        Values are those of Python's ``float()``/``int()`` (see ``io.tabular._parse_small``)."""
+        Values are those of Python's ``float()``/``int()`` (see ``io.tabular._parse_small``).
+
+        ``groups``: a group number per column; columns of one group (in order) are written as
+        the columns of one (rows, k) array, so that the caller can take them without a copy
+        (see :func:`stacked`)."""
         if len(sep.encode()) != 1 or not 0 <= offset <= len(data):
             raise ValueError("parse_columns: a one-byte separator and an offset within data")
         max_rows = data.count(b"\n", offset) + 1
         nw = len(fields)
+        groups = list(range(nw)) if groups is None else list(groups)
+        blocks = {g: np.empty((max_rows, groups.count(g))) for g in dict.fromkeys(groups)}
+        seen = dict.fromkeys(blocks, 0)
+        views = []
+        for g in groups:
+            views.append(blocks[g][:, seen[g]])
+            seen[g] += 1
+        outs = (_F64 * nw)(*(_f64(v) for v in views))
+        strides = np.ascontiguousarray([v.strides[0] // 8 for v in views], dtype=np.int64)
         slots = np.cumsum(int_candidates) - 1
         ints = np.ascontiguousarray(np.where(int_candidates, slots, -1), dtype=np.int64)
-        out = np.empty((nw, max_rows))
         iout = np.empty((max(1, int(sum(int_candidates))), max_rows), dtype=np.int64)
         is_int = (ctypes.c_int32 * nw)(*[1 if c else 0 for c in int_candidates])
         fields_arr = np.ascontiguousarray(fields, dtype=np.int64)
         start = ctypes.cast(ctypes.c_char_p(data), ctypes.c_void_p).value + offset
         rows = self._lib.pdmp_parse_columns(
             start, len(data) - offset, sep.encode(), fields_arr.ctypes.data_as(_I64), nw,
-            ints.ctypes.data_as(_I64), max_rows, _f64(out), iout.ctypes.data_as(_I64), is_int,
+            ints.ctypes.data_as(_I64), max_rows, outs, strides.ctypes.data_as(_I64),
+            iout.ctypes.data_as(_I64), is_int,
         )  # fmt: skip
         if rows < 0:
             return None
         columns, flags = [], []
         for c in range(nw):
             integer = bool(int_candidates[c] and is_int[c])
-            columns.append(iout[slots[c], :rows] if integer else out[c, :rows])
+            columns.append(iout[slots[c], :rows] if integer else views[c][:rows])
             flags.append(integer)
         return columns, flags
 

@@ -25,6 +25,7 @@ __all__ = [
     "angular_velocity",
     "angular_velocity_from_tangent",
     "conjugate",
+    "continuity_signs",
     "exp",
     "exp_mu",
     "geodesic_distance",
@@ -183,10 +184,18 @@ def make_continuous(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if len(q) < 2:
         return q.copy()
+    return q * continuity_signs(q)[:, None]
+
+
+def continuity_signs(q: np.ndarray) -> np.ndarray:
+    """The signs (n,) of :func:`make_continuous`: ``make_continuous(q) == q * signs[:, None]``
+    (for an in-place flip of a large array)."""
+    q = np.asarray(q, dtype=float)
+    if len(q) < 2:
+        return np.ones(len(q))
     dots = np.einsum("ij,ij->i", q[1:], q[:-1])
     # Flipping both neighbours keeps the sign of their dot product, so the flips accumulate.
-    signs = np.concatenate([[1.0], np.cumprod(np.where(dots < 0.0, -1.0, 1.0))])
-    return q * signs[:, None]
+    return np.concatenate([[1.0], np.cumprod(np.where(dots < 0.0, -1.0, 1.0))])
 
 
 def karcher_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:

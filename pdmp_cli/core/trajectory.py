@@ -187,7 +187,8 @@ def trajectory_from_samples(
     if p is not None:
         finite &= np.all(np.isfinite(p), axis=1)
     reject(~finite, "missing, NaN or infinite values")
-    norms = np.linalg.norm(np.where(np.isfinite(q), q, 0.0), axis=1)
+    # (No zero-filled copy of a clean recording: the same norms, one array less at 1e6 rows.)
+    norms = np.linalg.norm(q if finite.all() else np.where(np.isfinite(q), q, 0.0), axis=1)
     reject(norms < 1e-9, "a zero-norm quaternion")
     reject(
         np.abs(norms - 1.0) > NEAR_UNIT_TOL,
@@ -202,9 +203,10 @@ def trajectory_from_samples(
         bad_time[kept_idx[1:]] = tk[1:] <= prev_max[:-1]
         reject(bad_time, "time not after the previous row (non-monotonic or duplicate)")
 
-    q = q[keep]
-    t = t[keep]
-    p = None if p is None else p[keep]
+    if not keep.all():  # (a clean recording is not copied)
+        q = q[keep]
+        t = t[keep]
+        p = None if p is None else p[keep]
     if np.issubdtype(t.dtype, np.integer) and len(t) >= 2:
         # In Python integers: int64 ``t - t[0]`` would wrap around beyond 292 years.
         span = int(t[-1]) - int(t[0])
@@ -217,7 +219,7 @@ def trajectory_from_samples(
             )
     if len(t) < min_samples:
         raise InputError(f"too few samples: expected at least {min_samples}, got {len(t)}")
-    norms = norms[keep]
+    norms = norms if len(norms) == len(q) else norms[keep]
     # Every row is normalised; only deviations beyond text rounding are worth a note.
     off_unit = np.abs(norms - 1.0) > 1e-6
     if np.any(off_unit):
@@ -225,9 +227,10 @@ def trajectory_from_samples(
             f"normalised {int(off_unit.sum())} quaternion(s) with norms up to "
             f"{np.max(np.abs(norms - 1.0)):.2g} from 1"
         )
-    q = q / norms[:, None]
-    continuous = quat.make_continuous(q)
-    flips = int(np.count_nonzero(np.any(continuous != q, axis=1)))
+    continuous = q / norms[:, None]
+    signs = quat.continuity_signs(continuous)
+    continuous *= signs[:, None]  # in place: the values of quat.make_continuous
+    flips = int(np.count_nonzero(signs < 0.0))
     if flips:
         notes.append(f"flipped the sign of {flips} quaternion(s) for continuity (q and -q agree)")
     # Times from the first kept sample, subtracted in the raw unit (int64 ns keep precision).

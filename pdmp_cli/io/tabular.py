@@ -597,7 +597,7 @@ def _read_echo(name: str, data: bytes, layout, digest: str, *, detected: bool) -
     )
 
 
-def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 << 24) -> None:
+def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 << 22) -> None:
     """Refuse a row whose field count differs from the header's: pandas would shift its values
     into the wrong columns without a word (``t,qw,0,qx,qy,qz`` under a 5-name header).
 
@@ -725,7 +725,7 @@ class _CsvPlan:
                 )
             return values
 
-        q = np.column_stack([numeric(c) for c in self.q_cols]).astype(float, copy=False)
+        q = _stacked([numeric(c) for c in self.q_cols]).astype(float, copy=False)
         t_num = numeric(self.t_col)
         integral = t_num.dtype.kind in "iu"
         unit = unit or self.unit_of(t_num)
@@ -735,7 +735,7 @@ class _CsvPlan:
             t = np.asarray(t_num, dtype=float) * TIME_UNITS[unit]
         p = None
         if self.p_cols is not None:
-            p = np.column_stack([numeric(c) for c in self.p_cols]).astype(float, copy=False)
+            p = _stacked([numeric(c) for c in self.p_cols]).astype(float, copy=False)
         return t, q, p
 
     def unit_of(self, t_num) -> str:
@@ -893,6 +893,24 @@ def _parse_small(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
     return out
 
 
+def _stacked(columns: list) -> np.ndarray:
+    """``np.column_stack(columns)``; when the columns already are, in order, the columns of one
+    array (as :func:`_parse_native` writes them), that array itself: no copy of a million rows."""
+    base = getattr(columns[0], "base", None)
+    if isinstance(base, np.ndarray) and base.ndim == 2 and base.shape[1] == len(columns):
+        whole = base[: len(columns[0])]
+        if all(
+            isinstance(c, np.ndarray)
+            and c.base is base
+            and c.shape == whole[:, j].shape
+            and c.strides == whole[:, j].strides
+            and c.__array_interface__["data"][0] == whole[:, j].__array_interface__["data"][0]
+            for j, c in enumerate(columns)
+        ):
+            return whole
+    return np.column_stack(columns)
+
+
 def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
     """The planned columns of a larger CSV by the compiled parser (no pandas import, no frame:
     ~0.3 s and ~80 MB less for a million rows), with :func:`_parse_small`'s results (the
@@ -913,9 +931,16 @@ def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
             return None
     names = list(plan.names)
     fields = [names.index(c) for c in plan.wanted]
-    first = body[offset : body.find(b"\n", offset)].decode("utf-8", "replace").split(plan.sep)
+    line_end = body.find(b"\n", offset)
+    first = body[offset : len(body) if line_end < 0 else line_end]
+    first = first.decode("utf-8", "replace").rstrip("\r").split(plan.sep)
     candidates = [i < len(first) and bool(_INT.fullmatch(first[i])) for i in fields]
-    parsed = fast.parse_columns(body, offset, plan.sep, fields, candidates)
+    # The quaternion (and position) columns as the columns of one array each: no copy later.
+    groups = [
+        -1 if c in plan.q_cols else -2 if plan.p_cols and c in plan.p_cols else i
+        for i, c in enumerate(plan.wanted)
+    ]
+    parsed = fast.parse_columns(body, offset, plan.sep, fields, candidates, groups)
     if parsed is None:
         return None
     return dict(zip(plan.wanted, parsed[0], strict=True))
