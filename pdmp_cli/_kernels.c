@@ -779,3 +779,22 @@ int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t
     }
     return row;
 }
+
+/* ---- Hamilton products of many quaternions (twin of quaternion.multiply) -------------------
+ * out[i] = p[i * sp ..] * q[i * sq ..] for i < n, w x y z: sp, sq the row strides in doubles
+ * (0: one quaternion for all rows), the four components adjacent.  The reference's operations
+ * in its order: the same bits. */
+void pdmp_quat_multiply(const double *p, int64_t sp, const double *q, int64_t sq, int64_t n,
+                        double *out)
+{
+    for (int64_t i = 0; i < n; ++i) {
+        const double *a = p + sp * i, *b = q + sq * i;
+        const double pw = a[0], px = a[1], py = a[2], pz = a[3];
+        const double qw = b[0], qx = b[1], qy = b[2], qz = b[3];
+        double *o = out + 4 * i;
+        o[0] = pw * qw - px * qx - py * qy - pz * qz;
+        o[1] = pw * qx + px * qw + py * qz - pz * qy;
+        o[2] = pw * qy - px * qz + py * qw + pz * qx;
+        o[3] = pw * qz + px * qy - py * qx + pz * qw;
+    }
+}

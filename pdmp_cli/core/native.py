@@ -105,6 +105,10 @@ class Kernels:
             ctypes.c_int64, ctypes.POINTER(_F64), _I64, _I64, ctypes.POINTER(ctypes.c_int32),
         ]  # fmt: skip
         lib.pdmp_parse_columns.restype = ctypes.c_int64
+        lib.pdmp_quat_multiply.argtypes = [
+            _F64, ctypes.c_int64, _F64, ctypes.c_int64, ctypes.c_int64, _F64,
+        ]  # fmt: skip
+        lib.pdmp_quat_multiply.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -222,6 +226,19 @@ class Kernels:
             columns.append(iout[slots[c], :rows] if integer else views[c][:rows])
             flags.append(integer)
         return columns, flags
+
+    def quat_multiply(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Hamilton products of float64 quaternion rows: ``p`` and ``q`` each (n, 4) or (4,)
+        (one for all rows), their four components adjacent (rows may be strided); the bits of
+        ``quaternion.multiply``."""
+        n = max(len(p) if p.ndim == 2 else 1, len(q) if q.ndim == 2 else 1)
+        out = np.empty((n, 4))
+        self._lib.pdmp_quat_multiply(
+            ctypes.cast(p.ctypes.data, _F64), p.strides[0] // 8 if p.ndim == 2 else 0,
+            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8 if q.ndim == 2 else 0,
+            n, _f64(out),
+        )  # fmt: skip
+        return out
 
     def qp_steps(
         self, state: np.ndarray, f: np.ndarray, p: np.ndarray, count: int, euler: bool

@@ -64,6 +64,28 @@ def xyzw_from_wxyz(q_wxyz: np.ndarray) -> np.ndarray:
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
+_COMPILED_ROWS = 2048
+"""Rows from which :func:`multiply` runs the compiled loop (the same bits, ~6x faster)."""
+
+
+def _compiled(p: np.ndarray, q: np.ndarray):
+    """The compiled kernels when ``p`` and ``q`` are rows of quaternions they take: (n, 4) or
+    (4,) with adjacent components and whole-double row strides, equal n where both are rows;
+    else None."""
+    from pdmp_cli.core import native
+
+    shapes_ok = all(
+        a.ndim in (1, 2)
+        and a.shape[-1] == 4
+        and a.strides[-1] == 8
+        and (a.ndim == 1 or (a.strides[0] % 8 == 0 and a.strides[0] >= 0))
+        for a in (p, q)
+    )
+    if not shapes_ok or (p.ndim == 2 and q.ndim == 2 and len(p) != len(q)):
+        return None
+    return native.kernels()
+
+
 def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product ``p * q``.
 
@@ -78,6 +100,10 @@ def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
+    if (p.ndim == 2 and len(p) >= _COMPILED_ROWS) or (q.ndim == 2 and len(q) >= _COMPILED_ROWS):
+        fast = _compiled(p, q)
+        if fast is not None:
+            return fast.quat_multiply(p, q)
     pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     out = np.empty(np.broadcast_shapes(p.shape, q.shape))

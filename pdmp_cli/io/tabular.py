@@ -922,7 +922,7 @@ def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
     fast = native.kernels()
     if fast is None or len(plan.sep) != 1 or b'"' in body:
         return None
-    if body.count(b"\r") != body.count(b"\r\n"):
+    if b"\r" in body and body.count(b"\r") != body.count(b"\r\n"):
         return None
     offset = 0
     for _ in range(plan.data_line):  # past the lines before the data

@@ -235,3 +235,20 @@ def test_scalar_last_conversions_match_scipy_and_invert() -> None:
     np.testing.assert_array_equal(wxyz[:, 0], xyzw[:, 3])
     np.testing.assert_array_equal(xyzw_from_wxyz(wxyz), xyzw)
     assert wxyz_from_xyzw(xyzw[0]).shape == (4,)
+
+
+def test_compiled_hamilton_product_has_the_bits_of_the_numpy_one(monkeypatch) -> None:
+    """Many rows go through the compiled loop; it must give the reference's bits exactly
+    (strided rows and one quaternion against many included)."""
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rng = np.random.default_rng(12)
+    wide = rng.normal(size=(6000, 8))
+    rows = rng.normal(size=(3000, 4))
+    one = rng.normal(size=4)
+    cases = [(wide[::2, 2:6], rows), (rows, one), (one, rows), (rows[1:], rows[:-1])]
+    fast = [quat.multiply(p, q) for p, q in cases]
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    for (p, q), got in zip(cases, fast, strict=True):
+        np.testing.assert_array_equal(got, quat.multiply(p, q))
