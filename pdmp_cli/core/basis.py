@@ -57,8 +57,8 @@ class StepForcing:
 
     When ``2 pi / delta`` is an integer ``m`` (the usual case: a rollout at the demonstration's rate
     takes a whole number of steps per cycle), the values repeat every ``m`` steps and are computed
-    once; otherwise each chunk is evaluated directly, by the compiled kernel when there is one
-    (``native.Kernels.forcing_steps``: the same values to 1e-13, about 20 times faster).
+    once; otherwise each chunk is evaluated directly. Both by the compiled kernel when there is
+    one (``native.Kernels.forcing_steps``: within 5e-14 of the exact sums, ~20 times faster).
     """
 
     def __init__(self, delta: float, weights: np.ndarray, h: float, amplitude: np.ndarray) -> None:
@@ -82,6 +82,12 @@ class StepForcing:
             phi = np.arange(first, first + count) * self.delta
             return forcing(phi, self.weights, self.h, self.amplitude)
         if self._table is None:
-            phi = np.arange(self.period_steps) * self.delta
-            self._table = forcing(phi, self.weights, self.h, self.amplitude)
+            fast = native.kernels()
+            if fast is not None and self.weights.shape[1] <= 64:
+                self._table = fast.forcing_steps(
+                    0, self.period_steps, self.delta, self.weights, self.h, self.amplitude
+                )
+            else:
+                phi = np.arange(self.period_steps) * self.delta
+                self._table = forcing(phi, self.weights, self.h, self.amplitude)
         return self._table[np.arange(first, first + count) % self.period_steps]

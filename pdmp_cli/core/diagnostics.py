@@ -123,12 +123,12 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     bins = int(np.clip(round(per_cycle), 16, 1024))
     n = len(profile.demo)
 
-    def pieces():  # in chunks: a long demonstration needs no large temporaries
+    def pieces(tangent: bool = True):  # in chunks: a long demonstration needs no large temporaries
         for s in range(0, n, _CHUNK):
             phase = np.mod(profile.sample_phase[s : s + _CHUNK], 2.0 * np.pi)
             index = np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
             q = profile.demo.q_wxyz[s : s + _CHUNK]
-            yield phase, index, q, quat.log_mu(q, profile.mu)
+            yield phase, index, q, quat.log_mu(q, profile.mu) if tangent else None
 
     counts = np.zeros(bins)
     sums = np.zeros((bins, 3))
@@ -146,7 +146,7 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
         [np.interp(centre, profile.phi, profile.dzeta[:, j], period=2.0 * np.pi) for j in range(3)]
     )
     squares = 0.0
-    for phase, index, q, _ in pieces():
+    for phase, index, q, _ in pieces(tangent=False):
         local = mean[index] + slope[index] * (phase - centre[index])[:, None]
         squares += float(np.sum(quat.geodesic_distance(q, quat.exp_mu(local, profile.mu)) ** 2))
     dist_rms = np.sqrt(squares / n)

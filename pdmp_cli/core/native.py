@@ -232,7 +232,7 @@ class Kernels:
         (one for all rows), their four components adjacent (rows may be strided); the bits of
         ``quaternion.multiply``."""
         n = max(len(p) if p.ndim == 2 else 1, len(q) if q.ndim == 2 else 1)
-        out = np.empty((n, 4))
+        out = np.empty((n, 4) if p.ndim == 2 or q.ndim == 2 else 4)
         self._lib.pdmp_quat_multiply(
             ctypes.cast(p.ctypes.data, _F64), p.strides[0] // 8 if p.ndim == 2 else 0,
             ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8 if q.ndim == 2 else 0,

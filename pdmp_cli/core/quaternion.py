@@ -18,6 +18,7 @@ import warnings
 
 import numpy as np
 
+from pdmp_cli.core import native
 from pdmp_cli.core.errors import ConvergenceWarning
 
 __all__ = [
@@ -64,16 +65,15 @@ def xyzw_from_wxyz(q_wxyz: np.ndarray) -> np.ndarray:
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
-_COMPILED_ROWS = 2048
-"""Rows from which :func:`multiply` runs the compiled loop (the same bits, ~6x faster)."""
+_COMPILED_ROWS = 64
+"""Rows from which :func:`multiply` runs the compiled loop (the same bits; ~6x faster for many
+rows, and a third of NumPy's per-call cost for a few hundred; for one quaternion NumPy's)."""
 
 
 def _compiled(p: np.ndarray, q: np.ndarray):
     """The compiled kernels when ``p`` and ``q`` are rows of quaternions they take: (n, 4) or
     (4,) with adjacent components and whole-double row strides, equal n where both are rows;
     else None."""
-    from pdmp_cli.core import native
-
     shapes_ok = all(
         a.ndim in (1, 2)
         and a.shape[-1] == 4
@@ -273,6 +273,13 @@ PATH_MEAN_FLOOR = 0.05
 """Norm of the chordal mean below which a path has no mean of its own (it winds around S^3)."""
 
 
+_PATH_MEAN_MEMO_ROWS = 65536
+"""Paths of at most this many rows have their last mean remembered: a fit asks for the same
+one twice (the period rule and the centre); the samples are compared, not hashed."""
+
+_path_mean_memo: list = []
+
+
 def path_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.ndarray:
     """Mean of a sign-continuous path on S^3, taken as one curve: the centre of a demonstration.
 
@@ -297,6 +304,20 @@ def path_mean(q: np.ndarray, *, tol: float = 1e-13, max_iter: int = 100) -> np.n
     -------
     ndarray, shape (4,), unit, with ``sum_t <q_t, mu> >= 0``
     """
+    q = np.asarray(q, dtype=float)
+    key = None
+    if len(q) <= _PATH_MEAN_MEMO_ROWS:
+        key = (q.shape, tol, max_iter, q.tobytes())
+        if _path_mean_memo and _path_mean_memo[0][0] == key:
+            return _path_mean_memo[0][1].copy()
+    mu = _path_mean(q, tol=tol, max_iter=max_iter)
+    if key is not None:
+        _path_mean_memo[:] = [(key, mu.copy())]
+    return mu
+
+
+def _path_mean(q: np.ndarray, *, tol: float, max_iter: int) -> np.ndarray:
+    """:func:`path_mean`, computed."""
     q = np.asarray(q, dtype=float)
     if len(q) > 4 * _CHUNK:
         mu = path_mean(q[:: len(q) // _CHUNK], tol=tol, max_iter=max_iter)

@@ -3,6 +3,7 @@ recursive least squares with forgetting."""
 
 from __future__ import annotations
 
+import functools
 from typing import Literal
 
 import numpy as np
@@ -29,6 +30,10 @@ def fit_weights(
     ``lstsq`` solves the global least-squares problem on the normalised basis, with Tikhonov term
     ``ridge * |w|^2`` when ``ridge > 0``; ``lwr`` is classic locally weighted regression
     (``w_i = sum_t psi_i f_t / sum_t psi_i``), ~30x less accurate at the same N (docs/equations.md).
+    On the uniform grid a fit is made on (``phi = 2 pi k / m``), ``lstsq`` solves the normal
+    equations with the grid's Gram matrix, computed once per process and shared by every fit
+    on that grid, when the design is well conditioned (:data:`GRID_CONDITION`; within 3e-12 of
+    the SVD's weights up to N = 100); elsewhere LAPACK's SVD.
 
     Parameters
     ----------
@@ -37,6 +42,12 @@ def fit_weights(
     """
     if method == "rls":
         return rls_weights(phi, target, n_basis, h, forgetting=forgetting, ridge=ridge)
+    if method == "lstsq" and ridge == 0.0:
+        cycle = _cycle_grid(phi)
+        if cycle is not None:
+            design, gram = _grid_normal_matrix(n_basis, float(h), cycle)
+            if gram is not None:
+                return np.linalg.solve(gram, design.T @ target)
     psi = kernels(phi, n_basis, h)
     if method == "lwr":
         return (psi.T @ target) / psi.sum(axis=0)[:, None]
@@ -47,6 +58,36 @@ def fit_weights(
         return np.linalg.solve(chol.T, np.linalg.solve(chol, design.T @ target))
     # LAPACK's gelsd (SVD), as numpy calls it: minimum-norm where the kernels are redundant.
     return np.linalg.lstsq(design, target, rcond=None)[0]
+
+
+def _cycle_grid(phi: np.ndarray) -> int | None:
+    """``m`` when ``phi`` is the uniform grid ``2 pi k / m`` (k < m) a fit is made on."""
+    m = len(phi)
+    if m < 16 or phi[0] != 0.0 or phi[1] != 2.0 * np.pi / m:
+        return None
+    return m if np.array_equal(phi, 2.0 * np.pi * np.arange(m) / m) else None
+
+
+GRID_CONDITION = 1e3
+"""Largest condition number of a grid's design for the normal equations (squared: 1e6): up to
+N = 100 at h = 2.5 N (condition 104; the weights within 3e-12 of the SVD's); beyond, the SVD."""
+
+
+@functools.lru_cache(maxsize=16)
+def _grid_normal_matrix(n_basis: int, h: float, m: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """The normalised design on the grid of ``m`` phases over a cycle and its Gram matrix
+    ``D^T D`` (None when the design is too ill-conditioned for the normal equations), computed
+    once per process: every fit on that grid (an orientation, its positions, the next
+    recording) solves ``D^T D w = D^T f`` with them. Read-only."""
+    phi = 2.0 * np.pi * np.arange(m) / m
+    psi = kernels(phi, n_basis, h)
+    design = psi / psi.sum(axis=1, keepdims=True)
+    gram = design.T @ design
+    eig = np.linalg.eigvalsh(gram)
+    ok = eig[0] > 0.0 and eig[-1] <= GRID_CONDITION**2 * eig[0]
+    design.flags.writeable = False
+    gram.flags.writeable = False
+    return design, (gram if ok else None)
 
 
 RLS_MIN_RIDGE = 1e-6
