@@ -39,16 +39,18 @@ def check_command(
 ) -> None:
     import numpy as np
 
+    from pdmp_cli.cli.readers import may_name_matrix_entries
     from pdmp_cli.core.checks import TrajectoryChecker
-    from pdmp_cli.io.spd_table import is_spd_header
 
     header = first_line(trajectory)
-    if is_spd_header(header):
-        _check_spd(trajectory, tol)
-        return
-    from pdmp_cli.io.spd_table import matrix_and_quaternion_columns
+    carried = False
+    if may_name_matrix_entries(header):  # (else the SPD reader is not even imported)
+        from pdmp_cli.io.spd_table import is_spd_header, matrix_and_quaternion_columns
 
-    carried = all(matrix_and_quaternion_columns(header))
+        if is_spd_header(header):
+            _check_spd(trajectory, tol)
+            return
+        carried = all(matrix_and_quaternion_columns(header))
     from pdmp_cli.io.tabular import read_sample_chunks
 
     # In pieces: `pdmp generate --duration 10000 | pdmp check -` runs in bounded memory.

@@ -356,12 +356,10 @@ def _fit_online(
 
 def _mixed_columns(path: str) -> tuple[list[str], list[str]]:
     """Matrix-entry and quaternion column names of a CSV's header (empty for other inputs)."""
-    import re
-
-    from pdmp_cli.cli.readers import first_line
+    from pdmp_cli.cli.readers import first_line, may_name_matrix_entries
 
     line = first_line(path)
-    if not re.search(r"(^|,)\s*[A-Za-z]+_?[1-9][1-9]\s*(,|$)", line):
+    if not may_name_matrix_entries(line):
         return [], []  # no matrix entry: the orientation path imports nothing more
     from pdmp_cli.io.spd_table import matrix_and_quaternion_columns
 

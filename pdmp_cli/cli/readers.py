@@ -46,3 +46,11 @@ def first_line(source: str) -> str:
     except (OSError, ValueError):
         return ""  # the trajectory reader names the problem
     return head.split(b"\n", 1)[0].decode("utf-8", "replace")
+
+
+def may_name_matrix_entries(line: str) -> bool:
+    """Whether a CSV header line may name matrix entries (``k11``, ``d_23``, ...): a cheap test
+    so that commands reading orientations import the SPD reader only for such headers."""
+    import re
+
+    return re.search(r"(^|,)\s*[A-Za-z]+_?[1-9][1-9]\s*(,|$)", line) is not None

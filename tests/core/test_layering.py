@@ -19,7 +19,8 @@ def loaded_after(code: str) -> set[str]:
         text=True,
     ).stdout
     # Top-level packages and the submodules named in the lists above (numpy.ma).
-    return {m.split(".")[0] for m in out.split()} | {m for m in out.split() if m == "numpy.ma"}
+    named = ("numpy.ma", "pdmp_cli.io.spd_table")
+    return {m.split(".")[0] for m in out.split()} | {m for m in out.split() if m in named}
 
 
 def test_core_imports_no_io_or_cli_libraries() -> None:
@@ -52,6 +53,7 @@ HEAVY_FOR_SMALL_WORK = (
     "mcap",
     "pydantic",  # typer 0.29 loads it for option parsing; the model file has its own validator
     "numpy.ma",  # loaded by np.median / np.quantile; pdmp's core.stats computes them instead
+    "pdmp_cli.io.spd_table",  # the SPD reader (~20 ms): only for a header naming k11, ...
 )
 
 
