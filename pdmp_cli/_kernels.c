@@ -641,7 +641,8 @@ void pdmp_spd_output(const double *xi, int64_t m, int64_t n, const double *root,
  * and is_int[c] is cleared as soon as a cell is not one (or is missing).  Returns the number of
  * rows, or -1 when a cell is not a plain decimal number ([+-]digits[.digits][e[+-]digits],
  * spaces around it allowed; 'NA', 'nan', 'inf', text, ...): the caller then lets pandas parse
- * the file, as before.  -2: more rows than max_rows. */
+ * the file, as before.  -2: more rows than max_rows.  -3: a line of more than one byte whose
+ * separators are not want_seps (>= 0; -1: not checked): its fields would shift columns. */
 static const double POW10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
                                1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
@@ -725,7 +726,8 @@ static int parse_cell(const char *s, const char *e, char sep, const char **next,
 
 int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t *fields,
                            int64_t nw, const int64_t *ints, int64_t max_rows, double *const *outs,
-                           const int64_t *strides, int64_t *iout, int32_t *is_int)
+                           const int64_t *strides, int64_t *iout, int32_t *is_int,
+                           int64_t want_seps)
 {
     int64_t want[256], max_field = 0, row = 0, pos = 0;
     for (int i = 0; i < 256; ++i) want[i] = -1;
@@ -738,6 +740,16 @@ int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t
         if (row >= max_rows) return -2;
         const char *nl = memchr(buf + pos, '\n', (size_t)(len - pos));
         const int64_t end = nl ? (int64_t)(nl - buf) : len;
+        if (want_seps >= 0 && end - pos > 1) { /* the field count (a line of 0 or 1 bytes is
+                                                  a blank row, left to the validation) */
+            int64_t count = 0;
+            const char *s0 = buf + pos, *s1 = buf + end;
+            while ((s0 = memchr(s0, sep, (size_t)(s1 - s0))) != 0) {
+                ++count;
+                ++s0;
+            }
+            if (count != want_seps) return -3;
+        }
         const char *e = buf + end;
         if (e > buf + pos && e[-1] == '\r') --e;
         const char *p = buf + pos;

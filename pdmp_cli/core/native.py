@@ -103,6 +103,7 @@ class Kernels:
         lib.pdmp_parse_columns.argtypes = [
             ctypes.c_void_p, ctypes.c_int64, ctypes.c_char, _I64, ctypes.c_int64, _I64,
             ctypes.c_int64, ctypes.POINTER(_F64), _I64, _I64, ctypes.POINTER(ctypes.c_int32),
+            ctypes.c_int64,
         ]  # fmt: skip
         lib.pdmp_parse_columns.restype = ctypes.c_int64
         lib.pdmp_quat_multiply.argtypes = [
@@ -184,7 +185,8 @@ class Kernels:
         fields: list[int],
         int_candidates: list[bool],
         groups: list[int] | None = None,
-    ) -> tuple[list[np.ndarray], list[bool]] | None:
+        fields_per_line: int | None = None,
+    ) -> tuple[list[np.ndarray], list[bool]] | str | None:
         """The numeric columns ``fields`` (0-based) of the CSV data rows in ``data[offset:]``
         (read in place, not copied): float64 arrays, or int64 where a candidate column holds
         only integers; a blank line or a missing cell is NaN. None when a cell is not a plain
@@ -192,8 +194,9 @@ class Kernels:
         Values are those of Python's ``float()``/``int()`` (see ``io.tabular._parse_small``).
 
         ``groups``: a group number per column; columns of one group (in order) are written as
-        the columns of one (rows, k) array, so that the caller can take them without a copy
-        (see :func:`stacked`)."""
+        the columns of one (rows, k) array, so that the caller can take them without a copy.
+        ``fields_per_line``: when given, a line (of more than one byte) with another number of
+        fields stops the parse and ``"fields"`` is returned (the caller names the line)."""
         if len(sep.encode()) != 1 or not 0 <= offset <= len(data):
             raise ValueError("parse_columns: a one-byte separator and an offset within data")
         max_rows = data.count(b"\n", offset) + 1
@@ -217,7 +220,10 @@ class Kernels:
             start, len(data) - offset, sep.encode(), fields_arr.ctypes.data_as(_I64), nw,
             ints.ctypes.data_as(_I64), max_rows, outs, strides.ctypes.data_as(_I64),
             iout.ctypes.data_as(_I64), is_int,
+            -1 if fields_per_line is None else fields_per_line - 1,
         )  # fmt: skip
+        if rows == -3:
+            return "fields"
         if rows < 0:
             return None
         columns, flags = [], []

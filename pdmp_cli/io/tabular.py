@@ -527,10 +527,10 @@ def read_samples(
     # (a million-row file as str, lines and StringIO would cost several times its size).
     plan = _csv_plan(name, data, columns, fmt, time, time_unit, others)
     body = _without_trailing_space(data)
-    _check_field_counts(name, body, plan)
-    frame = _parse_small(plan, body)
-    if frame is None:
-        frame = _parse_native(plan, body)
+    frame = _parse_native(plan, body) if len(body) > SMALL_CSV_BYTES else None
+    if frame is None or isinstance(frame, str):  # (the compiled reader checks field counts)
+        _check_field_counts(name, body, plan)
+        frame = _parse_small(plan, body)
     if frame is None:
         frame = _parse(name, plan, io.BytesIO(body))
     unit = plan.unit_of(frame[plan.t_col])  # decided once, for the samples and the note
@@ -911,7 +911,7 @@ def _stacked(columns: list) -> np.ndarray:
     return np.column_stack(columns)
 
 
-def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
+def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | str | None:
     """The planned columns of a larger CSV by the compiled parser (no pandas import, no frame:
     ~0.3 s and ~80 MB less for a million rows), with :func:`_parse_small`'s results (the
     values of ``float()``, int64 for a column of integers, NaN for blank lines and empty
@@ -940,9 +940,11 @@ def _parse_native(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
         -1 if c in plan.q_cols else -2 if plan.p_cols and c in plan.p_cols else i
         for i, c in enumerate(plan.wanted)
     ]
-    parsed = fast.parse_columns(body, offset, plan.sep, fields, candidates, groups)
-    if parsed is None:
-        return None
+    parsed = fast.parse_columns(
+        body, offset, plan.sep, fields, candidates, groups, fields_per_line=plan.n_fields
+    )
+    if parsed is None or isinstance(parsed, str):
+        return parsed  # "fields": a line with another number of fields (the caller names it)
     return dict(zip(plan.wanted, parsed[0], strict=True))
 
 
@@ -1119,6 +1121,8 @@ def rollouts_csv_bytes(rolls: list) -> bytes:
 
 def _check_utf8(name: str, data: bytes) -> None:
     """Refuse non-UTF-8 input, decoding 1 MB at a time (not the whole file as one str)."""
+    if data.isascii():  # the usual file: ASCII is UTF-8 (one fast pass)
+        return
     decoder = codecs.getincrementaldecoder("utf-8")()
     step = 1 << 20
     try:

@@ -115,3 +115,18 @@ def test_cells_the_compiled_reader_leaves_to_pandas(cell: str, why: str) -> None
     data = _table(rows, "\n")
     plan = tabular._csv_plan("t.csv", data, None, "auto", "header", None, True)
     assert tabular._parse_native(plan, tabular._without_trailing_space(data)) is None, why
+
+
+def test_a_large_file_with_a_row_of_another_width_is_refused_naming_the_line() -> None:
+    """The compiled reader counts each row's fields (as the check it replaces for large files
+    did): the same one-line refusal, with the line."""
+    from pdmp_cli.core.errors import InputError
+
+    lines = ["t,qw,qx,qy,qz"] + [f"{i * 0.01},1,0,0,0" for i in range(30000)]
+    for bad, fields in (("200.0,1,0,0,0,5", 6), ("200.0,1,0,0", 4)):
+        rows = list(lines)
+        rows[20000] = bad
+        data = ("\n".join(rows) + "\n").encode()
+        assert len(data) > tabular.SMALL_CSV_BYTES
+        with pytest.raises(InputError, match=f"line 20001 has {fields} fields, the header 5"):
+            tabular.read_samples("big.csv", data=data)
