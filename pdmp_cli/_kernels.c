@@ -810,3 +810,38 @@ void pdmp_quat_multiply(const double *p, int64_t sp, const double *q, int64_t sq
         o[3] = pw * qz + px * qy - py * qx + pz * qw;
     }
 }
+
+/* ---- Geodesic distances of many quaternion pairs (twin of quaternion.geodesic_distance) ----
+ * out[i] = 2 atan2(|vec(d)|, |w(d)|), d = a_i * conj(b_i); sa, sb the row strides in doubles
+ * (0: one quaternion for all rows).  The product as the reference computes it; atan2 is the C
+ * library's (NumPy's own may differ in the last bit). */
+void pdmp_geodesic(const double *a, int64_t sa, const double *b, int64_t sb, int64_t n,
+                   double *out)
+{
+    for (int64_t i = 0; i < n; ++i) {
+        const double *p = a + sa * i, *q = b + sb * i;
+        const double pw = p[0], px = p[1], py = p[2], pz = p[3];
+        const double qw = q[0], qx = -q[1], qy = -q[2], qz = -q[3];
+        const double w = pw * qw - px * qx - py * qy - pz * qz;
+        const double x = pw * qx + px * qw + py * qz - pz * qy;
+        const double y = pw * qy - px * qz + py * qw + pz * qx;
+        const double z = pw * qz + px * qy - py * qx + pz * qw;
+        out[i] = 2.0 * atan2(sqrt(x * x + y * y + z * z), fabs(w));
+    }
+}
+
+/* ---- Logarithmic map of many unit quaternions (twin of quaternion.log) ----------------------
+ * out[i] = atan2(|u|, w) u / |u| (0 where u = 0) for q_i = [w, u]; sq the row stride in
+ * doubles.  atan2 is the C library's (NumPy's own may differ in the last bit). */
+void pdmp_quat_log(const double *q, int64_t sq, int64_t n, double *out)
+{
+    for (int64_t i = 0; i < n; ++i) {
+        const double *p = q + sq * i;
+        const double w = p[0], x = p[1], y = p[2], z = p[3];
+        const double norm = sqrt(x * x + y * y + z * z);
+        const double factor = norm > 0.0 ? atan2(norm, w) / norm : 1.0;
+        out[3 * i] = factor * x;
+        out[3 * i + 1] = factor * y;
+        out[3 * i + 2] = factor * z;
+    }
+}

@@ -110,6 +110,12 @@ class Kernels:
             _F64, ctypes.c_int64, _F64, ctypes.c_int64, ctypes.c_int64, _F64,
         ]  # fmt: skip
         lib.pdmp_quat_multiply.restype = None
+        lib.pdmp_geodesic.argtypes = [
+            _F64, ctypes.c_int64, _F64, ctypes.c_int64, ctypes.c_int64, _F64,
+        ]  # fmt: skip
+        lib.pdmp_geodesic.restype = None
+        lib.pdmp_quat_log.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64]
+        lib.pdmp_quat_log.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -244,6 +250,26 @@ class Kernels:
             ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8 if q.ndim == 2 else 0,
             n, _f64(out),
         )  # fmt: skip
+        return out
+
+    def geodesic(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Rotation angles between quaternion rows ``a`` and ``b`` (as for
+        :meth:`quat_multiply`): ``2 atan2(|vec(a conj(b))|, |w|)``, shape (n,)."""
+        n = max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
+        out = np.empty(n)
+        self._lib.pdmp_geodesic(
+            ctypes.cast(a.ctypes.data, _F64), a.strides[0] // 8 if a.ndim == 2 else 0,
+            ctypes.cast(b.ctypes.data, _F64), b.strides[0] // 8 if b.ndim == 2 else 0,
+            n, _f64(out),
+        )  # fmt: skip
+        return out
+
+    def quat_log(self, q: np.ndarray) -> np.ndarray:
+        """``Log`` of unit quaternion rows ``q`` (n, 4), components adjacent: (n, 3)."""
+        out = np.empty((len(q), 3))
+        self._lib.pdmp_quat_log(
+            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8, len(q), _f64(out)
+        )
         return out
 
     def qp_steps(

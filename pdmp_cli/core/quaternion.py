@@ -142,6 +142,8 @@ def log(q: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 3); norm in [0, pi]
     """
     q = np.asarray(q, dtype=float)
+    if q.ndim == 2 and len(q) >= _COMPILED_ROWS and _compiled(q, q) is not None:
+        return native.kernels().quat_log(q)  # (the C library's atan2: within an ulp of NumPy's)
     w = q[..., 0]
     u = q[..., 1:]
     n = np.linalg.norm(u, axis=-1)
@@ -188,6 +190,12 @@ def geodesic_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     ``2 atan2(|vec(q1 * conj(q2))|, |<q1, q2>|)`` so that small angles keep full precision.
     Result in ``[0, pi]``, shape ``(...)``.
     """
+    q1 = np.asarray(q1, dtype=float)
+    q2 = np.asarray(q2, dtype=float)
+    if (q1.ndim == 2 and len(q1) >= _COMPILED_ROWS) or (q2.ndim == 2 and len(q2) >= _COMPILED_ROWS):
+        fast = _compiled(q1, q2)
+        if fast is not None:
+            return fast.geodesic(q1, q2)  # (the C library's atan2: within an ulp of NumPy's)
     d = multiply(q1, conjugate(q2))
     return 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
 

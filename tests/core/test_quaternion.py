@@ -252,3 +252,29 @@ def test_compiled_hamilton_product_has_the_bits_of_the_numpy_one(monkeypatch) ->
     monkeypatch.setenv("PDMP_KERNELS", "python")
     for (p, q), got in zip(cases, fast, strict=True):
         np.testing.assert_array_equal(got, quat.multiply(p, q))
+
+
+def test_compiled_log_and_distance_are_numpys_to_an_ulp(monkeypatch) -> None:
+    """Log and the geodesic distance of many rows run compiled with the C library's atan2,
+    which may differ from NumPy's in the last bit and nowhere else; scipy is the oracle of both."""
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rng = np.random.default_rng(13)
+    a = rng.normal(size=(5000, 4))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    a[7] = [1.0, 0.0, 0.0, 0.0]  # the identity: Log 0
+    b = a + 1e-7 * rng.normal(size=a.shape)  # small angles keep their precision
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    far = b[::-1].copy()  # (contiguous: a reversed view would take the NumPy path)
+    fast_log = quat.log(a)
+    fast_near, fast_far = quat.geodesic_distance(a, b), quat.geodesic_distance(a, far)
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    np.testing.assert_allclose(fast_log, quat.log(a), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(fast_near, quat.geodesic_distance(a, b), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(fast_far, quat.geodesic_distance(a, far), rtol=0, atol=1e-15)
+    assert np.all(fast_log[7] == 0.0)
+    angles = Rotation.from_quat(quat.xyzw_from_wxyz(a)).inv() * Rotation.from_quat(
+        quat.xyzw_from_wxyz(far)
+    )
+    np.testing.assert_allclose(fast_far, angles.magnitude(), atol=1e-12)
