@@ -20,8 +20,8 @@ alpha_z: 48.0
 # Stiffness gain beta_z. A number in (0, 10000]. null: alpha_z / 4 (critical damping).
 beta_z: null
 
-# Number of von Mises kernels N. An integer in [3, 1000].
-n_basis: 50
+# Number of von Mises kernels N. An integer in [3, 1000]. null: rmp: 50; qp: 50; spd: 100.
+n_basis: null
 
 # Kernel width h of psi_i = exp(h (cos(phi - c_i) - 1)). A number in (0, 1e+06]. null: 2.5 N.
 h: null

@@ -221,7 +221,13 @@ METHODS: dict[str, MethodSpec] = {
         "SPD-DMP: a periodic DMP of a symmetric positive-definite matrix profile (stiffness, "
         "damping) in the affine-invariant tangent space at its mean",
         (
-            *(p for p in SHARED if p.name != "amplitude"),
+            # 100 kernels: the six whitened coordinates of a stiffness profile need them (50
+            # reach 1.7e-5 on the sample profile, 100 reach 5e-8, issue 17's target 1e-5).
+            *(
+                replace(p, default=100) if p.name == "n_basis" else p
+                for p in SHARED
+                if p.name != "amplitude"
+            ),
             _integrator(
                 ("exact", "euler"),
                 "exact (exact linear step, quadratic hold of the forcing term) or euler (the "

@@ -74,17 +74,22 @@ def test_karcher_mean_is_the_stationary_point() -> None:
     np.testing.assert_allclose(spd.karcher_mean(scale * k), scale * sigma, rtol=1e-11)
 
 
-def fitted(n_basis: int = 100, cycles: int = 4) -> tuple[spd.SpdDmp, synthetic.StiffnessProfile]:
+def fitted(
+    n_basis: int | None = None, cycles: int = 4
+) -> tuple[spd.SpdDmp, synthetic.StiffnessProfile]:
+    """The sample profile fitted (N: the method's default, 100, unless given)."""
     profile = synthetic.stiffness(period_s=2.0)
     t = np.arange(cycles * 200) / 100.0
-    return spd.SpdDmp(n_basis=n_basis).fit(spd.SpdDemo(t, profile.k(t))), profile
+    est = spd.SpdDmp() if n_basis is None else spd.SpdDmp(n_basis=n_basis)
+    return est.fit(spd.SpdDemo(t, profile.k(t))), profile
 
 
 def test_converges_to_the_cycle_from_a_start_20_percent_off() -> None:
     """Issue 17's target: noiseless profile, eigenvalues 150-1950 N/m turning with the phase,
-    last of 5 cycles from a start 20 % off: affine-invariant distance <= 1e-5 (N = 100; the
-    default N = 50 reaches 1.7e-5 on this profile, measured below)."""
+    last of 5 cycles from a start 20 % off: affine-invariant distance <= 1e-5 with the method's
+    default N = 100 (the orientation methods' N = 50 reaches 1.7e-5 here, measured below)."""
     est, profile = fitted()
+    assert est.hp_["n_basis"] == 100
     assert est.period_ == pytest.approx(2.0, rel=1e-7)
     start = 1.2 * profile.k(np.zeros(1))[0]
     roll = est.rollout(cycles=5, start=start)
