@@ -27,7 +27,9 @@ __all__ = [
     "Combined",
     "best_shift",
     "combine_demonstrations",
+    "combined_period",
     "mean_cycle_on_grid",
+    "stitched_phases",
 ]
 
 MAX_PERIOD_SPREAD = 0.05
@@ -88,6 +90,35 @@ def mean_cycle_on_grid(phi: np.ndarray, y: np.ndarray, per_cycle: float) -> np.n
     k = max(1, min(_HARMONICS, int((per_cycle - 1) // 2)))
     coef = fourier.fit(phi, y, k)
     return fourier.evaluate(coef, 2.0 * np.pi * np.arange(_GRID) / _GRID)
+
+
+def stitched_phases(phases: list[np.ndarray]) -> list[np.ndarray]:
+    """Each demonstration's phase (rad, its own ``2 pi t / T`` less its shift) moved by whole
+    turns so that the demonstrations follow one another, every phase increasing."""
+    out, turn = [], 0.0
+    for phi in phases:
+        phi = phi + turn - 2.0 * np.pi * np.floor(phi[0] / (2.0 * np.pi))
+        turn = 2.0 * np.pi * np.ceil(phi[-1] / (2.0 * np.pi) + 1.0)
+        out.append(phi)
+    return out
+
+
+def combined_period(
+    names: list[str], samples: list[int], periods: list[float], shifts: list[float]
+) -> tuple[float, Message]:
+    """The period a combined model replays (the sample-weighted mean of the demonstrations')
+    and the note that says how each was combined."""
+    weights = np.array(samples, dtype=float)
+    model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
+    note = Message(
+        f"combined {len(names)} demonstrations ("
+        + ", ".join(
+            f"{name}: {n} samples, period {T:.6g} s, phase {np.degrees(s):+.1f} deg"
+            for name, n, T, s in zip(names, samples, periods, shifts, strict=True)
+        )
+        + f"), aligned to the first; replayed at {model_period:.6g} s"
+    )
+    return model_period, note
 
 
 def best_shift(reference: np.ndarray, cycle: np.ndarray) -> float:
@@ -154,35 +185,22 @@ def combine_demonstrations(
         for p, T in zip(parts[1:], periods[1:], strict=True)
     ]
     step = min(p.median_step_s for p in parts)
-    pieces_q, pieces_p, phases = [], [], []
-    turn = 0.0
+    pieces_q, pieces_p, own = [], [], []
     for part, T, shift in zip(parts, periods, shifts, strict=True):
         grid = resample_uniform(part, step)
-        phi = 2.0 * np.pi * grid.t_s / T - shift  # its phase psi is the first one's psi - s
-        phi = phi + turn - 2.0 * np.pi * np.floor(phi[0] / (2.0 * np.pi))
-        turn = 2.0 * np.pi * np.ceil(phi[-1] / (2.0 * np.pi) + 1.0)
-        phases.append(phi)
+        own.append(2.0 * np.pi * grid.t_s / T - shift)  # its phase psi is the first one's psi - s
         pieces_q.append(grid.q_wxyz)
         pieces_p.append(grid.p_xyz)
+    phases = stitched_phases(own)
     q = quat.make_continuous(np.concatenate(pieces_q))
     p_all = None
     if all(p is not None for p in pieces_p):
         p_all = np.concatenate(pieces_p)
     elif any(p is not None for p in pieces_p):
         notes.append("not every demonstration has positions: the model is orientation-only")
-    weights = np.array([len(x) for x in phases], dtype=float)
-    model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
-    notes.append(
-        Message(
-            f"combined {len(demos)} demonstrations ("
-            + ", ".join(
-                f"{d.source or f'#{i + 1}'}: {len(x)} samples, period {T:.6g} s, phase "
-                f"{np.degrees(s):+.1f} deg"
-                for i, (d, x, T, s) in enumerate(zip(demos, phases, periods, shifts, strict=True))
-            )
-            + f"), aligned to the first; replayed at {model_period:.6g} s"
-        )
-    )
+    names = [d.source or f"#{i + 1}" for i, d in enumerate(demos)]
+    model_period, note = combined_period(names, [len(x) for x in phases], periods, shifts)
+    notes.append(note)
     n = len(q)
     combined = Trajectory(
         t_s=np.arange(n) * step,

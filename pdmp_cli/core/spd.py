@@ -669,7 +669,13 @@ def _combine(
     ``period``; one closed cycle refused), periods within ``MAX_PERIOD_SPREAD``, phases
     aligned to the first's by the cross-correlation of the mean cycles, the period the
     sample-weighted mean."""
-    from pdmp_cli.core.combine import MAX_PERIOD_SPREAD, best_shift, mean_cycle_on_grid
+    from pdmp_cli.core.combine import (
+        MAX_PERIOD_SPREAD,
+        best_shift,
+        combined_period,
+        mean_cycle_on_grid,
+        stitched_phases,
+    )
 
     periods, notes = [], []
     for d, t, xi, step in zip(demos, times, xis, steps, strict=True):
@@ -700,24 +706,16 @@ def _combine(
         for t, xi, p, step in zip(times, xis, periods, steps, strict=True)
     ]
     shifts = [0.0] + [best_shift(cycles[0], c) for c in cycles[1:]]
-    phases, turn = [], 0.0
-    for t, p, shift in zip(times, periods, shifts, strict=True):
-        phi = 2.0 * np.pi * (t - t[0]) / p - shift  # its phase psi is the first one's psi - s
-        phi = phi + turn - 2.0 * np.pi * np.floor(phi[0] / (2.0 * np.pi))
-        turn = 2.0 * np.pi * np.ceil(phi[-1] / (2.0 * np.pi) + 1.0)
-        phases.append(phi)
-    weights = np.array([len(t) for t in times], dtype=float)
-    model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
-    notes.append(
-        Message(
-            f"combined {len(demos)} demonstrations ("
-            + ", ".join(
-                f"{d.source}: {len(t)} samples, period {p:.6g} s, phase {np.degrees(s):+.1f} deg"
-                for d, t, p, s in zip(demos, times, periods, shifts, strict=True)
-            )
-            + f"), aligned to the first; replayed at {model_period:.6g} s"
-        )
+    phases = stitched_phases(
+        [
+            2.0 * np.pi * (t - t[0]) / p - shift  # its phase psi is the first one's psi - s
+            for t, p, shift in zip(times, periods, shifts, strict=True)
+        ]
     )
+    model_period, note = combined_period(
+        [d.source for d in demos], [len(t) for t in times], periods, shifts
+    )
+    notes.append(note)
     return model_period, np.concatenate(phases), notes
 
 
