@@ -286,7 +286,7 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
 
     import numpy as np
 
-    from pdmp_cli.core.spd import from_mandel, mandel_size
+    from pdmp_cli.core.spd import from_upper, mandel_size
     from pdmp_cli.io.spd_table import spd_csv_piece
 
     cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
@@ -297,10 +297,7 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
     size = est.mean_.shape[0]
     start_k = None
     if start is not None:
-        values = parse_floats(start, mandel_size(size), "--start")
-        rows, cols = np.triu_indices(size)
-        scaled = np.where(rows == cols, 1.0, np.sqrt(2.0)) * np.array(values)
-        start_k = from_mandel(scaled)
+        start_k = from_upper(parse_floats(start, mandel_size(size), "--start"), size)
     output.refuse_if_it_cannot_fit(output_path, n * MIN_BYTES_PER_ROW)
     progress = output.Progress("generating")
     pieces = est.rollout_stream(

@@ -181,10 +181,7 @@ def _plot_spd(
     from pdmp_cli.io.spd_plot import MatrixSeries, spd_figure
     from pdmp_cli.io.spd_table import read_spd
 
-    demo_series = None
-    if demo is not None:
-        profile, _ = read_spd(demo)
-        demo_series = MatrixSeries("demonstration", profile.t_s - profile.t_s[0], profile.k)
+    demo_series = None if demo is None else _spd_demo_series(demo)
     if model_file is not None:
         est = model_json.estimator_from_model(model_file)
         _draw_spd_model(name, est, demo_series, cycles, output_path, "SPD-DMP")
@@ -198,6 +195,17 @@ def _plot_spd(
         raise InputError(f"{name}: expected at least 2 samples to plot, got {len(profile.t_s)}")
     repro = MatrixSeries("profile", profile.t_s - profile.t_s[0], profile.k)
     _save_spd(spd_figure(repro, demo_series, title=name), repro, output_path)
+
+
+def _spd_demo_series(demo: str, origin: float = 0.0):
+    """An SPD demonstration to draw, from ``origin`` (s from its first row, the model's phase
+    0) on."""
+    from pdmp_cli.io.spd_plot import MatrixSeries
+    from pdmp_cli.io.spd_table import read_spd
+
+    profile, _ = read_spd(demo)
+    keep = profile.t_s >= origin - 1e-9
+    return MatrixSeries("demonstration", profile.t_s[keep] - origin, profile.k[keep])
 
 
 def _draw_spd_model(name, est, demo_series, cycles, output_path: str, label: str) -> None:
@@ -233,8 +241,6 @@ def _plot_carried(source: str, demo: str | None, cycles: float | None, output_pa
     ``demo`` (the demonstration it was fitted on)."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.spd_plot import MatrixSeries
-    from pdmp_cli.io.spd_table import read_spd
     from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, looks_like_json, read_bytes
 
     name = display_name(source)
@@ -254,10 +260,7 @@ def _plot_carried(source: str, demo: str | None, cycles: float | None, output_pa
         # The model's phase 0 is the first sample of the motion it was fitted on: the
         # recording's first, or the first of the part the segment rule kept.
         window = model_file.diagnostics.fit_window_s
-        origin = 0.0 if window is None else float(window[0])
-        profile, _ = read_spd(demo)
-        keep = profile.t_s >= origin - 1e-9
-        demo_series = MatrixSeries("demonstration", profile.t_s[keep] - origin, profile.k[keep])
+        demo_series = _spd_demo_series(demo, 0.0 if window is None else float(window[0]))
     _draw_spd_model(name, carried, demo_series, cycles, output_path, "carried stiffness")
 
 

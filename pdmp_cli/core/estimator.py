@@ -103,6 +103,22 @@ class Estimator:
         return est
 
     # -- rollout length ------------------------------------------------------------------------
+    def _forcing_weights(self, grid: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Kernel weights (N, d) for forcing ``target`` (n, d) at phases ``grid`` (rad), by
+        the fitted hyperparameters' regression (:func:`~pdmp_cli.core.regression.fit_weights`)."""
+        from pdmp_cli.core.regression import fit_weights
+
+        hp = self.hp_
+        return fit_weights(
+            grid,
+            target,
+            hp["n_basis"],
+            hp["h"],
+            method=hp["regression"],
+            ridge=hp["ridge"],
+            forgetting=hp["forgetting"],
+        )
+
     def samples_for(
         self,
         *,

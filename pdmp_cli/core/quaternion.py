@@ -142,8 +142,9 @@ def log(q: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 3); norm in [0, pi]
     """
     q = np.asarray(q, dtype=float)
-    if q.ndim == 2 and len(q) >= _COMPILED_ROWS and _compiled(q, q) is not None:
-        return native.kernels().quat_log(q)  # (the C library's atan2: within an ulp of NumPy's)
+    fast = _compiled(q, q) if q.ndim == 2 and len(q) >= _COMPILED_ROWS else None
+    if fast is not None:
+        return fast.quat_log(q)  # (the C library's atan2: within an ulp of NumPy's)
     w = q[..., 0]
     u = q[..., 1:]
     n = np.linalg.norm(u, axis=-1)

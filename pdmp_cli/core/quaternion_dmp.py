@@ -25,7 +25,6 @@ from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.periodic_dmp import phase_rk4
-from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import (
     AMPLITUDE,
     FREQUENCY_SCALE,
@@ -211,15 +210,7 @@ class PeriodicQuaternionDmp(Estimator):
         if hp["regression"] == "rls":
             target = sample_target(*profile.at_samples())
             grid = profile.sample_phase
-        return fit_weights(
-            grid,
-            target,
-            hp["n_basis"],
-            hp["h"],
-            method=hp["regression"],
-            ridge=hp["ridge"],
-            forgetting=hp["forgetting"],
-        )
+        return self._forcing_weights(grid, target)
 
     def _settle(self, profile: DemoProfile, report: FitReport) -> None:
         """Roll out a few cycles, start later rollouts on the limit cycle itself (not on the

@@ -29,7 +29,6 @@ from pdmp_cli.core import fourier, native, periodic_dmp, stats
 from pdmp_cli.core.demo import FitReport, smoothed_cycle
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.estimator import Estimator
-from pdmp_cli.core.regression import fit_weights
 from pdmp_cli.core.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
 
 __all__ = [
@@ -41,6 +40,7 @@ __all__ = [
     "distance",
     "exp_at",
     "from_mandel",
+    "from_upper",
     "karcher_mean",
     "log_at",
     "mandel_size",
@@ -81,6 +81,13 @@ def to_mandel(s: np.ndarray) -> np.ndarray:
     triangle row by row (``s11, s12, ..., s1n, s22, ...``), off-diagonals times sqrt 2."""
     rows, cols, scale = _upper(s.shape[-1])
     return s[..., rows, cols] * scale
+
+
+def from_upper(values: np.ndarray, n: int) -> np.ndarray:
+    """The symmetric n x n matrix of its upper triangle given row by row (``k11, k12, ...``,
+    as pdmp's SPD files write it), shape (n, n)."""
+    scale = _upper(n)[2]
+    return from_mandel(scale * np.asarray(values, dtype=float))
 
 
 def from_mandel(v: np.ndarray) -> np.ndarray:
@@ -347,15 +354,7 @@ class SpdDmp(Estimator):
         y, dy, ddy = (fourier.evaluate(coef, grid, j) for j in range(3))
         goal = coef[0].copy()  # the cycle mean of the smoothed coordinates
         target = periodic_dmp.forcing_target(y, dy, ddy, goal, hp["alpha_z"], hp["beta_z"])
-        self.weights_ = fit_weights(
-            grid,
-            target,
-            hp["n_basis"],
-            hp["h"],
-            method=hp["regression"],
-            ridge=hp["ridge"],
-            forgetting=hp["forgetting"],
-        )
+        self.weights_ = self._forcing_weights(grid, target)
         self.mean_ = sigma
         self._root = root
         self.goal_ = goal

@@ -315,6 +315,11 @@ def _where(path: Path) -> str:
     return ".".join(str(p) for p in path)
 
 
+def _listed(state: dict[str, Any]) -> dict[str, Any]:
+    """A learned state with its arrays as (nested) lists, as the file holds them."""
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state.items()}
+
+
 def model_from_fit(
     est: Estimator,
     report: FitReport | None = None,
@@ -333,9 +338,7 @@ def model_from_fit(
     report = est.fit_report_ if report is None else report
     input_name = est.input_ if input_name is None else input_name
     sha256 = est.input_sha256_ if sha256 is None else sha256
-    state = {
-        k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in est.learned_state().items()
-    }
+    state = _listed(est.learned_state())
     pos = getattr(est, "position_", None)
     position = None
     if pos is not None:
@@ -354,10 +357,7 @@ def model_from_fit(
     if carried is not None:
         stiffness = {
             "hyperparameters": dict(carried.hp_),
-            "state": {
-                k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                for k, v in carried.learned_state().items()
-            },
+            "state": _listed(carried.learned_state()),
             "train_max_error": carried.fit_report_.max_error_rad,
             "train_rms_error": carried.fit_report_.rms_error_rad,
         }
