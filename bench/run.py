@@ -18,6 +18,7 @@ pydmps rows need ``pip install '.[bench]'`` (they are left out, saying so, witho
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import subprocess
@@ -184,11 +185,20 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
                 f"{t / base:.2f}x",
             )
         )
+    from dataclasses import replace
+
+    from pdmp_cli.core import quaternion as quat
+
     traj = read_trajectory(wiping)
     fit(traj)  # first call: lazy imports
+    # Each call fits another recording (the demo turned by its own small rotation), so nothing
+    # computed for one call (the path mean pdmp remembers within a fit) serves the next.
+    turns = quat.exp(1e-3 * np.arange(1, 8)[:, None] * np.array([0.3, -0.5, 0.8]))
+    demos = [replace(traj, q_wxyz=quat.multiply(t, traj.q_wxyz), sha256="") for t in turns]
     lstsq = median_time(lambda: np.linalg.lstsq(np.ones((400, 50)), np.ones((400, 3))), 5 * r)
     for method in ("rmp", "qp"):
-        t = median_time(lambda m=method: fit(traj, method=m), 5 * r)
+        calls = itertools.cycle(demos)
+        t = median_time(lambda m=method, c=calls: fit(next(c), method=m), 7 * r)
         rows.append(
             (
                 f"{method.upper()}-DMP fit in-process, one-cycle wiping (400 samples)",

@@ -845,3 +845,126 @@ void pdmp_quat_log(const double *q, int64_t sq, int64_t n, double *out)
         out[3 * i + 2] = factor * z;
     }
 }
+
+/* Karcher steps mu <- Exp(mean_t Log(q_t conj(mu))) mu on n quaternion rows q (row stride sq
+ * doubles), from mu (4,) in place, until the step's norm is below tol or max_iter steps; fold
+ * takes each term on the shortest arc (the sign making w >= 0), else the rows' own signs (the
+ * path mean). Each mean is summed in blocks of 1024 terms (rounding ~1e-16 for any n).
+ * Returns the steps taken, or -1 when max_iter steps did not converge (twin:
+ * quaternion._karcher_steps). */
+int64_t pdmp_karcher_steps(const double *q, int64_t sq, int64_t n, double *mu, int32_t fold,
+                           double tol, int64_t max_iter)
+{
+    for (int64_t it = 0; it < max_iter; ++it) {
+        const double mw = mu[0], mx = -mu[1], my = -mu[2], mz = -mu[3]; /* conj(mu) */
+        double tx = 0.0, ty = 0.0, tz = 0.0;
+        for (int64_t s = 0; s < n; s += 1024) {
+            const int64_t e = s + 1024 < n ? s + 1024 : n;
+            double bx = 0.0, by = 0.0, bz = 0.0;
+            for (int64_t i = s; i < e; ++i) {
+                const double *p = q + sq * i;
+                const double pw = p[0], px = p[1], py = p[2], pz = p[3];
+                const double w = pw * mw - px * mx - py * my - pz * mz;
+                const double x = pw * mx + px * mw + py * mz - pz * my;
+                const double y = pw * my - px * mz + py * mw + pz * mx;
+                const double z = pw * mz + px * my - py * mx + pz * mw;
+                const double norm = sqrt(x * x + y * y + z * z);
+                double factor = 1.0;
+                if (norm > 0.0) {
+                    factor = (fold ? atan2(norm, fabs(w)) : atan2(norm, w)) / norm;
+                    if (fold && w < 0.0)
+                        factor = -factor;
+                }
+                bx += factor * x;
+                by += factor * y;
+                bz += factor * z;
+            }
+            tx += bx;
+            ty += by;
+            tz += bz;
+        }
+        tx /= (double)n;
+        ty /= (double)n;
+        tz /= (double)n;
+        const double norm = sqrt(tx * tx + ty * ty + tz * tz);
+        const double c = cos(norm), sc = norm > 0.0 ? sin(norm) / norm : 1.0;
+        const double ew = c, ex = sc * tx, ey = sc * ty, ez = sc * tz;
+        const double w0 = mu[0], x0 = mu[1], y0 = mu[2], z0 = mu[3];
+        mu[0] = ew * w0 - ex * x0 - ey * y0 - ez * z0;
+        mu[1] = ew * x0 + ex * w0 + ey * z0 - ez * y0;
+        mu[2] = ew * y0 - ex * z0 + ey * w0 + ez * x0;
+        mu[3] = ew * z0 + ex * y0 - ey * x0 + ez * w0;
+        if (norm < tol)
+            return it + 1;
+    }
+    return -1;
+}
+
+/* ---- Exponential map of many tangent vectors (twin of quaternion.exp / exp_mu) -------------
+ * out[i] = Exp(zeta_i) = [cos n, sin(n)/n zeta_i] (n = |zeta_i|; [1, 0, 0, 0] at 0), then
+ * times mu (4,) on the right when mu is not NULL; sz the row stride of zeta in doubles.  sin
+ * and cos are the C library's (NumPy's sinc rounds n / pi first: the last bit may differ). */
+void pdmp_quat_exp(const double *zeta, int64_t sz, int64_t n, const double *mu, double *out)
+{
+    for (int64_t i = 0; i < n; ++i) {
+        const double *v = zeta + sz * i;
+        const double x = v[0], y = v[1], z = v[2];
+        const double norm = sqrt(x * x + y * y + z * z);
+        const double s = norm > 0.0 ? sin(norm) / norm : 1.0;
+        const double pw = cos(norm), px = s * x, py = s * y, pz = s * z;
+        double *o = out + 4 * i;
+        if (mu == NULL) {
+            o[0] = pw, o[1] = px, o[2] = py, o[3] = pz;
+            continue;
+        }
+        const double qw = mu[0], qx = mu[1], qy = mu[2], qz = mu[3];
+        o[0] = pw * qw - px * qx - py * qy - pz * qz;
+        o[1] = pw * qx + px * qw + py * qz - pz * qy;
+        o[2] = pw * qy - px * qz + py * qw + pz * qx;
+        o[3] = pw * qz + px * qy - py * qx + pz * qw;
+    }
+}
+
+/* ---- Spherical linear interpolation at new times (twin of quaternion.slerp_resample) ------
+ * For each t_new[j]: i the last sample with t[i] <= t_new[j] (clipped to 0 .. n - 2), f the
+ * fraction of its step, out[j] = q_i Exp(f Log(conj(q_i) q_{i+1})); q (n, 4) contiguous. */
+void pdmp_slerp(const double *t, const double *q, int64_t n, const double *t_new, int64_t m,
+                double *out)
+{
+    for (int64_t j = 0; j < m; ++j) {
+        const double tj = t_new[j];
+        int64_t lo = 0, hi = n; /* first index with t[index] > tj */
+        while (lo < hi) {
+            const int64_t mid = lo + (hi - lo) / 2;
+            if (t[mid] <= tj)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        int64_t i = lo - 1;
+        if (i > n - 2)
+            i = n - 2;
+        if (i < 0)
+            i = 0;
+        const double f = (tj - t[i]) / (t[i + 1] - t[i]);
+        const double *a = q + 4 * i, *b = a + 4;
+        const double pw = a[0], px = -a[1], py = -a[2], pz = -a[3]; /* conj(q_i) */
+        const double qw = b[0], qx = b[1], qy = b[2], qz = b[3];
+        const double w = pw * qw - px * qx - py * qy - pz * qz;
+        const double x = pw * qx + px * qw + py * qz - pz * qy;
+        const double y = pw * qy - px * qz + py * qw + pz * qx;
+        const double z = pw * qz + px * qy - py * qx + pz * qw;
+        const double un = sqrt(x * x + y * y + z * z);
+        const double lf = un > 0.0 ? atan2(un, w) / un : 1.0;
+        const double lx = f * (lf * x), ly = f * (lf * y), lz = f * (lf * z);
+        const double en = sqrt(lx * lx + ly * ly + lz * lz);
+        const double es = en > 0.0 ? sin(en) / en : 1.0;
+        const double ew = cos(en), ex = es * lx, ey = es * ly, ez = es * lz;
+        const double aw = a[0], ax = a[1], ay = a[2], az = a[3];
+        double *o = out + 4 * j;
+        o[0] = aw * ew - ax * ex - ay * ey - az * ez;
+        o[1] = aw * ex + ax * ew + ay * ez - az * ey;
+        o[2] = aw * ey - ax * ez + ay * ew + az * ex;
+        o[3] = aw * ez + ax * ey - ay * ex + az * ew;
+    }
+}

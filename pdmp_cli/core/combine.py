@@ -89,7 +89,7 @@ def mean_cycle_on_grid(phi: np.ndarray, y: np.ndarray, per_cycle: float) -> np.n
     grid (m, d): a Fourier series of at most ten harmonics (its shape, for the alignment)."""
     k = max(1, min(_HARMONICS, int((per_cycle - 1) // 2)))
     coef = fourier.fit(phi, y, k)
-    return fourier.evaluate(coef, 2.0 * np.pi * np.arange(_GRID) / _GRID)
+    return fourier.evaluate_grid(coef, _GRID)
 
 
 def stitched_phases(phases: list[np.ndarray]) -> list[np.ndarray]:

@@ -247,9 +247,9 @@ def build_profile(
     grid = 2.0 * np.pi * np.arange(m) / m
     profile = DemoProfile(
         phi=grid,
-        zeta=fourier.evaluate(coef, grid),
-        dzeta=fourier.evaluate(coef, grid, 1),
-        ddzeta=fourier.evaluate(coef, grid, 2),
+        zeta=fourier.evaluate_grid(coef, m),
+        dzeta=fourier.evaluate_grid(coef, m, 1),
+        ddzeta=fourier.evaluate_grid(coef, m, 2),
         mu=mu,
         demo=demo,
         sample_phase=phi,

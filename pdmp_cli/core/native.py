@@ -116,6 +116,15 @@ class Kernels:
         lib.pdmp_geodesic.restype = None
         lib.pdmp_quat_log.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64]
         lib.pdmp_quat_log.restype = None
+        lib.pdmp_karcher_steps.argtypes = [
+            _F64, ctypes.c_int64, ctypes.c_int64, _F64, ctypes.c_int32, ctypes.c_double,
+            ctypes.c_int64,
+        ]  # fmt: skip
+        lib.pdmp_karcher_steps.restype = ctypes.c_int64
+        lib.pdmp_quat_exp.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64, _F64]
+        lib.pdmp_quat_exp.restype = None
+        lib.pdmp_slerp.argtypes = [_F64, _F64, ctypes.c_int64, _F64, ctypes.c_int64, _F64]
+        lib.pdmp_slerp.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -271,6 +280,35 @@ class Kernels:
             ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8, len(q), _f64(out)
         )
         return out
+
+    def quat_exp(self, zeta: np.ndarray, mu: np.ndarray | None = None) -> np.ndarray:
+        """``Exp`` of tangent rows ``zeta`` (n, 3), components adjacent, times the unit
+        quaternion ``mu`` (4,) on the right when given: (n, 4)."""
+        out = np.empty((len(zeta), 4))
+        right = None if mu is None else _f64(np.ascontiguousarray(mu, dtype=float))
+        self._lib.pdmp_quat_exp(
+            ctypes.cast(zeta.ctypes.data, _F64), zeta.strides[0] // 8, len(zeta), right, _f64(out)
+        )
+        return out
+
+    def slerp(self, t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
+        """``quaternion.slerp_resample``: ``t`` (n,) increasing, ``q`` (n, 4), ``t_new`` (m,)."""
+        t, q, t_new = (np.ascontiguousarray(a, dtype=float) for a in (t, q, t_new))
+        out = np.empty((len(t_new), 4))
+        self._lib.pdmp_slerp(_f64(t), _f64(q), len(t), _f64(t_new), len(t_new), _f64(out))
+        return out
+
+    def karcher_steps(
+        self, q: np.ndarray, mu: np.ndarray, fold: bool, tol: float, max_iter: int
+    ) -> tuple[np.ndarray, bool]:
+        """Karcher steps on quaternion rows ``q`` (n, 4), components adjacent, from ``mu``
+        (4,): the mean and whether it converged (see ``quaternion._karcher_steps``)."""
+        out = np.array(mu, dtype=float)
+        steps = self._lib.pdmp_karcher_steps(
+            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8, len(q), _f64(out), int(fold),
+            tol, max_iter,
+        )  # fmt: skip
+        return out, steps >= 0
 
     def qp_steps(
         self, state: np.ndarray, f: np.ndarray, p: np.ndarray, count: int, euler: bool

@@ -20,6 +20,7 @@ Integrators
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Literal
 
@@ -50,7 +51,16 @@ def step_matrices(
     Returns ``Phi`` (2, 2) and ``Gamma_0, Gamma_mid, Gamma_1`` (2,) such that
     ``x(t + s) = Phi x(t) + Gamma_0 u(t) + Gamma_mid u(t + s/2) + Gamma_1 u(t + s)``
     (``s = step_s``, seconds) exactly when the input ``u`` is quadratic in time over the step.
+    Read-only arrays, remembered for the last few arguments (a fit's diagnostic rollout and
+    its position part ask for the same ones).
     """
+    return _step_matrices(float(alpha_z), float(beta_z), float(big_omega), float(step_s))
+
+
+@functools.lru_cache(maxsize=16)
+def _step_matrices(
+    alpha_z: float, beta_z: float, big_omega: float, step_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     f = big_omega * step_s * np.array([[0.0, 1.0], [-alpha_z * beta_z, -alpha_z]])
     g = big_omega * step_s * np.array([0.0, 1.0])
     # Augmented exponential: columns 2..4 give int_0^1 e^{F(1-s)} g s^j / j! ds for j = 0, 1, 2.
@@ -65,7 +75,10 @@ def step_matrices(
     phi = e[:2, :2]
     g0, g1, g2 = e[:2, 2], e[:2, 3], 2.0 * e[:2, 4]
     # u(s) = u0 + (-3u0 + 4um - u1) s + (2u0 - 4um + 2u1) s^2 on s in [0, 1].
-    return phi, g0 - 3.0 * g1 + 2.0 * g2, 4.0 * g1 - 4.0 * g2, -g1 + 2.0 * g2
+    out = (phi.copy(), g0 - 3.0 * g1 + 2.0 * g2, 4.0 * g1 - 4.0 * g2, -g1 + 2.0 * g2)
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def rollout(

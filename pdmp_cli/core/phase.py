@@ -80,8 +80,9 @@ def _detrended(x: np.ndarray) -> np.ndarray:
     """``x`` (n, c) minus its mean and linear trend, per channel."""
     n = len(x)
     t = np.arange(n) - (n - 1) / 2.0
-    slope = (t @ (x - x.mean(axis=0))) / max(float(t @ t), 1e-300)
-    return x - x.mean(axis=0) - np.outer(t, slope)
+    centred = x - x.mean(axis=0)
+    slope = (t @ centred) / max(float(t @ t), 1e-300)
+    return centred - np.outer(t, slope)
 
 
 def phase_signal(q_wxyz: np.ndarray) -> np.ndarray:
@@ -98,18 +99,21 @@ def period_signal(q_wxyz: np.ndarray) -> np.ndarray:
     everywhere: a crank repeats at each turn and a valve turned far and back at each cycle, with
     no chart to leave. For small motions it is the tangent coordinates, to first order.
     """
-    eye = np.eye(3)
-    return _detrended(
-        np.concatenate([quat.rotate_vectors(q_wxyz, eye[i]) for i in range(3)], axis=1)
-    )
+    return _detrended(quat.matrix_from_quaternion(q_wxyz).reshape(len(q_wxyz), 9))
+
+
+def _power(spec: np.ndarray) -> np.ndarray:
+    """``sum_c |spec[:, c]|^2`` of a C-contiguous complex spectrum (f, c), shape (f,): the real
+    and imaginary parts as one float row per frequency (no ``abs`` and its square root)."""
+    parts = np.ascontiguousarray(spec).view(np.float64)
+    return np.einsum("fk,fk->f", parts, parts)
 
 
 def _autocorrelation(signal: np.ndarray) -> np.ndarray:
     """Unbiased multichannel autocorrelation normalised to 1 at lag 0, lags 0..n-1."""
     n = len(signal)
     size = 1 << int(np.ceil(np.log2(2 * n)))
-    spec = np.fft.rfft(signal, n=size, axis=0)
-    acf = np.fft.irfft((spec * spec.conj()).real.sum(axis=1), n=size)[:n]
+    acf = np.fft.irfft(_power(np.fft.rfft(signal, n=size, axis=0)), n=size)[:n]
     acf = acf / (n - np.arange(n))
     return acf / acf[0] if acf[0] > 0 else acf
 
@@ -167,7 +171,7 @@ def estimate_signal_period(
         raise InputError("no motion: the signal is constant, so there is no period")
     size = 1 << int(np.ceil(np.log2(8 * n)))
     window = np.hanning(n)[:, None]
-    power = (np.abs(np.fft.rfft(signal * window, n=size, axis=0)) ** 2).sum(axis=1)
+    power = _power(np.fft.rfft(signal * window, n=size, axis=0))
     freqs = np.fft.rfftfreq(size, d=dt)
     band = (freqs >= min_cycles / (n * dt)) & (freqs <= 1.0 / (8.0 * dt))
     if not np.any(band):

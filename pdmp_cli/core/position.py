@@ -79,11 +79,10 @@ class PositionPart:
 def fit_position(
     phi: np.ndarray, p_xyz: np.ndarray, harmonics: int, grid: np.ndarray, hp: dict
 ) -> PositionPart:
-    """Fit the position DMP to samples ``p_xyz`` (n, 3) at phases ``phi`` (n,)."""
+    """Fit the position DMP to samples ``p_xyz`` (n, 3) at phases ``phi`` (n,), its forcing
+    term on the uniform phase ``grid`` (m,), ``2 pi j / m``."""
     coef = fourier.fit(phi, p_xyz, harmonics)
-    y = fourier.evaluate(coef, grid)
-    dy = fourier.evaluate(coef, grid, 1)
-    ddy = fourier.evaluate(coef, grid, 2)
+    y, dy, ddy = (fourier.evaluate_grid(coef, len(grid), j) for j in range(3))
     goal = y.mean(axis=0)
     scale = np.maximum(np.abs(y - goal).max(axis=0), 1e-9)
     target = periodic_dmp.forcing_target(y, dy, ddy, goal, hp["alpha_z"], hp["beta_z"])

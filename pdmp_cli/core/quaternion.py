@@ -34,6 +34,7 @@ __all__ = [
     "log",
     "log_mu",
     "make_continuous",
+    "matrix_from_quaternion",
     "multiply",
     "normalize",
     "path_mean",
@@ -169,6 +170,9 @@ def exp(zeta: np.ndarray) -> np.ndarray:
     ndarray, shape (..., 4), w x y z, unit norm
     """
     zeta = np.asarray(zeta, dtype=float)
+    fast = _compiled_tangent(zeta)
+    if fast is not None:
+        return fast.quat_exp(zeta)  # (the C library's sin and cos: within an ulp of NumPy's)
     n = np.linalg.norm(zeta, axis=-1)
     s = np.sinc(n / np.pi)
     return np.concatenate([np.cos(n)[..., None], s[..., None] * zeta], axis=-1)
@@ -181,7 +185,27 @@ def log_mu(q: np.ndarray, mu: np.ndarray) -> np.ndarray:
 
 def exp_mu(zeta: np.ndarray, mu: np.ndarray) -> np.ndarray:
     """Map a tangent vector at ``mu`` back to the sphere: ``Exp(zeta) * mu``, shape (..., 4)."""
+    zeta = np.asarray(zeta, dtype=float)
+    mu = np.asarray(mu, dtype=float)
+    fast = _compiled_tangent(zeta) if mu.shape == (4,) else None
+    if fast is not None:
+        return fast.quat_exp(zeta, mu)  # one pass: Exp, then the product's operations
     return multiply(exp(zeta), mu)
+
+
+def _compiled_tangent(zeta: np.ndarray):
+    """The compiled kernels when ``zeta`` is 64+ tangent rows (n, 3) with adjacent components
+    and a whole-double row stride; else None."""
+    if (
+        zeta.ndim == 2
+        and len(zeta) >= _COMPILED_ROWS
+        and zeta.shape[1] == 3
+        and zeta.strides[1] == 8
+        and zeta.strides[0] % 8 == 0
+        and zeta.strides[0] >= 0
+    ):
+        return native.kernels()
+    return None
 
 
 def geodesic_distance(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -266,7 +290,18 @@ def _karcher_steps(
     q: np.ndarray, mu: np.ndarray, *, fold: bool, tol: float, max_iter: int, what: str
 ) -> np.ndarray:
     """``mu <- Exp(mean_t Log(q_t conj(mu))) mu`` until the step is below ``tol`` (a warning
-    naming ``what`` if ``max_iter`` steps do not get there)."""
+    naming ``what`` if ``max_iter`` steps do not get there). Compiled for 64+ rows (within
+    ~1e-16 of the NumPy loop below: blocked sums and the C library's ``atan2``)."""
+    fast = _compiled(q, q) if q.ndim == 2 and len(q) >= _COMPILED_ROWS else None
+    if fast is not None:
+        mu, converged = fast.karcher_steps(q, mu, fold, tol, max_iter)
+        if not converged:
+            warnings.warn(
+                f"{what} did not converge in {max_iter} iterations",
+                ConvergenceWarning,
+                stacklevel=3,
+            )
+        return mu
     for _ in range(max_iter):
         step = _mean_log_relative(q, mu, fold=fold)
         mu = multiply(exp(step), mu)
@@ -386,6 +421,10 @@ def slerp_resample(t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarra
     -------
     ndarray, shape (m, 4)
     """
+    if len(t_new) >= _COMPILED_ROWS and len(t) >= 2 and q.ndim == 2:
+        fast = native.kernels()
+        if fast is not None:
+            return fast.slerp(t, q, t_new)  # (C's atan2, sin and cos: within ulps of NumPy's)
     idx = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)
     frac = (t_new - t[idx]) / (t[idx + 1] - t[idx])
     q0 = q[idx]
@@ -433,6 +472,34 @@ def angular_velocity(t_s: np.ndarray, q: np.ndarray) -> np.ndarray:
     tp = np.concatenate([t_s[:1], t_s[:-1]])
     rel = multiply(nxt, conjugate(prv))
     return 2.0 * log(rel) / (tn - tp)[:, None]
+
+
+def matrix_from_quaternion(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices of unit quaternions (``R v = vec(q [0, v] conj(q))``).
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 4), w x y z, unit (``q`` and ``-q`` give the same matrix)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    out = np.empty((*q.shape[:-1], 3, 3))
+    out[..., 0, 0] = 1.0 - 2.0 * (yy + zz)
+    out[..., 0, 1] = 2.0 * (xy - wz)
+    out[..., 0, 2] = 2.0 * (xz + wy)
+    out[..., 1, 0] = 2.0 * (xy + wz)
+    out[..., 1, 1] = 1.0 - 2.0 * (xx + zz)
+    out[..., 1, 2] = 2.0 * (yz - wx)
+    out[..., 2, 0] = 2.0 * (xz - wy)
+    out[..., 2, 1] = 2.0 * (yz + wx)
+    out[..., 2, 2] = 1.0 - 2.0 * (xx + yy)
+    return out
 
 
 def rotate_vectors(q: np.ndarray, v: np.ndarray) -> np.ndarray:

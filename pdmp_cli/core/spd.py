@@ -351,7 +351,9 @@ class SpdDmp(Estimator):
         grid = 2.0 * np.pi * np.arange(m) / m
         if hp["regression"] == "rls":  # the samples in time order, so that forgetting forgets
             grid = phi
-        y, dy, ddy = (fourier.evaluate(coef, grid, j) for j in range(3))
+            y, dy, ddy = (fourier.evaluate(coef, grid, j) for j in range(3))
+        else:
+            y, dy, ddy = (fourier.evaluate_grid(coef, m, j) for j in range(3))
         goal = coef[0].copy()  # the cycle mean of the smoothed coordinates
         target = periodic_dmp.forcing_target(y, dy, ddy, goal, hp["alpha_z"], hp["beta_z"])
         self.weights_ = self._forcing_weights(grid, target)

@@ -278,3 +278,88 @@ def test_compiled_log_and_distance_are_numpys_to_an_ulp(monkeypatch) -> None:
         quat.xyzw_from_wxyz(far)
     )
     np.testing.assert_allclose(fast_far, angles.magnitude(), atol=1e-12)
+
+
+def test_compiled_karcher_steps_are_the_numpy_loops(monkeypatch) -> None:
+    """The path mean and the Karcher mean iterate in C for 64+ rows: the same means as the NumPy
+    loop to rounding (blocked sums), the same warning when they cannot converge, and scipy's
+    mean for a concentrated set of rotations."""
+    import warnings
+
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rng = np.random.default_rng(14)
+    turn = quat.make_continuous(quat.exp(np.outer(np.sin(np.linspace(0, 6, 3000)), [1.9, 0, 0.4])))
+    cloud = quat.exp(0.1 * rng.normal(size=(5000, 3)))
+    flipped = cloud * rng.choice([-1.0, 1.0], size=(len(cloud), 1))
+    wide = quat.make_continuous(quat.exp(0.9 * rng.normal(size=(2000, 3))))
+
+    def means() -> list:
+        quat._path_mean_memo.clear()
+        out = [quat.path_mean(turn), quat.path_mean(cloud), quat.karcher_mean(flipped)]
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out.append(quat.path_mean(wide, max_iter=3))
+        return [*out, [str(w.message) for w in caught]]
+
+    fast = means()
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    slow = means()
+    for got, want in zip(fast[:4], slow[:4], strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=2e-15)
+    assert fast[4] == slow[4] == ["the path mean did not converge in 3 iterations"]
+    oracle = Rotation.from_quat(quat.xyzw_from_wxyz(flipped)).mean().as_quat()
+    assert float(quat.geodesic_distance(fast[2], quat.wxyz_from_xyzw(oracle))) < 1e-4
+
+
+def test_matrix_from_quaternion_is_scipys_and_rotates_as_the_product() -> None:
+    rng = np.random.default_rng(15)
+    q = rng.normal(size=(500, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    r = quat.matrix_from_quaternion(q)
+    oracle = Rotation.from_quat(quat.xyzw_from_wxyz(q)).as_matrix()
+    np.testing.assert_allclose(r, oracle, rtol=0, atol=4e-15)
+    np.testing.assert_array_equal(r, quat.matrix_from_quaternion(-q))
+    v = rng.normal(size=(500, 3))
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", r, v), quat.rotate_vectors(q, v), atol=1e-14)
+    assert quat.matrix_from_quaternion(q[0]).shape == (3, 3)
+
+
+def test_compiled_exp_and_slerp_are_numpys_to_ulps(monkeypatch) -> None:
+    """Exp, Exp times a centre, and slerp at new times run compiled for 64+ rows (the C
+    library's sin, cos and atan2); NumPy's paths agree to a few ulps, zero vectors included,
+    and scipy's Slerp is the oracle of the interpolation."""
+    from scipy.spatial.transform import Slerp
+
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rng = np.random.default_rng(16)
+    zeta = rng.normal(size=(3000, 3)) * np.logspace(-12, 0.4, 3000)[:, None]
+    zeta[5] = 0.0
+    strided = rng.normal(size=(2000, 5))[:, 1:4]
+    mu = quat.exp(np.array([0.3, -0.2, 0.9]))
+    t = np.cumsum(rng.uniform(0.5, 1.5, 500))
+    q = quat.make_continuous(quat.exp(np.cumsum(0.05 * rng.normal(size=(500, 3)), axis=0)))
+    t_new = np.concatenate([[t[0], t[-1]], rng.uniform(t[0], t[-1], 700), t[10:20]])
+    fast = [
+        quat.exp(zeta),
+        quat.exp(strided),
+        quat.exp_mu(zeta, mu),
+        quat.slerp_resample(t, q, t_new),
+    ]
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    slow = [
+        quat.exp(zeta),
+        quat.exp(strided),
+        quat.exp_mu(zeta, mu),
+        quat.slerp_resample(t, q, t_new),
+    ]
+    for got, want in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=2e-15)
+    np.testing.assert_array_equal(fast[0][5], [1.0, 0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(fast[3][-10:], q[10:20])  # at the samples themselves
+    oracle = Slerp(t, Rotation.from_quat(quat.xyzw_from_wxyz(q)))(t_new)
+    angle = quat.geodesic_distance(fast[3], quat.wxyz_from_xyzw(oracle.as_quat()))
+    assert float(np.max(angle)) < 1e-12
