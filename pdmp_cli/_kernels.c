@@ -968,3 +968,28 @@ void pdmp_slerp(const double *t, const double *q, int64_t n, const double *t_new
         o[3] = aw * ez + ax * ey - ay * ex + az * ew;
     }
 }
+
+/* ---- Fourier design (twin of fourier.design) ------------------------------------------------
+ * rows (2K + 1, n), row-major: 1, cos phi, sin phi, then cos k phi, sin k phi by the
+ * angle-addition recurrence in the reference's order (the same bits where the C library's cos
+ * and sin are NumPy's). */
+void pdmp_fourier_design(const double *phi, int64_t n, int64_t harmonics, double *rows)
+{
+    for (int64_t i = 0; i < n; ++i)
+        rows[i] = 1.0;
+    if (harmonics < 1)
+        return;
+    double *c1 = rows + n, *s1 = rows + 2 * n;
+    for (int64_t i = 0; i < n; ++i) {
+        c1[i] = cos(phi[i]);
+        s1[i] = sin(phi[i]);
+    }
+    for (int64_t k = 2; k <= harmonics; ++k) {
+        const double *c = rows + (2 * k - 3) * n, *s = rows + (2 * k - 2) * n;
+        double *ck = rows + (2 * k - 1) * n, *sk = rows + 2 * k * n;
+        for (int64_t i = 0; i < n; ++i) {
+            ck[i] = c[i] * c1[i] - s[i] * s1[i];
+            sk[i] = s[i] * c1[i] + c[i] * s1[i];
+        }
+    }
+}

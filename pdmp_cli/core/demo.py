@@ -48,7 +48,7 @@ class DemoProfile:
 
     Attributes
     ----------
-    phi : ndarray, shape (m,), radians in [0, 2 pi)
+    phi : ndarray, shape (m,), the uniform grid ``2 pi j / m`` (radians)
     zeta, dzeta, ddzeta : ndarray, shape (m, 3), tangent coordinates at ``mu`` and their first and
         second derivatives in phase (per radian)
     mu : ndarray, shape (4,), tangent-space centre, w x y z

@@ -142,9 +142,12 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     safe = np.maximum(counts, 1.0)
     mean = sums / safe[:, None]
     centre = phase_sums / safe
-    slope = np.column_stack(
-        [np.interp(centre, profile.phi, profile.dzeta[:, j], period=2.0 * np.pi) for j in range(3)]
-    )
+    # The smoothed cycle's slope at the bin centres, linear between its uniform grid's points.
+    m = len(profile.phi)
+    at = centre * (m / (2.0 * np.pi))
+    below = np.minimum(np.floor(at).astype(int), m - 1)
+    frac = (at - below)[:, None]
+    slope = profile.dzeta[below] * (1.0 - frac) + profile.dzeta[(below + 1) % m] * frac
     squares = 0.0
     for phase, index, q, _ in pieces(tangent=False):
         local = mean[index] + slope[index] * (phase - centre[index])[:, None]

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pdmp_cli.core import native
+
 __all__ = [
     "design",
     "evaluate",
@@ -17,6 +19,7 @@ __all__ = [
     "fit_selected",
     "normal_equations",
     "select_harmonics",
+    "solve_normal",
 ]
 
 _CHUNK = 8192  # rows of the design at a time: 3 MB at K = 25 (a 1e6-sample fit stays small)
@@ -30,6 +33,9 @@ def design(phi: np.ndarray, harmonics: int) -> np.ndarray:
     1e-14 at K = 50.
     """
     phi = np.asarray(phi, dtype=float)
+    fast = native.kernels() if phi.ndim == 1 and len(phi) >= 16 else None
+    if fast is not None:
+        return fast.fourier_design(phi, harmonics).T  # the loop below in C
     rows = np.empty((2 * harmonics + 1, len(phi)))  # one contiguous row per column
     rows[0] = 1.0
     if harmonics:
@@ -63,7 +69,7 @@ def normal_equations(
 def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
     """Least-squares coefficients, shape (2K + 1, d), for samples ``y`` (n, d) at phases ``phi``."""
     gram, rhs, _ = normal_equations(phi, y, harmonics)
-    return np.linalg.lstsq(gram, rhs, rcond=None)[0]
+    return solve_normal(gram, rhs)
 
 
 def select_harmonics(
@@ -91,10 +97,28 @@ def select_harmonics(
     return int(ks[int(np.argmin(gcv))]), gcv
 
 
+SOLVE_CONDITION = 1e6
+"""Bound on the condition number of normal equations below which they are solved directly (LU)
+rather than by the SVD's least squares: rounding ~cond x 1e-16 either way."""
+
+
+def solve_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``gram^-1 rhs`` for symmetric positive semi-definite normal equations: by LU when
+    Gershgorin's discs bound the condition number by :data:`SOLVE_CONDITION` (the design of
+    phases spread over whole cycles is nearly orthogonal: ``A^T A ~ n/2 I``), else the SVD's
+    least squares (rank-deficient or ill-conditioned equations get the minimum-norm answer)."""
+    diag = np.diag(gram)
+    radius = np.abs(gram).sum(axis=1) - np.abs(diag)
+    low, high = float(np.min(diag - radius)), float(np.max(diag + radius))
+    if low > 0.0 and high <= SOLVE_CONDITION * low:
+        return np.linalg.solve(gram, rhs)
+    return np.linalg.lstsq(gram, rhs, rcond=None)[0]
+
+
 def fit_selected(gram: np.ndarray, rhs: np.ndarray, harmonics: int) -> np.ndarray:
     """Coefficients of the first ``harmonics`` harmonics from larger normal equations."""
     m = 2 * harmonics + 1
-    return np.linalg.lstsq(gram[:m, :m], rhs[:m], rcond=None)[0]
+    return solve_normal(gram[:m, :m], rhs[:m])
 
 
 def _derivative(coef: np.ndarray, derivative: int) -> np.ndarray:

@@ -125,6 +125,8 @@ class Kernels:
         lib.pdmp_quat_exp.restype = None
         lib.pdmp_slerp.argtypes = [_F64, _F64, ctypes.c_int64, _F64, ctypes.c_int64, _F64]
         lib.pdmp_slerp.restype = None
+        lib.pdmp_fourier_design.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64]
+        lib.pdmp_fourier_design.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -297,6 +299,13 @@ class Kernels:
         out = np.empty((len(t_new), 4))
         self._lib.pdmp_slerp(_f64(t), _f64(q), len(t), _f64(t_new), len(t_new), _f64(out))
         return out
+
+    def fourier_design(self, phi: np.ndarray, harmonics: int) -> np.ndarray:
+        """``fourier.design``: the rows (2K + 1, n) of the design at phases ``phi`` (n,)."""
+        phi = np.ascontiguousarray(phi, dtype=float)
+        rows = np.empty((2 * harmonics + 1, len(phi)))
+        self._lib.pdmp_fourier_design(_f64(phi), len(phi), harmonics, _f64(rows))
+        return rows
 
     def karcher_steps(
         self, q: np.ndarray, mu: np.ndarray, fold: bool, tol: float, max_iter: int

@@ -446,8 +446,14 @@ def angular_velocity_from_tangent(zeta: np.ndarray, zeta_dot: np.ndarray) -> np.
     -------
     ndarray, shape (..., 3)
     """
-    r = 2.0 * np.asarray(zeta, dtype=float)
-    r_dot = 2.0 * np.asarray(zeta_dot, dtype=float)
+    zeta = np.asarray(zeta, dtype=float)
+    zeta_dot = np.asarray(zeta_dot, dtype=float)
+    if zeta.shape == zeta_dot.shape:
+        fast = _compiled_tangent(zeta)
+        if fast is not None and _compiled_tangent(zeta_dot) is not None:
+            return fast.tangent_output(zeta, zeta_dot, IDENTITY, 1.0)[1]
+    r = 2.0 * zeta
+    r_dot = 2.0 * zeta_dot
     theta = np.linalg.norm(r, axis=-1)
     small = theta < 1e-4
     th = np.where(small, 1.0, theta)

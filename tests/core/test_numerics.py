@@ -53,6 +53,64 @@ def test_fourier_fit_and_exact_phase_derivatives() -> None:
     )
 
 
+@pytest.mark.parametrize("derivative", [0, 1, 2])
+def test_fourier_series_on_the_uniform_grid_by_inverse_fft(derivative: int) -> None:
+    """``evaluate_grid`` (one inverse FFT) is ``evaluate`` at ``2 pi j / m``; it is the closer of
+    the two to an 80-bit evaluation at the exact grid phases; ``m <= 2K`` falls back."""
+    rng = np.random.default_rng(2)
+    scale = np.r_[1.0, np.repeat(np.arange(1, 26), 2)][:, None] ** 2
+    coef = rng.normal(size=(51, 3)) / scale
+    m = 1024
+    j = np.arange(m)
+    exact = np.zeros((m, 3), dtype=np.longdouble)
+    two_pi = np.longdouble("6.28318530717958647692528676655900577")
+    for k in range(26):
+        a, b = coef[2 * k - 1].astype(np.longdouble), coef[2 * k].astype(np.longdouble)
+        if k == 0:
+            exact += coef[0] if derivative == 0 else 0.0
+            continue
+        for _ in range(derivative):
+            a, b = k * b, -k * a
+        angle = two_pi * ((k * j) % m).astype(np.longdouble) / m
+        exact += np.outer(np.cos(angle), a) + np.outer(np.sin(angle), b)
+    exact = exact.astype(float)
+    by_fft = fourier.evaluate_grid(coef, m, derivative)
+    by_design = fourier.evaluate(coef, 2.0 * np.pi * j / m, derivative)
+    size = np.abs(exact).max()
+    assert np.abs(by_fft - exact).max() <= 1e-15 * size
+    assert np.abs(by_fft - exact).max() <= np.abs(by_design - exact).max()
+    np.testing.assert_allclose(by_fft, by_design, rtol=0, atol=1e-13 * size)
+    small = fourier.evaluate_grid(coef, 40, derivative)  # 40 <= 2 x 25: the design's path
+    np.testing.assert_array_equal(
+        small, fourier.evaluate(coef, 2.0 * np.pi * np.arange(40) / 40, derivative)
+    )
+
+
+def test_compiled_fourier_design_has_the_numpy_bits(monkeypatch) -> None:
+    compiled()
+    phi = np.random.default_rng(3).uniform(-40.0, 40.0, 3000)
+    fast = fourier.design(phi, 30)
+    monkeypatch.setenv("PDMP_KERNELS", "python")
+    np.testing.assert_array_equal(fast, fourier.design(phi, 30))
+
+
+def test_normal_equations_solved_directly_only_when_gershgorin_bounds_them() -> None:
+    """A nearly orthogonal design is solved by LU (to the SVD's answer); a rank-deficient one,
+    where LU would be meaningless, gets least squares' minimum-norm answer."""
+    rng = np.random.default_rng(4)
+    phi = rng.uniform(0.0, 6.0 * np.pi, 2000)
+    y = rng.normal(size=(2000, 2))
+    gram, rhs, _ = fourier.normal_equations(phi, y, 10)
+    np.testing.assert_allclose(
+        fourier.solve_normal(gram, rhs), np.linalg.lstsq(gram, rhs, rcond=None)[0], atol=1e-13
+    )
+    few = np.linspace(0.0, 2.0 * np.pi, 7, endpoint=False)  # 7 phases, 21 columns
+    gram, rhs, _ = fourier.normal_equations(few, rng.normal(size=(7, 1)), 10)
+    got = fourier.solve_normal(gram, rhs)
+    np.testing.assert_allclose(got, np.linalg.lstsq(gram, rhs, rcond=None)[0], atol=1e-12)
+    assert np.all(np.isfinite(got))
+
+
 def test_exact_step_matches_ode_solution_for_quadratic_input() -> None:
     alpha, beta, omega, h = 48.0, 12.0, 2 * np.pi, 0.05  # a coarse step: Omega h sqrt(ab) = 7.5
     phi_m, c0, cm, c1 = periodic_dmp.step_matrices(alpha, beta, omega, h)
