@@ -13,21 +13,27 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* ---- RMP-DMP: the exact linear step (twin of periodic_dmp._linear_recurrence) -------------
- * x_{i+1} = Phi x_i + v_i.  phi (2, 2), x0 (2, d), v (2, k, d); out (2, k + 1, d) = x_0 .. x_k. */
-void pdmp_linear_recurrence(const double *phi, const double *x0, const double *v, int64_t k,
-                            int64_t d, double *out)
+/* ---- RMP-DMP: the exact linear step (twin of periodic_dmp.rollout's NumPy path) ----------
+ * x_{i+1} = Phi x_i + v_i with v_i = c0 u_{2i} + cm u_{2i+1} + c1 u_{2i+2} (per state row, in
+ * the reference's order) formed from the inputs at half steps u (2k + 1, d); phi (2, 2), c0,
+ * cm, c1 (2,), x0 (2, d); out (2, k + 1, d) = x_0 .. x_k. */
+void pdmp_hold_recurrence(const double *phi, const double *c0, const double *cm,
+                          const double *c1, const double *x0, const double *u, int64_t k,
+                          int64_t d, double *out)
 {
     const double p00 = phi[0], p01 = phi[1], p10 = phi[2], p11 = phi[3];
-    const double *v0 = v, *v1 = v + k * d;
     double *y = out, *z = out + (k + 1) * d;
     for (int64_t j = 0; j < d; ++j) {
         double a = x0[j], b = x0[d + j];
         y[j] = a;
         z[j] = b;
         for (int64_t i = 0; i < k; ++i) {
-            const double na = p00 * a + p01 * b + v0[i * d + j];
-            const double nb = p10 * a + p11 * b + v1[i * d + j];
+            const double u0 = u[2 * i * d + j], um = u[(2 * i + 1) * d + j],
+                         u1 = u[(2 * i + 2) * d + j];
+            const double v0 = c0[0] * u0 + cm[0] * um + c1[0] * u1;
+            const double v1 = c0[1] * u0 + cm[1] * um + c1[1] * u1;
+            const double na = p00 * a + p01 * b + v0;
+            const double nb = p10 * a + p11 * b + v1;
             a = na;
             b = nb;
             y[(i + 1) * d + j] = a;

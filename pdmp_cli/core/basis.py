@@ -90,4 +90,4 @@ class StepForcing:
             else:
                 phi = np.arange(self.period_steps) * self.delta
                 self._table = forcing(phi, self.weights, self.h, self.amplitude)
-        return self._table[np.arange(first, first + count) % self.period_steps]
+        return self._table.take(np.arange(first, first + count), axis=0, mode="wrap")

@@ -38,15 +38,6 @@ class Kernels:
     """Typed wrappers around the C functions (inputs made C-contiguous float64 here)."""
 
     def __init__(self, lib: ctypes.CDLL) -> None:
-        lib.pdmp_linear_recurrence.argtypes = [
-            _F64,
-            _F64,
-            _F64,
-            ctypes.c_int64,
-            ctypes.c_int64,
-            _F64,
-        ]
-        lib.pdmp_linear_recurrence.restype = None
         lib.pdmp_qp_steps.argtypes = [
             _F64,
             ctypes.c_int64,
@@ -127,6 +118,10 @@ class Kernels:
         lib.pdmp_slerp.restype = None
         lib.pdmp_fourier_design.argtypes = [_F64, ctypes.c_int64, ctypes.c_int64, _F64]
         lib.pdmp_fourier_design.restype = None
+        lib.pdmp_hold_recurrence.argtypes = [
+            _F64, _F64, _F64, _F64, _F64, _F64, ctypes.c_int64, ctypes.c_int64, _F64,
+        ]  # fmt: skip
+        lib.pdmp_hold_recurrence.restype = None
         self._lib = lib
         self.phase_linear = lib.pdmp_phase_linear
         """``phase_linear(y, z, d, goal, alpha, beta, table, T, width, col0, first, spacing, n,
@@ -140,13 +135,24 @@ class Kernels:
         """``oscillator_step(re, im, m + 1, s, u, h, substeps, k, eta)``: one
         ``AdaptiveOscillator.step`` on the series ``re + i im`` and ``s = (phi, Omega, e)``."""
 
-    def linear_recurrence(self, phi: np.ndarray, x0: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``x_{k+1} = Phi x_k + v_k``: ``phi`` (2, 2), ``x0`` (2, d), ``v`` (2, k, d); returns
-        (2, k + 1, d), ``x_0 .. x_k`` (see ``periodic_dmp._linear_recurrence``)."""
-        phi, x0, v = (np.ascontiguousarray(a, dtype=float) for a in (phi, x0, v))
-        k, d = v.shape[1], v.shape[2]
+    def hold_recurrence(
+        self,
+        phi: np.ndarray,
+        gammas: tuple[np.ndarray, np.ndarray, np.ndarray],
+        x0: np.ndarray,
+        u: np.ndarray,
+    ) -> np.ndarray:
+        """``x_{k+1} = Phi x_k + v_k`` with ``v_i = c0 u_2i + cm u_2i+1 + c1 u_2i+2`` from the
+        inputs at half steps ``u`` (2k + 1, d) and ``gammas = (c0, cm, c1)``, each (2,):
+        ``phi`` (2, 2), ``x0`` (2, d); returns (2, k + 1, d), ``x_0 .. x_k`` (see
+        ``periodic_dmp.rollout`` and ``periodic_dmp._linear_recurrence``)."""
+        phi, x0, u = (np.ascontiguousarray(a, dtype=float) for a in (phi, x0, u))
+        c0, cm, c1 = (np.ascontiguousarray(g, dtype=float) for g in gammas)
+        k, d = (len(u) - 1) // 2, u.shape[1]
         out = np.empty((2, k + 1, d))
-        self._lib.pdmp_linear_recurrence(_f64(phi), _f64(x0), _f64(v), k, d, _f64(out))
+        self._lib.pdmp_hold_recurrence(
+            _f64(phi), _f64(c0), _f64(cm), _f64(c1), _f64(x0), _f64(u), k, d, _f64(out)
+        )
         return out
 
     def tangent_output(

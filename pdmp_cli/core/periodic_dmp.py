@@ -132,20 +132,26 @@ def rollout(
     half_steps = StepForcing(0.5 * step_s * big_omega, weights, h_width, amplitude)
     full_steps = StepForcing(step_s * big_omega, weights, h_width, amplitude)
     fast = native.kernels()
-    recurrence = _linear_recurrence if fast is None else fast.linear_recurrence
     for start in range(0, n_steps, _CHUNK):
         stop = min(start + _CHUNK, n_steps)
         if integrator == "exact":
             # Input at half steps start .. stop (inclusive): u = alpha beta g + r f(phi).
             u = half_steps(2 * (first_step + start), 2 * (stop - start) + 1) + bias
-            u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
-            v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
-            states = recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
+            if fast is not None:  # the input hold formed inside the compiled recurrence
+                states = fast.hold_recurrence(phi_m, (c0, cm, c1), np.stack([y, z]), u)
+            else:
+                u0, um, u1 = u[0:-1:2], u[1::2], u[2::2]
+                v = np.stack([c0[i] * u0 + cm[i] * um + c1[i] * u1 for i in (0, 1)])  # (2, k, d)
+                states = _linear_recurrence(phi_m, np.stack([y, z]), v)  # (2, k + 1, d)
             y, z = states[0, -1], states[1, -1]
-            steps = np.arange(start + 1, stop + 1)
-            keep = steps % substeps == 0
-            y_out[steps[keep] // substeps] = states[0, 1:][keep]
-            z_out[steps[keep] // substeps] = states[1, 1:][keep]
+            if substeps == 1:
+                y_out[start + 1 : stop + 1] = states[0, 1:]
+                z_out[start + 1 : stop + 1] = states[1, 1:]
+            else:
+                steps = np.arange(start + 1, stop + 1)
+                keep = steps % substeps == 0
+                y_out[steps[keep] // substeps] = states[0, 1:][keep]
+                z_out[steps[keep] // substeps] = states[1, 1:][keep]
         elif integrator == "euler":
             f = full_steps(first_step + start, stop - start)
             for k in range(stop - start):

@@ -109,12 +109,30 @@ def _power(spec: np.ndarray) -> np.ndarray:
     return np.einsum("fk,fk->f", parts, parts)
 
 
+def _lag_products(signal: np.ndarray) -> np.ndarray:
+    """``R(lag) = sum_c sum_t x_c(t) x_c(t + lag)`` of a signal (n, c), lags 0..n-1."""
+    n = len(signal)
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    return np.fft.irfft(_power(np.fft.rfft(signal, n=size, axis=0)), n=size)[:n]
+
+
+def _padded_power(signal: np.ndarray, size: int) -> np.ndarray:
+    """``sum_c |rfft(x_c, size)|^2`` of a signal (n, c) zero-padded to ``size >= 2n - 1``, shape
+    (size // 2 + 1,): the transform of its lag products (Wiener-Khinchin), so that the long
+    transform is of one channel, not of every channel. Exact to rounding relative to the
+    largest power (the spectral peak it is searched for)."""
+    n = len(signal)
+    lags = _lag_products(signal)
+    even = np.zeros(size)
+    even[:n] = lags
+    even[size - n + 1 :] = lags[:0:-1]
+    return np.fft.rfft(even).real
+
+
 def _autocorrelation(signal: np.ndarray) -> np.ndarray:
     """Unbiased multichannel autocorrelation normalised to 1 at lag 0, lags 0..n-1."""
     n = len(signal)
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    acf = np.fft.irfft(_power(np.fft.rfft(signal, n=size, axis=0)), n=size)[:n]
-    acf = acf / (n - np.arange(n))
+    acf = _lag_products(signal) / (n - np.arange(n))
     return acf / acf[0] if acf[0] > 0 else acf
 
 
@@ -171,7 +189,7 @@ def estimate_signal_period(
         raise InputError("no motion: the signal is constant, so there is no period")
     size = 1 << int(np.ceil(np.log2(8 * n)))
     window = np.hanning(n)[:, None]
-    power = _power(np.fft.rfft(signal * window, n=size, axis=0))
+    power = _padded_power(signal * window, size)
     freqs = np.fft.rfftfreq(size, d=dt)
     band = (freqs >= min_cycles / (n * dt)) & (freqs <= 1.0 / (8.0 * dt))
     if not np.any(band):

@@ -176,10 +176,13 @@ def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
 
 
 def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
+    """The NumPy path's FFT convolution and the compiled recurrence (which forms the quadratic
+    hold's input from the half-step inputs itself) against the step taken one at a time."""
     rng = np.random.default_rng(4)
-    phi_m = periodic_dmp.step_matrices(48.0, 12.0, 2 * np.pi, 0.004)[0]
+    phi_m, c0, cm, c1 = periodic_dmp.step_matrices(48.0, 12.0, 2 * np.pi, 0.004)
     x0 = rng.normal(size=(2, 3))
-    v = rng.normal(size=(2, 500, 3))
+    u = rng.normal(size=(1001, 3))
+    v = np.stack([c0[i] * u[0:-1:2] + cm[i] * u[1::2] + c1[i] * u[2::2] for i in (0, 1)])
     x = x0.copy()
     expected = [x]
     for k in range(500):
@@ -187,7 +190,8 @@ def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
         expected.append(x)
     expected = np.stack(expected, axis=1)
     np.testing.assert_allclose(periodic_dmp._linear_recurrence(phi_m, x0, v), expected, atol=1e-11)
-    np.testing.assert_allclose(compiled().linear_recurrence(phi_m, x0, v), expected, atol=1e-12)
+    held = compiled().hold_recurrence(phi_m, (c0, cm, c1), x0, u)
+    np.testing.assert_allclose(held, expected, atol=1e-12)
 
 
 def test_rls_without_forgetting_is_batch_least_squares_with_its_prior() -> None:
