@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pdmp_cli.core import fourier, stats
+from pdmp_cli.core import fourier, native, stats
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.methods import PERIOD
@@ -78,6 +78,13 @@ class DemoProfile:
     def omega_phase(self) -> np.ndarray:
         """World-frame angular velocity per radian of phase, shape (m, 3)."""
         return quat.angular_velocity_from_tangent(self.zeta, self.dzeta)
+
+    def cycle_and_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`q_wxyz` and :attr:`omega_phase` (one compiled pass where installed)."""
+        fast = native.kernels()
+        if fast is not None:
+            return fast.tangent_output(self.zeta, self.dzeta, self.mu, 1.0)
+        return self.q_wxyz, self.omega_phase
 
     def at_samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The demonstration as it goes, sample by sample: tangent coordinates at ``mu`` and

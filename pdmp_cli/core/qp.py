@@ -46,10 +46,24 @@ rotation), which vanishes at 180 deg and turns negative beyond: the cycle stops 
 Measured: a 0.3 rad perturbation converges at 155 deg, and is not removed at 183 deg."""
 
 
-def _target(q: np.ndarray, w: np.ndarray, dw: np.ndarray, goal: np.ndarray, hp: dict) -> np.ndarray:
+def _spring(goal: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """QP-DMP's spring ``2 Log(g * conj(q))`` at orientations ``q`` (n, 4), shape (n, 3)."""
+    return 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+
+
+def _target(
+    q: np.ndarray,
+    w: np.ndarray,
+    dw: np.ndarray,
+    goal: np.ndarray,
+    hp: dict,
+    spring: np.ndarray | None = None,
+) -> np.ndarray:
     """QP-DMP's forcing target at orientations ``q`` with phase velocities ``w`` and their
-    derivatives ``dw`` (all (n, .)), amplitude divided out."""
-    spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+    derivatives ``dw`` (all (n, .)), amplitude divided out (``spring``: :func:`_spring` of
+    ``q``, when already at hand)."""
+    if spring is None:
+        spring = _spring(goal, q)
     return (dw - hp["alpha_z"] * (hp["beta_z"] * spring - w)) / np.asarray(hp["amplitude"])
 
 
@@ -80,7 +94,7 @@ class QpDmp(PeriodicQuaternionDmp):
 
     def _fit_profile(self, profile: DemoProfile) -> None:
         hp = self.hp_
-        q = profile.q_wxyz
+        q, w = profile.cycle_and_velocity()
         if hp["goal"] == "mean":
             goal = profile.mu.copy()
         elif hp["goal"] == "identity":
@@ -89,7 +103,7 @@ class QpDmp(PeriodicQuaternionDmp):
             goal = np.asarray(hp["goal"], dtype=float)
         if goal @ profile.mu < 0.0:
             goal = -goal  # same rotation, on the demonstration's hemisphere
-        spring = 2.0 * quat.log(quat.multiply(goal, quat.conjugate(q)))
+        spring = _spring(goal, q)
         farthest = float(np.max(np.linalg.norm(spring, axis=1)))
         if farthest > MAX_GOAL_ANGLE:
             other = (
@@ -103,10 +117,9 @@ class QpDmp(PeriodicQuaternionDmp):
                 f"within {np.degrees(MAX_GOAL_ANGLE):.0f} deg of it (the spring "
                 f"2 Log(g * conj(q)) loses its stiffness at 180 deg); use {other}"
             )
-        w = profile.omega_phase
         self.weights_ = self._solve_weights(
             profile,
-            _target(q, w, _spectral_derivative(w), goal, hp),
+            _target(q, w, _spectral_derivative(w), goal, hp, spring),
             lambda z, dz, ddz: self._tangent_target(z, dz, ddz, profile.mu, goal, hp),
         )
         self.goal_ = goal

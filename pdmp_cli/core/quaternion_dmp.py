@@ -41,7 +41,27 @@ RLS_RATE_LIMIT = 2000.0
 __all__ = ["MAX_REACH_DEG", "DemoProfile", "FitReport", "PeriodicQuaternionDmp", "Rollout"]
 
 DIAGNOSTIC_CYCLES = 3
-"""Cycles rolled out after fitting; the last one is compared with the demonstration."""
+"""Most cycles rolled out after fitting; the last one is compared with the demonstration. Two
+when the second starts where the first did, to :data:`SETTLED` (with the default gains the
+transformation system contracts by about ``exp(-pi alpha_z)`` a cycle: one cycle settles it)."""
+
+SETTLED = 1e-12
+"""Largest change of the phase-0 state (quaternion components; velocities and positions relative
+to their size, from 1) from one rolled-out cycle to the next that counts as the limit cycle."""
+
+
+def _settled(roll: Rollout, per_cycle: int) -> bool:
+    """Whether a rollout's state at the start of its second cycle (sample ``per_cycle``) is the
+    one it started that cycle from a cycle later (sample ``2 per_cycle``), to :data:`SETTLED`."""
+    a, b = per_cycle, 2 * per_cycle
+    parts = [(roll.q_wxyz, 1.0), (roll.velocity, None), (roll.p_xyz, None), (roll.p_velocity, None)]
+    for x, scale in parts:
+        if x is None:
+            continue
+        size = scale if scale is not None else max(1.0, float(np.max(np.abs(x[b]))))
+        if not float(np.max(np.abs(x[b] - x[a]))) <= SETTLED * size:
+            return False
+    return True
 
 
 class PeriodicQuaternionDmp(Estimator):
@@ -217,15 +237,19 @@ class PeriodicQuaternionDmp(Estimator):
         smoothed demonstration), and record how far its last cycle is from the demonstration."""
         per_cycle = max(16, round(self.period_ / profile.step_s))
         dt = self.period_ / per_cycle
-        roll = self.rollout(n_samples=DIAGNOSTIC_CYCLES * per_cycle + 1, dt=dt)
-        k = (DIAGNOSTIC_CYCLES - 1) * per_cycle
+        cycles = 2
+        roll = self.rollout(n_samples=cycles * per_cycle + 1, dt=dt)
+        if not _settled(roll, per_cycle):
+            cycles = DIAGNOSTIC_CYCLES
+            roll = self.rollout(n_samples=cycles * per_cycle + 1, dt=dt)
+        k = (cycles - 1) * per_cycle
         self.q0_ = roll.q_wxyz[k].copy()
         self.velocity0_ = roll.velocity[k].copy()
-        t_last = DIAGNOSTIC_CYCLES - 1 + np.mod(profile.sample_phase, 2.0 * np.pi) / (2.0 * np.pi)
+        t_last = cycles - 1 + np.mod(profile.sample_phase, 2.0 * np.pi) / (2.0 * np.pi)
         errors = cycle_errors(roll, t_last * self.period_, profile.demo)
         report.max_error_rad, report.rms_error_rad = errors[0], errors[1]
         spread = cycle_spread(profile)
-        t_mean = (DIAGNOSTIC_CYCLES - 1 + spread.phase / (2.0 * np.pi)) * self.period_
+        t_mean = (cycles - 1 + spread.phase / (2.0 * np.pi)) * self.period_
         model_q = quat.slerp_resample(roll.t_s, roll.q_wxyz, t_mean)
         report.cycles = spread.cycles
         report.cycle_spread_rms_rad = spread.spread_rms_rad

@@ -402,3 +402,19 @@ def test_gcv_finds_the_order_of_a_noisy_series() -> None:
     assert order >= 4
     coef = fourier.fit_selected(gram, rhs, order)
     assert np.max(np.abs(fourier.evaluate(coef, phi) - clean)) < 1e-9
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(("alpha_z", "bound"), [(48.0, 1e-14), (3.0, 1e-10)])
+def test_the_stored_phase_0_state_is_on_the_limit_cycle(
+    method: str, alpha_z: float, bound: float
+) -> None:
+    """The fit rolls out two cycles, or three when the second did not start where the first
+    did: with slow gains (alpha_z = 3 contracts by ~8e-5 a cycle) one settling cycle would
+    leave the stored state ~1e-8 off its cycle. One more cycle from it returns to it."""
+    motion = synthetic.wiping()
+    t, q = one_cycle(motion, 400)
+    model = METHODS[method](alpha_z=alpha_z).fit((t, q))
+    roll = model.rollout(n_samples=401, dt=motion.period_s / 400)
+    assert float(quat.geodesic_distance(roll.q_wxyz[-1], model.q0_)) < bound
+    np.testing.assert_allclose(roll.velocity[-1], model.velocity0_, rtol=0, atol=10 * bound)
