@@ -10,6 +10,7 @@ closed.
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import signal
 import sys
@@ -20,7 +21,7 @@ from typing import Annotated, Any
 import typer
 
 from pdmp_cli import __version__
-from pdmp_cli.cli import check, fit, follow, generate, ingest, output, phase, plot
+from pdmp_cli.cli import output
 
 EXIT_INTERNAL = 70
 EXIT_IO = 74
@@ -33,20 +34,6 @@ _TYPER_EXCEPTIONS = (
 )  # UsageError
 EXIT_INTERRUPTED = 130
 EXIT_CLOSED_PIPE = 141
-
-app = typer.Typer(
-    name="pdmp",
-    help="Learn periodic orientation movements (unit quaternions) with periodic DMPs and "
-    "reproduce them.\n\nPipeline: pdmp fit demo.csv -o model.json; "
-    "pdmp generate model.json --cycles 10 | pdmp check -; "
-    "pdmp plot model.json --demo demo.csv -o fig.png",
-    no_args_is_help=True,
-    add_completion=True,
-    # Plain click help: rich's renderer costs ~110 ms of imports on every --help.
-    rich_markup_mode=None,
-    pretty_exceptions_show_locals=False,
-    context_settings={"help_option_names": ["-h", "--help"]},
-)
 
 
 def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
@@ -112,7 +99,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def root(
     version: Annotated[
         bool,
@@ -122,17 +108,51 @@ def root(
     """pdmp: periodic DMPs for orientation trajectories."""
 
 
-for _name, _help, _fn in (
-    ("inspect", ingest.INSPECT_HELP, ingest.inspect_command),
-    ("ingest", ingest.INGEST_HELP, ingest.ingest_command),
-    ("phase", phase.HELP, phase.phase_command),
-    ("fit", fit.HELP, fit.fit_command),
-    ("generate", generate.HELP, generate.generate_command),
-    ("follow", follow.HELP, follow.follow_command),
-    ("check", check.HELP, check.check_command),
-    ("plot", plot.HELP, plot.plot_command),
-):
-    app.command(_name, help=_help)(boundary(_fn))
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "inspect": ("ingest", "INSPECT_HELP", "inspect_command"),
+    "ingest": ("ingest", "INGEST_HELP", "ingest_command"),
+    "phase": ("phase", "HELP", "phase_command"),
+    "fit": ("fit", "HELP", "fit_command"),
+    "generate": ("generate", "HELP", "generate_command"),
+    "follow": ("follow", "HELP", "follow_command"),
+    "check": ("check", "HELP", "check_command"),
+    "plot": ("plot", "HELP", "plot_command"),
+}
+"""Each command: its module in ``pdmp_cli.cli``, the names of its help text and function."""
+
+
+def build_app(only: str | None = None) -> typer.Typer:
+    """The ``pdmp`` app with every command, or with the command ``only`` alone: a run of one
+    command then imports one command module and has typer read one signature (~10 ms less
+    start-up than all eight); ``--help``, completion and mistyped names get the full app."""
+    root_app = typer.Typer(
+        name="pdmp",
+        help="Learn periodic orientation movements (unit quaternions) with periodic DMPs and "
+        "reproduce them.\n\nPipeline: pdmp fit demo.csv -o model.json; "
+        "pdmp generate model.json --cycles 10 | pdmp check -; "
+        "pdmp plot model.json --demo demo.csv -o fig.png",
+        no_args_is_help=True,
+        add_completion=True,
+        # Plain click help: rich's renderer costs ~110 ms of imports on every --help.
+        rich_markup_mode=None,
+        pretty_exceptions_show_locals=False,
+        context_settings={"help_option_names": ["-h", "--help"]},
+    )
+    root_app.callback()(root)
+    for name, (module, help_name, function) in COMMANDS.items():
+        if only is None or name == only:
+            command = importlib.import_module(f"pdmp_cli.cli.{module}")
+            help_text = getattr(command, help_name)
+            root_app.command(name, help=help_text)(boundary(getattr(command, function)))
+    return root_app
+
+
+def __getattr__(name: str) -> Any:
+    """``app``, the full ``pdmp`` app (:func:`build_app`), built on first use."""
+    if name == "app":
+        globals()["app"] = built = build_app()
+        return built
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 _USAGE_ERROR = typer.BadParameter.__mro__[1]  # click's UsageError
@@ -165,7 +185,9 @@ def main() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _stop)
     try:
-        code = app(prog_name="pdmp", standalone_mode=False)
+        args = sys.argv[1:]
+        only = args[0] if args and args[0] in COMMANDS else None
+        code = build_app(only)(prog_name="pdmp", standalone_mode=False)
     except KeyboardInterrupt as exc:
         sys.exit(128 + int(getattr(exc, "signum", signal.SIGINT)))
     except typer.Abort:

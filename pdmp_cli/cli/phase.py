@@ -144,10 +144,13 @@ def _segment_report(traj, period_s: float, choice) -> dict:
         return report
     for seg in rhythmic_segments(traj.t_s, traj.q_wxyz, period_s):
         part = crop(traj, traj.start_s + seg.start_s, traj.start_s + seg.end_s)
-        try:
-            own = estimate_period(part.t_s, part.q_wxyz).period_s
-        except InputError:
-            own = period_s
+        if choice is not None and choice.source == "estimated" and len(part) == len(traj):
+            own = choice.period_s  # the whole record: the estimate already made of it
+        else:
+            try:
+                own = estimate_period(part.t_s, part.q_wxyz).period_s
+            except InputError:
+                own = period_s
         report["segments"].append(
             {
                 "start_s": traj.start_s + seg.start_s,

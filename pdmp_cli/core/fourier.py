@@ -18,6 +18,7 @@ __all__ = [
     "fit",
     "fit_selected",
     "normal_equations",
+    "residual",
     "select_harmonics",
     "solve_normal",
 ]
@@ -70,6 +71,23 @@ def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
     """Least-squares coefficients, shape (2K + 1, d), for samples ``y`` (n, d) at phases ``phi``."""
     gram, rhs, _ = normal_equations(phi, y, harmonics)
     return solve_normal(gram, rhs)
+
+
+def residual(phi: np.ndarray, y: np.ndarray, harmonics: int) -> float:
+    """``sum |y - A c|^2`` of the least-squares series :func:`fit` of samples ``y`` (n, d) at
+    phases ``phi``: one design for both passes when the samples fit in one chunk, else chunk by
+    chunk (memory O(chunk K) for any n)."""
+    if len(phi) <= _CHUNK:
+        a = design(phi, harmonics)
+        coef = solve_normal(a.T @ a, a.T @ y)
+        return float(np.sum((y - a @ coef) ** 2))
+    coef = fit(phi, y, harmonics)
+    return float(
+        sum(
+            np.sum((y[s : s + _CHUNK] - design(phi[s : s + _CHUNK], harmonics) @ coef) ** 2)
+            for s in range(0, len(phi), _CHUNK)
+        )
+    )
 
 
 def select_harmonics(

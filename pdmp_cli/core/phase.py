@@ -252,9 +252,7 @@ def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics:
     harmonics = max(1, harmonics)
 
     def residual(period: float) -> float:
-        phi = 2.0 * np.pi * t / period
-        coef = fourier.fit(phi, signal, harmonics)
-        return float(np.sum((signal - fourier.evaluate(coef, phi)) ** 2))
+        return fourier.residual(2.0 * np.pi * t / period, signal, harmonics)
 
     return minimize_bounded(residual, 0.98 * period0, 1.02 * period0, xatol=1e-8 * period0)
 
