@@ -845,6 +845,18 @@ void pdmp_quat_log(const double *q, int64_t sq, int64_t n, double *out)
         const double *p = q + sq * i;
         const double w = p[0], x = p[1], y = p[2], z = p[3];
         const double norm = sqrt(x * x + y * y + z * z);
+        if (norm < 1e-150 && (x != 0.0 || y != 0.0 || z != 0.0)) {
+            /* squares below the normal range: u scaled to its largest entry first */
+            double big = fabs(x) > fabs(y) ? fabs(x) : fabs(y);
+            big = fabs(z) > big ? fabs(z) : big;
+            const double a = x / big, b = y / big, c = z / big;
+            const double ns = sqrt(a * a + b * b + c * c);
+            const double f = atan2(ns * big, w) / ns;
+            out[3 * i] = f * a;
+            out[3 * i + 1] = f * b;
+            out[3 * i + 2] = f * c;
+            continue;
+        }
         const double factor = norm > 0.0 ? atan2(norm, w) / norm : 1.0;
         out[3 * i] = factor * x;
         out[3 * i + 1] = factor * y;

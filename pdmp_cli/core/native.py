@@ -23,8 +23,14 @@ _F64 = ctypes.POINTER(ctypes.c_double)
 _I64 = ctypes.POINTER(ctypes.c_int64)
 
 
-def _f64(a: np.ndarray) -> ctypes._Pointer:
-    return a.ctypes.data_as(_F64)
+def _f64(a: np.ndarray) -> ctypes._Pointer | ctypes._CArgObject:
+    """A pointer to ``a``'s first double: a reference to a ``c_double`` over its buffer (a
+    third of ``data_as``'s cost; it keeps ``a`` alive), or ``data_as`` for what has no
+    writable contiguous buffer (read-only or strided arrays)."""
+    try:
+        return ctypes.byref(ctypes.c_double.from_buffer(a))
+    except (TypeError, ValueError, BufferError):
+        return ctypes.cast(a.ctypes.data, _F64)
 
 
 def pointer(a: np.ndarray) -> ctypes._Pointer:
@@ -231,7 +237,7 @@ class Kernels:
         for g in groups:
             views.append(blocks[g][:, seen[g]])
             seen[g] += 1
-        outs = (_F64 * nw)(*(_f64(v) for v in views))
+        outs = (_F64 * nw)(*(ctypes.cast(v.ctypes.data, _F64) for v in views))
         strides = np.ascontiguousarray([v.strides[0] // 8 for v in views], dtype=np.int64)
         slots = np.cumsum(int_candidates) - 1
         ints = np.ascontiguousarray(np.where(int_candidates, slots, -1), dtype=np.int64)
@@ -263,8 +269,8 @@ class Kernels:
         n = max(len(p) if p.ndim == 2 else 1, len(q) if q.ndim == 2 else 1)
         out = np.empty((n, 4) if p.ndim == 2 or q.ndim == 2 else 4)
         self._lib.pdmp_quat_multiply(
-            ctypes.cast(p.ctypes.data, _F64), p.strides[0] // 8 if p.ndim == 2 else 0,
-            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8 if q.ndim == 2 else 0,
+            _f64(p), p.strides[0] // 8 if p.ndim == 2 else 0,
+            _f64(q), q.strides[0] // 8 if q.ndim == 2 else 0,
             n, _f64(out),
         )  # fmt: skip
         return out
@@ -275,8 +281,8 @@ class Kernels:
         n = max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
         out = np.empty(n)
         self._lib.pdmp_geodesic(
-            ctypes.cast(a.ctypes.data, _F64), a.strides[0] // 8 if a.ndim == 2 else 0,
-            ctypes.cast(b.ctypes.data, _F64), b.strides[0] // 8 if b.ndim == 2 else 0,
+            _f64(a), a.strides[0] // 8 if a.ndim == 2 else 0,
+            _f64(b), b.strides[0] // 8 if b.ndim == 2 else 0,
             n, _f64(out),
         )  # fmt: skip
         return out
@@ -284,9 +290,7 @@ class Kernels:
     def quat_log(self, q: np.ndarray) -> np.ndarray:
         """``Log`` of unit quaternion rows ``q`` (n, 4), components adjacent: (n, 3)."""
         out = np.empty((len(q), 3))
-        self._lib.pdmp_quat_log(
-            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8, len(q), _f64(out)
-        )
+        self._lib.pdmp_quat_log(_f64(q), q.strides[0] // 8, len(q), _f64(out))
         return out
 
     def quat_exp(self, zeta: np.ndarray, mu: np.ndarray | None = None) -> np.ndarray:
@@ -294,9 +298,7 @@ class Kernels:
         quaternion ``mu`` (4,) on the right when given: (n, 4)."""
         out = np.empty((len(zeta), 4))
         right = None if mu is None else _f64(np.ascontiguousarray(mu, dtype=float))
-        self._lib.pdmp_quat_exp(
-            ctypes.cast(zeta.ctypes.data, _F64), zeta.strides[0] // 8, len(zeta), right, _f64(out)
-        )
+        self._lib.pdmp_quat_exp(_f64(zeta), zeta.strides[0] // 8, len(zeta), right, _f64(out))
         return out
 
     def slerp(self, t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
@@ -320,7 +322,7 @@ class Kernels:
         (4,): the mean and whether it converged (see ``quaternion._karcher_steps``)."""
         out = np.array(mu, dtype=float)
         steps = self._lib.pdmp_karcher_steps(
-            ctypes.cast(q.ctypes.data, _F64), q.strides[0] // 8, len(q), _f64(out), int(fold),
+            _f64(q), q.strides[0] // 8, len(q), _f64(out), int(fold),
             tol, max_iter,
         )  # fmt: skip
         return out, steps >= 0

@@ -153,7 +153,22 @@ def log(q: np.ndarray) -> np.ndarray:
     positive = n > 0.0
     factor = np.divide(theta, n, out=np.ones_like(n), where=positive)
     # theta/n stays finite for every n > 0; at n == 0 the vector part is zero anyway.
-    return factor[..., None] * u
+    out = factor[..., None] * u
+    tiny = (n < _TINY_NORM) & np.any(u != 0.0, axis=-1)
+    if np.any(tiny):  # squares below the normal range: u scaled to its largest entry first
+        big = np.max(np.abs(u), axis=-1, keepdims=True)
+        scaled = u / np.where(big > 0.0, big, 1.0)
+        ns = np.linalg.norm(scaled, axis=-1)
+        safe = np.where(tiny, ns, 1.0)
+        direction = scaled / safe[..., None]
+        exact = np.arctan2(ns * big[..., 0], w)[..., None] * direction
+        out = np.where(tiny[..., None], exact, out)
+    return out
+
+
+_TINY_NORM = 1e-150
+"""Vector-part norms below which ``Log`` rescales before squaring (the squares would leave the
+normal range and lose their digits; near ``-1`` the direction ``u / |u|`` is all of ``Log``)."""
 
 
 def exp(zeta: np.ndarray) -> np.ndarray:

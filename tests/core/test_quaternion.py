@@ -363,3 +363,18 @@ def test_compiled_exp_and_slerp_are_numpys_to_ulps(monkeypatch) -> None:
     oracle = Slerp(t, Rotation.from_quat(quat.xyzw_from_wxyz(q)))(t_new)
     angle = quat.geodesic_distance(fast[3], quat.wxyz_from_xyzw(oracle.as_quat()))
     assert float(np.max(angle)) < 1e-12
+
+
+@pytest.mark.parametrize("rows", [1, 100])
+def test_log_near_minus_one_with_a_vanishing_vector_part(rows: int) -> None:
+    """Near -1, Log is pi in the direction of the vector part, however small: squares below the
+    normal range (|u| < 1e-154) must not lose that direction or its length (hypothesis found
+    [-1, 2.7e-161, 2.7e-161, 2.7e-161] mapping 2e-3 away from itself); compiled rows too."""
+    for tiny in (2.71018693e-161, 1e-200, 5e-324):
+        q = np.tile([-1.0, tiny, tiny, 0.0], (rows, 1))
+        got = quat.log(q)
+        np.testing.assert_allclose(got, np.tile([np.pi, np.pi, 0.0], (rows, 1)) / np.sqrt(2))
+        np.testing.assert_allclose(
+            quat.exp(got), np.tile([-1.0, 0.0, 0.0, 0.0], (rows, 1)), atol=1e-15
+        )
+    np.testing.assert_array_equal(quat.log(np.array([-1.0, 0.0, 0.0, 0.0])), 0.0)
