@@ -90,4 +90,7 @@ class StepForcing:
             else:
                 phi = np.arange(self.period_steps) * self.delta
                 self._table = forcing(phi, self.weights, self.h, self.amplitude)
-        return self._table.take(np.arange(first, first + count), axis=0, mode="wrap")
+        # The table rolled to start at `first`, repeated: copies, no per-row index arithmetic.
+        start = first % self.period_steps
+        rolled = np.concatenate([self._table[start:], self._table[:start]])
+        return np.tile(rolled, (-(-count // self.period_steps), 1))[:count]
