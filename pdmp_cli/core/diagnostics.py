@@ -120,20 +120,21 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     (an exact one-cycle demonstration has a spread at rounding level).
     """
     per_cycle = profile.period_s / profile.step_s
-    bins = int(np.clip(round(per_cycle), 16, 1024))
+    bins = min(max(round(per_cycle), 16), 1024)
     n = len(profile.demo)
+    starts = range(0, n, _CHUNK)  # in chunks: a long demonstration needs no large temporaries
 
-    def pieces(tangent: bool = True):  # in chunks: a long demonstration needs no large temporaries
-        for s in range(0, n, _CHUNK):
-            phase = np.mod(profile.sample_phase[s : s + _CHUNK], 2.0 * np.pi)
-            index = np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
-            q = profile.demo.q_wxyz[s : s + _CHUNK]
-            yield phase, index, q, quat.log_mu(q, profile.mu) if tangent else None
+    def bin_of(s: int) -> tuple[np.ndarray, np.ndarray]:
+        phase = np.mod(profile.sample_phase[s : s + _CHUNK], 2.0 * np.pi)
+        return phase, np.minimum((phase / (2.0 * np.pi) * bins).astype(int), bins - 1)
 
+    binned = [bin_of(s) for s in starts] if n <= _CHUNK else None  # one chunk: bin it once
     counts = np.zeros(bins)
     sums = np.zeros((bins, 3))
     phase_sums = np.zeros(bins)
-    for phase, index, _, zeta in pieces():
+    for c, s in enumerate(starts):
+        phase, index = binned[c] if binned is not None else bin_of(s)
+        zeta = quat.log_mu(profile.demo.q_wxyz[s : s + _CHUNK], profile.mu)
         counts += np.bincount(index, minlength=bins)
         phase_sums += np.bincount(index, phase, minlength=bins)
         for j in range(3):
@@ -149,7 +150,9 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     frac = (at - below)[:, None]
     slope = profile.dzeta[below] * (1.0 - frac) + profile.dzeta[(below + 1) % m] * frac
     squares = 0.0
-    for phase, index, q, _ in pieces(tangent=False):
+    for c, s in enumerate(starts):
+        phase, index = binned[c] if binned is not None else bin_of(s)
+        q = profile.demo.q_wxyz[s : s + _CHUNK]
         local = mean[index] + slope[index] * (phase - centre[index])[:, None]
         squares += float(np.sum(quat.geodesic_distance(q, quat.exp_mu(local, profile.mu)) ** 2))
     dist_rms = np.sqrt(squares / n)
