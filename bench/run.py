@@ -18,7 +18,6 @@ pydmps rows need ``pip install '.[bench]'`` (they are left out, saying so, witho
 from __future__ import annotations
 
 import argparse
-import itertools
 import os
 import statistics
 import subprocess
@@ -195,17 +194,33 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
     # computed for one call (the path mean pdmp remembers within a fit) serves the next.
     turns = quat.exp(1e-3 * np.arange(1, 8)[:, None] * np.array([0.3, -0.5, 0.8]))
     demos = [replace(traj, q_wxyz=quat.multiply(t, traj.q_wxyz), sha256="") for t in turns]
-    lstsq = median_time(lambda: np.linalg.lstsq(np.ones((400, 50)), np.ones((400, 3))), 5 * r)
+    # Batches of one fit per turned copy, the methods and the baseline interleaved, so that a
+    # slow minute of the machine falls on all of them; each figure is its best batch's median
+    # (timeit's reasoning: slower batches measure the machine, not the fit).
+    best: dict[str, float] = {"lstsq": np.inf, "rmp": np.inf, "qp": np.inf}
+    every: dict[str, list[float]] = {"rmp": [], "qp": []}
+    for _ in range(r + 2):
+        best["lstsq"] = min(
+            best["lstsq"],
+            median_time(lambda: np.linalg.lstsq(np.ones((400, 50)), np.ones((400, 3))), 7),
+        )
+        for method in ("rmp", "qp"):
+            batch = []
+            for demo in demos:
+                t0 = time.perf_counter()
+                fit(demo, method=method)
+                batch.append(time.perf_counter() - t0)
+            every[method].extend(batch)
+            best[method] = min(best[method], statistics.median(batch))
     for method in ("rmp", "qp"):
-        calls = itertools.cycle(demos)
-        t = median_time(lambda m=method, c=calls: fit(next(c), method=m), 7 * r)
         rows.append(
             (
-                f"{method.upper()}-DMP fit in-process, one-cycle wiping (400 samples)",
-                f"{t * 1e3:.2f} ms",
+                f"{method.upper()}-DMP fit in-process, one-cycle wiping (400 samples; best of "
+                f"{r + 2} batch medians, median of all {len(every[method])} fits in brackets)",
+                f"{best[method] * 1e3:.2f} ms ({statistics.median(every[method]) * 1e3:.2f})",
                 "numpy lstsq of a 400 x 50 design",
-                f"{lstsq * 1e3:.2f} ms",
-                f"{t / lstsq:.1f}x",
+                f"{best['lstsq'] * 1e3:.2f} ms",
+                f"{best[method] / best['lstsq']:.1f}x",
             )
         )
     return rows
