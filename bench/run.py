@@ -343,10 +343,7 @@ def main() -> None:
         fs = wall(
             [*PDMP, "fit", str(demo_small), "--period", "1", "-o", str(tmp_path / "a.json")], r
         )
-        fb = wall(
-            [*PDMP, "fit", str(demo_big), "--period", "1", "-o", str(tmp_path / "b.json")],
-            max(1, r // 2),
-        )
+        fb = wall([*PDMP, "fit", str(demo_big), "--period", "1", "-o", str(tmp_path / "b.json")], r)
         per_sample = (fb - fs) / (fit_n - 2000)
         rows.append(
             (
