@@ -39,8 +39,9 @@ PDMP = [PY, "-m", "pdmp_cli"]
 ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
-def wall(cmd: list[str], repeat: int) -> float:
-    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)  # warm
+def wall(cmd: list[str], repeat: int, *, warm: bool = True) -> float:
+    if warm:
+        subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -163,7 +164,6 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
     ``python -c "import numpy, typer"``, and the in-process fit of the one-cycle sample demo."""
     from pdmp_cli.api import fit, read_trajectory
 
-    base = wall([PY, "-c", "import numpy, typer"], r)
     model, gen = tmp_path / "lat.json", tmp_path / "lat.csv"
     wiping, shaking = ROOT / "sample_data" / "wiping.csv", ROOT / "sample_data" / "shaking.csv"
     commands = [
@@ -172,9 +172,18 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
         ("pdmp check g.csv", ["check", str(gen)]),
         ("pdmp phase sample_data/shaking.csv", ["phase", str(shaking)]),
     ]
+    # The baseline and the commands in turn, r rounds (after a warm-up round), so that the
+    # machine's drift over the minute falls on both sides of each ratio.
+    runs = [[PY, "-c", "import numpy, typer"]] + [[*PDMP, *args] for _, args in commands]
+    for cmd in runs:
+        wall(cmd, 1, warm=False)  # warm-up round, not counted
+    times: list[list[float]] = [[] for _ in runs]
+    for _ in range(r):
+        for cmd, sink in zip(runs, times, strict=True):
+            sink.append(wall(cmd, 1, warm=False))
+    base, *each = (statistics.median(t) for t in times)
     rows = []
-    for label, args in commands:
-        t = wall([*PDMP, *args], r)
+    for (label, _), t in zip(commands, each, strict=True):
         rows.append(
             (
                 label,
