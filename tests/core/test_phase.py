@@ -204,3 +204,21 @@ class TestThePeriodRule:
         with pytest.raises(InputError) as err:
             estimate_period(t, quat.make_continuous(q))
         assert "expected at least" not in str(err.value)
+
+
+@pytest.mark.parametrize("n", [400, 1001, 5000])
+def test_padded_power_from_lag_products_is_the_channels_spectrum(n: int) -> None:
+    """The period rule's zero-padded power spectrum, summed over channels, comes from the lag
+    products (one long transform of one channel): the direct transform of every channel to
+    rounding relative to the peak, and the same peak."""
+    from pdmp_cli.core.phase import _padded_power
+
+    rng = np.random.default_rng(n)
+    t = np.arange(n)
+    x = np.column_stack([np.sin(2 * np.pi * t / 97.3 + c) for c in range(9)])
+    x = (x + 0.3 * rng.normal(size=x.shape)) * np.hanning(n)[:, None]
+    size = 1 << int(np.ceil(np.log2(8 * n)))
+    direct = (np.abs(np.fft.rfft(x, n=size, axis=0)) ** 2).sum(axis=1)
+    got = _padded_power(x, size)
+    assert np.abs(got - direct).max() <= 2e-15 * direct.max()
+    assert int(np.argmax(got)) == int(np.argmax(direct))
