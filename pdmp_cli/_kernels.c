@@ -13,6 +13,17 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The Hamilton product o = a * b of [w, x, y, z] quaternions, in quaternion.multiply's order. */
+static inline void hamilton(const double *a, const double *b, double *o)
+{
+    const double pw = a[0], px = a[1], py = a[2], pz = a[3];
+    const double qw = b[0], qx = b[1], qy = b[2], qz = b[3];
+    o[0] = pw * qw - px * qx - py * qy - pz * qz;
+    o[1] = pw * qx + px * qw + py * qz - pz * qy;
+    o[2] = pw * qy - px * qz + py * qw + pz * qx;
+    o[3] = pw * qz + px * qy - py * qx + pz * qw;
+}
+
 /* ---- RMP-DMP: the exact linear step (twin of periodic_dmp.rollout's NumPy path) ----------
  * x_{i+1} = Phi x_i + v_i with v_i = c0 u_{2i} + cm u_{2i+1} + c1 u_{2i+2} (per state row, in
  * the reference's order) formed from the inputs at half steps u (2k + 1, d); phi (2, 2), c0,
@@ -806,14 +817,7 @@ void pdmp_quat_multiply(const double *p, int64_t sp, const double *q, int64_t sq
                         double *out)
 {
     for (int64_t i = 0; i < n; ++i) {
-        const double *a = p + sp * i, *b = q + sq * i;
-        const double pw = a[0], px = a[1], py = a[2], pz = a[3];
-        const double qw = b[0], qx = b[1], qy = b[2], qz = b[3];
-        double *o = out + 4 * i;
-        o[0] = pw * qw - px * qx - py * qy - pz * qz;
-        o[1] = pw * qx + px * qw + py * qz - pz * qy;
-        o[2] = pw * qy - px * qz + py * qw + pz * qx;
-        o[3] = pw * qz + px * qy - py * qx + pz * qw;
+        hamilton(p + sp * i, q + sq * i, out + 4 * i);
     }
 }
 
@@ -825,14 +829,11 @@ void pdmp_geodesic(const double *a, int64_t sa, const double *b, int64_t sb, int
                    double *out)
 {
     for (int64_t i = 0; i < n; ++i) {
-        const double *p = a + sa * i, *q = b + sb * i;
-        const double pw = p[0], px = p[1], py = p[2], pz = p[3];
-        const double qw = q[0], qx = -q[1], qy = -q[2], qz = -q[3];
-        const double w = pw * qw - px * qx - py * qy - pz * qz;
-        const double x = pw * qx + px * qw + py * qz - pz * qy;
-        const double y = pw * qy - px * qz + py * qw + pz * qx;
-        const double z = pw * qz + px * qy - py * qx + pz * qw;
-        out[i] = 2.0 * atan2(sqrt(x * x + y * y + z * z), fabs(w));
+        const double *r = b + sb * i;
+        const double inverse[4] = {r[0], -r[1], -r[2], -r[3]};
+        double d[4];
+        hamilton(a + sa * i, inverse, d);
+        out[i] = 2.0 * atan2(sqrt(d[1] * d[1] + d[2] * d[2] + d[3] * d[3]), fabs(d[0]));
     }
 }
 
@@ -874,18 +875,15 @@ int64_t pdmp_karcher_steps(const double *q, int64_t sq, int64_t n, double *mu, i
                            double tol, int64_t max_iter)
 {
     for (int64_t it = 0; it < max_iter; ++it) {
-        const double mw = mu[0], mx = -mu[1], my = -mu[2], mz = -mu[3]; /* conj(mu) */
+        const double inverse[4] = {mu[0], -mu[1], -mu[2], -mu[3]}; /* conj(mu) */
         double tx = 0.0, ty = 0.0, tz = 0.0;
         for (int64_t s = 0; s < n; s += 1024) {
             const int64_t e = s + 1024 < n ? s + 1024 : n;
             double bx = 0.0, by = 0.0, bz = 0.0;
             for (int64_t i = s; i < e; ++i) {
-                const double *p = q + sq * i;
-                const double pw = p[0], px = p[1], py = p[2], pz = p[3];
-                const double w = pw * mw - px * mx - py * my - pz * mz;
-                const double x = pw * mx + px * mw + py * mz - pz * my;
-                const double y = pw * my - px * mz + py * mw + pz * mx;
-                const double z = pw * mz + px * my - py * mx + pz * mw;
+                double r[4];
+                hamilton(q + sq * i, inverse, r);
+                const double w = r[0], x = r[1], y = r[2], z = r[3];
                 const double norm = sqrt(x * x + y * y + z * z);
                 double factor = 1.0;
                 if (norm > 0.0) {
@@ -905,13 +903,10 @@ int64_t pdmp_karcher_steps(const double *q, int64_t sq, int64_t n, double *mu, i
         ty /= (double)n;
         tz /= (double)n;
         const double norm = sqrt(tx * tx + ty * ty + tz * tz);
-        const double c = cos(norm), sc = norm > 0.0 ? sin(norm) / norm : 1.0;
-        const double ew = c, ex = sc * tx, ey = sc * ty, ez = sc * tz;
-        const double w0 = mu[0], x0 = mu[1], y0 = mu[2], z0 = mu[3];
-        mu[0] = ew * w0 - ex * x0 - ey * y0 - ez * z0;
-        mu[1] = ew * x0 + ex * w0 + ey * z0 - ez * y0;
-        mu[2] = ew * y0 - ex * z0 + ey * w0 + ez * x0;
-        mu[3] = ew * z0 + ex * y0 - ey * x0 + ez * w0;
+        const double sc = norm > 0.0 ? sin(norm) / norm : 1.0;
+        const double step[4] = {cos(norm), sc * tx, sc * ty, sc * tz};
+        const double last[4] = {mu[0], mu[1], mu[2], mu[3]};
+        hamilton(step, last, mu);
         if (norm < tol)
             return it + 1;
     }
@@ -929,17 +924,12 @@ void pdmp_quat_exp(const double *zeta, int64_t sz, int64_t n, const double *mu, 
         const double x = v[0], y = v[1], z = v[2];
         const double norm = sqrt(x * x + y * y + z * z);
         const double s = norm > 0.0 ? sin(norm) / norm : 1.0;
-        const double pw = cos(norm), px = s * x, py = s * y, pz = s * z;
+        const double e[4] = {cos(norm), s * x, s * y, s * z};
         double *o = out + 4 * i;
-        if (mu == NULL) {
-            o[0] = pw, o[1] = px, o[2] = py, o[3] = pz;
-            continue;
-        }
-        const double qw = mu[0], qx = mu[1], qy = mu[2], qz = mu[3];
-        o[0] = pw * qw - px * qx - py * qy - pz * qz;
-        o[1] = pw * qx + px * qw + py * qz - pz * qy;
-        o[2] = pw * qy - px * qz + py * qw + pz * qx;
-        o[3] = pw * qz + px * qy - py * qx + pz * qw;
+        if (mu == NULL)
+            memcpy(o, e, sizeof e);
+        else
+            hamilton(e, mu, o);
     }
 }
 
@@ -965,25 +955,18 @@ void pdmp_slerp(const double *t, const double *q, int64_t n, const double *t_new
         if (i < 0)
             i = 0;
         const double f = (tj - t[i]) / (t[i + 1] - t[i]);
-        const double *a = q + 4 * i, *b = a + 4;
-        const double pw = a[0], px = -a[1], py = -a[2], pz = -a[3]; /* conj(q_i) */
-        const double qw = b[0], qx = b[1], qy = b[2], qz = b[3];
-        const double w = pw * qw - px * qx - py * qy - pz * qz;
-        const double x = pw * qx + px * qw + py * qz - pz * qy;
-        const double y = pw * qy - px * qz + py * qw + pz * qx;
-        const double z = pw * qz + px * qy - py * qx + pz * qw;
+        const double *a = q + 4 * i;
+        const double inverse[4] = {a[0], -a[1], -a[2], -a[3]}; /* conj(q_i) */
+        double r[4];
+        hamilton(inverse, a + 4, r);
+        const double w = r[0], x = r[1], y = r[2], z = r[3];
         const double un = sqrt(x * x + y * y + z * z);
         const double lf = un > 0.0 ? atan2(un, w) / un : 1.0;
         const double lx = f * (lf * x), ly = f * (lf * y), lz = f * (lf * z);
         const double en = sqrt(lx * lx + ly * ly + lz * lz);
         const double es = en > 0.0 ? sin(en) / en : 1.0;
-        const double ew = cos(en), ex = es * lx, ey = es * ly, ez = es * lz;
-        const double aw = a[0], ax = a[1], ay = a[2], az = a[3];
-        double *o = out + 4 * j;
-        o[0] = aw * ew - ax * ex - ay * ey - az * ez;
-        o[1] = aw * ex + ax * ew + ay * ez - az * ey;
-        o[2] = aw * ey - ax * ez + ay * ew + az * ex;
-        o[3] = aw * ez + ax * ey - ay * ex + az * ew;
+        const double e[4] = {cos(en), es * lx, es * ly, es * lz};
+        hamilton(a, e, out + 4 * j);
     }
 }
 
