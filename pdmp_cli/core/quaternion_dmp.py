@@ -51,16 +51,16 @@ to their size, from 1) from one rolled-out cycle to the next that counts as the 
 
 
 def _settled(roll: Rollout, per_cycle: int) -> bool:
-    """Whether a rollout's state at the start of its second cycle (sample ``per_cycle``) is the
-    one it started that cycle from a cycle later (sample ``2 per_cycle``), to :data:`SETTLED`."""
+    """Whether a rollout is back, a cycle later (sample ``2 per_cycle``), at the state it started
+    its second cycle in (sample ``per_cycle``), to :data:`SETTLED`."""
     a, b = per_cycle, 2 * per_cycle
-    parts = [(roll.q_wxyz, 1.0), (roll.velocity, None), (roll.p_xyz, None), (roll.p_velocity, None)]
-    for x, scale in parts:
-        if x is None:
-            continue
-        size = scale if scale is not None else max(1.0, float(np.max(np.abs(x[b]))))
-        if not float(np.max(np.abs(x[b] - x[a]))) <= SETTLED * size:
-            return False
+    if not float(np.max(np.abs(roll.q_wxyz[b] - roll.q_wxyz[a]))) <= SETTLED:
+        return False
+    for x in (roll.velocity, roll.p_xyz, roll.p_velocity):
+        if x is not None:
+            size = max(1.0, float(np.max(np.abs(x[b]))))
+            if not float(np.max(np.abs(x[b] - x[a]))) <= SETTLED * size:
+                return False
     return True
 
 
