@@ -157,8 +157,11 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
         squares += float(np.sum(quat.geodesic_distance(q, quat.exp_mu(local, profile.mu)) ** 2))
     dist_rms = np.sqrt(squares / n)
     cycles = len(profile.demo) * profile.step_s / profile.period_s
+    # Whole cycles to half a sample: an estimated period a few 1e-6 long must not make a
+    # recording of exactly 8 cycles read as 7.
+    slack = max(1e-6, 0.5 * profile.step_s / profile.period_s)
     return CycleSpread(
-        cycles=max(1, int(np.floor(cycles + 1e-6))),
+        cycles=max(1, int(np.floor(cycles + slack))),
         spread_rms_rad=float(dist_rms),
         phase=centre[held],
         mean_q_wxyz=quat.exp_mu(mean[held], profile.mu),

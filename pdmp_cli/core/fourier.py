@@ -73,19 +73,32 @@ def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
     return solve_normal(gram, rhs)
 
 
-def residual(phi: np.ndarray, y: np.ndarray, harmonics: int) -> float:
-    """``sum |y - A c|^2`` of the least-squares series :func:`fit` of samples ``y`` (n, d) at
-    phases ``phi``: one design for both passes when the samples fit in one chunk, else chunk by
-    chunk (memory O(chunk K) for any n)."""
+def residual(
+    phi: np.ndarray, y: np.ndarray, harmonics: int, extra: np.ndarray | None = None
+) -> float:
+    """``sum |y - A c|^2`` of the least-squares fit of samples ``y`` (n, d) at phases ``phi`` by
+    the series' design ``A`` (:func:`design`), with the columns ``extra`` (n, e) appended when
+    given; one design for both passes when the samples fit in one chunk, else chunk by chunk
+    (memory O(chunk K) for any n)."""
+
+    def columns(s: int) -> np.ndarray:
+        a = design(phi[s : s + _CHUNK], harmonics)
+        return a if extra is None else np.concatenate([a, extra[s : s + _CHUNK]], axis=1)
+
     if len(phi) <= _CHUNK:
-        a = design(phi, harmonics)
+        a = columns(0)
         coef = solve_normal(a.T @ a, a.T @ y)
         return float(np.sum((y - a @ coef) ** 2))
-    coef = fit(phi, y, harmonics)
+    width = 2 * harmonics + 1 + (0 if extra is None else extra.shape[1])
+    gram, rhs = np.zeros((width, width)), np.zeros((width, y.shape[1]))
+    for s in range(0, len(phi), _CHUNK):
+        a = columns(s)
+        gram += a.T @ a
+        rhs += a.T @ y[s : s + _CHUNK]
+    coef = solve_normal(gram, rhs)
     return float(
         sum(
-            np.sum((y[s : s + _CHUNK] - design(phi[s : s + _CHUNK], harmonics) @ coef) ** 2)
-            for s in range(0, len(phi), _CHUNK)
+            np.sum((y[s : s + _CHUNK] - columns(s) @ coef) ** 2) for s in range(0, len(phi), _CHUNK)
         )
     )
 

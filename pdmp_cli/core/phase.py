@@ -245,14 +245,22 @@ def estimate_signal_period(
 
 
 def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics: int) -> float:
-    """The period minimising the least-squares residual of a ``harmonics``-term Fourier fit."""
+    """The period minimising the least-squares residual of a ``harmonics``-term Fourier fit
+    plus a linear trend to the detrended ``signal``.
+
+    The trend column makes the objective ``|P (x - F c)|^2`` (``P`` the detrending projection):
+    detrending a record of a fractional number of cycles removes part of the cycle itself, and
+    a series fitted without the trend is pulled off the true period by it (1e-3 relative at 3.4
+    cycles of a clean cycle; 1e-9 with the column).
+    """
     from pdmp_cli.core import fourier
     from pdmp_cli.core.brent import minimize_bounded
 
     harmonics = max(1, harmonics)
+    trend = (t - 0.5 * (t[0] + t[-1]))[:, None]
 
     def residual(period: float) -> float:
-        return fourier.residual(2.0 * np.pi * t / period, signal, harmonics)
+        return fourier.residual(2.0 * np.pi * t / period, signal, harmonics, trend)
 
     return minimize_bounded(residual, 0.98 * period0, 1.02 * period0, xatol=1e-8 * period0)
 

@@ -32,7 +32,8 @@ def test_phase_prints_the_period() -> None:
     res = run("phase", str(SHAKING))
     assert res.returncode == 0
     text = res.stdout.decode()
-    assert re.search(r"period 0\.(8|7999)\d* s, frequency 1\.250\d* Hz, confidence 0\.99", text)
+    period = r"period 0\.(8000|7999)\d* s, frequency 1\.2(50|49)\d* Hz, confidence 0\.99"
+    assert re.search(period, text)
 
 
 def test_phase_oscillator_track_and_its_plot(tmp_path: Path) -> None:
@@ -62,7 +63,7 @@ def test_fit_without_period_estimates_it_and_records_it() -> None:
     assert model["state"]["period"] == pytest.approx(0.8, rel=1e-3)
     assert model["diagnostics"]["period_source"] == "estimated"
     assert model["diagnostics"]["period_confidence"] > 0.99
-    assert b"estimated period 0.79999" in res.stderr
+    assert re.search(rb"estimated period 0\.(7999|8000)\d", res.stderr)
 
 
 def test_fit_with_oscillator_phase_and_rls() -> None:

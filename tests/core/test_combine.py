@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -81,7 +82,8 @@ def test_periods_more_than_5_percent_apart_are_refused() -> None:
     demos = [copy(1, 0.0), copy(2, 0.5, period=0.9)]
     with pytest.raises(
         InputError,
-        match=r"periods differ by 1\d % \(#1 0.7999 s, #2 0.899\d s\), more than 5 %: .*period=",
+        match=r"periods differ by 1\d % \(#1 0\.(8|7999) s, #2 0\.(9|899\d) s\), more than 5 %: "
+        r".*period=",
     ):
         fit(demos)
     # Given one period, they are fitted at it (the user says they are one rhythm).
@@ -137,4 +139,5 @@ def test_fit_takes_a_csv_a_bag_and_an_mcap_folder(tmp_path: Path) -> None:
     write_csv(tmp_path / "slow.csv", slow.t_s, slow.q_wxyz)
     res = _pdmp("fit", "a.csv", "slow.csv", cwd=tmp_path)
     assert res.returncode == 3
-    assert "(a.csv 0.7999 s, slow.csv 0.899" in res.stderr and res.stdout == ""
+    assert re.search(r"\(a\.csv 0\.(8|7999) s, slow\.csv 0\.(9|899)", res.stderr)
+    assert res.stdout == ""

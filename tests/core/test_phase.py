@@ -222,3 +222,16 @@ def test_padded_power_from_lag_products_is_the_channels_spectrum(n: int) -> None
     got = _padded_power(x, size)
     assert np.abs(got - direct).max() <= 2e-15 * direct.max()
     assert int(np.argmax(got)) == int(np.argmax(direct))
+
+
+@pytest.mark.parametrize(
+    ("cycles", "per_cycle"), [(2.6, 300), (3.0, 200), (3.37, 200), (10.2, 100)]
+)
+def test_estimated_period_is_unbiased_by_the_detrend(cycles: float, per_cycle: int) -> None:
+    """Detrending a record of a fractional number of cycles removes part of the cycle itself;
+    the refinement fits the trend with the series, so a clean cycle's period comes out to 1e-7
+    (it read 6e-3 off at 2.6 cycles and 1.4e-3 at 3.37 when the series ignored the trend)."""
+    motion = synthetic.wiping(period_s=1.3)
+    t = np.arange(int(cycles * per_cycle)) * motion.period_s / per_cycle
+    est = estimate_period(t, motion.q_wxyz(t))
+    assert abs(est.period_s - motion.period_s) < 1e-7 * motion.period_s
