@@ -36,6 +36,7 @@ __all__ = [
     "adaptive_oscillator",
     "estimate_period",
     "estimate_signal_period",
+    "fitting_phase",
     "oscillator_phase",
     "period_signal",
     "phase_signal",
@@ -272,6 +273,9 @@ class OscillatorTrack:
     t_s: np.ndarray
     phase: np.ndarray
     omega: np.ndarray
+    final: tuple[np.ndarray, np.ndarray, float] | None = None
+    """The oscillator's learned series (``alpha``, ``-beta``) and frequency (in its own time
+    unit) after the last sample, to start a second pass from."""
 
     @property
     def frequency_hz(self) -> np.ndarray:
@@ -363,6 +367,7 @@ def adaptive_oscillator(
     m: int = 10,
     eta: float = 2.0,
     substeps: int = 4,
+    warm: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> OscillatorTrack:
     """:class:`AdaptiveOscillator` over a recorded signal, ``substeps`` steps per sample.
 
@@ -375,11 +380,17 @@ def adaptive_oscillator(
     u : ndarray, shape (n,), the input signal (normalised to unit standard deviation here, so K
         and eta mean the same for any signal scale)
     omega0 : float, starting angular frequency, rad/s
+    warm : a first pass's :attr:`OscillatorTrack.final` on the same signal, or None: start
+        locked, with that series and frequency and the phase whose waveform best matches the
+        first cycle (no lock-in transient)
     """
     osc = AdaptiveOscillator(omega0, k=k, m=m, eta=eta)
     u = np.asarray(u, dtype=float)
     std = float(np.std(u))
     u = (u - u.mean()) / (std if std > 0 else 1.0)
+    if warm is not None:
+        osc._re[:], osc._im[:], osc.big_omega = warm
+        osc.phi = _matching_phase(np.asarray(t_s, dtype=float), u, *warm)
     n = len(u)
     phase = np.empty(n)
     omega = np.empty(n)
@@ -389,7 +400,21 @@ def adaptive_oscillator(
             osc.step(u[i], dts[i], substeps)
         phase[i] = osc.phi
         omega[i] = osc.big_omega
-    return OscillatorTrack(t_s=np.asarray(t_s, dtype=float), phase=phase, omega=omega)
+    final = (osc._re.copy(), osc._im.copy(), osc.big_omega)
+    return OscillatorTrack(t_s=np.asarray(t_s, dtype=float), phase=phase, omega=omega, final=final)
+
+
+def _matching_phase(
+    t: np.ndarray, u: np.ndarray, re: np.ndarray, im: np.ndarray, w: float
+) -> float:
+    """The phase at ``t[0]`` (rad, to 0.5 deg) at which the waveform ``Re sum (re + i im)_c
+    e^{i c phi}``, advancing at ``w``, best matches the signal ``u`` over its first cycle."""
+    first = (t - t[0]) < 2.0 * np.pi / w
+    c = np.arange(len(re))
+    ahead = (re + 1j * im)[None, :] * np.exp(1j * np.outer(w * (t[first] - t[0]), c))
+    grid = 2.0 * np.pi * np.arange(720) / 720
+    predicted = (ahead @ np.exp(1j * np.outer(c, grid))).real  # (samples, candidates)
+    return float(grid[int(np.argmin(np.sum((u[first, None] - predicted) ** 2, axis=0)))])
 
 
 def oscillator_phase(
@@ -420,10 +445,12 @@ def signal_oscillator_phase(
     k: float = 10.0,
     m: int = 10,
     eta: float = 2.0,
+    warm: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> OscillatorTrack:
     """The adaptive oscillator of :func:`oscillator_phase` on any rhythmic signal (n, d) at
     uniform times ``t_s`` (s): driven by its first principal component (the signal's mean
-    removed by the caller), started at ``2 pi / period_s``."""
+    removed by the caller), started at ``2 pi / period_s`` (or ``warm``, a first pass's
+    :attr:`OscillatorTrack.final` from the same ``period_s``; see :func:`adaptive_oscillator`)."""
     checked = resolve(OSCILLATOR_OPTIONS, {"k": k, "m": m, "eta": eta, "period": period_s})
     k, m, eta, period_s = checked["k"], checked["m"], checked["eta"], checked["period"]
     if period_s is None:
@@ -433,11 +460,25 @@ def signal_oscillator_phase(
     # starting periods, so they behave alike for a 0.2 Hz gait and a 3 Hz shake.
     f0 = 1.0 / period_s
     track = adaptive_oscillator(
-        np.asarray(t_s) * f0, signal @ direction, 2.0 * np.pi, k=k, m=m, eta=eta
+        np.asarray(t_s) * f0, signal @ direction, 2.0 * np.pi, k=k, m=m, eta=eta, warm=warm
     )
     return OscillatorTrack(
-        t_s=np.asarray(t_s, dtype=float), phase=track.phase, omega=track.omega * f0
+        t_s=np.asarray(t_s, dtype=float),
+        phase=track.phase,
+        omega=track.omega * f0,
+        final=track.final,
     )
+
+
+def fitting_phase(t_s: np.ndarray, signal: np.ndarray, period_s: float) -> tuple[np.ndarray, float]:
+    """The phase a fit uses at uniform times ``t_s`` of a rhythmic signal (n, d, mean removed)
+    and the period it settled on (s): the adaptive oscillator run twice, the second pass
+    started locked from the first's end (its series, its frequency, the phase matching the first
+    cycle), so that no lock-in transient misplaces the first cycles; the period is the second
+    pass's mean frequency over the second half of the record."""
+    first = signal_oscillator_phase(t_s, signal, period_s=period_s)
+    track = signal_oscillator_phase(t_s, signal, period_s=period_s, warm=first.final)
+    return track.phase, 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
 
 
 def sample_phase(traj: Trajectory, period_s: float | None = None) -> tuple[np.ndarray, float]:
@@ -445,14 +486,14 @@ def sample_phase(traj: Trajectory, period_s: float | None = None) -> tuple[np.nd
     the period it settled on (s): what ``fit --phase oscillator`` fits with.
 
     The oscillator runs on the trajectory resampled to a uniform grid, started from
-    ``period_s`` (default: :func:`estimate_period`); the replay period is its mean frequency over
-    the second half of the record (not the record's mean, which includes the lock-in).
+    ``period_s`` (default: :func:`estimate_period`), twice (:func:`fitting_phase`: the second
+    pass starts locked); the replay period is its mean frequency over the second half of the
+    record.
     """
     from pdmp_cli.core.trajectory import resample_uniform
 
     grid = resample_uniform(traj)
     if period_s is None:
         period_s = estimate_period(grid.t_s, grid.q_wxyz).period_s
-    track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=period_s)
-    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
-    return np.interp(traj.t_s, grid.t_s, track.phase), settled
+    phase, settled = fitting_phase(grid.t_s, phase_signal(grid.q_wxyz), period_s)
+    return np.interp(traj.t_s, grid.t_s, phase), settled

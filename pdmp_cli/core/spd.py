@@ -625,9 +625,10 @@ def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarr
     The oscillator (:func:`pdmp_cli.core.phase.signal_oscillator_phase`) is driven by the
     profile's tangent coordinates at its Karcher mean, resampled to a uniform grid, from
     ``period_s`` (default: the estimate of :meth:`SpdDmp.fit`, which must come from several
-    cycles); the replay period is its mean frequency over the second half of the record.
+    cycles), twice (:func:`pdmp_cli.core.phase.fitting_phase`: the second pass starts locked);
+    the replay period is its mean frequency over the second half of the record.
     """
-    from pdmp_cli.core.phase import signal_oscillator_phase
+    from pdmp_cli.core.phase import fitting_phase
 
     t = np.asarray(demo.t_s, dtype=float)
     k = np.asarray(demo.k, dtype=float)
@@ -644,9 +645,8 @@ def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarr
             )
     uniform = t[0] + np.arange(max(2, int((t[-1] - t[0]) / step) + 1)) * step
     signal = np.column_stack([np.interp(uniform, t, xi[:, j]) for j in range(xi.shape[1])])
-    track = signal_oscillator_phase(uniform - t[0], signal - signal.mean(axis=0), period_s=period_s)
-    settled = 2.0 * np.pi / float(np.mean(track.omega[len(track.omega) // 2 :]))
-    return np.interp(t, uniform, track.phase), settled
+    phase, settled = fitting_phase(uniform - t[0], signal - signal.mean(axis=0), period_s)
+    return np.interp(t, uniform, phase), settled
 
 
 def _digest(demo: SpdDemo) -> str:

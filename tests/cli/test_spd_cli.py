@@ -203,8 +203,7 @@ def test_fit_of_several_spd_demonstrations(tmp_path: Path) -> None:
 
 def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
     """A profile whose period drifts from 2 s to 2.3 s over 20 cycles: no fixed period fits it;
-    the adaptive oscillator's phase does, but for its lock-in over the first cycle (the largest
-    error stays there, as for orientations; the RMS is what improves)."""
+    the adaptive oscillator's phase does (its second pass starts locked: no lock-in cycle)."""
     profile = synthetic.stiffness(period_s=2.0)
     t = np.arange(4300) / 100.0
     f0, f1 = 1 / 2.0, 1 / 2.3  # Hz, linearly from the first sample to the last
@@ -221,7 +220,7 @@ def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
     saved = json.loads(tracked.read_text())
     err_tracked = saved["diagnostics"]["train_rms_error_rad"]
     assert saved["diagnostics"]["period_source"] == "oscillator"
-    assert err_tracked < 0.5 * err_fixed, (err_tracked, err_fixed)  # measured 0.19 vs 0.71
+    assert err_tracked < 0.2 * err_fixed, (err_tracked, err_fixed)  # 0.095 vs 0.71 (one pass: 0.19)
     two = run("fit", str(demo), str(SAMPLE), "--method", "spd", "--phase", "oscillator")
     assert two.returncode == 2 and b"follows one demonstration's drift" in two.stderr
 

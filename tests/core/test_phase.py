@@ -235,3 +235,31 @@ def test_estimated_period_is_unbiased_by_the_detrend(cycles: float, per_cycle: i
     t = np.arange(int(cycles * per_cycle)) * motion.period_s / per_cycle
     est = estimate_period(t, motion.q_wxyz(t))
     assert abs(est.period_s - motion.period_s) < 1e-7 * motion.period_s
+
+
+def test_oscillator_phase_for_fitting_starts_locked() -> None:
+    """fit --phase oscillator runs the oscillator twice, the second pass from the first's end, so
+    the first cycles are not fitted at the lock-in's wrong phases: on a wiping motion drifting
+    from 2 s to 2.3 s over 20 cycles the training RMS is 0.031 rad (one pass: 0.13; the best
+    fixed period: 0.29), and a clean 3-cycle record's limit cycle is 0.04 rad from the truth
+    with its period 0.2 % short (one pass: 0.25 rad and 6 % short)."""
+    from pdmp_cli.api import fit
+
+    motion = synthetic.wiping(period_s=1.0)
+    t = np.arange(4300) / 100.0
+    cycles = t / 2.0 + (1 / 2.3 - 1 / 2.0) * t**2 / (2 * t[-1])
+    drifting = (t, motion.q_wxyz(cycles))
+    tracked = fit(drifting, phase="oscillator").fit_report_.rms_error_rad
+    fixed = fit(drifting, period=2.15).fit_report_.rms_error_rad
+    assert tracked < 0.2 * fixed, (tracked, fixed)
+    clean = synthetic.wiping(period_s=2.0)
+    t = np.arange(1200) / 200.0
+    model = fit((t, clean.q_wxyz(t)), phase="oscillator")
+    assert model.period_ == pytest.approx(2.0, rel=0.01)
+    roll = model.rollout(n_samples=1001, dt=model.period_ / 1000)
+    shifts = np.linspace(0.0, 2.0, 801)
+    cycle = roll.t_s * 2.0 / model.period_
+    off = min(
+        float(np.max(quat.geodesic_distance(roll.q_wxyz, clean.q_wxyz(cycle + s)))) for s in shifts
+    )
+    assert off < 0.08, off
