@@ -234,6 +234,7 @@ def fit_command(
             report.cycle_spread_rms_rad,
             report.mean_cycle_error_max_rad,
             report.max_error_rad,
+            tracked=report.period_source == "oscillator",
         ):
             output.info(warning, prefix="warning: ")
 

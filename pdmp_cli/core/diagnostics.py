@@ -169,7 +169,12 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
 
 
 def fit_warnings(
-    cycles: int, spread_rms_rad: float, mean_cycle_error_max_rad: float, train_max_rad: float
+    cycles: int,
+    spread_rms_rad: float,
+    mean_cycle_error_max_rad: float,
+    train_max_rad: float,
+    *,
+    tracked: bool = False,
 ) -> list[str]:
     """What a user must hear about a fit's quality (empty for a good fit).
 
@@ -177,7 +182,9 @@ def fit_warnings(
       :data:`SPREAD_WARNING_RAD` and 3x the spread): more than the kernels should leave, so the
       period is likely wrong or the motion too sharp for the kernels.
     - The cycles themselves spread about their mean (above :data:`SPREAD_WARNING_RAD` RMS): no
-      fixed-period model can do better, whatever the training error says.
+      fixed-period model can do better, whatever the training error says. ``tracked``: the
+      samples' phases came from the adaptive oscillator, so the cycles vary in shape, not only
+      in speed (the note does not suggest the oscillator).
     """
     out = []
     if mean_cycle_error_max_rad > max(SPREAD_WARNING_RAD, 3.0 * spread_rms_rad):
@@ -190,7 +197,17 @@ def fit_warnings(
                 f"({option('n_basis')})"
             )
         )
-    if spread_rms_rad > SPREAD_WARNING_RAD:
+    if spread_rms_rad > SPREAD_WARNING_RAD and tracked:
+        out.append(
+            Message(
+                f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
+                f"their mean cycle at the oscillator's phase (training error max "
+                f"{train_max_rad:.3g} rad): they differ in shape, not only in speed, and no "
+                f"single cycle does better; for a non-rhythmic head or tail crop with "
+                f"{option('start')}/{option('end')}"
+            )
+        )
+    elif spread_rms_rad > SPREAD_WARNING_RAD:
         out.append(
             Message(
                 f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "

@@ -143,3 +143,16 @@ def test_notes_of_a_fit_are_spelled_as_flags_on_the_command_line(tmp_path: Path)
         check=True,
     )
     assert "pass --period to override" in cli.stderr and "period=..." not in cli.stderr
+
+
+def test_a_spread_warning_after_the_oscillator_does_not_suggest_the_oscillator() -> None:
+    """Cycles that still spread at the oscillator's phase differ in shape: the warning says so
+    instead of suggesting ``--phase oscillator`` to a fit that used it."""
+    from pdmp_cli.cli.output import flag_spelling
+    from pdmp_cli.core.diagnostics import fit_warnings
+
+    (plain,) = fit_warnings(11, 0.35, 0.05, 1.9)
+    (tracked,) = fit_warnings(11, 0.35, 0.05, 1.9, tracked=True)
+    assert "--phase oscillator" in render(plain, flag_spelling)
+    assert "--phase oscillator" not in render(tracked, flag_spelling)
+    assert "at the oscillator's phase" in render(tracked, flag_spelling)
