@@ -74,33 +74,43 @@ def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:
 
 
 def residual(
-    phi: np.ndarray, y: np.ndarray, harmonics: int, extra: np.ndarray | None = None
+    phi: np.ndarray, y: np.ndarray, harmonics: int, trend: np.ndarray | None = None
 ) -> float:
-    """``sum |y - A c|^2`` of the least-squares fit of samples ``y`` (n, d) at phases ``phi`` by
-    the series' design ``A`` (:func:`design`), with the columns ``extra`` (n, e) appended when
-    given; one design for both passes when the samples fit in one chunk, else chunk by chunk
-    (memory O(chunk K) for any n)."""
+    """``sum |y - A c - t b|^2`` of the least-squares fit of samples ``y`` (n, d) at phases
+    ``phi`` by the series' design ``A`` (:func:`design`) and, when given, a ``trend`` column
+    ``t`` (n,) with its own coefficients ``b``.
 
-    def columns(s: int) -> np.ndarray:
-        a = design(phi[s : s + _CHUNK], harmonics)
-        return a if extra is None else np.concatenate([a, extra[s : s + _CHUNK]], axis=1)
-
-    if len(phi) <= _CHUNK:
-        a = columns(0)
-        coef = solve_normal(a.T @ a, a.T @ y)
-        return float(np.sum((y - a @ coef) ** 2))
-    width = 2 * harmonics + 1 + (0 if extra is None else extra.shape[1])
-    gram, rhs = np.zeros((width, width)), np.zeros((width, y.shape[1]))
-    for s in range(0, len(phi), _CHUNK):
-        a = columns(s)
+    The trend is projected out of the normal equations (``A' = A - t t^T A / t^T t``) rather
+    than appended as a column: the same fit, while the equations of phases spread over whole
+    cycles stay nearly diagonal and are solved directly (:func:`solve_normal`). One design for
+    both passes when the samples fit in one chunk, else chunk by chunk (memory O(chunk K)).
+    """
+    chunks = [(s, min(s + _CHUNK, len(phi))) for s in range(0, len(phi), _CHUNK)]
+    m = 2 * harmonics + 1
+    gram, rhs = np.zeros((m, m)), np.zeros((m, y.shape[1]))
+    at, tt, ty = np.zeros(m), 0.0, np.zeros(y.shape[1])
+    kept = None
+    for s, e in chunks:
+        a = design(phi[s:e], harmonics)
         gram += a.T @ a
-        rhs += a.T @ y[s : s + _CHUNK]
+        rhs += a.T @ y[s:e]
+        if trend is not None:
+            at += a.T @ trend[s:e]
+            tt += float(trend[s:e] @ trend[s:e])
+            ty += trend[s:e] @ y[s:e]
+        kept = a if len(chunks) == 1 else None
+    if trend is not None and tt > 0.0:
+        gram -= np.outer(at, at) / tt
+        rhs -= np.outer(at, ty) / tt
     coef = solve_normal(gram, rhs)
-    return float(
-        sum(
-            np.sum((y[s : s + _CHUNK] - columns(s) @ coef) ** 2) for s in range(0, len(phi), _CHUNK)
-        )
-    )
+    total = 0.0
+    for s, e in chunks:
+        a = kept if kept is not None else design(phi[s:e], harmonics)
+        r = y[s:e] - a @ coef
+        if trend is not None and tt > 0.0:
+            r -= np.outer(trend[s:e], (ty - at @ coef) / tt)
+        total += float(np.sum(r**2))
+    return total
 
 
 def select_harmonics(

@@ -258,7 +258,7 @@ def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics:
     from pdmp_cli.core.brent import minimize_bounded
 
     harmonics = max(1, harmonics)
-    trend = (t - 0.5 * (t[0] + t[-1]))[:, None]
+    trend = t - 0.5 * (t[0] + t[-1])
 
     def residual(period: float) -> float:
         return fourier.residual(2.0 * np.pi * t / period, signal, harmonics, trend)

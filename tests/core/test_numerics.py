@@ -391,3 +391,22 @@ def test_compiled_spd_output_equals_eigh_based_maps(n: int) -> None:
     part_k, part_lam = compiled().spd_output(xi[5:82], root)
     np.testing.assert_array_equal(part_k, k[5:82])
     np.testing.assert_array_equal(part_lam, lam[5:82])
+
+
+@pytest.mark.parametrize("chunk", [None, 700])
+def test_fourier_residual_with_a_trend_is_the_fit_with_the_trend_column(chunk, monkeypatch) -> None:
+    """The period refinement's residual projects the trend out of the normal equations: the
+    same residual as least squares with the trend as one more column, in one chunk or many."""
+    rng = np.random.default_rng(5)
+    t = np.arange(3000) / 100.0
+    y = np.column_stack([np.sin(2 * np.pi * t / 1.37), 0.01 * t]) + rng.normal(size=(3000, 2))
+    phi, trend = 2 * np.pi * t / 1.37, t - t.mean()
+    if chunk is not None:
+        monkeypatch.setattr(fourier, "_CHUNK", chunk)
+    a = np.concatenate([fourier.design(phi, 7), trend[:, None]], axis=1)
+    want = float(np.sum((y - a @ np.linalg.lstsq(a, y, rcond=None)[0]) ** 2))
+    assert fourier.residual(phi, y, 7, trend) == pytest.approx(want, rel=1e-12)
+    plain = fourier.design(phi, 7)
+    without = float(np.sum((y - plain @ np.linalg.lstsq(plain, y, rcond=None)[0]) ** 2))
+    assert fourier.residual(phi, y, 7) == pytest.approx(without, rel=1e-12)
+    assert without > want  # the trend column is used
