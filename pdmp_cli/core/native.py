@@ -14,6 +14,7 @@ import ctypes
 import functools
 import importlib.util
 import os
+from collections.abc import Callable
 
 import numpy as np
 
@@ -268,11 +269,14 @@ class Kernels:
         ``quaternion.multiply``."""
         n = max(len(p) if p.ndim == 2 else 1, len(q) if q.ndim == 2 else 1)
         out = np.empty((n, 4) if p.ndim == 2 or q.ndim == 2 else 4)
-        self._lib.pdmp_quat_multiply(
-            _f64(p), p.strides[0] // 8 if p.ndim == 2 else 0,
-            _f64(q), q.strides[0] // 8 if q.ndim == 2 else 0,
-            n, _f64(out),
-        )  # fmt: skip
+
+        def part(s: int, e: int) -> None:
+            a, b, o = _rows(p, s, e), _rows(q, s, e), _rows(out, s, e)
+            self._lib.pdmp_quat_multiply(
+                _f64(a), _stride(p), _f64(b), _stride(q), e - s, _f64(o)
+            )  # fmt: skip
+
+        _in_two(n, part)
         return out
 
     def geodesic(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -280,32 +284,52 @@ class Kernels:
         :meth:`quat_multiply`): ``2 atan2(|vec(a conj(b))|, |w|)``, shape (n,)."""
         n = max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
         out = np.empty(n)
-        self._lib.pdmp_geodesic(
-            _f64(a), a.strides[0] // 8 if a.ndim == 2 else 0,
-            _f64(b), b.strides[0] // 8 if b.ndim == 2 else 0,
-            n, _f64(out),
-        )  # fmt: skip
+
+        def part(s: int, e: int) -> None:
+            x, y = _rows(a, s, e), _rows(b, s, e)
+            self._lib.pdmp_geodesic(
+                _f64(x), _stride(a), _f64(y), _stride(b), e - s, _f64(out[s:e])
+            )  # fmt: skip
+
+        _in_two(n, part)
         return out
 
     def quat_log(self, q: np.ndarray) -> np.ndarray:
         """``Log`` of unit quaternion rows ``q`` (n, 4), components adjacent: (n, 3)."""
         out = np.empty((len(q), 3))
-        self._lib.pdmp_quat_log(_f64(q), q.strides[0] // 8, len(q), _f64(out))
+
+        def part(s: int, e: int) -> None:
+            self._lib.pdmp_quat_log(_f64(q[s:e]), q.strides[0] // 8, e - s, _f64(out[s:e]))
+
+        _in_two(len(q), part)
         return out
 
     def quat_exp(self, zeta: np.ndarray, mu: np.ndarray | None = None) -> np.ndarray:
         """``Exp`` of tangent rows ``zeta`` (n, 3), components adjacent, times the unit
         quaternion ``mu`` (4,) on the right when given: (n, 4)."""
         out = np.empty((len(zeta), 4))
-        right = None if mu is None else _f64(np.ascontiguousarray(mu, dtype=float))
-        self._lib.pdmp_quat_exp(_f64(zeta), zeta.strides[0] // 8, len(zeta), right, _f64(out))
+        right = None if mu is None else np.ascontiguousarray(mu, dtype=float)
+
+        def part(s: int, e: int) -> None:
+            self._lib.pdmp_quat_exp(
+                _f64(zeta[s:e]), zeta.strides[0] // 8, e - s,
+                None if right is None else _f64(right), _f64(out[s:e]),
+            )  # fmt: skip
+
+        _in_two(len(zeta), part)
         return out
 
     def slerp(self, t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
         """``quaternion.slerp_resample``: ``t`` (n,) increasing, ``q`` (n, 4), ``t_new`` (m,)."""
         t, q, t_new = (np.ascontiguousarray(a, dtype=float) for a in (t, q, t_new))
         out = np.empty((len(t_new), 4))
-        self._lib.pdmp_slerp(_f64(t), _f64(q), len(t), _f64(t_new), len(t_new), _f64(out))
+
+        def part(s: int, e: int) -> None:
+            self._lib.pdmp_slerp(
+                _f64(t), _f64(q), len(t), _f64(t_new[s:e]), e - s, _f64(out[s:e])
+            )  # fmt: skip
+
+        _in_two(len(t_new), part)
         return out
 
     def fourier_design(self, phi: np.ndarray, harmonics: int) -> np.ndarray:
@@ -373,6 +397,39 @@ class Kernels:
 
 _PARALLEL_ROWS = 100_000
 """Rows from which CSV formatting is split over two threads."""
+
+_PARALLEL_KERNEL_ROWS = 32_768
+"""Rows from which the row-wise quaternion kernels run their two halves on two threads (the C
+code runs without the GIL; each row's result is the same either way; a diagnostic's 65,536-row
+chunks are split too)."""
+
+_helper: list = []  # one worker thread, started on first use
+
+
+def _in_two(n: int, part: Callable[[int, int], None]) -> None:
+    """``part(0, n)``, or for ``n >= _PARALLEL_KERNEL_ROWS`` its two halves at once (the second
+    on a worker thread, the first here)."""
+    if n < _PARALLEL_KERNEL_ROWS:
+        part(0, n)
+        return
+    if not _helper:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _helper.append(ThreadPoolExecutor(1, thread_name_prefix="pdmp-rows"))
+    half = n // 2
+    later = _helper[0].submit(part, half, n)
+    part(0, half)
+    later.result()
+
+
+def _rows(a: np.ndarray, s: int, e: int) -> np.ndarray:
+    """Rows ``s:e`` of quaternion rows ``a`` (n, 4), or ``a`` itself when it is one (4,)."""
+    return a[s:e] if a.ndim == 2 else a
+
+
+def _stride(a: np.ndarray) -> int:
+    """Row stride of quaternion rows in doubles; 0 for one quaternion used for every row."""
+    return a.strides[0] // 8 if a.ndim == 2 else 0
 
 
 @functools.cache

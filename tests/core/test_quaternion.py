@@ -378,3 +378,31 @@ def test_log_near_minus_one_with_a_vanishing_vector_part(rows: int) -> None:
             quat.exp(got), np.tile([-1.0, 0.0, 0.0, 0.0], (rows, 1)), atol=1e-15
         )
     np.testing.assert_array_equal(quat.log(np.array([-1.0, 0.0, 0.0, 0.0])), 0.0)
+
+
+def test_row_kernels_split_over_two_threads_give_the_same_bits(monkeypatch) -> None:
+    """From 32,768 rows the row-wise kernels run their two halves at once; every row's result
+    is the one-thread result (strided rows and one quaternion for all rows included)."""
+    from pdmp_cli.core import native
+
+    assert native.kernels() is not None, "pdmp_cli._kernels was not built"
+    rng = np.random.default_rng(17)
+    n = 2001
+    q, p = quat.exp(rng.normal(size=(n, 3))), quat.exp(rng.normal(size=(n, 3)))
+    zeta, wide = rng.normal(size=(n, 3)), rng.normal(size=(n, 6))[:, 1:5]
+    t = np.arange(n, dtype=float)
+    t_new = rng.uniform(0.0, n - 1.0, n)
+
+    def all_of() -> list[np.ndarray]:
+        return [
+            quat.multiply(q, p), quat.multiply(wide, q[0]), quat.multiply(q[3], q),
+            quat.geodesic_distance(q, p), quat.geodesic_distance(wide, q[1]), quat.log(q),
+            quat.exp(zeta), quat.exp_mu(zeta, q[5]),
+            quat.slerp_resample(t, quat.make_continuous(q), t_new),
+        ]  # fmt: skip
+
+    monkeypatch.setattr(native, "_PARALLEL_KERNEL_ROWS", 10**9)
+    one = all_of()
+    monkeypatch.setattr(native, "_PARALLEL_KERNEL_ROWS", 1000)  # n = 2001: split
+    for got, want in zip(all_of(), one, strict=True):
+        np.testing.assert_array_equal(got, want)
