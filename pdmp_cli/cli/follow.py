@@ -20,8 +20,11 @@ from pdmp_cli.cli.options import (
 from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
+ON_STOP = ("hold", "continue")
+"""``--on-stop``'s choices: :data:`pdmp_cli.core.follow.ON_STOP` (kept here so that ``--help``
+loads no numerical library; a test holds the two equal)."""
+
 FOLLOW_OPTIONS = (
-    *(p for p in OSCILLATOR_OPTIONS if p.name != "period"),
     Param(
         "lead",
         "float",
@@ -32,11 +35,21 @@ FOLLOW_OPTIONS = (
         hi=1e4,
         metavar="S",
     ),
+    Param(
+        "on_stop",
+        "choice",
+        "hold",
+        "When the input is still for half a period: hold (the output comes to rest) or "
+        "continue (it keeps the last rhythm).",
+        "--on-stop",
+        choices=ON_STOP,
+    ),
 )
 
 LEARN_OPTIONS = (
     FIT_OPTIONS[0],  # --method
     next(p for p in OSCILLATOR_OPTIONS if p.name == "period"),
+    *(p for p in OSCILLATOR_OPTIONS if p.name != "period"),
     METHODS["rmp"].param("n_basis"),
     METHODS["rmp"].param("forgetting"),
     Param(
@@ -52,7 +65,8 @@ LEARN_OPTIONS = (
         metavar="S",
     ),
 )
-"""What ``--learn`` takes: the method, the starting period, the kernels, the forgetting factor."""
+"""What ``--learn`` takes: the method, the starting period, the oscillator's gains, the kernels,
+the forgetting factor."""
 
 LEARN_FLAGS = {p.name: p.flag for p in LEARN_OPTIONS}
 

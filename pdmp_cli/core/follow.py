@@ -1,90 +1,132 @@
-"""Following a live rhythm: the adaptive oscillator drives a fitted model, one input row at a time.
+"""Following a live rhythm: a fitted model played in step with an input, one row at a time.
 
-Per input orientation ``q(t)``:
+Three parts, each bounded so that what a controller receives is continuous whatever arrives:
 
-1. Project it on the model's rhythm: ``u = <Log(q * conj(c)) - zeta_bar, d> / sigma``, where
-   ``c`` is the model's tangent centre (RMP ``mu``, QP goal ``g``) and ``zeta_bar``, ``d`` and
-   ``sigma`` the mean, first principal direction and standard deviation of the model's own limit
-   cycle in that chart: a scalar of unit size carrying the rhythm, normalised by the model, not by
-   the input (which a live stream cannot know in advance).
-2. Feed it to the :class:`~pdmp_cli.core.phase.AdaptiveOscillator` (the paper's K, M, eta), run in
-   time measured in model periods and started at the model's frequency; its frequency is held
-   within [1/4, 4] of the model's.
-3. Align the oscillator's phase with the model's: the oscillator learns the input as a Fourier
-   series ``U(phi)``; the model's cycle has its own series ``u_m(psi)``; the offset ``delta`` that
-   best matches ``u_m(phi + delta)`` to ``U(phi)`` (least squares over the harmonics) is kept up
-   to date as the rhythm drifts, once the oscillator has learned a fifth of the model's waveform.
-4. Step the DMP *in phase* by the phase the oscillator advanced (every DMP term is proportional to
-   Omega: at any speed it is the same system in phase), with the forcing term read at
-   ``phi_osc + delta``: unit quaternions by construction (RMP: ``Exp(y) * mu``; QP: RKMK4 on S^3).
+1. **Estimate** (:class:`~pdmp_cli.core.cycle_match.CycleMatcher`): the input's phase and
+   frequency in the model's terms, by matching its last cycle with the model's own cycle (tangent
+   coordinates at the model's centre: RMP ``mu``, QP goal ``g``), about 32 times a cycle. The
+   match also says how well the input looks like the model (explained share ``R^2``, amplitude
+   gain, residual relative to the model's spread).
+2. **Play**: the played phase ``psi`` is a state that integrates a rate ``Omega_p``, never reset.
+   ``Omega_p`` is slewed towards ``Omega_est + K wrap(psi_est - psi)`` (a phase-locked loop with a
+   time constant of a sixth of a cycle, the correction at most the estimate itself), held within
+   ``[0, 4 Omega_model]``, and changes by at most ``0.5 Omega^2`` per second. When the input is
+   still for half a period (or silent in a gap) the rate slews to 0 (``on_stop="hold"``: the
+   output comes to rest) or keeps the last good rhythm (``"continue"``).
+3. **Output**: the DMP integrated *in phase* along ``psi`` (every DMP term is proportional to
+   Omega: the same system at any speed; RMP ``Exp(y) * mu``, QP RKMK4 on S^3, unit quaternions by
+   construction), started on its limit cycle at the phase nearest the first input sample; its
+   angular velocity is the state's, at the rate ``Omega_p`` of that instant. The first row is the
+   input itself: a rotation offset from the input to the cycle decays along a smoothstep over
+   at least half a model period, slowly enough to add at most half the model's largest speed.
 
-The output is the model's state, its phase ``phi_osc + delta`` (mod 2 pi) and the oscillator's
-frequency; ``lead_s`` gives the state that far ahead (the model's cycle carried forward by
-``Omega lead_s`` from the current state's offset to it): delay compensation for a controller.
+So the output's speed stays within ``4.5`` times the model's own largest speed (the model's
+speed at the highest frequency followed, 4x, plus the start's blend), q and omega agree at every
+row, and ``locked`` is true only while the last cycle matches the model (R^2 >= 0.9, amplitude
+0.5-2x, residual <= 0.35 of the model's spread, at least 8 samples a cycle), the frequency has
+been steady (5 %) for half a cycle, the input is moving, and the played phase is within 0.1 rad
+of the estimate.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import scalar
+from pdmp_cli.core.cycle_match import CycleMatch, CycleMatcher
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.phase import AdaptiveOscillator
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 
-__all__ = ["FollowState", "Follower"]
+__all__ = ["ON_STOP", "FollowState", "Follower"]
 
 TWO_PI = 2.0 * math.pi
+
+ON_STOP = ("hold", "continue")
+"""What the output does when the input stops moving: come to rest, or keep the last rhythm."""
 
 FORCING_TABLE = 16384
 """Phase samples per cycle of the forcing table a follower interpolates."""
 
-WAVE_TABLE = 4096
-"""Phase samples per cycle of the model's projected waveform, for the offset's refinement."""
-
 STIFFNESS_TABLE = 4096
 """Phase samples per cycle of a carried stiffness profile's limit cycle (tangent coordinates,
 linearly interpolated: within ~1e-6, affine-invariant, of the cycle for the sample profile)."""
-
-HISTORY_STEP = TWO_PI / 256
-"""Phase between two kept (time, phase) points of the frequency estimate's history."""
-
-ALIGN_EVERY = TWO_PI / 64
-"""Phase (rad) between two updates of the phase offset: a rhythm's offset changes over cycles."""
-
-OSCILLATOR_STEP = 0.0025
-"""Largest oscillator Euler step, in model periods (4 per row at 100 Hz for a 1 s rhythm)."""
 
 PHASE_STEP = 0.02
 """Largest DMP integration step in phase (rad): ``sqrt(alpha_z beta_z) * 0.02 = 0.48`` at the
 defaults, where classical Runge-Kutta is accurate to ~1e-6 of the step's motion."""
 
 MAX_GAP_CYCLES = 4.0
-"""A time gap longer than this many model periods is stepped as this many cycles (plus the
-remainder of the phase): the DMP has converged to its cycle well before."""
+"""A phase advance longer than this many cycles is stepped as this many cycles plus the
+remainder: the DMP is on its limit cycle, so whole cycles change nothing."""
 
 FREQUENCY_RANGE = (0.25, 4.0)
-"""The oscillator's frequency is held within this range of multiples of the model's."""
+"""The estimate and the played rate are held within this range of multiples of the model's
+frequency (the played rate may also slow to 0)."""
 
-ALIGN_FROM = 0.2
-"""The phase offset is measured once the oscillator's learned waveform holds this fraction of the
-model's waveform energy."""
+UPDATES_PER_CYCLE = 16
+"""Estimates per cycle of the rhythm (at most one per input row)."""
 
-TRIM_RATE = 1.0
-"""Gain of the offset's refinement on the input, per model period (a time constant of about one
-period)."""
+GLOBAL_EVERY = 8
+"""Every this many estimates, all frequencies are searched again (else five around the last)."""
 
-MAX_TRIM_STEP = 0.05
-"""Largest change of that refinement per input row (rad)."""
+PLAY_SUBSTEPS = 64
+"""Integration substeps of the played phase per cycle (rows further apart are split)."""
 
-LOCK_ERROR = 0.2
-"""Locked once aligned and while the oscillator's prediction error variance, over about the last
-period, is below this fraction of the input's variance."""
+LOOP_GAIN = 3.0 / math.pi
+"""Phase correction rate per radian of phase error, in units of the rhythm's Omega: a time
+constant of a sixth of a cycle."""
+
+SLEW = 0.5
+"""Largest change of the played rate per second, in units of ``Omega^2``: from rest to a rhythm
+(or back) in ``2 / Omega`` s, a third of a cycle."""
+
+BLEND_MIN_CYCLES = 0.5
+"""The start's blend from the input to the model's cycle lasts at least this many model periods."""
+
+BLEND_SPEED = 0.5
+"""... and adds at most this share of the model's largest angular speed."""
+
+USE_R2 = 0.7
+"""A whole-cycle estimate drives the phase when it explains this share of the input's motion."""
+
+START_CYCLES = 1.25
+"""Start-up estimates are tried until the input has lasted this many model periods."""
+
+START_RESIDUAL = 0.3
+"""A start-up estimate drives the phase when its residual is below this share of the model's
+spread."""
+
+LOCK_R2 = 0.9
+LOCK_GAIN = (0.5, 2.0)
+LOCK_RESIDUAL = 0.35
+LOCK_SAMPLES = 8.0
+LOCK_STEADY = 0.1
+LOCK_PHASE = 0.1
+"""``locked`` needs: R^2, amplitude gain, residual (share of the model's spread), samples per
+cycle, frequency steady within this share over half a cycle, played phase within this of the
+estimate (rad)."""
+
+STILL = 0.05
+"""The input is still when its spread over half a period is below this share of the model's (or
+half the model's own least spread over half a period, if that is smaller)."""
+
+MAX_STEP_S = 1e6
+"""Longest time between two rows (s, 11.6 days): a later stamp is a bad row, not a gap."""
+
+TREND_PHASE = 1.0 / 12.0
+"""A window's phase lags its end by this times ``dOmega/dt W^2`` on a steadily changing rhythm."""
+
+TREND_SCATTER = 0.01
+"""The trend is used while the last cycle's frequency estimates lie within this share of a
+straight line (a settling estimate is not a drift)."""
+
+NORM_TOLERANCE = 0.01
+"""An input quaternion whose norm is farther than this from 1 is refused."""
 
 
 @dataclass(slots=True)
@@ -95,11 +137,11 @@ class FollowState:
     ----------
     t_s : float, the input's time (seconds)
     phase : float, the model's phase being played, rad in [0, 2 pi)
-    frequency_hz : float, the oscillator's frequency
+    frequency_hz : float, the rate the phase is played at (cycles per second; 0 at rest)
     q_wxyz : ndarray, shape (4,), unit quaternion w x y z
     omega : ndarray, shape (3,), world-frame angular velocity, rad/s
     p_xyz : ndarray, shape (3,), metres, or None for an orientation model
-    locked : bool, whether the oscillator has locked onto the input (see :data:`LOCK_ERROR`)
+    locked : bool, whether the output is in step with an input that matches the model
     stiffness : ndarray, shape (n, n), or None: the stiffness profile the model carries, on its
         limit cycle at ``phase`` (see :data:`STIFFNESS_TABLE`)
     """
@@ -120,25 +162,23 @@ class Follower:
     Parameters
     ----------
     model : a fitted ``RmpDmp`` or ``QpDmp`` (any :class:`PeriodicQuaternionDmp`)
-    k, m, eta : the adaptive oscillator's coupling gain, Fourier terms and learning rate
     lead_s : seconds ahead to output (0: the current state), at most one model period
-    cycle_samples : samples of the model's cycle kept for the projection and the lead
+    on_stop : ``"hold"`` (the output comes to rest when the input stops) or ``"continue"``
+    cycle_samples : samples of the model's cycle kept for the match and the lead (64 to 65536)
 
     Examples
     --------
     >>> follower = Follower(model)                      # doctest: +SKIP
     >>> for t, q in stream:                             # doctest: +SKIP
-    ...     out = follower.step(t, q)                   # out.q_wxyz, out.phase, out.frequency_hz
+    ...     out = follower.step(t, q)                   # out.q_wxyz, out.phase, out.locked
     """
 
     def __init__(
         self,
         model: PeriodicQuaternionDmp,
         *,
-        k: float = 10.0,
-        m: int = 10,
-        eta: float = 2.0,
         lead_s: float = 0.0,
+        on_stop: str = "hold",
         cycle_samples: int = 1024,
     ) -> None:
         if not isinstance(model, PeriodicQuaternionDmp):
@@ -147,22 +187,34 @@ class Follower:
                 f"{getattr(model, 'method', type(model).__name__)}"
             )
         model._check_fitted()
-        if int(m) != m or m < 1:
-            raise InputError(f"m: following needs at least one Fourier term (M >= 1), got {m!r}")
         period = float(model.period_)
-        if not (math.isfinite(lead_s) and 0.0 <= lead_s <= period):
+        if not (isinstance(lead_s, (int, float)) and math.isfinite(lead_s)) or not (
+            0.0 <= lead_s <= period
+        ):
             raise InputError(
                 f"lead: expected 0 to one model period ({period:.6g} s) of seconds, got {lead_s!r}"
+            )
+        if on_stop not in ON_STOP:
+            raise InputError(f"on_stop: expected one of {', '.join(ON_STOP)}, got {on_stop!r}")
+        if (
+            isinstance(cycle_samples, bool)
+            or not isinstance(cycle_samples, (int, np.integer))
+            or not 64 <= cycle_samples <= 65536
+        ):
+            raise InputError(
+                f"cycle_samples: expected an integer from 64 to 65536, got {cycle_samples!r}"
             )
         self.model = model
         self.period_s = period
         self.lead_s = float(lead_s)
-        self.oscillator = AdaptiveOscillator(TWO_PI, k=k, m=m, eta=eta)
-        # The model's limit cycle, uniform in phase: the projection, the alignment and the lead.
-        cycle = model.rollout(n_samples=cycle_samples, dt=period / cycle_samples)
+        self.on_stop = on_stop
+        self._omega_m = TWO_PI / period
+        self._cap = FREQUENCY_RANGE[1] * self._omega_m
+        cycle = model.rollout(n_samples=int(cycle_samples), dt=period / int(cycle_samples))
         self._cycle_q = cycle.q_wxyz
         self._cycle_w = cycle.omega * (period / TWO_PI)  # per radian of phase
         self._cycle_p = cycle.p_xyz
+        self.max_speed = float(np.max(np.linalg.norm(cycle.omega, axis=1)))  # rad/s
         self._stiffness_xi: np.ndarray | None = None
         carried = getattr(model, "stiffness_", None)
         if carried is not None:
@@ -171,121 +223,313 @@ class Follower:
             )
             self._stiffness_xi = piece.xi  # phase 0 .. 2 pi inclusive
             self._stiffness_root = carried.root_
-        self._centre = model._frame_reference()
-        zeta = quat.log_mu(self._cycle_q, self._centre)
-        self._zeta_mean = zeta.mean(axis=0)
-        centred = zeta - self._zeta_mean
-        direction = np.linalg.svd(centred, full_matrices=False)[2][0]
-        u_model = centred @ direction
-        self._sigma = float(np.std(u_model)) or 1.0
-        self._centre_floats = tuple(map(float, self._centre))
-        self._zeta_mean_floats = tuple(map(float, self._zeta_mean))
-        self._direction_floats = tuple(map(float, direction))
-        harmonics = np.arange(1, int(m) + 1)
-        spectrum = np.fft.rfft(u_model / self._sigma)
-        self._model_series = 2.0 * spectrum[1 : int(m) + 1] / cycle_samples  # M_c, c = 1..M
-        self._model_series = np.pad(self._model_series, (0, int(m) - len(self._model_series)))
-        grid = TWO_PI * np.arange(256) / 256
-        self._shift_grid = grid
-        self._shifts = np.exp(1j * np.outer(harmonics, grid))  # e^{i c delta}, (M, 256)
-        self._model_energy = float(np.sum(np.abs(self._model_series) ** 2))
-        self._slope_energy = 0.5 * float(np.sum((harmonics * np.abs(self._model_series)) ** 2))
-        # The model's waveform u_m(psi) = Re sum M_c e^{i c psi} and its slope, tabulated.
-        wave_grid = TWO_PI * np.arange(WAVE_TABLE + 1) / WAVE_TABLE
-        z = self._model_series[None, :] * np.exp(1j * np.outer(wave_grid, harmonics))
-        self._wave = z.real.sum(axis=1).tolist()
-        self._wave_slope = (-(z.imag @ harmonics)).tolist()
-        self._wave_scale = WAVE_TABLE / TWO_PI
+        self._centre = tuple(map(float, model._frame_reference()))
+        zeta = quat.log_mu(self._cycle_q, np.asarray(self._centre))
+        self.matcher = CycleMatcher(zeta, self._omega_m, FREQUENCY_RANGE)
+        self._still = min(STILL, 0.5 * _least_half_spread(zeta) / self.matcher.sigma)
         # The forcing terms on a fine phase grid (one extra row closes the cycle): linear
         # interpolation is within ~3e-6 of the exact forcing, far below the fit's error.
         grid = TWO_PI * np.arange(FORCING_TABLE + 1) / FORCING_TABLE
         table = model.phase_forcing(grid)
-        self._table_width = table.shape[1]
-        self._table_scale = FORCING_TABLE / TWO_PI
-        # State: a list of floats, or an array the compiled stepper advances in place.
         self._state = model.phase_state()
         self._state_array = np.array(self._state)
         self._table_array = np.ascontiguousarray(table)
         self._stepper = model.phase_stepper(self._state_array, self._table_array)
-        # The reference path (no compiled kernels) reads the table as floats.
         self._table = table.ravel().tolist() if self._stepper is None else []
-        self._since_align = 0.0
-        self._delta = 0.0  # the waveform match's offset
-        self._trim = 0.0  # its refinement on the input (see _update_trim)
-        self._aligned = False
+        self._table_width = table.shape[1]
+        self._table_scale = FORCING_TABLE / TWO_PI
+        # The played phase and its rate.
+        self._psi = 0.0
+        self._rate = self._omega_m
+        self._keep = self._omega_m  # the rhythm kept when no estimate drives the phase
+        # The estimate.
+        self._est: CycleMatch | None = None  # the estimate, carried to its window's end
+        self._raw: CycleMatch | None = None  # the match itself
+        self._updates = 0
+        self._next_update = -math.inf
+        self._rates: deque[tuple[float, float]] = deque()  # (t, omega) of recent estimates
+        self._stopped = False
+        self._moving_seen = False
+        # The start's blend.
+        self._blend = (0.0, 0.0, 0.0)
+        self._blend_t0 = 0.0
+        self._blend_s = 0.0
         self._t_prev: float | None = None
         self._q_prev: tuple[float, ...] | None = None
-        self._error_var = 1.0
-        self._input_var = 1.0
-        self._history: deque[tuple[float, float]] = deque()  # (t, psi), the last two periods
-        self._psi_now = 0.0
-        self.locked_since_s: float | None = None
+        self.t0_s: float | None = None
         self.rows = 0
+        self.locked = False
+        self.locked_rows = 0
+        self.locked_since_s: float | None = None
+        self.first_locked_s: float | None = None
+        self.last_unlocked_s: float | None = None
+        self.lock_changes = 0
 
     # -- one input row ----------------------------------------------------------------------------
     def step(self, t_s: float, q_wxyz: np.ndarray) -> FollowState:
         """Take the input orientation ``q_wxyz`` (4,) w x y z at time ``t_s`` (seconds,
-        increasing) and return the followed state."""
-        q = tuple(map(float, q_wxyz))
-        t_s = float(t_s)
-        ref = self._centre_floats if self._q_prev is None else self._q_prev
+        increasing) and return the followed state. Raises :class:`InputError` for a time that is
+        not finite or not after the previous row's (or more than :data:`MAX_STEP_S` after it), and
+        for a quaternion that is not 4 finite numbers of norm 1 within :data:`NORM_TOLERANCE`;
+        a refused row leaves the follower as it was."""
+        t_s, q = self._checked(t_s, q_wxyz)
+        ref = self._centre if self._q_prev is None else self._q_prev
         if q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3] < 0.0:
             q = (-q[0], -q[1], -q[2], -q[3])  # the input's sign continuity (Assumption 1)
-        if self._t_prev is not None:
-            dt = t_s - self._t_prev
-            if not dt > 0.0:
-                raise InputError(
-                    f"t = {t_s!r} s: expected a time after the previous row's {self._t_prev!r} s"
-                )
-            self._advance(q, dt)
+        z = scalar.log_relative(q, self._centre)
+        if self._t_prev is None:
+            self._start(t_s, q, z)
+        else:
+            self._advance(t_s, z)
         self._t_prev, self._q_prev = t_s, q
         self.rows += 1
+        self._track_lock(t_s)
         return self._output(t_s)
 
-    def _advance(self, q: tuple[float, ...], dt: float) -> None:
-        osc = self.oscillator
-        lx, ly, lz = scalar.log_relative(q, self._centre_floats)
-        mx, my, mz = self._zeta_mean_floats
-        dx, dy, dz = self._direction_floats
-        u = ((lx - mx) * dx + (ly - my) * dy + (lz - mz) * dz) / self._sigma
-        scaled = dt / self.period_s  # the oscillator runs in model periods
-        learned = min(scaled, MAX_GAP_CYCLES)
-        start = osc.phi + self._delta + self._trim
-        osc.step(u, learned, max(1, math.ceil(learned / OSCILLATOR_STEP)))
-        lo, hi = FREQUENCY_RANGE
-        osc.big_omega = min(max(osc.big_omega, lo * TWO_PI), hi * TWO_PI)
-        osc.phi += osc.big_omega * (scaled - learned)  # a long gap: free-running past the limit
-        self._since_align += osc.big_omega * learned
-        if self._since_align >= ALIGN_EVERY or not self._aligned:
-            self._update_alignment()
-            self._since_align = 0.0
-        self._update_trim(u, learned)
-        self._track_lock(u, osc.error, learned)
-        end = osc.phi + self._delta + self._trim  # the model's phase psi
-        self._psi_now = end
-        history = self._history
-        if not history or end - history[-1][1] >= HISTORY_STEP:
-            t_now = self._t_prev + dt
-            history.append((t_now, end))
-            window = 2.0 * self.period_s * TWO_PI / osc.big_omega  # two periods of the rhythm
-            while len(history) > 2 and history[1][0] <= t_now - window:
-                history.popleft()
-        # The DMP steps along psi, never backwards (within a cycle the coupling term can turn phi
-        # back briefly: the DMP then holds its state); after a long gap it steps MAX_GAP_CYCLES
-        # cycles and the remainder, having long converged to its cycle by then.
-        advance = end - start
-        if advance <= 0.0:
+    def _checked(self, t_s: float, q_wxyz: np.ndarray) -> tuple[float, tuple[float, ...]]:
+        try:
+            t = float(t_s)
+        except (TypeError, ValueError):
+            raise InputError(f"t: expected a time in seconds, got {t_s!r}") from None
+        if not math.isfinite(t):
+            raise InputError(f"t: expected a finite time in seconds, got {t_s!r}")
+        if self._t_prev is not None:
+            if not t > self._t_prev:
+                raise InputError(f"t = {t!r} s: expected a time after the previous row's "
+                                 f"{self._t_prev!r} s")
+            if t - self._t_prev > MAX_STEP_S:
+                raise InputError(
+                    f"t = {t!r} s: {t - self._t_prev:.6g} s after the previous row (more than "
+                    f"{MAX_STEP_S:.0e} s: a bad time stamp?)"
+                )
+        try:
+            q = np.asarray(q_wxyz, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"q: expected 4 numbers w x y z, got {q_wxyz!r}") from None
+        if q.shape != (4,):
+            raise InputError(f"q: expected 4 numbers w x y z, got shape {q.shape}")
+        norm = float(np.sqrt(q @ q))
+        if not math.isfinite(norm) or abs(norm - 1.0) > NORM_TOLERANCE:
+            raise InputError(
+                f"q: expected a unit quaternion (norm 1 within {NORM_TOLERANCE}), got norm {norm:.6g}"
+            )
+        return t, tuple((q / norm).tolist())
+
+    def _start(self, t: float, q: tuple[float, ...], z: tuple[float, float, float]) -> None:
+        self.t0_s = t
+        self.matcher.push(0.0, z)
+        psi = self.matcher.nearest_phase(z)
+        self._step_dmp(0.0, psi)
+        self._psi = psi
+        cq = self.model.phase_output(self._state, self._rate)[0]
+        r = quat.log(quat.multiply(np.asarray(q), quat.conjugate(cq)))
+        self._blend = tuple(map(float, r))
+        size = 2.0 * float(np.linalg.norm(r))  # the rotation angle
+        self._blend_t0 = t
+        self._blend_s = max(
+            BLEND_MIN_CYCLES * self.period_s, 1.5 * size / (BLEND_SPEED * self.max_speed)
+        )
+
+    def _advance(self, t: float, z: tuple[float, float, float]) -> None:
+        t_prev = self._t_prev - self.t0_s
+        t_rel = t - self.t0_s
+        dt = t_rel - t_prev
+        m = self.matcher
+        period = self.rhythm_period_s
+        if dt > max(0.25 * period, 20.0 * m.step_s if m.step_s == m.step_s else 0.0):
+            m.reset()  # a window must not interpolate across the gap
+            self._est = self._raw = None
+            self._rates.clear()
+            self._next_update = -math.inf
+        start = self._psi
+        self._play(t_prev, dt)
+        self._step_dmp(start, self._psi - start)
+        self._psi %= TWO_PI
+        m.push(t_rel, z)
+        if t_rel >= self._next_update:
+            self._update(t_rel)
+
+    def _play(self, t0: float, dt: float) -> None:
+        """Integrate the played phase and its rate from ``t0`` over ``dt`` seconds (relative to
+        the first row)."""
+        period = TWO_PI / max(self._rate, self._keep, self._omega_m * FREQUENCY_RANGE[0])
+        h = min(dt, period / PLAY_SUBSTEPS)
+        n = int(math.ceil(dt / h - 1e-9))
+        limit = int(MAX_GAP_CYCLES * PLAY_SUBSTEPS)
+        steps = min(n, limit)
+        psi, rate = self._psi, self._rate
+        done = 0.0
+        for i in range(steps):
+            hi = h if i < steps - 1 or n > steps else dt - done
+            target = self._target(t0 + done, done, psi)
+            a = SLEW * max(rate, target, self._keep) ** 2 * hi
+            new = rate + min(max(target - rate, -a), a)
+            psi += 0.5 * (rate + new) * hi
+            rate = new
+            done += hi
+        if done < dt:  # a long gap: the rest at the rate reached (at rest, or the kept rhythm)
+            psi += rate * (dt - done)
+        self._psi, self._rate = psi, rate
+
+    def _target(self, t: float, into: float, psi: float) -> float:
+        """The rate the phase is slewed towards at time ``t`` (``into`` seconds after the last
+        row), the played phase being ``psi``."""
+        est = self._est
+        silent = into > 0.5 * self.rhythm_period_s  # no input for half a period
+        if self._stopped or silent:
+            return 0.0 if self.on_stop == "hold" else self._keep
+        if est is None or not self._drives(est) or t - est.t_end > 0.5 * TWO_PI / est.omega:
+            return self._keep
+        error = (est.psi + est.omega * (t - est.t_end) - psi + math.pi) % TWO_PI - math.pi
+        want = est.omega * (1.0 + LOOP_GAIN * error)
+        return min(max(want, 0.0), 2.0 * est.omega, self._cap)
+
+    def _drives(self, est: CycleMatch) -> bool:
+        if est.whole:
+            return est.r2 >= USE_R2 and 0.25 <= est.gain <= 4.0
+        return est.residual <= START_RESIDUAL
+
+    def _update(self, t: float) -> None:
+        m = self.matcher
+        self._updates += 1
+        est = self._est
+        new = None
+        raw = self._raw
+        if raw is not None and raw.whole and raw.r2 >= USE_R2:
+            new = m.match(around=raw.omega)
+        if new is None or new.r2 < LOCK_R2 or self._updates % GLOBAL_EVERY == 0:
+            wide = m.match()
+            if wide is not None and (new is None or wide.r2 > new.r2 + 0.02):
+                new = wide
+        if m.seen_s < START_CYCLES * self.period_s:
+            # Until a cycle of the slowest rhythm has been seen, a start-up match at the model's
+            # frequency competes on its residual (uncentred, so the stricter of the two): a
+            # harmonic can explain much of a short past.
+            start = m.start_match()
+            if start is not None and (
+                new is None or new.r2 < USE_R2 or start.residual < new.residual
+            ):
+                new = start
+        if new is not None:
+            self._raw = new
+            if new.whole and new.r2 >= LOCK_R2:
+                if self._rates and abs(new.omega / self._rates[-1][1] - 1.0) > LOCK_STEADY:
+                    self._rates.clear()  # another rhythm, not a drift of this one
+                self._rates.append((new.t_end, new.omega))
+                while self._rates and self._rates[0][0] < t - TWO_PI / new.omega:
+                    self._rates.popleft()
+            if new.whole:
+                new = self._trended(new)
+                if self._drives(new):
+                    self._keep = new.omega
+            self._est = new
+        spread, covered = m.motion(0.5 * self.rhythm_period_s)
+        still = covered >= 0.4 * self.rhythm_period_s and spread <= self._still
+        if not still and spread != math.inf:
+            self._moving_seen = True
+        self._stopped = still
+        rate = self._est.omega if self._est is not None else self._omega_m
+        self._next_update = t + TWO_PI / rate / UPDATES_PER_CYCLE
+
+    def _trended(self, est: CycleMatch) -> CycleMatch:
+        """The estimate carried to its window's end on a changing rhythm: a window's frequency
+        is its mean over the window (half a window late) and its phase lags the end by ``dOmega/dt
+        W^2 / 12`` (a straight line fitted to a parabola), with ``dOmega/dt`` the slope of the
+        last cycle's estimates (the correction held within a quarter of the frequency)."""
+        rates = self._rates
+        window = TWO_PI / est.omega
+        if len(rates) < 6 or rates[-1][0] - rates[0][0] < 0.5 * window:
+            return est
+        t = np.fromiter((r[0] for r in rates), float, len(rates))
+        w = np.fromiter((r[1] for r in rates), float, len(rates))
+        t = t - t.mean()
+        w = w - w.mean()
+        slope = float(t @ w / (t @ t))
+        if float(np.std(w - slope * t)) > TREND_SCATTER * est.omega:
+            return est  # not a smooth drift (an estimate still settling)
+        change = min(max(slope * 0.5 * window, -0.25 * est.omega), 0.25 * est.omega)
+        slope = change / (0.5 * window)
+        return replace(
+            est,
+            omega=est.omega + change,
+            psi=(est.psi + TREND_PHASE * slope * window * window) % TWO_PI,
+        )
+
+    @property
+    def rhythm_period_s(self) -> float:
+        """The input rhythm's period (s): the estimate's, or the model's before one."""
+        est = self._est
+        if est is not None and est.whole and self._drives(est):
+            return TWO_PI / est.omega
+        return self.period_s
+
+    @property
+    def frequency_hz(self) -> float:
+        """The rate the model's phase is played at (cycles per second; 0 at rest)."""
+        return self._rate / TWO_PI
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the input has been still for half a period."""
+        return self._stopped
+
+    def _track_lock(self, t: float) -> None:
+        est = self._est
+        locked = False
+        if est is not None and est.whole and not self._stopped:
+            age = (t - self.t0_s) - est.t_end
+            phase_error = abs(
+                (est.psi + est.omega * age - self._psi + math.pi) % TWO_PI - math.pi
+            )
+            locked = (
+                est.r2 >= LOCK_R2
+                and LOCK_GAIN[0] <= est.gain <= LOCK_GAIN[1]
+                and est.residual <= LOCK_RESIDUAL
+                and est.samples_per_cycle >= LOCK_SAMPLES
+                and age <= 0.125 * TWO_PI / est.omega
+                and phase_error <= LOCK_PHASE
+                and abs(self._rate / est.omega - 1.0) <= LOCK_STEADY
+                and t - self._blend_t0 >= self._blend_s
+                and self._steady(est)
+            )
+        if locked:
+            self.locked_rows += 1
+            if not self.locked:
+                self.locked_since_s = t
+                if self.first_locked_s is None:
+                    self.first_locked_s = t
+                self.lock_changes += 1
+        elif self.locked:
+            self.last_unlocked_s = t
+            self.locked_since_s = None
+            self.lock_changes += 1
+        self.locked = locked
+
+    def _steady(self, est: CycleMatch) -> bool:
+        rates = self._rates
+        half = 0.5 * TWO_PI / est.omega
+        if len(rates) < 4 or rates[-1][0] - rates[0][0] < 0.9 * half:
+            return False
+        recent = [w for t, w in rates if t >= rates[-1][0] - half]
+        return max(recent) <= (1.0 + LOCK_STEADY) * min(recent)
+
+    # -- the DMP ----------------------------------------------------------------------------------
+    def _step_dmp(self, start: float, advance: float) -> None:
+        """Step the DMP in phase from ``start`` by ``advance`` rad (>= 0)."""
+        if not advance > 0.0:
             return
         limit = TWO_PI * MAX_GAP_CYCLES
+        end = start + advance
         if advance > limit:
             advance = limit + (advance - limit) % TWO_PI
         n = max(1, math.ceil(advance / PHASE_STEP))
+        first = (end - advance) % TWO_PI
         if self._stepper is not None:
-            self._stepper(end - advance, advance / (2 * n), n, advance / n)
+            self._stepper(first, advance / (2 * n), n, advance / n)
             self._state = self._state_array.tolist()
             return
         self._state = self.model.phase_step(
-            self._state, self._forcing(end - advance, advance / (2 * n), 2 * n + 1), advance / n
+            self._state, self._forcing(first, advance / (2 * n), 2 * n + 1), advance / n
         )
 
     def _forcing(self, first: float, spacing: float, count: int) -> list[list[float]]:
@@ -301,91 +545,40 @@ class Follower:
             rows.append([table[lo + c] + a * (table[lo + d + c] - table[lo + c]) for c in range(d)])
         return rows
 
-    def _update_alignment(self) -> None:
-        osc = self.oscillator
-        series = osc.series[1:]  # O_c: U(phi) = Re sum O_c e^{i c phi}
-        if not self._aligned:
-            if float(np.sum(np.abs(series) ** 2)) < ALIGN_FROM * self._model_energy:
-                return
-            self._aligned = True
-            self._history.clear()  # the phase jumps to the model's once: no rate across it
-        score = np.real((np.conj(series) * self._model_series) @ self._shifts)
-        j = int(np.argmax(score))
-        y0, y1, y2 = score[j - 1], score[j], score[(j + 1) % len(score)]
-        denom = y0 - 2.0 * y1 + y2
-        frac = 0.5 * (y0 - y2) / denom if denom < 0.0 else 0.0
-        delta = self._shift_grid[j] + frac * (TWO_PI / len(score))
-        # Keep delta continuous (unwrapped) so the forcing phase does not jump by 2 pi.
-        self._delta = self._delta + (delta - self._delta + math.pi) % TWO_PI - math.pi
-
-    def _update_trim(self, u: float, cycles: float) -> None:
-        """Refine the offset on the input itself: a slow loop drives ``u - u_m(psi)`` towards 0
-        along ``u_m'(psi)`` (least squares over about a period), removing the bias the
-        oscillator's own phase ripple leaves in the waveform match."""
-        if not self._aligned:
-            return
-        psi = self.oscillator.phi + self._delta + self._trim
-        x = (psi % TWO_PI) * self._wave_scale
-        j = int(x)
-        a = x - j
-        u_m = self._wave[j] + a * (self._wave[j + 1] - self._wave[j])
-        slope = self._wave_slope[j] + a * (self._wave_slope[j + 1] - self._wave_slope[j])
-        change = TRIM_RATE * cycles * (u - u_m) * slope / self._slope_energy
-        self._trim += min(max(change, -MAX_TRIM_STEP), MAX_TRIM_STEP)
-
-    def _track_lock(self, u: float, error: float, cycles: float) -> None:
-        # Exponential averages over about one model period.
-        a = min(1.0, cycles)
-        self._error_var += a * (error * error - self._error_var)
-        self._input_var += a * (u * u - self._input_var)
-        locked = self._aligned and self._error_var < LOCK_ERROR * self._input_var
-        if not locked:
-            self.locked_since_s = None
-        elif self.locked_since_s is None and self._t_prev is not None:
-            self.locked_since_s = self._t_prev
-
     # -- output -----------------------------------------------------------------------------------
-    @property
-    def frequency_hz(self) -> float:
-        """The rhythm's frequency: the model phase's mean rate over the last period (the
-        oscillator's own Omega lags a changing frequency; the phase it plays does not), or the
-        oscillator's Omega before a period has passed."""
-        h = self._history
-        if len(h) < 5 or h[-1][0] - h[0][0] < 1.5 * self.period_s:
-            return self.oscillator.big_omega / (TWO_PI * self.period_s)
-        (t0, p0), (t1, p1) = h[0], h[len(h) // 2]
-        t2, p2 = self._t_prev, self._psi_now
-        # The mean rates over the last two periods (whole cycles: the coupling's ripple within a
-        # cycle averages out), extrapolated linearly to now: a rhythm that speeds up is not
-        # reported half a period late.
-        first, second = (p1 - p0) / (t1 - t0), (p2 - p1) / (t2 - t1)
-        rate = second + (second - first) * 0.5 * (t2 - t1) / (0.5 * (t2 - t0))
-        lo, hi = FREQUENCY_RANGE
-        return min(max(rate, lo * TWO_PI / self.period_s), hi * TWO_PI / self.period_s) / TWO_PI
-
     def _output(self, t_s: float) -> FollowState:
-        frequency = self.frequency_hz
-        big_omega = TWO_PI * frequency  # rad/s
-        phase = self.oscillator.phi + self._delta + self._trim
-        q, omega, p = self.model.phase_output(self._state, big_omega)
+        rate = self._rate
+        phase = self._psi
+        q, omega, p = self.model.phase_output(self._state, rate)
         if self.lead_s > 0.0:
-            ahead = phase + big_omega * self.lead_s
+            ahead = phase + rate * self.lead_s
             now_q, _, now_p = self._cycle_at(phase)
             then_q, then_w, then_p = self._cycle_at(ahead)
             offset = quat.multiply(q, quat.conjugate(now_q))  # the state's offset to the cycle
             q = quat.multiply(offset, then_q)
-            omega = quat.rotate_vectors(offset, big_omega * then_w)
+            omega = quat.rotate_vectors(offset, rate * then_w)
             if p is not None and now_p is not None and then_p is not None:
                 p = p + then_p - now_p
             phase = ahead
+        s = (t_s - self._blend_t0) / self._blend_s
+        if s < 1.0:
+            b = 1.0 - s * s * (3.0 - 2.0 * s)
+            db = -6.0 * s * (1.0 - s) / self._blend_s
+            r = self._blend
+            y = (b * r[0], b * r[1], b * r[2])
+            turn = np.array(scalar.exp_times(y, (1.0, 0.0, 0.0, 0.0)))
+            q = quat.multiply(turn, q)
+            omega = np.array(
+                scalar.tangent_angular_velocity(y, (db * r[0], db * r[1], db * r[2]))
+            ) + quat.rotate_vectors(turn, omega)
         return FollowState(
             t_s=t_s,
             phase=phase % TWO_PI,
-            frequency_hz=frequency,
+            frequency_hz=rate / TWO_PI,
             q_wxyz=q,
             omega=omega,
             p_xyz=p,
-            locked=self.locked_since_s is not None,
+            locked=self.locked,
             stiffness=None if self._stiffness_xi is None else self._stiffness_at(phase),
         )
 
@@ -414,3 +607,16 @@ class Follower:
         if self._cycle_p is not None:
             p = (1.0 - a) * self._cycle_p[j] + a * self._cycle_p[j1]
         return q, w, p
+
+
+def _least_half_spread(zeta: np.ndarray) -> float:
+    """The least RMS deviation from its mean over any half cycle of a cycle ``zeta`` (n, 3)."""
+    n = len(zeta)
+    step = max(1, n // 64)
+    half = n // 2
+    doubled = np.vstack([zeta, zeta])
+    best = math.inf
+    for i in range(0, n, step):
+        part = doubled[i : i + half]
+        best = min(best, math.sqrt(float(np.sum(np.var(part, axis=0)))))
+    return best
