@@ -1,11 +1,12 @@
-"""Following a live rhythm (issue 14): accuracy, frequency tracking, throughput, latency, pacing.
+"""Following a live rhythm: continuity, start-up, lock honesty, rates, throughput and latency.
 
-    python bench/follow.py [--real ../shared/real_data]
+    python bench/follow.py [--real ../shared/real_data] [--quick]
 
-Prints the issue's table. Accuracy figures are RMS geodesic errors of the followed output to the
-live input after a 5 s lock-in, divided by the best fixed-period replay (period and phase offset
-searched); speeds are whole processes through real pipes, next to a baseline measured in the same
-run (a Python process that echoes each line it reads, flushed).
+Prints the table of the README's follow section. Accuracy figures are in radians of geodesic
+distance to the live input (or, for phase, in % of the cycle); the drift figures are divided by
+the best fixed-period replay searched over periods and phase offsets; speeds are whole processes
+through real pipes, next to a baseline measured in the same run (a Python process that echoes
+each line it reads, flushed).
 """
 
 from __future__ import annotations
@@ -33,10 +34,23 @@ ECHO = [
     "-c",
     "import sys\nfor l in sys.stdin:\n    sys.stdout.write(l); sys.stdout.flush()",
 ]
+PERIOD = 2.0
+MOTION = synthetic.wiping(period_s=PERIOD)
 
 
 def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x))))
+
+
+def model_of(method: str = "rmp"):
+    t0 = np.arange(400) / 200.0
+    return pdmp.fit((t0, MOTION.q_wxyz(t0)), method=method, period=PERIOD)
+
+
+def run(model, t: np.ndarray, q: np.ndarray, **kwargs):
+    follower = pdmp.Follower(model, **kwargs)
+    out = [follower.step(a, b) for a, b in zip(t.tolist(), q, strict=True)]
+    return follower, out
 
 
 def best_fixed(replay, t: np.ndarray, q: np.ndarray, periods: np.ndarray) -> float:
@@ -48,33 +62,109 @@ def best_fixed(replay, t: np.ndarray, q: np.ndarray, periods: np.ndarray) -> flo
     return best
 
 
+def readme_example() -> tuple[float, float]:
+    """Largest output step over the input's largest, and the largest speed over the model's."""
+    model = pdmp.fit(pdmp.read_trajectory(ROOT / "sample_data" / "wiping.csv"), method="qp")
+    demo = pdmp.read_trajectory(ROOT / "sample_data" / "wiping.bag", topic="/ee_pose")
+    follower, out = run(model, demo.t_s, demo.q_wxyz)
+    got = np.array([o.q_wxyz for o in out])
+    step_out = quat.geodesic_distance(got[1:], got[:-1]).max()
+    step_in = quat.geodesic_distance(demo.q_wxyz[1:], demo.q_wxyz[:-1]).max()
+    speed = max(float(np.linalg.norm(o.omega)) for o in out)
+    return step_out / step_in, speed / follower.max_speed
+
+
+def self_follow() -> tuple[float, float]:
+    """Max error from cycle 2 on and max frequency error after cycle 1, over 8 start phases and
+    both methods, on the model's own cycle at its frequency (100 Hz)."""
+    err = freq = 0.0
+    t = np.arange(12 * 100) / 100.0
+    for method in ("rmp", "qp"):
+        model = model_of(method)
+        cycle = model.rollout(n_samples=2048, dt=PERIOD / 2048).q_wxyz
+        for start in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
+            idx = ((2 * np.pi * t / PERIOD + start) / (2 * np.pi) * 2048).astype(int) % 2048
+            q = cycle[idx]
+            _, out = run(model, t, q)
+            got = np.array([o.q_wxyz for o in out])
+            later = t >= PERIOD
+            err = max(err, float(quat.geodesic_distance(got[later], q[later]).max()))
+            f = np.array([o.frequency_hz for o in out])[later]
+            freq = max(freq, float(np.max(np.abs(f * PERIOD - 1.0))))
+    return err, 100 * freq
+
+
+def steady_phase() -> float:
+    """Phase error RMS in % of the cycle, 10-40 s of an exact rhythm at another phase."""
+    t = np.arange(4000) / 100.0
+    true = 2 * np.pi * t / PERIOD + 2.0
+    _, out = run(model_of(), t, MOTION.q_at_phase(true))
+    phase = np.array([o.phase for o in out])
+    late = t > 10.0
+    return 100 * rms(np.angle(np.exp(1j * (phase - true)))[late]) / (2 * np.pi)
+
+
+def cold(speed: float) -> float:
+    """Cycles of a rhythm ``speed`` times the model's until the frequency is within 2 % for good."""
+    t = np.arange(3000) / 100.0
+    _, out = run(model_of(), t, MOTION.q_at_phase(2 * np.pi * speed * t / PERIOD + 1.0))
+    f = np.array([o.frequency_hz for o in out]) * PERIOD / speed
+    off = np.flatnonzero(np.abs(f - 1.0) > 0.02)
+    return float(t[off[-1] + 1] * speed / PERIOD) if len(off) else 0.0
+
+
+def stop() -> tuple[float, float]:
+    """Cycles after the rhythm stops until the output is at rest, and until ``locked`` = 0."""
+    t = np.arange(3000) / 100.0
+    q = MOTION.q_at_phase(2 * np.pi * np.minimum(t, 15.0) / PERIOD + 1.0)
+    _, out = run(model_of(), t, q)
+    after = t > 15.0
+    speed = np.array([np.linalg.norm(o.omega) for o in out])[after]
+    locked = np.array([o.locked for o in out])[after]
+    rest = t[after][np.flatnonzero(speed > 1e-9)[-1] + 1] if (speed > 1e-9).any() else 15.0
+    unlocked = t[after][np.argmax(~locked)]
+    return (rest - 15.0) / PERIOD, (unlocked - 15.0) / PERIOD
+
+
+def false_locks() -> str:
+    rng = np.random.default_rng(7)
+    t = np.arange(3000) / 100.0
+    base = np.tile(MOTION.q_wxyz(np.array([0.3])), (len(t), 1))
+    cases = {
+        "constant": base,
+        "noise": quat.normalize(rng.normal(size=(len(t), 4))),
+        "reversed": MOTION.q_at_phase(-2 * np.pi * t / PERIOD),
+    }
+    counts = {k: sum(o.locked for o in run(model_of(), t, q)[1]) for k, q in cases.items()}
+    slow = np.arange(0.0, 60.0, 0.4)  # a 2x rhythm at 2.5 rows a cycle
+    _, out = run(model_of(), slow, MOTION.q_at_phase(4 * np.pi * slow / PERIOD))
+    counts["undersampled"] = sum(o.locked for o in out)
+    return ", ".join(f"{k} {v}" for k, v in counts.items()) + " locked rows"
+
+
+def learn_at(rate: float) -> float:
+    """``--learn`` on a clean 10-cycle rhythm at ``rate`` Hz: RMS over the last 3 cycles."""
+    from pdmp_cli.core.learn import OnlineLearner
+
+    t = np.arange(int(10 * PERIOD * rate)) / rate
+    q = MOTION.q_wxyz(t)
+    learner = OnlineLearner(1.8, "rmp")
+    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
+    last3 = t >= 7 * PERIOD
+    with np.errstate(all="ignore"):
+        return rms(quat.geodesic_distance(out[last3], q[last3]))
+
+
 def synthetic_drift() -> tuple[float, float, float]:
-    motion = synthetic.wiping(period_s=2.0)
-    t0 = np.arange(400) / 200.0
-    model = pdmp.RmpDmp().fit((t0, motion.q_wxyz(t0)), period=2.0)
-    rate = 100.0
-    t = np.arange(int(60 * rate)) / rate
+    t = np.arange(6000) / 100.0
     freq = 0.5 * (1.0 + 0.25 * np.sin(2 * np.pi * t / 20.0))
-    q = motion.q_at_phase(2 * np.pi * np.cumsum(freq) / rate + 1.3)
-    follower = pdmp.Follower(model)
-    got = np.array([follower.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
+    q = MOTION.q_at_phase(2 * np.pi * np.cumsum(freq) / 100.0 + 1.3)
+    _, out = run(model_of(), t, q)
+    got = np.array([o.q_wxyz for o in out])
     after = t >= 5.0
     err = rms(quat.geodesic_distance(got[after], q[after]))
-    fixed = best_fixed(motion.q_at_phase, t[after], q[after], np.linspace(1.6, 2.4, 41))
+    fixed = best_fixed(MOTION.q_at_phase, t[after], q[after], np.linspace(1.6, 2.4, 41))
     return err, fixed, err / fixed
-
-
-def chirp() -> float:
-    motion = synthetic.wiping(period_s=1.0)
-    t0 = np.arange(400) / 400.0
-    model = pdmp.RmpDmp().fit((t0, motion.q_wxyz(t0)), period=1.0)
-    t = np.arange(40 * 200) / 200.0
-    freq = 0.8 + 0.4 * t / 40.0
-    q = motion.q_at_phase(2 * np.pi * np.cumsum(freq) / 200.0 + 0.7)
-    follower = pdmp.Follower(model)
-    f = np.array([follower.step(a, b).frequency_hz for a, b in zip(t, q, strict=True)])
-    late = t > 10.0
-    return float(np.max(np.abs(f[late] - freq[late]) / freq[late]))
 
 
 def real_drift(real: Path) -> tuple[float, float, float] | None:
@@ -83,8 +173,8 @@ def real_drift(real: Path) -> tuple[float, float, float] | None:
         return None
     demo = pdmp.read_trajectory(csv, drop_invalid=True, start=36.0, end=44.0)
     model = pdmp.fit(demo, method="rmp")  # the best fixed-period model of the window
-    follower = pdmp.Follower(model)
-    got = np.array([follower.step(a, b).q_wxyz for a, b in zip(demo.t_s, demo.q_wxyz, strict=True)])
+    _, out = run(model, demo.t_s, demo.q_wxyz)
+    got = np.array([o.q_wxyz for o in out])
     after = demo.t_s >= 2.0  # ~5 cycles of this 0.4 s rhythm
     err = rms(quat.geodesic_distance(got[after], demo.q_wxyz[after]))
     cycle = model.rollout(n_samples=1024, dt=model.period_ / 1024).q_wxyz
@@ -99,25 +189,11 @@ def real_drift(real: Path) -> tuple[float, float, float] | None:
     return err, fixed, err / fixed
 
 
-def learn() -> float:
-    from pdmp_cli.core.learn import OnlineLearner
-
-    motion = synthetic.wiping(period_s=2.0)
-    t = np.arange(2000) / 100.0
-    q = motion.q_wxyz(t)
-    learner = OnlineLearner(1.8, "rmp")
-    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
-    last3 = t >= 14.0
-    return rms(quat.geodesic_distance(out[last3], q[last3]))
-
-
 def rows_file(tmp: Path, seconds: float = 200.0, rate: float = 500.0) -> tuple[Path, Path, int]:
-    motion = synthetic.wiping(period_s=2.0)
-    t0 = np.arange(400) / 200.0
     model = tmp / "m.json"
-    pdmp.save_model(pdmp.RmpDmp().fit((t0, motion.q_wxyz(t0)), period=2.0), model)
+    pdmp.save_model(model_of(), model)
     t = np.arange(int(seconds * rate)) / rate
-    q = motion.q_at_phase(2 * np.pi * 0.55 * t)
+    q = MOTION.q_at_phase(2 * np.pi * 0.55 * t)
     data = tmp / "rows.csv"
     np.savetxt(
         data,
@@ -128,6 +204,37 @@ def rows_file(tmp: Path, seconds: float = 200.0, rate: float = 500.0) -> tuple[P
         fmt="%.9f",
     )
     return model, data, len(t)
+
+
+def same_bytes(tmp: Path, model: Path) -> str:
+    """Whether ``cat FILE | pdmp follow MODEL -`` writes what ``pdmp follow MODEL FILE`` does,
+    for the layouts of the tests: header units, a two-row header, epoch nanoseconds."""
+    t = np.arange(600) / 100.0
+    q = MOTION.q_wxyz(t)
+    layouts = {
+        "t_ms": ("t_ms,qw,qx,qy,qz", [f"{v:.3f}" for v in 1e3 * t], ","),
+        "two-row": ("Time (s);Orientation;;;;Extra\n;W;X;Y;Z;e", [f"{v:.6f}" for v in t], ";"),
+        "epoch ns": (
+            "t,qw,qx,qy,qz",
+            [str(1_700_000_000_000_000_000 + round(v * 1e9)) for v in t],
+            ",",
+        ),
+    }
+    verdict = []
+    for name, (header, stamps, sep) in layouts.items():
+        extra = [";0"] if name == "two-row" else [""]
+        body = "\n".join(
+            sep.join([s, *(f"{v:.12f}" for v in row)]) + extra[0]
+            for s, row in zip(stamps, q, strict=True)
+        )
+        path = tmp / f"{name.replace(' ', '_')}.csv"
+        path.write_text(header + "\n" + body + "\n")
+        a = subprocess.run([*PDMP, "follow", str(model), str(path)], capture_output=True)
+        with open(path, "rb") as fh:
+            b = subprocess.run([*PDMP, "follow", str(model), "-"], stdin=fh, capture_output=True)
+        same = a.returncode == 0 and a.stdout == b.stdout
+        verdict.append(f"{name} {'same' if same else 'DIFFER'}")
+    return ", ".join(verdict)
 
 
 def throughput(cmd: list[str], data: Path, n: int) -> float:
@@ -159,69 +266,95 @@ def latency(cmd: list[str], data: Path, rows: int = 2000) -> tuple[float, float]
     return 1e3 * statistics.median(times), 1e3 * times[int(0.99 * len(times))]
 
 
-def pacing(model: Path) -> str:
-    res = subprocess.run(
-        [*PDMP, "generate", str(model), "--duration", "20", "--rate", "500", "--realtime"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        check=True,
-    )
-    return next(line for line in res.stderr.splitlines() if "paced" in line).removeprefix("pdmp: ")
-
-
 def row(*cells: str) -> None:
-    print("| " + " | ".join(cells) + " |")
+    print("| " + " | ".join(cells) + " |", flush=True)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--real", type=Path, default=ROOT.parent / "shared" / "real_data")
     args = ap.parse_args()
-    err, fixed, ratio = synthetic_drift()
     row("figure", "must", "goal", "measured")
     row("---", "---", "---", "---")
-    drift = "follow ±25 % drift, RMS after 5 s ÷ best fixed replay"
-    row(drift, "≤ 0.5", "≤ 0.1", f"{ratio:.3f} ({err:.3g} / {fixed:.3g} rad)")
+    ratio, speed = readme_example()
+    row(
+        "README example: largest output step ÷ the input's largest step",
+        "≤ 2",
+        "≤ 1.2",
+        f"{ratio:.3f} (largest speed {speed:.3f}× the model's)",
+    )
+    err, freq = self_follow()
+    row(
+        "self-follow from 8 start phases, both methods: max error from cycle 2 on",
+        "≤ 0.05 rad",
+        "≤ 0.01",
+        f"{err:.4f} rad",
+    )
+    row(
+        "frequency error on an exact-frequency input after cycle 1 (max)",
+        "≤ 1 %",
+        "≤ 0.2 %",
+        f"{freq:.3f} %",
+    )
+    row(
+        "phase error, steady state, RMS (% of the cycle)",
+        "≤ 1 %",
+        "≤ 0.3 %",
+        f"{steady_phase():.4f} %",
+    )
+    row(
+        "cold start at 0.5× / 2×: cycles until the frequency is within 2 %",
+        "≤ 3",
+        "≤ 2",
+        f"{cold(0.5):.2f} / {cold(2.0):.2f}",
+    )
+    rest, unlocked = stop()
+    row(
+        "the rhythm stops: cycles until at rest; until `locked` = 0",
+        "≤ 1; ≤ 1",
+        "≤ 0.5",
+        f"{rest:.2f}; {unlocked:.2f}",
+    )
+    row(
+        "`locked` on constant / noise / reversed / undersampled input",
+        "never",
+        "never",
+        false_locks(),
+    )
+    rates = ", ".join(f"{r:g} Hz {learn_at(r):.3g}" for r in (20.0, 100.0, 1000.0, 5000.0))
+    row(
+        "`--learn` on a clean cycle, RMS over the last 3 of 10 cycles (rad)",
+        "≤ 0.02 each",
+        "≤ 0.005",
+        rates,
+    )
+    err, fixed, ratio = synthetic_drift()
+    row(
+        "drift ±25 %: RMS after 5 s ÷ best fixed replay",
+        "≤ 0.5",
+        "≤ 0.1",
+        f"{ratio:.3f} ({err:.3g} / {fixed:.3g} rad)",
+    )
     real = real_drift(args.real)
-    broad = "follow on a real drifting recording (BROAD 36-44 s) ÷ best fixed model"
+    broad = "real drift (BROAD trial 07, 36–44 s) ÷ the best fixed model of the window"
     if real is None:
         row(broad, "≤ 1.0", "≤ 0.5", f"not run: {args.real} absent")
     else:
         row(broad, "≤ 1.0", "≤ 0.5", f"{real[2]:.3f} ({real[0]:.3g} / {real[1]:.3g} rad)")
-    chirp_error = 100 * chirp()
-    row(
-        "chirp 0.8 → 1.2 Hz, max relative frequency error after 10 s",
-        "≤ 2 %",
-        "≤ 0.5 %",
-        f"{chirp_error:.2f} %",
-    )
     with tempfile.TemporaryDirectory() as d:
         model, data, n = rows_file(Path(d))
+        row("stdin vs file: same bytes", "same", "", same_bytes(Path(d), model))
         echo = throughput(ECHO, data, n)
         ours = throughput([*PDMP, "follow", str(model), "-"], data, n)
-        row(
-            f"`pdmp follow` rows per second through a pipe ({n} rows, whole process)",
-            "≥ 20,000",
-            "≥ 100,000",
-            f"{ours:,.0f} (echo baseline {echo:,.0f}: {ours / echo:.3f}×)",
-        )
         med, p99 = latency([*PDMP, "follow", str(model), "-"], data)
         emed, ep99 = latency(ECHO, data)
         row(
-            "latency, one row in to its row out, median / p99",
-            "≤ 2 / 10 ms",
-            "≤ 0.3 / 2 ms",
-            f"{med:.3f} / {p99:.3f} ms (echo {emed:.3f} / {ep99:.3f} ms)",
+            f"rows/s through a pipe ({n:,} rows at 500 Hz, whole process); latency median / p99",
+            "≥ 20k; ≤ 2 ms",
+            "100k; 0.5 ms",
+            f"{ours:,.0f} (echo {echo:,.0f}); {med:.3f} / {p99:.3f} ms (echo {emed:.3f} / "
+            f"{ep99:.3f})",
         )
-        row(
-            "`--learn` on a clean 10-cycle demo, RMS over the last 3 cycles",
-            "≤ 0.02 rad",
-            "≤ 0.005",
-            f"{learn():.4f} rad (RMP, started 10 % off the period)",
-        )
-        print()
-        print(f"generate --realtime at 500 Hz for 20 s: {pacing(model)}")
 
 
 if __name__ == "__main__":

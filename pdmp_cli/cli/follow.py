@@ -73,9 +73,6 @@ LEARN_FLAGS = {p.name: p.flag for p in LEARN_OPTIONS}
 MAX_COLLECTED_ROWS = 20_000_000
 """Most rows kept in memory for an output that is not streamed (a recording, TUM)."""
 
-NORM_TOLERANCE = 0.01
-"""An input quaternion whose norm is farther than this from 1 is a bad row (as for files)."""
-
 HELP = paragraphs(
     """Follow a live rhythm: the adaptive oscillator locks onto the input's phase and frequency
 and drives the model, which reproduces its cycle in step with it.
@@ -147,12 +144,11 @@ def follow_command(
     import itertools
 
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.follow import Follower
     from pdmp_cli.io import model_json
     from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
 
-    defaults = {p.name: p.default for p in FOLLOW_OPTIONS}
-    k, m, eta, lead = (settings.get(n, defaults[n]) for n in ("k", "m", "eta", "lead"))
+    lead = settings.get("lead", 0.0)
+    on_stop = getattr(settings.get("on_stop"), "value", settings.get("on_stop")) or "hold"
     if learn:
         if model is not None and source == "-":
             model, source = None, model  # the one positional is the input
@@ -166,10 +162,11 @@ def follow_command(
                 "(it adapts from there)",
                 param_hint="--period",
             )
-        if "lead" in settings:
-            raise typer.BadParameter(
-                "applies to a fitted model, not to --learn", param_hint="--lead"
-            )
+        for key, flag in (("lead", "--lead"), ("on_stop", "--on-stop")):
+            if key in settings:
+                raise typer.BadParameter(
+                    "applies to a fitted model, not to --learn", param_hint=flag
+                )
     else:
         if model is None:
             raise typer.BadParameter(
@@ -180,6 +177,8 @@ def follow_command(
             raise typer.BadParameter("applies with --learn", param_hint=given or "--save-model")
     if learning.get("checkpoint") is not None and save_model is None:
         raise typer.BadParameter("writes --save-model: give it", param_hint="--checkpoint")
+    output_path = None if output.is_stdout(output_path) else output_path
+    _check_save_model(save_model, output_path)
     live = source == "-"
     if live:
         refuse_recording_options(
@@ -193,17 +192,29 @@ def follow_command(
     output.refuse_overwrite(output_path, model, None if live else source)
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
-    if m < 1:
-        raise typer.BadParameter("follow needs at least one harmonic (M >= 1)", param_hint="--m")
     if learn:
         from pdmp_cli.core.learn import OnlineLearner
 
+        if learning.get("method") == "spd":
+            raise typer.BadParameter(
+                "--learn learns an orientation rhythm (rmp, qp); an spd profile is fitted from "
+                "a file with pdmp fit --method spd",
+                param_hint="--method",
+            )
+        if learning.get("m", 10) < 1:
+            raise typer.BadParameter(
+                "--learn needs at least one harmonic (M >= 1)", param_hint="--m"
+            )
         hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
+        gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}
         follower = OnlineLearner(
-            learning["period"], learning.get("method", "rmp"), k=k, m=m, eta=eta, **hyper
+            learning["period"], learning.get("method", "rmp"), **gains, **hyper
         )
         pose = False
+        period_of = lambda: follower.learned_period_s  # noqa: E731
     else:
+        from pdmp_cli.core.follow import Follower
+
         name = display_name(model)
         est = model_json.estimator_from_model(
             model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
@@ -215,12 +226,18 @@ def follow_command(
                 "--method spd) and follow that model"
             )
         try:
-            follower = Follower(est, k=k, m=m, eta=eta, lead_s=lead)
+            follower = Follower(est, lead_s=lead, on_stop=on_stop)
         except InputError as exc:
             raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
         pose = est.position_ is not None
-    rows = _live_rows(read) if live else _recording_rows(source, read, realtime)
-    header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz" + (",x,y,z" if pose else "")
+        period_of = lambda: follower.rhythm_period_s  # noqa: E731
+    if live or _reads_as_rows(source, read):
+        rows = _csv_rows(source, read)
+        if realtime:
+            rows = _paced(rows)
+    else:
+        rows = _recording_rows(source, read, realtime)
+    header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked" + (",x,y,z" if pose else "")
     carried = None if learn else getattr(est, "stiffness_", None)
     if carried is not None:
         n = carried.mean_.shape[0]
@@ -232,7 +249,7 @@ def follow_command(
                 "so it is not written (write CSV for the k.. and l.. columns)"
             )
     stats = _Stats()
-    states = _follow(follower, rows, stats, drop_invalid=read["drop_invalid"])
+    states = _follow(follower, rows, stats, period_of, drop_invalid=read["drop_invalid"])
     if learn and save_model is not None:
         states = _checkpointed(states, follower, save_model, learning.get("checkpoint"))
     first = next(states, None)  # refusals of the input come before any output
@@ -244,29 +261,64 @@ def follow_command(
         output.emit_chunks(_with_header(header, lines), output_path)
     else:
         _write_collected(states, output_path, pose, ros_distro.value)
+    dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
+    gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
         saved = ""
         if save_model is not None:
             _save(follower, save_model)
             saved = f"; model -> {save_model}"
         output.info(
-            f"learned from {stats.rows} row(s): period {follower.learned_period_s:.6g} s, the "
-            f"output {follower.recent_error_rad:.3g} rad RMS from the input over the last "
-            f"period{saved}"
+            f"learned from {stats.rows} row(s){dropped}{gaps}: period "
+            f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
+            f"RMS from the input over the last period{saved}"
         )
         return
-    lock = (
-        f"locked in at t = {follower.locked_since_s:.6g} s "
-        f"({follower.locked_since_s - stats.first_t:.4g} s after the first row)"
-        if follower.locked_since_s is not None
-        else "not locked in at the end (the input does not follow the model's rhythm, or too "
-        "few cycles)"
-    )
-    dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
     output.info(
-        f"followed {stats.rows} row(s){dropped}: {lock}; final frequency "
-        f"{follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
+        f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; final "
+        f"frequency {follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
     )
+
+
+def _lock_summary(follower, stats) -> str:
+    """When lock was gained and lost, and for what share of the rows it held."""
+    if follower.first_locked_s is None:
+        return (
+            "never locked (the input did not match the model's cycle at a steady frequency, or "
+            "too few cycles)"
+        )
+    share = follower.locked_rows / max(stats.rows, 1)
+    text = f"locked {100 * share:.3g} % of the rows, first at t = {follower.first_locked_s:.6g} s"
+    if follower.locked:
+        since = follower.locked_since_s
+        return text + (f", held since t = {since:.6g} s to the end" if since else ", to the end")
+    return text + f", lost at t = {follower.last_unlocked_s:.6g} s and not locked at the end"
+
+
+def _check_save_model(path: str | None, output_path: str | None) -> None:
+    """Refuse a --save-model path that could not be written, before the first row is read."""
+    import os
+
+    if path is None:
+        return
+    hint = "--save-model"
+    if path.endswith(("/", os.sep)) or os.path.isdir(path):
+        raise typer.BadParameter(
+            f"{path!r} is a folder; give a file name MODEL.json", param_hint=hint
+        )
+    if not path.lower().endswith(".json"):
+        raise typer.BadParameter(
+            f"expected a file name ending in .json, got {path!r}", param_hint=hint
+        )
+    if output_path not in (None, "-") and os.path.abspath(path) == os.path.abspath(output_path):
+        raise typer.BadParameter(
+            f"{path!r} is also -o: give the model its own file", param_hint=hint
+        )
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise typer.BadParameter(f"folder {folder!r} does not exist", param_hint=hint)
+    if not os.access(folder, os.W_OK):
+        raise typer.BadParameter(f"folder {folder!r} is not writable", param_hint=hint)
 
 
 def _save(learner, path: str) -> None:
@@ -293,60 +345,101 @@ class _Stats:
     def __init__(self) -> None:
         self.rows = 0
         self.dropped = 0
-        self.first_t = 0.0
+        self.gaps = 0
 
 
-def _live_rows(read: dict):
-    """(where, t seconds, q) from CSV rows on stdin, as they arrive.
+def _reads_as_rows(source: str, read: dict) -> bool:
+    """Whether a file is a headed CSV that the row reader takes as it takes stdin (so a file and
+    the same bytes through a pipe are followed alike): text, a header row, no recording option."""
+    from pdmp_cli.cli.options import RECORDING_ONLY
+    from pdmp_cli.io.sources import detect
 
-    The time unit is the header's (``t_ns``, ``time [ms]``, ...) or ``--time-unit``'s; otherwise
-    seconds, refused when the first stamp is too large to be seconds (an integer epoch in ms, us
-    or ns), announced when rows are half a second or more apart (milliseconds read as seconds?).
-    """
+    if read.get("format") not in (None, "auto", "csv"):
+        return False
+    if any(
+        read.get(key) not in (None, False, "auto", "header")
+        for key in RECORDING_ONLY
+        if key != "format"
+    ):
+        return False
+    try:
+        with open(source, "rb") as fh:
+            head = fh.read(1 << 16)
+    except OSError:
+        return False  # the recording reader names the problem
+    from pathlib import Path
 
+    if detect(head, Path(source)) != "text":
+        return False
+    line = next((x for x in head.decode("utf-8", "replace").splitlines() if x.strip()), "")
+    if line.lstrip().startswith("#"):
+        return False  # TUM comments, EuRoC's header: the file reader's formats
+    cells = line.replace(";", ",").replace("\t", ",").replace(" ", ",").split(",")
+    return not all(_is_number(c) for c in cells if c.strip())
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _csv_rows(source: str, read: dict):
+    """(where, t, q, problem) of CSV rows as they arrive, from stdin or a file: ``t`` as the
+    row reader gives it (int nanoseconds or float seconds), ``problem`` what is wrong with the
+    row's layout (or None). Notes (a guessed unit, a detected message type) are printed when
+    they arise."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.linestream import iter_rows
-    from pdmp_cli.io.tabular import stdin_bytes
+    from pdmp_cli.io.tabular import display_name, stdin_bytes
 
-    notes: list = []
-    is_ns, rows = iter_rows(
-        stdin_bytes(), "<stdin>", columns=read["columns"], msg_type=read["msg_type"], notes=notes
-    )
-    for note in notes:
-        output.info(note)
-    unit = read["time_unit"] or ("ns" if is_ns else None)
-    scale = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}[unit or "s"]
-    checked = unit is not None
-    previous = None
+    name = display_name(source)
+    try:
+        stream = stdin_bytes() if source == "-" else open(source, "rb")
+    except OSError as exc:
+        raise InputError(f"{name}: cannot read: {exc.strerror}") from None
+    with stream:
+        notes: list = []
+        rows = iter_rows(
+            stream,
+            name,
+            columns=read["columns"],
+            msg_type=read["msg_type"],
+            time_unit=read["time_unit"],
+            notes=notes,
+        )
+        for row in rows:
+            if notes:
+                for note in notes:
+                    output.info(note)
+                notes.clear()
+            yield f"{name}: line {row.line}", row.t, row.q_wxyz, row.problem
+
+
+def _paced(rows):
+    """The rows, each passed on no sooner than its time after the first row's."""
+    import math
+    import time
+
+    from pdmp_cli.io.linestream import seconds_between
+
+    first = None
+    start = time.monotonic()
     for row in rows:
-        where = f"<stdin>: line {row.line}"
-        t = row.t * scale
-        if not checked and t == t:  # the first finite stamp, in undeclared units
-            if abs(t) > MAX_SECONDS:
-                raise InputError(
-                    f"{where}: time {row.t!r} without a unit is too large for seconds (an "
-                    "integer epoch in ms, us or ns?); say it with --time-unit ms|us|ns or a "
-                    "header such as t_ns"
-                )
-            if previous is None:
-                previous = t
-            else:
-                checked = True
-                if t - previous >= 0.5:
-                    output.info(
-                        f"read the times as seconds: rows {t - previous:.6g} s apart; if they "
-                        "are milliseconds (or us, ns), pass --time-unit ms"
-                    )
-        yield where, t, row.q_wxyz
-
-
-MAX_SECONDS = 1e11
-"""Largest time a stream without a unit may give in seconds (year 5138): anything larger is an
-integer epoch in ms, us or ns."""
+        t = row[1]
+        if row[3] is None and (isinstance(t, int) or math.isfinite(t)):
+            if first is None:
+                first = t
+            wait = start + seconds_between(first, t) - time.monotonic()
+            if wait > 0:
+                time.sleep(min(wait, 3600.0))
+        yield row
 
 
 def _recording_rows(source: str, read: dict, realtime: bool):
-    """(where, t, q) of a recording's samples; with ``realtime`` each at its own time."""
+    """(where, t, q, None) of a recording's samples; with ``realtime`` each at its own time."""
     import time
 
     from pdmp_cli.cli.readers import load
@@ -358,37 +451,92 @@ def _recording_rows(source: str, read: dict, realtime: bool):
             wait = start + t - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
-        yield f"{traj.source}: sample {i + 1}", t, q
+        yield f"{traj.source}: sample {i + 1}", t, q, None
 
 
-def _follow(follower, rows, stats: _Stats, *, drop_invalid: bool):
-    """The follower's state for each good row; a bad row is refused, or dropped and counted."""
+MAX_SECONDS = 1e11
+"""Largest time a stream without a unit may give in seconds (year 5138): anything larger is an
+integer epoch in ms, us or ns read without its unit."""
+
+MAX_GAP_NOTES = 10
+"""Gaps announced one by one; later ones are counted in the summary."""
+
+
+def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
+    """The follower's state for each good row; a bad row is refused, or dropped and counted,
+    and never changes how later rows are read. Times are seconds from the first good row
+    (integer nanoseconds subtracted exactly)."""
     import math
 
     from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.follow import MAX_STEP_S, NORM_TOLERANCE
+    from pdmp_cli.io.linestream import seconds_between
 
-    last_t = -math.inf
+    origin = None
+    last = -math.inf
     step = follower.step
-    for where, t, q in rows:
-        w, x, y, z = q
-        norm = math.sqrt(w * w + x * x + y * y + z * z)  # NaN or inf if any value is
-        if t > last_t and abs(norm - 1.0) <= NORM_TOLERANCE:
-            if stats.rows == 0:
-                stats.first_t = t
-            stats.rows += 1
-            last_t = t
-            yield step(t, (w / norm, x / norm, y / norm, z / norm))
-            continue
-        if not (math.isfinite(t) and math.isfinite(norm)):
-            problem = "a missing or non-finite value"
-        elif abs(norm - 1.0) > NORM_TOLERANCE:
-            problem = f"a quaternion norm of {norm:.6g} (expected 1 within {NORM_TOLERANCE})"
-        else:
-            problem = f"time {t!r} s not after the previous row's {last_t!r} s"
+    checked_unit = False
+    for where, t_raw, q, problem in rows:
+        t = math.nan
+        if problem is None:
+            t = 0.0 if origin is None else seconds_between(origin, t_raw)
+            if origin is None and not (isinstance(t_raw, int) or math.isfinite(t_raw)):
+                t = math.nan
+            problem = _row_problem(t, q, last, MAX_STEP_S, NORM_TOLERANCE)
         if problem is not None:
             if not drop_invalid:
                 raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
             stats.dropped += 1
+            continue
+        if origin is None:
+            if isinstance(t_raw, float) and abs(t_raw) > MAX_SECONDS:
+                raise InputError(
+                    f"{where}: time {t_raw!r} without a unit is too large for seconds (an "
+                    "integer epoch in ms, us or ns?); say it with --time-unit ms|us|ns or a "
+                    "header such as t_ns"
+                )
+            origin = t_raw
+        elif not checked_unit:
+            checked_unit = True
+            if isinstance(t_raw, float) and t - last >= 0.5:
+                output.info(
+                    f"read the times as seconds: rows {t - last:.6g} s apart; if they are "
+                    "milliseconds (or us, ns), pass --time-unit ms"
+                )
+        if stats.rows and t - last > period_of():
+            stats.gaps += 1
+            if stats.gaps <= MAX_GAP_NOTES:
+                more = "" if stats.gaps < MAX_GAP_NOTES else " (further gaps are only counted)"
+                output.info(
+                    f"{where}: no input for {t - last:.6g} s, more than the rhythm's period "
+                    f"({period_of():.6g} s); following again from here{more}"
+                )
+        stats.rows += 1
+        last = t
+        try:
+            state = step(t, q)
+        except InputError as exc:
+            raise exc.prefixed(f"{where}: ") from None
+        yield state
+
+
+def _row_problem(t: float, q, last: float, max_step: float, tolerance: float) -> str | None:
+    """What makes a row unfit to follow, or None."""
+    import math
+
+    if not math.isfinite(t):
+        return "a missing or non-finite time"
+    w, x, y, z = q
+    norm = math.sqrt(w * w + x * x + y * y + z * z)  # NaN or inf if any value is
+    if not math.isfinite(norm):
+        return "a missing or non-finite value"
+    if abs(norm - 1.0) > tolerance:
+        return f"a quaternion norm of {norm:.6g} (expected 1 within {tolerance})"
+    if not t > last:
+        return f"time {t!r} s not after the previous row's {last!r} s"
+    if t - last > max_step and last > -math.inf:
+        return f"time {t!r} s is {t - last:.6g} s after the previous row's (a bad stamp?)"
+    return None
 
 
 def _with_header(header: str, lines):
@@ -396,12 +544,12 @@ def _with_header(header: str, lines):
     yield from lines
 
 
-_ROW = "%r,%.9f,%.9g,%.12f,%.12f,%.12f,%.12f,%.9g,%.9g,%.9g"
+_ROW = "%r,%.9f,%.9g,%.12f,%.12f,%.12f,%.12f,%.9g,%.9g,%.9g,%d"
 
 
 def _csv_line(s) -> bytes:
     q, w = s.q_wxyz.tolist(), s.omega.tolist()
-    text = _ROW % (s.t_s, s.phase, s.frequency_hz, *q, *w)
+    text = _ROW % (s.t_s, s.phase, s.frequency_hz, *q, *w, s.locked)
     if s.p_xyz is not None:
         p = s.p_xyz.tolist()
         text += f",{p[0]:.9g},{p[1]:.9g},{p[2]:.9g}"

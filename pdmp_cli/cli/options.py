@@ -272,7 +272,7 @@ READ_OPTIONS = OptionGroup(
 demonstration takes these (received as ``read``, the keywords of ``read_trajectory``)."""
 
 
-_RECORDING_ONLY = {
+RECORDING_ONLY = {
     "topic": "--topic",
     "frame": "--frame",
     "parent": "--parent",
@@ -288,7 +288,7 @@ def refuse_recording_options(read: dict, why: str) -> None:
     honour (``--topic``, ``--start``, ...): ``why`` says what reads that way."""
     given = [
         flag
-        for key, flag in _RECORDING_ONLY.items()
+        for key, flag in RECORDING_ONLY.items()
         if read.get(key) not in (None, False, "auto", "header")
     ]
     if given:

@@ -170,9 +170,20 @@ def write_stdout(data: bytes) -> None:
         STDOUT_ROWS[0] += data[: written[0]].count(b"\n")
 
 
+STDOUT_NAMES = ("/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
+"""Paths that name standard output itself: written as stdout (a closed reader exits 141
+quietly), never through a temporary file renamed over a device."""
+
+
+def is_stdout(path: str | None) -> bool:
+    """Whether an output path means standard output (None, ``-`` or one of
+    :data:`STDOUT_NAMES`)."""
+    return path is None or path == "-" or path in STDOUT_NAMES
+
+
 def emit(data: bytes, path: str | None) -> None:
     """Send a command's data to ``path`` atomically, or to stdout when ``path`` is None or ``-``."""
-    if path is None or path == "-":
+    if is_stdout(path):
         write_stdout(data)
         return
     from pdmp_cli.io.atomic import write_atomic
@@ -183,7 +194,7 @@ def emit(data: bytes, path: str | None) -> None:
 def emit_chunks(chunks: Iterable[bytes], path: str | None) -> None:
     """Like :func:`emit` for data made piece by piece: stdout gets each piece as it comes; a
     file gets them all or, if making one fails, nothing (the temporary file is removed)."""
-    if path is None or path == "-":
+    if is_stdout(path):
         for chunk in chunks:
             emit(chunk, None)
         return

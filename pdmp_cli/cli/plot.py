@@ -150,8 +150,11 @@ def plot_command(
 
         header = data.split(b"\n", 1)[0].decode().strip()
         table = read_table(name, data, header, "followed run")
-        followed = Series("followed", table[:, 0], table[:, 3:7])
-        figure = follow_figure(followed, table[:, 2], demo_series, title=name)
+        names = header.split(",")
+        q_at = names.index("qw")
+        followed = Series("followed", table[:, 0], table[:, q_at : q_at + 4])
+        locked = table[:, names.index("locked")] if "locked" in names else None
+        figure = follow_figure(followed, table[:, 2], demo_series, title=name, locked=locked)
         save_figure(figure, output_path)
         output.info(f"wrote {output_path}")
         return

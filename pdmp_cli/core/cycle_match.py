@@ -119,7 +119,7 @@ class CycleMatcher:
         # History: a double-written ring, so its newest ``cap`` samples are one slice.
         self.span_s = 1.25 * TWO_PI / self.lo  # one cycle of the slowest rhythm, and some
         self._bin_s = TWO_PI / self.omega_model / HISTORY_PER_PERIOD
-        self._cap = int(math.ceil(self.span_s / self._bin_s)) + 8
+        self._cap = math.ceil(self.span_s / self._bin_s) + 8
         self._t = np.zeros(2 * self._cap)
         self._z = np.zeros((2 * self._cap, 3))
         self._head = 0  # next write position in [0, cap)
@@ -142,8 +142,8 @@ class CycleMatcher:
         """Add one input sample: time ``t`` (s) and tangent coordinates ``z``."""
         if self._prev_t is not None:
             dt = t - self._prev_t
-            self.step_s = dt if self.step_s != self.step_s else self.step_s + 0.05 * (
-                dt - self.step_s
+            self.step_s = (
+                dt if self.step_s != self.step_s else self.step_s + 0.05 * (dt - self.step_s)
             )
         self._prev_t = t
         b = self._bin
@@ -219,6 +219,7 @@ class CycleMatcher:
                 best = math.exp(math.log(cand[j]) + frac * 0.5 * (lc - la))
                 peak = yb - 0.25 * (ya - yc) * frac
                 k = j + (1 if frac > 0 else -1)
+
         # The phase, gain and energy between the two nearest candidates, as the peak lies.
         w = abs(frac)
         dpsi = (psi[k] - psi[j] + math.pi) % TWO_PI - math.pi

@@ -39,7 +39,7 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import scalar
 from pdmp_cli.core.cycle_match import CycleMatch, CycleMatcher
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 
 __all__ = ["ON_STOP", "FollowState", "Follower"]
@@ -124,6 +124,11 @@ TREND_PHASE = 1.0 / 12.0
 TREND_SCATTER = 0.01
 """The trend is used while the last cycle's frequency estimates lie within this share of a
 straight line (a settling estimate is not a drift)."""
+
+RATE_ROWS = 16
+MIN_ROWS_PER_PERIOD = 4
+"""The median step of the first ``RATE_ROWS`` rows must give at least this many rows per model
+period: slower, the model's cycle cannot be followed (refused)."""
 
 NORM_TOLERANCE = 0.01
 """An input quaternion whose norm is farther than this from 1 is refused."""
@@ -257,6 +262,7 @@ class Follower:
         self._t_prev: float | None = None
         self._q_prev: tuple[float, ...] | None = None
         self.t0_s: float | None = None
+        self._first_steps: list[float] | None = []
         self.rows = 0
         self.locked = False
         self.locked_rows = 0
@@ -280,11 +286,31 @@ class Follower:
         if self._t_prev is None:
             self._start(t_s, q, z)
         else:
+            self._check_rate(t_s - self._t_prev)
             self._advance(t_s, z)
         self._t_prev, self._q_prev = t_s, q
         self.rows += 1
         self._track_lock(t_s)
         return self._output(t_s)
+
+    def _check_rate(self, dt: float) -> None:
+        """Refuse an input too slow for the model: the median of the first :data:`RATE_ROWS`
+        steps above a :data:`MIN_ROWS_PER_PERIOD`-th of the model's period."""
+        steps = self._first_steps
+        if steps is None:
+            return
+        steps.append(dt)
+        if len(steps) < RATE_ROWS:
+            return
+        self._first_steps = None
+        median = sorted(steps)[len(steps) // 2]
+        if median > self.period_s / MIN_ROWS_PER_PERIOD:
+            raise InputError(
+                f"input: rows {median:.3g} s apart (the median of the first {RATE_ROWS}) are too "
+                f"slow to follow the model's {self.period_s:.4g} s cycle: at least "
+                f"{MIN_ROWS_PER_PERIOD} rows a period are needed ({LOCK_SAMPLES:g} a cycle for "
+                f"a lock); if the times are not seconds, say their unit with {option('time_unit')}"
+            )
 
     def _checked(self, t_s: float, q_wxyz: np.ndarray) -> tuple[float, tuple[float, ...]]:
         try:
@@ -295,8 +321,9 @@ class Follower:
             raise InputError(f"t: expected a finite time in seconds, got {t_s!r}")
         if self._t_prev is not None:
             if not t > self._t_prev:
-                raise InputError(f"t = {t!r} s: expected a time after the previous row's "
-                                 f"{self._t_prev!r} s")
+                raise InputError(
+                    f"t = {t!r} s: expected a time after the previous row's {self._t_prev!r} s"
+                )
             if t - self._t_prev > MAX_STEP_S:
                 raise InputError(
                     f"t = {t!r} s: {t - self._t_prev:.6g} s after the previous row (more than "
@@ -311,7 +338,8 @@ class Follower:
         norm = float(np.sqrt(q @ q))
         if not math.isfinite(norm) or abs(norm - 1.0) > NORM_TOLERANCE:
             raise InputError(
-                f"q: expected a unit quaternion (norm 1 within {NORM_TOLERANCE}), got norm {norm:.6g}"
+                f"q: expected a unit quaternion (norm 1 within {NORM_TOLERANCE}), got norm "
+                f"{norm:.6g}"
             )
         return t, tuple((q / norm).tolist())
 
@@ -354,7 +382,7 @@ class Follower:
         the first row)."""
         period = TWO_PI / max(self._rate, self._keep, self._omega_m * FREQUENCY_RANGE[0])
         h = min(dt, period / PLAY_SUBSTEPS)
-        n = int(math.ceil(dt / h - 1e-9))
+        n = math.ceil(dt / h - 1e-9)
         limit = int(MAX_GAP_CYCLES * PLAY_SUBSTEPS)
         steps = min(n, limit)
         psi, rate = self._psi, self._rate
@@ -392,7 +420,6 @@ class Follower:
     def _update(self, t: float) -> None:
         m = self.matcher
         self._updates += 1
-        est = self._est
         new = None
         raw = self._raw
         if raw is not None and raw.whole and raw.r2 >= USE_R2:
@@ -478,9 +505,7 @@ class Follower:
         locked = False
         if est is not None and est.whole and not self._stopped:
             age = (t - self.t0_s) - est.t_end
-            phase_error = abs(
-                (est.psi + est.omega * age - self._psi + math.pi) % TWO_PI - math.pi
-            )
+            phase_error = abs((est.psi + est.omega * age - self._psi + math.pi) % TWO_PI - math.pi)
             locked = (
                 est.r2 >= LOCK_R2
                 and LOCK_GAIN[0] <= est.gain <= LOCK_GAIN[1]

@@ -30,13 +30,7 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.follow import (
-    FREQUENCY_RANGE,
-    MAX_GAP_CYCLES,
-    OSCILLATOR_STEP,
-    PHASE_STEP,
-    FollowState,
-)
+from pdmp_cli.core.follow import FREQUENCY_RANGE, MAX_GAP_CYCLES, PHASE_STEP, FollowState
 from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
 from pdmp_cli.core.phase import AdaptiveOscillator
 from pdmp_cli.core.regression import RecursiveLeastSquares
@@ -44,6 +38,9 @@ from pdmp_cli.core.regression import RecursiveLeastSquares
 __all__ = ["OnlineLearner"]
 
 TWO_PI = 2.0 * math.pi
+
+OSCILLATOR_STEP = 0.0025
+"""Largest oscillator Euler step, in model periods (4 per row at 100 Hz for a 1 s rhythm)."""
 
 SERIES_RATE = 5.0
 """Learning rate of the cycle's Fourier series, per model period (measured on a clean 10-cycle

@@ -7,21 +7,28 @@ accumulated, and once more at the end of the input.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import BinaryIO
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError
-from pdmp_cli.io.tabular import echo_layout_for, find_columns, sniff_delimiter
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.io.tabular import TIME_UNITS, csv_plan, echo_layout_for, guess_time_unit
+
+NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1}
+"""Nanoseconds per unit of an integer stamp (seconds stay floats, as the file reader keeps them)."""
+
+_INT = re.compile(r"\s*[-+]?\d{1,19}\s*")
 
 __all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
 
 
 @dataclass(frozen=True)
 class Snapshot:
-    """All rows read so far: times (s, or int ns), quaternions w x y z, line numbers, final?"""
+    """All rows read so far: times (int64 ns when every stamp is an integer in ms, us or ns,
+    else float seconds), quaternions w x y z, line numbers, final?"""
 
     t: np.ndarray
     q_wxyz: np.ndarray
@@ -31,12 +38,14 @@ class Snapshot:
 
 @dataclass(frozen=True)
 class Row:
-    """One parsed row: its line number, time (float seconds, or int nanoseconds when the header
-    says ``ns``; NaN where unreadable) and quaternion w x y z (NaN where unreadable)."""
+    """One parsed row: its line number, time (int nanoseconds for an integer stamp in ms, us or
+    ns, else float seconds: the file reader's rule; NaN where unreadable), quaternion w x y z
+    (NaN where unreadable), and what is wrong with its layout (None: nothing)."""
 
     line: int
     t: float | int
     q_wxyz: tuple[float, float, float, float]
+    problem: str | None = None
 
 
 def iter_rows(
@@ -45,59 +54,91 @@ def iter_rows(
     *,
     columns: str | None = None,
     msg_type: str | None = None,
+    time_unit: str | None = None,
     notes: list | None = None,
-) -> tuple[bool, Iterator[Row]]:
-    """Read the header of a CSV stream (columns found as for a whole file), then its rows as they
-    arrive. Returns whether times are integer nanoseconds, and the row iterator.
+) -> Iterator[Row]:
+    """Read the header of a CSV stream, then its rows as they arrive: the file reader's rules
+    applied row by row (:func:`pdmp_cli.io.tabular.csv_plan` finds the delimiter, a two-row
+    header and the columns from the header and the line after it; the time unit is
+    ``time_unit``, else the header's, else decided by the first stamp as for a file; a row whose
+    field count differs from the header's is a bad row).
 
     Headerless ``ros2 topic echo --csv`` rows are read by the layout of ``msg_type``, or of the
     one known stamped type the first row fits (a note is appended to ``notes``); their times are
     integer nanoseconds."""
     from pdmp_cli.io import rostext
 
-    header = ""
     lines = _decoded(stream, name)
-    line_no = 0
+    head: list[tuple[int, str]] = []
     for n, raw in lines:
         if raw.strip():
-            header = raw.strip().lstrip("\ufeff")  # a byte-order mark, as the file reader takes
-            line_no = n
+            head.append((n, raw))
             break
-    if not header:
+    if not head:
         raise InputError(f"{name}: empty input, expected a CSV header such as t,qw,qx,qy,qz")
+    header = head[0][1].strip().lstrip("\ufeff")  # a byte-order mark, as the file reader takes
     layout = echo_layout_for([header], msg_type, "auto", columns)  # the file reader's rule
     if layout is not None and msg_type is None and notes is not None:
         notes.append(rostext.detected_note(layout))
     if layout is not None:
-        return True, _echo_rows(name, layout, line_no, header, lines)
-    sep = sniff_delimiter(header)
-    if sep is None:
-        raise InputError(f"{name}: line {line_no} has a single column; expected a CSV header")
-    split = (lambda s: s.split()) if sep == r"\s+" else (lambda s: s.split(sep))
-    names = split(header)
-    t_col, q_cols, unit, _ = find_columns(name, names, columns)
-    is_ns = unit == "ns"
-    idx_t = names.index(t_col)
-    idx_q = [names.index(c) for c in q_cols]
+        return _echo_rows(name, layout, head[0][0], header, lines)
+    for n, raw in lines:  # the line after the header: a second header row, or the first row
+        if raw.strip():
+            head.append((n, raw))
+            break
+    text = "".join(raw if raw.endswith("\n") else raw + "\n" for _, raw in head)
+    plan = csv_plan(name, text.lstrip("\ufeff").encode(), columns, "csv", "header", time_unit)
+    return _csv_rows(name, plan, head[plan.header_rows :], lines, notes)
+
+
+def _csv_rows(
+    name: str, plan, first: list[tuple[int, str]], lines, notes: list | None
+) -> Iterator[Row]:
+    import itertools
+
+    sep = plan.sep
+    split = (lambda s: s.split()) if sep == r"\s+" else (lambda s: s.rstrip("\r\n").split(sep))
+    names = list(plan.names)
+    idx_t = names.index(plan.t_col)
+    idx_q = [names.index(c) for c in plan.q_cols]
+    want = plan.n_fields
     nan4 = (float("nan"),) * 4
-
-    def rows() -> Iterator[Row]:
-        for n, raw in lines:
-            if not raw.strip():
-                continue
-            cells = split(raw.strip())
+    unit = plan.time_unit
+    for n, raw in itertools.chain(first, lines):
+        if not raw.strip():
+            continue
+        cells = split(raw.strip()) if sep == r"\s+" else split(raw)
+        if len(cells) != want and sep != r"\s+":
+            yield Row(
+                n,
+                float("nan"),
+                nan4,
+                f"{len(cells)} fields, the header {want}: its values would land in the wrong "
+                "columns",
+            )
+            continue
+        cell = cells[idx_t].strip() if idx_t < len(cells) else ""
+        is_int = _INT.fullmatch(cell) is not None
+        if unit is None and cell:
             try:
-                cell = cells[idx_t]
-                t: float | int = int(cell) if is_ns and cell.isdigit() else float(cell)
-            except (ValueError, IndexError):
-                t = float("nan")
-            try:
-                q = tuple(float(cells[i]) for i in idx_q)
-            except (ValueError, IndexError):
-                q = nan4
-            yield Row(n, t, q)  # type: ignore[arg-type]
-
-    return is_ns, rows()
+                value = int(cell) if is_int else float(cell)
+            except ValueError:
+                value = None
+            if value is not None and value == value:
+                unit = _first_unit(name, plan.t_col, value, is_int, notes)
+        t: float | int
+        try:
+            if is_int and unit not in (None, "s"):
+                t = int(cell) * NS_PER[unit]
+            else:
+                t = float(cell) * TIME_UNITS[unit or "s"]
+        except (ValueError, OverflowError):
+            t = float("nan")
+        try:
+            q = tuple(float(cells[i]) for i in idx_q)
+        except (ValueError, IndexError):
+            q = nan4
+        yield Row(n, t, q)  # type: ignore[arg-type]
 
 
 def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterator[Row]:
@@ -114,10 +155,25 @@ def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterato
             yield one(n, raw.strip())
 
 
+MAX_LINE_BYTES = 1 << 20
+"""Longest line a stream may send (1 MiB): a row of a trajectory is under a hundred bytes, and a
+longer line is read no further than this."""
+
+
 def _decoded(stream: BinaryIO, name: str) -> Iterator[tuple[int, str]]:
-    """``(line number, text)`` of each line as it arrives; a line that is not UTF-8 is refused,
-    naming it."""
-    for n, raw in enumerate(stream, start=1):
+    """``(line number, text)`` of each line as it arrives; a line that is not UTF-8, or longer
+    than :data:`MAX_LINE_BYTES`, is refused, naming it."""
+    n = 0
+    while True:
+        raw = stream.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        n += 1
+        if len(raw) > MAX_LINE_BYTES:
+            raise InputError(
+                f"{name}: line {n} is longer than {MAX_LINE_BYTES >> 20} MiB; expected CSV rows "
+                "t,qw,qx,qy,qz"
+            )
         try:
             yield n, raw.decode("utf-8")
         except UnicodeDecodeError:
@@ -133,21 +189,29 @@ def iter_snapshots(
     checkpoint_s: float | None,
     columns: str | None = None,
     msg_type: str | None = None,
+    time_unit: str | None = None,
     notes: list | None = None,
 ) -> Iterator[Snapshot]:
-    """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end."""
-    is_ns, rows = iter_rows(stream, name, columns=columns, msg_type=msg_type, notes=notes)
+    """Snapshots of a growing CSV: every ``checkpoint_s`` seconds of data, and at the end. A row
+    with a bad layout is refused, naming its line."""
+    rows = iter_rows(
+        stream, name, columns=columns, msg_type=msg_type, time_unit=time_unit, notes=notes
+    )
     ts: list[float | int] = []
     qs: list[list[float]] = []
     lines: list[int] = []
     next_at: float | None = None
     for row in rows:
+        if row.problem is not None:
+            raise InputError(
+                f"{name}: line {row.line} has {row.problem}; fix the row or the header"
+            )
         t = row.t
         ts.append(t)
         qs.append(list(row.q_wxyz))
         lines.append(row.line)
-        if checkpoint_s is not None and np.isfinite(t):
-            t_rel = float(t - ts[0]) * (1e-9 if is_ns else 1.0)  # ints: exact until subtracted
+        if checkpoint_s is not None and t == t and abs(t) != float("inf"):
+            t_rel = seconds_between(ts[0], t)
             if next_at is None:
                 next_at = checkpoint_s
             if t_rel >= next_at:
@@ -155,17 +219,49 @@ def iter_snapshots(
                 # refused fit) does not turn every later row into a checkpoint.
                 while next_at <= t_rel:
                     next_at += checkpoint_s
-                yield _snapshot(ts, qs, lines, is_ns, final=False)
-    yield _snapshot(ts, qs, lines, is_ns, final=True)
+                yield _snapshot(ts, qs, lines, final=False)
+    yield _snapshot(ts, qs, lines, final=True)
+
+
+def _first_unit(name: str, column: str, value: float | int, is_int: bool, notes) -> str:
+    """The unit of an undeclared time column from its first stamp, by the file reader's rule for
+    integers (an epoch 2000-2100 in exactly one unit, announced); floats, and an integer that is
+    no epoch (the column may go on in decimals), are seconds."""
+    if not is_int:
+        return "s"
+    try:
+        unit = guess_time_unit(name, column, np.array([value, value], dtype=np.int64))
+    except (InputError, OverflowError):
+        return "s"
+    if unit != "s" and notes is not None:
+        notes.append(
+            Message(
+                f"read the integer times of column {column!r} as Unix {unit} (they fall "
+                f"between 2000 and 2100 only so); {option('time_unit')} overrides"
+            )
+        )
+    return unit
+
+
+def seconds_between(t0: float | int, t: float | int) -> float:
+    """``t - t0`` in seconds, for two :attr:`Row.t` values (int nanoseconds subtracted exactly,
+    as the file reader subtracts them)."""
+    if isinstance(t0, int) and isinstance(t, int):
+        return float(t - t0) * 1e-9
+    return float(_seconds(t) - _seconds(t0))
+
+
+def _seconds(t: float | int) -> float:
+    return float(t) * 1e-9 if isinstance(t, int) else t
 
 
 def _snapshot(
-    ts: list[float | int], qs: list[list[float]], lines: list[int], is_ns: bool, *, final: bool
+    ts: list[float | int], qs: list[list[float]], lines: list[int], *, final: bool
 ) -> Snapshot:
-    if is_ns and all(isinstance(v, int) for v in ts):
+    if ts and all(isinstance(v, int) for v in ts):
         t = np.asarray(ts, dtype=np.int64)  # nanoseconds stay int64 until subtracted
     else:
-        t = np.asarray(ts, dtype=float)
+        t = np.asarray([_seconds(v) for v in ts], dtype=float)
     return Snapshot(
         t=t,
         q_wxyz=np.asarray(qs, dtype=float).reshape(-1, 4),

@@ -187,10 +187,15 @@ def frequency_figure(t_s: np.ndarray, frequency_hz: np.ndarray, title: str = "")
 
 
 def follow_figure(
-    followed: Series, frequency_hz: np.ndarray, demo: Series | None = None, title: str = ""
+    followed: Series,
+    frequency_hz: np.ndarray,
+    demo: Series | None = None,
+    title: str = "",
+    locked: np.ndarray | None = None,
 ) -> Figure:
     """The paper's Fig. 4 layout: the four quaternion components as demonstrated (dashed) and
-    followed or learned (solid), and the oscillator's frequency."""
+    followed or learned (solid), and the played frequency; the rows where ``locked`` (n,) is
+    true are shaded green on every axis."""
     fig = plt.figure(figsize=(8, 9), constrained_layout=True)
     grid = fig.add_gridspec(5, 1)
     axes = [fig.add_subplot(grid[0])]
@@ -207,10 +212,25 @@ def follow_figure(
     axes[0].legend(loc="upper right", fontsize="small")
     axes[4].plot(followed.t_s, frequency_hz, "-", color="tab:red")
     axes[4].set_ylabel("frequency (Hz)")
+    if locked is not None:
+        _shade_spans(axes, followed.t_s, np.asarray(locked) > 0.5)
     axes[4].set_xlabel("t (s)")
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _shade_spans(axes, t_s: np.ndarray, on: np.ndarray) -> None:
+    """Shade the time spans where ``on`` holds (a row's span runs to the next row)."""
+    if not on.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[False], on, [False]]).astype(np.int8)))
+    ends = np.append(t_s, t_s[-1])
+    for k, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        for i, ax in enumerate(axes):
+            label = "locked" if (k == 0 and i == 0) else None
+            ax.axvspan(t_s[a], ends[b], color="tab:green", alpha=0.12, lw=0, label=label)
+    axes[0].legend(loc="upper right", fontsize="small")
 
 
 def convergence_figure(

@@ -525,7 +525,7 @@ def read_samples(
         return _read_tum(name, _lines(data), digest)
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
-    plan = _csv_plan(name, data, columns, fmt, time, time_unit, others)
+    plan = csv_plan(name, data, columns, fmt, time, time_unit, others)
     body = _without_trailing_space(data)
     frame = _parse_native(plan, body) if len(body) > SMALL_CSV_BYTES else None
     if frame is None or isinstance(frame, str):  # (the compiled reader checks field counts)
@@ -745,7 +745,7 @@ class _CsvPlan:
         return guess_time_unit(self.name, self.t_col, t_num)
 
 
-def _csv_plan(
+def csv_plan(
     name: str,
     data: bytes,
     columns: str | None,
@@ -1020,7 +1020,7 @@ def read_sample_chunks(
             return
         import pandas as pd  # a file of over 1 MB: pandas' C parser, in chunks
 
-        plan = _csv_plan(name, head, columns, "csv", time, others=others)
+        plan = csv_plan(name, head, columns, "csv", time, others=others)
         replay = io.BufferedReader(_Replay(head, stream), buffer_size=1 << 16)
         line, unit = plan.data_line + 1, None
         try:

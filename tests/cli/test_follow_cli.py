@@ -16,7 +16,7 @@ from pdmp_cli.core import quaternion as quat
 from tests.conftest import REPO, write_csv
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
-HEADER = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz"
+HEADER = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked"
 
 
 def run(*args: str, stdin: bytes | None = None, cwd: Path | None = None):
@@ -118,7 +118,7 @@ def test_a_drifting_stream_is_followed_and_locked(model: Path, tmp_path: Path) -
     late = t > 10.0
     err = quat.geodesic_distance(out[late, 3:7], q[late])
     assert np.sqrt(np.mean(err**2)) < 0.1  # measured 0.058 rad (the best fixed replay: 0.59)
-    assert "locked in at t = " in log and "final frequency" in log
+    assert "locked " in log and "% of the rows, first at t = " in log and "final frequency" in log
     # A file of the same rows, replayed, gives the same output.
     demo = tmp_path / "drift.csv"
     demo.write_text(csv_text(t, q))
@@ -160,11 +160,11 @@ def test_realtime_paces_a_recording_at_its_stamps(model: Path, tmp_path: Path) -
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,nan,0,0,0\n", [], 3, "<stdin>: line 3: a missing"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0,1,0,0,0\n", [], 3, "line 3: time 0.0 s not after"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,2,0,0,0\n", [], 3, "line 3: a quaternion norm of 2"),
-        ("t,qw,qx,qy,qz\n1700000000000000000,1,0,0,0\n", [], 3, "too large for seconds"),
+        ("t,qw,qx,qy,qz\n1.7e12,1,0,0,0\n", [], 3, "too large for seconds"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--topic", "/x"], 2, "applies to a recording"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--realtime"], 2, "rows on stdin are followed"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--lead", "5"], 2, "one model period"),
-        ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--m", "0"], 2, "at least one harmonic"),
+        ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--m", "0"], 2, "--m: applies with --learn"),
     ],
     ids=[
         "empty",
@@ -196,11 +196,13 @@ def test_bad_rows_are_dropped_on_request(model: Path) -> None:
     assert res.stdout.decode().count("\n") == len(t) + 1
 
 
-def test_milliseconds_read_as_seconds_are_announced(model: Path) -> None:
+def test_milliseconds_read_as_seconds_are_refused_as_too_slow(model: Path) -> None:
     t, q = drifting_rows(seconds=2.0)
     res = run("follow", str(model), stdin=csv_text(t * 1000.0, q).encode())
-    assert res.returncode == 0
-    assert b"--time-unit ms" in res.stderr
+    err = res.stderr.decode()
+    assert res.returncode == 3, err
+    assert "rows 10 s apart" in err and "too slow" in err and "--time-unit" in err
+    assert "read the times as seconds: rows 10 s apart" in err  # announced at the second row
     ms = run("follow", str(model), "--time-unit", "ms", stdin=csv_text(t * 1000.0, q).encode())
     assert ms.returncode == 0 and b"--time-unit ms" not in ms.stderr
 

@@ -62,7 +62,7 @@ def test_the_compiled_reader_reads_what_the_python_reader_and_pandas_read(
     rows = [list(r) for r in cells]
     rows.insert(min(blank, len(rows)), [""])  # a blank line inside the data: a row of NaN
     data = _table(rows, eol)
-    plan = tabular._csv_plan("t.csv", data, None, "auto", "header", None, True)
+    plan = tabular.csv_plan("t.csv", data, None, "auto", "header", None, True)
     fast = tabular._parse_native(plan, tabular._without_trailing_space(data))
     small = tabular._parse_small(plan, tabular._without_trailing_space(data))
     assert fast is not None and small is not None
@@ -113,7 +113,7 @@ def test_cells_the_compiled_reader_leaves_to_pandas(cell: str, why: str) -> None
     rows = [["0.0", "1", "0", "0", "0", "0", "0", "0", "0"] for _ in range(5)]
     rows[2][8] = cell
     data = _table(rows, "\n")
-    plan = tabular._csv_plan("t.csv", data, None, "auto", "header", None, True)
+    plan = tabular.csv_plan("t.csv", data, None, "auto", "header", None, True)
     assert tabular._parse_native(plan, tabular._without_trailing_space(data)) is None, why
 
 

@@ -453,7 +453,7 @@ def test_the_small_file_parser_reads_as_pandas_does(text: str) -> None:
     from pdmp_cli.io import tabular
 
     data = text.encode()
-    plan = tabular._csv_plan("x", data, None, "auto", "header", None, True)
+    plan = tabular.csv_plan("x", data, None, "auto", "header", None, True)
     body = tabular._without_trailing_space(data)
     small = tabular._parse_small(plan, body)
     frame = tabular._parse("x", plan, io.BytesIO(body))
