@@ -92,7 +92,10 @@ BLEND_SPEED = 0.5
 """... and adds at most this share of the model's largest angular speed."""
 
 USE_R2 = 0.7
-"""A whole-cycle estimate drives the phase when it explains this share of the input's motion."""
+DRIVE_GAIN = (0.1, 10.0)
+"""A whole-cycle estimate drives the phase when it explains this share of the input's motion,
+the input's amplitude within this range of the model's (a model fitted to cycles that spread has
+a mean cycle several times smaller than each of them)."""
 
 START_CYCLES = 1.25
 """Start-up estimates are tried until the input has lasted this many model periods."""
@@ -254,7 +257,9 @@ class Follower:
         self._next_update = -math.inf
         self._rates: deque[tuple[float, float]] = deque()  # (t, omega) of recent estimates
         self._stopped = False
-        self._moving_seen = False
+        self._driving = False  # the estimate drives the phase
+        self._matching = False  # the estimate says the input matches the model, steadily
+        self._period_now = period  # the rhythm's period: the estimate's, or the model's
         # The start's blend.
         self._blend = (0.0, 0.0, 0.0)
         self._blend_t0 = 0.0
@@ -330,18 +335,22 @@ class Follower:
                     f"{MAX_STEP_S:.0e} s: a bad time stamp?)"
                 )
         try:
-            q = np.asarray(q_wxyz, dtype=float)
+            if type(q_wxyz) in (tuple, list) and len(q_wxyz) == 4:
+                w, x, y, z = map(float, q_wxyz)
+            else:
+                arr = np.asarray(q_wxyz, dtype=float)
+                if arr.shape != (4,):
+                    raise InputError(f"q: expected 4 numbers w x y z, got shape {arr.shape}")
+                w, x, y, z = arr.tolist()
         except (TypeError, ValueError):
             raise InputError(f"q: expected 4 numbers w x y z, got {q_wxyz!r}") from None
-        if q.shape != (4,):
-            raise InputError(f"q: expected 4 numbers w x y z, got shape {q.shape}")
-        norm = float(np.sqrt(q @ q))
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
         if not math.isfinite(norm) or abs(norm - 1.0) > NORM_TOLERANCE:
             raise InputError(
                 f"q: expected a unit quaternion (norm 1 within {NORM_TOLERANCE}), got norm "
                 f"{norm:.6g}"
             )
-        return t, tuple((q / norm).tolist())
+        return t, (w / norm, x / norm, y / norm, z / norm)
 
     def _start(self, t: float, q: tuple[float, ...], z: tuple[float, float, float]) -> None:
         self.t0_s = t
@@ -367,6 +376,8 @@ class Follower:
         if dt > max(0.25 * period, 20.0 * m.step_s if m.step_s == m.step_s else 0.0):
             m.reset()  # a window must not interpolate across the gap
             self._est = self._raw = None
+            self._driving = self._matching = False
+            self._period_now = self.period_s
             self._rates.clear()
             self._next_update = -math.inf
         start = self._psi
@@ -381,7 +392,15 @@ class Follower:
         """Integrate the played phase and its rate from ``t0`` over ``dt`` seconds (relative to
         the first row)."""
         period = TWO_PI / max(self._rate, self._keep, self._omega_m * FREQUENCY_RANGE[0])
-        h = min(dt, period / PLAY_SUBSTEPS)
+        if dt <= period / PLAY_SUBSTEPS:  # one step: the common case
+            rate = self._rate
+            target = self._target(t0, 0.0, self._psi)
+            a = SLEW * max(rate, target, self._keep) ** 2 * dt
+            new = rate + min(max(target - rate, -a), a)
+            self._psi += 0.5 * (rate + new) * dt
+            self._rate = new
+            return
+        h = period / PLAY_SUBSTEPS
         n = math.ceil(dt / h - 1e-9)
         limit = int(MAX_GAP_CYCLES * PLAY_SUBSTEPS)
         steps = min(n, limit)
@@ -403,10 +422,10 @@ class Follower:
         """The rate the phase is slewed towards at time ``t`` (``into`` seconds after the last
         row), the played phase being ``psi``."""
         est = self._est
-        silent = into > 0.5 * self.rhythm_period_s  # no input for half a period
+        silent = into > 0.5 * self._period_now  # no input for half a period
         if self._stopped or silent:
             return 0.0 if self.on_stop == "hold" else self._keep
-        if est is None or not self._drives(est) or t - est.t_end > 0.5 * TWO_PI / est.omega:
+        if not self._driving or t - est.t_end > 0.5 * TWO_PI / est.omega:
             return self._keep
         error = (est.psi + est.omega * (t - est.t_end) - psi + math.pi) % TWO_PI - math.pi
         want = est.omega * (1.0 + LOOP_GAIN * error)
@@ -414,7 +433,7 @@ class Follower:
 
     def _drives(self, est: CycleMatch) -> bool:
         if est.whole:
-            return est.r2 >= USE_R2 and 0.25 <= est.gain <= 4.0
+            return est.r2 >= USE_R2 and DRIVE_GAIN[0] <= est.gain <= DRIVE_GAIN[1]
         return est.residual <= START_RESIDUAL
 
     def _update(self, t: float) -> None:
@@ -450,10 +469,20 @@ class Follower:
                 if self._drives(new):
                     self._keep = new.omega
             self._est = new
-        spread, covered = m.motion(0.5 * self.rhythm_period_s)
-        still = covered >= 0.4 * self.rhythm_period_s and spread <= self._still
-        if not still and spread != math.inf:
-            self._moving_seen = True
+        est = self._est
+        self._driving = est is not None and self._drives(est)
+        self._period_now = TWO_PI / est.omega if self._driving and est.whole else self.period_s
+        self._matching = (
+            est is not None
+            and est.whole
+            and est.r2 >= LOCK_R2
+            and LOCK_GAIN[0] <= est.gain <= LOCK_GAIN[1]
+            and est.residual <= LOCK_RESIDUAL
+            and est.samples_per_cycle >= LOCK_SAMPLES
+            and self._steady(est)
+        )
+        spread, covered = m.motion(0.5 * self._period_now)
+        still = covered >= 0.4 * self._period_now and spread <= self._still
         self._stopped = still
         rate = self._est.omega if self._est is not None else self._omega_m
         self._next_update = t + TWO_PI / rate / UPDATES_PER_CYCLE
@@ -485,10 +514,7 @@ class Follower:
     @property
     def rhythm_period_s(self) -> float:
         """The input rhythm's period (s): the estimate's, or the model's before one."""
-        est = self._est
-        if est is not None and est.whole and self._drives(est):
-            return TWO_PI / est.omega
-        return self.period_s
+        return self._period_now
 
     @property
     def frequency_hz(self) -> float:
@@ -503,19 +529,14 @@ class Follower:
     def _track_lock(self, t: float) -> None:
         est = self._est
         locked = False
-        if est is not None and est.whole and not self._stopped:
+        if self._matching and not self._stopped:
             age = (t - self.t0_s) - est.t_end
             phase_error = abs((est.psi + est.omega * age - self._psi + math.pi) % TWO_PI - math.pi)
             locked = (
-                est.r2 >= LOCK_R2
-                and LOCK_GAIN[0] <= est.gain <= LOCK_GAIN[1]
-                and est.residual <= LOCK_RESIDUAL
-                and est.samples_per_cycle >= LOCK_SAMPLES
-                and age <= 0.125 * TWO_PI / est.omega
+                age <= 0.125 * TWO_PI / est.omega
                 and phase_error <= LOCK_PHASE
                 and abs(self._rate / est.omega - 1.0) <= LOCK_STEADY
                 and t - self._blend_t0 >= self._blend_s
-                and self._steady(est)
             )
         if locked:
             self.locked_rows += 1
