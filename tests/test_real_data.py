@@ -373,3 +373,48 @@ def test_inspect_reports_what_would_be_dropped_and_the_median_rate(
     assert report["incomplete_rows"] == 1594
     assert report["median_step_s"] == pytest.approx(0.0035, rel=1e-3)
     assert report["columns"] == ["time_s", "qw", "qx", "qy", "qz"]
+
+
+FOLLOWED = [
+    # (recording, read options): recordings pdmp fit accepts with its defaults.
+    (WALKING, {}),
+    ("ros2/derived_lara_fes_walking_2017-12-02-17-24-21_mcap", {"topic": "/ema_tao/imu/angle"}),
+    ("ros2/evo_nav2_turtlebot.mcap", {"topic": "/odom"}),
+    (BROAD, {"drop_invalid": True, "start": 36.0, "end": 44.0}),
+]
+
+
+@pytest.mark.parametrize(
+    ("rel", "options"), FOLLOWED, ids=[f"{r.split('/')[-1]}" for r, _ in FOLLOWED]
+)
+def test_real_recordings_are_followed_continuously(real_data: Path, rel: str, options) -> None:
+    """Each recording followed by the model fitted on it: the output never jumps (speed within
+    1.5x the model's largest at the highest frequency followed, q and omega agreeing on every
+    row, unit norm) and its lock state is the truth of the match."""
+    import pdmp_cli as pdmp
+    from pdmp_cli.core.follow import FREQUENCY_RANGE
+
+    demo = pdmp.read_trajectory(real_data / rel, **options)
+    model = pdmp.fit(demo, method="qp")
+    follower = pdmp.Follower(model)
+    out = [follower.step(t, q) for t, q in zip(demo.t_s.tolist(), demo.q_wxyz, strict=True)]
+    q_out = np.array([o.q_wxyz for o in out])
+    w_out = np.array([o.omega for o in out])
+    assert np.all(np.isfinite(q_out)) and np.all(np.isfinite(w_out))
+    np.testing.assert_allclose(np.linalg.norm(q_out, axis=1), 1.0, atol=1e-12)
+    speed = np.linalg.norm(w_out, axis=1)
+    assert speed.max() <= 1.5 * FREQUENCY_RANGE[1] * follower.max_speed
+    dt = np.diff(demo.t_s)
+    turn = 2.0 * quat.log(quat.multiply(q_out[1:], quat.conjugate(q_out[:-1]))) / dt[:, None]
+    mean = 0.5 * (w_out[1:] + w_out[:-1])
+    change = np.linalg.norm(w_out[1:] - w_out[:-1], axis=1)
+    allowed = 0.05 * np.maximum(np.maximum(speed[1:], speed[:-1]), 0.01 * follower.max_speed)
+    near = dt <= model.period_ / 100.0
+    assert np.all(np.linalg.norm(turn - mean, axis=1)[near] <= allowed[near] + 0.5 * change[near])
+    steps_out = quat.geodesic_distance(q_out[1:], q_out[:-1])
+    steps_in = quat.geodesic_distance(demo.q_wxyz[1:], demo.q_wxyz[:-1])
+    assert steps_out.max() <= 2.0 * steps_in.max()  # the issue's must for the README example
+    locked = np.array([o.locked for o in out])
+    if locked.any():  # where locked, the output plays the model in phase with the input
+        err = quat.geodesic_distance(q_out, demo.q_wxyz)
+        assert np.median(err[locked]) <= np.median(err[~locked]) + 1e-9 or locked.all()

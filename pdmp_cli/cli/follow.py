@@ -228,6 +228,8 @@ def follow_command(
         try:
             follower = Follower(est, lead_s=lead, on_stop=on_stop)
         except InputError as exc:
+            if not str(exc).startswith("lead: "):
+                raise exc.prefixed(f"{name}: ") from None
             raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
         pose = est.position_ is not None
         period_of = lambda: follower.rhythm_period_s  # noqa: E731
@@ -273,6 +275,13 @@ def follow_command(
             f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
             f"RMS from the input over the last period{saved}"
         )
+        if follower.recent_error_rad > LEARN_WARN * follower.spread_rad:
+            output.info(
+                f"the output is {follower.recent_error_rad:.3g} rad RMS from the input, against "
+                f"the input's own spread of {follower.spread_rad:.3g} rad: this rhythm was not "
+                "learned (try --period nearer the rhythm's, or the default --k and --eta)",
+                prefix="warning: ",
+            )
         return
     output.info(
         f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; final "
@@ -335,7 +344,12 @@ def _checkpointed(states, learner, path: str, every: float | None):
             if next_at is None:
                 next_at = state.t_s + every
             elif state.t_s >= next_at:
-                _save(learner, path)
+                from pdmp_cli.core.errors import InputError
+
+                try:
+                    _save(learner, path)
+                except InputError as exc:  # nothing to save yet: the run goes on
+                    output.info(exc, prefix=f"checkpoint at t = {state.t_s:.6g} s skipped: ")
                 while next_at <= state.t_s:
                     next_at += every
         yield state
@@ -457,6 +471,9 @@ def _recording_rows(source: str, read: dict, realtime: bool):
 MAX_SECONDS = 1e11
 """Largest time a stream without a unit may give in seconds (year 5138): anything larger is an
 integer epoch in ms, us or ns read without its unit."""
+
+LEARN_WARN = 0.5
+"""--learn warns when its output is farther than this share of the input's spread from the input."""
 
 MAX_GAP_NOTES = 10
 """Gaps announced one by one; later ones are counted in the summary."""

@@ -65,6 +65,7 @@ class CycleMatch:
         deviation from its mean (``sigma``)
     samples_per_cycle : float, input samples per cycle at ``omega``
     whole : bool, whether the window is a whole cycle (False: a start-up window, uncentred)
+    centre : the input's mean tangent coordinates over the window (whole windows)
     """
 
     t_end: float
@@ -75,6 +76,7 @@ class CycleMatch:
     residual: float
     samples_per_cycle: float
     whole: bool
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class CycleMatcher:
@@ -100,6 +102,8 @@ class CycleMatcher:
         self.lo = frequency_range[0] * self.omega_model
         self.hi = frequency_range[1] * self.omega_model
         self._table = np.vstack([zeta, zeta[:1]])  # closed: phase 0 .. 2 pi inclusive
+        self._table_list = self._table.tolist()
+        self._model_mean = tuple(map(float, zeta.mean(axis=0)))
         self._table_scale = n / TWO_PI
         spectrum = np.fft.rfft(zeta, axis=0) / n  # M_c, c = 0.., (n // 2 + 1, 3)
         h = min(HARMONICS, n // 2 - 1)
@@ -229,7 +233,11 @@ class CycleMatcher:
         r2 = min(max(peak, 0.0) ** 2 / (WINDOW * self.sigma**2), 1.0)
         residual = math.sqrt(max(e * (1.0 - r2), 0.0) / WINDOW) / self.sigma
         per_cycle = TWO_PI / best / self.step_s if self.step_s > 0 else math.inf
-        return CycleMatch(float(t[-1]), phase % TWO_PI, best, r2, g, residual, per_cycle, True)
+        i = int(np.searchsorted(t, t[-1] - TWO_PI / best))
+        centre = tuple(map(float, z[i:].mean(axis=0)))
+        return CycleMatch(
+            float(t[-1]), phase % TWO_PI, best, r2, g, residual, per_cycle, True, centre
+        )
 
     def _evaluate(self, t: np.ndarray, z: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, ...]:
         """For each candidate frequency (C,): score ``S / sqrt(E)``, phase, gain and energy."""
@@ -292,6 +300,18 @@ class CycleMatcher:
         per_cycle = TWO_PI / self.omega_model / self.step_s if self.step_s > 0 else math.inf
         return CycleMatch(
             float(t[-1]), psi % TWO_PI, self.omega_model, 0.0, 1.0, residual, per_cycle, False
+        )
+
+    def deviation_at(self, psi: float) -> tuple[float, float, float]:
+        """The model's tangent coordinates at phase ``psi`` less their mean over the cycle."""
+        x = (psi % TWO_PI) * self._table_scale
+        j = int(x)
+        a = x - j
+        lo, hi, m = self._table_list[j], self._table_list[j + 1], self._model_mean
+        return (
+            lo[0] + a * (hi[0] - lo[0]) - m[0],
+            lo[1] + a * (hi[1] - lo[1]) - m[1],
+            lo[2] + a * (hi[2] - lo[2]) - m[2],
         )
 
     def nearest_phase(self, z: tuple[float, float, float]) -> float:

@@ -114,6 +114,11 @@ LOCK_PHASE = 0.1
 cycle, frequency steady within this share over half a cycle, played phase within this of the
 estimate (rad)."""
 
+LOCK_MISFIT = 0.5
+MISFIT_CYCLES = 0.125
+"""... and the input's RMS misfit to the model at the estimated phase, over about this many
+cycles (relative to the model's spread at the window's gain), below ``LOCK_MISFIT``."""
+
 STILL = 0.05
 """The input is still when its spread over half a period is below this share of the model's (or
 half the model's own least spread over half a period, if that is smaller)."""
@@ -223,6 +228,11 @@ class Follower:
         self._cycle_w = cycle.omega * (period / TWO_PI)  # per radian of phase
         self._cycle_p = cycle.p_xyz
         self.max_speed = float(np.max(np.linalg.norm(cycle.omega, axis=1)))  # rad/s
+        if not self.max_speed > 1e-9:
+            raise InputError(
+                "model: its cycle does not move (largest angular speed "
+                f"{self.max_speed:.3g} rad/s): there is no rhythm to follow"
+            )
         self._stiffness_xi: np.ndarray | None = None
         carried = getattr(model, "stiffness_", None)
         if carried is not None:
@@ -257,6 +267,9 @@ class Follower:
         self._next_update = -math.inf
         self._rates: deque[tuple[float, float]] = deque()  # (t, omega) of recent estimates
         self._stopped = False
+        self._misfit = 0.0  # the recent input's mean squared misfit to the model (see LOCK_MISFIT)
+        self._z = (0.0, 0.0, 0.0)
+        self._dt = 0.0
         self._driving = False  # the estimate drives the phase
         self._matching = False  # the estimate says the input matches the model, steadily
         self._period_now = period  # the rhythm's period: the estimate's, or the model's
@@ -288,6 +301,8 @@ class Follower:
         if q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3] < 0.0:
             q = (-q[0], -q[1], -q[2], -q[3])  # the input's sign continuity (Assumption 1)
         z = scalar.log_relative(q, self._centre)
+        self._z = z
+        self._dt = 0.0 if self._t_prev is None else t_s - self._t_prev
         if self._t_prev is None:
             self._start(t_s, q, z)
         else:
@@ -531,13 +546,28 @@ class Follower:
         locked = False
         if self._matching and not self._stopped:
             age = (t - self.t0_s) - est.t_end
-            phase_error = abs((est.psi + est.omega * age - self._psi + math.pi) % TWO_PI - math.pi)
+            psi = est.psi + est.omega * age
+            phase_error = abs((psi - self._psi + math.pi) % TWO_PI - math.pi)
+            # The input now against the model at the estimated phase (the window's centre and
+            # gain): a sample leaving the rhythm shows here before the window's fit sees it.
+            d = self.matcher.deviation_at(psi)
+            c, g, z = est.centre, est.gain, self._z
+            miss = (
+                (z[0] - c[0] - g * d[0]) ** 2
+                + (z[1] - c[1] - g * d[1]) ** 2
+                + (z[2] - c[2] - g * d[2]) ** 2
+            ) / (g * self.matcher.sigma) ** 2
+            a = min(1.0, self._dt * est.omega / (TWO_PI * MISFIT_CYCLES))
+            self._misfit += a * (miss - self._misfit)
             locked = (
                 age <= 0.125 * TWO_PI / est.omega
                 and phase_error <= LOCK_PHASE
                 and abs(self._rate / est.omega - 1.0) <= LOCK_STEADY
                 and t - self._blend_t0 >= self._blend_s
+                and self._misfit <= LOCK_MISFIT**2
             )
+        else:
+            self._misfit = LOCK_MISFIT**2  # earned again from here
         if locked:
             self.locked_rows += 1
             if not self.locked:

@@ -39,6 +39,19 @@ __all__ = ["OnlineLearner"]
 
 TWO_PI = 2.0 * math.pi
 
+FORGET_STEPS = 200
+"""The forgetting factor applies per this fraction of the rhythm's period, whatever the input
+rate: 0.994 leaves a sample one cycle old 30 % of its weight (0.994 per sample at 100 Hz on a
+2 s rhythm)."""
+
+MAX_SPEED = 1e3
+"""An output angular speed above this (rad/s, 160 turns a second) is a divergence: the run
+stops instead of writing it."""
+
+WARM_UP = 0.0
+U_CLIP = 4.0
+"""The oscillator hears the input after this many periods, its input clipped to this."""
+
 OSCILLATOR_STEP = 0.0025
 """Largest oscillator Euler step, in model periods (4 per row at 100 Hz for a 1 s rhythm)."""
 
@@ -83,12 +96,14 @@ class OnlineLearner:
         self._rls = RecursiveLeastSquares(
             hp["n_basis"], hp["h"], 3, forgetting=hp["forgetting"], ridge=hp["ridge"]
         )
+        self._forgetting = float(hp["forgetting"])
         est.weights_ = self._rls.weights  # the same array: the model is always the latest
         est.position_ = None
         est.period_ = self.period_s
         self._mu: np.ndarray | None = None
         self._mean = np.zeros(3)
         self._cov = np.eye(3) * 1e-12
+        self._weight = 0.0
         self._direction = np.array([1.0, 0.0, 0.0])
         self._sigma = 1.0
         self._state: list[float] | None = None
@@ -96,6 +111,7 @@ class OnlineLearner:
         self._t_first = 0.0
         self._q_prev: np.ndarray | None = None
         self._since_pca = 0.0
+        self._seen = 0.0  # periods of input
         self._sq_error = 0.0  # over about the last period
         self.rows = 0
 
@@ -124,6 +140,13 @@ class OnlineLearner:
         self.rows += 1
         big_omega = osc.big_omega / self.period_s
         q_out, omega, _ = est.phase_output(self._state, big_omega)  # type: ignore[arg-type]
+        if not (np.all(np.isfinite(q_out)) and float(np.abs(omega).max()) <= MAX_SPEED):
+            raise InputError(
+                f"t = {float(t_s)!r} s: the learning diverged (output angular speed "
+                f"{float(np.linalg.norm(omega)):.3g} rad/s); the rows before this one were "
+                "written. Gains this strong for this input (try a smaller --eta or --k, or "
+                "--period nearer the rhythm's) cannot be learned from"
+            )
         if self.rows > 1:
             a = min(1.0, (t_s - self._t_before) / self.period_s)
             self._sq_error += a * (float(quat.geodesic_distance(q_out, q)) ** 2 - self._sq_error)
@@ -142,17 +165,26 @@ class OnlineLearner:
         zeta = quat.log_mu(q, self._mu)
         cycles = min(dt / self.period_s, MAX_GAP_CYCLES)
         a = min(1.0, cycles)
-        centred = zeta - self._mean
-        self._mean += a * centred
+        # Exponential averages over about a period, divided by the weight they have gathered
+        # (their zero start would otherwise shrink the spread of the first cycle).
+        self._weight += a * (1.0 - self._weight)
+        centred = zeta - self._mean / self._weight
+        self._mean += a * (zeta - self._mean)
         self._cov += a * (np.outer(centred, centred) - self._cov)
         self._since_pca += cycles
         if self._since_pca >= 1.0 / 64.0 or self.rows < 3:
-            values, vectors = np.linalg.eigh(self._cov)
+            values, vectors = np.linalg.eigh(self._cov / self._weight)
             d = vectors[:, -1]
             self._direction = d if float(d @ self._direction) >= 0.0 else -d
             self._sigma = math.sqrt(max(values[-1], 1e-24))
             self._since_pca = 0.0
-        u = float(centred @ self._direction) / self._sigma
+        # The oscillator's input, of order one: nothing until the spread has been seen over a
+        # quarter period (a spread built from a few samples would kick it by hundreds, and a
+        # kick that hard sends it to another basin), then clipped to +-U_CLIP.
+        self._seen += cycles
+        u = 0.0
+        if self._seen >= WARM_UP:
+            u = min(max(float(centred @ self._direction) / self._sigma, -U_CLIP), U_CLIP)
         phi0 = osc.phi
         osc.step(u, cycles, max(1, math.ceil(cycles / OSCILLATOR_STEP)))
         lo, hi = FREQUENCY_RANGE
@@ -169,8 +201,16 @@ class OnlineLearner:
         goal = est._online_goal(self._mu, mean)
         est._online_set(self._mu, goal)
         target = est._tangent_target(z0[None], z1[None], z2[None], self._mu, goal, est.hp_)[0]
-        self._rls.update(osc.phi % TWO_PI, target)
+        # Forgetting is a property of time: lambda per FORGET_STEPS-th of the rhythm's period.
+        lam = self._forgetting ** (FORGET_STEPS * cycles * TWO_PI / osc.big_omega)
+        self._rls.update(osc.phi % TWO_PI, target, lam)
         advance = osc.phi - phi0
+        if not (math.isfinite(advance) and advance <= TWO_PI * (hi * cycles + 1.0)):
+            raise InputError(
+                f"the learning diverged (the oscillator's phase moved {advance:.3g} rad in one "
+                "row); the rows before this one were written. Try a smaller --eta or --k, or "
+                "--period nearer the rhythm's"
+            )
         if advance <= 0.0:
             return
         n = max(1, math.ceil(advance / PHASE_STEP))
@@ -182,6 +222,11 @@ class OnlineLearner:
     def learned_period_s(self) -> float:
         """The rhythm's period as the oscillator has it now (s)."""
         return self.period_s * TWO_PI / self.oscillator.big_omega
+
+    @property
+    def spread_rad(self) -> float:
+        """The input's RMS rotation from its mean over about the last period (rad)."""
+        return 2.0 * math.sqrt(max(float(np.trace(self._cov)) / max(self._weight, 1e-300), 0.0))
 
     @property
     def recent_error_rad(self) -> float:
@@ -206,6 +251,11 @@ class OnlineLearner:
         model.position_ = None
         per = 256
         roll = model.rollout(n_samples=3 * per + 1, dt=period / per)
+        if float(np.max(np.linalg.norm(roll.omega, axis=1))) < 1e-9:
+            raise InputError(
+                f"no rhythm learned from {self.rows} row(s): the input did not move, so the "
+                "cycle is a point"
+            )
         model.q0_, model.velocity0_ = roll.q_wxyz[2 * per].copy(), roll.velocity[2 * per].copy()
         rms = self.recent_error_rad
         model.fit_report_ = FitReport(

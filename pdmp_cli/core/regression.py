@@ -153,22 +153,31 @@ class RecursiveLeastSquares:
         self.weights = np.zeros((n_basis, d))
         p0 = 1.0 / max(float(ridge), RLS_MIN_RIDGE)
         self._p = np.eye(n_basis) * p0
-        self._cap = p0 * n_basis
+        self._p0 = p0
         self._lam = float(forgetting)
 
-    def update(self, phi: float, target: np.ndarray) -> None:
+    def update(self, phi: float, target: np.ndarray, forgetting: float | None = None) -> None:
         """Learn from one sample at phase ``phi`` (rad) with forcing ``target`` (d,)."""
-        self.update_regressor(normalized_kernels(np.array([phi]), self.n_basis, self.h)[0], target)
+        x = normalized_kernels(np.array([phi]), self.n_basis, self.h)[0]
+        self.update_regressor(x, target, forgetting)
 
-    def update_regressor(self, x: np.ndarray, target: np.ndarray) -> None:
-        """Learn from one sample given its normalised kernels ``x`` (N,)."""
-        p, lam = self._p, self._lam
+    def update_regressor(
+        self, x: np.ndarray, target: np.ndarray, forgetting: float | None = None
+    ) -> None:
+        """Learn from one sample given its normalised kernels ``x`` (N,), forgetting by
+        ``forgetting`` (default: the factor given at construction)."""
+        p, lam = self._p, self._lam if forgetting is None else forgetting
         k = p @ x
         k /= lam + x @ k
         self.weights += np.outer(k, target - x @ self.weights)
         p -= np.outer(k, x @ p)
         p /= lam
         if lam < 1.0:
-            trace = np.trace(p)
-            if trace > self._cap:
-                p *= self._cap / trace
+            # Bound each kernel's variance by its start (a kernel the input does not excite
+            # would grow by 1/lambda a step, and its first sample after a pause overwrite it),
+            # scaling its row and column so that P stays positive definite.
+            diag = np.diagonal(p)
+            if diag.max() > self._p0:
+                scale = np.sqrt(np.minimum(1.0, self._p0 / np.maximum(diag, 1e-300)))
+                p *= scale[:, None]
+                p *= scale[None, :]

@@ -207,3 +207,50 @@ def test_the_compiled_follower_equals_the_reference(kind: str, monkeypatch) -> N
         assert abs(a.phase - b.phase) < 1e-11 or abs(abs(a.phase - b.phase) - 2 * np.pi) < 1e-11
         if kind == "pose":
             np.testing.assert_allclose(a.p_xyz, b.p_xyz, atol=1e-12)
+
+
+@pytest.mark.parametrize("rate", [100.0, 1000.0, 5000.0])
+def test_online_learning_is_the_same_at_any_fast_input_rate(rate: float) -> None:
+    """Forgetting and the oscillator's input are properties of time: the same rhythm sampled 50x
+    faster is learned as well (at 1-5 kHz the oscillator had collapsed to its 1/4 clamp)."""
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(int(20 * rate)) / rate
+    q = motion.q_wxyz(t)
+    learner = OnlineLearner(1.8, "rmp")
+    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
+    last3 = t >= 14.0
+    # Measured 0.0172 (100 Hz), 0.0206 (1 kHz), 0.0206 (5 kHz); period within 0.25 %.
+    assert rms(quat.geodesic_distance(out[last3], q[last3])) < 0.025
+    assert learner.learned_period_s == pytest.approx(2.0, rel=0.005)
+
+
+def test_online_learning_that_diverges_stops_instead_of_writing_it() -> None:
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(80) / 4.0  # 8 rows a cycle: too coarse to learn from
+    learner = OnlineLearner(1.8, "rmp")
+    written = []
+    with pytest.raises(InputError, match="the learning diverged"):
+        for a, b in zip(t, motion.q_wxyz(t), strict=True):
+            written.append(learner.step(a, b))
+    assert written and all(np.all(np.isfinite(s.q_wxyz)) for s in written)
+    assert max(float(np.linalg.norm(s.omega)) for s in written) <= 1e3
+
+
+def test_a_model_of_no_motion_is_not_learned_and_not_followed() -> None:
+    from pdmp_cli.core.learn import OnlineLearner
+
+    learner = OnlineLearner(2.0, "rmp")
+    for i in range(300):
+        learner.step(i / 100.0, np.array([1.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(InputError, match="the input did not move"):
+        learner.model()
+    _, model = fitted(RmpDmp)
+    model.weights_ = np.zeros_like(model.weights_)
+    model.q0_ = model._frame_reference().copy()  # at rest on its centre: a cycle of one point
+    model.velocity0_ = np.zeros(3)
+    with pytest.raises(InputError, match="its cycle does not move"):
+        Follower(model)
