@@ -74,36 +74,39 @@ MAX_COLLECTED_ROWS = 20_000_000
 """Most rows kept in memory for an output that is not streamed (a recording, TUM)."""
 
 HELP = paragraphs(
-    """Follow a live rhythm: the adaptive oscillator locks onto the input's phase and frequency
-and drives the model, which reproduces its cycle in step with it.
+    """Follow a live rhythm: the model's cycle is played in step with the input, continuously,
+whatever arrives.
 
-INPUT (default -, stdin) is a stream of CSV rows t,qw,qx,qy,qz (header first, as fit reads;
-rows may arrive one at a time through a pipe), or any recording pdmp reads, replayed as if live
-(--realtime: at its own time stamps). Each input row gives one output row, flushed at once:
-t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz (+ x,y,z for a pose model), t the input's time (s),
-phase the model's phase being played (rad, 0 to 2 pi), w the world angular velocity (rad/s).
-The summary on stderr gives the rows, when the oscillator locked in, and the final frequency.
+INPUT (default -, stdin) is a stream of CSV rows t,qw,qx,qy,qz (header first, read by the file
+reader's rules: header units such as t_ms, two-row headers, --time-unit; rows may arrive one at a
+time through a pipe), or any recording pdmp reads, replayed as if live (--realtime: at its own
+time stamps). Each input row gives one output row, flushed at once:
+t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked (+ x,y,z for a pose model), t seconds from the
+first row, phase the model's phase being played (rad, 0 to 2 pi), frequency_hz the rate it is
+played at (0 at rest), w the world angular velocity (rad/s), locked 1 while the output is in step
+with an input that matches the model. The summary on stderr gives when lock was gained and lost.
 
-How: each orientation is projected on the main direction of the model's own cycle in its
-tangent space, normalised by that cycle's spread, and fed to the oscillator (K, M, eta; run in
-model periods from the model's frequency, held within 1/4 to 4 times it); the oscillator's phase
-is aligned to the model's by matching the waveform it learns to the model's; the DMP is stepped
-in phase by the phase the rhythm advanced (unit quaternions by construction).
+How: the input's last cycle is matched with the model's own cycle (16 times a cycle, over 1/4 to 4
+times the model's frequency); the played phase follows the match at a bounded, slewed rate (never a
+jump), and the DMP is stepped in phase along it (unit quaternions by construction). The first row
+is the input, blended to the model's cycle over half a period. When the input is still for half a
+period, the output comes to rest (--on-stop hold) or keeps the last rhythm (--on-stop continue).
 
-With --learn there is no model: the oscillator runs on the input from --period, the cycle is
-learned as a function of its phase and the weights by recursive least squares with forgetting,
-sample by sample (the paper's online learning); the output rows are the model as learned so far.
---save-model writes the learned model (at the end, or every --checkpoint seconds of data).
+With --learn there is no model: the adaptive oscillator (K, M, eta) runs on the input from --period,
+the cycle is learned as a function of its phase and the weights by recursive least squares with
+forgetting (lambda per 1/200 of a period, at any input rate), sample by sample (the paper's online
+learning); the output rows are the model as learned so far. --save-model writes the learned model
+(at the end, or every --checkpoint seconds of data).
 
 Examples:
 
   my_imu_node | pdmp follow model.json - > commands.csv
 
-  my_imu_node | pdmp follow --learn --period 1.2 --save-model learned.json > out.csv
-
   pdmp follow model.json walk.bag --topic /imu/data --lead 0.05 -o followed.csv
 
-  pdmp follow model.json demo.csv --realtime | my_controller
+  pdmp follow model.json demo.csv --realtime --on-stop continue | my_controller
+
+  my_imu_node | pdmp follow --learn --period 1.2 --save-model learned.json > out.csv
 """
 )
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import FitReport
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.follow import FREQUENCY_RANGE, MAX_GAP_CYCLES, PHASE_STEP, FollowState
 from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
 from pdmp_cli.core.phase import AdaptiveOscillator
@@ -144,8 +144,8 @@ class OnlineLearner:
             raise InputError(
                 f"t = {float(t_s)!r} s: the learning diverged (output angular speed "
                 f"{float(np.linalg.norm(omega)):.3g} rad/s); the rows before this one were "
-                "written. Gains this strong for this input (try a smaller --eta or --k, or "
-                "--period nearer the rhythm's) cannot be learned from"
+                f"written. Try a smaller {option('eta')} or {option('k')}, or "
+                f"{option('period')} nearer the rhythm's"
             )
         if self.rows > 1:
             a = min(1.0, (t_s - self._t_before) / self.period_s)
@@ -208,8 +208,8 @@ class OnlineLearner:
         if not (math.isfinite(advance) and advance <= TWO_PI * (hi * cycles + 1.0)):
             raise InputError(
                 f"the learning diverged (the oscillator's phase moved {advance:.3g} rad in one "
-                "row); the rows before this one were written. Try a smaller --eta or --k, or "
-                "--period nearer the rhythm's"
+                f"row); the rows before this one were written. Try a smaller {option('eta')} or "
+                f"{option('k')}, or {option('period')} nearer the rhythm's"
             )
         if advance <= 0.0:
             return

@@ -13,7 +13,7 @@ import pytest
 
 from pdmp_cli import synthetic
 from pdmp_cli.core import quaternion as quat
-from tests.conftest import REPO, write_csv
+from tests.conftest import REPO
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
 HEADER = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked"
@@ -21,17 +21,6 @@ HEADER = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked"
 
 def run(*args: str, stdin: bytes | None = None, cwd: Path | None = None):
     return subprocess.run([*PDMP, *args], input=stdin, capture_output=True, cwd=cwd, timeout=300)
-
-
-@pytest.fixture(scope="module")
-def model(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("follow")
-    motion = synthetic.wiping(period_s=2.0)
-    t = np.arange(400) / 200.0
-    demo = write_csv(tmp / "wiping.csv", t, motion.q_wxyz(t))
-    res = run("fit", str(demo), "-o", str(tmp / "model.json"))
-    assert res.returncode == 0, res.stderr.decode()
-    return tmp / "model.json"
 
 
 def drifting_rows(seconds: float = 40.0, rate: float = 100.0) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from tests.cli.test_follow_cli import PDMP, model, run  # noqa: F401 (the model fixture)
+from tests.cli.test_follow_cli import PDMP, run
 
 MOTION = synthetic.wiping(period_s=2.0)
 T = np.arange(600) / 100.0
@@ -84,7 +84,7 @@ def test_a_gap_is_announced_at_its_row_and_a_bad_stamp_spoils_nothing(model: Pat
     err = res.stderr.decode()
     assert res.returncode == 0, err
     assert "<stdin>: line 302: no input for 3.01 s" in err and "1 gap(s)" in err
-    bad = lines[:200] + ["1e300," + lines[200].split(",", 1)[1]] + lines[201:]
+    bad = [*lines[:200], "1e300," + lines[200].split(",", 1)[1], *lines[201:]]
     refused = run("follow", str(model), stdin=("\n".join(bad) + "\n").encode())
     assert refused.returncode == 3
     assert "line 201: time 1e+300 s is" in refused.stderr.decode()  # the bad row, not the next

@@ -88,7 +88,7 @@ def test_a_rhythm_at_half_or_twice_the_model_s_is_caught_from_cold(method, speed
     follower, q_out, w_out, freq, locked, phase = follow(MODELS[method], t, MOTION.q_at_phase(true))
     off = np.abs(freq * PERIOD / speed - 1.0) > 0.02
     settled = t[np.flatnonzero(off)[-1] + 1] * speed / PERIOD  # cycles until within 2 % for good
-    assert settled <= 3.0  # measured 1.75 (0.5x) and 1.74 (2x)
+    assert settled < 2.0  # measured 1.75 (0.5x) and 1.74 (2x); the issue asks 3
     late = t > 20.0
     phase_error = np.angle(np.exp(1j * (phase - true)))[late]
     assert np.sqrt(np.mean(phase_error**2)) / (2 * np.pi) < 0.01  # RMS in % of the cycle
