@@ -65,11 +65,15 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
                 signum, f"stopped by {signal.Signals(signum).name}"
             )
             rows = output.STDOUT_ROWS[0]
+            files = output.FILES_WRITTEN
             done = (
                 f"{rows} line(s) had gone to stdout, the output is incomplete"
                 if rows
-                else "no output written"
+                else ("" if files else "no output written")
             )
+            if files:
+                kept = f"{', '.join(files)} written whole before (the last checkpoint)"
+                done = f"{done}; {kept}" if done else kept
             output.error(f"{what}; {done}")
             raise typer.Exit(128 + int(signum)) from None
         except OSError as exc:

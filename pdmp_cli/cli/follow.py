@@ -337,6 +337,7 @@ def _save(learner, path: str) -> None:
     from pdmp_cli.api import save_model
 
     save_model(learner.model(), path)
+    output.wrote(path)
 
 
 def _checkpointed(states, learner, path: str, every: float | None):

@@ -189,6 +189,17 @@ def emit(data: bytes, path: str | None) -> None:
     from pdmp_cli.io.atomic import write_atomic
 
     write_atomic(path, data)
+    wrote(path)
+
+
+FILES_WRITTEN: list[str] = []
+"""Files this run has written whole (a checkpoint survives an interrupted stream)."""
+
+
+def wrote(path: str) -> None:
+    """Record that ``path`` was written whole."""
+    if path not in FILES_WRITTEN:
+        FILES_WRITTEN.append(path)
 
 
 def emit_chunks(chunks: Iterable[bytes], path: str | None) -> None:

@@ -116,8 +116,10 @@ estimate (rad)."""
 
 LOCK_MISFIT = 0.5
 MISFIT_CYCLES = 0.125
+MISFIT_SAMPLES = 256
 """... and the input's RMS misfit to the model at the estimated phase, over about this many
-cycles (relative to the model's spread at the window's gain), below ``LOCK_MISFIT``."""
+cycles (relative to the model's spread at the window's gain, sampled at most ``MISFIT_SAMPLES``
+times a cycle), below ``LOCK_MISFIT``."""
 
 STILL = 0.05
 """The input is still when its spread over half a period is below this share of the model's (or
@@ -268,6 +270,7 @@ class Follower:
         self._rates: deque[tuple[float, float]] = deque()  # (t, omega) of recent estimates
         self._stopped = False
         self._misfit = 0.0  # the recent input's mean squared misfit to the model (see LOCK_MISFIT)
+        self._since_misfit = 0.0
         self._z = (0.0, 0.0, 0.0)
         self._dt = 0.0
         self._driving = False  # the estimate drives the phase
@@ -550,15 +553,18 @@ class Follower:
             phase_error = abs((psi - self._psi + math.pi) % TWO_PI - math.pi)
             # The input now against the model at the estimated phase (the window's centre and
             # gain): a sample leaving the rhythm shows here before the window's fit sees it.
-            d = self.matcher.deviation_at(psi)
-            c, g, z = est.centre, est.gain, self._z
-            miss = (
-                (z[0] - c[0] - g * d[0]) ** 2
-                + (z[1] - c[1] - g * d[1]) ** 2
-                + (z[2] - c[2] - g * d[2]) ** 2
-            ) / (g * self.matcher.sigma) ** 2
-            a = min(1.0, self._dt * est.omega / (TWO_PI * MISFIT_CYCLES))
-            self._misfit += a * (miss - self._misfit)
+            self._since_misfit += self._dt
+            if self._since_misfit * est.omega >= TWO_PI / MISFIT_SAMPLES:
+                d = self.matcher.deviation_at(psi)
+                c, g, z = est.centre, est.gain, self._z
+                miss = (
+                    (z[0] - c[0] - g * d[0]) ** 2
+                    + (z[1] - c[1] - g * d[1]) ** 2
+                    + (z[2] - c[2] - g * d[2]) ** 2
+                ) / (g * self.matcher.sigma) ** 2
+                a = min(1.0, self._since_misfit * est.omega / (TWO_PI * MISFIT_CYCLES))
+                self._misfit += a * (miss - self._misfit)
+                self._since_misfit = 0.0
             locked = (
                 age <= 0.125 * TWO_PI / est.omega
                 and phase_error <= LOCK_PHASE

@@ -7,7 +7,6 @@ accumulated, and once more at the end of the input.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import BinaryIO
@@ -19,8 +18,6 @@ from pdmp_cli.io.tabular import TIME_UNITS, csv_plan, echo_layout_for, guess_tim
 
 NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1}
 """Nanoseconds per unit of an integer stamp (seconds stay floats, as the file reader keeps them)."""
-
-_INT = re.compile(r"\s*[-+]?\d{1,19}\s*")
 
 __all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
 
@@ -118,7 +115,7 @@ def _csv_rows(
             )
             continue
         cell = cells[idx_t].strip() if idx_t < len(cells) else ""
-        is_int = _INT.fullmatch(cell) is not None
+        is_int = cell.isdigit() or (cell[:1] in "+-" and cell[1:].isdigit())
         if unit is None and cell:
             try:
                 value = int(cell) if is_int else float(cell)
