@@ -464,11 +464,13 @@ def resolve_period(demo: Trajectory) -> PeriodChoice:
        :data:`MIN_CYCLES` or more cycles that does not repeat clearly enough is never taken as
        one cycle.
     """
-    from pdmp_cli.core.phase import NoClearPeriod, estimate_period
+    from pdmp_cli.core.phase import NoClearPeriod, Undersampled, estimate_period
 
     step = demo.median_step_s
     try:
         est = estimate_period(demo.t_s, demo.q_wxyz)
+    except Undersampled:
+        raise  # no period option helps: the record is too coarse
     except NoClearPeriod as exc:
         est, failure = None, exc
     else:

@@ -150,6 +150,34 @@ def _peak_near(acf: np.ndarray, lag: float, half_width: float) -> tuple[float, f
     return k + float(np.clip(shift, -0.5, 0.5)), float(y1 - 0.25 * (y0 - y2) * shift)
 
 
+class Undersampled(NoClearPeriod):
+    """The record repeats within fewer samples a cycle than a fit needs."""
+
+
+SHORTEST_CYCLE = 16
+"""Fewest samples a cycle a period may have (the bound ``--period`` has too)."""
+
+
+def _refuse_undersampled(acf: np.ndarray, dt: float) -> None:
+    """Refuse a record that repeats within fewer than :data:`SHORTEST_CYCLE` samples: its
+    autocorrelation falls and comes back (a peak of at least 0.8 after a dip of 0.5) at a lag
+    that short, so the longer "periods" the spectrum offers are aliases of it (a 5 s motion
+    sampled at 1 Hz reads as a 65 s one). A well-sampled motion's autocorrelation only falls
+    over so few lags."""
+    head = acf[: min(SHORTEST_CYCLE, len(acf) - 1) + 1]
+    for lag in range(2, len(head) - 1):
+        if head[lag] >= 0.8 and head[lag] >= head[lag - 1] and head[lag] >= head[lag + 1]:
+            if float(np.min(head[1:lag])) <= head[lag] - 0.5:
+                raise Undersampled(
+                    f"the motion repeats every {lag * dt:.4g} s, only {lag} samples a cycle "
+                    f"(autocorrelation {head[lag]:.2f}): too few to fit (at least "
+                    f"{SHORTEST_CYCLE}); record it at a higher rate",
+                    lag * dt,
+                    float(head[lag]),
+                    float(len(acf) / lag),
+                )
+
+
 def estimate_period(
     t_s: np.ndarray, q_wxyz: np.ndarray, *, min_cycles: float = 2.0
 ) -> PeriodEstimate:
@@ -197,6 +225,7 @@ def estimate_signal_period(
         raise NoClearPeriod("no clear period: the record is too short for two cycles")
     f_peak = float(freqs[band][np.argmax(power[band])])
     acf = _autocorrelation(signal)
+    _refuse_undersampled(acf, dt)
     lag_spec = 1.0 / (f_peak * dt)
     # Harmonic check: the true period is the smallest multiple of the spectral one whose
     # autocorrelation is within 0.02 of the best multiple's (a shorter lag that is only nearly

@@ -263,3 +263,29 @@ def test_oscillator_phase_for_fitting_starts_locked() -> None:
         float(np.max(quat.geodesic_distance(roll.q_wxyz, clean.q_wxyz(cycle + s)))) for s in shifts
     )
     assert off < 0.08, off
+
+
+@pytest.mark.parametrize("samples_per_cycle", [3, 5, 7.5, 12])
+def test_a_record_too_coarse_for_its_cycle_is_refused_not_aliased(samples_per_cycle) -> None:
+    """A 5 s motion sampled at 1 Hz repeats every 5 samples; the spectrum, searched only down to
+    8 samples a cycle, offered its 65 s alias at confidence 1.000."""
+    from pdmp_cli import synthetic
+    from pdmp_cli.core.phase import Undersampled
+
+    period = 5.0
+    t = np.arange(400) * (period / samples_per_cycle)
+    q = synthetic.wiping(period_s=period).q_wxyz(t)
+    with pytest.raises(Undersampled, match=r"only \d+ samples a cycle"):
+        estimate_period(t, q)
+
+
+def test_a_well_sampled_noisy_motion_is_not_taken_for_an_undersampled_one() -> None:
+    from pdmp_cli import synthetic
+    from pdmp_cli.core import quaternion as quat
+
+    rng = np.random.default_rng(5)
+    for per_cycle in (16, 24, 200):
+        t = np.arange(40 * per_cycle) * (2.0 / per_cycle)
+        q = synthetic.wiping(period_s=2.0).q_wxyz(t)
+        q = quat.multiply(quat.exp(rng.normal(scale=0.02, size=(len(t), 3))), q)
+        assert estimate_period(t, q).period_s == pytest.approx(2.0, rel=0.01)
