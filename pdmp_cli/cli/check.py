@@ -70,7 +70,7 @@ def check_command(
         others = dict(raw.others or {})
         if raw.p_xyz is not None:
             others.update(zip("xyz", raw.p_xyz.T, strict=True))
-        checker.feed(raw.seconds_from(t0), raw.q_wxyz, others)
+        checker.feed(raw.seconds_from(t0), raw.q_wxyz, others, groups=others.get("rollout"))
     report = checker.report()
     lines = [f"{name}: {report.samples} samples"]
     for r in report.results:

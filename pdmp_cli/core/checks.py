@@ -61,19 +61,24 @@ class TrajectoryChecker:
         self._dt = (np.inf, None)  # smallest time step and its later row
         self._last: tuple[float, np.ndarray] | None = None
         self._other_bad: dict[str, tuple[int, int]] = {}  # column -> (count, first row)
+        self._groups = 0  # rollout changes seen
 
     def feed(
         self,
         t: np.ndarray,
         q_wxyz: np.ndarray,
         others: dict[str, np.ndarray] | None = None,
+        groups: np.ndarray | None = None,
     ) -> None:
         """Check the next ``len(t)`` rows (``t`` seconds, ``q_wxyz`` (n, 4) as read; ``others``
-        the file's other numeric columns, checked finite)."""
+        the file's other numeric columns, checked finite; ``groups`` (n,) the rollout each row
+        belongs to, or None: time order and sign continuity are checked within a rollout, each
+        starting its own clock, as ``generate --starts`` writes them)."""
         t = np.asarray(t, dtype=float)
         q = np.asarray(q_wxyz, dtype=float).reshape(-1, 4)
         if not len(q):
             return
+        g = None if groups is None else np.asarray(groups, dtype=float).reshape(-1)
         base = self._n
         for col, values in (others or {}).items():
             bad = np.flatnonzero(~np.isfinite(np.asarray(values, dtype=float)))
@@ -95,24 +100,31 @@ class TrajectoryChecker:
         if self._last is not None:
             t = np.concatenate([[self._last[0]], t])
             q = np.concatenate([self._last[1][None, :], q])
+            if g is not None:
+                g = np.concatenate([[self._last[2]], g])
             base -= 1
         if len(q) >= 2:
+            same = np.ones(len(q) - 1, dtype=bool) if g is None else g[1:] == g[:-1]
+            self._groups += 0 if g is None else int(np.count_nonzero(~same))
             dots = np.einsum("ij,ij->i", q[1:], q[:-1])
             dots = np.where(np.isfinite(dots), dots, -np.inf)
+            dots = np.where(same, dots, np.inf)  # a new rollout may start anywhere
             w = int(np.argmin(dots))
-            if dots[w] < self._dot[0] or self._dot[1] is None:
+            if same[w] and (dots[w] < self._dot[0] or self._dot[1] is None):
                 self._dot = (float(dots[w]), base + w + 1)
             dt = np.diff(t)
             dt = np.where(np.isfinite(dt), dt, -np.inf)
+            dt = np.where(same, dt, np.inf)  # ... and restart its clock
             w = int(np.argmin(dt))
-            if dt[w] < self._dt[0] or self._dt[1] is None:
+            if same[w] and (dt[w] < self._dt[0] or self._dt[1] is None):
                 self._dt = (float(dt[w]), base + w + 1)
-        self._last = (float(t[-1]), q[-1].copy())
+        self._last = (float(t[-1]), q[-1].copy(), None if g is None else float(g[-1]))
         self._n += len(finite)
 
     def report(self) -> CheckReport:
         """The checks of every row fed so far."""
         results = [
+            CheckResult("samples", self._n > 0, None, float(self._n), "at least one row"),
             CheckResult(
                 "finite",
                 self._bad == 0,

@@ -155,7 +155,7 @@ class Undersampled(NoClearPeriod):
 
 
 SHORTEST_CYCLE = 16
-"""Fewest samples a cycle a period may have (the bound ``--period`` has too)."""
+"""Fewest samples a cycle a period may have (the bound a given period has too)."""
 
 
 def _refuse_undersampled(acf: np.ndarray, dt: float) -> None:
