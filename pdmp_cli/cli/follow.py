@@ -266,6 +266,9 @@ def follow_command(
         output.emit_chunks(_with_header(header, lines), output_path)
     else:
         _write_collected(states, output_path, pose, ros_distro.value)
+    slow = None if learn else follower.rate_problem()
+    if slow is not None:
+        raise InputError(f"{display_name(source)}: {slow}; the rows were followed, never locked")
     dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
     gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
@@ -287,8 +290,9 @@ def follow_command(
             )
         return
     output.info(
-        f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; final "
-        f"frequency {follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
+        f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; the "
+        f"rhythm at the end {1 / follower.rhythm_period_s:.6g} Hz, played at "
+        f"{follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
     )
 
 
@@ -300,11 +304,14 @@ def _lock_summary(follower, stats) -> str:
             "too few cycles)"
         )
     share = follower.locked_rows / max(stats.rows, 1)
-    text = f"locked {100 * share:.3g} % of the rows, first at t = {follower.first_locked_s:.6g} s"
+    spans = follower.lock_spans
+    text = (
+        f"locked {100 * share:.3g} % of the rows in {spans} span(s), first gained at t = "
+        f"{follower.first_locked_s:.6g} s"
+    )
     if follower.locked:
-        since = follower.locked_since_s
-        return text + (f", held since t = {since:.6g} s to the end" if since else ", to the end")
-    return text + f", lost at t = {follower.last_unlocked_s:.6g} s and not locked at the end"
+        return text + f", held from t = {follower.locked_since_s:.6g} s to the end"
+    return text + f", last lost at t = {follower.last_unlocked_s:.6g} s (not locked at the end)"
 
 
 def _check_save_model(path: str | None, output_path: str | None) -> None:

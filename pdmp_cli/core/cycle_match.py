@@ -275,19 +275,21 @@ class CycleMatcher:
         model_energy = WINDOW * self.sigma**2
         return np.maximum(s_max, 0.0) / np.sqrt(energy), psi, s_max / model_energy, energy
 
-    def start_match(self) -> CycleMatch | None:
-        """A start-up estimate at the model's own frequency from less than a cycle: the history
-        (at least an eighth of a model period) matched uncentred. None before."""
+    def start_match(self, omega: float | None = None) -> CycleMatch | None:
+        """A start-up estimate at ``omega`` (rad/s; default the model's own frequency) from less
+        than a cycle: the history (at least an eighth of a cycle) matched uncentred. None
+        before."""
+        omega = self.omega_model if omega is None else float(omega)
         t, z = self.history()
         if len(t) < 3:
             return None
         seen = float(t[-1] - t[0])
-        if seen < 0.125 * TWO_PI / self.omega_model:
+        if seen < 0.125 * TWO_PI / omega:
             return None
         tau = seen * self._k[::2]  # newest first, 32 samples
         x = np.stack([np.interp(t[-1] - tau, t, z[:, a]) for a in range(3)], axis=-1)
         grid = self._grid[::2]
-        phases = grid[:, None] - self.omega_model * tau[None, :]  # (G / 2, N / 2)
+        phases = grid[:, None] - omega * tau[None, :]  # (G / 2, N / 2)
         idx = np.rint((phases % TWO_PI) * self._table_scale).astype(np.intp)
         diff = self._table[idx] - x[None, :, :]
         cost = np.einsum("gka,gka->g", diff, diff) * 2.0  # per 64 samples
@@ -297,10 +299,8 @@ class CycleMatcher:
         frac = 0.5 * (y0 - y2) / denom if denom > 0.0 else 0.0
         psi = grid[j] + frac * (TWO_PI / len(grid))
         residual = math.sqrt(max(float(y1), 0.0) / WINDOW) / self.sigma
-        per_cycle = TWO_PI / self.omega_model / self.step_s if self.step_s > 0 else math.inf
-        return CycleMatch(
-            float(t[-1]), psi % TWO_PI, self.omega_model, 0.0, 1.0, residual, per_cycle, False
-        )
+        per_cycle = TWO_PI / omega / self.step_s if self.step_s > 0 else math.inf
+        return CycleMatch(float(t[-1]), psi % TWO_PI, omega, 0.0, 1.0, residual, per_cycle, False)
 
     def deviation_at(self, psi: float) -> tuple[float, float, float]:
         """The model's tangent coordinates at phase ``psi`` less their mean over the cycle."""

@@ -108,11 +108,15 @@ LOCK_R2 = 0.9
 LOCK_GAIN = (0.5, 2.0)
 LOCK_RESIDUAL = 0.35
 LOCK_SAMPLES = 8.0
-LOCK_STEADY = 0.1
-LOCK_PHASE = 0.1
+LOCK_STEADY = 0.05
+LOCK_PHASE = 0.15
 """``locked`` needs: R^2, amplitude gain, residual (share of the model's spread), samples per
-cycle, frequency steady within this share over half a cycle, played phase within this of the
-estimate (rad)."""
+cycle, the last half cycle's frequency estimates within this share of their straight line, played phase
+within this of the estimate (rad; the played rate then differs from the estimate by at most
+``LOOP_GAIN`` times it)."""
+
+LOCK_AFTER = 0.25
+"""``locked`` is gained once every condition has held for this many cycles, and lost at once."""
 
 LOCK_MISFIT = 0.5
 MISFIT_CYCLES = 0.125
@@ -271,6 +275,7 @@ class Follower:
         self._stopped = False
         self._misfit = 0.0  # the recent input's mean squared misfit to the model (see LOCK_MISFIT)
         self._since_misfit = 0.0
+        self._holds_since: float | None = None
         self._z = (0.0, 0.0, 0.0)
         self._dt = 0.0
         self._driving = False  # the estimate drives the phase
@@ -291,6 +296,7 @@ class Follower:
         self.first_locked_s: float | None = None
         self.last_unlocked_s: float | None = None
         self.lock_changes = 0
+        self.lock_spans = 0  # times lock was gained
 
     # -- one input row ----------------------------------------------------------------------------
     def step(self, t_s: float, q_wxyz: np.ndarray) -> FollowState:
@@ -315,6 +321,21 @@ class Follower:
         self.rows += 1
         self._track_lock(t_s)
         return self._output(t_s)
+
+    def rate_problem(self) -> str | None:
+        """Why the rows so far are too slow to follow the model (fewer than
+        :data:`MIN_ROWS_PER_PERIOD` a model period, judged on the median step), or None: for a
+        stream that ended before :data:`RATE_ROWS` rows could be judged."""
+        steps = self._first_steps
+        if not steps:
+            return None
+        median = sorted(steps)[len(steps) // 2]
+        if median <= self.period_s / MIN_ROWS_PER_PERIOD:
+            return None
+        return (
+            f"rows {median:.3g} s apart are too slow to follow the model's {self.period_s:.4g} "
+            f"s cycle: at least {MIN_ROWS_PER_PERIOD} rows a period are needed"
+        )
 
     def _check_rate(self, dt: float) -> None:
         """Refuse an input too slow for the model: the median of the first :data:`RATE_ROWS`
@@ -393,11 +414,7 @@ class Follower:
         period = self.rhythm_period_s
         if dt > max(0.25 * period, 20.0 * m.step_s if m.step_s == m.step_s else 0.0):
             m.reset()  # a window must not interpolate across the gap
-            self._est = self._raw = None
-            self._driving = self._matching = False
-            self._period_now = self.period_s
-            self._rates.clear()
-            self._next_update = -math.inf
+            self._forget_estimate()
         start = self._psi
         self._play(t_prev, dt)
         self._step_dmp(start, self._psi - start)
@@ -469,7 +486,7 @@ class Follower:
             # Until a cycle of the slowest rhythm has been seen, a start-up match at the model's
             # frequency competes on its residual (uncentred, so the stricter of the two): a
             # harmonic can explain much of a short past.
-            start = m.start_match()
+            start = m.start_match(self._keep)
             if start is not None and (
                 new is None or new.r2 < USE_R2 or start.residual < new.residual
             ):
@@ -484,8 +501,8 @@ class Follower:
                     self._rates.popleft()
             if new.whole:
                 new = self._trended(new)
-                if self._drives(new):
-                    self._keep = new.omega
+                if new.r2 >= LOCK_R2 and LOCK_GAIN[0] <= new.gain <= LOCK_GAIN[1]:
+                    self._keep = new.omega  # the rhythm kept: only from a close match
             self._est = new
         est = self._est
         self._driving = est is not None and self._drives(est)
@@ -501,9 +518,21 @@ class Follower:
         )
         spread, covered = m.motion(0.5 * self._period_now)
         still = covered >= 0.4 * self._period_now and spread <= self._still
+        if self._stopped and not still:
+            # The rhythm resumes: its phase is acquired afresh from the rows since, as at the
+            # start (a window holding the still part and the motion matches neither).
+            m.reset()
+            self._forget_estimate()
         self._stopped = still
         rate = self._est.omega if self._est is not None else self._omega_m
         self._next_update = t + TWO_PI / rate / UPDATES_PER_CYCLE
+
+    def _forget_estimate(self) -> None:
+        self._est = self._raw = None
+        self._driving = self._matching = False
+        self._period_now = self.period_s
+        self._rates.clear()
+        self._next_update = -math.inf
 
     def _trended(self, est: CycleMatch) -> CycleMatch:
         """The estimate carried to its window's end on a changing rhythm: a window's frequency
@@ -565,15 +594,23 @@ class Follower:
                 a = min(1.0, self._since_misfit * est.omega / (TWO_PI * MISFIT_CYCLES))
                 self._misfit += a * (miss - self._misfit)
                 self._since_misfit = 0.0
-            locked = (
+            holds = (
                 age <= 0.125 * TWO_PI / est.omega
                 and phase_error <= LOCK_PHASE
-                and abs(self._rate / est.omega - 1.0) <= LOCK_STEADY
                 and t - self._blend_t0 >= self._blend_s
                 and self._misfit <= LOCK_MISFIT**2
             )
+            if not holds:
+                self._holds_since = None
+            elif self._holds_since is None:
+                self._holds_since = t
+            # Gained once it has held for LOCK_AFTER of a cycle (no flicker), lost at once.
+            locked = holds and (
+                self.locked or (t - self._holds_since) * est.omega >= TWO_PI * LOCK_AFTER
+            )
         else:
             self._misfit = LOCK_MISFIT**2  # earned again from here
+            self._holds_since = None
         if locked:
             self.locked_rows += 1
             if not self.locked:
@@ -581,6 +618,7 @@ class Follower:
                 if self.first_locked_s is None:
                     self.first_locked_s = t
                 self.lock_changes += 1
+                self.lock_spans += 1
         elif self.locked:
             self.last_unlocked_s = t
             self.locked_since_s = None
@@ -592,8 +630,17 @@ class Follower:
         half = 0.5 * TWO_PI / est.omega
         if len(rates) < 4 or rates[-1][0] - rates[0][0] < 0.9 * half:
             return False
-        recent = [w for t, w in rates if t >= rates[-1][0] - half]
-        return max(recent) <= (1.0 + LOCK_STEADY) * min(recent)
+        recent = [(t, w) for t, w in rates if t >= rates[-1][0] - half]
+        if len(recent) < 3:
+            return False
+        # Steady: the estimates lie near their straight line (a drifting rhythm is steady, a
+        # jumping one is not).
+        ts = np.array([r[0] for r in recent])
+        ws = np.array([r[1] for r in recent])
+        ts -= ts.mean()
+        slope = float(ts @ (ws - ws.mean()) / max(float(ts @ ts), 1e-300))
+        scatter = np.abs(ws - ws.mean() - slope * ts)
+        return float(scatter.max()) <= LOCK_STEADY * est.omega
 
     # -- the DMP ----------------------------------------------------------------------------------
     def _step_dmp(self, start: float, advance: float) -> None:

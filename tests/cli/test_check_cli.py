@@ -71,7 +71,8 @@ def test_generate_starts_output_passes_and_each_rollout_is_checked_alone(tmp_pat
     demo = tmp_path / "d.csv"
     q = synthetic.wiping(period_s=2.0).q_wxyz(t)
     demo.write_text(
-        "t,qw,qx,qy,qz\n" + "".join(f"{a},{b[0]},{b[1]},{b[2]},{b[3]}\n" for a, b in zip(t, q))
+        "t,qw,qx,qy,qz\n"
+        + "".join(f"{a},{b[0]},{b[1]},{b[2]},{b[3]}\n" for a, b in zip(t, q, strict=True))
     )
     run = lambda *a: subprocess.run([*PDMP, *a], capture_output=True, timeout=300)  # noqa: E731
     assert run("fit", str(demo), "-o", str(tmp_path / "m.json")).returncode == 0

@@ -107,7 +107,9 @@ def test_a_drifting_stream_is_followed_and_locked(model: Path, tmp_path: Path) -
     late = t > 10.0
     err = quat.geodesic_distance(out[late, 3:7], q[late])
     assert np.sqrt(np.mean(err**2)) < 0.1  # measured 0.058 rad (the best fixed replay: 0.59)
-    assert "locked " in log and "% of the rows, first at t = " in log and "final frequency" in log
+    assert (
+        "% of the rows in 1 span(s), first gained at t = " in log and "the rhythm at the end" in log
+    )
     # A file of the same rows, replayed, gives the same output.
     demo = tmp_path / "drift.csv"
     demo.write_text(csv_text(t, q))
