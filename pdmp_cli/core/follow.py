@@ -111,9 +111,9 @@ LOCK_SAMPLES = 8.0
 LOCK_STEADY = 0.05
 LOCK_PHASE = 0.15
 """``locked`` needs: R^2, amplitude gain, residual (share of the model's spread), samples per
-cycle, the last half cycle's frequency estimates within this share of their straight line, played phase
-within this of the estimate (rad; the played rate then differs from the estimate by at most
-``LOOP_GAIN`` times it)."""
+cycle, the last half cycle's frequency estimates within this share of their straight line,
+played phase within this of the estimate (rad; the played rate then differs from the estimate by
+at most ``LOOP_GAIN`` times it)."""
 
 LOCK_AFTER = 0.25
 """``locked`` is gained once every condition has held for this many cycles, and lost at once."""
