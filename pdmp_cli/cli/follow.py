@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Annotated
 
 import typer
@@ -46,12 +47,23 @@ FOLLOW_OPTIONS = (
     ),
 )
 
+def _with_learn(p: Param, **changes) -> Param:
+    """A parameter of ``--learn``, its help saying so."""
+    changes.setdefault("help", f"With --learn: {p.help[0].lower()}{p.help[1:]}")
+    return replace(p, **changes)
+
+
 LEARN_OPTIONS = (
-    FIT_OPTIONS[0],  # --method
-    next(p for p in OSCILLATOR_OPTIONS if p.name == "period"),
-    *(p for p in OSCILLATOR_OPTIONS if p.name != "period"),
-    METHODS["rmp"].param("n_basis"),
-    METHODS["rmp"].param("forgetting"),
+    _with_learn(FIT_OPTIONS[0], choices=("rmp", "qp")),  # --method
+    _with_learn(
+        next(p for p in OSCILLATOR_OPTIONS if p.name == "period"), auto="required with --learn"
+    ),
+    *(_with_learn(p) for p in OSCILLATOR_OPTIONS if p.name != "period"),
+    _with_learn(METHODS["rmp"].param("n_basis")),
+    _with_learn(
+        METHODS["rmp"].param("forgetting"),
+        help="With --learn: forgetting factor lambda per 1/200 of the rhythm's period (1: none).",
+    ),
     Param(
         "checkpoint",
         "float",
@@ -272,22 +284,28 @@ def follow_command(
     dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
     gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
+        failed = follower.recent_error_rad > LEARN_WARN * follower.spread_rad
+        summary = (
+            f"learned from {stats.rows} row(s){dropped}{gaps}: period "
+            f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
+            "RMS from the input over the last period"
+        )
+        why = (
+            f"the output is {follower.recent_error_rad:.3g} rad RMS from the input, against the "
+            f"input's own spread of {follower.spread_rad:.3g} rad: this rhythm was not learned "
+            "(more cycles, --period nearer the rhythm's, or the default --k and --eta)"
+        )
+        if failed and save_model is not None:
+            output.info(summary)
+            kept = " (its last checkpoint is kept)" if save_model in output.FILES_WRITTEN else ""
+            raise InputError(f"{why}; the model is not saved to {save_model}{kept}")
         saved = ""
         if save_model is not None:
             _save(follower, save_model)
             saved = f"; model -> {save_model}"
-        output.info(
-            f"learned from {stats.rows} row(s){dropped}{gaps}: period "
-            f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
-            f"RMS from the input over the last period{saved}"
-        )
-        if follower.recent_error_rad > LEARN_WARN * follower.spread_rad:
-            output.info(
-                f"the output is {follower.recent_error_rad:.3g} rad RMS from the input, against "
-                f"the input's own spread of {follower.spread_rad:.3g} rad: this rhythm was not "
-                "learned (try --period nearer the rhythm's, or the default --k and --eta)",
-                prefix="warning: ",
-            )
+        output.info(summary + saved)
+        if failed:
+            output.info(why, prefix="warning: ")
         return
     output.info(
         f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; the "

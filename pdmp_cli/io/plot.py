@@ -205,8 +205,11 @@ def follow_figure(
     for i, comp in enumerate(_COMPONENTS):
         ax = axes[i]
         if demo is not None:
-            ax.plot(demo.t_s, demo.q_wxyz[:, i], "--", color="black", label=demo.label)
-        ax.plot(followed.t_s, followed.q_wxyz[:, i], "-", color="tab:blue", label=followed.label)
+            # Wide and grey under the followed line, so both show where they coincide.
+            ax.plot(demo.t_s, demo.q_wxyz[:, i], "-", color="0.6", lw=3.0, label=demo.label)
+        ax.plot(
+            followed.t_s, followed.q_wxyz[:, i], "-", color="tab:blue", lw=1.0, label=followed.label
+        )
         ax.set_ylabel(f"q{comp}")
         ax.tick_params(labelbottom=False)
     axes[0].legend(loc="upper right", fontsize="small")

@@ -145,3 +145,13 @@ def test_a_closed_stdout_ends_the_run_quietly(model: Path) -> None:
         proc.stdout.close()  # the reader went away (as `| head -1` does)
         _, err = proc.communicate(text.encode(), timeout=120)
         assert proc.returncode == 141 and err == b"", err
+
+
+def test_learn_saves_no_model_of_a_rhythm_it_did_not_learn(tmp_path: Path) -> None:
+    one_cycle = tmp_path / "one.csv"
+    one_cycle.write_text("\n".join(LAYOUTS["seconds"].splitlines()[:201]) + "\n")  # 2 s: a cycle
+    saved = tmp_path / "m.json"
+    res = run("follow", "--learn", "--period", "1.4", "--save-model", str(saved), str(one_cycle))
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "this rhythm was not learned" in err, err
+    assert "the model is not saved" in err and not saved.exists()
