@@ -126,7 +126,7 @@ def test_save_model_is_checked_before_the_first_row(tmp_path: Path) -> None:
             ["--save-model", out.replace(".csv", ".json"), "-o", out.replace(".csv", ".json")],
             "is also -o",
         ),
-        (["--method", "spd"], "--learn learns an orientation rhythm"),
+        (["--method", "spd"], "'spd' is not one of"),
     ]:
         res = run(*learn, *args, stdin=rows)
         assert res.returncode == 2 and message in res.stderr.decode(), res.stderr.decode()
