@@ -210,12 +210,6 @@ def follow_command(
     if learn:
         from pdmp_cli.core.learn import OnlineLearner
 
-        if learning.get("method") == "spd":
-            raise typer.BadParameter(
-                "--learn learns an orientation rhythm (rmp, qp); an spd profile is fitted from "
-                "a file with pdmp fit --method spd",
-                param_hint="--method",
-            )
         if learning.get("m", 10) < 1:
             raise typer.BadParameter(
                 "--learn needs at least one harmonic (M >= 1)", param_hint="--m"
