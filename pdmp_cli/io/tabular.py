@@ -778,7 +778,7 @@ def csv_plan(
     header_names = [c.strip() if sep == r"\s+" else c for c in cells]
     header_rows = 1
     below = _field_row(lines, first + 1, sep, len(cells))
-    if below is not None and _has_groups(header_names):
+    if below is not None and _has_groups(header_names, below):
         header_names, header_rows = _joined_header(header_names, below), 2
     n_fields = len(cells)
     data_cells = _split(lines[first + header_rows], sep) if first + header_rows < len(lines) else []
@@ -817,11 +817,18 @@ def _split(line: str, sep: str) -> list[str]:
     return re.split(sep, line.strip()) if sep == r"\s+" else line.rstrip("\r\n").split(sep)
 
 
-def _has_groups(names: list[str]) -> bool:
+def _has_groups(names: list[str], fields: list[str] | None = None) -> bool:
     """Whether a header line is a row of group names over a row of fields: some name, then an
-    empty cell before the last named one (``Time (s);Vicon Orientation;;;;IMU …``)."""
+    empty cell before the last named one (``Time (s);Vicon Orientation;;;;IMU …``), or, with the
+    row below given, empty cells after the last group that the row below names
+    (``Time (s);Orientation;;;`` over ``;X;Y;Z;W``)."""
     named = [i for i, n in enumerate(names) if n.strip()]
-    return len(named) >= 2 and any(not names[i].strip() for i in range(named[0], named[-1]))
+    if len(named) >= 2 and any(not names[i].strip() for i in range(named[0], named[-1])):
+        return True
+    if fields is None or len(named) < 1:
+        return False
+    tail = range(named[-1] + 1, len(names))
+    return len(tail) > 0 and all(not names[i].strip() and fields[i].strip() for i in tail)
 
 
 def _field_row(lines: list[str], index: int, sep: str, n_cells: int) -> list[str] | None:

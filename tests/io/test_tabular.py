@@ -464,3 +464,14 @@ def test_the_small_file_parser_reads_as_pandas_does(text: str) -> None:
         want = frame[col].to_numpy()
         assert small[col].dtype == want.dtype, col
         np.testing.assert_array_equal(small[col], want)
+
+
+def test_a_two_row_header_whose_last_group_spans_the_trailing_cells(tmp_path: Path) -> None:
+    """``Time (s);Orientation;;;`` over ``;X;Y;Z;W``: one group carried over the cells after it."""
+    lines = ["Time (s);Orientation;;;", ";X;Y;Z;W"]
+    for t, q in zip(T, Q, strict=True):
+        lines.append(";".join(f"{v:.17g}" for v in [t, q[1], q[2], q[3], q[0]]))
+    path = tmp_path / "g.csv"
+    path.write_text("\n".join(lines) + "\n")
+    traj, _ = read_trajectory(str(path))
+    np.testing.assert_allclose(np.abs(np.sum(traj.q_wxyz * Q, axis=1)), 1.0, atol=1e-12)
