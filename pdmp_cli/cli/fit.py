@@ -229,13 +229,18 @@ def fit_command(
                 f"rms {report.stiffness_rms_error:.3g}"
             )
         )
-        for warning in fit_warnings(
+        warnings = fit_warnings(
             report.cycles,
             report.cycle_spread_rms_rad,
             report.mean_cycle_error_max_rad,
             report.max_error_rad,
             tracked=report.period_source == "oscillator",
-        ):
+        )
+        if warnings and fit_period is not None and not isinstance(traj, list):
+            better = _estimate_fits_better(traj, estimator, fit, chosen, settings)
+            if better is not None:
+                warnings = [better]  # the data is not to blame: the given period is
+        for warning in warnings:
             output.info(warning, prefix="warning: ")
 
     if online and len(demos) > 1:
@@ -298,6 +303,31 @@ def fit_command(
             param_hint="--phase oscillator",
         )
     fit_and_write([load(d, read) for d in demos])
+
+
+def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str | None:
+    """When a fit at a given period looks poor, whether pdmp's own period estimate fits the
+    same demonstration clearly better (half the RMS error or less): the warning then says so,
+    with both periods and errors, instead of blaming the data. None if it does not."""
+    from pdmp_cli.core.errors import InputError, Message, option
+
+    try:
+        own = fit(traj, method=method, **settings)
+    except InputError:
+        return None
+    a, b = given.fit_report_, own.fit_report_
+    if (
+        abs(own.period_ / given.period_ - 1.0) < 0.01
+        or not b.rms_error_rad <= 0.5 * a.rms_error_rad
+    ):
+        return None
+    confidence = "" if b.period_confidence is None else f", confidence {b.period_confidence:.3f}"
+    return Message(
+        f"the given period, {given.period_:.6g} s, fits {a.rms_error_rad:.3g} rad RMS; pdmp's own "
+        f"estimate, {own.period_:.6g} s{confidence}, fits {b.rms_error_rad:.3g} rad RMS "
+        f"({a.rms_error_rad / max(b.rms_error_rad, 1e-300):.3g}x better): the given period is "
+        f"likely wrong; drop {option('period')} or give {option('period', float(f'{own.period_:.6g}'))}"
+    )
 
 
 def _fit_online(

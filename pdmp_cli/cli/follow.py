@@ -47,6 +47,7 @@ FOLLOW_OPTIONS = (
     ),
 )
 
+
 def _with_learn(p: Param, **changes) -> Param:
     """A parameter of ``--learn``, its help saying so."""
     changes.setdefault("help", f"With --learn: {p.help[0].lower()}{p.help[1:]}")
