@@ -205,12 +205,22 @@ def parse_rows(
                 "(a string with a comma, or another message type?)"
             )
         try:
-            t[k] = int(cells[layout.sec]) * 1_000_000_000 + int(cells[layout.nanosec])
+            sec, nanosec = int(cells[layout.sec]), int(cells[layout.nanosec])
         except ValueError:
             raise InputError(
                 f"{name}: line {line}: header.stamp {cells[layout.sec]!r}, "
                 f"{cells[layout.nanosec]!r}: expected integer sec and nanosec"
             ) from None
+        # builtin_interfaces/Time: an int32 sec and a nanosec below one second, as a bag holds.
+        if not -(2**31) <= sec < 2**31:
+            raise InputError(
+                f"{name}: line {line}: header.stamp.sec {sec}: expected a 32-bit second count"
+            )
+        if not 0 <= nanosec < 1_000_000_000:
+            raise InputError(
+                f"{name}: line {line}: header.stamp.nanosec {nanosec}: expected 0 to 999999999"
+            )
+        t[k] = sec * 1_000_000_000 + nanosec
         for j, i in enumerate(order):
             q[k, j] = _number(cells[i])
         if p is not None:

@@ -294,3 +294,29 @@ def test_the_readme_ros_examples_run_as_written(tmp_path: Path) -> None:
         assert (conn.topic, conn.msgtype) == ("/ee_target", "geometry_msgs/msg/PoseStamped")
         count = sum(1 for _ in reader.messages())
     assert count == round(20 * 1.2 * 200)
+
+
+@pytest.mark.parametrize(
+    ("sec", "nanosec", "message"),
+    [
+        (20_000_000_000, 0, "header.stamp.sec 20000000000: expected a 32-bit second count"),
+        (1_700_000_000, 1_500_000_000, "header.stamp.nanosec 1500000000: expected 0 to"),
+        (1_700_000_000, -5, "header.stamp.nanosec -5: expected 0 to"),
+    ],
+)
+def test_a_stamp_a_bag_cannot_hold_is_refused_by_line(tmp_path: Path, sec, nanosec, message):
+    lines = rows("geometry_msgs/msg/PoseStamped")
+    cells = lines[5].split(",")
+    cells[0], cells[1] = str(sec), str(nanosec)
+    lines[5] = ",".join(cells)
+    path = tmp_path / "echo.csv"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=f"line 6: {message}"):
+        read_samples(str(path), msg_type="geometry_msgs/msg/PoseStamped")
+    res = subprocess.run(
+        [*PDMP, "follow", "--learn", "--period", "1", "-"],
+        input=path.read_bytes(),
+        capture_output=True,
+        timeout=120,
+    )
+    assert res.returncode == 3 and message.encode() in res.stderr
