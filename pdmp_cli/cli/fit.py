@@ -325,8 +325,8 @@ def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str 
     return Message(
         f"the given period, {given.period_:.6g} s, fits {a.rms_error_rad:.3g} rad RMS; pdmp's own "
         f"estimate, {own.period_:.6g} s{confidence}, fits {b.rms_error_rad:.3g} rad RMS "
-        f"({a.rms_error_rad / max(b.rms_error_rad, 1e-300):.3g}x better): the given period is "
-        f"likely wrong; drop {option('period')} or give "
+        f"({a.rms_error_rad / max(b.rms_error_rad, 1e-300):.3g}x better): the period is likely "
+        f"wrong; drop {option('period')} or give "
         f"{option('period', float(f'{own.period_:.6g}'))}"
     )
 

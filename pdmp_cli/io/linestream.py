@@ -85,6 +85,8 @@ def iter_rows(
             break
     text = "".join(raw if raw.endswith("\n") else raw + "\n" for _, raw in head)
     plan = csv_plan(name, text.lstrip("\ufeff").encode(), columns, "csv", "header", time_unit)
+    if notes is not None:
+        notes.extend(plan.notes)
     return _csv_rows(name, plan, head[plan.header_rows :], lines, notes)
 
 

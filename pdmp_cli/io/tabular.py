@@ -245,6 +245,14 @@ def time_unit_of(name: str, unit: str | None) -> str | None:
     return None
 
 
+_CLOCK_NAMES = ("epoch", "elapsed", "elapsed_time", "time_elapsed", "unix_time", "unixtime")
+"""Time columns that need their unit said: ``epoch (ms)``, ``elapsed (s)`` (IMU exports)."""
+
+
+def _is_clock_name(name: str, unit: str | None) -> bool:
+    return name in _CLOCK_NAMES and unit is not None and unit.lower() in _UNIT_NAMES
+
+
 def _is_time_name(name: str) -> bool:
     base, _, suffix = name.rpartition("_")
     return (
@@ -281,11 +289,18 @@ def sniff_delimiter(header_line: str) -> str | None:
 
 
 def find_columns(
-    name: str, headers: list[str], columns: str | None, time: str = "header"
+    name: str,
+    headers: list[str],
+    columns: str | None,
+    time: str = "header",
+    text: frozenset[str] = frozenset(),
+    notes: list | None = None,
 ) -> tuple[str, list[str], bool, list[str] | None]:
     """Time column, quaternion columns (w x y z), the time unit the header declares
     (``s``, ``ms``, ``us``, ``ns``, or None), and the position columns (x y z) when exactly one
-    set is recognisable."""
+    set is recognisable. ``text``: the columns whose first row holds text (a date, a label),
+    never taken for time; where that leaves several time columns, the first that declares its
+    unit is taken and ``notes`` gets a note naming the choice."""
     norm = {h: _normalise(h) for h in headers}
     if columns is not None:
         wanted = [c.strip().lower() for c in columns.split(",")]
@@ -310,7 +325,8 @@ def find_columns(
             _position_columns(norm, {t_col, *q_cols}, name),
         )
 
-    time_cols = [h for h, (n, u) in norm.items() if _is_time_name(n)]
+    named = [h for h, (n, u) in norm.items() if _is_time_name(n) or _is_clock_name(n, u)]
+    time_cols = [h for h in named if h not in text]
     stamps = {
         kind: [h for h, (n, _) in norm.items() if n in names]
         for kind, names in (("header", HEADER_STAMPS), ("log", LOG_STAMPS))
@@ -320,6 +336,12 @@ def find_columns(
         time_cols = stamps[time]
     elif stamps["header"] and not time_cols:
         time_cols = stamps["header"]
+    if not time_cols and named:
+        raise InputError(
+            f"{name}: the time column{'s' if len(named) > 1 else ''} ({', '.join(named)}) "
+            f"hold{'' if len(named) > 1 else 's'} text, not numbers; name a numeric one with "
+            f"{option('columns', 'time,w,x,y,z')} or {option('time_unit')}"
+        )
     if not time_cols:
         raise InputError(
             f"{name}: no time column: expected a header named one of "
@@ -328,10 +350,22 @@ def find_columns(
             f"{option('columns', 'time,w,x,y,z')}"
         )
     if len(time_cols) > 1:
-        raise InputError(
-            f"{name}: ambiguous time column ({', '.join(time_cols)}); use "
-            f"{option('columns', 'time,w,x,y,z')}"
-        )
+        declared = [h for h in time_cols if time_unit_of(*norm[h]) is not None]
+        if len(time_cols) == len(named) or not declared:
+            raise InputError(
+                f"{name}: ambiguous time column ({', '.join(time_cols)}); use "
+                f"{option('columns', 'time,w,x,y,z')}"
+            )
+        time_cols = declared[:1]
+        if notes is not None:
+            skipped = [h for h in named if h in text]
+            notes.append(
+                Message(
+                    f"time from column {declared[0]!r} (of {', '.join(map(repr, named))}; "
+                    f"{', '.join(map(repr, skipped))} hold{'s' if len(skipped) == 1 else ''} "
+                    f"text); {option('columns', 'time,w,x,y,z')} chooses another"
+                )
+            )
     t_col = time_cols[0]
     unit = time_unit_of(*norm[t_col])
     if norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS:
@@ -542,7 +576,7 @@ def read_samples(
         sha256=digest,
         row_offset=plan.data_line + 1,
         p_xyz=p,
-        notes=_time_notes(plan, frame, t, unit),
+        notes=plan.notes + _time_notes(plan, frame, t, unit),
         others=plan.other_columns(frame) if others else None,
         columns=(plan.t_col, *plan.q_cols, *(plan.p_cols or [])),
         header_rows=plan.header_rows,
@@ -676,6 +710,7 @@ class _CsvPlan:
     others: tuple[str, ...] = ()  # the remaining columns, read when asked for
     names: tuple[str, ...] = ()  # every column's name (two header rows: joined)
     header_rows: int = 1
+    notes: tuple[str, ...] = ()  # what the plan chose that the user must hear
 
     @property
     def data_line(self) -> int:
@@ -791,7 +826,9 @@ def csv_plan(
             f"{name}: duplicate column names in the header ({', '.join(map(repr, twice))}); "
             f"rename them, or name the columns to read with {option('columns', 'time,w,x,y,z')}"
         )
-    t_col, q_cols, unit, p_cols = find_columns(name, header_names, columns, time)
+    text = _text_columns(header_names, lines[first + header_rows : first + header_rows + 8], sep)
+    notes: list = []
+    t_col, q_cols, unit, p_cols = find_columns(name, header_names, columns, time, text, notes)
     if fmt == "euroc":
         unit = "ns"
     if time_unit is not None:
@@ -810,6 +847,22 @@ def csv_plan(
         rest,
         tuple(header_names),
         header_rows,
+        tuple(notes),
+    )
+
+
+def _text_columns(names: list[str], rows: list[str], sep: str) -> frozenset[str]:
+    """The columns that hold only text in the first data ``rows`` (a date, a label): no cell of
+    theirs there is a number, and one at least is not empty."""
+    cells = [_split(r, sep) for r in rows if r.strip()]
+    cells = [c for c in cells if len(c) == len(names)]
+    if not cells:
+        return frozenset()
+    return frozenset(
+        h
+        for i, h in enumerate(names)
+        if any(row[i].strip() for row in cells)
+        and not any(_is_number(row[i]) for row in cells if row[i].strip())
     )
 
 

@@ -475,3 +475,26 @@ def test_a_two_row_header_whose_last_group_spans_the_trailing_cells(tmp_path: Pa
     path.write_text("\n".join(lines) + "\n")
     traj, _ = read_trajectory(str(path))
     np.testing.assert_allclose(np.abs(np.sum(traj.q_wxyz * Q, axis=1)), 1.0, atol=1e-12)
+
+
+def test_an_imu_export_with_a_text_time_column_reads_its_numeric_epoch(tmp_path: Path) -> None:
+    """Columns ``epoch (ms)``, a date-time text ``time (01:00)``, ``elapsed (s)``, ``w (number)``
+    ...: a text column is never time; the epoch column, whose unit the header says, is taken and
+    named in a note (it had read the text as time: every row 'missing', inspect exit 70)."""
+    import datetime
+
+    lines = ["epoch (ms),time (01:00),elapsed (s),w (number),x (number),y (number),z (number)"]
+    for t, q in zip(T, Q, strict=True):
+        ms = 1_700_000_000_000 + round(t * 1000)
+        when = datetime.datetime.fromtimestamp(ms / 1000, datetime.UTC).strftime("%H.%M.%S.%f")
+        lines.append(",".join([str(ms), when, f"{t:.3f}", *(f"{v:.9f}" for v in q)]))
+    path = tmp_path / "imu.csv"
+    path.write_text("\n".join(lines) + "\n")
+    traj, raw = read_trajectory(str(path))
+    assert raw.t.dtype == np.int64  # integer milliseconds, kept as nanoseconds
+    np.testing.assert_allclose(traj.t_s, T - T[0], atol=1e-9)
+    assert any("time from column 'epoch (ms)'" in n and "holds text" in n for n in raw.notes)
+    only_text = tmp_path / "text.csv"
+    only_text.write_text("time,qw,qx,qy,qz\nnoon,1,0,0,0\n")
+    with pytest.raises(InputError, match="holds text, not numbers"):
+        read_trajectory(str(only_text))
