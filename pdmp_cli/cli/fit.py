@@ -331,6 +331,10 @@ def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str 
     )
 
 
+MIN_CHECKPOINT_S = 0.01
+"""Shortest --checkpoint: a checkpoint refits every row so far."""
+
+
 def _fit_online(
     demo: str,
     fit_and_write,
@@ -354,9 +358,11 @@ def _fit_online(
         raise typer.BadParameter(
             "--checkpoint writes a model file: give -o MODEL", param_hint="--checkpoint"
         )
-    if checkpoint is not None and checkpoint <= 0:
+    if checkpoint is not None and not MIN_CHECKPOINT_S <= checkpoint <= 1e9:
         raise typer.BadParameter(
-            f"expected a positive number of seconds, got {checkpoint}", param_hint="--checkpoint"
+            f"expected {MIN_CHECKPOINT_S:g} to 1e9 seconds of data (each checkpoint refits "
+            f"every row so far), got {checkpoint}",
+            param_hint="--checkpoint",
         )
     name = display_name(demo)
     try:

@@ -243,7 +243,7 @@ def follow_command(
             raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
         pose = est.position_ is not None
         period_of = lambda: follower.rhythm_period_s  # noqa: E731
-    if live or _reads_as_rows(source, read):
+    if live or _is_stream(source) or _reads_as_rows(source, read):
         rows = _csv_rows(source, read)
         if realtime:
             rows = _paced(rows)
@@ -349,8 +349,15 @@ def _check_save_model(path: str | None, output_path: str | None) -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise typer.BadParameter(f"folder {folder!r} does not exist", param_hint=hint)
-    if not os.access(folder, os.W_OK):
-        raise typer.BadParameter(f"folder {folder!r} is not writable", param_hint=hint)
+    import tempfile
+
+    try:  # creating a file says more than the permission bits (root, read-only mounts)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".pdmp-check-"):
+            pass
+    except OSError as exc:
+        raise typer.BadParameter(
+            f"cannot write in folder {folder!r}: {exc.strerror}", param_hint=hint
+        ) from None
 
 
 def _save(learner, path: str) -> None:
@@ -361,7 +368,10 @@ def _save(learner, path: str) -> None:
 
 
 def _checkpointed(states, learner, path: str, every: float | None):
-    """The states, writing the learned model every ``every`` seconds of data."""
+    """The states, writing the learned model every ``every`` seconds of data (a gap counts
+    once, not as every checkpoint it spans)."""
+    import math
+
     next_at = None
     for state in states:
         if every is not None:
@@ -374,8 +384,7 @@ def _checkpointed(states, learner, path: str, every: float | None):
                     _save(learner, path)
                 except InputError as exc:  # nothing to save yet: the run goes on
                     output.info(exc, prefix=f"checkpoint at t = {state.t_s:.6g} s skipped: ")
-                while next_at <= state.t_s:
-                    next_at += every
+                next_at += every * (1 + math.floor((state.t_s - next_at) / every))
         yield state
 
 
@@ -384,6 +393,18 @@ class _Stats:
         self.rows = 0
         self.dropped = 0
         self.gaps = 0
+
+
+def _is_stream(source: str) -> bool:
+    """Whether a path names a pipe or device (a FIFO, ``/dev/stdin``, ``<(...)``): read once, as
+    CSV rows (a second open, or a peek before it, would lose what was read)."""
+    import os
+    import stat
+
+    try:
+        return not stat.S_ISREG(os.stat(source).st_mode) and not os.path.isdir(source)
+    except OSError:
+        return False
 
 
 def _reads_as_rows(source: str, read: dict) -> bool:
@@ -506,7 +527,9 @@ MAX_GAP_NOTES = 10
 def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
     """The follower's state for each good row; a bad row is refused, or dropped and counted,
     and never changes how later rows are read. Times are seconds from the first good row
-    (integer nanoseconds subtracted exactly)."""
+    (integer nanoseconds subtracted exactly). A row far ahead of the one before it (more than
+    :data:`SUSPECT_CYCLES` periods, and a minute) waits for the next: if that one goes on from
+    it, the gap was real; if it goes on from before it, that one stamp was bad."""
     import math
 
     from pdmp_cli.core.errors import InputError
@@ -515,19 +538,54 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
 
     origin = None
     last = -math.inf
-    step = follower.step
+    held = None  # (where, t, q): a row far ahead, waiting for the next to confirm it
     checked_unit = False
+
+    def bad(where: str, problem: str) -> None:
+        if not drop_invalid:
+            raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
+        stats.dropped += 1
+
+    def take(where: str, t: float, q):
+        nonlocal last
+        if stats.rows and t - last > period_of():
+            stats.gaps += 1
+            if stats.gaps <= MAX_GAP_NOTES:
+                more = "" if stats.gaps < MAX_GAP_NOTES else " (further gaps are only counted)"
+                output.info(
+                    f"{where}: no input for {t - last:.6g} s, more than the rhythm's period "
+                    f"({period_of():.6g} s); following again from here{more}"
+                )
+        stats.rows += 1
+        last = t
+        try:
+            return follower.step(t, q)
+        except InputError as exc:
+            raise exc.prefixed(f"{where}: ") from None
+
     for where, t_raw, q, problem in rows:
         t = math.nan
         if problem is None:
             t = 0.0 if origin is None else seconds_between(origin, t_raw)
             if origin is None and not (isinstance(t_raw, int) or math.isfinite(t_raw)):
                 t = math.nan
+            if (
+                held is not None
+                and problem is None
+                and _row_problem(t, q, held[1], MAX_STEP_S, NORM_TOLERANCE) is None
+            ):
+                yield take(*held)  # it goes on from the held row: the gap was real
+                held = None
+            elif held is not None:
+                bad(
+                    held[0],
+                    f"time {held[1]!r} s jumps {held[1] - last:.6g} s ahead of the rows around "
+                    f"it (the next, {where.rsplit(': ', 1)[-1]}, is at {t!r} s)",
+                )
+                held = None
             problem = _row_problem(t, q, last, MAX_STEP_S, NORM_TOLERANCE)
         if problem is not None:
-            if not drop_invalid:
-                raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
-            stats.dropped += 1
+            bad(where, problem)
             continue
         if origin is None:
             if isinstance(t_raw, float) and abs(t_raw) > MAX_SECONDS:
@@ -544,21 +602,17 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
                     f"read the times as seconds: rows {t - last:.6g} s apart; if they are "
                     "milliseconds (or us, ns), pass --time-unit ms"
                 )
-        if stats.rows and t - last > period_of():
-            stats.gaps += 1
-            if stats.gaps <= MAX_GAP_NOTES:
-                more = "" if stats.gaps < MAX_GAP_NOTES else " (further gaps are only counted)"
-                output.info(
-                    f"{where}: no input for {t - last:.6g} s, more than the rhythm's period "
-                    f"({period_of():.6g} s); following again from here{more}"
-                )
-        stats.rows += 1
-        last = t
-        try:
-            state = step(t, q)
-        except InputError as exc:
-            raise exc.prefixed(f"{where}: ") from None
-        yield state
+        if stats.rows and t - last > max(SUSPECT_CYCLES * period_of(), SUSPECT_S):
+            held = (where, t, q)
+            continue
+        yield take(where, t, q)
+    if held is not None:  # the last row: nothing came to say otherwise
+        yield take(*held)
+
+
+SUSPECT_CYCLES = 10.0
+SUSPECT_S = 60.0
+"""A row more than this many periods and seconds after the previous one waits for the next."""
 
 
 def _row_problem(t: float, q, last: float, max_step: float, tolerance: float) -> str | None:

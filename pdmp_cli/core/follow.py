@@ -60,6 +60,16 @@ PHASE_STEP = 0.02
 """Largest DMP integration step in phase (rad): ``sqrt(alpha_z beta_z) * 0.02 = 0.48`` at the
 defaults, where classical Runge-Kutta is accurate to ~1e-6 of the step's motion."""
 
+STIFF_STEP = 0.48
+"""... and in general ``STIFF_STEP / sqrt(alpha_z beta_z)`` (stiffer gains, shorter steps)."""
+
+
+def phase_step_for(hp: dict) -> float:
+    """The DMP's largest integration step in phase (rad) for its gains ``hp``."""
+    stiff = math.sqrt(max(float(hp["alpha_z"]) * float(hp["beta_z"]), 1e-300))
+    return min(PHASE_STEP, STIFF_STEP / stiff)
+
+
 MAX_GAP_CYCLES = 4.0
 """A phase advance longer than this many cycles is stepped as this many cycles plus the
 remainder: the DMP is on its limit cycle, so whole cycles change nothing."""
@@ -138,6 +148,9 @@ TREND_PHASE = 1.0 / 12.0
 TREND_SCATTER = 0.01
 """The trend is used while the last cycle's frequency estimates lie within this share of a
 straight line (a settling estimate is not a drift)."""
+
+LEAD_SLEW = 0.5
+"""The lead's phase offset changes at most at this share of the rhythm's rate."""
 
 RATE_ROWS = 16
 MIN_ROWS_PER_PERIOD = 4
@@ -255,6 +268,7 @@ class Follower:
         # interpolation is within ~3e-6 of the exact forcing, far below the fit's error.
         grid = TWO_PI * np.arange(FORCING_TABLE + 1) / FORCING_TABLE
         table = model.phase_forcing(grid)
+        self._phase_step = phase_step_for(model.hp_)
         self._state = model.phase_state()
         self._state_array = np.array(self._state)
         self._table_array = np.ascontiguousarray(table)
@@ -276,6 +290,7 @@ class Follower:
         self._misfit = 0.0  # the recent input's mean squared misfit to the model (see LOCK_MISFIT)
         self._since_misfit = 0.0
         self._holds_since: float | None = None
+        self._lead = 0.0  # the lead's phase offset (rad)
         self._z = (0.0, 0.0, 0.0)
         self._dt = 0.0
         self._driving = False  # the estimate drives the phase
@@ -651,7 +666,7 @@ class Follower:
         end = start + advance
         if advance > limit:
             advance = limit + (advance - limit) % TWO_PI
-        n = max(1, math.ceil(advance / PHASE_STEP))
+        n = max(1, math.ceil(advance / self._phase_step))
         first = (end - advance) % TWO_PI
         if self._stepper is not None:
             self._stepper(first, advance / (2 * n), n, advance / n)
@@ -679,13 +694,28 @@ class Follower:
         rate = self._rate
         phase = self._psi
         q, omega, p = self.model.phase_output(self._state, rate)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
+            raise InputError(
+                f"t = {t_s!r} s: the model's integration diverged (alpha_z "
+                f"{self.model.hp_['alpha_z']:g}); the rows before this one were written"
+            )
         if self.lead_s > 0.0:
-            ahead = phase + rate * self.lead_s
+            # The lead's phase offset moves towards rate * lead at most LEAD_SLEW times the
+            # rhythm's own rate, so a change of speed never throws the output ahead at once.
+            dt = self._dt
+            target = rate * self.lead_s
+            room = LEAD_SLEW * max(rate, self._keep) * dt
+            change = min(max(target - self._lead, -room), room) if dt > 0.0 else 0.0
+            if self.rows <= 1:
+                change = target - self._lead  # the first row starts at its lead
+            self._lead += change
+            lead_rate = change / dt if dt > 0.0 else 0.0
+            ahead = phase + self._lead
             now_q, _, now_p = self._cycle_at(phase)
             then_q, then_w, then_p = self._cycle_at(ahead)
             offset = quat.multiply(q, quat.conjugate(now_q))  # the state's offset to the cycle
             q = quat.multiply(offset, then_q)
-            omega = quat.rotate_vectors(offset, rate * then_w)
+            omega = quat.rotate_vectors(offset, (rate + lead_rate) * then_w)
             if p is not None and now_p is not None and then_p is not None:
                 p = p + then_p - now_p
             phase = ahead

@@ -30,7 +30,7 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.core.follow import FREQUENCY_RANGE, MAX_GAP_CYCLES, PHASE_STEP, FollowState
+from pdmp_cli.core.follow import FREQUENCY_RANGE, MAX_GAP_CYCLES, FollowState, phase_step_for
 from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
 from pdmp_cli.core.phase import AdaptiveOscillator
 from pdmp_cli.core.regression import RecursiveLeastSquares
@@ -112,6 +112,7 @@ class OnlineLearner:
         self._q_prev: np.ndarray | None = None
         self._since_pca = 0.0
         self._seen = 0.0  # periods of input
+        self._phase_rate = 0.0  # rad/s of the DMP's phase over the last row
         self._sq_error = 0.0  # over about the last period
         self.rows = 0
 
@@ -139,7 +140,8 @@ class OnlineLearner:
         self._t_prev, self._q_prev = float(t_s), q
         self.rows += 1
         big_omega = osc.big_omega / self.period_s
-        q_out, omega, _ = est.phase_output(self._state, big_omega)  # type: ignore[arg-type]
+        rate = big_omega if self.rows <= 1 else self._phase_rate
+        q_out, omega, _ = est.phase_output(self._state, rate)  # type: ignore[arg-type]
         if not (np.all(np.isfinite(q_out)) and float(np.abs(omega).max()) <= MAX_SPEED):
             raise InputError(
                 f"t = {float(t_s)!r} s: the learning diverged (output angular speed "
@@ -211,9 +213,12 @@ class OnlineLearner:
                 f"row); the rows before this one were written. Try a smaller {option('eta')} or "
                 f"{option('k')}, or {option('period')} nearer the rhythm's"
             )
+        # The output's angular velocity is the DMP's at the rate its phase actually moved over
+        # the row (the coupling turns the oscillator's phase faster or slower than its Omega).
+        self._phase_rate = max(advance, 0.0) / (cycles * self.period_s)
         if advance <= 0.0:
             return
-        n = max(1, math.ceil(advance / PHASE_STEP))
+        n = max(1, math.ceil(advance / phase_step_for(est.hp_)))
         phases = phi0 + advance * np.arange(2 * n + 1) / (2 * n)
         forcing = est.phase_forcing(phases).tolist()
         self._state = est.phase_step(self._state, forcing, advance / n)  # type: ignore[arg-type]

@@ -116,11 +116,11 @@ def _csv_rows(
                 "columns",
             )
             continue
-        cell = cells[idx_t].strip() if idx_t < len(cells) else ""
-        is_int = cell.isdigit() or (cell[:1] in "+-" and cell[1:].isdigit())
+        cell = _unquoted(cells[idx_t]) if idx_t < len(cells) else ""
+        is_int = cell.isascii() and (cell.isdigit() or (cell[:1] in "+-" and cell[1:].isdigit()))
         if unit is None and cell:
             try:
-                value = int(cell) if is_int else float(cell)
+                value = int(cell) if is_int else _number(cell)
             except ValueError:
                 value = None
             if value is not None and value == value:
@@ -130,14 +130,48 @@ def _csv_rows(
             if is_int and unit not in (None, "s"):
                 t = int(cell) * NS_PER[unit]
             else:
-                t = float(cell) * TIME_UNITS[unit or "s"]
-        except (ValueError, OverflowError):
+                t = _number(cell) * TIME_UNITS[unit or "s"] if cell else float("nan")
+        except ValueError:
+            yield Row(n, float("nan"), nan4, f"time {cell[:40]!r} is not a number")
+            continue
+        except OverflowError:
             t = float("nan")
         try:
-            q = tuple(float(cells[i]) for i in idx_q)
-        except (ValueError, IndexError):
-            q = nan4
+            q = tuple(
+                _number(_unquoted(cells[i])) if cells[i].strip() else float("nan") for i in idx_q
+            )
+        except ValueError:
+            bad = next(c for c in (cells[i] for i in idx_q) if not _is_number(c))
+            yield Row(
+                n, float("nan"), nan4, f"quaternion value {bad.strip()[:40]!r} is not a number"
+            )
+            continue
         yield Row(n, t, q)  # type: ignore[arg-type]
+
+
+def _unquoted(cell: str) -> str:
+    """A cell without its spaces and one pair of double quotes (``"2.495"``, as the file reader
+    reads it)."""
+    cell = cell.strip()
+    if len(cell) >= 2 and cell[0] == cell[-1] == '"':
+        return cell[1:-1].strip()
+    return cell
+
+
+def _number(cell: str) -> float:
+    """A decimal number as the file reader reads one: ASCII, no digit separators (Python's
+    ``float`` alone takes ``1_0`` and full-width digits)."""
+    if not cell.isascii() or "_" in cell:
+        raise ValueError(cell)
+    return float(cell)
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        _number(_unquoted(cell))
+    except ValueError:
+        return False
+    return True
 
 
 def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterator[Row]:

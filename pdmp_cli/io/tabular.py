@@ -862,7 +862,7 @@ def _text_columns(names: list[str], rows: list[str], sep: str) -> frozenset[str]
         h
         for i, h in enumerate(names)
         if any(row[i].strip() for row in cells)
-        and not any(_is_number(row[i]) for row in cells if row[i].strip())
+        and not any(_is_number(row[i].strip().strip('"')) for row in cells if row[i].strip())
     )
 
 

@@ -155,3 +155,52 @@ def test_learn_saves_no_model_of_a_rhythm_it_did_not_learn(tmp_path: Path) -> No
     err = res.stderr.decode()
     assert res.returncode == 3 and "this rhythm was not learned" in err, err
     assert "the model is not saved" in err and not saved.exists()
+
+
+def test_a_fifo_is_read_once_as_a_stream(model: Path, tmp_path: Path) -> None:
+    import os
+    import threading
+
+    fifo = tmp_path / "rows"
+    os.mkfifo(fifo)
+    text = (LAYOUTS["seconds"] + "\n").encode()
+
+    def feed() -> None:
+        with open(fifo, "wb") as fh:
+            fh.write(text)
+
+    writer = threading.Thread(target=feed)
+    writer.start()
+    res = run("follow", str(model), str(fifo))
+    writer.join(timeout=60)
+    assert res.returncode == 0, res.stderr.decode()
+    assert res.stdout.decode().count("\n") == len(T) + 1
+
+
+def test_save_model_in_a_folder_nobody_may_write_is_refused_first() -> None:
+    res = run("follow", "--learn", "--period", "2", "--save-model", "/proc/m.json", stdin=b"")
+    assert res.returncode == 2 and b"cannot write in folder '/proc'" in res.stderr
+
+
+def test_odd_cells_are_named_and_quoted_numbers_read(model: Path) -> None:
+    for row, message in [
+        ("0x1,1,0,0,0", "line 3: time '0x1' is not a number"),
+        ("0.01,1_0,0,0,0", "line 3: quaternion value '1_0' is not a number"),
+        ("t,qw,qx,qy,qz", "line 3: time 't' is not a number"),  # a repeated header
+    ]:
+        res = run("follow", str(model), stdin=f"t,qw,qx,qy,qz\n0,1,0,0,0\n{row}\n".encode())
+        assert res.returncode == 3 and message.encode() in res.stderr, res.stderr
+    quoted = 't,qw,qx,qy,qz\n"0","1","0","0","0"\n"0.01","1","0","0","0"\n'
+    res = run("follow", str(model), stdin=quoted.encode())
+    assert res.returncode == 0, res.stderr.decode()
+
+
+def test_learn_checkpoints_cross_a_long_gap_at_once(tmp_path: Path) -> None:
+    lines = LAYOUTS["seconds"].splitlines()
+    later = [f"{float(x.split(',')[0]) + 10800:.6f}," + x.split(",", 1)[1] for x in lines[301:]]
+    text = "\n".join([*lines[:301], *later]) + "\n"
+    saved = tmp_path / "m.json"
+    args = ["follow", "--learn", "--period", "2", "--save-model", str(saved)]
+    res = run(*args, "--checkpoint", "0.01", stdin=text.encode())  # 1e6 checkpoints in the gap
+    # Learning across a 3 h gap may end in a divergence (exit 3); it must end, not hang.
+    assert res.returncode in (0, 3), res.stderr.decode()
