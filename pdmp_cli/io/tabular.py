@@ -862,8 +862,14 @@ def _text_columns(names: list[str], rows: list[str], sep: str) -> frozenset[str]
         h
         for i, h in enumerate(names)
         if any(row[i].strip() for row in cells)
-        and not any(_is_number(row[i].strip().strip('"')) for row in cells if row[i].strip())
+        and not any(_is_numeric_text(row[i]) for row in cells if row[i].strip())
     )
+
+
+def _is_numeric_text(cell: str) -> bool:
+    """A number, quoted or not, or one with a decimal comma (refused later, as such)."""
+    cell = cell.strip().strip('"')
+    return _is_number(cell) or re.fullmatch(_DECIMAL_COMMA, cell) is not None
 
 
 def _split(line: str, sep: str) -> list[str]:
