@@ -29,7 +29,7 @@ def test_rows_come_with_their_line_numbers_and_nan_where_unreadable() -> None:
     got = list(rows)
     assert [r.line for r in got] == [3, 4, 5]
     assert got[0].t == 0.5 and got[0].q_wxyz == (1.0, 0.0, 0.0, 0.0) and got[0].problem is None
-    assert np.isnan(got[1].t) and got[1].problem is None
+    assert np.isnan(got[1].t) and got[1].problem == "time 'x' is not a number"
     assert got[2].problem.startswith("4 fields, the header 5")  # the file reader's rule
     rows = iter_rows(io.BytesIO(b"t_ns,qw,qx,qy,qz\n1700000000000000001,1,0,0,0\n"), "s")
     assert next(rows).t == 1700000000000000001  # exact: an int, not a float
