@@ -243,12 +243,15 @@ def follow_command(
             raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
         pose = est.position_ is not None
         period_of = lambda: follower.rhythm_period_s  # noqa: E731
+    waiting = _never
     if live or _is_stream(source) or _reads_as_rows(source, read):
-        rows = _csv_rows(source, read)
+        rows, waiting = _csv_rows(source, read)
         if realtime:
-            rows = _paced(rows)
+            rows, waiting = _paced(rows), _never
     else:
         rows = _recording_rows(source, read, realtime)
+        if not realtime:
+            waiting = _always
     header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked" + (",x,y,z" if pose else "")
     carried = None if learn else getattr(est, "stiffness_", None)
     if carried is not None:
@@ -270,7 +273,7 @@ def follow_command(
     states = itertools.chain([first], states)
     if writer.name == "csv":
         lines = (_csv_line(s) for s in states)
-        output.emit_chunks(_with_header(header, lines), output_path)
+        output.emit_chunks(_bursts(_with_header(header, lines), waiting), output_path)
     else:
         _write_collected(states, output_path, pose, ros_distro.value)
     slow = None if learn else follower.rate_problem()
@@ -445,13 +448,41 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def _never() -> bool:
+    return False
+
+
+def _always() -> bool:
+    return True
+
+
+BURST_BYTES = 1 << 16
+"""Most output held back while more input is already waiting."""
+
+
+def _bursts(chunks, waiting):
+    """The chunks, joined while ``waiting()`` says another input row has already arrived (a
+    burst gets one write and one flush), each passed on as soon as the input pauses: a live
+    row-by-row stream is answered row by row."""
+    held: list[bytes] = []
+    size = 0
+    for chunk in chunks:
+        held.append(chunk)
+        size += len(chunk)
+        if size >= BURST_BYTES or not waiting():
+            yield b"".join(held)
+            held, size = [], 0
+    if held:
+        yield b"".join(held)
+
+
 def _csv_rows(source: str, read: dict):
-    """(where, t, q, problem) of CSV rows as they arrive, from stdin or a file: ``t`` as the
-    row reader gives it (int nanoseconds or float seconds), ``problem`` what is wrong with the
-    row's layout (or None). Notes (a guessed unit, a detected message type) are printed when
-    they arise."""
+    """The rows of CSV text as they arrive, from stdin or a file, and a function saying whether
+    another line has already arrived. Rows are (where, t, q, problem): ``t`` as the row reader
+    gives it (int nanoseconds or float seconds), ``problem`` what is wrong with the row (or
+    None). Notes (a guessed unit, a detected message type) are printed when they arise."""
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.io.linestream import iter_rows
+    from pdmp_cli.io.linestream import Arrivals
     from pdmp_cli.io.tabular import display_name, stdin_bytes
 
     name = display_name(source)
@@ -459,10 +490,17 @@ def _csv_rows(source: str, read: dict):
         stream = stdin_bytes() if source == "-" else open(source, "rb")
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror}") from None
+    arrivals = Arrivals.direct(stream, name)  # nothing has read from it yet
+    return _rows_of(arrivals, stream, name, read), arrivals.waiting
+
+
+def _rows_of(arrivals, stream, name: str, read: dict):
+    from pdmp_cli.io.linestream import iter_rows
+
     with stream:
         notes: list = []
         rows = iter_rows(
-            stream,
+            arrivals,
             name,
             columns=read["columns"],
             msg_type=read["msg_type"],

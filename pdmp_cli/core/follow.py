@@ -694,7 +694,7 @@ class Follower:
         rate = self._rate
         phase = self._psi
         q, omega, p = self.model.phase_output(self._state, rate)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
+        if not math.isfinite(float(q @ q) + float(omega @ omega)):
             raise InputError(
                 f"t = {t_s!r} s: the model's integration diverged (alpha_z "
                 f"{self.model.hp_['alpha_z']:g}); the rows before this one were written"

@@ -100,6 +100,7 @@ def _csv_rows(
     names = list(plan.names)
     idx_t = names.index(plan.t_col)
     idx_q = [names.index(c) for c in plan.q_cols]
+    i0, i1, i2, i3 = idx_q
     want = plan.n_fields
     nan4 = (float("nan"),) * 4
     unit = plan.time_unit
@@ -116,11 +117,18 @@ def _csv_rows(
                 "columns",
             )
             continue
-        cell = _unquoted(cells[idx_t]) if idx_t < len(cells) else ""
+        # Plain lines (ASCII, no quotes or digit separators) take float() as it is.
+        plain = raw.isascii() and "_" not in raw and '"' not in raw
+        number = float if plain else _number
+        cell = (
+            (cells[idx_t].strip() if plain else _unquoted(cells[idx_t]))
+            if idx_t < len(cells)
+            else ""
+        )
         is_int = cell.isascii() and (cell.isdigit() or (cell[:1] in "+-" and cell[1:].isdigit()))
         if unit is None and cell:
             try:
-                value = int(cell) if is_int else _number(cell)
+                value = int(cell) if is_int else number(cell)
             except ValueError:
                 value = None
             if value is not None and value == value:
@@ -130,22 +138,29 @@ def _csv_rows(
             if is_int and unit not in (None, "s"):
                 t = int(cell) * NS_PER[unit]
             else:
-                t = _number(cell) * TIME_UNITS[unit or "s"] if cell else float("nan")
+                t = number(cell) * TIME_UNITS[unit or "s"] if cell else float("nan")
         except ValueError:
             yield Row(n, float("nan"), nan4, f"time {cell[:40]!r} is not a number")
             continue
         except OverflowError:
             t = float("nan")
         try:
-            q = tuple(
-                _number(_unquoted(cells[i])) if cells[i].strip() else float("nan") for i in idx_q
-            )
+            if plain:
+                q = (float(cells[i0]), float(cells[i1]), float(cells[i2]), float(cells[i3]))
+            else:
+                raise ValueError
         except ValueError:
-            bad = next(c for c in (cells[i] for i in idx_q) if not _is_number(c))
-            yield Row(
-                n, float("nan"), nan4, f"quaternion value {bad.strip()[:40]!r} is not a number"
-            )
-            continue
+            try:
+                q = tuple(  # type: ignore[assignment]
+                    _number(_unquoted(cells[i])) if cells[i].strip() else float("nan")
+                    for i in idx_q
+                )
+            except ValueError:
+                bad = next(c for c in (cells[i] for i in idx_q) if not _is_number(c))
+                yield Row(
+                    n, float("nan"), nan4, f"quaternion value {bad.strip()[:40]!r} is not a number"
+                )
+                continue
         yield Row(n, t, q)  # type: ignore[arg-type]
 
 
@@ -195,24 +210,104 @@ longer line is read no further than this."""
 
 def _decoded(stream: BinaryIO, name: str) -> Iterator[tuple[int, str]]:
     """``(line number, text)`` of each line as it arrives; a line that is not UTF-8, or longer
-    than :data:`MAX_LINE_BYTES`, is refused, naming it."""
+    than :data:`MAX_LINE_BYTES`, is refused, naming it. A stream with a file descriptor is read
+    in pieces of what has arrived (:class:`Arrivals` then says whether another line is waiting);
+    others line by line."""
+    lines = iter(stream if isinstance(stream, Arrivals) else Arrivals.of(stream))
     n = 0
     while True:
-        raw = stream.readline(MAX_LINE_BYTES + 1)
-        if not raw:
+        try:
+            raw = next(lines)
+        except StopIteration:
             return
-        n += 1
-        if len(raw) > MAX_LINE_BYTES:
+        except LineTooLong:
             raise InputError(
-                f"{name}: line {n} is longer than {MAX_LINE_BYTES >> 20} MiB; expected CSV rows "
-                "t,qw,qx,qy,qz"
-            )
+                f"{name}: line {n + 1} is longer than {MAX_LINE_BYTES >> 20} MiB; expected CSV "
+                "rows t,qw,qx,qy,qz"
+            ) from None
+        n += 1
         try:
             yield n, raw.decode("utf-8")
         except UnicodeDecodeError:
             raise InputError(
                 f"{name}: line {n} is not UTF-8 text; expected CSV rows t,qw,qx,qy,qz"
             ) from None
+
+
+class Arrivals:
+    """The lines of a byte stream as they arrive, and whether a whole line is already waiting
+    (:meth:`waiting`): a writer may then hold its output until the input pauses, one flush for
+    a burst instead of one per row, while a live row-by-row stream is still answered at once.
+    Lines keep their ``\n``; one longer than :data:`MAX_LINE_BYTES` raises :class:`InputError`
+    (as :class:`LineTooLong`) without being read further."""
+
+    def __init__(self, fd: int | None, stream: BinaryIO, name: str = "input") -> None:
+        self._fd, self._stream, self.name = fd, stream, name
+        self._buf = bytearray()
+        self._pos = 0
+        self._eof = False
+
+    @classmethod
+    def of(cls, stream: BinaryIO, name: str = "input") -> Arrivals:
+        """``stream``'s lines, read through its own buffer."""
+        return cls(None, stream, name)
+
+    @classmethod
+    def direct(cls, stream: BinaryIO, name: str = "input") -> Arrivals:
+        """Reading ``stream``'s file descriptor directly where it has one: only for a stream
+        nothing has read from yet (its own buffer would hold what was read)."""
+        try:
+            fd = stream.fileno()
+        except (AttributeError, OSError, ValueError):
+            fd = None
+        return cls(fd, stream, name)
+
+    def waiting(self) -> bool:
+        """Whether a whole line has arrived and not been taken yet."""
+        return self._buf.find(b"\n", self._pos) >= 0
+
+    def __iter__(self) -> Iterator[bytes]:
+        if self._fd is None:
+            while True:
+                raw = self._stream.readline(MAX_LINE_BYTES + 1)
+                if not raw:
+                    return
+                if len(raw) > MAX_LINE_BYTES:
+                    raise LineTooLong()
+                yield raw
+        import os
+
+        while True:
+            end = self._buf.find(b"\n", self._pos)
+            if end >= 0:
+                line = bytes(self._buf[self._pos : end + 1])
+                self._pos = end + 1
+                if len(line) > MAX_LINE_BYTES:
+                    raise LineTooLong()
+                yield line
+                continue
+            if self._eof:
+                if self._pos < len(self._buf):
+                    line = bytes(self._buf[self._pos :])
+                    self._pos = len(self._buf)
+                    yield line
+                return
+            del self._buf[: self._pos]
+            self._pos = 0
+            if len(self._buf) > MAX_LINE_BYTES:
+                raise LineTooLong()
+            chunk = os.read(self._fd, 1 << 16)
+            if chunk:
+                self._buf += chunk
+            else:
+                self._eof = True
+
+
+class LineTooLong(InputError):
+    """A line longer than :data:`MAX_LINE_BYTES`."""
+
+    def __init__(self) -> None:
+        super().__init__(f"a line is longer than {MAX_LINE_BYTES >> 20} MiB")
 
 
 def iter_snapshots(
