@@ -28,7 +28,11 @@ __all__ = [
 _CHUNK = 65536
 
 SPREAD_WARNING_RAD = 0.1
-"""Cycle spread, and model-to-mean-cycle error, from which a fit ends in a warning (rad)."""
+"""Cycle spread, and model-to-mean-cycle error, from which a fit ends in a warning (rad)..."""
+
+SPREAD_WARNING_SHARE = 0.25
+"""... or from this share of the motion's own RMS rotation about its mean, if that is less (a
+0.098 rad spread is small for a wide swing and most of a small one)."""
 
 
 def cycle_errors(
@@ -175,19 +179,24 @@ def fit_warnings(
     train_max_rad: float,
     *,
     tracked: bool = False,
+    amplitude_rad: float | None = None,
 ) -> list[str]:
     """What a user must hear about a fit's quality (empty for a good fit).
 
-    - The model's cycle far from the demonstration's mean cycle (above
-      :data:`SPREAD_WARNING_RAD` and 3x the spread): more than the kernels should leave, so the
-      period is likely wrong or the motion too sharp for the kernels.
-    - The cycles themselves spread about their mean (above :data:`SPREAD_WARNING_RAD` RMS): no
+    - The model's cycle far from the demonstration's mean cycle (above the limit and 3x the
+      spread; the limit is :data:`SPREAD_WARNING_RAD`, or :data:`SPREAD_WARNING_SHARE` of
+      ``amplitude_rad``, the motion's RMS rotation about its mean, if less): more than the
+      kernels should leave, so the period is likely wrong or the motion too sharp for them.
+    - The cycles themselves spread about their mean (above the limit, RMS): no
       fixed-period model can do better, whatever the training error says. ``tracked``: the
       samples' phases came from the adaptive oscillator, so the cycles vary in shape, not only
       in speed (the note does not suggest the oscillator).
     """
     out = []
-    if mean_cycle_error_max_rad > max(SPREAD_WARNING_RAD, 3.0 * spread_rms_rad):
+    limit = SPREAD_WARNING_RAD
+    if amplitude_rad is not None and amplitude_rad > 0.0:
+        limit = min(limit, SPREAD_WARNING_SHARE * amplitude_rad)
+    if mean_cycle_error_max_rad > max(limit, 3.0 * spread_rms_rad):
         out.append(
             Message(
                 f"the model's cycle is up to {mean_cycle_error_max_rad:.3g} rad from the "
@@ -197,7 +206,7 @@ def fit_warnings(
                 f"({option('n_basis')})"
             )
         )
-    if spread_rms_rad > SPREAD_WARNING_RAD and tracked:
+    if spread_rms_rad > limit and tracked:
         out.append(
             Message(
                 f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
@@ -207,7 +216,7 @@ def fit_warnings(
                 f"{option('start')}/{option('end')}"
             )
         )
-    elif spread_rms_rad > SPREAD_WARNING_RAD:
+    elif spread_rms_rad > limit:
         out.append(
             Message(
                 f"the demonstration's {cycles} cycles spread {spread_rms_rad:.3g} rad RMS about "
