@@ -186,7 +186,7 @@ def fit_command(
 
     def fit_and_write(traj, stiffness=None) -> None:
         from pdmp_cli.api import fit
-        from pdmp_cli.core.diagnostics import fit_warnings
+        from pdmp_cli.core.diagnostics import fit_warnings, motion_amplitude
 
         try:
             estimator = fit(
@@ -235,7 +235,7 @@ def fit_command(
             report.mean_cycle_error_max_rad,
             report.max_error_rad,
             tracked=report.period_source == "oscillator",
-            amplitude_rad=None if isinstance(traj, list) else _amplitude(traj),
+            amplitude_rad=None if isinstance(traj, list) else motion_amplitude(traj.q_wxyz),
         )
         if warnings and fit_period is not None and not isinstance(traj, list):
             better = _estimate_fits_better(traj, estimator, fit, chosen, settings)
@@ -304,16 +304,6 @@ def fit_command(
             param_hint="--phase oscillator",
         )
     fit_and_write([load(d, read) for d in demos])
-
-
-def _amplitude(traj) -> float:
-    """The motion's RMS rotation about its mean orientation (rad)."""
-    import numpy as np
-
-    from pdmp_cli.core import quaternion as quat
-
-    mean = quat.path_mean(traj.q_wxyz)
-    return float(np.sqrt(np.mean(quat.geodesic_distance(traj.q_wxyz, mean) ** 2)))
 
 
 def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str | None:

@@ -249,9 +249,8 @@ def follow_command(
         if realtime:
             rows, waiting = _paced(rows), _never
     else:
-        rows = _recording_rows(source, read, realtime)
-        if not realtime:
-            waiting = _always
+        rows = _recording_rows(source, read)
+        rows, waiting = (_paced(rows), _never) if realtime else (rows, _always)
     header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked" + (",x,y,z" if pose else "")
     carried = None if learn else getattr(est, "stiffness_", None)
     if carried is not None:
@@ -436,16 +435,10 @@ def _reads_as_rows(source: str, read: dict) -> bool:
     line = next((x for x in head.decode("utf-8", "replace").splitlines() if x.strip()), "")
     if line.lstrip().startswith("#"):
         return False  # TUM comments, EuRoC's header: the file reader's formats
+    from pdmp_cli.io.tabular import is_number
+
     cells = line.replace(";", ",").replace("\t", ",").replace(" ", ",").split(",")
-    return not all(_is_number(c) for c in cells if c.strip())
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    return not all(is_number(c) for c in cells if c.strip())
 
 
 def _never() -> bool:
@@ -535,19 +528,12 @@ def _paced(rows):
         yield row
 
 
-def _recording_rows(source: str, read: dict, realtime: bool):
-    """(where, t, q, None) of a recording's samples; with ``realtime`` each at its own time."""
-    import time
-
+def _recording_rows(source: str, read: dict):
+    """(where, t, q, None) of a recording's samples."""
     from pdmp_cli.cli.readers import load
 
     traj = load(source, read)
-    start = time.monotonic()
     for i, (t, q) in enumerate(zip(traj.t_s.tolist(), traj.q_wxyz.tolist(), strict=True)):
-        if realtime:
-            wait = start + t - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
         yield f"{traj.source}: sample {i + 1}", t, q, None
 
 

@@ -172,6 +172,12 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
     )
 
 
+def motion_amplitude(q_wxyz: np.ndarray) -> float:
+    """A demonstration's RMS rotation about its mean orientation (rad), ``q_wxyz`` (n, 4)."""
+    mean = quat.path_mean(q_wxyz)
+    return float(np.sqrt(np.mean(quat.geodesic_distance(q_wxyz, mean) ** 2)))
+
+
 def fit_warnings(
     cycles: int,
     spread_rms_rad: float,

@@ -310,7 +310,6 @@ class Follower:
         self.locked_since_s: float | None = None
         self.first_locked_s: float | None = None
         self.last_unlocked_s: float | None = None
-        self.lock_changes = 0
         self.lock_spans = 0  # times lock was gained
 
     # -- one input row ----------------------------------------------------------------------------
@@ -632,12 +631,10 @@ class Follower:
                 self.locked_since_s = t
                 if self.first_locked_s is None:
                     self.first_locked_s = t
-                self.lock_changes += 1
                 self.lock_spans += 1
         elif self.locked:
             self.last_unlocked_s = t
             self.locked_since_s = None
-            self.lock_changes += 1
         self.locked = locked
 
     def _steady(self, est: CycleMatch) -> bool:

@@ -424,7 +424,7 @@ def read_starts(source: str) -> tuple[np.ndarray, np.ndarray | None]:
     sep = sniff_delimiter(lines[0])
     split = (lambda ln: ln.split()) if sep in (None, r"\s+") else (lambda ln: ln.split(sep))
     headers = [h.strip() for h in split(lines[0])]
-    if headers and all(_is_number(h) for h in headers if h):
+    if headers and all(is_number(h) for h in headers if h):
         raise InputError(
             f"{name}: no header row (line 1 is numbers); a starts file names its columns: "
             "qw,qx,qy,qz (any order), and x,y,z for a pose model"
@@ -600,7 +600,7 @@ def echo_layout_for(head: list[str], msg_type: str | None, fmt: str, columns: st
     cells = first.strip().split(",")
     if len(cells) < 7 or first.lstrip().startswith("#"):
         return None
-    if not _is_number(cells[0]):  # a header row names its first column
+    if not is_number(cells[0]):  # a header row names its first column
         return None
     return rostext.detect_layout(cells)
 
@@ -805,7 +805,7 @@ def csv_plan(
             "t,qw,qx,qy,qz (comma, semicolon, tab or space separated)"
         )
     cells = re.split(sep, header_line.strip()) if sep == r"\s+" else header_line.split(sep)
-    if all(_is_number(c) for c in cells if c.strip()):
+    if all(is_number(c) for c in cells if c.strip()):
         raise InputError(
             f"{name}: no header row (line {first + 1} is numbers); expected column names such as "
             "t,qw,qx,qy,qz"
@@ -869,7 +869,7 @@ def _text_columns(names: list[str], rows: list[str], sep: str) -> frozenset[str]
 def _is_numeric_text(cell: str) -> bool:
     """A number, quoted or not, or one with a decimal comma (refused later, as such)."""
     cell = cell.strip().strip('"')
-    return _is_number(cell) or re.fullmatch(_DECIMAL_COMMA, cell) is not None
+    return is_number(cell) or re.fullmatch(_DECIMAL_COMMA, cell) is not None
 
 
 def _split(line: str, sep: str) -> list[str]:
@@ -898,7 +898,7 @@ def _field_row(lines: list[str], index: int, sep: str, n_cells: int) -> list[str
     cells = _split(lines[index], sep)
     if len(cells) != n_cells:
         return None
-    if all(_is_number(c) or not c.strip() for c in cells):
+    if all(is_number(c) or not c.strip() for c in cells):
         return None
     return cells
 
@@ -1243,7 +1243,7 @@ def _looks_like_tum(lines: list[str]) -> bool:
         if not s or s.startswith("#"):
             continue
         cells = s.split()
-        return "," not in s and len(cells) == 8 and all(_is_number(c) for c in cells)
+        return "," not in s and len(cells) == 8 and all(is_number(c) for c in cells)
     return False
 
 
@@ -1276,7 +1276,7 @@ def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
                 f"{name}: line {i + 1} has {len(cells)} fields, expected 8 "
                 "(TUM: timestamp tx ty tz qx qy qz qw)"
             )
-        rows.append([float(c) if _is_number(c) else np.nan for c in cells])
+        rows.append([float(c) if is_number(c) else np.nan for c in cells])
     table = np.asarray(rows, dtype=float)
     return RawSamples(
         name=name,
@@ -1300,7 +1300,7 @@ def _read_tum(name: str, lines: list[str], digest: str) -> RawSamples:
     )
 
 
-def _is_number(cell: str) -> bool:
+def is_number(cell: str) -> bool:
     try:
         float(cell)
     except ValueError:
