@@ -404,6 +404,10 @@ def test_real_recordings_are_followed_continuously(real_data: Path, rel: str, op
     np.testing.assert_allclose(np.linalg.norm(q_out, axis=1), 1.0, atol=1e-12)
     speed = np.linalg.norm(w_out, axis=1)
     assert speed.max() <= 1.5 * FREQUENCY_RANGE[1] * follower.max_speed
+    if "walking" in rel:
+        # Followed by its own model, the gait's rhythm is the model's: no sprint at the start
+        # (it reached 3.5x while only faster candidates fitted its first seconds; 1.4x now).
+        assert speed.max() <= 2.0 * follower.max_speed
     dt = np.diff(demo.t_s)
     turn = 2.0 * quat.log(quat.multiply(q_out[1:], quat.conjugate(q_out[:-1]))) / dt[:, None]
     mean = 0.5 * (w_out[1:] + w_out[:-1])

@@ -482,7 +482,11 @@ class Follower:
 
     def _drives(self, est: CycleMatch) -> bool:
         if est.whole:
-            return est.r2 >= USE_R2 and DRIVE_GAIN[0] <= est.gain <= DRIVE_GAIN[1]
+            # Before a model period has been seen only rhythms faster than the model's fit in
+            # the history, and a harmonic of the input can explain much of it: closer matches
+            # only then.
+            need = LOCK_R2 if self.matcher.seen_s < self.period_s else USE_R2
+            return est.r2 >= need and DRIVE_GAIN[0] <= est.gain <= DRIVE_GAIN[1]
         return est.residual <= START_RESIDUAL
 
     def _update(self, t: float) -> None:
