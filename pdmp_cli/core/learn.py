@@ -14,8 +14,14 @@ Per input orientation ``q(t)``, with the first sample as the tangent centre ``mu
 4. The forcing target at ``phi`` from those derivatives (the method's, as a batch fit computes it)
    updates the weights by recursive least squares with forgetting
    (:class:`~pdmp_cli.core.regression.RecursiveLeastSquares`).
-5. The output is the model as learned so far, stepped in phase along ``phi`` (as a
-   :class:`~pdmp_cli.core.follow.Follower` steps a fitted one): unit quaternions by construction.
+5. The model as learned so far is stepped in phase along ``phi`` (as a
+   :class:`~pdmp_cli.core.follow.Follower` steps a fitted one). The output tracks it at a bounded
+   speed and acceleration (:class:`SpeedGovernor`): at most :data:`SPEED_MARGIN` times the learned
+   cycle's own at the oscillator's frequency, so while the weights are still being overwritten
+   (the first cycles, after a gap) the output does not jump. Unit quaternions by construction.
+
+A gap in the input longer than the learned period runs the oscillator freely over it and holds
+the learning for :data:`GAP_HOLD` periods while the oscillator finds the rhythm again.
 
 :meth:`OnlineLearner.model` returns the learned model (a fitted estimator, ready to save).
 """
@@ -30,12 +36,18 @@ import numpy as np
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.core.follow import FREQUENCY_RANGE, MAX_GAP_CYCLES, FollowState, phase_step_for
+from pdmp_cli.core.follow import (
+    FREQUENCY_RANGE,
+    MAX_GAP_CYCLES,
+    RATE_ROWS,
+    FollowState,
+    phase_step_for,
+)
 from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
-from pdmp_cli.core.phase import AdaptiveOscillator
+from pdmp_cli.core.phase import SHORTEST_CYCLE, AdaptiveOscillator
 from pdmp_cli.core.regression import RecursiveLeastSquares
 
-__all__ = ["OnlineLearner"]
+__all__ = ["OnlineLearner", "SpeedGovernor"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -57,7 +69,80 @@ OSCILLATOR_STEP = 0.0025
 
 SERIES_RATE = 5.0
 """Learning rate of the cycle's Fourier series, per model period (measured on a clean 10-cycle
-demo: 2 leaves 0.023 rad RMS over the last 3 cycles, 5 leaves 0.013, 10 leaves 0.022)."""
+demo: 2 leaves 0.023 rad RMS over the last 3 cycles, 5 leaves 0.013, 10 leaves 0.022). A row
+moves the series' value at its phase by ``1 - exp(-rate (M + 1) cycles)`` of the error: the same
+learning per period at any input rate, and never past the sample at slow ones."""
+
+GAP_HOLD = 2.0
+"""Periods after a gap in which only the oscillator learns (its phase is stale after the gap)."""
+
+SPEED_MARGIN = 1.25
+"""The output's speed stays within this multiple of the learned cycle's top speed at the
+oscillator's frequency, and of the input's top speed over about the last period (whichever is
+less: early on the cycle's series overshoots, and noise makes a fast input look faster); its
+acceleration within this multiple of the cycle's, at most :data:`ACCELERATION_HARMONIC` times that
+speed's at the oscillator's frequency."""
+
+ACCELERATION_HARMONIC = 4.0
+
+GOVERNOR_LAG = 0.02
+"""The output closes its distance to the learned model's state in this share of a period."""
+
+CYCLE_GRID = 64
+"""Phases at which the learned cycle's speed and acceleration are evaluated."""
+
+
+class SpeedGovernor:
+    """An orientation that tracks a moving target at bounded speed and acceleration.
+
+    Each step rotates the output by a constant world angular velocity ``omega`` over ``dt``,
+    ``q <- Exp(omega dt / 2) * q``, so the ``omega`` it reports is exactly the motion of its
+    ``q`` over the step. ``omega`` is the target's own plus a correction that closes what that
+    leaves of the distance to the target in ``lag`` seconds (at most the speed from which the
+    acceleration bound can still stop it there), then held within ``a_max`` of the last step's
+    and ``v_max`` in norm. The target is where it is at the end of the step.
+
+    Parameters
+    ----------
+    q0_wxyz : ndarray, shape (4,), the starting orientation (at rest)
+    """
+
+    def __init__(self, q0_wxyz: np.ndarray) -> None:
+        self.q_wxyz = np.asarray(q0_wxyz, dtype=float).copy()
+        self.omega = np.zeros(3)
+
+    def step(
+        self,
+        q_target: np.ndarray,
+        omega_target: np.ndarray,
+        dt: float,
+        *,
+        v_max: float,
+        a_max: float,
+        lag: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Advance by ``dt`` (s) toward ``q_target`` (4,) moving at ``omega_target`` (3,) rad/s;
+        return the new orientation (4,) and the angular velocity (3,) rad/s of the step."""
+        relative = quat.multiply(q_target, quat.conjugate(self.q_wxyz))
+        omega_target = np.asarray(omega_target, dtype=float)
+        # What the target's own motion over the step leaves to close, then a share of it.
+        error = 2.0 * quat.log(relative if relative[0] >= 0.0 else -relative) - omega_target * dt
+        distance = float(np.linalg.norm(error))
+        fix = error / max(lag, dt)
+        closing = math.sqrt(2.0 * a_max * distance)
+        if distance > 0.0 and float(np.linalg.norm(fix)) > closing:
+            fix *= closing / float(np.linalg.norm(fix))
+        change = omega_target + fix - self.omega
+        size = float(np.linalg.norm(change))
+        if size > a_max * dt:
+            change *= a_max * dt / size
+        omega = self.omega + change
+        speed = float(np.linalg.norm(omega))
+        if speed > v_max:
+            omega *= v_max / speed
+        self.q_wxyz = quat.normalize(quat.multiply(quat.exp(0.5 * dt * omega), self.q_wxyz))
+        self.omega = omega
+        return self.q_wxyz, omega
 
 
 class OnlineLearner:
@@ -114,6 +199,14 @@ class OnlineLearner:
         self._seen = 0.0  # periods of input
         self._phase_rate = 0.0  # rad/s of the DMP's phase over the last row
         self._sq_error = 0.0  # over about the last period
+        self._governor: SpeedGovernor | None = None
+        self._hold = 0.0  # periods of learning still held after a gap
+        self._input_speed = 0.0  # rad/s, the input's top over about the last period
+        self._first_steps: list[float] | None = []
+        self._since_grid = math.inf
+        self._bounds = (0.0, 0.0)  # the learned cycle's top speed, acceleration (rad/s, rad/s^2)
+        grid = TWO_PI * np.arange(CYCLE_GRID) / CYCLE_GRID
+        self._grid_wave = np.exp(np.outer(grid, self._ik))
         self.rows = 0
 
     def step(self, t_s: float, q_wxyz: np.ndarray) -> FollowState:
@@ -123,19 +216,26 @@ class OnlineLearner:
         est, osc = self.model_, self.oscillator
         if self._q_prev is not None and float(q @ self._q_prev) < 0.0:
             q = -q
+        dt = 0.0
         if self._mu is None:
             self._mu = q.copy()
             est._online_set(self._mu, est._online_goal(self._mu, np.zeros(3)))
             est._online_start(self._mu, np.zeros(3), np.zeros(3))
             self._state = est.phase_state()
             self._t_first = t_s
+            self._governor = SpeedGovernor(self._mu)
         else:
             dt = t_s - self._t_prev  # type: ignore[operator]
             if not dt > 0.0:
                 raise InputError(
                     f"t = {t_s!r} s: expected a time after the previous row's {self._t_prev!r} s"
                 )
+            if self._first_steps is not None:
+                self._check_rate(dt)
             self._learn(q, dt)
+            fade = math.exp(-dt / self.learned_period_s)
+            speed = float(quat.geodesic_distance(q, self._q_prev)) / dt
+            self._input_speed = max(speed, self._input_speed * fade)
         self._t_before = self._t_prev if self._t_prev is not None else float(t_s)
         self._t_prev, self._q_prev = float(t_s), q
         self.rows += 1
@@ -150,8 +250,11 @@ class OnlineLearner:
                 f"{option('period')} nearer the rhythm's"
             )
         if self.rows > 1:
+            q_out, omega = self._governed(q_out, omega, dt, rate)
             a = min(1.0, (t_s - self._t_before) / self.period_s)
             self._sq_error += a * (float(quat.geodesic_distance(q_out, q)) ** 2 - self._sq_error)
+        else:
+            q_out, omega = self._governor.q_wxyz.copy(), np.zeros(3)  # type: ignore[union-attr]
         return FollowState(
             t_s=float(t_s),
             phase=osc.phi % TWO_PI,
@@ -162,8 +265,60 @@ class OnlineLearner:
             locked=False,
         )
 
+    def _check_rate(self, dt: float) -> None:
+        """Refuse rows too sparse to learn a cycle from: the median of the first
+        :data:`RATE_ROWS` steps must give :data:`~pdmp_cli.core.phase.SHORTEST_CYCLE` rows a
+        period (the rule a batch fit applies)."""
+        steps = self._first_steps
+        steps.append(dt)  # type: ignore[union-attr]
+        if len(steps) < RATE_ROWS:  # type: ignore[arg-type]
+            return
+        self._first_steps = None
+        median = sorted(steps)[len(steps) // 2]  # type: ignore[arg-type]
+        if median * SHORTEST_CYCLE > self.period_s:
+            raise InputError(
+                f"input: rows {median:.3g} s apart (the median of the first {RATE_ROWS}) give "
+                f"{self.period_s / median:.3g} a {self.period_s:.4g} s period: learning a cycle "
+                f"needs at least {SHORTEST_CYCLE}, as a fit does; if the times are not seconds, "
+                f"say their unit with {option('time_unit')}"
+            )
+
+    def _governed(
+        self, q_model: np.ndarray, omega_model: np.ndarray, dt: float, rate: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The output: the governor's step toward the model's state, within the learned
+        cycle's speed and acceleration at the oscillator's frequency (``rate``, rad/s)."""
+        cycles = dt / self.period_s
+        self._since_grid += cycles
+        if self._since_grid >= 1.0 / CYCLE_GRID:
+            self._bounds = self._cycle_bounds()
+            self._since_grid = 0.0
+        scale = self.oscillator.big_omega / self.period_s
+        speed, acceleration = self._bounds
+        v_max = SPEED_MARGIN * min(speed * scale, self._input_speed)
+        a_max = min(SPEED_MARGIN * acceleration * scale * scale, ACCELERATION_HARMONIC * v_max * scale)
+        return self._governor.step(  # type: ignore[union-attr]
+            q_model, omega_model, dt, v_max=v_max, a_max=a_max, lag=GOVERNOR_LAG * TWO_PI / scale
+        )
+
+    def _cycle_bounds(self) -> tuple[float, float]:
+        """The learned cycle's largest angular speed (rad per rad of phase) and acceleration
+        (rad per rad of phase squared), from its Fourier series on :data:`CYCLE_GRID` phases."""
+        wave, ik = self._grid_wave, self._ik
+        z0 = (wave @ self._series).real
+        z1 = ((wave * ik) @ self._series).real
+        omega = quat.angular_velocity_from_tangent(z0, z1)
+        step = TWO_PI / CYCLE_GRID
+        change = (np.roll(omega, -1, axis=0) - np.roll(omega, 1, axis=0)) / (2.0 * step)
+        return float(np.linalg.norm(omega, axis=1).max()), float(
+            np.linalg.norm(change, axis=1).max()
+        )
+
     def _learn(self, q: np.ndarray, dt: float) -> None:
         est, osc = self.model_, self.oscillator
+        if self.rows >= 2 and dt > self.learned_period_s:
+            self._across_gap(dt)
+            return
         zeta = quat.log_mu(q, self._mu)
         cycles = min(dt / self.period_s, MAX_GAP_CYCLES)
         a = min(1.0, cycles)
@@ -194,8 +349,13 @@ class OnlineLearner:
         # The cycle's series at the new phase, and its phase derivatives.
         wave = np.exp(self._ik * osc.phi)
         series = self._series
-        estimate = (wave @ series).real
-        series += (SERIES_RATE * cycles) * np.outer(wave.conj(), zeta - estimate)
+        terms = len(self._ik)
+        if self._hold <= 0.0:
+            estimate = (wave @ series).real
+            gain = -math.expm1(-SERIES_RATE * cycles * terms) / terms
+            series += gain * np.outer(wave.conj(), zeta - estimate)
+        else:
+            self._hold -= cycles
         z0 = (wave @ series).real
         z1 = ((self._ik * wave) @ series).real
         z2 = ((self._ik * self._ik * wave) @ series).real
@@ -205,7 +365,8 @@ class OnlineLearner:
         target = est._tangent_target(z0[None], z1[None], z2[None], self._mu, goal, est.hp_)[0]
         # Forgetting is a property of time: lambda per FORGET_STEPS-th of the rhythm's period.
         lam = self._forgetting ** (FORGET_STEPS * cycles * TWO_PI / osc.big_omega)
-        self._rls.update(osc.phi % TWO_PI, target, lam)
+        if self._hold <= 0.0:
+            self._rls.update(osc.phi % TWO_PI, target, lam)
         advance = osc.phi - phi0
         if not (math.isfinite(advance) and advance <= TWO_PI * (hi * cycles + 1.0)):
             raise InputError(
@@ -216,6 +377,23 @@ class OnlineLearner:
         # The output's angular velocity is the DMP's at the rate its phase actually moved over
         # the row (the coupling turns the oscillator's phase faster or slower than its Omega).
         self._phase_rate = max(advance, 0.0) / (cycles * self.period_s)
+        self._step_model(phi0, advance)
+
+    def _across_gap(self, dt: float) -> None:
+        """No input for ``dt`` s, more than a period: the oscillator runs freely over it (its
+        phase then stale), and the learning waits :data:`GAP_HOLD` periods for it to catch up."""
+        osc = self.oscillator
+        phi0 = osc.phi
+        advance = osc.big_omega * dt / self.period_s
+        osc.phi = phi0 + advance
+        self._phase_rate = advance / dt
+        self._hold = GAP_HOLD * self.learned_period_s / self.period_s
+        whole = math.floor(advance / TWO_PI)
+        self._step_model(phi0, advance - TWO_PI * max(whole - MAX_GAP_CYCLES, 0.0))
+
+    def _step_model(self, phi0: float, advance: float) -> None:
+        """Step the model's state ``advance`` rad of phase from ``phi0``."""
+        est = self.model_
         if advance <= 0.0:
             return
         n = max(1, math.ceil(advance / phase_step_for(est.hp_)))

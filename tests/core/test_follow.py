@@ -230,14 +230,55 @@ def test_online_learning_that_diverges_stops_instead_of_writing_it() -> None:
     from pdmp_cli.core.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
-    t = np.arange(80) / 4.0  # 8 rows a cycle: too coarse to learn from
-    learner = OnlineLearner(1.8, "rmp")
+    t = np.arange(2000) / RATE
+    learner = OnlineLearner(1.8, "rmp", eta=1e4)  # a learning rate far past the stable one
     written = []
     with pytest.raises(InputError, match="the learning diverged"):
         for a, b in zip(t, motion.q_wxyz(t), strict=True):
             written.append(learner.step(a, b))
     assert written and all(np.all(np.isfinite(s.q_wxyz)) for s in written)
     assert max(float(np.linalg.norm(s.omega)) for s in written) <= 1e3
+
+
+@pytest.mark.parametrize("rate", [2.0, 4.0, 7.0])
+def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> None:
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(int(20 * rate)) / rate
+    learner = OnlineLearner(2.0, "rmp")
+    with pytest.raises(InputError, match="needs at least 16"):
+        for a, b in zip(t, motion.q_wxyz(t), strict=True):
+            learner.step(a, b)
+    assert learner.rows == 16  # judged on the first 16 steps
+
+
+def _input_top_speed(motion) -> float:
+    t = np.arange(4000) / 1000.0
+    return float(np.linalg.norm(quat.angular_velocity(t, motion.q_wxyz(t)), axis=1).max())
+
+
+@pytest.mark.parametrize("rate", [10.0, 20.0, 100.0, 1000.0])
+@pytest.mark.parametrize("gap", [0.0, 0.7, 5.0, 60.0])
+def test_online_learning_output_stays_within_the_rhythm_speed(rate: float, gap: float) -> None:
+    """While the weights are still being written (the first cycles, after a gap) the output
+    moves no faster than the input's rhythm, and its omega is its own motion (measured before the
+    speed bound: 24 rad/s at 200 Hz, 456 at 10 Hz, 1000 after a 5 s gap, on a 3.1 rad/s cycle)."""
+    from pdmp_cli.core.learn import OnlineLearner
+
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(int(16 * rate)) / rate
+    t = np.where(t > 8.0, t + gap, t)
+    learner = OnlineLearner(1.8, "rmp")
+    out = [learner.step(a, b) for a, b in zip(t, motion.q_wxyz(t), strict=True)]
+    q = np.array([o.q_wxyz for o in out])
+    omega = np.array([o.omega for o in out])
+    top = _input_top_speed(motion)
+    assert np.linalg.norm(omega, axis=1).max() <= 1.5 * top
+    # omega is the step's own: each row's q is the last one's turned by omega over the step.
+    dt = np.diff(t)
+    turned = quat.multiply(quat.exp(0.5 * dt[:, None] * omega[1:]), q[:-1])
+    assert quat.geodesic_distance(turned, q[1:]).max() < 1e-9
 
 
 def test_a_model_of_no_motion_is_not_learned_and_not_followed() -> None:
