@@ -296,7 +296,9 @@ class OnlineLearner:
         scale = self.oscillator.big_omega / self.period_s
         speed, acceleration = self._bounds
         v_max = SPEED_MARGIN * min(speed * scale, self._input_speed)
-        a_max = min(SPEED_MARGIN * acceleration * scale * scale, ACCELERATION_HARMONIC * v_max * scale)
+        a_max = min(
+            SPEED_MARGIN * acceleration * scale * scale, ACCELERATION_HARMONIC * v_max * scale
+        )
         return self._governor.step(  # type: ignore[union-attr]
             q_model, omega_model, dt, v_max=v_max, a_max=a_max, lag=GOVERNOR_LAG * TWO_PI / scale
         )
