@@ -142,17 +142,28 @@ def false_locks() -> str:
     return ", ".join(f"{k} {v}" for k, v in counts.items()) + " locked rows"
 
 
-def learn_at(rate: float) -> float:
-    """``--learn`` on a clean 10-cycle rhythm at ``rate`` Hz: RMS over the last 3 cycles."""
-    from pdmp_cli.core.learn import OnlineLearner
+def learn_at(rate: float, gap: float = 0.0, period: float | None = 1.8) -> tuple[float, float]:
+    """``--learn`` on a clean 10-cycle rhythm at ``rate`` Hz (``gap`` s without input after 8 s;
+    ``period`` None: found first): RMS over the last 3 cycles, and the output's top speed over
+    the input's."""
+    from pdmp_cli.core.learn import OnlineLearner, PeriodFirstLearner
 
     t = np.arange(int(10 * PERIOD * rate)) / rate
+    t = np.where(t > 8.0, t + gap, t)
     q = MOTION.q_wxyz(t)
-    learner = OnlineLearner(1.8, "rmp")
-    out = np.array([learner.step(a, b).q_wxyz for a, b in zip(t, q, strict=True)])
-    last3 = t >= 7 * PERIOD
+    if period is None:
+        late = PeriodFirstLearner("rmp")
+        states = [s for a, b in zip(t, q, strict=True) for s in late.step(a, b)]
+    else:
+        learner = OnlineLearner(period, "rmp")
+        states = [learner.step(a, b) for a, b in zip(t, q, strict=True)]
+    out = np.array([s.q_wxyz for s in states])
+    top = max(float(np.linalg.norm(s.omega)) for s in states)
+    fine = np.arange(int(2 * PERIOD * 1000)) / 1000.0
+    own = float(np.linalg.norm(quat.angular_velocity(fine, MOTION.q_wxyz(fine)), axis=1).max())
+    last3 = t >= t[-1] - 3 * PERIOD
     with np.errstate(all="ignore"):
-        return rms(quat.geodesic_distance(out[last3], q[last3]))
+        return rms(quat.geodesic_distance(out[last3], q[last3])), top / own
 
 
 def synthetic_drift() -> tuple[float, float, float]:
@@ -321,12 +332,27 @@ def main() -> None:
         "never",
         false_locks(),
     )
-    rates = ", ".join(f"{r:g} Hz {learn_at(r):.3g}" for r in (20.0, 100.0, 1000.0, 5000.0))
+    runs = {r: learn_at(r) for r in (10.0, 20.0, 100.0, 1000.0, 5000.0)}
     row(
         "`--learn` on a clean cycle, RMS over the last 3 of 10 cycles (rad)",
         "≤ 0.02 each",
         "≤ 0.005",
-        rates,
+        ", ".join(f"{r:g} Hz {v[0]:.3g}" for r, v in runs.items() if r >= 20.0)
+        + f" (10 Hz {runs[10.0][0]:.3g})",
+    )
+    gaps = [learn_at(r, gap=5.0) for r in (20.0, 100.0, 1000.0)]
+    row(
+        "`--learn`: output's top speed ÷ the input's, 10 Hz–5 kHz; the same after a 5 s gap",
+        "≤ 1.5",
+        "",
+        f"{max(v[1] for v in runs.values()):.3f}; {max(v[1] for v in gaps):.3f}",
+    )
+    found = learn_at(100.0, period=None)
+    row(
+        "`--learn` without `--period` (found in the first cycles), 100 Hz: RMS as above",
+        "≤ 0.02",
+        "≤ 0.005",
+        f"{found[0]:.3g} (top speed {found[1]:.3f}× the input's)",
     )
     err, fixed, ratio = synthetic_drift()
     row(

@@ -57,7 +57,8 @@ def _with_learn(p: Param, **changes) -> Param:
 LEARN_OPTIONS = (
     _with_learn(FIT_OPTIONS[0], choices=("rmp", "qp")),  # --method
     _with_learn(
-        next(p for p in OSCILLATOR_OPTIONS if p.name == "period"), auto="required with --learn"
+        next(p for p in OSCILLATOR_OPTIONS if p.name == "period"),
+        auto="estimated from the first cycles",
     ),
     *(_with_learn(p) for p in OSCILLATOR_OPTIONS if p.name != "period"),
     _with_learn(METHODS["rmp"].param("n_basis")),
@@ -105,11 +106,13 @@ jump), and the DMP is stepped in phase along it (unit quaternions by constructio
 is the input, blended to the model's cycle over half a period. When the input is still for half a
 period, the output comes to rest (--on-stop hold) or keeps the last rhythm (--on-stop continue).
 
-With --learn there is no model: the adaptive oscillator (K, M, eta) runs on the input from --period,
-the cycle is learned as a function of its phase and the weights by recursive least squares with
-forgetting (lambda per 1/200 of a period, at any input rate), sample by sample (the paper's online
-learning); the output rows are the model as learned so far. --save-model writes the learned model
-(at the end, or every --checkpoint seconds of data).
+With --learn there is no model: the adaptive oscillator (K, M, eta) runs on the input from --period
+(by default the period a fit would estimate, found in the first cycles: the output of those rows
+comes at once when it is found, within 120 s of input, or the input is refused); the cycle is
+learned as a function of its phase and the weights by recursive least squares with forgetting
+(lambda per 1/200 of a period, at any input rate), sample by sample (the paper's online learning).
+The output rows are the model as learned so far, never faster than the learned cycle or the input.
+--save-model writes the learned model (at the end, or every --checkpoint seconds of data).
 
 Examples:
 
@@ -120,6 +123,8 @@ Examples:
   pdmp follow model.json demo.csv --realtime --on-stop continue | my_controller
 
   my_imu_node | pdmp follow --learn --period 1.2 --save-model learned.json > out.csv
+
+  pdmp follow --learn walk.csv --save-model learned.json -o out.csv
 """
 )
 
@@ -172,12 +177,6 @@ def follow_command(
             raise typer.BadParameter(
                 "--learn learns the model: give only INPUT", param_hint="MODEL"
             )
-        if learning.get("period") is None:
-            raise typer.BadParameter(
-                "--learn needs the rhythm's approximate period, where the oscillator starts "
-                "(it adapts from there)",
-                param_hint="--period",
-            )
         for key, flag in (("lead", "--lead"), ("on_stop", "--on-stop")):
             if key in settings:
                 raise typer.BadParameter(
@@ -217,9 +216,13 @@ def follow_command(
             )
         hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
         gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}
-        follower = OnlineLearner(
-            learning["period"], learning.get("method", "rmp"), **gains, **hyper
-        )
+        method = learning.get("method", "rmp")
+        if learning.get("period") is None:
+            from pdmp_cli.core.learn import PeriodFirstLearner
+
+            follower = PeriodFirstLearner(method, on_found=_announce_period, **gains, **hyper)
+        else:
+            follower = OnlineLearner(learning["period"], method, **gains, **hyper)
         pose = False
         period_of = lambda: follower.learned_period_s  # noqa: E731
     else:
@@ -360,6 +363,14 @@ def _check_save_model(path: str | None, output_path: str | None) -> None:
         raise typer.BadParameter(
             f"cannot write in folder {folder!r}: {exc.strerror}", param_hint=hint
         ) from None
+
+
+def _announce_period(found, rows: int) -> None:
+    output.info(
+        f"estimated period {found.period_s:.6g} s from the first {rows} rows ({found.cycles:.1f} "
+        f"cycles, confidence {found.confidence:.3f}); their output rows follow at once; pass "
+        "--period to start from yours"
+    )
 
 
 def _save(learner, path: str) -> None:
@@ -587,6 +598,11 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
         except InputError as exc:
             raise exc.prefixed(f"{where}: ") from None
 
+    def taken(where: str, t: float, q):
+        """The states of a row: one, or (a learner still finding its period) those it held."""
+        states = take(where, t, q)
+        return states if isinstance(states, list) else (states,)
+
     for where, t_raw, q, problem in rows:
         t = math.nan
         if problem is None:
@@ -598,7 +614,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
                 and problem is None
                 and _row_problem(t, q, held[1], MAX_STEP_S, NORM_TOLERANCE) is None
             ):
-                yield take(*held)  # it goes on from the held row: the gap was real
+                yield from taken(*held)  # it goes on from the held row: the gap was real
                 held = None
             elif held is not None:
                 bad(
@@ -629,9 +645,12 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
         if stats.rows and t - last > max(SUSPECT_CYCLES * period_of(), SUSPECT_S):
             held = (where, t, q)
             continue
-        yield take(where, t, q)
+        yield from taken(where, t, q)
     if held is not None:  # the last row: nothing came to say otherwise
-        yield take(*held)
+        yield from taken(*held)
+    finish = getattr(follower, "finish", None)
+    if finish is not None and stats.rows:
+        finish()
 
 
 SUSPECT_CYCLES = 10.0

@@ -265,7 +265,8 @@ def estimate_signal_period(
         )
     if cycles < min_cycles:
         raise NoClearPeriod(
-            f"no clear period: the best candidate, {period:.4g} s, fits only {cycles:.2f} "
+            f"no clear period: the best candidate, {period:.4g} s, fits only "
+            f"{math.floor(cycles * 100.0) / 100.0:.2f} "
             f"cycles in the record, fewer than {min_cycles:g}",
             period,
             value,

@@ -241,7 +241,6 @@ def test_learn_online_writes_rows_and_a_model_that_loads(tmp_path: Path) -> None
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--learn"], "--period"),
         ([], "give a model file, or --learn"),
         (["--learn", "--period", "1", "--lead", "0.1"], "not to --learn"),
         (["--learn", "--period", "1", "--checkpoint", "2"], "writes --save-model"),

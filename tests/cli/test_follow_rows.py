@@ -204,3 +204,40 @@ def test_learn_checkpoints_cross_a_long_gap_at_once(tmp_path: Path) -> None:
     res = run(*args, "--checkpoint", "0.01", stdin=text.encode())  # 1e6 checkpoints in the gap
     # Learning across a 3 h gap may end in a divergence (exit 3); it must end, not hang.
     assert res.returncode in (0, 3), res.stderr.decode()
+
+
+def _clean_rows(seconds: float, rate: float = 100.0, period: float = 2.0) -> bytes:
+    t = np.arange(int(seconds * rate)) / rate
+    q = synthetic.wiping(period_s=period).q_wxyz(t)
+    body = "".join(f"{a:.6f},{b[0]:.9f},{b[1]:.9f},{b[2]:.9f},{b[3]:.9f}\n" for a, b in zip(t, q))
+    return ("t,qw,qx,qy,qz\n" + body).encode()
+
+
+def test_learn_without_a_period_finds_it_first_and_says_so(tmp_path: Path) -> None:
+    rows = _clean_rows(30.0, period=1.6)
+    demo = tmp_path / "rhythm.csv"
+    demo.write_bytes(rows)
+    piped = run("follow", "--learn", "-", stdin=rows)
+    assert piped.returncode == 0, piped.stderr.decode()
+    note = piped.stderr.decode()
+    assert "estimated period 1.6 s from the first" in note and "pass --period" in note
+    assert "learned from 3000 row(s): period 1.6" in note
+    assert piped.stdout.count(b"\n") == 3001  # every row has its output row
+    read = run("follow", "--learn", str(demo))
+    assert read.returncode == 0 and read.stdout == piped.stdout
+    given = run("follow", "--learn", "--period", "1.6", "-", stdin=rows)
+    assert given.stdout != piped.stdout  # a period of its own, not the one given
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        (_clean_rows(3.5), "the input ended before its period was found (350 rows"),
+        (b"t,qw,qx,qy,qz\n" + b"".join(b"%d,1,0,0,0\n" % i for i in range(200)), "no motion"),
+    ],
+)
+def test_learn_without_a_period_refuses_what_has_none(rows: bytes, message: str) -> None:
+    res = run("follow", "--learn", "-", stdin=rows)
+    err = res.stderr.decode()
+    assert res.returncode == 3 and message in err and "--period" in err, err
+    assert res.stdout == b""

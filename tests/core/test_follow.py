@@ -253,6 +253,27 @@ def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> Non
     assert learner.rows == 16  # judged on the first 16 steps
 
 
+@pytest.mark.parametrize("rate", [20.0, 100.0, 1000.0])
+def test_a_period_found_first_runs_the_learner_from_it(rate: float) -> None:
+    from pdmp_cli.core.learn import FIND_SECONDS, OnlineLearner, PeriodFirstLearner
+
+    motion = synthetic.wiping(period_s=1.6)
+    t = np.arange(int(20 * rate)) / rate
+    q = motion.q_wxyz(t)
+    found = []
+    late = PeriodFirstLearner("rmp", on_found=lambda est, rows: found.append((est, rows)))
+    assert late.learned_period_s == FIND_SECONDS  # no gap is a gap while it looks
+    out = [s for a, b in zip(t, q, strict=True) for s in late.step(a, b)]
+    assert len(out) == len(t) and len(found) == 1
+    est, held = found[0]
+    assert est.period_s == pytest.approx(1.6, rel=1e-4) and 3.0 <= est.cycles <= 4.5
+    assert 3 * 1.6 * rate < held <= 6 * 1.6 * rate  # found within six cycles
+    direct = OnlineLearner(est.period_s, "rmp")
+    for a, b, s in zip(t, q, out, strict=True):
+        np.testing.assert_array_equal(direct.step(a, b).q_wxyz, s.q_wxyz)
+    assert late.learned_period_s == direct.learned_period_s
+
+
 def _input_top_speed(motion) -> float:
     t = np.arange(4000) / 1000.0
     return float(np.linalg.norm(quat.angular_velocity(t, motion.q_wxyz(t)), axis=1).max())
