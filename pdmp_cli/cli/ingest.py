@@ -15,6 +15,7 @@ from pdmp_cli.cli.options import (
     InputFormat,
     Output,
     RosDistroOption,
+    TimeUnitOption,
     paragraphs,
     with_options,
 )
@@ -90,18 +91,21 @@ def inspect_command(
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable JSON.")] = False,
     fmt: FormatOption = InputFormat.auto,
     columns: Columns = None,
+    time_unit: TimeUnitOption = None,
 ) -> None:
     import json
 
     from pdmp_cli.cli.readers import read_options
     from pdmp_cli.io.sources import inspect_source, open_source
 
-    opts = read_options(format=fmt, columns=columns)
+    opts = read_options(format=fmt, columns=columns, time_unit=time_unit)
     src = open_source(source, opts.format)
     try:
         report = inspect_source(src, opts)
     finally:
         src.cleanup()
+    if "notes" in report:
+        report["notes"] = [output.spelled(note) for note in report["notes"]]
     if as_json:
         output.emit((json.dumps(report, indent=1) + "\n").encode(), None)
         return
@@ -118,11 +122,17 @@ def inspect_command(
                 f"  {report['incomplete_rows']} row(s) with missing, NaN or infinite values: "
                 "refused, or dropped with --drop-invalid"
             )
+        if report["unordered_rows"]:
+            lines.append(
+                f"  {report['unordered_rows']} row(s) with a time not after the previous row's: "
+                "refused, or dropped with --drop-invalid"
+            )
         header = {0: f" ({report['layout']}, no header)", 1: ""}.get(
             report["header_rows"], f" (from {report['header_rows']} header rows)"
         )
         names = ", ".join(c.strip() for c in report["columns"])
         lines.append(f"  columns read{header}: {names}")
+        lines.extend(f"  note: {note}" for note in report["notes"])
     else:
         rows = [("topic", "type", "count", "duration s", "rate Hz", "orientation")]
         for t in report["topics"]:

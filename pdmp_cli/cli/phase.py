@@ -65,6 +65,8 @@ def phase_command(
     k, m, eta = (settings.get(n, defaults[n]) for n in ("k", "m", "eta"))
     period = settings.get("period")
     traj = load(demo, read)
+    for note in traj.notes:  # what the reader guessed (a time unit, a topic), as fit says it
+        output.info(note)
     traj = resample_uniform(traj)
     # The period rule and the reach refusal are fit's (one rule for both commands).
     try:

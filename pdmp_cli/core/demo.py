@@ -447,7 +447,28 @@ class PeriodChoice:
     notes: list[str]
 
 
+LONGEST_PERIOD_S = 86400.0
+"""A period estimated above a day is no motion's: the times were read in the wrong unit."""
+
+
+def _plausible(choice: PeriodChoice, demo: Trajectory) -> PeriodChoice:
+    if choice.period_s <= LONGEST_PERIOD_S:
+        return choice
+    raise InputError(
+        f"the period would be {choice.period_s:.4g} s ({choice.period_s / 86400.0:.3g} days; "
+        f"samples {demo.median_step_s:.4g} s apart): no motion's, so the times are not in the "
+        f"unit they were read in; say it with {option('time_unit')} (ms, us, ns) or a header "
+        f"such as t_ns, or give {option('period')}"
+    )
+
+
 def resolve_period(demo: Trajectory) -> PeriodChoice:
+    """The period of a demonstration given without one (see :func:`_resolve_period`), refused
+    above :data:`LONGEST_PERIOD_S`."""
+    return _plausible(_resolve_period(demo), demo)
+
+
+def _resolve_period(demo: Trajectory) -> PeriodChoice:
     """The period of a demonstration given without one; ``pdmp phase`` and ``pdmp fit`` both
     use this rule (the README's "Period rule").
 

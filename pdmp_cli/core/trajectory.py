@@ -201,7 +201,14 @@ def trajectory_from_samples(
         prev_max = np.maximum.accumulate(tk)
         bad_time = np.zeros(len(t), dtype=bool)
         bad_time[kept_idx[1:]] = tk[1:] <= prev_max[:-1]
-        reject(bad_time, "time not after the previous row (non-monotonic or duplicate)")
+        what = "time not after the previous row (non-monotonic or duplicate)"
+        if 2 * int(np.count_nonzero(tk[1:] == tk[:-1])) > len(tk):
+            example = float(tk[len(tk) // 2])
+            what += (
+                f"; most repeat the one before (e.g. {example:.10g}): times written with too few "
+                "digits for the steps between them?"
+            )
+        reject(bad_time, what)
 
     if not keep.all():  # (a clean recording is not copied)
         q = q[keep]

@@ -352,20 +352,20 @@ def iter_snapshots(
 
 
 def _first_unit(name: str, column: str, value: float | int, is_int: bool, notes) -> str:
-    """The unit of an undeclared time column from its first stamp, by the file reader's rule for
-    integers (an epoch 2000-2100 in exactly one unit, announced); floats, and an integer that is
-    no epoch (the column may go on in decimals), are seconds."""
-    if not is_int:
-        return "s"
+    """The unit of an undeclared time column from its first stamp, by the file reader's rule (an
+    epoch 2000-2100 in exactly one unit, announced); other floats, and an integer that is no
+    epoch (the column may go on in decimals), are seconds."""
     try:
-        unit = guess_time_unit(name, column, np.array([value, value], dtype=np.int64))
+        kind = np.int64 if is_int else float
+        unit = guess_time_unit(name, column, np.array([value, value], dtype=kind))
     except (InputError, OverflowError):
         return "s"
-    if unit != "s" and notes is not None:
+    if (is_int or unit != "s") and notes is not None:
+        what = "integer times" if is_int else "times"
         notes.append(
             Message(
-                f"read the integer times of column {column!r} as Unix {unit} (they fall "
-                f"between 2000 and 2100 only so); {option('time_unit')} overrides"
+                f"read the {what} of column {column!r} as Unix {unit} (they fall between 2000 "
+                f"and 2100 only so); {option('time_unit')} overrides"
             )
         )
     return unit

@@ -366,12 +366,15 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
         kept = kept[usable]
         span = float(kept[-1] - kept[0]) if len(kept) else 0.0
         steps = np.diff(kept)
+        backwards = int(np.count_nonzero(kept[1:] <= np.maximum.accumulate(kept)[:-1]))
         median = float(stats.median(steps)) if len(steps) else 0.0
         return {
             "file": source.name,
             "format": "text",
             "samples": len(t),
             "incomplete_rows": int(len(t) - usable.sum()),
+            "unordered_rows": backwards,
+            "notes": list(raw.notes),
             "duration_s": span,
             "rate_hz": (len(kept) - 1) / span if span > 0 else 0.0,
             "median_step_s": median,

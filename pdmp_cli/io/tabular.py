@@ -262,16 +262,30 @@ def _is_time_name(name: str) -> bool:
     )
 
 
-def guess_time_unit(name: str, column: str, t_num: Any) -> str:
-    """The unit of a time column that declares none: float values are seconds; integers are an
-    epoch (2000-2100) in the one unit that places them there; other integers are refused."""
-    if t_num.dtype.kind not in "iu" or len(t_num) < 2:
-        return "s"  # floats; or too few samples to time anything (refused later as such)
-    median = float(stats.median(np.abs(np.asarray(t_num, dtype=float))))
+def epoch_unit(median: float) -> str | None:
+    """The one unit (``s``, ``ms``, ``us``, ``ns``) whose Unix epoch of 2000-2100 holds a time
+    of magnitude ``median``, or None (the four bands do not overlap)."""
     for unit, per_second in (("s", 1.0), ("ms", 1e3), ("us", 1e6), ("ns", 1e9)):
         lo, hi = _EPOCH_SECONDS[0] * per_second, _EPOCH_SECONDS[1] * per_second
         if lo <= median <= hi:
             return unit
+    return None
+
+
+def guess_time_unit(name: str, column: str, t_num: Any) -> str:
+    """The unit of a time column that declares none: values that are a Unix epoch (2000-2100)
+    in exactly one unit are in that unit (floats as integers: ``1.7e18`` is ns); other floats
+    are seconds; other integers are refused."""
+    if len(t_num) < 2:
+        return "s"  # too few samples to time anything (refused later as such)
+    values = np.abs(np.asarray(t_num, dtype=float))
+    values = values[np.isfinite(values)]
+    median = float(stats.median(values)) if len(values) else 0.0
+    unit = epoch_unit(median)
+    if unit is not None:
+        return unit
+    if t_num.dtype.kind not in "iu":
+        return "s"
     raise InputError(
         f"{name}: column {column!r} holds integer times around {median:.3g} without a unit: not "
         "seconds, ms, us or ns since 1970 (between 2000 and 2100), so pdmp cannot tell their "
@@ -675,11 +689,12 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
     if plan.time_unit is not None or len(t) < 2:
         return ()
     column = frame[plan.t_col]
-    if column.dtype.kind in "iu":
+    if column.dtype.kind in "iu" or unit != "s":
+        kind = "integer times" if column.dtype.kind in "iu" else "times"
         return (
             Message(
-                f"read the integer times of column {plan.t_col!r} as Unix {unit} (they fall "
-                f"between 2000 and 2100 only so); {option('time_unit')} overrides"
+                f"read the {kind} of column {plan.t_col!r} as Unix {unit} (they fall between "
+                f"2000 and 2100 only so); {option('time_unit')} overrides"
             ),
         )
     t_num = np.asarray(t, dtype=float)

@@ -22,3 +22,53 @@ def test_a_wrong_period_is_blamed_not_the_data(tmp_path: Path, period: str) -> N
     assert "no fixed-period model does better" not in err
     right = run("fit", demo, "--period", "0.8", "-o", str(tmp_path / "m.json"))
     assert b"warning" not in right.stderr
+
+
+def _write_rows(path: Path, stamps: list[str]) -> Path:
+    import numpy as np
+
+    from pdmp_cli import synthetic
+
+    t = np.arange(len(stamps)) / 100.0
+    q = synthetic.wiping(period_s=2.0).q_wxyz(t)
+    rows = "".join(
+        f"{s},{a:.9f},{b:.9f},{c:.9f},{d:.9f}\n" for s, (a, b, c, d) in zip(stamps, q, strict=True)
+    )
+    path.write_text("t,qw,qx,qy,qz\n" + rows)
+    return path
+
+
+def test_float_epoch_nanoseconds_are_read_as_such_and_said(tmp_path: Path) -> None:
+    """1.7e18 written as a float is only ns since 1970: read so on every path, with a note."""
+    demo = _write_rows(tmp_path / "ns.csv", [f"{1.7e18 + i * 1e7:.1f}" for i in range(1000)])
+    note = "read the times of column 't' as Unix ns"
+    for args in (["fit", str(demo), "-o", str(tmp_path / "m.json")], ["phase", str(demo)]):
+        res = run(*args)
+        assert res.returncode == 0 and note in res.stderr.decode(), res.stderr.decode()
+    assert b"period 2 s" in run("phase", str(demo)).stdout
+    shown = run("inspect", str(demo)).stdout.decode()
+    assert "10 s" not in shown and "9.99 s" in shown and f"note: {note}" in shown
+    piped = run("follow", str(tmp_path / "m.json"), stdin=demo.read_bytes())
+    assert piped.returncode == 0 and note in piped.stderr.decode()
+    assert piped.stdout == run("follow", str(tmp_path / "m.json"), str(demo)).stdout
+
+
+def test_a_period_of_years_is_refused_as_a_unit_problem(tmp_path: Path) -> None:
+    """Relative float ns read as seconds make samples 1e7 s apart: refused, naming the unit."""
+    demo = _write_rows(tmp_path / "rel.csv", [f"{i * 1e7:.1f}" for i in range(1000)])
+    for args in (["fit", str(demo), "-o", str(tmp_path / "m.json")], ["phase", str(demo)]):
+        res = run(*args)
+        err = res.stderr.decode()
+        assert res.returncode == 3 and "the period would be 2e+09 s" in err and "--time-unit" in err
+    assert not (tmp_path / "m.json").exists()
+    ok = run("fit", str(demo), "--time-unit", "ns", "-o", str(tmp_path / "m.json"))
+    assert ok.returncode == 0 and b"period 2 s" in ok.stderr
+
+
+def test_times_with_too_few_digits_are_counted_and_named(tmp_path: Path) -> None:
+    demo = _write_rows(tmp_path / "e.csv", [f"{1.7e18 + i * 1e7:.6e}" for i in range(1000)])
+    shown = run("inspect", str(demo)).stdout.decode()
+    assert "999 row(s) with a time not after the previous row's" in shown
+    res = run("fit", str(demo), "-o", str(tmp_path / "m.json"))
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "too few digits" in err and err.count("\n") == 1

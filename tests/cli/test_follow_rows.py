@@ -209,7 +209,9 @@ def test_learn_checkpoints_cross_a_long_gap_at_once(tmp_path: Path) -> None:
 def _clean_rows(seconds: float, rate: float = 100.0, period: float = 2.0) -> bytes:
     t = np.arange(int(seconds * rate)) / rate
     q = synthetic.wiping(period_s=period).q_wxyz(t)
-    body = "".join(f"{a:.6f},{b[0]:.9f},{b[1]:.9f},{b[2]:.9f},{b[3]:.9f}\n" for a, b in zip(t, q))
+    body = "".join(
+        f"{a:.6f},{b[0]:.9f},{b[1]:.9f},{b[2]:.9f},{b[3]:.9f}\n" for a, b in zip(t, q, strict=True)
+    )
     return ("t,qw,qx,qy,qz\n" + body).encode()
 
 
