@@ -143,7 +143,7 @@ def fit(
     if segment not in ("auto", "all"):
         raise ValueError(f"segment: expected 'auto' or 'all', got {segment!r}")
     if isinstance(demo, list):
-        demos = [_as_demo(d) for d in demo]
+        demos = _distinct([_as_demo(d) for d in demo])
         if len(demos) > 1:
             if stiffness is not None:
                 raise ValueError("stiffness: carried by a model of one demonstration")
@@ -166,6 +166,28 @@ def fit(
         segment=segment == "auto",
         stiffness=stiffness,
     )
+
+
+def _distinct(demos: list[Trajectory]) -> list[Trajectory]:
+    """The demonstrations, each recording once: one whose data has the SHA-256 of an earlier
+    one (a copy, another path to the file) is left out, with a note on the first."""
+    from dataclasses import replace
+
+    from pdmp_cli.core.errors import Message
+
+    kept: list[Trajectory] = []
+    for demo in demos:
+        same = next((k for k in kept if demo.sha256 and k.sha256 == demo.sha256), None)
+        if same is None:
+            kept.append(demo)
+            continue
+        note = Message(
+            f"{demo.source or 'a demonstration'} is the same data as {same.source} (SHA-256 "
+            f"{demo.sha256[:12]}...): used once, as combining a copy would only weigh it twice"
+        )
+        i = kept.index(same)
+        kept[i] = replace(same, notes=[*same.notes, note])
+    return kept
 
 
 def _as_demo(demo: Trajectory | tuple | PathLike) -> Trajectory:

@@ -50,7 +50,7 @@ def phase_command(
 ) -> None:
     from pdmp_cli.cli.readers import load
     from pdmp_cli.core import quaternion as quat
-    from pdmp_cli.core.demo import reach_problem, resolve_period
+    from pdmp_cli.core.demo import period_and_part, reach_problem
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.phase import oscillator_phase
     from pdmp_cli.core.trajectory import resample_uniform
@@ -68,9 +68,15 @@ def phase_command(
     for note in traj.notes:  # what the reader guessed (a time unit, a topic), as fit says it
         output.info(note)
     traj = resample_uniform(traj)
-    # The period rule and the reach refusal are fit's (one rule for both commands).
+    # The period rule, the part it keeps and the reach refusal are fit's (one story for both
+    # commands: the period phase leads with is the one fit uses).
+    kept = traj
     try:
-        choice = resolve_period(traj)
+        if period is not None:
+            kept, _, _ = period_and_part(traj, period, segment=True)
+            choice = None
+        else:
+            kept, _, choice = period_and_part(traj, None, segment=True)
     except InputError as exc:
         if period is None or not oscillator:
             raise exc.prefixed(f"{traj.source}: ") from None
@@ -95,10 +101,15 @@ def phase_command(
             f"period {choice.period_s:.6g} s, frequency {1 / choice.period_s:.6g} Hz, confidence "
             f"{choice.confidence:.3f}, {choice.cycles:.1f} cycles"
         )
+        if kept is not traj:
+            summary += (
+                f" (of its steady part, {kept.start_s:.6g}-{kept.start_s + kept.duration_s:.6g}"
+                " s, which fit keeps)"
+            )
     for note in [] if choice is None else choice.notes[1:]:
         output.info(note)
     if not oscillator:
-        report = _segment_report(traj, cycle, None if period is not None else choice)
+        report = _segment_report(traj, cycle, None if period is not None else choice, kept)
         if as_json:
             import json
 
@@ -123,9 +134,9 @@ def phase_command(
     )
 
 
-def _segment_report(traj, period_s: float, choice) -> dict:
-    """Period, rhythmic segments (recording time) and the window fit keeps, for text or JSON."""
-    from pdmp_cli.core.demo import keep_steady, steady_part
+def _segment_report(traj, period_s: float, choice, kept) -> dict:
+    """Period, rhythmic segments at it (recording time) and the window fit keeps (``kept``, the
+    part :func:`~pdmp_cli.core.demo.period_and_part` chose), for text or JSON."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.phase import estimate_period
     from pdmp_cli.core.segment import rhythmic_segments
@@ -136,7 +147,7 @@ def _segment_report(traj, period_s: float, choice) -> dict:
         "frequency_hz": 1.0 / period_s,
         "period_source": "given" if choice is None else choice.source,
         "confidence": None if choice is None else choice.confidence,
-        "cycles": traj.duration_s / period_s,
+        "cycles": (traj.duration_s if kept is traj else kept.duration_s) / period_s,
         "start_s": traj.start_s,
         "end_s": traj.start_s + traj.duration_s,
         "segments": [],
@@ -146,8 +157,8 @@ def _segment_report(traj, period_s: float, choice) -> dict:
         return report
     for seg in rhythmic_segments(traj.t_s, traj.q_wxyz, period_s):
         part = crop(traj, traj.start_s + seg.start_s, traj.start_s + seg.end_s)
-        if choice is not None and choice.source == "estimated" and len(part) == len(traj):
-            own = choice.period_s  # the whole record: the estimate already made of it
+        if choice is not None and choice.source == "estimated" and len(part) == len(kept):
+            own = choice.period_s  # the part fit keeps: the estimate already made of it
         else:
             try:
                 own = estimate_period(part.t_s, part.q_wxyz).period_s
@@ -161,17 +172,11 @@ def _segment_report(traj, period_s: float, choice) -> dict:
                 "period_s": own,
             }
         )
-    if choice is None:  # --period given: fit keeps the window at that period
-        kept, note = keep_steady(traj, period_s)
-        kept_period = period_s
-    else:
-        kept, note, kept_choice = steady_part(traj, choice)
-        kept_period = kept_choice.period_s
-    if note is not None:
+    if kept is not traj:
         report["fit_window"] = {
             "start_s": kept.start_s,
             "end_s": kept.start_s + kept.duration_s,
-            "period_s": kept_period,
+            "period_s": period_s,
         }
     return report
 

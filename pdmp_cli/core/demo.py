@@ -12,6 +12,7 @@ passed explicitly to the method (no state kept between the steps of a fit).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -295,27 +296,21 @@ def keep_steady(demo: Trajectory, period_s: float) -> tuple[Trajectory, Message 
     None when it has no clear non-rhythmic head or tail (:func:`~pdmp_cli.core.segment.
     steady_window`, with at least :data:`MIN_CYCLES` cycles kept)."""
     from pdmp_cli.core.segment import steady_window
-    from pdmp_cli.core.trajectory import crop
 
     window = steady_window(demo.t_s, demo.q_wxyz, period_s, min_cycles=MIN_CYCLES)
     if window is None:
         return demo, None
+    kept, start, end = _crop_window(demo, window.start_s, window.end_s)
     rec = demo.start_s + demo.t_s
-    i = int(np.searchsorted(demo.t_s, window.start_s - 1e-12))
-    j = int(np.searchsorted(demo.t_s, window.end_s + 1e-12)) - 1
-    # The shortest decimals that select exactly these samples (crop has a 1 ns tolerance).
-    start = _short_decimal(rec[i - 1] + 2e-9 if i > 0 else -np.inf, rec[i], toward_lo=False)
-    end = _short_decimal(rec[j], rec[j + 1] - 2e-9 if j + 1 < len(rec) else np.inf, toward_lo=True)
     first, last = float(rec[0]), float(rec[-1])
     left = [f"{a:.10g}-{b:.10g} s" for a, b in ((first, start), (end, last)) if b - a > 1e-9]
-    kept = crop(demo, start, end)
     note = Message(
         f"kept the steady rhythmic part, {start:.10g}-{end:.10g} s of the recording "
         f"({window.cycles:.1f} cycles at {period_s:.4g} s); {' and '.join(left)} did not repeat "
         f"at the period or did not move: {option('start', start)} {option('end', end)} "
         f"chooses a window yourself, {option('segment', 'all')} fits everything"
     )
-    return replace(kept, notes=list(demo.notes)), note
+    return kept, note
 
 
 def steady_part(
@@ -334,6 +329,154 @@ def steady_part(
     return kept, note, choice
 
 
+SEARCH_SPLITS = (2, 3, 4, 6, 8, 12, 16)
+"""Window lengths the steady-rhythm search tries, as fractions of the record (hop: half one)."""
+
+SEARCH_SAMPLES = 20000
+"""The search reads the record decimated to at most this many samples."""
+
+SEARCH_AGREEMENT = 0.03
+"""Windows whose periods agree within this fraction are one rhythm."""
+
+SEARCH_AROUND = (0.91, 0.94, 0.97, 1.0, 1.03, 1.06, 1.09)
+"""Multiples of the whole record's weak estimate that the search also tries (a still head or a
+drifting tail pulls that estimate by several percent)."""
+
+
+def window_periods(demo: Trajectory) -> list[float]:
+    """The periods at which windows of a uniformly sampled record repeat clearly, one per
+    rhythm: windows of a half to a sixteenth of the record, each half overlapping the next, are
+    estimated alone (:func:`~pdmp_cli.core.phase.estimate_period`) and count when they hold
+    :data:`MIN_CYCLES` cycles at :data:`CLEAR_CONFIDENCE`; periods within
+    :data:`SEARCH_AGREEMENT` of one already listed are the same rhythm."""
+    from pdmp_cli.core.phase import estimate_period
+
+    step = max(1, math.ceil(len(demo) / SEARCH_SAMPLES))
+    t, q = demo.t_s[::step], demo.q_wxyz[::step]
+    n = len(t)
+    periods: list[float] = []
+    for split in SEARCH_SPLITS:
+        width = n // split
+        if width < 64:
+            break
+        for lo in range(0, n - width + 1, max(1, width // 2)):
+            try:
+                est = estimate_period(t[lo : lo + width], q[lo : lo + width], min_cycles=MIN_CYCLES)
+            except InputError:
+                continue
+            p = est.period_s
+            if (
+                est.confidence >= CLEAR_CONFIDENCE
+                and all(abs(p - other) > SEARCH_AGREEMENT * other for other in periods)
+                and _dips(q[lo : lo + width], p / float(t[1] - t[0]))
+            ):
+                periods.append(p)
+    return periods
+
+
+SEARCH_DIP = 0.5
+"""A window's period counts only when its autocorrelation falls by this much somewhere before
+the period and comes back: a smooth motion with no rhythm is alike at any short lag."""
+
+
+def _dips(q_wxyz: np.ndarray, lag: float) -> bool:
+    """Whether the autocorrelation of a uniformly sampled window falls by :data:`SEARCH_DIP`
+    below its value at ``lag`` (samples) somewhere between lag 0 and ``lag``."""
+    from pdmp_cli.core.phase import _autocorrelation, period_signal
+
+    acf = _autocorrelation(period_signal(q_wxyz))
+    k = round(lag)
+    if not 2 <= k < len(acf):
+        return False
+    return float(acf[k] - acf[1:k].min()) >= SEARCH_DIP
+
+
+def _crop_window(demo: Trajectory, start_s: float, end_s: float) -> tuple[Trajectory, float, float]:
+    """``demo`` cropped to the samples of ``[start_s, end_s]`` (its ``t_s``), and the shortest
+    decimals of recording time (``--start``, ``--end``) that select exactly those samples."""
+    from pdmp_cli.core.trajectory import crop
+
+    rec = demo.start_s + demo.t_s
+    i = int(np.searchsorted(demo.t_s, start_s - 1e-12))
+    j = int(np.searchsorted(demo.t_s, end_s + 1e-12)) - 1
+    # (crop has a 1 ns tolerance.)
+    start = _short_decimal(rec[i - 1] + 2e-9 if i > 0 else -np.inf, rec[i], toward_lo=False)
+    end = _short_decimal(rec[j], rec[j + 1] - 2e-9 if j + 1 < len(rec) else np.inf, toward_lo=True)
+    return replace(crop(demo, start, end), notes=list(demo.notes)), start, end
+
+
+def _searched_part(
+    demo: Trajectory, whole: PeriodChoice | None, failure: InputError | None
+) -> tuple[Trajectory, Message, PeriodChoice] | None:
+    """For a record whose whole repeats weakly (``whole``) or not at all (``failure``): its
+    longest rhythmic segment (:func:`~pdmp_cli.core.segment.rhythmic_segments`) at any of the
+    candidate periods (the whole's estimate and :data:`SEARCH_AROUND` multiples, the periods
+    of :func:`window_periods`), estimated alone; with the note saying why and how to override.
+    None when no segment of two cycles or more repeats clearly alone, or the segment is
+    nearly the whole record."""
+    from pdmp_cli.core.segment import MIN_SEGMENT_CYCLES, rhythmic_segments
+
+    around = whole.period_s if whole is not None else getattr(failure, "period_s", None)
+    candidates = [around * f for f in SEARCH_AROUND] if around else []
+    candidates += window_periods(demo)
+    parts = []  # (confidence, length, part, start, end, choice)
+    for period in candidates:
+        if not period * 2.0 <= demo.duration_s:
+            continue
+        for seg in rhythmic_segments(demo.t_s, demo.q_wxyz, period):
+            length = seg.end_s - seg.start_s
+            if seg.cycles < MIN_SEGMENT_CYCLES or length >= 0.9 * demo.duration_s:
+                continue
+            kept, start, end = _crop_window(demo, seg.start_s, seg.end_s)
+            try:
+                choice = resolve_period(kept)
+            except InputError:
+                continue
+            # Its own estimate must be clear and the period it was found at.
+            if (
+                choice.source == "estimated"
+                and choice.confidence >= CLEAR_CONFIDENCE
+                and abs(choice.period_s - period) <= 0.05 * period
+            ):
+                parts.append((choice.confidence, length, kept, start, end, choice))
+    if not parts:
+        return None
+    clearest = max(p[0] for p in parts)
+    _, _, kept, start, end, choice = max(
+        (p for p in parts if p[0] >= clearest - 0.05), key=lambda p: p[1]
+    )
+    # The segment found at a candidate period may keep a little head or tail: trimmed at its
+    # own period, when that stays as clear.
+    trimmed, trim_note = keep_steady(kept, choice.period_s)
+    if trim_note is not None:
+        try:
+            again = resolve_period(trimmed)
+        except InputError:
+            again = None
+        if (
+            again is not None
+            and again.source == "estimated"
+            and again.confidence >= CLEAR_CONFIDENCE
+        ):
+            kept, choice = trimmed, again
+            start, end = kept.start_s, kept.start_s + kept.duration_s
+    if whole is not None:
+        why = (
+            f"the whole record repeats only at autocorrelation {whole.confidence:.2f} (at "
+            f"{whole.period_s:.4g} s)"
+        )
+    else:
+        found_whole = str(failure).removeprefix("no clear period: ").split("; ")[0]
+        why = f"the whole record has no clear period ({found_whole})"
+    note = Message(
+        f"{why}; its steady rhythmic part, {start:.10g}-{end:.10g} s of the recording, repeats "
+        f"{choice.cycles:.1f} times at {choice.period_s:.6g} s (confidence "
+        f"{choice.confidence:.3f}): fitted alone. {option('start', start)} "
+        f"{option('end', end)} chooses a window yourself, {option('period')} a period"
+    )
+    return kept, note, replace(choice, notes=[])
+
+
 def period_and_part(
     demo: Trajectory, period: float | None, *, segment: bool
 ) -> tuple[Trajectory, Message | None, PeriodChoice]:
@@ -348,10 +491,34 @@ def period_and_part(
             return demo, None, given
         kept, note = keep_steady(demo, period)
         return kept, note, given
-    choice = resolve_period(demo)
+    from pdmp_cli.core.phase import Undersampled
+
+    try:
+        choice = resolve_period(demo)
+    except Undersampled:
+        raise
+    except InputError as exc:
+        searched = _searched_part(demo, None, exc) if segment and _no_period(exc) else None
+        if searched is None:
+            raise
+        return searched
     if segment and choice.source == "estimated":
-        return steady_part(demo, choice)
+        kept, note, kept_choice = steady_part(demo, choice)
+        weak = choice.confidence is not None and choice.confidence < CLEAR_CONFIDENCE
+        clear = note is not None and (kept_choice.confidence or 0.0) >= CLEAR_CONFIDENCE
+        if weak and not clear:  # the segment rule at the weak estimate found no clear part
+            searched = _searched_part(demo, choice, None)
+            if searched is not None:
+                return searched
+        return kept, note, kept_choice
     return demo, None, choice
+
+
+def _no_period(exc: InputError) -> bool:
+    """Whether the period rule refused for want of a clear period (not for no motion, or a
+    period no motion has)."""
+    text = str(exc)
+    return "no clear period" in text or "is not fitted as one cycle" in text
 
 
 MAX_GAP_STEPS = 50.0
@@ -514,10 +681,13 @@ def _resolve_period(demo: Trajectory) -> PeriodChoice:
         return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, notes)
     found = failure.cycles if failure is not None else None
     if found is not None and found >= MIN_CYCLES:
-        raise InputError(
+        raise NoClearPeriod(
             f"{failure}; with a spectral peak of {found:.0f} cycles the record is not fitted as "
             f"one cycle: give {option('period')} (or {option('phase', 'oscillator')} for a "
-            f"drifting rhythm), or crop to its steady part with {option('start')}/{option('end')}"
+            f"drifting rhythm), or crop to its steady part with {option('start')}/{option('end')}",
+            failure.period_s,
+            failure.confidence,
+            failure.cycles,
         )
     gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
     mean = quat.path_mean(demo.q_wxyz)
@@ -546,9 +716,13 @@ def _resolve_period(demo: Trajectory) -> PeriodChoice:
                 )
             )
         return PeriodChoice(demo.duration_s + step, "one-cycle", None, 1.0, notes)
-    raise InputError(
+    best = est if est is not None else failure
+    raise NoClearPeriod(
         f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
         f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
         f"{option('period')}, or crop one cycle or the rhythmic part with "
-        f"{option('start')}/{option('end')}"
+        f"{option('start')}/{option('end')}",
+        getattr(best, "period_s", None),
+        getattr(best, "confidence", None),
+        getattr(best, "cycles", None),
     )

@@ -140,6 +140,8 @@ def _edge(q: np.ndarray, at: int, lo: int, hi: int, lag: int, quarter: int, limi
     rms = _one_sided_rms(d, quarter)
     ok = (d <= limit) & (rms <= limit)
     ok = ok[: hi - lo]
+    if len(ok) == 0:  # no room to search: the edge stays where the run put it
+        return min(max(at, lo), hi)
     pos = (at - lo) if lag > 0 else (hi - at)
     pos = min(max(pos, 0), len(ok) - 1)
     if ok[pos]:

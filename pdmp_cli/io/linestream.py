@@ -193,8 +193,11 @@ def _echo_rows(name: str, layout, first_line: int, first: str, lines) -> Iterato
     """Rows of ``ros2 topic echo --csv`` output, the first one already read."""
     from pdmp_cli.io import rostext
 
+    frame: str | None = None  # the first row's header.frame_id: every row must keep it
+
     def one(n: int, text: str) -> Row:
-        t, q, _ = rostext.parse_rows(name, [(n, text.split(","))], layout)
+        nonlocal frame
+        t, q, _, frame = rostext.parse_rows(name, [(n, text.split(","))], layout, frame)
         return Row(n, int(t[0]), tuple(float(v) for v in q[0]))  # type: ignore[arg-type]
 
     yield one(first_line, first)

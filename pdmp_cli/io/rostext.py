@@ -188,10 +188,20 @@ def detect_layout(cells: list[str]) -> EchoLayout | None:
 
 
 def parse_rows(
-    name: str, rows: list[tuple[int, list[str]]], layout: EchoLayout
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """``(t int64 ns, q_wxyz (n, 4), p_xyz (n, 3) or None)`` of split rows ``(line, cells)``;
-    NaN where a number is unreadable (refused or dropped by the validation, by line)."""
+    name: str, rows: list[tuple[int, list[str]]], layout: EchoLayout, frame: str | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, str | None]:
+    """``(t int64 ns, q_wxyz (n, 4), p_xyz (n, 3) or None, frame_id)`` of split rows
+    ``(line, cells)``; NaN where a number is unreadable (refused or dropped by the validation,
+    by line). Refused as a bag's messages are: an Imu row whose ``orientation_covariance[0]``
+    is -1 (REP 145: no orientation), and a ``header.frame_id`` other than ``frame`` (or, when
+    None, the first row's): samples in two frames are not one motion."""
+    fields = layout.fields
+    no_orientation = (
+        fields.index("orientation_covariance[0]")
+        if layout.msgtype == "sensor_msgs/msg/Imu" and "orientation_covariance[0]" in fields
+        else None
+    )
+    at_frame = fields.index("header.frame_id") if "header.frame_id" in fields else None
     n = len(rows)
     want = len(layout.fields)
     t = np.zeros(n, dtype=np.int64)
@@ -221,12 +231,27 @@ def parse_rows(
                 f"{name}: line {line}: header.stamp.nanosec {nanosec}: expected 0 to 999999999"
             )
         t[k] = sec * 1_000_000_000 + nanosec
+        if no_orientation is not None and _number(cells[no_orientation]) == -1.0:
+            raise InputError(
+                f"{name}: line {line}: orientation_covariance[0] is -1: this Imu message carries "
+                "no orientation (REP 145); record one that does, or its orientation topic"
+            )
+        if at_frame is not None:
+            here = cells[at_frame].lstrip("/")
+            if frame is None:
+                frame = here
+            elif here != frame.lstrip("/"):
+                raise InputError(
+                    f"{name}: line {line}: header.frame_id {here!r} after {frame!r}: the frame "
+                    "changes mid-stream, and samples in two frames are not one motion; keep the "
+                    "rows of one frame (e.g. grep ',FRAME,')"
+                )
         for j, i in enumerate(order):
             q[k, j] = _number(cells[i])
         if p is not None:
             for j, i in enumerate(layout.p_xyz):  # type: ignore[arg-type]
                 p[k, j] = _number(cells[i])
-    return t, q, p
+    return t, q, p, frame
 
 
 def _number(cell: str) -> float:

@@ -276,8 +276,9 @@ def guess_time_unit(name: str, column: str, t_num: Any) -> str:
     """The unit of a time column that declares none: values that are a Unix epoch (2000-2100)
     in exactly one unit are in that unit (floats as integers: ``1.7e18`` is ns); other floats
     are seconds; other integers are refused."""
-    if len(t_num) < 2:
-        return "s"  # too few samples to time anything (refused later as such)
+    kind = getattr(t_num, "dtype", np.dtype(object)).kind
+    if len(t_num) < 2 or kind not in "iuf":
+        return "s"  # too few samples to time anything, or text (each refused later as such)
     values = np.abs(np.asarray(t_num, dtype=float))
     values = values[np.isfinite(values)]
     median = float(stats.median(values)) if len(values) else 0.0
@@ -626,7 +627,7 @@ def _read_echo(name: str, data: bytes, layout, digest: str, *, detected: bool) -
     rows = [(i + 1, line.strip().split(",")) for i, line in enumerate(_lines(data)) if line.strip()]
     if not rows:
         raise InputError(f"{name}: no rows of {layout.msgtype}")
-    t, q, p = rostext.parse_rows(name, rows, layout)
+    t, q, p, _ = rostext.parse_rows(name, rows, layout)
     return RawSamples(
         name=name,
         t=t,

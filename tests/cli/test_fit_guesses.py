@@ -72,3 +72,21 @@ def test_times_with_too_few_digits_are_counted_and_named(tmp_path: Path) -> None
     res = run("fit", str(demo), "-o", str(tmp_path / "m.json"))
     err = res.stderr.decode()
     assert res.returncode == 3 and "too few digits" in err and err.count("\n") == 1
+
+
+def test_a_copy_of_a_demonstration_counts_once(tmp_path: Path) -> None:
+    """The same data under two names (a copy: one SHA-256) is used once, said in a note, and
+    gives the model the one file gives (combined, harmonics had jumped from 2 to 23)."""
+    import json
+    import shutil
+
+    first = tmp_path / "a.csv"
+    shutil.copy(REPO / "sample_data" / "shaking.csv", first)
+    shutil.copy(first, tmp_path / "copy.csv")
+    both = run("fit", str(first), str(tmp_path / "copy.csv"), "-o", str(tmp_path / "ab.json"))
+    err = both.stderr.decode()
+    assert both.returncode == 0 and "copy.csv is the same data as" in err and "used once" in err
+    one = run("fit", str(first), "-o", str(tmp_path / "a.json"))
+    assert one.returncode == 0
+    a, ab = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "ab.json"))
+    assert ab["state"] == a["state"]

@@ -151,7 +151,7 @@ def test_realtime_paces_a_recording_at_its_stamps(model: Path, tmp_path: Path) -
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,nan,0,0,0\n", [], 3, "<stdin>: line 3: a missing"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0,1,0,0,0\n", [], 3, "line 3: time 0.0 s not after"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n0.01,2,0,0,0\n", [], 3, "line 3: a quaternion norm of 2"),
-        ("t,qw,qx,qy,qz\n1.7e12,1,0,0,0\n", [], 3, "too large for seconds"),
+        ("t,qw,qx,qy,qz\n1.7e14,1,0,0,0\n", [], 3, "too large for seconds"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--topic", "/x"], 2, "applies to a recording"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--realtime"], 2, "rows on stdin are followed"),
         ("t,qw,qx,qy,qz\n0,1,0,0,0\n", ["--lead", "5"], 2, "one model period"),

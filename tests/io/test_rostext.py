@@ -320,3 +320,32 @@ def test_a_stamp_a_bag_cannot_hold_is_refused_by_line(tmp_path: Path, sec, nanos
         timeout=120,
     )
     assert res.returncode == 3 and message.encode() in res.stderr
+
+
+@pytest.mark.parametrize("what", ["no orientation", "frame change"])
+def test_what_a_bag_refuses_an_echo_row_does_too(tmp_path: Path, what: str) -> None:
+    """An Imu row with orientation_covariance[0] = -1 carries no orientation (REP 145); a
+    header.frame_id that changes puts samples in two frames. Both refused by line, from a file
+    and from a stream."""
+    lines = rows("sensor_msgs/msg/Imu", frame="imu_link")
+    if what == "no orientation":
+        imu = build("sensor_msgs/msg/Imu", 7, frame="imu_link")
+        imu.orientation_covariance[0] = -1.0
+        lines[7] = message_to_csv(imu)
+        message = "line 8: orientation_covariance[0] is -1"
+    else:
+        lines[7] = message_to_csv(build("sensor_msgs/msg/Imu", 7, frame="base_link"))
+        message = "line 8: header.frame_id 'base_link' after 'imu_link'"
+    path = tmp_path / "echo.csv"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        read_samples(str(path), msg_type="sensor_msgs/msg/Imu")
+    for args in (["ingest", "-", "-o", str(tmp_path / "x.csv")], ["follow", "--learn", "-"]):
+        res = subprocess.run(
+            [*PDMP, *args], input=path.read_bytes(), capture_output=True, timeout=120
+        )
+        assert res.returncode == 3 and message.encode() in res.stderr, res.stderr
+    assert not (tmp_path / "x.csv").exists()
+    lines[7] = message_to_csv(build("sensor_msgs/msg/Imu", 7, frame="/imu_link"))
+    path.write_text("\n".join(lines) + "\n")  # ROS1's leading slash is the same frame
+    assert len(read_samples(str(path), msg_type="sensor_msgs/msg/Imu").t) == len(lines)
