@@ -169,6 +169,21 @@ def smoothed_cycle(
     return fourier.fit_selected(gram, rhs, harmonics), harmonics
 
 
+def own_samples(traj: Trajectory, part: Trajectory) -> Trajectory:
+    """The samples of ``traj`` within ``part``'s span of recording time, with ``part``'s start
+    (its ``t_s`` from ``part``'s first sample, which ``traj``'s first kept one may follow)."""
+    rec = traj.start_s + traj.t_s
+    lo, hi = part.start_s, part.start_s + part.duration_s
+    inside = (rec >= lo - 1e-9) & (rec <= hi + 1e-9)
+    return replace(
+        traj,
+        t_s=rec[inside] - lo,
+        q_wxyz=traj.q_wxyz[inside],
+        p_xyz=None if traj.p_xyz is None else traj.p_xyz[inside],
+        start_s=lo,
+    )
+
+
 def build_profile(
     traj: Trajectory,
     *,
@@ -216,11 +231,11 @@ def build_profile(
     demo = resample_uniform(traj) if resampled else traj
     step = demo.median_step_s
     notes = list(traj.notes)
-    if resampled:
+    if resampled and phase is not None:
         notes.append(f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp)")
-        if phase is not None:
-            phase = np.interp(demo.t_s, traj.t_s, phase)
+        phase = np.interp(demo.t_s, traj.t_s, phase)
     source, confidence, kept = "given", None, None
+    uniform = demo  # what the checks that count samples as time read
     if phase is not None:
         phase = np.asarray(phase, dtype=float)
         turns = (phase[-1] - phase[0]) / (2.0 * np.pi)
@@ -235,6 +250,17 @@ def build_profile(
         if kept is not None:
             notes.append(kept)
         notes.extend(choice.notes)
+        uniform = demo
+        if resampled:
+            # The period and the part were found on a uniform copy; the cycle is fitted on the
+            # samples themselves, each at the phase of its own stamp (slerp between jittered
+            # stamps would bend the motion by up to a tenth of a step's rotation).
+            demo = own_samples(traj, demo)
+            resampled = False
+            notes.append(
+                f"non-uniform timestamps: the period was estimated on a uniform {step:.6g} s "
+                "grid; the cycle is fitted on every sample at its own time"
+            )
     per_cycle = period / step
     if per_cycle < 16:
         raise InputError(
@@ -245,7 +271,12 @@ def build_profile(
     phi = omega * demo.t_s if phase is None else phase - phase[0]
     mu = centre(demo.q_wxyz)
     zeta = quat.log_mu(demo.q_wxyz, mu)
-    problem = reach_problem(demo.q_wxyz, mu, per_cycle if phase is None else None, zeta=zeta)
+    problem = reach_problem(
+        uniform.q_wxyz,
+        mu,
+        per_cycle if phase is None else None,
+        zeta=zeta if uniform is demo else None,
+    )
     if problem is not None:
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
@@ -535,6 +566,11 @@ CLOSED_FRACTION = 0.2
 first one."""
 
 
+CRANK_DOT = 0.5
+"""A crank's sign-continuous quaternion is about ``-q`` one period on: below ``-CRANK_DOT``;
+between that and 0 the record does not repeat at the period at all (noise, a wrong period)."""
+
+
 def revolution_lag_dot(q_wxyz: np.ndarray, samples_per_cycle: float) -> float:
     """Median ``<q(t), q(t + T)>`` of a sign-continuous demonstration one period ``T`` apart
     (``samples_per_cycle`` samples); the last against the first sample when the record is not
@@ -562,7 +598,14 @@ def reach_problem(
     from the centre, near ``-mu``, where the chart jumps (a path that winds around S^3, as two
     revolutions or more of a crank do, always does).
     """
-    if samples_per_cycle is not None and revolution_lag_dot(q_wxyz, samples_per_cycle) < 0.0:
+    dot = None if samples_per_cycle is None else revolution_lag_dot(q_wxyz, samples_per_cycle)
+    if dot is not None and -CRANK_DOT <= dot < 0.0:
+        return (
+            f"the demonstration does not repeat at the period: one period apart its orientations "
+            f"are unrelated (median <q(t), q(t + T)> = {dot:.2f}; a rhythm's is near 1, a "
+            "crank's near -1)"
+        )
+    if dot is not None and dot < 0.0:
         return (
             "the demonstration is a crank turning full revolutions: over one cycle its "
             "sign-continuous quaternion ends at -q of where it started, which neither the "

@@ -33,7 +33,7 @@ from pdmp_cli.core.rollout import (
     RolloutSpec,
     check_positive,
 )
-from pdmp_cli.core.trajectory import Trajectory, as_trajectory
+from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform
 
 RLS_RATE_LIMIT = 2000.0
 """Samples per cycle beyond which a fit with forgetting says that its memory is short."""
@@ -236,6 +236,10 @@ class PeriodicQuaternionDmp(Estimator):
         """Roll out a few cycles, start later rollouts on the limit cycle itself (not on the
         smoothed demonstration), and record how far its last cycle is from the demonstration."""
         per_cycle = max(16, round(self.period_ / profile.step_s))
+        if not is_uniform(profile.demo.t_s):
+            # Samples between the rollout's steps are compared with its slerp: finer steps,
+            # so that the slerp's error (falling as the step squared) is not taken for the fit's.
+            per_cycle *= 8
         dt = self.period_ / per_cycle
         cycles = 2
         roll = self.rollout(n_samples=cycles * per_cycle + 1, dt=dt)
@@ -374,8 +378,7 @@ class PeriodicQuaternionDmp(Estimator):
         q = sign * q
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(omega))):
             raise InputError(
-                "the rollout diverged (non-finite values): the model's parameters are out of "
-                "range (a damaged model file?)"
+                "the rollout diverged (non-finite values): the model's parameters are out of range"
             )
         if rotation is not None:
             q, omega = self._rotated(rotation, q, omega, start)

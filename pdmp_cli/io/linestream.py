@@ -7,6 +7,7 @@ accumulated, and once more at the end of the input.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import BinaryIO
@@ -140,10 +141,19 @@ def _csv_rows(
             else:
                 t = number(cell) * TIME_UNITS[unit or "s"] if cell else float("nan")
         except ValueError:
-            yield Row(n, float("nan"), nan4, f"time {cell[:40]!r} is not a number")
+            what = f"{cell[:12]!r}... ({len(cell)} characters)" if len(cell) > 40 else repr(cell)
+            yield Row(n, float("nan"), nan4, f"time {what} is not a number")
             continue
         except OverflowError:
             t = float("nan")
+        if t in (math.inf, -math.inf) and cell.lstrip("+-").lower() not in ("inf", "infinity"):
+            yield Row(
+                n,
+                float("nan"),
+                nan4,
+                f"time {cell[:12]!r}... ({len(cell)} characters) is too large for a number",
+            )
+            continue
         try:
             if plain:
                 q = (float(cells[i0]), float(cells[i1]), float(cells[i2]), float(cells[i3]))

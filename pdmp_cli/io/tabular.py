@@ -394,16 +394,21 @@ def _quaternion_columns(
 ) -> list[str]:
     """The one complete ``<prefix>w,x,y,z`` family (w x y z order), or a clear error."""
     families: dict[str, dict[str, str]] = {}
+    twice: dict[str, tuple[str, str]] = {}  # prefix: the first pair of one name in two cases
     for h, (n, _) in norm.items():
         if h in used or not n or n[-1] not in "wxyz":
             continue
         family = families.setdefault(n[:-1], {})
         if n[-1] in family:  # qw and QW: one name in two cases
+            twice.setdefault(n[:-1], (family[n[-1]], h))
+            continue
+        family[n[-1]] = h
+    for prefix, (a, b) in twice.items():
+        if "w" in families[prefix]:  # (x and X beside no w are positions: named there)
             raise InputError(
-                f"{name}: columns {family[n[-1]]!r} and {h!r} name the same quaternion component; "
+                f"{name}: columns {a!r} and {b!r} name the same quaternion component; "
                 f"use {option('columns', 'time,w,x,y,z')}"
             )
-        family[n[-1]] = h
     complete = {p: f for p, f in families.items() if len(f) == 4}
     if not complete:
         partial = [
@@ -490,7 +495,13 @@ def _position_columns(
     for h, (n, _) in norm.items():
         if h in used or not n or n[-1] not in "xyz":
             continue
-        families.setdefault(n[:-1], {}).setdefault(n[-1], h)
+        family = families.setdefault(n[:-1], {})
+        if n[-1] in family and n[:-1] not in {m[:-1] for m, _ in norm.values() if m[-1:] == "w"}:
+            raise InputError(
+                f"{name}: columns {family[n[-1]]!r} and {h!r} name the same position axis; "
+                "rename one (pdmp reads a header's names without their case)"
+            )
+        family.setdefault(n[-1], h)
 
     def is_position(prefix: str) -> bool:
         parts = [p for p in re.split(r"[._\- ]+", prefix) if p]
@@ -575,6 +586,7 @@ def read_samples(
     # Only the lines up to the header are split in Python; pandas reads the rest from the bytes
     # (a million-row file as str, lines and StringIO would cost several times its size).
     plan = csv_plan(name, data, columns, fmt, time, time_unit, others)
+    _refuse_repeated_header(name, data, plan)
     body = _without_trailing_space(data)
     frame = _parse_native(plan, body) if len(body) > SMALL_CSV_BYTES else None
     if frame is None or isinstance(frame, str):  # (the compiled reader checks field counts)
@@ -644,6 +656,32 @@ def _read_echo(name: str, data: bytes, layout, digest: str, *, detected: bool) -
         header_rows=0,
         layout=f"CSV rows of ros2 topic echo, {layout.msgtype}",
     )
+
+
+def _refuse_repeated_header(name: str, data: bytes, plan: _CsvPlan) -> None:
+    """Refuse the header line met again among the rows (files joined by ``cat``): its cells
+    would read as a row of missing values."""
+    lines = _lines(data, plan.data_line + 1)
+    if len(lines) <= plan.first:
+        return
+    header = lines[plan.first].strip().encode()
+    if not header:
+        return
+    start = 0
+    for _ in range(plan.data_line):
+        start = data.find(b"\n", start) + 1
+        if start == 0:
+            return
+    at = data.find(b"\n" + header, start - 1)
+    while at >= 0:
+        end = at + 1 + len(header)
+        if data[end : end + 1] in (b"", b"\n", b"\r") or data[end : end + 2] == b"\r\n":
+            line = data.count(b"\n", 0, at + 1) + 1
+            raise InputError(
+                f"{name}: line {line} repeats the header (files joined one after another?): "
+                "remove it, or split the file there"
+            )
+        at = data.find(b"\n" + header, at + 1)
 
 
 def _check_field_counts(name: str, data: bytes, plan: _CsvPlan, block: int = 1 << 22) -> None:

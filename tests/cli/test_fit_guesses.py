@@ -90,3 +90,52 @@ def test_a_copy_of_a_demonstration_counts_once(tmp_path: Path) -> None:
     assert one.returncode == 0
     a, ab = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "ab.json"))
     assert ab["state"] == a["state"]
+
+
+def _wiping_lines() -> list[str]:
+    return (REPO / "sample_data" / "wiping.csv").read_text().splitlines()
+
+
+def test_messages_say_what_is_wrong(tmp_path: Path) -> None:
+    """Each of these was refused for another reason than its own."""
+    import numpy as np
+
+    lines = _wiping_lines()
+    rng = np.random.default_rng(1)
+    noise = rng.normal(size=(2000, 4))
+    noise /= np.linalg.norm(noise, axis=1)[:, None]
+    body = "".join(
+        f"{i / 100:.2f},{a:.9f},{b:.9f},{c:.9f},{d:.9f}\n" for i, (a, b, c, d) in enumerate(noise)
+    )
+    cases = {
+        "noise.csv": ("t,qw,qx,qy,qz\n" + body, ["--period", "2"], "does not repeat at the period"),
+        "xX.csv": (
+            "t,qw,qx,qy,qz,x,y,z,X\n" + "".join(f"{row},0,0,0,0\n" for row in lines[1:]),
+            [],
+            "columns 'x' and 'X' name the same position axis",
+        ),
+        "joined.csv": (
+            "\n".join(lines + lines) + "\n",
+            [],
+            f"line {len(lines) + 1} repeats the header",
+        ),
+    }
+    for name, (text, args, message) in cases.items():
+        (tmp_path / name).write_text(text)
+        res = run("fit", str(tmp_path / name), *args, "-o", str(tmp_path / "m.json"))
+        err = res.stderr.decode()
+        assert res.returncode == 3 and message in err and err.count("\n") == 1, err
+        assert "a crank turning" not in err and "quaternion component" not in err
+        assert "missing" not in err
+    assert not (tmp_path / "m.json").exists()
+
+
+def test_a_number_too_long_for_a_time_is_named(tmp_path: Path) -> None:
+    lines = _wiping_lines()
+    model = tmp_path / "m.json"
+    assert run("fit", str(REPO / "sample_data" / "wiping.csv"), "-o", str(model)).returncode == 0
+    rows = "\n".join([*lines[:50], "1" * 400 + ",1,0,0,0"]) + "\n"
+    res = run("follow", str(model), stdin=rows.encode())
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "line 51: time '111111111111'... (400 characters)" in err
+    assert "too large for a number" in err and "inf" not in err

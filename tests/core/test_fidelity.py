@@ -80,20 +80,27 @@ def test_noisy_multi_cycle_demo_with_sign_flips(method: str) -> None:
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_jittered_timestamps_are_resampled(method: str) -> None:
+def test_jittered_timestamps_are_fitted_at_their_own_times(method: str) -> None:
+    """Real IMUs jitter: each sample is fitted at the phase of its own stamp (the period found
+    on a uniform copy), so +-30 % jitter costs nothing against uniform stamps (slerp to a
+    uniform grid had left 1.7e-4 rad where uniform stamps give 1.4e-5)."""
     rng = np.random.default_rng(3)
     motion = synthetic.wiping(BASES["generic"], period_s=2.0)
     samples = 400
     dt = motion.period_s / samples
-    t = np.arange(samples) * dt + rng.uniform(-0.3, 0.3, samples) * dt
+    uniform = np.arange(3 * samples) * dt
+    t = uniform + rng.uniform(-0.3, 0.3, len(uniform)) * dt
     t[0] = 0.0
-    model = METHODS[method]().fit(
-        trajectory_from_samples(t, motion.q_wxyz(t)), period=motion.period_s
-    )
-    assert model.fit_report_.resampled
-    assert any("resampled" in n for n in model.fit_report_.notes)
-    _, err = last_cycle_error(model, motion, samples, rotate_by(motion.q_wxyz(t[:1])[0], 0.3))
-    assert err <= 3e-3
+    start = rotate_by(motion.q_wxyz(t[:1])[0], 0.3)
+    errs = []
+    for stamps in (uniform, t):
+        model = METHODS[method]().fit(trajectory_from_samples(stamps, motion.q_wxyz(stamps)))
+        errs.append(last_cycle_error(model, motion, samples, start)[1])
+        assert not model.fit_report_.resampled
+        assert model.fit_report_.max_error_rad < 1e-4  # its own samples, not a slerp of them
+    assert any("at its own time" in n for n in model.fit_report_.notes)
+    assert model.period_ == pytest.approx(motion.period_s, rel=1e-4)
+    assert errs[1] <= 1.5 * errs[0] + 1e-6
 
 
 @pytest.mark.parametrize("method", METHODS)
