@@ -529,7 +529,9 @@ def period_and_part(
     except Undersampled:
         raise
     except InputError as exc:
-        searched = _searched_part(demo, None, exc) if segment and _no_period(exc) else None
+        searched = (
+            _quietly(_searched_part, demo, None, exc) if segment and _no_period(exc) else None
+        )
         if searched is None:
             raise
         return searched
@@ -538,11 +540,21 @@ def period_and_part(
         weak = choice.confidence is not None and choice.confidence < CLEAR_CONFIDENCE
         clear = note is not None and (kept_choice.confidence or 0.0) >= CLEAR_CONFIDENCE
         if weak and not clear:  # the segment rule at the weak estimate found no clear part
-            searched = _searched_part(demo, choice, None)
+            searched = _quietly(_searched_part, demo, choice, None)
             if searched is not None:
                 return searched
         return kept, note, kept_choice
     return demo, None, choice
+
+
+def _quietly(search, *args):
+    """``search(*args)`` without the warnings of the candidates it reads and drops (the part it
+    returns is read again by the fit, warning then)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return search(*args)
 
 
 def _no_period(exc: InputError) -> bool:

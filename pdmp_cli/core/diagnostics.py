@@ -160,7 +160,7 @@ def cycle_spread(profile: DemoProfile) -> CycleSpread:
         local = mean[index] + slope[index] * (phase - centre[index])[:, None]
         squares += float(np.sum(quat.geodesic_distance(q, quat.exp_mu(local, profile.mu)) ** 2))
     dist_rms = np.sqrt(squares / n)
-    cycles = len(profile.demo) * profile.step_s / profile.period_s
+    cycles = (profile.demo.duration_s + profile.step_s) / profile.period_s  # (any stamps)
     # Whole cycles to half a sample: an estimated period a few 1e-6 long must not make a
     # recording of exactly 8 cycles read as 7.
     slack = max(1e-6, 0.5 * profile.step_s / profile.period_s)
