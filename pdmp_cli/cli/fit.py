@@ -241,6 +241,13 @@ def fit_command(
             better = _estimate_fits_better(traj, estimator, fit, chosen, settings)
             if better is not None:
                 warnings = [better]  # the data is not to blame: the given period is
+        if report.stiffness_rms_error is not None and report.stiffness_spread is not None:
+            from pdmp_cli.core.diagnostics import profile_warning
+
+            carried = profile_warning(
+                report.stiffness_rms_error, report.stiffness_spread, carried=True
+            )
+            warnings = [*warnings, *([] if carried is None else [carried])]
         for warning in warnings:
             output.info(warning, prefix="warning: ")
 
@@ -466,7 +473,10 @@ def _fit_spd(
             raise
         raise exc.prefixed(f"{profiles[0].source}: ") from None
     report = estimator.fit_report_
-    model = model_json.model_from_fit(estimator)
+    try:
+        model = model_json.model_from_fit(estimator)
+    except InputError as exc:
+        raise (exc.prefixed(f"{profiles[0].source}: ") if len(profiles) == 1 else exc) from None
     output.emit(model_json.dumps(model).encode(), output_path)
     for note in [*notes, *report.notes]:
         output.info(note)
@@ -478,3 +488,8 @@ def _fit_spd(
         f"training error (affine-invariant) max {report.max_error_rad:.3g}, "
         f"rms {report.rms_error_rad:.3g}"
     )
+    from pdmp_cli.core.diagnostics import profile_warning
+
+    warning = profile_warning(report.rms_error_rad, estimator.spread_, carried=False)
+    if warning is not None:
+        output.info(warning, prefix="warning: ")

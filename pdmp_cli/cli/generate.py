@@ -313,7 +313,7 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
     worst = {"min": np.inf, "cond": 0.0, "asym": 0.0}
     try:
         first = next(pieces)  # every refusal happens here, before any output
-        digits = int(np.clip(14 - np.floor(np.log10(np.max(np.abs(first.k)))), 0, 15))
+        digits = int(max(14 - np.floor(np.log10(np.max(np.abs(first.k)))), 0))
 
         def chunks():
             for i, piece in enumerate(itertools.chain([first], pieces)):

@@ -110,7 +110,29 @@ def inspect_command(
         output.emit((json.dumps(report, indent=1) + "\n").encode(), None)
         return
     lines = [f"{report['file']} ({report['format']})"]
-    if "topics" not in report:
+    if report["format"] == "spd profile":
+        n = report["size"]
+        lines.append(
+            f"  {report['samples']} samples of {n} x {n} matrices, {report['duration_s']:.6g} s, "
+            f"mean rate {report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s"
+        )
+        for key, what in (
+            ("incomplete_rows", "a missing or non-finite cell"),
+            ("unordered_rows", "a time not after the previous row's"),
+            ("asymmetric_rows", "a matrix that is not symmetric"),
+            (
+                "not_spd_rows",
+                f"a matrix not positive definite or of condition number above "
+                f"{report['max_condition']:.0e}",
+            ),
+        ):
+            if report[key]:
+                lines.append(
+                    f"  {report[key]} row(s) with {what}: refused by fit --method spd, or "
+                    "dropped with --drop-invalid"
+                )
+        lines.append(f"  fit it with: pdmp fit {report['file']} --method spd")
+    elif "topics" not in report:
         lines.append(
             f"  {report['samples']} samples, {report['duration_s']:.6g} s, mean rate "
             f"{report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s "

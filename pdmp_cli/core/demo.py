@@ -138,6 +138,7 @@ class FitReport:
     window_s: tuple[float, float] | None = None  # recording time fitted, when a part was kept
     stiffness_max_error: float | None = None  # affine-invariant, of a carried stiffness profile
     stiffness_rms_error: float | None = None
+    stiffness_spread: float | None = None  # its samples' RMS distance from their mean
 
 
 def smoothed_cycle(

@@ -233,3 +233,22 @@ def fit_warnings(
             )
         )
     return out
+
+
+def profile_warning(rms_error: float, spread: float, *, carried: bool) -> str | None:
+    """The warning for an SPD profile whose cycle misses its samples by more than
+    :data:`SPREAD_WARNING_SHARE` of their own spread about their mean (affine-invariant), or
+    None. ``carried``: the profile rides on an orientation model's phase and period."""
+    if not (spread > 0.0 and rms_error > SPREAD_WARNING_SHARE * spread):
+        return None
+    if carried:
+        return Message(
+            f"the stiffness profile misses its samples by {rms_error:.3g} RMS against their own "
+            f"spread of {spread:.3g} (affine-invariant): it does not repeat at the motion's "
+            f"period; fit it alone ({option('method', 'spd')}) to see its own"
+        )
+    return Message(
+        f"the model misses the samples by {rms_error:.3g} RMS against their own spread of "
+        f"{spread:.3g} (affine-invariant): the profile does not repeat at this period; check "
+        f"{option('period')}, or {option('phase', 'oscillator')} for a drifting rhythm"
+    )

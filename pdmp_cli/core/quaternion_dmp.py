@@ -207,6 +207,7 @@ class PeriodicQuaternionDmp(Estimator):
         model = SpdDmp(**settings).fit(part, period=self.period_, phase=phase, zero_phase=False)
         report.stiffness_max_error = model.fit_report_.max_error_rad
         report.stiffness_rms_error = model.fit_report_.rms_error_rad
+        report.stiffness_spread = model.spread_
         return model
 
     def _fit_profile(self, profile: DemoProfile) -> None:

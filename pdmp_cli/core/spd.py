@@ -306,6 +306,9 @@ class SpdDmp(Estimator):
         sigma = karcher_mean(k)
         root = sqrtm(sigma)
         xi = log_at(root, k)
+        # The samples' RMS affine-invariant distance from their mean (what an error is judged
+        # against): the norm of the Mandel coordinates at the mean.
+        self.spread_ = float(np.sqrt(np.mean(np.sum(xi * xi, axis=1))))
         notes: list[Message] = []
         confidence = None
         if phase is not None:
@@ -564,6 +567,12 @@ def _output(root: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     kernel when there is one (the same to 1e-14 relative; about 5 times faster for 3 x 3)."""
     fast = native.kernels()
     if fast is not None:
+        # The kernel's Jacobi sweeps square the entries: at 1e-160 and below the squares
+        # underflow to 0 and read as converged. K scales as root^2, so it runs at unit scale.
+        c = float(np.max(np.abs(root)))
+        if not 1e-50 < c < 1e50:
+            k, lam = fast.spd_output(xi, root / c)
+            return k * (c * c), lam * (c * c)
         return fast.spd_output(xi, root)
     k = exp_at(root, xi)
     return k, np.linalg.eigvalsh(k)

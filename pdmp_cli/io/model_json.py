@@ -396,8 +396,16 @@ def model_from_fit(
     model, problems = validate(raw)
     if model is None:
         where, message = problems[0]
+        field = _where(where)
+        holder = getattr(est, "stiffness_", None) if field.startswith("stiffness") else est
+        if "state.mean" in field and getattr(holder, "mean_", None) is not None:
+            raise InputError(
+                f"the profile's matrices reach {float(np.max(np.abs(holder.mean_))):.3g}, more "
+                f"than the {LIMIT:.0e} a model file holds ({field}): give them in a larger unit "
+                "(e.g. kN/m for N/m); the fit does not depend on it"
+            )
         raise InputError(
-            f"the fit produced a value a model file cannot hold ({_where(where)}: {message}); "
+            f"the fit produced a value a model file cannot hold ({field}: {message}); "
             "the demonstration or the hyperparameters are degenerate"
         )
     try:

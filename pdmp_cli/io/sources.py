@@ -317,6 +317,8 @@ def load_trajectory(
     source: Source, opts: ReadOptions, progress: Callable[[int, int], None] | None = None
 ) -> Trajectory:
     """The validated, cropped trajectory of an input."""
+    if source.kind == "text" and opts.columns is None and _spd_header(source):
+        return _inspect_spd(source)
     if source.kind == "text":
         raw = _read_text(source, opts)
         # Parsed: let a large file's bytes go before validation allocates its own arrays. (A
@@ -349,11 +351,60 @@ def load_trajectory(
     return traj
 
 
+def _spd_header(source: Source) -> bool:
+    """Whether a text input's first line names an SPD profile's matrix entries."""
+    from pdmp_cli.io.spd_table import is_spd_header
+
+    if source.data is not None:
+        head = source.data[:65536]
+    else:
+        with open(source.path, "rb") as fh:  # type: ignore[arg-type]
+            head = fh.read(65536)
+    first = head.decode("utf-8-sig", errors="replace").lstrip().split("\n", 1)[0]
+    return is_spd_header(first)
+
+
+def _inspect_spd(source: Source) -> dict:
+    """What an SPD profile CSV holds: its rows, span, matrix size and how many rows a fit
+    would refuse (a missing cell, not symmetric, not positive definite or ill-conditioned)."""
+    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL, check_spd
+    from pdmp_cli.io.spd_table import read_matrices
+
+    table = read_matrices(
+        source.name if source.path is None else str(source.path), data=source.data, missing=True
+    )
+    t, k = table.t_s, table.k
+    finite = np.isfinite(t) & np.all(np.isfinite(k), axis=(1, 2))
+    _, ok = check_spd(0.5 * (k + np.swapaxes(k, 1, 2)))
+    kept = t[finite]
+    steps = np.diff(kept)
+    median = float(stats.median(steps)) if len(steps) else 0.0
+    span = float(kept[-1] - kept[0]) if len(kept) else 0.0
+    return {
+        "file": source.name,
+        "format": "spd profile",
+        "samples": len(t),
+        "size": int(k.shape[-1]),
+        "duration_s": span,
+        "rate_hz": (len(kept) - 1) / span if span > 0 else 0.0,
+        "median_step_s": median,
+        "median_rate_hz": 1.0 / median if median > 0 else 0.0,
+        "incomplete_rows": int(np.sum(~finite)),
+        "unordered_rows": int(np.count_nonzero(steps <= 0)),
+        "asymmetric_rows": int(np.sum(finite & ~(table.asymmetry <= SYMMETRY_TOL))),
+        "not_spd_rows": int(np.sum(finite & ~ok)),
+        "max_condition": MAX_CONDITION,
+        "notes": [],
+    }
+
+
 def inspect_source(source: Source, opts: ReadOptions) -> dict:
     """What an input holds: for recordings every topic (type, count, duration, rate, whether pdmp
     can take an orientation, TF frame pairs); for text the detected columns and span."""
     from pdmp_cli.io.recordings import TF_TYPES, open_recording
 
+    if source.kind == "text" and opts.columns is None and _spd_header(source):
+        return _inspect_spd(source)
     if source.kind == "text":
         raw = _read_text(source, opts)
         t = raw.t

@@ -82,17 +82,30 @@ def read_spd(
         not positive definite or whose condition number exceeds :data:`MAX_CONDITION` (the line
         and its smallest eigenvalue named; ``drop_invalid`` drops such rows with a note).
     """
-    table = read_matrices(source, data=data)
+    table = read_matrices(source, data=data, missing=drop_invalid)
     name, k, t, lines = table.name, table.k, table.t_s, table.lines
-    bad = ~(table.asymmetry <= SYMMETRY_TOL)
+    notes: list[Message] = []
+    finite = np.isfinite(t) & np.all(np.isfinite(k), axis=(1, 2))
+    if not np.all(finite):  # (only read so with drop_invalid)
+        notes.append(
+            Message(
+                f"{option('drop_invalid', True)}: dropped {int(np.sum(~finite))} of {len(t)} "
+                f"rows with a missing or non-finite cell (line {int(lines[~finite][0])} first)"
+            )
+        )
+        t, k, lines = t[finite], k[finite], lines[finite]
+        t = t - t[0] if len(t) else t
+        asymmetry = table.asymmetry[finite]
+    else:
+        asymmetry = table.asymmetry
+    bad = ~(asymmetry <= SYMMETRY_TOL)
     if np.any(bad):
         row = int(np.argmax(bad))
         raise InputError(
             f"{name}: line {lines[row]}: the matrix is not symmetric (|K - K^T| / |K| = "
-            f"{table.asymmetry[row]:.3g}, expected at most {SYMMETRY_TOL:g})"
+            f"{asymmetry[row]:.3g}, expected at most {SYMMETRY_TOL:g})"
         )
     k = 0.5 * (k + np.swapaxes(k, 1, 2))
-    notes: list[Message] = []
     lam, ok = check_spd(k)
     if not np.all(ok):
         if not drop_invalid:
@@ -104,7 +117,29 @@ def read_spd(
                 "whose matrix is not positive definite or is ill-conditioned"
             )
         )
-        k, t, lines = k[ok], t[ok], lines[ok]
+        k, t, lines, lam = k[ok], t[ok], lines[ok], lam[ok]
+    far = _scale_outliers(lam)
+    if np.any(far):
+        row = int(np.argmax(far))
+        size = float(np.exp(np.mean(np.log(lam[row]))))
+        typical = float(np.exp(np.median(np.mean(np.log(lam), axis=1))))
+        why = (
+            f"the matrix's size (geometric mean of its eigenvalues) is {size:.3g}, "
+            f"{max(size / typical, typical / size):.3g} times the profile's typical {typical:.3g}"
+        )
+        if not drop_invalid:
+            raise InputError(
+                f"{name}: line {lines[row]}: {why}: an outlier, which would pull the mean and "
+                f"the cycle; {_drop_hint()}"
+            )
+        notes.append(
+            Message(
+                f"{option('drop_invalid', True)}: dropped {int(np.sum(far))} of {len(far)} rows "
+                f"whose matrix is an outlier in size (line {lines[row]}: {why})"
+            )
+        )
+        keep = ~far
+        k, t, lines = k[keep], t[keep], lines[keep]
     if len(t) > 1 and not np.all(np.diff(t) > 0):
         row = int(np.argmin(np.diff(t) > 0)) + 1
         raise InputError(f"{name}: line {lines[row]}: time does not increase")
@@ -126,9 +161,10 @@ class MatrixTable:
     sha256: str
 
 
-def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
+def read_matrices(source: str, *, data: bytes | None = None, missing: bool = False) -> MatrixTable:
     """Parse an SPD CSV's time and matrix columns (names as the module says); ``data``: the
-    source's bytes when the caller has read them already."""
+    source's bytes when the caller has read them already. A cell that is no finite number is
+    refused, naming it, or with ``missing`` read as NaN (its row dropped by the caller)."""
     import pandas as pd
 
     name = display_name(source)
@@ -146,11 +182,11 @@ def read_matrices(source: str, *, data: bytes | None = None) -> MatrixTable:
             f"matrix entries"
         )
     k, asymmetry, eigenvalues = _assemble(
-        names, lambda j: _numbers(frame, j, name), len(frame), name
+        names, lambda j: _numbers(frame, j, name, missing), len(frame), name
     )
     return MatrixTable(
         name=name,
-        t_s=_seconds(frame, names.index(time_col), name),
+        t_s=_seconds(frame, names.index(time_col), name, missing),
         k=k,
         lines=np.arange(len(frame)) + 2,  # the header is line 1
         asymmetry=asymmetry,
@@ -166,6 +202,17 @@ def _assemble(
     column j's numbers), their ``|K - K^T| / |K|`` (0 for a triangle) and the eigenvalue
     columns ``l1..ln`` when all are present."""
     found = {key: j for key, j in _entries(names).items() if key[0] != "l"}
+    seen: dict[tuple[str, int, int], str] = {}
+    for raw in names:
+        m = _ENTRY.match(_normalise(raw)[0])
+        if m:
+            key = (m.group(1), int(m.group(2)), int(m.group(3)))
+            if key in seen:
+                raise InputError(
+                    f"{name}: columns {seen[key]!r} and {raw!r} name the same matrix entry "
+                    "(names are read without their case); rename or drop one"
+                )
+            seen[key] = raw
     letters = sorted({key[0] for key in found})
     if not letters:
         raise InputError(
@@ -226,32 +273,62 @@ def _is_unit_time(column: str) -> bool:
     return time_unit_of(base, unit) is not None
 
 
-def _numbers(frame, j: int, name: str) -> np.ndarray:
+def _numbers(frame, j: int, name: str, missing: bool = False) -> np.ndarray:
     import pandas as pd
 
     series, column = frame.iloc[:, j], str(frame.columns[j])
-    values = pd.to_numeric(series, errors="coerce").to_numpy(dtype=float)
+    values = np.array(pd.to_numeric(series, errors="coerce"), dtype=float)  # (a writable copy)
     bad = ~np.isfinite(values)
-    if np.any(bad):
+    if missing:
+        values[bad] = np.nan
+    elif np.any(bad):
         row = int(np.argmax(bad))
         raise InputError(
             f"{name}: line {row + 2}: column {column}: expected a finite number, got "
-            f"{series.iloc[row]!r}"
+            f"{_cell(series.iloc[row])}; {_drop_hint()}"
         )
     return values
 
 
-def _seconds(frame, j: int, name: str) -> np.ndarray:
-    """Seconds from the first sample; integer stamps in a declared unit stay exact integers
-    until subtracted."""
+def _cell(value) -> str:
+    """A cell as the user wrote it, for a message (pandas reads empty and nan cells as NaN)."""
+    if isinstance(value, str):
+        return repr(value)
+    if value != value:
+        return "an empty or NaN cell"
+    return repr(str(value))
+
+
+def _seconds(frame, j: int, name: str, missing: bool = False) -> np.ndarray:
+    """Seconds from the first sample (the first with a time); integer stamps in a declared
+    unit stay exact integers until subtracted."""
     series, column = frame.iloc[:, j], str(frame.columns[j])
     base, unit = _normalise(column)
     declared = time_unit_of(base, unit) or "s"
     if series.dtype.kind in "iu":
         ticks = series.to_numpy(dtype=np.int64)
         return (ticks - ticks[0]) / _PER_SECOND[declared]
-    values = _numbers(frame, j, name)
-    return (values - values[0]) / _PER_SECOND[declared]
+    values = _numbers(frame, j, name, missing)
+    finite = values[np.isfinite(values)]
+    return (values - (finite[0] if len(finite) else 0.0)) / _PER_SECOND[declared]
+
+
+OUTLIER_SPREAD = 10.0
+OUTLIER_FACTOR = 100.0
+"""A matrix whose size (the geometric mean of its eigenvalues) is more than
+:data:`OUTLIER_FACTOR` times from the profile's median size, and more than
+:data:`OUTLIER_SPREAD` times the sizes' median absolute deviation (in log), is an outlier."""
+
+
+def _scale_outliers(lam: np.ndarray) -> np.ndarray:
+    """Rows (m,) whose matrix is an outlier in size, of eigenvalues ``lam`` (m, n), all > 0."""
+    if len(lam) < 8:
+        return np.zeros(len(lam), dtype=bool)
+    size = np.mean(np.log(lam), axis=1)
+    middle = float(np.median(size))
+    spread = float(np.median(np.abs(size - middle)))
+    off = np.abs(size - middle)
+    return (off > np.log(OUTLIER_FACTOR)) & (off > OUTLIER_SPREAD * spread)
 
 
 def _why(lam: np.ndarray) -> str:
@@ -285,5 +362,17 @@ def spd_csv_piece(
     names += [f"l{i + 1}" for i in range(n)]
     columns = [piece.t_s, *(piece.k[:, i, j] for i, j in zip(rows, cols, strict=True))]
     columns += list(piece.eigenvalues.T)
+    if digits > MAX_DECIMALS:
+        # Entries so small that 15 significant digits need more decimals than a fixed-point
+        # table writes: the matrices in exponent form (the times as always).
+        body = "".join(
+            f"{row[0]:.9f}".rstrip("0").rstrip(".") + "".join(f",{v:.15g}" for v in row[1:]) + "\n"
+            for row in np.column_stack(columns).tolist()
+        )
+        return ((",".join(names) + "\n") if first else "").encode() + body.encode()
     decimals = [9] + [digits] * (len(columns) - 1)
     return format_table(columns, decimals, ",".join(names) if first else None)
+
+
+MAX_DECIMALS = 15
+"""Most decimals a reproduced profile is written with in fixed point."""

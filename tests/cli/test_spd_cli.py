@@ -346,3 +346,90 @@ def test_plot_draws_a_carried_stiffness_with_the_stiffness_flag(tmp_path: Path) 
     res = run("plot", str(plain), "--stiffness", "-o", str(tmp_path / "x.png"))
     assert res.returncode == 3 and b"carries no stiffness profile" in res.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def _profile(scale: float = 1.0, seconds: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(int(seconds * 100)) / 100.0
+    return t, scale * synthetic.stiffness(period_s=2.0).k(t)
+
+
+@pytest.mark.parametrize("scale", [1e-12, 1e-200, 1e3])
+def test_the_scale_of_a_profile_does_not_matter(tmp_path: Path, scale: float) -> None:
+    """The affine-invariant metric is scale-free, and so are the fit, the output and check:
+    at 1e-200 generate had written all-zero matrices, at 1e-12 check failed pdmp's output."""
+    t, k = _profile(scale)
+    demo = write_profile(tmp_path / "p.csv", k, t)
+    model = tmp_path / "m.json"
+    assert run("fit", str(demo), "--method", "spd", "-o", str(model)).returncode == 0
+    out = run("generate", str(model), "--cycles", "1")
+    assert out.returncode == 0
+    assert run("check", "-", stdin=out.stdout).returncode == 0
+    table = np.loadtxt(out.stdout.decode().splitlines()[1:], delimiter=",")
+    got = spd.from_upper(table[:, 1:7], 3)
+    truth = synthetic.stiffness(period_s=2.0).k(table[:, 0]) * scale
+    assert float(np.max(spd.distance(got, truth))) < 1e-5
+
+
+def test_a_profile_too_large_for_a_model_file_says_so(tmp_path: Path) -> None:
+    t, k = _profile(1e200)
+    res = run("fit", str(write_profile(tmp_path / "p.csv", k, t)), "--method", "spd")
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "more than the 1e+09 a model file holds" in err, err
+    assert "larger unit" in err
+    assert "degenerate" not in err
+
+
+def test_bad_cells_duplicates_and_outliers_are_named(tmp_path: Path) -> None:
+    t, k = _profile()
+    base = write_profile(tmp_path / "p.csv", k, t).read_text().splitlines()
+    twice = [base[0] + ",K11", *(row + "," + row.split(",")[1] for row in base[1:])]
+    (tmp_path / "twice.csv").write_text("\n".join(twice) + "\n")
+    res = run("fit", str(tmp_path / "twice.csv"), "--method", "spd")
+    assert res.returncode == 3 and b"'k11' and 'K11' name the same matrix entry" in res.stderr
+    hole = list(base)
+    cells = hole[11].split(",")
+    hole[11] = ",".join([cells[0], cells[1], "", *cells[3:]])
+    (tmp_path / "hole.csv").write_text("\n".join(hole) + "\n")
+    res = run("fit", str(tmp_path / "hole.csv"), "--method", "spd")
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "line 12: column k12" in err and "an empty or NaN cell" in err
+    assert "np.float64" not in err
+    res = run("fit", str(tmp_path / "hole.csv"), "--method", "spd", "--drop-invalid")
+    assert res.returncode == 0 and b"dropped 1 of 600 rows with a missing" in res.stderr
+    big = list(base)
+    big[101] = ",".join([big[101].split(",")[0], "1e300", "0", "0", "1e300", "0", "1e300"])
+    (tmp_path / "big.csv").write_text("\n".join(big) + "\n")
+    res = run("fit", str(tmp_path / "big.csv"), "--method", "spd", "--period", "2")
+    assert res.returncode == 3 and b"line 102: the matrix's size" in res.stderr
+    assert b"an outlier" in res.stderr
+    res = run("fit", str(tmp_path / "big.csv"), "--method", "spd", "--drop-invalid", "-o", "-")
+    assert res.returncode == 0 and b"outlier in size" in res.stderr
+    shown = run("inspect", str(tmp_path / "hole.csv")).stdout.decode()
+    assert "600 samples of 3 x 3 matrices" in shown and "1 row(s) with a missing" in shown
+
+
+def test_a_profile_that_does_not_repeat_at_its_period_is_warned(tmp_path: Path) -> None:
+    """A stiffness profile of a 3 s period carried by a 2 s motion (training error 0.49, its
+    own spread 0.49) fitted without a word; so did a profile fitted at a wrong --period."""
+    t = np.arange(1200) / 100.0
+    q = synthetic.wiping(period_s=2.0).q_wxyz(t)
+    for period, warned in ((3.0, True), (2.0, False)):
+        k = synthetic.stiffness(period_s=period).k(t)
+        rows = [
+            ",".join(
+                repr(float(v))
+                for v in [ti, *qi, m[0, 0], m[0, 1], m[0, 2], m[1, 1], m[1, 2], m[2, 2]]
+            )
+            for ti, qi, m in zip(t, q, k, strict=True)
+        ]
+        demo = tmp_path / f"carried{period:g}.csv"
+        demo.write_text("t,qw,qx,qy,qz,k11,k12,k13,k22,k23,k33\n" + "\n".join(rows) + "\n")
+        res = run("fit", str(demo), "-o", str(tmp_path / "m.json"))
+        assert res.returncode == 0
+        assert (b"does not repeat at the motion's period" in res.stderr) is warned
+    t, k = _profile()
+    demo = write_profile(tmp_path / "p.csv", k, t)
+    res = run("fit", str(demo), "--method", "spd", "--period", "2.6", "-o", "-")
+    assert res.returncode == 0 and b"does not repeat at this period" in res.stderr
+    res = run("fit", str(demo), "--method", "spd", "-o", "-")
+    assert b"warning" not in res.stderr
