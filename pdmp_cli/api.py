@@ -207,21 +207,42 @@ def _fit_several(
 ) -> PeriodicQuaternionDmp:
     """Fit one model on several demonstrations (see :func:`fit`)."""
     from pdmp_cli.core.combine import combine_demonstrations
-    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.errors import InputError, Message, option
 
     if phase != "time":
         raise InputError(
             "phase='oscillator' follows one demonstration's drift; with several demonstrations "
             "each is phased by its own period (phase='time')"
         )
-    combined = combine_demonstrations(demos, period=period, segment=segment == "auto")
-    estimator.fit(
-        combined.traj,
-        period=combined.period_s,
-        phase=combined.phase,
-        position=position,
-        force=force,
+    hp = estimator.resolved_hyperparameters()
+    chosen = hp["harmonics"] is None
+    combined = combine_demonstrations(
+        demos,
+        period=period,
+        segment=segment == "auto",
+        max_harmonics=hp["n_basis"] // 2 if chosen else None,
     )
+    if chosen:  # the order one demonstration alone supports, not all the samples together
+        estimator.harmonics = combined.harmonics
+    try:
+        estimator.fit(
+            combined.traj,
+            period=combined.period_s,
+            phase=combined.phase,
+            position=position,
+            force=force,
+        )
+    finally:
+        if chosen:
+            estimator.harmonics = None
+    if chosen:
+        estimator.fit_report_.notes.append(
+            Message(
+                f"smoothed with {combined.harmonics} harmonics, the most cross-validation "
+                "chooses for any one of the demonstrations alone; "
+                f"{option('harmonics')} sets them"
+            )
+        )
     estimator.fit_report_.period_source = combined.source
     estimator.inputs_ = combined.inputs
     return estimator

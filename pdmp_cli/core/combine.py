@@ -53,6 +53,7 @@ class Combined:
     shifts_rad : list of float, the phase each demonstration was moved by (0 for the first)
     source : str, "estimated" or "given"
     inputs : list of (name, sha256, samples) per demonstration
+    harmonics : the order to fit them at (see :func:`combine_demonstrations`), or None
     """
 
     traj: Trajectory
@@ -62,20 +63,17 @@ class Combined:
     shifts_rad: list[float]
     source: str
     inputs: list[tuple[str, str, int]]
+    harmonics: int | None = None
 
 
 def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
     """A demonstration's part to use, its period, and the notes: fit's rules
-    (:func:`~pdmp_cli.core.demo.period_and_part`), refusing a one-closed-cycle reading."""
+    (:func:`~pdmp_cli.core.demo.period_and_part`; one closed cycle is a cycle, as alone)."""
     from pdmp_cli.core.demo import period_and_part
 
     part, note, choice = period_and_part(demo, period, segment=segment)
-    if choice.source == "one-cycle":
-        raise InputError(
-            f"no period estimate (it reads as {choice.cycles:g} closed cycle): to combine "
-            f"demonstrations each must hold several cycles, or give {option('period')}"
-        )
-    return part, choice.period_s, [] if note is None else [note]
+    notes = [] if note is None else [note]
+    return part, choice.period_s, notes + list(choice.notes)
 
 
 def _mean_cycle(demo: Trajectory, period: float, mu: np.ndarray) -> np.ndarray:
@@ -133,8 +131,23 @@ def best_shift(reference: np.ndarray, cycle: np.ndarray) -> float:
     return 2.0 * np.pi * (k + float(np.clip(frac, -0.5, 0.5))) / len(reference)
 
 
+def _own_order(
+    phase: np.ndarray, zeta: np.ndarray, period: float, part: Trajectory, most: int
+) -> int:
+    """The harmonics generalised cross-validation chooses for one demonstration alone (at
+    most ``most``, and half its samples a cycle)."""
+    cap = max(1, min(most, int((period / part.median_step_s - 1) // 2)))
+    gram, rhs, yy = fourier.normal_equations(phase, zeta, cap)
+    selected = fourier.select_harmonics(gram, rhs, yy, len(phase))
+    return cap if selected is None else int(selected[0])
+
+
 def combine_demonstrations(
-    demos: list[Trajectory], *, period: float | None = None, segment: bool = True
+    demos: list[Trajectory],
+    *,
+    period: float | None = None,
+    segment: bool = True,
+    max_harmonics: int | None = None,
 ) -> Combined:
     """Several demonstrations of one rhythmic task as one set of phased samples.
 
@@ -143,6 +156,10 @@ def combine_demonstrations(
     demos : two or more validated trajectories (each sign-continuous)
     period : seconds for all of them, or None to estimate each one's
     segment : apply the segment rule to each (see :mod:`pdmp_cli.core.segment`)
+    max_harmonics : when given, ``harmonics`` of the result is the most that cross-validation
+        chooses for any one demonstration alone (up to this): the order of the combined fit
+        (cross-validation over all the samples would take the demonstrations' differences,
+        alike within each, for signal)
 
     Raises
     ------
@@ -184,13 +201,24 @@ def combine_demonstrations(
         best_shift(first, _mean_cycle(p, T, mu))
         for p, T in zip(parts[1:], periods[1:], strict=True)
     ]
+    from pdmp_cli.core.demo import own_samples
+
     step = min(p.median_step_s for p in parts)
-    pieces_q, pieces_p, own = [], [], []
-    for part, T, shift in zip(parts, periods, shifts, strict=True):
-        grid = resample_uniform(part, step)
-        own.append(2.0 * np.pi * grid.t_s / T - shift)  # its phase psi is the first one's psi - s
-        pieces_q.append(grid.q_wxyz)
-        pieces_p.append(grid.p_xyz)
+    pieces_q, pieces_p, own, orders = [], [], [], []
+    for demo, part, T, shift in zip(demos, parts, periods, shifts, strict=True):
+        # Each demonstration's own samples at the phases of their own stamps: no slerp between
+        # jittered stamps, and no interpolated samples from a slower demonstration (alike
+        # neighbours that cross-validation would take for a cleaner signal).
+        samples = own_samples(demo, part)
+        if float(quat.path_mean(samples.q_wxyz) @ quat.path_mean(part.q_wxyz)) < 0.0:
+            samples = replace(samples, q_wxyz=-samples.q_wxyz)
+        phase = 2.0 * np.pi * samples.t_s / T - shift  # its phase psi is the first one's psi - s
+        own.append(phase)
+        pieces_q.append(samples.q_wxyz)
+        pieces_p.append(samples.p_xyz)
+        if max_harmonics is not None:
+            zeta = quat.log_mu(samples.q_wxyz, mu)
+            orders.append(_own_order(phase, zeta, T, part, max_harmonics))
     phases = stitched_phases(own)
     q = quat.make_continuous(np.concatenate(pieces_q))
     p_all = None
@@ -211,6 +239,7 @@ def combine_demonstrations(
         sha256=hashlib.sha256("+".join(d.sha256 for d in demos).encode()).hexdigest(),
     )
     return Combined(
+        harmonics=max(orders) if orders else None,
         traj=combined,
         phase=np.concatenate(phases),
         period_s=model_period,

@@ -141,3 +141,54 @@ def test_fit_takes_a_csv_a_bag_and_an_mcap_folder(tmp_path: Path) -> None:
     assert res.returncode == 3
     assert re.search(r"\(a\.csv 0\.(8|7999) s, slow\.csv 0\.(9|899)", res.stderr)
     assert res.stdout == ""
+
+
+def _cycle_error(model, motion) -> float:
+    """RMS distance of the model's cycle to the true one, at the best phase offset."""
+    roll = model.rollout(cycles=1, rate=500)
+    q = roll.q_wxyz[:1000]
+    truth = motion.q_wxyz(np.arange(1000) / 500.0)
+    return min(
+        float(np.sqrt(np.mean(quat.geodesic_distance(np.roll(q, s, axis=0), truth) ** 2)))
+        for s in range(1000)
+    )
+
+
+def _noisy_demo(motion, t, sigma: float, seed: int, name: str):
+    from dataclasses import replace
+
+    from pdmp_cli.core.trajectory import trajectory_from_samples
+
+    rng = np.random.default_rng(seed)
+    noise = quat.exp(rng.normal(scale=sigma, size=(len(t), 3)))
+    q = quat.normalize(quat.multiply(noise, motion.q_wxyz(t + 0.3 * seed)))
+    return replace(trajectory_from_samples(t, q), source=name, sha256=name)
+
+
+def test_demonstrations_at_mixed_rates_combine_better_than_each_alone() -> None:
+    """Four noisy demonstrations at 100 and 250 Hz: cross-validation over all their samples
+    had chosen 9 harmonics and left the model worse than the best one alone; at the order one
+    demonstration alone supports, on their own samples, the model beats each of them."""
+    motion = synthetic.wiping(period_s=2.0)
+    demos = [
+        _noisy_demo(motion, np.arange(int(6 * rate)) / rate, 0.002, i, f"d{i}")
+        for i, rate in enumerate((100, 250, 100, 250))
+    ]
+    alone = [_cycle_error(fit(d), motion) for d in demos]
+    both = fit(demos)
+    assert _cycle_error(both, motion) < min(alone)
+    assert any("the most cross-validation chooses for any one" in n for n in both.fit_report_.notes)
+    assert both.get_params()["harmonics"] is None  # the estimator's own setting is kept
+
+
+@pytest.mark.parametrize("period", [None, 2.0])
+def test_one_cycle_demonstrations_combine(period) -> None:
+    """Each alone fits as one closed cycle; together they were refused ("each must hold several
+    cycles"). Combined, the model beats every one of them."""
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(200) / 100.0
+    demos = [_noisy_demo(motion, t, 0.004, 10 + i, f"o{i}") for i in range(3)]
+    alone = [_cycle_error(fit(d, period=2.0), motion) for d in demos]
+    both = fit(demos, period=period)
+    assert both.period_ == pytest.approx(2.0, rel=1e-3)
+    assert _cycle_error(both, motion) < min(alone)
