@@ -8,6 +8,7 @@ accumulated, and once more at the end of the input.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import BinaryIO
@@ -17,7 +18,7 @@ import numpy as np
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.io.tabular import TIME_UNITS, csv_plan, echo_layout_for, guess_time_unit
 
-NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1}
+NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1, "100us": 10**5}
 """Nanoseconds per unit of an integer stamp (seconds stay floats, as the file reader keeps them)."""
 
 __all__ = ["Row", "Snapshot", "iter_rows", "iter_snapshots"]
@@ -80,15 +81,34 @@ def iter_rows(
         notes.append(rostext.detected_note(layout))
     if layout is not None:
         return _echo_rows(name, layout, head[0][0], header, lines)
-    for n, raw in lines:  # the line after the header: a second header row, or the first row
-        if raw.strip():
+    # The lines up to the first row of numbers: a second header row, or an export's preamble
+    # before the header (as the file reader finds them), at most PREAMBLE_LINES.
+    if not _starts_with_numbers(header):
+        for n, raw in lines:
             head.append((n, raw))
-            break
+            if _starts_with_numbers(raw) or len(head) >= PREAMBLE_LINES:
+                break
     text = "".join(raw if raw.endswith("\n") else raw + "\n" for _, raw in head)
     plan = csv_plan(name, text.lstrip("\ufeff").encode(), columns, "csv", "header", time_unit)
     if notes is not None:
         notes.extend(plan.notes)
-    return _csv_rows(name, plan, head[plan.header_rows :], lines, notes)
+    rest = [(n, raw) for n, raw in head[plan.first + plan.header_rows :] if raw.strip()]
+    return _csv_rows(name, plan, rest, lines, notes)
+
+
+PREAMBLE_LINES = 64
+"""Most lines read before a stream's first row of numbers to find its header."""
+
+
+def _starts_with_numbers(line: str) -> bool:
+    """Whether a line's first two cells (by its own delimiter) are numbers: a data row."""
+    from pdmp_cli.io.tabular import is_number, sniff_delimiter
+
+    sep = sniff_delimiter(line.strip()) if line.strip() else None
+    if sep is None:
+        return False
+    cells = re.split(sep, line.strip()) if sep == r"\s+" else line.strip().split(sep)
+    return len(cells) >= 2 and all(is_number(c) for c in cells[:2])
 
 
 def _csv_rows(

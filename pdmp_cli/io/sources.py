@@ -353,7 +353,6 @@ def load_trajectory(
 
 def _spd_header(source: Source) -> bool:
     """Whether a text input's first line names an SPD profile's matrix entries."""
-    from pdmp_cli.io.spd_table import is_spd_header
 
     if source.data is not None:
         head = source.data[:65536]
@@ -361,6 +360,12 @@ def _spd_header(source: Source) -> bool:
         with open(source.path, "rb") as fh:  # type: ignore[arg-type]
             head = fh.read(65536)
     first = head.decode("utf-8-sig", errors="replace").lstrip().split("\n", 1)[0]
+    import re
+
+    if not re.search(r"(^|[,;\t ])[A-Za-z]+_?[1-9][1-9]\s*($|[,;\t ])", first):
+        return False  # no matrix entry named: the SPD reader is not even imported
+    from pdmp_cli.io.spd_table import is_spd_header
+
     return is_spd_header(first)
 
 

@@ -62,8 +62,12 @@ TIME_SECONDS = (
     "%time",
 )
 TIME_NANOSECONDS = ("t_ns", "time_ns", "timestamp_ns", "stamp_ns")
-TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
-"""Seconds per unit of a time column."""
+TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "100us": 1e-4}
+"""Seconds per unit of a time column (``100us``: the 10 kHz ticks of Xsens' SampleTimeFine)."""
+
+_TICK_COLUMNS = {"sampletimefine": "100us"}
+"""Time columns whose name fixes their unit: Xsens MT Manager exports count SampleTimeFine in
+ticks of 100 us (its documented 10 kHz clock)."""
 _UNIT_NAMES = {
     "s": "s",
     "sec": "s",
@@ -237,6 +241,8 @@ def time_unit_of(name: str, unit: str | None) -> str | None:
     when it does not (``t``, ``time``, ``timestamp``)."""
     if unit is not None and unit.lower() in _UNIT_NAMES:
         return _UNIT_NAMES[unit.lower()]
+    if name in _TICK_COLUMNS:
+        return _TICK_COLUMNS[name]
     base, _, suffix = name.rpartition("_")
     if base in _TIME_BASES and suffix in _UNIT_NAMES:
         return _UNIT_NAMES[suffix]
@@ -258,6 +264,7 @@ def _is_time_name(name: str) -> bool:
     return (
         name in TIME_SECONDS
         or name in TIME_NANOSECONDS
+        or name in _TICK_COLUMNS
         or (base in _TIME_BASES and suffix in _UNIT_NAMES)
     )
 
@@ -385,12 +392,37 @@ def find_columns(
     unit = time_unit_of(*norm[t_col])
     if norm[t_col][0] in HEADER_STAMPS + LOG_STAMPS:
         unit = "ns"  # rostopic echo -p stamps
-    q_cols = _quaternion_columns(name, norm, {t_col})
+    q_cols = _quaternion_columns(name, norm, {t_col}, notes)
+    if norm[t_col][0] in _TICK_COLUMNS and notes is not None:
+        notes.append(
+            Message(
+                f"read column {t_col!r} as Xsens ticks of 100 us (SampleTimeFine's 10 kHz "
+                f"clock); {option('time_unit')} overrides"
+            )
+        )
     return t_col, q_cols, unit, _position_columns(norm, {t_col, *q_cols}, name)
 
 
+def _numbered_quaternion(
+    norm: dict[str, tuple[str, str | None]], used: set[str]
+) -> list[str] | None:
+    """The one ``<prefix>q0..q3`` family (``Quat_q0``, ``q0``), in 0..3 order, or None."""
+    families: dict[str, dict[str, str]] = {}
+    for h, (n, _) in norm.items():
+        m = re.fullmatch(r"(.*q)([0-3])", n) if h not in used else None
+        if m:
+            families.setdefault(m.group(1), {}).setdefault(m.group(2), h)
+    complete = [f for f in families.values() if len(f) == 4]
+    if len(complete) != 1:
+        return None
+    return [complete[0][c] for c in "0123"]
+
+
 def _quaternion_columns(
-    name: str, norm: dict[str, tuple[str, str | None]], used: set[str]
+    name: str,
+    norm: dict[str, tuple[str, str | None]],
+    used: set[str],
+    notes: list | None = None,
 ) -> list[str]:
     """The one complete ``<prefix>w,x,y,z`` family (w x y z order), or a clear error."""
     families: dict[str, dict[str, str]] = {}
@@ -410,6 +442,18 @@ def _quaternion_columns(
                 f"use {option('columns', 'time,w,x,y,z')}"
             )
     complete = {p: f for p, f in families.items() if len(f) == 4}
+    if not complete:
+        numbered = _numbered_quaternion(norm, used)
+        if numbered is not None:
+            if notes is not None:
+                notes.append(
+                    Message(
+                        f"read {', '.join(numbered)} as w, x, y, z (q0 the scalar, as Xsens and "
+                        f"the q0..q3 notation write it); {option('columns', 'time,w,x,y,z')} "
+                        "reads another order"
+                    )
+                )
+            return numbered
     if not complete:
         partial = [
             f"{p or '(no prefix)'}: {''.join(sorted(f))}" for p, f in families.items() if "w" in f
@@ -851,6 +895,18 @@ def csv_plan(
         first = next((i for i, line in enumerate(lines) if line.strip()), None)
     if first is None:
         raise InputError(f"{name}: empty file, expected a CSV trajectory with a header row")
+    preamble = _preamble(lines, first)
+    notes: list = []
+    if preamble is not None:
+        skipped = lines[first].strip()
+        notes.append(
+            Message(
+                f"skipped lines {first + 1}-{preamble[0]} before the header, an export's "
+                f"preamble (line {first + 1}: {skipped[:40]!r}"
+                f"{'...' if len(skipped) > 40 else ''})"
+            )
+        )
+        first = preamble[0]
     header_line = lines[first]
     sep = sniff_delimiter(header_line)
     if sep is None:
@@ -867,7 +923,9 @@ def csv_plan(
     header_names = [c.strip() if sep == r"\s+" else c for c in cells]
     header_rows = 1
     below = _field_row(lines, first + 1, sep, len(cells))
-    if below is not None and _has_groups(header_names, below):
+    if below is not None and (
+        _has_groups(header_names, below) or (preamble is not None and preamble[1] == 2)
+    ):
         header_names, header_rows = _joined_header(header_names, below), 2
     n_fields = len(cells)
     data_cells = _split(lines[first + header_rows], sep) if first + header_rows < len(lines) else []
@@ -876,12 +934,17 @@ def csv_plan(
         header_names, n_fields = header_names[:-1], n_fields - 1
     if len(header_names) != len(set(header_names)):
         twice = sorted({h for h in header_names if header_names.count(h) > 1})
+        fix = (
+            "the export holds several sets under one name (rigid bodies or sensors?): export "
+            "one per file"
+            if header_rows == 2 or preamble is not None
+            else f"rename them, or name the columns to read with "
+            f"{option('columns', 'time,w,x,y,z')}"
+        )
         raise InputError(
-            f"{name}: duplicate column names in the header ({', '.join(map(repr, twice))}); "
-            f"rename them, or name the columns to read with {option('columns', 'time,w,x,y,z')}"
+            f"{name}: duplicate column names in the header ({', '.join(map(repr, twice))}); {fix}"
         )
     text = _text_columns(header_names, lines[first + header_rows : first + header_rows + 8], sep)
-    notes: list = []
     t_col, q_cols, unit, p_cols = find_columns(name, header_names, columns, time, text, notes)
     if fmt == "euroc":
         unit = "ns"
@@ -903,6 +966,61 @@ def csv_plan(
         header_rows,
         tuple(notes),
     )
+
+
+def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
+    """Where the header starts when lines of another kind come before it, and its rows (1, or 2
+    when a row of groups heads the names), or None.
+
+    Exports of capture tools open with metadata (OptiTrack Motive: ``Format Version,1.23,...``,
+    then a blank line and rows of types, names and ids above the column names) or comments
+    (Xsens MT Manager: ``// General information:``). The header is then the line before the
+    first row of numbers, joined with the line above it when that one groups its columns
+    (Motive's ``Rotation,Rotation,...`` over ``Frame,Time (Seconds),X,Y,Z,W``). A file whose
+    first line is its header (one line, or two grouped ones, before the numbers) has none.
+    """
+    data = None
+    for i in range(first + 1, min(len(lines), first + 64)):
+        sep = sniff_delimiter(lines[i].strip()) if lines[i].strip() else None
+        if sep is None:
+            continue
+        cells = _split(lines[i], sep)
+        # (A row of ids, ``,,1,1,1``, is numbers too: a data row starts with two numbers.)
+        leading = len(cells) >= 2 and all(is_number(c) for c in cells[:2])
+        if leading and all(is_number(c) for c in cells if c.strip()):
+            data = i
+            break
+    comment = lines[first].lstrip().startswith("//")
+    if data is None or (data <= first + 2 and not comment):
+        return None
+    width = len(_split(lines[data], sniff_delimiter(lines[data].strip()) or ","))
+    own = sniff_delimiter(lines[first].strip())
+    if not comment and own is not None and len(_split(lines[first], own)) == width:
+        return None  # the first line fits the rows: it is the header (blank or odd rows follow)
+    start = data - 1
+    cells = _split(lines[start], sniff_delimiter(lines[start].strip()) or ",")
+    if all(is_number(c) for c in cells if c.strip()):
+        return None
+    above = lines[start - 1] if start - 1 > first or (start - 1 == first and not comment) else ""
+    sep = sniff_delimiter(lines[start].strip())
+    if above.strip() and sep is not None:
+        groups = _split(above, sep)
+        fields = _split(lines[start], sep)
+        if len(groups) == len(fields) and (
+            _has_groups(groups, fields) or _groups_tell_apart(groups, fields)
+        ):
+            return start - 1, 2
+    return start, 1
+
+
+def _groups_tell_apart(groups: list[str], fields: list[str]) -> bool:
+    """Whether a row above names groups that make repeated field names one each
+    (``Rotation,Rotation,Position`` over ``X,Y,X``)."""
+    names = [f.strip() for f in fields]
+    if len(set(names)) == len(names) or any(is_number(g) for g in groups if g.strip()):
+        return False
+    joined = _joined_header(groups, fields)
+    return len(set(joined)) == len(joined)
 
 
 def _text_columns(names: list[str], rows: list[str], sep: str) -> frozenset[str]:
