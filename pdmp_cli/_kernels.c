@@ -737,9 +737,18 @@ static int parse_cell(const char *s, const char *e, char sep, const char **next,
     if (n >= (int64_t)sizeof tmp) return -1;
     memcpy(tmp, first, (size_t)n);
     tmp[n] = '\0';
-    *value = strtod(tmp, (char **)0);
+    /* strtod reads the locale's decimal point: in a host process with LC_NUMERIC set to a
+     * decimal-comma locale it stops at '.'. A cell it does not read whole goes to the caller's
+     * locale-free parser. */
+    char *end = (char *)0;
+    *value = strtod(tmp, &end);
+    if (end != tmp + n) return -1;
     return 1;
 }
+
+/* The version of this file's functions and their signatures, checked by core/native.py: a
+ * build from another version of this file is not used (and named). */
+int32_t pdmp_abi_version(void) { return 2; }
 
 int64_t pdmp_parse_columns(const char *buf, int64_t len, char sep, const int64_t *fields,
                            int64_t nw, const int64_t *ints, int64_t max_rows, double *const *outs,

@@ -406,6 +406,16 @@ chunks are split too)."""
 _helper: list = []  # one worker thread, started on first use
 
 
+def _forget_helper() -> None:
+    """In a forked child the worker thread does not exist: start another on first use (a
+    submit to the parent's would wait forever)."""
+    _helper.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_helper)
+
+
 def _in_two(n: int, part: Callable[[int, int], None]) -> None:
     """``part(0, n)``, or for ``n >= _PARALLEL_KERNEL_ROWS`` its two halves at once (the second
     on a worker thread, the first here)."""
@@ -432,14 +442,38 @@ def _stride(a: np.ndarray) -> int:
     return a.strides[0] // 8 if a.ndim == 2 else 0
 
 
+ABI_VERSION = 2
+"""``pdmp_abi_version()`` of the ``_kernels.c`` these wrappers are written for."""
+
+
 @functools.cache
 def _load() -> Kernels | None:
     spec = importlib.util.find_spec("pdmp_cli._kernels")
     if spec is None or spec.origin is None:
         return None  # installed without a C compiler
     try:
-        return Kernels(ctypes.CDLL(spec.origin))
-    except (OSError, AttributeError):  # unloadable, or built from an older _kernels.c
+        lib = ctypes.CDLL(spec.origin)
+    except OSError:
+        return None  # unloadable here (another platform's build)
+    version = getattr(lib, "pdmp_abi_version", None)
+    if version is not None:
+        version.restype = ctypes.c_int32
+        version.argtypes = []
+    found = None if version is None else int(version())
+    if found != ABI_VERSION:
+        import warnings
+
+        warnings.warn(
+            f"the compiled kernels at {spec.origin} were built from another version of "
+            f"_kernels.c (version {found}, expected {ABI_VERSION}): running the reference code "
+            "(same results, slower); reinstall pdmp (pip install -e .) to rebuild them",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return None
+    try:
+        return Kernels(lib)
+    except AttributeError:  # a symbol missing despite the version: also a stale build
         return None
 
 

@@ -3,6 +3,10 @@ and pandas (what large files were read with before), on the same bytes."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
@@ -130,3 +134,91 @@ def test_a_large_file_with_a_row_of_another_width_is_refused_naming_the_line() -
         assert len(data) > tabular.SMALL_CSV_BYTES
         with pytest.raises(InputError, match=f"line 20001 has {fields} fields, the header 5"):
             tabular.read_samples("big.csv", data=data)
+
+
+def _decimal_comma_locale(tmp_path) -> dict | None:
+    """Environment for a process that can set a decimal-comma LC_NUMERIC (de_DE), built with
+    localedef into ``tmp_path``; None where the machine has no locale sources."""
+    import shutil
+
+    if shutil.which("localedef") is None or not Path("/usr/share/i18n/locales/de_DE").exists():
+        return None
+    built = subprocess.run(
+        ["localedef", "-i", "de_DE", "-f", "UTF-8", str(tmp_path / "de_DE.UTF-8")],
+        capture_output=True,
+        timeout=120,
+    )
+    if not (tmp_path / "de_DE.UTF-8").exists():
+        pytest.fail(f"localedef could not build de_DE.UTF-8: {built.stderr.decode()[:200]}")
+    return {**os.environ, "LOCPATH": str(tmp_path)}
+
+
+def test_a_decimal_comma_locale_in_the_host_process_changes_no_value(tmp_path) -> None:
+    """strtod reads the locale's decimal point: a host process with LC_NUMERIC=de_DE had 17-digit
+    cells read as their integer part. Every cell is read as Python's float() reads it."""
+    env = _decimal_comma_locale(tmp_path)
+    assert env is not None, "this machine kind has localedef and /usr/share/i18n (see env)"
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.uniform(0.009, 0.011, 50_000))
+    q = rng.normal(size=(50_000, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    rows = "".join(",".join(map(repr, row)) + "\n" for row in np.column_stack([t, q]).tolist())
+    (tmp_path / "long.csv").write_text("t,qw,qx,qy,qz\n" + rows)
+    code = (
+        "import locale, sys, numpy as np\n"
+        "locale.setlocale(locale.LC_NUMERIC, 'de_DE.UTF-8')\n"
+        "from pdmp_cli.io.tabular import read_samples\n"
+        "raw = read_samples(sys.argv[1])\n"
+        "np.save(sys.argv[2], np.column_stack([raw.t, raw.q_wxyz]))\n"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "long.csv"), str(tmp_path / "got.npy")],
+        env=env,
+        capture_output=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr.decode()
+    got = np.load(tmp_path / "got.npy")
+    np.testing.assert_array_equal(got, np.column_stack([t, q]))
+
+
+def test_a_forked_child_runs_the_two_thread_kernels(tmp_path) -> None:
+    """The row kernels' worker thread does not survive a fork: a child process (a
+    multiprocessing pool) computing 32,768+ rows hung; it starts its own."""
+    code = (
+        "import os, numpy as np\n"
+        "from pdmp_cli.core import native, quaternion as quat\n"
+        "assert native.kernels() is not None\n"
+        "q = quat.normalize(np.random.default_rng(0).normal(size=(70000, 4)))\n"
+        "quat.geodesic_distance(q, q[::-1])\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    quat.geodesic_distance(q, q[::-1]); os._exit(0)\n"
+        "_, status = os.waitpid(pid, 0)\n"
+        "raise SystemExit(os.waitstatus_to_exitcode(status))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120)
+    assert res.returncode == 0, res.stderr.decode()
+
+
+def test_a_stale_build_of_the_kernels_is_named_not_used(tmp_path) -> None:
+    """A library without the ABI version these wrappers expect (built from another _kernels.c)
+    is not used, and a warning names it and how to rebuild."""
+    src = tmp_path / "old.c"
+    src.write_text("int pdmp_unrelated(void) { return 1; }\n")
+    lib = tmp_path / "old.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(lib), str(src)], check=True, timeout=60)
+    code = (
+        "import importlib.util, warnings, sys\n"
+        "from pdmp_cli.core import native\n"
+        "spec = importlib.util.find_spec('pdmp_cli._kernels')\n"
+        "importlib.util.find_spec = lambda name, *a: type(spec)(name, None, origin=sys.argv[1])\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    assert native.kernels() is None\n"
+        "print(caught[0].message)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code, str(lib)], capture_output=True, timeout=60)
+    out = res.stdout.decode()
+    assert res.returncode == 0, res.stderr.decode()
+    assert "built from another version of _kernels.c" in out and "pip install -e ." in out
