@@ -148,6 +148,7 @@ def smoothed_cycle(
     n_basis: int,
     per_cycle: float,
     notes: list[Message],
+    weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, int]:
     """Fourier coefficients (2K + 1, d) of the cycle of samples ``y`` (n, d) at phases ``phi``
     and their ``K``: ``harmonics`` when given, else at most ``min(N / 2, (samples per cycle -
@@ -156,7 +157,7 @@ def smoothed_cycle(
     chosen = harmonics is None
     if chosen:
         harmonics = max(1, min(n_basis // 2, int((per_cycle - 1) // 2)))
-    gram, rhs, yy = fourier.normal_equations(phi, y, harmonics)
+    gram, rhs, yy = fourier.normal_equations(phi, y, harmonics, weights)
     if chosen:
         selected = fourier.select_harmonics(gram, rhs, yy, len(phi))
         if selected is not None and selected[0] < harmonics:
@@ -168,6 +169,16 @@ def smoothed_cycle(
             )
             harmonics = selected[0]
     return fourier.fit_selected(gram, rhs, harmonics), harmonics
+
+
+def time_weights(t_s: np.ndarray) -> np.ndarray:
+    """Each sample's share of the time it stands for (half the steps to its neighbours), mean 1:
+    samples bunched in time weigh no more, together, than the time they cover."""
+    steps = np.diff(t_s)
+    w = np.empty(len(t_s))
+    w[0], w[-1] = steps[0], steps[-1]
+    w[1:-1] = 0.5 * (steps[:-1] + steps[1:])
+    return w / w.mean()
 
 
 def own_samples(traj: Trajectory, part: Trajectory) -> Trajectory:
@@ -282,7 +293,8 @@ def build_profile(
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
         notes.append(Message(f"{option('force', True)}: {problem}"))
-    coef, harmonics = smoothed_cycle(phi, zeta, harmonics, n_basis, per_cycle, notes)
+    weights = None if is_uniform(demo.t_s) else time_weights(demo.t_s)
+    coef, harmonics = smoothed_cycle(phi, zeta, harmonics, n_basis, per_cycle, notes, weights)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
     profile = DemoProfile(

@@ -53,18 +53,22 @@ def design(phi: np.ndarray, harmonics: int) -> np.ndarray:
 
 
 def normal_equations(
-    phi: np.ndarray, y: np.ndarray, harmonics: int
+    phi: np.ndarray, y: np.ndarray, harmonics: int, weights: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """``A^T A`` (2K + 1, 2K + 1), ``A^T y`` (2K + 1, d) and ``sum y^2`` of the design ``A`` of
-    :func:`design`, accumulated in chunks so memory stays O(K^2) for any n."""
+    """``A^T W A`` (2K + 1, 2K + 1), ``A^T W y`` (2K + 1, d) and ``sum w y^2`` of the design
+    ``A`` of :func:`design` (``W`` the samples' ``weights``, mean 1; None: all 1), accumulated
+    in chunks so memory stays O(K^2) for any n."""
     m = 2 * harmonics + 1
     gram = np.zeros((m, m))
     rhs = np.zeros((m, y.shape[1]))
     for s in range(0, len(phi), _CHUNK):
         a = design(phi[s : s + _CHUNK], harmonics)
-        gram += a.T @ a
-        rhs += a.T @ y[s : s + _CHUNK]
-    return gram, rhs, float(np.sum(np.square(y)))
+        aw = a if weights is None else a * weights[s : s + _CHUNK, None]
+        gram += aw.T @ a
+        rhs += aw.T @ y[s : s + _CHUNK]
+    if weights is None:
+        return gram, rhs, float(np.sum(np.square(y)))
+    return gram, rhs, float(np.sum(weights[:, None] * np.square(y)))
 
 
 def fit(phi: np.ndarray, y: np.ndarray, harmonics: int) -> np.ndarray:

@@ -425,3 +425,29 @@ def test_the_stored_phase_0_state_is_on_the_limit_cycle(
     roll = model.rollout(n_samples=401, dt=motion.period_s / 400)
     assert float(quat.geodesic_distance(roll.q_wxyz[-1], model.q0_)) < bound
     np.testing.assert_allclose(roll.velocity[-1], model.velocity0_, rtol=0, atol=10 * bound)
+
+
+def test_bunched_stamps_weigh_the_time_they_cover() -> None:
+    """Samples bunched at some phases (a sensor that bursts) pull an unweighted least-squares
+    cycle toward those phases; weighed by the time each stands for, the fit is the one of
+    evenly spread samples."""
+    from pdmp_cli.core import fourier
+    from pdmp_cli.core.demo import time_weights
+
+    even = np.arange(0.0, 8.0, 0.01)
+    burst = np.arange(0.0, 8.0, 0.0025)
+    t = np.unique(np.concatenate([even, burst[np.mod(burst, 2.0) < 0.5]]).round(9))
+    phi = np.pi * t  # a 2 s cycle
+    y = (np.sin(phi) + 0.3 * np.sin(5.0 * phi))[:, None]  # more than the one harmonic fitted
+
+    def sine(weights):
+        gram, rhs, _ = fourier.normal_equations(phi, y, 1, weights)
+        return fourier.solve_normal(gram, rhs)[:, 0]
+
+    gram, rhs, _ = fourier.normal_equations(
+        np.pi * even, (np.sin(np.pi * even) + 0.3 * np.sin(5.0 * np.pi * even))[:, None], 1
+    )
+    spread = fourier.solve_normal(gram, rhs)[:, 0]
+    # Measured: 4e-5 weighted, 0.024 unweighted.
+    assert np.max(np.abs(sine(time_weights(t)) - spread)) < 1e-3
+    assert np.max(np.abs(sine(None) - spread)) > 0.01  # what the weights are for
