@@ -186,8 +186,10 @@ def main() -> None:
     # BLAS only adds thread start-up and, on a busy robot PC, contention. Set before numpy loads.
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _stop)
+    for name in ("SIGTERM", "SIGHUP"):  # (Windows has no SIGHUP)
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            signal.signal(sig, _stop)
     try:
         args = sys.argv[1:]
         only = args[0] if args and args[0] in COMMANDS else None

@@ -192,7 +192,7 @@ def _read_bounded(source: str, limit: int, what: str) -> bytes:
         )
 
     if source == "-":
-        data = stdin_bytes().read(limit + 1)
+        data = _read_upto(stdin_bytes(), limit + 1)
         if len(data) > limit:
             raise too_large(f"over {limit}")
         return data
@@ -212,12 +212,25 @@ def _read_bounded(source: str, limit: int, what: str) -> bytes:
         raise too_large(str(st.st_size))
     try:
         with open(source, "rb") as fh:
-            data = fh.read(limit + 1)
+            data = _read_upto(fh, limit + 1)
     except OSError as exc:
         raise InputError(f"{source}: cannot read: {exc.strerror}") from None
     if len(data) > limit:  # it grew while we looked
         raise too_large(f"over {limit}")
     return data
+
+
+def _read_upto(stream, most: int, piece: int = 1 << 22) -> bytes:
+    """At most ``most`` bytes of ``stream``, read in pieces: ``read(most)`` reserves ``most``
+    bytes at once, which a 4 GiB limit turns into a failure under a modest ``ulimit -v``."""
+    parts, got = [], 0
+    while got < most:
+        chunk = stream.read(min(piece, most - got))
+        if not chunk:
+            break
+        parts.append(chunk)
+        got += len(chunk)
+    return b"".join(parts)
 
 
 def looks_like_json(data: bytes) -> bool:

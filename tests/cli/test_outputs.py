@@ -359,3 +359,26 @@ def test_prefetched_pieces_come_in_order_with_errors_where_they_happen() -> None
     assert next(stream) == 0
     stream.close()  # an early stop ends the worker (no thread left behind)
     assert not [t for t in threading.enumerate() if t.name.startswith("pdmp-prefetch")]
+
+
+def test_reading_an_input_reserves_no_more_than_it_reads(tmp_path: Path) -> None:
+    """plot may read a 4 GiB input and an SPD fit 1 GiB: both reserved their limit at once
+    (read(limit + 1)) and died with a MemoryError under a modest ulimit -v."""
+    import shutil
+
+    from tests.cli.test_follow_cli import PDMP as CMD
+
+    model = tmp_path / "m.json"
+    demo = REPO / "sample_data" / "wiping.csv"
+    assert subprocess.run([*CMD, "fit", str(demo), "-o", str(model)], timeout=300).returncode == 0
+    shell = shutil.which("bash")
+    assert shell is not None
+    runs = {
+        "plot": [*CMD, "plot", str(model), "-o", str(tmp_path / "p.png")],
+        "spd": [*CMD, "fit", str(REPO / "sample_data" / "stiffness.csv"), "--method", "spd",
+                "-o", str(tmp_path / "s.json")],
+    }  # fmt: skip
+    for name, cmd in runs.items():
+        line = "ulimit -v 2500000; exec " + " ".join(f"'{c}'" for c in cmd)
+        res = subprocess.run([shell, "-c", line], capture_output=True, timeout=300)
+        assert res.returncode == 0, (name, res.stderr.decode())
