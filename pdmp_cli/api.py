@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, Literal
 
+from pdmp_cli.core.errors import option
 from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
@@ -72,8 +73,12 @@ def read_trajectory(
         ``p_xyz`` where the source has positions; ``source`` and ``sha256`` name where it came
         from (a model fitted on it records them).
     """
+    from pdmp_cli.core import validate
     from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
 
+    if time_unit is not None:
+        validate.choice(time_unit, ("s", "ms", "us", "ns"), "time_unit")
+    validate.choice(time, ("header", "log"), "time")
     opts = ReadOptions(
         topic=topic,
         frame=frame,
@@ -137,16 +142,30 @@ def fit(
     The fitted estimator (``RmpDmp`` or ``QpDmp``): ``.rollout(...)``, ``.period_``,
     ``.fit_report_`` (errors, notes), ...
     """
+    from pdmp_cli.core import validate
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.spd import SpdDemo
+
     spec = method_spec(method)
     estimator = spec.estimator_class()(**hyperparameters)
     estimator.resolved_hyperparameters()  # bad values are refused before any work
-    if segment not in ("auto", "all"):
-        raise ValueError(f"segment: expected 'auto' or 'all', got {segment!r}")
+    validate.choice(segment, ("auto", "all"), "segment")
+    validate.choice(phase, ("time", "oscillator"), "phase")
+    if isinstance(demo, list) and not demo:
+        raise InputError("demo: expected a demonstration, or a list of one or more")
+    profiles = demo if isinstance(demo, list) else [demo]
+    if all(isinstance(d, SpdDemo) for d in profiles) or method == "spd":
+        return _fit_profile(estimator, profiles, method, period=period, phase=phase)
+    if stiffness is not None and not isinstance(stiffness, SpdDemo):
+        raise InputError(
+            f"{option('stiffness')}: expected an SpdDemo (times and matrices, e.g. "
+            f"pdmp_cli.io.spd_table.read_spd), got {type(stiffness).__name__}"
+        )
     if isinstance(demo, list):
         demos = _distinct([_as_demo(d) for d in demo])
         if len(demos) > 1:
             if stiffness is not None:
-                raise ValueError("stiffness: carried by a model of one demonstration")
+                raise InputError(f"{option('stiffness')}: carried by a model of one demonstration")
             return _fit_several(estimator, demos, period, phase, force, position, segment)
         demo = demos[0]
     traj = _as_demo(demo)
@@ -155,8 +174,6 @@ def fit(
         from pdmp_cli.core.phase import sample_phase as oscillator
 
         sample_phase, period = oscillator(traj, period)
-    elif phase != "time":
-        raise ValueError(f"phase: expected 'time' or 'oscillator', got {phase!r}")
     return estimator.fit(
         traj,
         period=period,
@@ -166,6 +183,33 @@ def fit(
         segment=segment == "auto",
         stiffness=stiffness,
     )
+
+
+def _fit_profile(estimator, profiles: list, method: str, *, period, phase):
+    """``method="spd"`` on SPD demonstrations (:class:`~pdmp_cli.core.spd.SpdDemo`), as
+    ``pdmp fit --method spd`` fits them; any other pairing of method and data is refused."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.spd import SpdDemo, sample_phase
+
+    if method != "spd":
+        raise InputError(
+            f"{option('method', method)} fits orientations; an SpdDemo is a matrix profile: "
+            f"give {option('method', 'spd')}"
+        )
+    if not all(isinstance(d, SpdDemo) for d in profiles):
+        raise InputError(
+            f"{option('method', 'spd')} fits SPD profiles (SpdDemo: times and matrices, e.g. "
+            "from pdmp_cli.io.spd_table.read_spd), not orientation trajectories"
+        )
+    if phase == "oscillator":
+        if len(profiles) > 1:
+            raise InputError(
+                f"{option('phase', 'oscillator')} follows one demonstration's drift; several are "
+                "phased by their own periods"
+            )
+        phases, settled = sample_phase(profiles[0], period)
+        return estimator.fit(profiles[0], period=settled, phase=phases)
+    return estimator.fit(profiles[0] if len(profiles) == 1 else profiles, period=period)
 
 
 def _distinct(demos: list[Trajectory]) -> list[Trajectory]:
@@ -207,7 +251,7 @@ def _fit_several(
 ) -> PeriodicQuaternionDmp:
     """Fit one model on several demonstrations (see :func:`fit`)."""
     from pdmp_cli.core.combine import combine_demonstrations
-    from pdmp_cli.core.errors import InputError, Message, option
+    from pdmp_cli.core.errors import InputError, Message
 
     if phase != "time":
         raise InputError(

@@ -4,6 +4,7 @@ commands give the same model, and ``import pdmp_cli`` stays light."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -177,5 +178,57 @@ def test_spd_profiles_through_the_public_api(tmp_path: Path) -> None:
     loaded = pdmp.load_model(tmp_path / "m.json")
     roll = loaded.rollout(cycles=1)
     np.testing.assert_array_equal(roll.stiffness.k, model.rollout(cycles=1).stiffness.k)
-    with pytest.raises(ValueError, match="carried by a model of one demonstration"):
+    from pdmp_cli.core.errors import InputError
+
+    with pytest.raises(InputError, match="carried by a model of one demonstration"):
         pdmp.fit([(t, motion.q_wxyz(t))] * 2, period=2.0, stiffness=profile)
+
+
+def _model_and_motion():
+    motion = synthetic.wiping(period_s=2.0)
+    t = np.arange(400) / 200.0
+    return pdmp.fit((t, motion.q_wxyz(t))), (t, motion.q_wxyz(t))
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda m, d: pdmp.fit([]), "expected a demonstration"),
+        (lambda m, d: pdmp.fit(d, segment="none"), "expected one of 'auto', 'all'"),
+        (lambda m, d: pdmp.fit(d, phase="clock"), "expected one of 'time', 'oscillator'"),
+        (lambda m, d: pdmp.fit(d, stiffness=np.eye(3)), "expected an SpdDemo"),
+        (lambda m, d: pdmp.fit(d, method="spd"), "fits SPD profiles"),
+        (
+            lambda m, d: pdmp.read_trajectory(REPO / "sample_data" / "wiping.csv", time_unit="min"),
+            "'s', 'ms', 'us', 'ns'",
+        ),
+        (lambda m, d: m.rollout(start=[1, 0, 0]), "start=...: expected a unit quaternion"),
+        (lambda m, d: m.rollout(start=[2, 0, 0, 0]), "got norm 2"),
+        (lambda m, d: m.rollout(start_velocity=[1, 0]), "expected 3 finite numbers"),
+        (lambda m, d: m.rollout(start_sample=10**30), "expected 0 to 2^53 samples"),
+        (lambda m, d: m.rollout(goal=[0, 0, 0, 0]), "goal=...: expected a unit quaternion"),
+        (lambda m, d: m.rollout(goal=[2, 0, 0, 0]), "got norm 2"),
+        (lambda m, d: m.rollout_many([[np.nan, 0, 0, 0]], n_samples=8, dt=0.01), "row 0"),
+    ],
+)
+def test_the_api_refuses_what_the_cli_refuses(call, message: str) -> None:
+    """Each of these raised a bare ValueError, IndexError, KeyError, AttributeError or
+    OverflowError, or returned zero or norm-2 quaternions, or NaN rollouts."""
+    from pdmp_cli.core.errors import InputError
+
+    model, demo = _model_and_motion()
+    with pytest.raises(InputError, match=re.escape(message)):
+        call(model, demo)
+
+
+def test_an_spd_profile_fits_through_the_api() -> None:
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.spd import SpdDemo
+
+    t = np.arange(600) / 100.0
+    profile = SpdDemo(t, synthetic.stiffness(period_s=2.0).k(t))
+    model = pdmp.fit(profile, method="spd")
+    assert model.period_ == pytest.approx(2.0, rel=1e-6)
+    assert pdmp.fit([profile, profile], method="spd").period_ == pytest.approx(2.0, rel=1e-6)
+    with pytest.raises(InputError, match="give method='spd'"):
+        pdmp.fit(profile)

@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core import validate
 from pdmp_cli.core.basis import forcing as basis_forcing
 from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
 from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
@@ -362,8 +363,15 @@ class PeriodicQuaternionDmp(Estimator):
             rotated by ``goal``); only for a rollout from sample 0 (``rollout_stream`` carries
             it across pieces).
         """
-        if start_sample < 0:
-            raise InputError(f"start sample: expected >= 0, got {start_sample}")
+        start_sample = validate.sample_index(start_sample)
+        start = None if start is None else validate.unit_quaternion(start, "start")
+        if start_velocity is not None:
+            start_velocity = validate.vector(start_velocity, 3, "start_velocity")
+        goal = None if goal is None else validate.unit_quaternion(goal, "goal")
+        if start_position is not None:
+            start_position = validate.vector(start_position, 3, "start_position")
+        if start_p_velocity is not None:
+            start_p_velocity = validate.vector(start_p_velocity, 3, "start_p_velocity")
         spec = self._request(
             n_samples, dt, cycles, duration, rate, frequency_scale, amplitude, start_sample
         )
@@ -558,9 +566,15 @@ class PeriodicQuaternionDmp(Estimator):
         Other parameters as for :meth:`rollout`; each start velocity is the phase-0 velocity.
         """
         spec = self._request(n_samples, dt, None, None, None, frequency_scale, amplitude)
-        starts_q = np.asarray(starts_q, dtype=float).reshape(-1, 4)
+        starts_q = validate.quaternion_rows(starts_q, "starts")
+        goal = None if goal is None else validate.unit_quaternion(goal, "goal")
         if starts_p is not None:
-            starts_p = np.asarray(starts_p, dtype=float).reshape(-1, 3)
+            starts_p = np.asarray(starts_p, dtype=float)
+            if starts_p.shape != (len(starts_q), 3) or not np.all(np.isfinite(starts_p)):
+                raise InputError(
+                    f"{option('starts')}: expected one finite start position x,y,z a start "
+                    f"orientation ({len(starts_q)} x 3), got shape {starts_p.shape}"
+                )
         batched = self._rollout_batch(starts_q, spec, goal)
         out = []
         for r in range(len(starts_q)):

@@ -121,7 +121,9 @@ def test_too_little_rhythm_is_not_cropped() -> None:
 
 def test_segment_option_is_checked() -> None:
     _, t, q, _ = recording()
-    with pytest.raises(ValueError, match="segment: expected 'auto' or 'all'"):
+    from pdmp_cli.core.errors import InputError
+
+    with pytest.raises(InputError, match=r"segment=\.\.\.: expected one of 'auto', 'all'"):
         fit((t, q), segment="some")
 
 
