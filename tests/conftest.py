@@ -48,3 +48,10 @@ def real_data() -> Path:
     if not REAL_DATA.is_dir():
         pytest.skip(f"real recordings not found at {REAL_DATA} (set PDMP_REAL_DATA)")
     return REAL_DATA
+
+
+def documents() -> str:
+    """The README and every page of docs/, one text: where the tests find the blocks and tables
+    the documentation holds (generated tables, the ROS examples), wherever they live."""
+    pages = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+    return "\n".join(page.read_text() for page in pages)

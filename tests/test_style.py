@@ -20,7 +20,11 @@ def test_ruff_check_passes() -> None:
 
 def test_the_code_cites_the_projects_own_equations_document() -> None:
     assert (REPO / "docs" / "equations.md").is_file()
-    for path in [*(REPO / "pdmp_cli").rglob("*.py"), REPO / "README.md"]:
+    for path in [
+        *(REPO / "pdmp_cli").rglob("*.py"),
+        REPO / "README.md",
+        *(REPO / "docs").glob("*.md"),
+    ]:
         assert "MATH.md" not in path.read_text(), path
 
 

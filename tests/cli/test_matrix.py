@@ -603,14 +603,16 @@ def collect_messages(tmp_root: Path) -> dict[str, str]:
 
 
 def test_readme_table_is_current() -> None:
-    readme = (REPO / "README.md").read_text()
+    from tests.conftest import documents
+
+    readme = documents()
     block = readme.split("<!-- refusals:start -->")[1].split("<!-- refusals:end -->")[0]
     got = [tuple(c.strip() for c in row.split("|")[1:4]) for row in block.strip().splitlines()[2:]]
     expected = [
         tuple(c.strip() for c in row.split("|")[1:4])
         for row in render_table({c[0]: "" for c in CASES}).splitlines()[2:]
     ]
-    assert got == expected, "rerun: python tests/cli/test_matrix.py, paste into README.md"
+    assert got == expected, "rerun: python tests/cli/test_matrix.py, paste into docs/recordings.md"
 
 
 if __name__ == "__main__":  # print the README table

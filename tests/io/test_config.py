@@ -70,7 +70,9 @@ def test_bad_configs_name_the_key(tmp_path: Path, text: str, match: str) -> None
 
 
 def test_readme_option_table_is_generated_from_the_schema() -> None:
-    readme = (REPO / "README.md").read_text()
+    from tests.conftest import documents
+
+    readme = documents()
     block = readme.split("<!-- fit-options:start -->\n")[1].split("<!-- fit-options:end -->")[0]
     assert block == options_markdown(), "rerun: python -m pdmp_cli.io.config --markdown"
 

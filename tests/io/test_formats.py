@@ -128,6 +128,8 @@ def test_format_choices_come_from_the_reader_table() -> None:
 
 
 def test_readme_format_tables_are_generated() -> None:
-    readme = (REPO / "README.md").read_text()
+    from tests.conftest import documents
+
+    readme = documents()
     block = readme.split("<!-- formats:start -->\n")[1].split("<!-- formats:end -->")[0]
     assert block == formats_markdown()

@@ -239,9 +239,10 @@ def test_msg_type_on_a_recording_is_refused(tmp_path: Path) -> None:
 
 
 def _readme_example(name: str) -> str:
-    from tests.conftest import REPO
 
-    text = (REPO / "README.md").read_text()
+    from tests.conftest import documents
+
+    text = documents()
     block = text.split(f"<!-- ros-example:{name} -->\n```\n", 1)[1]
     return block.split("\n```", 1)[0].strip()
 
