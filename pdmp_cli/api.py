@@ -162,12 +162,30 @@ def fit(
             f"pdmp_cli.io.spd_table.read_spd), got {type(stiffness).__name__}"
         )
     if isinstance(demo, list):
-        demos = _distinct([_as_demo(d) for d in demo])
+        given = [_as_demo(d) for d in demo]
+        demos = _distinct(given)
         if len(demos) > 1:
             if stiffness is not None:
                 raise InputError(f"{option('stiffness')}: carried by a model of one demonstration")
-            return _fit_several(estimator, demos, period, phase, force, position, segment)
+            model = _fit_several(estimator, demos, period, phase, force, position, segment)
+            return _listing(model, given)
+        if len(given) > 1:  # copies of one: fitted as it, every input listed
+            return _listing(
+                _fit_one(estimator, demos[0], period, phase, force, position, segment, stiffness),
+                given,
+            )
         demo = demos[0]
+    return _fit_one(estimator, demo, period, phase, force, position, segment, stiffness)
+
+
+def _listing(model: PeriodicQuaternionDmp, given: list[Trajectory]) -> PeriodicQuaternionDmp:
+    """``model`` with every demonstration it was given in its provenance, copies included."""
+    model.inputs_ = [(d.source, d.sha256, len(d)) for d in given]
+    return model
+
+
+def _fit_one(estimator, demo, period, phase, force, position, segment, stiffness):
+    """One demonstration's fit (see :func:`fit`)."""
     traj = _as_demo(demo)
     sample_phase = None
     if phase == "oscillator":
@@ -288,6 +306,8 @@ def _fit_several(
             )
         )
     estimator.fit_report_.period_source = combined.source
+    estimator.fit_report_.duration_s = combined.duration_s
+    estimator.fit_report_.cycles = combined.cycles
     estimator.inputs_ = combined.inputs
     return estimator
 

@@ -111,7 +111,8 @@ With --learn there is no model: the adaptive oscillator (K, M, eta) runs on the 
 comes at once when it is found, within 120 s of input, or the input is refused); the cycle is
 learned as a function of its phase and the weights by recursive least squares with forgetting
 (lambda per 1/200 of a period, at any input rate), sample by sample (the paper's online learning).
-The output rows are the model as learned so far, never faster than the learned cycle or the input.
+The output rows are the model as learned so far, never faster than the learned cycle or the input
+(locked is 0 on every row: there is no fitted model to be in step with).
 --save-model writes the learned model (at the end, or every --checkpoint seconds of data).
 
 Examples:
@@ -224,7 +225,12 @@ def follow_command(
         else:
             follower = OnlineLearner(learning["period"], method, **gains, **hyper)
         pose = False
-        period_of = lambda: follower.learned_period_s  # noqa: E731
+        # (No period, no gap, while the first cycles are held to find one.)
+        period_of = lambda: (  # noqa: E731
+            follower.learned_period_s
+            if getattr(follower, "learner", True) is not None
+            else float("inf")
+        )
     else:
         from pdmp_cli.core.follow import Follower
 
@@ -570,6 +576,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.follow import MAX_STEP_S, NORM_TOLERANCE
     from pdmp_cli.io.linestream import seconds_between
+    from pdmp_cli.io.tabular import likely_unit
 
     origin = None
     last = -math.inf
@@ -623,6 +630,17 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
                     f"it (the next, {where.rsplit(': ', 1)[-1]}, is at {t!r} s)",
                 )
                 held = None
+            if (
+                stats.rows == 1
+                and not checked_unit
+                and isinstance(t_raw, float)
+                and t - last > MAX_STEP_S
+            ):
+                raise InputError(
+                    f"{where}: the first two rows are {t - last:.6g} s apart: the times are not "
+                    f"seconds; say their unit with --time-unit {likely_unit(t - last)} (or a "
+                    "header such as t_ns)"
+                )
             problem = _row_problem(t, q, last, MAX_STEP_S, NORM_TOLERANCE)
         if problem is not None:
             bad(where, problem)
@@ -640,7 +658,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
             if isinstance(t_raw, float) and t - last >= 0.5:
                 output.info(
                     f"read the times as seconds: rows {t - last:.6g} s apart; if they are "
-                    "milliseconds (or us, ns), pass --time-unit ms"
+                    f"another unit, pass --time-unit {likely_unit(t - last)}"
                 )
         if stats.rows and t - last > max(SUSPECT_CYCLES * period_of(), SUSPECT_S):
             held = (where, t, q)

@@ -54,6 +54,7 @@ class Combined:
     source : str, "estimated" or "given"
     inputs : list of (name, sha256, samples) per demonstration
     harmonics : the order to fit them at (see :func:`combine_demonstrations`), or None
+    duration_s, cycles : what the demonstrations span together (seconds, whole cycles each)
     """
 
     traj: Trajectory
@@ -64,6 +65,8 @@ class Combined:
     source: str
     inputs: list[tuple[str, str, int]]
     harmonics: int | None = None
+    duration_s: float | None = None
+    cycles: int | None = None
 
 
 def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
@@ -102,11 +105,16 @@ def stitched_phases(phases: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def combined_period(
-    names: list[str], samples: list[int], periods: list[float], shifts: list[float]
+    names: list[str],
+    samples: list[int],
+    periods: list[float],
+    shifts: list[float],
+    weights: list[float] | None = None,
 ) -> tuple[float, Message]:
-    """The period a combined model replays (the sample-weighted mean of the demonstrations')
-    and the note that says how each was combined."""
-    weights = np.array(samples, dtype=float)
+    """The period a combined model replays (the mean of the demonstrations', weighted by
+    ``weights``: their spans; else their samples) and the note that says how each was
+    combined."""
+    weights = np.array(samples if weights is None else weights, dtype=float)
     model_period = float(np.sum(weights * np.array(periods)) / np.sum(weights))
     note = Message(
         f"combined {len(names)} demonstrations ("
@@ -203,8 +211,7 @@ def combine_demonstrations(
     ]
     from pdmp_cli.core.demo import own_samples
 
-    step = min(p.median_step_s for p in parts)
-    pieces_q, pieces_p, own, orders = [], [], [], []
+    pieces_q, pieces_p, own, orders, spans = [], [], [], [], []
     for demo, part, T, shift in zip(demos, parts, periods, shifts, strict=True):
         # Each demonstration's own samples at the phases of their own stamps: no slerp between
         # jittered stamps, and no interpolated samples from a slower demonstration (alike
@@ -214,6 +221,7 @@ def combine_demonstrations(
             samples = replace(samples, q_wxyz=-samples.q_wxyz)
         phase = 2.0 * np.pi * samples.t_s / T - shift  # its phase psi is the first one's psi - s
         own.append(phase)
+        spans.append(samples.duration_s + samples.median_step_s)
         pieces_q.append(samples.q_wxyz)
         pieces_p.append(samples.p_xyz)
         if max_harmonics is not None:
@@ -227,11 +235,14 @@ def combine_demonstrations(
     elif any(p is not None for p in pieces_p):
         notes.append("not every demonstration has positions: the model is orientation-only")
     names = [d.source or f"#{i + 1}" for i, d in enumerate(demos)]
-    model_period, note = combined_period(names, [len(x) for x in phases], periods, shifts)
+    model_period, note = combined_period(
+        names, [len(x) for x in phases], periods, shifts, weights=spans
+    )
     notes.append(note)
-    n = len(q)
     combined = Trajectory(
-        t_s=np.arange(n) * step,
+        # Uniform, so that nothing resamples them: the times only order the samples, the
+        # phases carry the motion (``duration_s`` and ``cycles`` say what they span).
+        t_s=np.arange(len(q)) * min(p.median_step_s for p in parts),
         q_wxyz=q,
         notes=[n for d in demos for n in d.notes] + notes,
         p_xyz=p_all,
@@ -240,6 +251,8 @@ def combine_demonstrations(
     )
     return Combined(
         harmonics=max(orders) if orders else None,
+        duration_s=float(sum(spans)),
+        cycles=int(sum(max(1, round(span / T)) for span, T in zip(spans, periods, strict=True))),
         traj=combined,
         phase=np.concatenate(phases),
         period_s=model_period,

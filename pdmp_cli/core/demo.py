@@ -293,7 +293,9 @@ def build_profile(
         if not force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
         notes.append(Message(f"{option('force', True)}: {problem}"))
-    weights = None if is_uniform(demo.t_s) else time_weights(demo.t_s)
+    # One record's samples weigh the time they cover; given phases (several records combined,
+    # the oscillator's) keep one weight a sample: each record's noise is its own.
+    weights = None if phase is not None or is_uniform(demo.t_s) else time_weights(demo.t_s)
     coef, harmonics = smoothed_cycle(phi, zeta, harmonics, n_basis, per_cycle, notes, weights)
     m = max(16 * n_basis, 1024)
     grid = 2.0 * np.pi * np.arange(m) / m
@@ -345,31 +347,83 @@ def keep_steady(demo: Trajectory, period_s: float) -> tuple[Trajectory, Message 
     if window is None:
         return demo, None
     kept, start, end = _crop_window(demo, window.start_s, window.end_s)
+    return kept, _kept_note(demo, start, end, window.cycles, period_s)
+
+
+def _kept_note(demo: Trajectory, start: float, end: float, cycles: float, period_s: float):
     rec = demo.start_s + demo.t_s
     first, last = float(rec[0]), float(rec[-1])
     left = [f"{a:.10g}-{b:.10g} s" for a, b in ((first, start), (end, last)) if b - a > 1e-9]
-    note = Message(
+    return Message(
         f"kept the steady rhythmic part, {start:.10g}-{end:.10g} s of the recording "
-        f"({window.cycles:.1f} cycles at {period_s:.4g} s); {' and '.join(left)} did not repeat "
+        f"({cycles:.1f} cycles at {period_s:.6g} s); {' and '.join(left)} did not repeat "
         f"at the period or did not move: {option('start', start)} {option('end', end)} "
         f"chooses a window yourself, {option('segment', 'all')} fits everything"
     )
-    return kept, note
+
+
+SETTLE_SLACK = 0.002
+"""A part re-cut at its own period is kept when its confidence is at most this much lower."""
+
+
+def _settled(
+    demo: Trajectory, kept: Trajectory, choice: PeriodChoice
+) -> tuple[Trajectory, PeriodChoice, float, float]:
+    """The part re-cut at the period estimated on it, with its recording-time bounds: the
+    rhythmic segment of ``demo`` at ``choice.period_s`` that overlaps ``kept`` most (a window
+    found at another period takes a few samples of head or tail), then trimmed of a head or
+    tail judged on the part alone (on the record's scale a still stretch beside the rhythm can
+    pass for it). Each step is kept only when the part repeats as clearly."""
+    from pdmp_cli.core.segment import rhythmic_segments
+
+    def clearer(part: Trajectory, than: PeriodChoice) -> PeriodChoice | None:
+        try:
+            again = resolve_period(part)
+        except InputError:
+            return None
+        clear = (again.confidence or 0.0) >= (than.confidence or 0.0) - SETTLE_SLACK
+        return again if again.source == "estimated" and clear else None
+
+    start, end = kept.start_s, kept.start_s + kept.duration_s
+    lo, hi = start - demo.start_s, end - demo.start_s
+    segments = rhythmic_segments(demo.t_s, demo.q_wxyz, choice.period_s)
+    best = max(segments, key=lambda g: min(g.end_s, hi) - max(g.start_s, lo), default=None)
+    overlap = 0.0 if best is None else min(best.end_s, hi) - max(best.start_s, lo)
+    if (
+        best is not None
+        and overlap > 0
+        and (abs(best.start_s - lo) > 1e-9 or abs(best.end_s - hi) > 1e-9)
+    ):
+        part, a, b = _crop_window(demo, best.start_s, best.end_s)
+        again = clearer(part, choice)
+        if again is not None:
+            kept, choice, start, end = part, again, a, b
+    trimmed, note = keep_steady(kept, choice.period_s)
+    if note is not None:
+        closer = clearer(trimmed, choice)
+        if closer is not None:
+            kept, choice = trimmed, closer
+            start, end = kept.start_s, kept.start_s + kept.duration_s
+    return kept, choice, start, end
 
 
 def steady_part(
     demo: Trajectory, choice: PeriodChoice
 ) -> tuple[Trajectory, Message | None, PeriodChoice]:
-    """The part of a demonstration a fit at an estimated period keeps (:func:`keep_steady`),
-    the note saying so, and the period rule's answer on that part (the whole record's when the
-    part alone has no clear period). ``pdmp phase`` reports the same window and period."""
+    """The part of a demonstration a fit at an estimated period keeps (:func:`keep_steady`,
+    then :func:`_settled` at the period estimated on it), the note saying so with that period,
+    and the period rule's answer on that part (the whole record's when the part alone has no
+    clear period). ``pdmp phase`` reports the same window and period."""
     kept, note = keep_steady(demo, choice.period_s)
     if note is None:
         return demo, None, choice
     try:
         choice = resolve_period(kept)
     except InputError:
-        pass
+        return kept, note, choice
+    if choice.source == "estimated":
+        kept, choice, start, end = _settled(demo, kept, choice)
+        note = _kept_note(demo, start, end, (end - start) / choice.period_s, choice.period_s)
     return kept, note, choice
 
 
@@ -381,6 +435,9 @@ SEARCH_SAMPLES = 20000
 
 SEARCH_AGREEMENT = 0.03
 """Windows whose periods agree within this fraction are one rhythm."""
+
+SEARCH_SLACK = 0.01
+"""Of the parts the search finds, the longest of those within this of the clearest is fitted."""
 
 SEARCH_AROUND = (0.91, 0.94, 0.97, 1.0, 1.03, 1.06, 1.09)
 """Multiples of the whole record's weak estimate that the search also tries (a still head or a
@@ -487,23 +544,11 @@ def _searched_part(
         return None
     clearest = max(p[0] for p in parts)
     _, _, kept, start, end, choice = max(
-        (p for p in parts if p[0] >= clearest - 0.05), key=lambda p: p[1]
+        (p for p in parts if p[0] >= clearest - SEARCH_SLACK), key=lambda p: p[1]
     )
-    # The segment found at a candidate period may keep a little head or tail: trimmed at its
-    # own period, when that stays as clear.
-    trimmed, trim_note = keep_steady(kept, choice.period_s)
-    if trim_note is not None:
-        try:
-            again = resolve_period(trimmed)
-        except InputError:
-            again = None
-        if (
-            again is not None
-            and again.source == "estimated"
-            and again.confidence >= CLEAR_CONFIDENCE
-        ):
-            kept, choice = trimmed, again
-            start, end = kept.start_s, kept.start_s + kept.duration_s
+    # The segment found at a candidate period may keep a little head or tail: cut again at
+    # the period estimated on it.
+    kept, choice, start, end = _settled(demo, kept, choice)
     if whole is not None:
         why = (
             f"the whole record repeats only at autocorrelation {whole.confidence:.2f} (at "

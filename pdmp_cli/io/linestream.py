@@ -16,7 +16,13 @@ from typing import BinaryIO
 import numpy as np
 
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.io.tabular import TIME_UNITS, csv_plan, echo_layout_for, guess_time_unit
+from pdmp_cli.io.tabular import (
+    TIME_UNITS,
+    WRAPPING_TICKS,
+    csv_plan,
+    echo_layout_for,
+    guess_time_unit,
+)
 
 NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1, "100us": 10**5}
 """Nanoseconds per unit of an integer stamp (seconds stay floats, as the file reader keeps them)."""
@@ -125,6 +131,7 @@ def _csv_rows(
     want = plan.n_fields
     nan4 = (float("nan"),) * 4
     unit = plan.time_unit
+    wraps, last_tick = 0, None  # a wrapping tick counter's turns so far
     for n, raw in itertools.chain(first, lines):
         if not raw.strip():
             continue
@@ -157,7 +164,15 @@ def _csv_rows(
         t: float | int
         try:
             if is_int and unit not in (None, "s"):
-                t = int(cell) * NS_PER[unit]
+                tick = int(cell)
+                if unit in WRAPPING_TICKS:  # the file reader's unwrapping, a row at a time
+                    if last_tick is not None and tick + wraps - last_tick < -(
+                        WRAPPING_TICKS[unit] // 2
+                    ):
+                        wraps += WRAPPING_TICKS[unit]
+                    tick += wraps
+                    last_tick = tick
+                t = tick * NS_PER[unit]
             else:
                 t = number(cell) * TIME_UNITS[unit or "s"] if cell else float("nan")
         except ValueError:

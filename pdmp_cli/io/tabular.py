@@ -13,6 +13,7 @@ from __future__ import annotations
 import codecs
 import hashlib
 import io
+import math
 import os
 import re
 import stat
@@ -66,6 +67,22 @@ TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9, "1
 """Seconds per unit of a time column (``100us``: the 10 kHz ticks of Xsens' SampleTimeFine)."""
 
 _TICK_COLUMNS = {"sampletimefine": "100us"}
+
+WRAPPING_TICKS = {"100us": 1 << 32}
+"""Tick counters that wrap around (SampleTimeFine is a 32-bit count: every 4.97 days)."""
+
+
+def unwrapped(ticks: np.ndarray, modulus: int) -> np.ndarray:
+    """A wrapping counter made monotonic: ``modulus`` added after each fall of more than half of
+    it (a small step back stays one, refused later as such)."""
+    if len(ticks) < 2:
+        return ticks
+    falls = np.diff(ticks) < -(modulus // 2)
+    if not np.any(falls):
+        return ticks
+    return ticks + np.int64(modulus) * np.concatenate([[0], np.cumsum(falls)])
+
+
 """Time columns whose name fixes their unit: Xsens MT Manager exports count SampleTimeFine in
 ticks of 100 us (its documented 10 kHz clock)."""
 _UNIT_NAMES = {
@@ -280,6 +297,13 @@ def _is_time_name(name: str) -> bool:
         or name in _TICK_COLUMNS
         or (base in _TIME_BASES and suffix in _UNIT_NAMES)
     )
+
+
+def likely_unit(step: float) -> str:
+    """The unit (``ms``, ``us``, ``ns``) that makes a step of ``step`` "seconds" a sensor's
+    (1 kHz to 0.1 Hz, nearest 10 ms), for a hint: a step of 1e7 is 10 ms in ns."""
+    units = {"ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+    return min(units, key=lambda u: abs(math.log10(max(step * units[u], 1e-300)) + 2.0))
 
 
 def epoch_unit(median: float) -> str | None:
@@ -800,7 +824,7 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
         return (
             Message(
                 f"read column {plan.t_col!r} as seconds: samples {step:.6g} s apart; if the "
-                f"times are milliseconds (or us, ns), pass {option('time_unit', 'ms')}"
+                f"times are another unit, pass {option('time_unit', likely_unit(step))}"
             ),
         )
     return ()
@@ -876,7 +900,10 @@ class _CsvPlan:
         integral = t_num.dtype.kind in "iu"
         unit = unit or self.unit_of(t_num)
         if integral and unit != "s":
-            t = np.asarray(t_num, dtype=np.int64) * np.int64(round(TIME_UNITS[unit] * 1e9))
+            ticks = np.asarray(t_num, dtype=np.int64)
+            if unit in WRAPPING_TICKS:
+                ticks = unwrapped(ticks, WRAPPING_TICKS[unit])
+            t = ticks * np.int64(round(TIME_UNITS[unit] * 1e9))
         else:
             t = np.asarray(t_num, dtype=float) * TIME_UNITS[unit]
         p = None
@@ -1340,8 +1367,12 @@ class _Replay(io.RawIOBase):
         while not self._ready:
             chunk = self._stream.read(1 << 16)
             if not chunk:
-                # The end: what is held is trailing whitespace; keep one line break.
-                out, self._held = (b"\n" if self._held else b""), b""
+                # The end: what is held is trailing whitespace; keep the last row's own
+                # (its trailing separators, up to its line break) and one line break.
+                held = self._held
+                row_end = held.find(b"\n")
+                own = held if row_end < 0 else held[:row_end].rstrip(b"\r")
+                out, self._held = (own + b"\n" if held else b""), b""
                 self._ready = out
                 if not out:
                     return 0
@@ -1410,7 +1441,14 @@ def _without_trailing_space(data: bytes) -> bytes:
     end = _content_end(data)
     if data[end:] in (b"", b"\n", b"\r\n", b"\r"):
         return data
-    return data[:end]
+    # Only blank lines go: the last row keeps its own trailing separators (a tab-separated
+    # export whose every row ends in a tab has as many fields in its last row as in the others).
+    row_end = data.find(b"\n", end)
+    if row_end < 0:
+        return data
+    if data[row_end - 1 : row_end] == b"\r":
+        row_end -= 1
+    return data[:row_end]
 
 
 def _content_end(data: bytes) -> int:

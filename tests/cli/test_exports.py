@@ -116,3 +116,36 @@ def test_a_motive_export_of_two_bodies_is_refused_in_one_line(tmp_path: Path) ->
     err = res.stderr.decode()
     assert res.returncode == 3 and err.count("\n") == 1 and "duplicate column names" in err
     assert "export one per file" in err and "--columns" not in err
+
+
+def test_an_xsens_counter_that_wraps_is_unwrapped(tmp_path: Path) -> None:
+    """SampleTimeFine is a 32-bit count of 100 us ticks: it wraps every 4.97 days."""
+    demo = xsens(tmp_path / "wrap.txt")
+    lines = demo.read_text().splitlines()
+    for i in range(6, len(lines)):
+        cells = lines[i].split("\t")
+        cells[1] = str((2**32 - 5000 + (i - 6) * 100) % 2**32)
+        lines[i] = "\t".join(cells)
+    demo.write_text("\n".join(lines) + "\n")
+    shown = run("inspect", str(demo)).stdout.decode()
+    assert "1000 samples, 9.99 s" in shown and "not after" not in shown
+    model = tmp_path / "m.json"
+    assert run("fit", str(demo), "-o", str(model)).returncode == 0
+    piped = run("follow", str(model), stdin=demo.read_bytes())
+    assert piped.returncode == 0 and piped.stdout == run("follow", str(model), str(demo)).stdout
+
+
+def test_rows_that_end_in_a_separator_keep_their_last_field(tmp_path: Path) -> None:
+    """A tab-separated export whose every row ends in a tab: its last row had one field less
+    (the file's trailing tab was taken for trailing space) and was refused."""
+    for rows in (1000, 60_000):
+        t = np.arange(rows) / RATE
+        q = synthetic.wiping(period_s=2.0).q_wxyz(t)
+        body = "".join(
+            "\t".join(f"{v:.9f}" for v in [a, *b]) + "\t\n" for a, b in zip(t, q, strict=True)
+        )
+        demo = tmp_path / f"tabs{rows}.tsv"
+        demo.write_text("t\tqw\tqx\tqy\tqz\t\n" + body + "\n")
+        res = run("fit", str(demo), "-o", str(tmp_path / "m.json"))
+        assert res.returncode == 0, res.stderr.decode()
+        assert f"{rows} samples".encode() in res.stderr

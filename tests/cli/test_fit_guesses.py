@@ -90,6 +90,8 @@ def test_a_copy_of_a_demonstration_counts_once(tmp_path: Path) -> None:
     assert one.returncode == 0
     a, ab = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "ab.json"))
     assert ab["state"] == a["state"]
+    listed = [i["input"] for i in ab["provenance"]["inputs"]]
+    assert listed == [str(first), str(tmp_path / "copy.csv")]  # the copy is on record
 
 
 def _wiping_lines() -> list[str]:
@@ -139,3 +141,14 @@ def test_a_number_too_long_for_a_time_is_named(tmp_path: Path) -> None:
     err = res.stderr.decode()
     assert res.returncode == 3 and "line 51: time '111111111111'... (400 characters)" in err
     assert "too large for a number" in err and "inf" not in err
+
+
+def test_a_stream_of_relative_nanoseconds_is_named_a_unit_problem(tmp_path: Path) -> None:
+    """Floats 1e7 apart read as seconds: follow had refused each row as a bad stamp (and
+    --drop-invalid dropped them all); it names the unit at the first step."""
+    demo = _write_rows(tmp_path / "rel.csv", [f"{i * 1e7:.1f}" for i in range(400)])
+    res = run("follow", "--learn", "-", stdin=demo.read_bytes())
+    err = res.stderr.decode()
+    assert res.returncode == 3 and "line 3: the first two rows are 1e+07 s apart" in err
+    assert "--time-unit ns" in err
+    assert "--time-unit ns" in run("inspect", str(demo)).stdout.decode()

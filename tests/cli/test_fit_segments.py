@@ -104,16 +104,20 @@ def _phase_headline(demo: Path) -> float:
 
 
 @pytest.mark.parametrize(
-    ("make", "period", "window"),
+    ("make", "period", "window", "worst"),
     [
-        (gait_with_a_long_tail, 6.0, (0.0, 54.0)),
-        (pendulum, 2.247, (20.0, 20 + 14 * 2.247)),
-        (lambda p: shape_traced_three_times(p, "circle"), 12.1, (4.37, 4.37 + 3 * 12.1)),
-        (lambda p: shape_traced_three_times(p, "triangle"), 12.1, (4.37, 4.37 + 3 * 12.1)),
+        (gait_with_a_long_tail, 6.0, (0.0, 54.0), 0.06),
+        (pendulum, 2.247, (20.0, 20 + 14 * 2.247), 0.03),
+        # (The circle and the triangle start from the still pose itself: a few samples of the
+        # still head are alike to the cycle's first and stay in.)
+        (lambda p: shape_traced_three_times(p, "circle"), 12.1, (4.37, 4.37 + 3 * 12.1), 0.1),
+        (lambda p: shape_traced_three_times(p, "triangle"), 12.1, (4.37, 4.37 + 3 * 12.1), 0.1),
     ],
     ids=["gait-tail", "pendulum", "circle", "triangle"],
 )
-def test_a_weak_whole_is_fitted_on_its_steady_part(make, period, window, tmp_path: Path) -> None:
+def test_a_weak_whole_is_fitted_on_its_steady_part(
+    make, period, window, worst, tmp_path: Path
+) -> None:
     """Before: the gait and the pendulum were refused ("no clear period"), the circle and the
     triangle fitted on every sample at a period 5-6 % off (0.18 / 0.13 rad RMS)."""
     demo = make(tmp_path / "demo.csv")
@@ -124,6 +128,7 @@ def test_a_weak_whole_is_fitted_on_its_steady_part(make, period, window, tmp_pat
     start, end = model["diagnostics"]["fit_window_s"]
     assert window[0] - 2.5 <= start <= window[0] + 0.5 and window[1] - 0.5 <= end <= window[1] + 2.5
     assert model["diagnostics"]["train_rms_error_rad"] < 0.03
+    assert model["diagnostics"]["train_max_error_rad"] < worst  # (a still sample costs 0.1-0.4)
     assert _phase_headline(demo) == pytest.approx(fitted, rel=1e-9)  # one story
 
 
@@ -136,6 +141,9 @@ def test_phase_leads_with_the_period_fit_uses(tmp_path: Path) -> None:
     res = run("phase", str(demo))
     headline = res.stdout.decode().splitlines()[0]
     assert f"period {model['state']['period']:.6g} s" in headline and "which fit keeps" in headline
+    window = model["diagnostics"]["fit_window_s"]
+    listed = [line for line in res.stdout.decode().splitlines() if "rhythmic segment" in line]
+    assert any(f"{window[0]:.6g}-" in line for line in listed)  # the part fit keeps is one listed
 
 
 def test_a_record_with_no_rhythm_anywhere_is_still_refused(tmp_path: Path) -> None:

@@ -177,6 +177,9 @@ def test_demonstrations_at_mixed_rates_combine_better_than_each_alone() -> None:
     alone = [_cycle_error(fit(d), motion) for d in demos]
     both = fit(demos)
     assert _cycle_error(both, motion) < min(alone)
+    # What they span together, whatever their rates: 4 x 6 s, 12 cycles.
+    assert both.fit_report_.duration_s == pytest.approx(24.0, abs=0.05)
+    assert both.fit_report_.cycles == 12
     assert any("the most cross-validation chooses for any one" in n for n in both.fit_report_.notes)
     assert both.get_params()["harmonics"] is None  # the estimator's own setting is kept
 
