@@ -476,12 +476,17 @@ def _bursts(chunks, waiting):
     row-by-row stream is answered row by row."""
     held: list[bytes] = []
     size = 0
-    for chunk in chunks:
-        held.append(chunk)
-        size += len(chunk)
-        if size >= BURST_BYTES or not waiting():
+    try:
+        for chunk in chunks:
+            held.append(chunk)
+            size += len(chunk)
+            if size >= BURST_BYTES or not waiting():
+                yield b"".join(held)
+                held, size = [], 0
+    except Exception:
+        if held:  # the rows before a refusal are written, as its message says
             yield b"".join(held)
-            held, size = [], 0
+        raise
     if held:
         yield b"".join(held)
 
@@ -600,10 +605,12 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
                 )
         stats.rows += 1
         last = t
+        if hasattr(follower, "where"):
+            follower.where = where
         try:
             return follower.step(t, q)
         except InputError as exc:
-            raise exc.prefixed(f"{where}: ") from None
+            raise exc.prefixed(f"{getattr(exc, 'located', None) or where}: ") from None
 
     def taken(where: str, t: float, q):
         """The states of a row: one, or (a learner still finding its period) those it held."""
@@ -634,6 +641,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
                 stats.rows == 1
                 and not checked_unit
                 and isinstance(t_raw, float)
+                and math.isfinite(t)
                 and t - last > MAX_STEP_S
             ):
                 raise InputError(

@@ -82,10 +82,10 @@ def phase_command(
             raise exc.prefixed(f"{traj.source}: ") from None
         choice = None
     cycle = period if period is not None else None if choice is None else choice.period_s
-    problem = reach_problem(
-        traj.q_wxyz,
-        quat.path_mean(traj.q_wxyz),
-        None if cycle is None else cycle / traj.median_step_s,
+    problem = reach_problem(  # of the part fit keeps, as fit judges it
+        kept.q_wxyz,
+        quat.path_mean(kept.q_wxyz),
+        None if cycle is None else cycle / kept.median_step_s,
     )
     if problem is not None:
         raise InputError(f"{traj.source}: {problem}; it has no phase pdmp can follow")

@@ -28,6 +28,7 @@ the learning for :data:`GAP_HOLD` periods while the oscillator finds the rhythm 
 
 from __future__ import annotations
 
+import collections
 import hashlib
 import math
 
@@ -44,7 +45,7 @@ from pdmp_cli.core.follow import (
     phase_step_for,
 )
 from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
-from pdmp_cli.core.phase import SHORTEST_CYCLE, AdaptiveOscillator
+from pdmp_cli.core.phase import AdaptiveOscillator
 from pdmp_cli.core.regression import RecursiveLeastSquares
 
 __all__ = ["OnlineLearner", "SpeedGovernor"]
@@ -56,9 +57,14 @@ FORGET_STEPS = 200
 rate: 0.994 leaves a sample one cycle old 30 % of its weight (0.994 per sample at 100 Hz on a
 2 s rhythm)."""
 
-MAX_SPEED = 1e3
-"""An output angular speed above this (rad/s, 160 turns a second) is a divergence: the run
-stops instead of writing it."""
+MAX_SPEED_CYCLES = 300.0
+"""An output angular speed above this many times the oscillator's angular frequency (rad/s
+per rad/s: 940 rad/s on a 2 s rhythm) is a divergence: the run stops instead of writing it."""
+
+LEARN_SHORTEST_CYCLE = 32
+"""Fewest rows a period online learning takes (a fit takes 16): measured on a 3-axis rhythm
+with a second harmonic, the recursive weights run away at 19 to 24 rows a cycle and settle from
+28 (0.018 rad RMS over the last cycles; 0.0054 at 32, 0.0031 at 40)."""
 
 WARM_UP = 0.0
 U_CLIP = 4.0
@@ -84,6 +90,17 @@ acceleration within this multiple of the cycle's, at most :data:`ACCELERATION_HA
 speed's at the oscillator's frequency."""
 
 ACCELERATION_HARMONIC = 4.0
+
+SPEED_QUANTILE = 0.95
+SPEED_MEMORY = 4096
+"""The input's top speed is this quantile of its row speeds over the last period (at most
+this many kept): a glitched row is one of many, and does not lift the output's bound."""
+
+STILL = 0.05
+STILL_WINDOW = 1.0 / 16.0
+"""The input is still while its mean speed over this share of a period is below this share
+of the learned cycle's top speed: the learning waits (the oscillator runs on at its frequency),
+and the error the saved model is judged by is not counted."""
 
 GOVERNOR_LAG = 0.02
 """The output closes its distance to the learned model's state in this share of a period."""
@@ -202,6 +219,10 @@ class OnlineLearner:
         self._governor: SpeedGovernor | None = None
         self._hold = 0.0  # periods of learning still held after a gap
         self._input_speed = 0.0  # rad/s, the input's top over about the last period
+        self._speeds: collections.deque = collections.deque()  # (t, rad/s) over a period
+        self._recent_speed = 0.0  # rad/s, over the last STILL_WINDOW of a period
+        self._still = False
+        self._history: collections.deque = collections.deque()  # (t, sq_error, Omega) moving
         self._first_steps: list[float] | None = []
         self._since_grid = math.inf
         self._bounds = (0.0, 0.0)  # the learned cycle's top speed, acceleration (rad/s, rad/s^2)
@@ -232,27 +253,29 @@ class OnlineLearner:
                 )
             if self._first_steps is not None:
                 self._check_rate(dt)
-            self._learn(q, dt)
-            fade = math.exp(-dt / self.learned_period_s)
             speed = float(quat.geodesic_distance(q, self._q_prev)) / dt
-            self._input_speed = max(speed, self._input_speed * fade)
+            self._note_speed(float(t_s), speed, dt)
+            self._learn(q, dt)
         self._t_before = self._t_prev if self._t_prev is not None else float(t_s)
         self._t_prev, self._q_prev = float(t_s), q
         self.rows += 1
         big_omega = osc.big_omega / self.period_s
         rate = big_omega if self.rows <= 1 else self._phase_rate
         q_out, omega, _ = est.phase_output(self._state, rate)  # type: ignore[arg-type]
-        if not (np.all(np.isfinite(q_out)) and float(np.abs(omega).max()) <= MAX_SPEED):
+        limit = MAX_SPEED_CYCLES * osc.big_omega / self.period_s
+        if not (np.all(np.isfinite(q_out)) and float(np.abs(omega).max()) <= limit):
             raise InputError(
                 f"t = {float(t_s)!r} s: the learning diverged (output angular speed "
-                f"{float(np.linalg.norm(omega)):.3g} rad/s); the rows before this one were "
-                f"written. Try a smaller {option('eta')} or {option('k')}, or "
+                f"{float(np.linalg.norm(omega)):.3g} rad/s); the output stops before this row. "
+                f"Try a smaller {option('eta')} or {option('k')}, or "
                 f"{option('period')} nearer the rhythm's"
             )
         if self.rows > 1:
             q_out, omega = self._governed(q_out, omega, dt, rate)
-            a = min(1.0, (t_s - self._t_before) / self.period_s)
-            self._sq_error += a * (float(quat.geodesic_distance(q_out, q)) ** 2 - self._sq_error)
+            if not self._still:  # (how well the rhythm was learned: judged while it moves)
+                a = min(1.0, (t_s - self._t_before) / self.period_s)
+                error = float(quat.geodesic_distance(q_out, q)) ** 2
+                self._sq_error += a * (error - self._sq_error)
         else:
             q_out, omega = self._governor.q_wxyz.copy(), np.zeros(3)  # type: ignore[union-attr]
         return FollowState(
@@ -265,21 +288,55 @@ class OnlineLearner:
             locked=False,
         )
 
+    def _note_speed(self, t_s: float, speed: float, dt: float) -> None:
+        """Keep the input's recent speeds: their top over the last period (robust: the
+        :data:`SPEED_QUANTILE` quantile, which one glitched row does not move) bounds the
+        output, and their mean over the last :data:`STILL_WINDOW` of a period says whether the
+        input is still."""
+        speeds = self._speeds
+        speeds.append((t_s, speed))
+        horizon = t_s - self.learned_period_s
+        while speeds and speeds[0][0] < horizon:
+            speeds.popleft()
+        if len(speeds) > SPEED_MEMORY:  # (a fast input: every other one is enough)
+            kept = list(speeds)[::2]
+            speeds.clear()
+            speeds.extend(kept)
+        a = -math.expm1(-dt / (STILL_WINDOW * self.learned_period_s))
+        self._recent_speed += a * (speed - self._recent_speed)
+        top, _ = self._bounds
+        cycle_speed = top * self.oscillator.big_omega / self.period_s
+        was = self._still
+        self._still = bool(
+            self._seen >= 2.0 and cycle_speed > 0.0 and self._recent_speed < STILL * cycle_speed
+        )
+        history = self._history
+        if not self._still:
+            history.append((t_s, self._sq_error, self.oscillator.big_omega))
+            while history and history[0][0] < horizon:
+                history.popleft()
+        elif not was:
+            # The stop is seen a fraction of a period late: its rows already moved the
+            # oscillator's frequency and the error. Both go back to before it.
+            before = t_s - 4.0 * STILL_WINDOW * self.learned_period_s
+            earlier = [h for h in history if h[0] <= before]
+            if earlier:
+                _, self._sq_error, self.oscillator.big_omega = earlier[-1]
+
     def _check_rate(self, dt: float) -> None:
         """Refuse rows too sparse to learn a cycle from: the median of the first
-        :data:`RATE_ROWS` steps must give :data:`~pdmp_cli.core.phase.SHORTEST_CYCLE` rows a
-        period (the rule a batch fit applies)."""
+        :data:`RATE_ROWS` steps must give :data:`LEARN_SHORTEST_CYCLE` rows a period."""
         steps = self._first_steps
         steps.append(dt)  # type: ignore[union-attr]
         if len(steps) < RATE_ROWS:  # type: ignore[arg-type]
             return
         self._first_steps = None
         median = sorted(steps)[len(steps) // 2]  # type: ignore[arg-type]
-        if median * SHORTEST_CYCLE > self.period_s:
+        if median * LEARN_SHORTEST_CYCLE > self.period_s:
             raise InputError(
                 f"input: rows {median:.3g} s apart (the median of the first {RATE_ROWS}) give "
                 f"{self.period_s / median:.3g} a {self.period_s:.4g} s period: learning a cycle "
-                f"needs at least {SHORTEST_CYCLE}, as a fit does; if the times are not seconds, "
+                f"needs at least {LEARN_SHORTEST_CYCLE} (a fit, 16); if the times are not seconds, "
                 f"say their unit with {option('time_unit')}"
             )
 
@@ -295,6 +352,8 @@ class OnlineLearner:
             self._since_grid = 0.0
         scale = self.oscillator.big_omega / self.period_s
         speed, acceleration = self._bounds
+        if self._since_grid == 0.0 and self._speeds:  # (as often as the bounds)
+            self._input_speed = float(np.quantile([v for _, v in self._speeds], SPEED_QUANTILE))
         v_max = SPEED_MARGIN * min(speed * scale, self._input_speed)
         a_max = min(
             SPEED_MARGIN * acceleration * scale * scale, ACCELERATION_HARMONIC * v_max * scale
@@ -320,6 +379,9 @@ class OnlineLearner:
         est, osc = self.model_, self.oscillator
         if self.rows >= 2 and dt > self.learned_period_s:
             self._across_gap(dt)
+            return
+        if self._still:  # the rhythm stopped: nothing to learn from, the cycle plays on
+            self._free_run(dt)
             return
         zeta = quat.log_mu(q, self._mu)
         cycles = min(dt / self.period_s, MAX_GAP_CYCLES)
@@ -373,7 +435,7 @@ class OnlineLearner:
         if not (math.isfinite(advance) and advance <= TWO_PI * (hi * cycles + 1.0)):
             raise InputError(
                 f"the learning diverged (the oscillator's phase moved {advance:.3g} rad in one "
-                f"row); the rows before this one were written. Try a smaller {option('eta')} or "
+                f"row); the output stops before this row. Try a smaller {option('eta')} or "
                 f"{option('k')}, or {option('period')} nearer the rhythm's"
             )
         # The output's angular velocity is the DMP's at the rate its phase actually moved over
@@ -392,6 +454,15 @@ class OnlineLearner:
         self._hold = GAP_HOLD * self.learned_period_s / self.period_s
         whole = math.floor(advance / TWO_PI)
         self._step_model(phi0, advance - TWO_PI * max(whole - MAX_GAP_CYCLES, 0.0))
+
+    def _free_run(self, dt: float) -> None:
+        """Advance the oscillator at its frequency and the model with it, learning nothing."""
+        osc = self.oscillator
+        phi0 = osc.phi
+        advance = osc.big_omega * min(dt / self.period_s, MAX_GAP_CYCLES)
+        osc.phi = phi0 + advance
+        self._phase_rate = advance / (min(dt / self.period_s, MAX_GAP_CYCLES) * self.period_s)
+        self._step_model(phi0, advance)
 
     def _step_model(self, phi0: float, advance: float) -> None:
         """Step the model's state ``advance`` rad of phase from ``phi0``."""
@@ -561,11 +632,14 @@ class PeriodFirstLearner:
         self.finder: PeriodFinder | None = PeriodFinder()
         self.learner: OnlineLearner | None = None
         self._method, self._settings, self._on_found = method, settings, on_found
+        self.where: str | None = None  # the caller's name for the row it steps (a line)
+        self._held_where: list[str | None] = []
 
     def step(self, t_s: float, q_wxyz: np.ndarray) -> list[FollowState]:
         if self.learner is not None:
             return [self.learner.step(t_s, q_wxyz)]
         finder = self.finder
+        self._held_where.append(self.where)
         found = finder.add(t_s, q_wxyz)  # type: ignore[union-attr]
         if found is None:
             return []
@@ -573,8 +647,15 @@ class PeriodFirstLearner:
         self.finder = None
         if self._on_found is not None:
             self._on_found(found, len(finder.t_s))  # type: ignore[union-attr]
-        step = self.learner.step
-        return [step(t, q) for t, q in zip(finder.t_s, finder.q_wxyz, strict=True)]  # type: ignore[union-attr]
+        out = []
+        held = zip(finder.t_s, finder.q_wxyz, self._held_where, strict=True)  # type: ignore[union-attr]
+        for t, q, where in held:
+            try:
+                out.append(self.learner.step(t, q))
+            except InputError as exc:
+                exc.located = where  # the held row's own place, not the one that found the period
+                raise
+        return out
 
     def finish(self) -> None:
         """Raise the refusal if the input ended before its period was found."""

@@ -317,8 +317,6 @@ def load_trajectory(
     source: Source, opts: ReadOptions, progress: Callable[[int, int], None] | None = None
 ) -> Trajectory:
     """The validated, cropped trajectory of an input."""
-    if source.kind == "text" and opts.columns is None and _spd_header(source):
-        return _inspect_spd(source)
     if source.kind == "text":
         raw = _read_text(source, opts)
         # Parsed: let a large file's bytes go before validation allocates its own arrays. (A
@@ -408,6 +406,8 @@ def inspect_source(source: Source, opts: ReadOptions) -> dict:
     can take an orientation, TF frame pairs); for text the detected columns and span."""
     from pdmp_cli.io.recordings import TF_TYPES, open_recording
 
+    if source.kind == "text" and opts.columns is None and _spd_header(source):
+        return _inspect_spd(source)
     if source.kind == "text" and opts.columns is None and _spd_header(source):
         return _inspect_spd(source)
     if source.kind == "text":

@@ -440,16 +440,23 @@ def find_columns(
     return t_col, q_cols, unit, _position_columns(norm, {t_col, *q_cols}, name)
 
 
-def _numbered_quaternion(
+def _numbered_families(
     norm: dict[str, tuple[str, str | None]], used: set[str]
-) -> list[str] | None:
-    """The one ``<prefix>q0..q3`` family (``Quat_q0``, ``q0``), in 0..3 order, or None."""
+) -> list[dict[str, str]]:
+    """The complete ``<prefix>q0..q3`` families (``Quat_q0``, ``OriInc_q0``, ``q0``)."""
     families: dict[str, dict[str, str]] = {}
     for h, (n, _) in norm.items():
         m = re.fullmatch(r"(.*q)([0-3])", n) if h not in used else None
         if m:
             families.setdefault(m.group(1), {}).setdefault(m.group(2), h)
-    complete = [f for f in families.values() if len(f) == 4]
+    return [f for f in families.values() if len(f) == 4]
+
+
+def _numbered_quaternion(
+    norm: dict[str, tuple[str, str | None]], used: set[str]
+) -> list[str] | None:
+    """The one ``<prefix>q0..q3`` family, in 0..3 order, or None."""
+    complete = _numbered_families(norm, used)
     if len(complete) != 1:
         return None
     return [complete[0][c] for c in "0123"]
@@ -479,6 +486,14 @@ def _quaternion_columns(
                 f"use {option('columns', 'time,w,x,y,z')}"
             )
     complete = {p: f for p, f in families.items() if len(f) == 4}
+    numbered_sets = _numbered_families(norm, used)
+    if len(complete) + len(numbered_sets) > 1:  # never guess between sets
+        sets = [",".join(f[c] for c in "wxyz") for f in complete.values()]
+        sets += [",".join(f[c] for c in "0123") for f in numbered_sets]
+        raise InputError(
+            f"{name}: ambiguous quaternion columns, {len(sets)} complete sets "
+            f"({'; '.join(sets)}); use {option('columns', 'time,w,x,y,z')}"
+        )
     if not complete:
         numbered = _numbered_quaternion(norm, used)
         if numbered is not None:
@@ -496,6 +511,11 @@ def _quaternion_columns(
             f"{p or '(no prefix)'}: {''.join(sorted(f))}" for p, f in families.items() if "w" in f
         ]
         found = f" (found partial sets {'; '.join(partial)})" if partial else ""
+        if any(re.fullmatch(r"[a-z]+_?[1-9][1-9]", n) for n, _ in norm.values()):
+            raise InputError(
+                f"{name}: no quaternion columns, but matrix entries (k11, k12, ...): an SPD "
+                f"profile; fit it with {option('method', 'spd')}"
+            )
         raise InputError(
             f"{name}: no quaternion columns: expected qw,qx,qy,qz (any order), w,x,y,z or "
             f"orientation.w..z{found}; use {option('columns', 'time,w,x,y,z')}"
@@ -964,7 +984,9 @@ def csv_plan(
     header_rows = 1
     below = _field_row(lines, first + 1, sep, len(cells))
     if below is not None and (
-        _has_groups(header_names, below) or (preamble is not None and preamble[1] == 2)
+        _has_groups(header_names, below)
+        or _groups_tell_apart(header_names, below)
+        or (preamble is not None and preamble[1] == 2)
     ):
         header_names, header_rows = _joined_header(header_names, below), 2
     n_fields = len(cells)
@@ -1030,8 +1052,8 @@ def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
         if leading and all(is_number(c) for c in cells if c.strip()):
             data = i
             break
-    comment = lines[first].lstrip().startswith("//")
-    if data is None or (data <= first + 2 and not comment):
+    comment = lines[first].lstrip().startswith(("//", "# ", "#\t"))
+    if data is None or data == first + 1:
         return None
     width = len(_split(lines[data], sniff_delimiter(lines[data].strip()) or ","))
     own = sniff_delimiter(lines[first].strip())
@@ -1054,11 +1076,14 @@ def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
 
 
 def _groups_tell_apart(groups: list[str], fields: list[str]) -> bool:
-    """Whether a row above names groups that make repeated field names one each
-    (``Rotation,Rotation,Position`` over ``X,Y,X``)."""
+    """Whether a row of repeated group names heads a row of field names that it makes one
+    each (``Rotation,Rotation,Position`` over ``X,Y,X``)."""
     names = [f.strip() for f in fields]
-    if len(set(names)) == len(names) or any(is_number(g) for g in groups if g.strip()):
-        return False
+    named = [g.strip() for g in groups if g.strip()]
+    if len(set(named)) == len(named) or any(is_number(g) for g in named):
+        return False  # a group heads several columns: some name is repeated
+    if any(is_number(f) for f in names if f):
+        return False  # a row of values, not of names
     joined = _joined_header(groups, fields)
     return len(set(joined)) == len(joined)
 

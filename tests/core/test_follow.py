@@ -240,20 +240,22 @@ def test_online_learning_that_diverges_stops_instead_of_writing_it() -> None:
     assert max(float(np.linalg.norm(s.omega)) for s in written) <= 1e3
 
 
-@pytest.mark.parametrize("rate", [2.0, 4.0, 7.0])
+@pytest.mark.parametrize("rate", [2.0, 7.0, 12.0])
 def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> None:
+    """Below 32 rows a period the recursive weights run away (19 to 24 rows a cycle diverged
+    on a 3-axis rhythm, with or without a given period): refused on the first 16 steps."""
     from pdmp_cli.core.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(int(20 * rate)) / rate
     learner = OnlineLearner(2.0, "rmp")
-    with pytest.raises(InputError, match="needs at least 16"):
+    with pytest.raises(InputError, match="needs at least 32"):
         for a, b in zip(t, motion.q_wxyz(t), strict=True):
             learner.step(a, b)
     assert learner.rows == 16  # judged on the first 16 steps
 
 
-@pytest.mark.parametrize("rate", [20.0, 100.0, 1000.0])
+@pytest.mark.parametrize("rate", [25.0, 100.0, 1000.0])
 def test_a_period_found_first_runs_the_learner_from_it(rate: float) -> None:
     from pdmp_cli.core.learn import FIND_SECONDS, OnlineLearner, PeriodFirstLearner
 
@@ -279,7 +281,7 @@ def _input_top_speed(motion) -> float:
     return float(np.linalg.norm(quat.angular_velocity(t, motion.q_wxyz(t)), axis=1).max())
 
 
-@pytest.mark.parametrize("rate", [10.0, 20.0, 100.0, 1000.0])
+@pytest.mark.parametrize("rate", [20.0, 100.0, 1000.0])
 @pytest.mark.parametrize("gap", [0.0, 0.7, 5.0, 60.0])
 def test_online_learning_output_stays_within_the_rhythm_speed(rate: float, gap: float) -> None:
     """While the weights are still being written (the first cycles, after a gap) the output
@@ -316,3 +318,41 @@ def test_a_model_of_no_motion_is_not_learned_and_not_followed() -> None:
     model.velocity0_ = np.zeros(3)
     with pytest.raises(InputError, match="its cycle does not move"):
         Follower(model)
+
+
+def _three_axis(t: np.ndarray, period: float = 1.0) -> np.ndarray:
+    """A rhythm on three axes with a second harmonic (rotation vector of 0.4 rad at most)."""
+    ph = 2.0 * np.pi * t / period
+    r = 0.4 * np.stack([np.sin(ph), 0.5 * np.sin(2 * ph + 0.3), 0.3 * np.cos(ph)], axis=1)
+    return quat.exp(0.5 * r)
+
+
+def test_online_learning_waits_while_the_input_is_still() -> None:
+    """A stream that ends still: the oscillator's frequency had drifted (1.09 s on a 1 s
+    rhythm) and the error of the still rows refused the model; the learning now waits."""
+    from pdmp_cli.core.learn import OnlineLearner
+
+    t = np.arange(2050) / RATE
+    q = _three_axis(t)
+    q[2000:] = q[2000]
+    learner = OnlineLearner(1.0, "rmp")
+    for a, b in zip(t, q, strict=True):
+        learner.step(a, b)
+    assert learner.learned_period_s == pytest.approx(1.0, rel=0.002)
+    assert learner.recent_error_rad < 0.01  # judged on the rhythm, not on the stop
+
+
+def test_a_glitched_row_does_not_lift_the_output_speed() -> None:
+    """One row in 97 replaced by another orientation: the output's bound followed the
+    glitches' finite-difference speed (195 rad/s on a 7 rad/s rhythm)."""
+    from pdmp_cli.core.learn import OnlineLearner
+
+    t = np.arange(6000) / RATE
+    q = _three_axis(t)
+    q[1500::97] = [0.0, 1.0, 0.0, 0.0]
+    learner = OnlineLearner(1.0, "rmp")
+    top = max(float(np.linalg.norm(learner.step(a, b).omega)) for a, b in zip(t, q, strict=True))
+    clean = float(
+        np.linalg.norm(quat.angular_velocity(t[:200], _three_axis(t[:200])), axis=1).max()
+    )
+    assert top <= 1.5 * clean
