@@ -298,7 +298,9 @@ def fit_command(
         else:
             from pdmp_cli.io.spd_table import read_spd
 
-            stiffness, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
+            stiffness, more = read_spd(
+                path, drop_invalid=read.get("drop_invalid", False), time_unit=read.get("time_unit")
+            )
             for note in more:
                 output.info(note)
     if len(demos) == 1:
@@ -436,7 +438,6 @@ def _fit_spd(
         ("--force", force),
         ("--columns", read.get("columns") is not None),
         ("--msg-type", read.get("msg_type") is not None),
-        ("--time-unit", read.get("time_unit") is not None),
     ):
         if given:
             raise typer.BadParameter(f"does not apply to --method spd ({why})", param_hint=flag)
@@ -449,7 +450,9 @@ def _fit_spd(
                 f"orientation columns ({', '.join(quaternion)}) are not part of an spd model "
                 "(without --method spd the orientation model carries the profile)"
             )
-        profile, more = read_spd(path, drop_invalid=read.get("drop_invalid", False))
+        profile, more = read_spd(
+            path, drop_invalid=read.get("drop_invalid", False), time_unit=read.get("time_unit")
+        )
         profiles.append(profile)
         notes.extend(more)
     if phase is PhaseChoice.oscillator and len(profiles) > 1:

@@ -578,7 +578,23 @@ def _output(root: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return k, np.linalg.eigvalsh(k)
 
 
-def _period(
+def _period(t_s: np.ndarray, xi: np.ndarray, step: float):
+    """The period rule of :func:`_period_rule`, refused above a day (the orientation rule's
+    bound: times read in the wrong unit)."""
+    from pdmp_cli.core.demo import LONGEST_PERIOD_S
+
+    period, source, confidence, notes = _period_rule(t_s, xi, step)
+    if period > LONGEST_PERIOD_S:
+        raise InputError(
+            f"the period would be {period:.4g} s ({period / 86400.0:.3g} days; samples "
+            f"{step:.4g} s apart): no profile's, so the times are not in the unit they were read "
+            f"in; say it with {option('time_unit')} (ms, us, ns) or a header such as t_ns, or "
+            f"give {option('period')}"
+        )
+    return period, source, confidence, notes
+
+
+def _period_rule(
     t: np.ndarray, xi: np.ndarray, step: float
 ) -> tuple[float, str, float | None, list[Message]]:
     """Period of a profile from its coordinates, by the orientation rule

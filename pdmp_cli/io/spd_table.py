@@ -40,7 +40,7 @@ __all__ = [
 
 _ENTRY = re.compile(r"^([a-z]+)_?([1-9])([1-9])$")
 _TIMES = ("t", "time", "timestamp", "stamp", "t_s", "time_s")
-_PER_SECOND = {"s": 1, "ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000}
+_PER_SECOND = {"s": 1, "ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000, "100us": 10_000}
 MAX_BYTES = 1 << 30
 
 
@@ -70,7 +70,11 @@ def is_spd_header(line: str) -> bool:
 
 
 def read_spd(
-    source: str, *, drop_invalid: bool = False, data: bytes | None = None
+    source: str,
+    *,
+    drop_invalid: bool = False,
+    data: bytes | None = None,
+    time_unit: str | None = None,
 ) -> tuple[SpdDemo, list[Message]]:
     """An SPD profile from a CSV file (or ``-``; ``data``: its bytes, already read), and the
     notes to print.
@@ -82,9 +86,9 @@ def read_spd(
         not positive definite or whose condition number exceeds :data:`MAX_CONDITION` (the line
         and its smallest eigenvalue named; ``drop_invalid`` drops such rows with a note).
     """
-    table = read_matrices(source, data=data, missing=drop_invalid)
+    table = read_matrices(source, data=data, missing=drop_invalid, time_unit=time_unit)
     name, k, t, lines = table.name, table.k, table.t_s, table.lines
-    notes: list[Message] = []
+    notes: list[Message] = list(table.notes)
     finite = np.isfinite(t) & np.all(np.isfinite(k), axis=(1, 2))
     if not np.all(finite):  # (only read so with drop_invalid)
         notes.append(
@@ -159,9 +163,16 @@ class MatrixTable:
     asymmetry: np.ndarray
     eigenvalues: np.ndarray | None
     sha256: str
+    notes: tuple = ()  # what the reader guessed (a time unit), with its override
 
 
-def read_matrices(source: str, *, data: bytes | None = None, missing: bool = False) -> MatrixTable:
+def read_matrices(
+    source: str,
+    *,
+    data: bytes | None = None,
+    missing: bool = False,
+    time_unit: str | None = None,
+) -> MatrixTable:
     """Parse an SPD CSV's time and matrix columns (names as the module says); ``data``: the
     source's bytes when the caller has read them already. A cell that is no finite number is
     refused, naming it, or with ``missing`` read as NaN (its row dropped by the caller)."""
@@ -184,14 +195,16 @@ def read_matrices(source: str, *, data: bytes | None = None, missing: bool = Fal
     k, asymmetry, eigenvalues = _assemble(
         names, lambda j: _numbers(frame, j, name, missing), len(frame), name
     )
+    notes: list = []
     return MatrixTable(
         name=name,
-        t_s=_seconds(frame, names.index(time_col), name, missing),
+        t_s=_seconds(frame, names.index(time_col), name, missing, time_unit, notes),
         k=k,
         lines=np.arange(len(frame)) + 2,  # the header is line 1
         asymmetry=asymmetry,
         eigenvalues=eigenvalues,
         sha256=hashlib.sha256(data).hexdigest(),
+        notes=tuple(notes),
     )
 
 
@@ -244,10 +257,14 @@ def _assemble(
                     f"triangle of the {n} x {n} matrix) or all {n * n} entries"
                 )
             k[:, i - 1, j - 1] = k[:, j - 1, i - 1] = column(found[key])
-            if full and i != j:
-                k[:, j - 1, i - 1] = column(found[(letter, j, i)])
+            if i != j and (letter, i, j) in found and (letter, j, i) in found:
+                k[:, j - 1, i - 1] = column(found[(letter, j, i)])  # both given: both checked
     asymmetry = np.zeros(rows)
-    if full:
+    if full or any(
+        (letter, i, j) in found and (letter, j, i) in found
+        for i in range(1, n + 1)
+        for j in range(i + 1, n + 1)
+    ):
         norm = np.linalg.norm(k, axis=(1, 2))
         with np.errstate(invalid="ignore", divide="ignore"):
             asymmetry = np.linalg.norm(k - np.swapaxes(k, 1, 2), axis=(1, 2)) / norm
@@ -299,12 +316,27 @@ def _cell(value) -> str:
     return repr(str(value))
 
 
-def _seconds(frame, j: int, name: str, missing: bool = False) -> np.ndarray:
-    """Seconds from the first sample (the first with a time); integer stamps in a declared
-    unit stay exact integers until subtracted."""
+def _seconds(
+    frame, j: int, name: str, missing: bool = False, time_unit: str | None = None, notes=None
+) -> np.ndarray:
+    """Seconds from the first sample (the first with a time), in ``time_unit``, else the
+    header's, else by the orientation reader's rule (an epoch 2000-2100 in exactly one unit,
+    announced in ``notes``; other floats seconds; other integers refused); integer stamps stay
+    exact integers until subtracted."""
+    from pdmp_cli.io.tabular import guess_time_unit
+
     series, column = frame.iloc[:, j], str(frame.columns[j])
     base, unit = _normalise(column)
-    declared = time_unit_of(base, unit) or "s"
+    declared = time_unit or time_unit_of(base, unit)
+    if declared is None:
+        declared = guess_time_unit(name, column, series.to_numpy())
+        if declared != "s" and notes is not None:
+            notes.append(
+                Message(
+                    f"read the times of column {column!r} as Unix {declared} (they fall between "
+                    f"2000 and 2100 only so); {option('time_unit')} overrides"
+                )
+            )
     if series.dtype.kind in "iu":
         ticks = series.to_numpy(dtype=np.int64)
         return (ticks - ticks[0]) / _PER_SECOND[declared]

@@ -433,3 +433,29 @@ def test_a_profile_that_does_not_repeat_at_its_period_is_warned(tmp_path: Path) 
     assert res.returncode == 0 and b"does not repeat at this period" in res.stderr
     res = run("fit", str(demo), "--method", "spd", "-o", "-")
     assert b"warning" not in res.stderr
+
+
+def test_a_profile_s_times_follow_the_time_unit_rule(tmp_path: Path) -> None:
+    """Epoch milliseconds read as seconds had given a 2000 s period, exit 0, and --time-unit
+    was refused for --method spd; relative ns as floats were 'degenerate'."""
+    t, k = _profile()
+    epoch = write_profile(tmp_path / "ms.csv", k, 1.7e12 + 1e3 * t)
+    res = run("fit", str(epoch), "--method", "spd", "-o", str(tmp_path / "m.json"))
+    assert res.returncode == 0 and b"as Unix ms" in res.stderr and b"period 2 s" in res.stderr
+    relative = write_profile(tmp_path / "ns.csv", k, 1e9 * t)
+    res = run("fit", str(relative), "--method", "spd", "-o", str(tmp_path / "n.json"))
+    assert res.returncode == 3 and b"the period would be 2e+09 s" in res.stderr
+    res = run("fit", str(relative), "--method", "spd", "--time-unit", "ns", "-o", "-")
+    assert res.returncode == 0 and b"period 2 s" in res.stderr
+
+
+def test_an_entry_given_twice_that_disagrees_is_refused(tmp_path: Path) -> None:
+    t, k = _profile()
+    rows = write_profile(tmp_path / "p.csv", k, t).read_text().splitlines()
+    bent = [rows[0] + ",k21", *(r + "," + repr(float(r.split(",")[2]) + 500.0) for r in rows[1:])]
+    (tmp_path / "k21.csv").write_text("\n".join(bent) + "\n")
+    res = run("fit", str(tmp_path / "k21.csv"), "--method", "spd")
+    assert res.returncode == 3 and b"line 2: the matrix is not symmetric" in res.stderr
+    same = [rows[0] + ",k21", *(r + "," + r.split(",")[2] for r in rows[1:])]
+    (tmp_path / "same.csv").write_text("\n".join(same) + "\n")
+    assert run("fit", str(tmp_path / "same.csv"), "--method", "spd", "-o", "-").returncode == 0
