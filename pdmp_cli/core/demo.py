@@ -436,7 +436,7 @@ SEARCH_SAMPLES = 20000
 SEARCH_AGREEMENT = 0.03
 """Windows whose periods agree within this fraction are one rhythm."""
 
-SEARCH_SLACK = 0.01
+SEARCH_SLACK = 0.05
 """Of the parts the search finds, the longest of those within this of the clearest is fitted."""
 
 SEARCH_AROUND = (0.91, 0.94, 0.97, 1.0, 1.03, 1.06, 1.09)

@@ -1071,8 +1071,14 @@ def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
         if len(groups) == len(fields) and (
             _has_groups(groups, fields) or _groups_tell_apart(groups, fields)
         ):
-            return start - 1, 2
-    return start, 1
+            start, rows = start - 1, 2
+        else:
+            rows = 1
+    else:
+        rows = 1
+    if start <= first:
+        return None  # nothing before the header: its rows are found as any file's
+    return start, rows
 
 
 def _groups_tell_apart(groups: list[str], fields: list[str]) -> bool:
