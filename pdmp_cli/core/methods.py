@@ -222,7 +222,7 @@ METHODS: dict[str, MethodSpec] = {
         "damping) in the affine-invariant tangent space at its mean",
         (
             # 100 kernels: the six whitened coordinates of a stiffness profile need them (50
-            # reach 1.7e-5 on the sample profile, 100 reach 5e-8, issue 17's target 1e-5).
+            # reach 1.7e-5 on the sample profile, 100 reach 5e-8, against a 1e-5 target).
             *(
                 replace(p, default=100) if p.name == "n_basis" else p
                 for p in SHARED

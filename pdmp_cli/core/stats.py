@@ -1,7 +1,7 @@
 """Order statistics of 1-D arrays: median and quantile, as numpy computes them.
 
 ``np.median`` and ``np.quantile`` import ``numpy.ma`` on their first call (~23 ms, a sixth of a
-short ``pdmp phase``; issue 15). These give numpy's results bit for bit for 1-D float input
+short ``pdmp phase``). These give numpy's results bit for bit for 1-D float input
 (numpy's default ``linear`` quantile, its two-sided interpolation formula; NaN in, NaN out),
 which ``tests/core/test_stats.py`` checks against numpy.
 """

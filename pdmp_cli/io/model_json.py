@@ -48,7 +48,7 @@ RATE_MAX_HZ = 1e7
 
 # The structure of a model file is checked by the small validators below, not by pydantic:
 # importing pydantic and building its validators cost ~90 ms, more than the whole rollout of a
-# short model (issue 15). The rules are pydantic's strict mode (``"2.0"`` is not a number, ``true``
+# short model. The rules are pydantic's strict mode (``"2.0"`` is not a number, ``true``
 # is not 1, integers are accepted as floats and stored as floats, unknown keys are refused), and
 # ``tests/io/test_model_schema.py`` holds them to pydantic models of the same schema over
 # thousands of mutated model files: the same files accepted, the same values, the same first
@@ -417,7 +417,7 @@ def model_from_fit(
 
 def dumps(model: ModelFile) -> str:
     """JSON text of a model; floats are written with ``repr`` so they load back bit for bit.
-    ``stiffness`` is left out when the model carries none (files as before it existed)."""
+    ``stiffness`` is left out when the model carries none (as files without one are)."""
     raw = dataclasses.asdict(model)
     if raw["stiffness"] is None:
         del raw["stiffness"]

@@ -1192,7 +1192,7 @@ def _parse_small(plan: _CsvPlan, body: bytes) -> dict[str, np.ndarray] | None:
         if values and all(_INT.fullmatch(v) for v in values):
             ints = [int(v) for v in values]
             if min(ints) < _INT64[0] or max(ints) > _INT64[1]:
-                return None  # beyond int64: pandas decides (as before)
+                return None  # beyond int64: pandas decides
             out[c] = np.array(ints, dtype=np.int64)
             continue
         try:
