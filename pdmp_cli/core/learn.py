@@ -543,7 +543,9 @@ class PeriodFinder:
 
     Rows are held until :func:`~pdmp_cli.core.phase.estimate_period`, run on them resampled to
     their median step, finds at least :data:`~pdmp_cli.core.demo.MIN_CYCLES` cycles that repeat
-    with a clear autocorrelation (:data:`~pdmp_cli.core.demo.CLEAR_CONFIDENCE`); at the bound
+    with a clear autocorrelation (:data:`~pdmp_cli.core.demo.CLEAR_CONFIDENCE`), or fit's
+    steady-part rule finds such a rhythm reaching the last rows (noise or stillness first); at the
+    bound
     (:data:`FIND_SECONDS`, :data:`FIND_ROWS`) a fit's weaker acceptance (as many cycles at any
     confidence the estimate gives) is taken, and otherwise the input is refused.
 
@@ -554,6 +556,7 @@ class PeriodFinder:
         self.t_s: list[float] = []
         self.q_wxyz: list[np.ndarray] = []
         self._next_try = 32
+        self._next_search = 256
         self.estimate = None  # a PeriodEstimate once found
         self.notes: list[str] = []
 
@@ -605,18 +608,51 @@ class PeriodFinder:
         q = np.asarray(self.q_wxyz)
         step = float(stats.median(np.diff(t)))
         grid = t[0] + step * np.arange(int((t[-1] - t[0]) / step) + 1)
+        uniform = quat.slerp_resample(t, q, grid)
         try:
-            est = estimate_period(grid, quat.slerp_resample(t, q, grid))
+            est = estimate_period(grid, uniform)
         except Undersampled:
             raise
         except NoClearPeriod as exc:
-            return None, str(exc).removeprefix("no clear period: ")
+            est, why = None, str(exc).removeprefix("no clear period: ")
         except InputError as exc:
             return None, str(exc)
-        return est, (
-            f"the best candidate, {est.period_s:.4g} s, repeats {est.cycles:.1f} times with "
-            f"autocorrelation {est.confidence:.2f}"
-        )
+        else:
+            why = (
+                f"the best candidate, {est.period_s:.4g} s, repeats {est.cycles:.1f} times with "
+                f"autocorrelation {est.confidence:.2f}"
+            )
+        from pdmp_cli.core.demo import CLEAR_CONFIDENCE
+
+        if (est is None or est.confidence < CLEAR_CONFIDENCE) and len(t) >= self._next_search:
+            self._next_search = 2 * len(t)  # (the search costs more: at each doubling)
+            recent = self._recent_rhythm(grid, uniform)
+            if recent is not None:
+                return recent, why
+        return est, why
+
+    def _recent_rhythm(self, grid: np.ndarray, q: np.ndarray):
+        """A clear rhythm in the rows held, by fit's steady-part rule, when it reaches their
+        end (noise or stillness first, the rhythm after): its period estimate, or None."""
+        from pdmp_cli.core.demo import CLEAR_CONFIDENCE, MIN_CYCLES, period_and_part
+        from pdmp_cli.core.phase import PeriodEstimate
+        from pdmp_cli.core.trajectory import Trajectory
+
+        try:
+            part, _, choice = period_and_part(
+                Trajectory(t_s=grid - grid[0], q_wxyz=quat.make_continuous(q)), None, segment=True
+            )
+        except InputError:
+            return None
+        end = part.start_s + part.duration_s
+        if (
+            choice.source != "estimated"
+            or (choice.confidence or 0.0) < CLEAR_CONFIDENCE
+            or choice.cycles < MIN_CYCLES
+            or (grid[-1] - grid[0]) - end > 2.0 * choice.period_s
+        ):
+            return None
+        return PeriodEstimate(choice.period_s, float(choice.confidence), choice.cycles)
 
 
 class PeriodFirstLearner:

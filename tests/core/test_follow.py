@@ -356,3 +356,18 @@ def test_a_glitched_row_does_not_lift_the_output_speed() -> None:
         np.linalg.norm(quat.angular_velocity(t[:200], _three_axis(t[:200])), axis=1).max()
     )
     assert top <= 1.5 * clean
+
+
+def test_a_period_is_found_after_a_noisy_head() -> None:
+    """10 s of noise, then the rhythm: the whole held record has no clear period, its steady
+    part does (it ended before a period was found)."""
+    from pdmp_cli.core.learn import PeriodFirstLearner
+
+    t = np.arange(4000) / RATE
+    q = _three_axis(t)
+    noise = np.random.default_rng(0).normal(scale=0.3, size=(1000, 3))
+    q[:1000] = quat.exp(0.5 * noise)
+    found = []
+    late = PeriodFirstLearner("rmp", on_found=lambda est, rows: found.append(est))
+    out = [s for a, b in zip(t, q, strict=True) for s in late.step(a, b)]
+    assert len(out) == len(t) and found and found[0].period_s == pytest.approx(1.0, rel=1e-3)
