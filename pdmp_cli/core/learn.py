@@ -625,7 +625,7 @@ class PeriodFinder:
         from pdmp_cli.core.demo import CLEAR_CONFIDENCE
 
         if (est is None or est.confidence < CLEAR_CONFIDENCE) and len(t) >= self._next_search:
-            self._next_search = 2 * len(t)  # (the search costs more: at each doubling)
+            self._next_search = len(t) + 1  # (from 256 rows: each try, as the estimate)
             recent = self._recent_rhythm(grid, uniform)
             if recent is not None:
                 return recent, why
