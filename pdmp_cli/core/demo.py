@@ -171,6 +171,16 @@ def smoothed_cycle(
     return fourier.fit_selected(gram, rhs, harmonics), harmonics
 
 
+def _covers(t_s: np.ndarray, period: float, n_basis: int, step: float) -> bool:
+    """Whether samples at times ``t_s`` leave no gap in phase (over all their cycles) wider
+    than half a wave of the most harmonics a fit may choose: else, between samples, a series
+    fitted to them alone is free to swing (a 9 s gap in a 100 s cycle, at 24 harmonics)."""
+    most = max(1, min(n_basis // 2, int((period / step - 1) // 2)))
+    phases = np.sort(np.mod(2.0 * np.pi * t_s / period, 2.0 * np.pi))
+    gaps = np.diff(np.concatenate([phases, phases[:1] + 2.0 * np.pi]))
+    return float(gaps.max()) <= np.pi / most
+
+
 def time_weights(t_s: np.ndarray) -> np.ndarray:
     """Each sample's share of the time it stands for (half the steps to its neighbours), mean 1:
     samples bunched in time weigh no more, together, than the time they cover."""
@@ -263,15 +273,21 @@ def build_profile(
             notes.append(kept)
         notes.extend(choice.notes)
         uniform = demo
-        if resampled:
+        own = own_samples(traj, demo) if resampled else None
+        if own is not None and _covers(own.t_s, period, n_basis, step):
             # The period and the part were found on a uniform copy; the cycle is fitted on the
             # samples themselves, each at the phase of its own stamp (slerp between jittered
             # stamps would bend the motion by up to a tenth of a step's rotation).
-            demo = own_samples(traj, demo)
+            demo = own
             resampled = False
             notes.append(
                 f"non-uniform timestamps: the period was estimated on a uniform {step:.6g} s "
                 "grid; the cycle is fitted on every sample at its own time"
+            )
+        elif own is not None:
+            notes.append(
+                f"resampled non-uniform timestamps to a uniform {step:.6g} s grid (slerp): "
+                "their phases leave a gap the cycle's harmonics would swing through"
             )
     per_cycle = period / step
     if per_cycle < 16:

@@ -451,3 +451,22 @@ def test_bunched_stamps_weigh_the_time_they_cover() -> None:
     # Measured: 4e-5 weighted, 0.024 unweighted.
     assert np.max(np.abs(sine(time_weights(t)) - spread)) < 1e-3
     assert np.max(np.abs(sine(None) - spread)) > 0.01  # what the weights are for
+
+
+def test_a_gap_in_the_phases_is_not_left_to_the_harmonics() -> None:
+    """A 1.7 Hz topic with a 9 s hole in its one 100 s cycle: fitted on its own stamps, 24
+    harmonics swung through the hole (6.9 rad/s on a 1 rad/s motion, followed by steps of 3
+    rad); such samples are resampled as before, so the cycle stays the motion's."""
+    motion = synthetic.wiping(BASES["generic"], period_s=2.0)
+    t = np.arange(200) * 0.01
+    t = t[(t < 0.9) | (t > 1.25)]
+    noise = quat.exp(np.random.default_rng(2).normal(scale=0.005, size=(len(t), 3)))
+    q = quat.normalize(quat.multiply(noise, motion.q_wxyz(t)))
+    # 24 harmonics, as cross-validation chose for the recording's rich cycle (on the samples
+    # alone: 2e4 rad/s in the hole).
+    model = METHODS["rmp"](harmonics=24).fit(trajectory_from_samples(t, q), period=2.0)
+    assert any("resampled non-uniform timestamps" in n for n in model.fit_report_.notes)
+    fine = np.arange(2000) * 0.001
+    truth = float(np.linalg.norm(quat.angular_velocity(fine, motion.q_wxyz(fine)), axis=1).max())
+    top = float(np.linalg.norm(model.rollout(cycles=1, rate=1000).omega, axis=1).max())
+    assert top <= 1.5 * truth
