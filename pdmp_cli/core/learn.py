@@ -446,23 +446,20 @@ class OnlineLearner:
     def _across_gap(self, dt: float) -> None:
         """No input for ``dt`` s, more than a period: the oscillator runs freely over it (its
         phase then stale), and the learning waits :data:`GAP_HOLD` periods for it to catch up."""
+        self._free_run(dt)
+        self._hold = GAP_HOLD * self.learned_period_s / self.period_s
+
+    def _free_run(self, dt: float) -> None:
+        """Advance the oscillator at its frequency over ``dt`` s and the model with it (whole
+        cycles beyond :data:`MAX_GAP_CYCLES` left out: on its limit cycle they change nothing),
+        learning nothing."""
         osc = self.oscillator
         phi0 = osc.phi
         advance = osc.big_omega * dt / self.period_s
         osc.phi = phi0 + advance
         self._phase_rate = advance / dt
-        self._hold = GAP_HOLD * self.learned_period_s / self.period_s
         whole = math.floor(advance / TWO_PI)
         self._step_model(phi0, advance - TWO_PI * max(whole - MAX_GAP_CYCLES, 0.0))
-
-    def _free_run(self, dt: float) -> None:
-        """Advance the oscillator at its frequency and the model with it, learning nothing."""
-        osc = self.oscillator
-        phi0 = osc.phi
-        advance = osc.big_omega * min(dt / self.period_s, MAX_GAP_CYCLES)
-        osc.phi = phi0 + advance
-        self._phase_rate = advance / (min(dt / self.period_s, MAX_GAP_CYCLES) * self.period_s)
-        self._step_model(phi0, advance)
 
     def _step_model(self, phi0: float, advance: float) -> None:
         """Step the model's state ``advance`` rad of phase from ``phi0``."""

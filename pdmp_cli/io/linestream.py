@@ -8,20 +8,21 @@ accumulated, and once more at the end of the input.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import BinaryIO
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.errors import InputError
 from pdmp_cli.io.tabular import (
     TIME_UNITS,
     WRAPPING_TICKS,
     csv_plan,
     echo_layout_for,
+    epoch_note,
     guess_time_unit,
+    is_data_row,
 )
 
 NS_PER = {"ms": 10**6, "us": 10**3, "ns": 1, "100us": 10**5}
@@ -89,10 +90,10 @@ def iter_rows(
         return _echo_rows(name, layout, head[0][0], header, lines)
     # The lines up to the first row of numbers: a second header row, or an export's preamble
     # before the header (as the file reader finds them), at most PREAMBLE_LINES.
-    if not _starts_with_numbers(header):
+    if not is_data_row(header, leading=True):
         for n, raw in lines:
             head.append((n, raw))
-            if _starts_with_numbers(raw) or len(head) >= PREAMBLE_LINES:
+            if is_data_row(raw, leading=True) or len(head) >= PREAMBLE_LINES:
                 break
     text = "".join(raw if raw.endswith("\n") else raw + "\n" for _, raw in head)
     plan = csv_plan(name, text.lstrip("\ufeff").encode(), columns, "csv", "header", time_unit)
@@ -104,17 +105,6 @@ def iter_rows(
 
 PREAMBLE_LINES = 64
 """Most lines read before a stream's first row of numbers to find its header."""
-
-
-def _starts_with_numbers(line: str) -> bool:
-    """Whether a line's first two cells (by its own delimiter) are numbers: a data row."""
-    from pdmp_cli.io.tabular import is_number, sniff_delimiter
-
-    sep = sniff_delimiter(line.strip()) if line.strip() else None
-    if sep is None:
-        return False
-    cells = re.split(sep, line.strip()) if sep == r"\s+" else line.strip().split(sep)
-    return len(cells) >= 2 and all(is_number(c) for c in cells[:2])
 
 
 def _csv_rows(
@@ -409,13 +399,7 @@ def _first_unit(name: str, column: str, value: float | int, is_int: bool, notes)
     except (InputError, OverflowError):
         return "s"
     if (is_int or unit != "s") and notes is not None:
-        what = "integer times" if is_int else "times"
-        notes.append(
-            Message(
-                f"read the {what} of column {column!r} as Unix {unit} (they fall between 2000 "
-                f"and 2100 only so); {option('time_unit')} overrides"
-            )
-        )
+        notes.append(epoch_note(column, unit, is_int))
     return unit
 
 

@@ -323,7 +323,7 @@ def _seconds(
     header's, else by the orientation reader's rule (an epoch 2000-2100 in exactly one unit,
     announced in ``notes``; other floats seconds; other integers refused); integer stamps stay
     exact integers until subtracted."""
-    from pdmp_cli.io.tabular import guess_time_unit
+    from pdmp_cli.io.tabular import epoch_note, guess_time_unit
 
     series, column = frame.iloc[:, j], str(frame.columns[j])
     base, unit = _normalise(column)
@@ -331,12 +331,7 @@ def _seconds(
     if declared is None:
         declared = guess_time_unit(name, column, series.to_numpy())
         if declared != "s" and notes is not None:
-            notes.append(
-                Message(
-                    f"read the times of column {column!r} as Unix {declared} (they fall between "
-                    f"2000 and 2100 only so); {option('time_unit')} overrides"
-                )
-            )
+            notes.append(epoch_note(column, declared, series.dtype.kind in "iu"))
     if series.dtype.kind in "iu":
         ticks = series.to_numpy(dtype=np.int64)
         return (ticks - ticks[0]) / _PER_SECOND[declared]

@@ -316,6 +316,15 @@ def epoch_unit(median: float) -> str | None:
     return None
 
 
+def epoch_note(column: str, unit: str, integers: bool) -> Message:
+    """The note of a time unit read off epoch values (:func:`epoch_unit`), with its override."""
+    what = "integer times" if integers else "times"
+    return Message(
+        f"read the {what} of column {column!r} as Unix {unit} (they fall between 2000 and 2100 "
+        f"only so); {option('time_unit')} overrides"
+    )
+
+
 def guess_time_unit(name: str, column: str, t_num: Any) -> str:
     """The unit of a time column that declares none: values that are a Unix epoch (2000-2100)
     in exactly one unit are in that unit (floats as integers: ``1.7e18`` is ns); other floats
@@ -830,13 +839,7 @@ def _time_notes(plan: _CsvPlan, frame: Any, t: np.ndarray, unit: str) -> tuple[s
         return ()
     column = frame[plan.t_col]
     if column.dtype.kind in "iu" or unit != "s":
-        kind = "integer times" if column.dtype.kind in "iu" else "times"
-        return (
-            Message(
-                f"read the {kind} of column {plan.t_col!r} as Unix {unit} (they fall between "
-                f"2000 and 2100 only so); {option('time_unit')} overrides"
-            ),
-        )
+        return (epoch_note(plan.t_col, unit, column.dtype.kind in "iu"),)
     t_num = np.asarray(t, dtype=float)
     steps = np.diff(t_num[np.isfinite(t_num)])
     step = float(stats.median(steps)) if len(steps) else 0.0
@@ -1030,6 +1033,18 @@ def csv_plan(
     )
 
 
+def is_data_row(line: str, *, leading: bool = False) -> bool:
+    """Whether a line is a row of numbers (by its own delimiter): its first two cells numbers
+    (a row of ids, ``,,1,1,1``, is not) and, unless ``leading``, no cell text."""
+    sep = sniff_delimiter(line.strip()) if line.strip() else None
+    if sep is None:
+        return False
+    cells = _split(line, sep)
+    if not (len(cells) >= 2 and all(is_number(c) for c in cells[:2])):
+        return False
+    return leading or all(is_number(c) for c in cells if c.strip())
+
+
 def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
     """Where the header starts when lines of another kind come before it, and its rows (1, or 2
     when a row of groups heads the names), or None.
@@ -1043,13 +1058,7 @@ def _preamble(lines: list[str], first: int) -> tuple[int, int] | None:
     """
     data = None
     for i in range(first + 1, min(len(lines), first + 64)):
-        sep = sniff_delimiter(lines[i].strip()) if lines[i].strip() else None
-        if sep is None:
-            continue
-        cells = _split(lines[i], sep)
-        # (A row of ids, ``,,1,1,1``, is numbers too: a data row starts with two numbers.)
-        leading = len(cells) >= 2 and all(is_number(c) for c in cells[:2])
-        if leading and all(is_number(c) for c in cells if c.strip()):
+        if is_data_row(lines[i]):
             data = i
             break
     comment = lines[first].lstrip().startswith(("//", "# ", "#\t"))
