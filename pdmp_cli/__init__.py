@@ -24,11 +24,15 @@ __version__ = "0.1.0"
 
 __all__ = [
     "METHODS",
+    "Estimator",
     "FollowState",
     "Follower",
     "InputError",
     "ModelFormatError",
+    "OnlineLearning",
     "PdmpError",
+    "PeriodicQuaternionDmp",
+    "PhaseStepping",
     "QpDmp",
     "RmpDmp",
     "Rollout",
@@ -47,6 +51,10 @@ __all__ = [
 
 _EXPORTS = {
     "METHODS": "pdmp_cli.core.methods",
+    "Estimator": "pdmp_cli.core.estimator",
+    "OnlineLearning": "pdmp_cli.core.stepping",
+    "PeriodicQuaternionDmp": "pdmp_cli.core.quaternion_dmp",
+    "PhaseStepping": "pdmp_cli.core.stepping",
     "FollowState": "pdmp_cli.core.follow",
     "Follower": "pdmp_cli.core.follow",
     "InputError": "pdmp_cli.core.errors",
@@ -77,12 +85,15 @@ if TYPE_CHECKING:
         save_model,
     )
     from pdmp_cli.core.errors import InputError, ModelFormatError, PdmpError
+    from pdmp_cli.core.estimator import Estimator
     from pdmp_cli.core.follow import Follower, FollowState
     from pdmp_cli.core.methods import METHODS
     from pdmp_cli.core.qp import QpDmp
+    from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
     from pdmp_cli.core.rmp import RmpDmp
     from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.core.spd import SpdDemo, SpdDmp
+    from pdmp_cli.core.stepping import OnlineLearning, PhaseStepping
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

@@ -22,7 +22,7 @@ from dataclasses import replace
 from typing import Any, Literal
 
 from pdmp_cli.core.errors import option
-from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
+from pdmp_cli.core.methods import DEFAULT_METHOD, MATRIX, METHODS, method_spec
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
@@ -154,8 +154,8 @@ def fit(
     if isinstance(demo, list) and not demo:
         raise InputError("demo: expected a demonstration, or a list of one or more")
     profiles = demo if isinstance(demo, list) else [demo]
-    if all(isinstance(d, SpdDemo) for d in profiles) or method == "spd":
-        return _fit_profile(estimator, profiles, method, period=period, phase=phase)
+    if all(isinstance(d, SpdDemo) for d in profiles) or spec.kind == MATRIX:
+        return _fit_profile(estimator, profiles, period=period, phase=phase)
     if stiffness is not None and not isinstance(stiffness, SpdDemo):
         raise InputError(
             f"{option('stiffness')}: expected an SpdDemo (times and matrices, e.g. "
@@ -203,20 +203,22 @@ def _fit_one(estimator, demo, period, phase, force, position, segment, stiffness
     )
 
 
-def _fit_profile(estimator, profiles: list, method: str, *, period, phase):
-    """``method="spd"`` on SPD demonstrations (:class:`~pdmp_cli.core.spd.SpdDemo`), as
+def _fit_profile(estimator, profiles: list, *, period, phase):
+    """A matrix method on SPD demonstrations (:class:`~pdmp_cli.core.spd.SpdDemo`), as
     ``pdmp fit --method spd`` fits them; any other pairing of method and data is refused."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.spd import SpdDemo, sample_phase
 
-    if method != "spd":
+    method = estimator.method
+    if estimator.kind != MATRIX:
+        matrix = next(m for m in METHODS.values() if m.kind == MATRIX).name
         raise InputError(
             f"{option('method', method)} fits orientations; an SpdDemo is a matrix profile: "
-            f"give {option('method', 'spd')}"
+            f"give {option('method', matrix)}"
         )
     if not all(isinstance(d, SpdDemo) for d in profiles):
         raise InputError(
-            f"{option('method', 'spd')} fits SPD profiles (SpdDemo: times and matrices, e.g. "
+            f"{option('method', method)} fits SPD profiles (SpdDemo: times and matrices, e.g. "
             "from pdmp_cli.io.spd_table.read_spd), not orientation trajectories"
         )
     if phase == "oscillator":

@@ -162,6 +162,97 @@ def test_a_method_registered_in_the_table_fits_saves_and_loads(
     )
 
 
+class HooklessDmp(pdmp.RmpDmp):
+    """A method that forgot a hook the base declares abstract."""
+
+    method = "hookless"
+    _integrate = pdmp.PeriodicQuaternionDmp._integrate  # the abstract declaration again
+
+
+class UnsteppedDmp(pdmp.PeriodicQuaternionDmp):
+    """A complete orientation method without the optional stepping protocol."""
+
+    method = "unstepped"
+    _fit_profile = pdmp.RmpDmp._fit_profile
+    _integrate = pdmp.RmpDmp._integrate
+    _auto_substeps = pdmp.RmpDmp._auto_substeps
+    _sign_reference = pdmp.RmpDmp._sign_reference
+    _frame_reference = pdmp.RmpDmp._frame_reference
+    _tangent_target = staticmethod(pdmp.RmpDmp._tangent_target)
+    _online_goal = pdmp.RmpDmp._online_goal
+
+
+class SpdTwinDmp(pdmp.SpdDmp):
+    method = "spdtwin"
+
+
+def test_a_method_missing_a_hook_is_refused_at_registration(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from pdmp_cli.core.methods import METHODS, MethodSpec
+
+    spec = MethodSpec("hookless", "no rollout", METHODS["rmp"].params, f"{__name__}:HooklessDmp")
+    monkeypatch.setitem(METHODS, "hookless", spec)
+    with pytest.raises(TypeError, match=r"hookless: .*HooklessDmp lacks _integrate"):
+        spec.estimator_class()
+    with pytest.raises(TypeError, match="lacks _integrate"):
+        pdmp.fit(REPO / "sample_data" / "wiping.csv", method="hookless")
+    wrong = MethodSpec("other", "a class of another method", (), f"{__name__}:TwinDmp")
+    with pytest.raises(TypeError, match="not an Estimator with method = 'other'"):
+        wrong.estimator_class()
+
+
+def test_a_method_without_the_stepping_protocol_fits_but_is_not_followed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.methods import METHODS, MethodSpec
+
+    spec = MethodSpec(
+        "unstepped", "RMP-DMP, no stepping", METHODS["rmp"].params, f"{__name__}:UnsteppedDmp"
+    )
+    monkeypatch.setitem(METHODS, "unstepped", spec)
+    assert not spec.steps_in_phase() and not spec.learns_online()
+    assert METHODS["rmp"].steps_in_phase() and METHODS["qp"].learns_online()
+    model = pdmp.fit(REPO / "sample_data" / "wiping.csv", method="unstepped", n_basis=30)
+    rmp = pdmp.fit(REPO / "sample_data" / "wiping.csv", method="rmp", n_basis=30)
+    # the same numbers; RmpDmp's batched and compiled paths may sum them in another order
+    np.testing.assert_allclose(
+        model.rollout(cycles=1).q_wxyz, rmp.rollout(cycles=1).q_wxyz, rtol=0, atol=1e-12
+    )
+    with pytest.raises(
+        pdmp.InputError, match=r"stepped in phase \(rmp, qp\) to follow, got unstepped"
+    ):
+        pdmp.Follower(model)
+    with pytest.raises(pdmp.InputError, match="unstepped: not learned row by row"):
+        OnlineLearner(1.0, "unstepped")
+
+
+def test_commands_dispatch_on_the_kind_of_a_method(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A second matrix method is fitted, saved and refused as a follower by its kind alone."""
+    from pdmp_cli.core.methods import MATRIX, METHODS, ORIENTATION, MethodSpec
+
+    assert {m.name: m.kind for m in METHODS.values()} == {
+        "rmp": ORIENTATION,
+        "qp": ORIENTATION,
+        "spd": MATRIX,
+    }
+    spec = MethodSpec(
+        "spdtwin", "SPD under another name", METHODS["spd"].params, f"{__name__}:SpdTwinDmp", MATRIX
+    )
+    monkeypatch.setitem(METHODS, "spdtwin", spec)
+    profile = pdmp.read_spd_profile(REPO / "sample_data" / "stiffness.csv")
+    twin = pdmp.fit(profile, method="spdtwin")
+    assert isinstance(twin, SpdTwinDmp) and twin.kind == MATRIX
+    np.testing.assert_array_equal(
+        twin.rollout(cycles=1).k, pdmp.SpdDmp().fit(profile).rollout(cycles=1).k
+    )
+    with pytest.raises(pdmp.InputError, match="method='spdtwin' fits SPD profiles"):
+        pdmp.fit(REPO / "sample_data" / "wiping.csv", method="spdtwin")
+    with pytest.raises(pdmp.InputError, match="give method='spd'"):
+        pdmp.fit(profile, method="qp")
+
+
 def test_spd_profiles_through_the_public_api(tmp_path: Path) -> None:
     """Read a stiffness profile, fit it alone and carried by a motion, save and load both."""
     from pdmp_cli import synthetic

@@ -127,7 +127,7 @@ def fit_command(
 ) -> None:
     from pdmp_cli.cli.readers import load
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
+    from pdmp_cli.core.methods import DEFAULT_METHOD, MATRIX, METHODS, all_params
     from pdmp_cli.core.schema import ParameterError
     from pdmp_cli.io import model_json
 
@@ -171,7 +171,7 @@ def fit_command(
     except ParameterError as exc:
         raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
 
-    if chosen == "spd":
+    if spec.kind == MATRIX:
         _fit_spd(
             demos,
             settings,

@@ -18,7 +18,7 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
-from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, OSCILLATOR_OPTIONS
+from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, ORIENTATION, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
 ON_STOP = ("hold", "continue")
@@ -238,7 +238,7 @@ def follow_command(
         est = model_json.estimator_from_model(
             model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
         )
-        if est.method == "spd":
+        if est.kind != ORIENTATION:
             raise InputError(
                 f"{name}: an spd model is a stiffness profile without a motion, so there is no "
                 "rhythm to follow; fit the motion with its stiffness columns (one CSV, no "

@@ -22,6 +22,7 @@ from pdmp_cli.core.methods import (
     CYCLES,
     DURATION,
     FREQUENCY_SCALE,
+    MATRIX,
     RATE,
     REPLAY_PERIOD,
 )
@@ -154,7 +155,7 @@ def generate_command(
     name = display_name(model)
     text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
     est = model_json.estimator_from_model(model_json.loads(text, name))
-    if est.method == "spd":
+    if est.kind == MATRIX:
         for flag, given in (
             ("--goal", goal),
             ("--starts", starts),

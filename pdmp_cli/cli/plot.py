@@ -72,6 +72,7 @@ def plot_command(
     from pathlib import Path
 
     from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.methods import MATRIX, METHODS
     from pdmp_cli.io import model_json
     from pdmp_cli.io.plot import FORMATS, Series, orientation_figure, save_figure
     from pdmp_cli.io.tabular import (
@@ -107,7 +108,7 @@ def plot_command(
     header = data.split(b"\n", 1)[0].decode("utf-8", "replace")
     spread = None
     model_file = model_json.loads(data, name) if looks_like_json(data) else None
-    if (model_file is not None and model_file.method == "spd") or (
+    if (model_file is not None and METHODS[model_file.method].kind == MATRIX) or (
         model_file is None and is_spd_header(header)
     ):
         if demo is not None and not demo_spd:

@@ -8,6 +8,7 @@ Subclasses: :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp` (RMP-DM
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
@@ -20,7 +21,7 @@ from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 __all__ = ["Estimator"]
 
 
-class Estimator:
+class Estimator(ABC):
     """Keyword hyperparameters are those of the method's schema in
     :data:`pdmp_cli.core.methods.METHODS` (listed in each subclass's docstring)."""
 
@@ -48,6 +49,12 @@ class Estimator:
         for p in spec.params:
             setattr(self, p.name, hyperparameters.get(p.name, p.default))
 
+    @property
+    def kind(self) -> str:
+        """What the method learns: :data:`~pdmp_cli.core.methods.ORIENTATION` or
+        :data:`~pdmp_cli.core.methods.MATRIX` (the method table's entry says)."""
+        return method_spec(self.method).kind
+
     @classmethod
     def schema(cls) -> tuple[Param, ...]:
         """The method's hyperparameters (:class:`~pdmp_cli.core.schema.Param`)."""
@@ -70,6 +77,17 @@ class Estimator:
     def _check_fitted(self) -> None:
         if not hasattr(self, "weights_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit first")
+
+    # -- what a method must supply -----------------------------------------------------------------
+    @abstractmethod
+    def fit(self, demo: Any, *, period: float | None = None, **options: Any) -> Any:
+        """Learn from a demonstration (or several); returns ``self``. ``period`` in seconds
+        (None: the period rule's estimate)."""
+
+    @abstractmethod
+    def rollout(self, **request: Any) -> Any:
+        """Reproduce the learned cycle (``cycles=`` or ``duration=`` s, ``rate=`` Hz,
+        ``frequency_scale=``, ...), checked against the declared rollout bounds."""
 
     # -- learned state (what a model file stores) -------------------------------------------------
     @classmethod

@@ -40,7 +40,9 @@ from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import scalar
 from pdmp_cli.core.cycle_match import CycleMatch, CycleMatcher
 from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.methods import METHODS, ORIENTATION
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
+from pdmp_cli.core.stepping import PhaseStepping
 
 __all__ = ["ON_STOP", "FollowState", "Follower"]
 
@@ -188,6 +190,13 @@ class FollowState:
     stiffness: np.ndarray | None = None
 
 
+def _followable() -> str:
+    """The methods whose models a :class:`Follower` drives, for messages."""
+    return ", ".join(
+        m.name for m in METHODS.values() if m.kind == ORIENTATION and m.steps_in_phase()
+    )
+
+
 class Follower:
     """Drive a fitted model from a live orientation signal.
 
@@ -213,9 +222,10 @@ class Follower:
         on_stop: str = "hold",
         cycle_samples: int = 1024,
     ) -> None:
-        if not isinstance(model, PeriodicQuaternionDmp):
+        if not (isinstance(model, PeriodicQuaternionDmp) and isinstance(model, PhaseStepping)):
             raise InputError(
-                f"model: expected an orientation model (rmp, qp) to follow, got "
+                f"model: expected an orientation model stepped in phase ({_followable()}) to "
+                "follow, got "
                 f"{getattr(model, 'method', type(model).__name__)}"
             )
         model._check_fitted()

@@ -44,7 +44,7 @@ from pdmp_cli.core.follow import (
     FollowState,
     phase_step_for,
 )
-from pdmp_cli.core.methods import DEFAULT_METHOD, method_spec
+from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
 from pdmp_cli.core.phase import AdaptiveOscillator
 from pdmp_cli.core.regression import RecursiveLeastSquares
 
@@ -188,7 +188,13 @@ class OnlineLearner:
         if int(m) != m or m < 1:
             raise InputError(f"m: learning needs at least one Fourier term (M >= 1), got {m!r}")
         hyperparameters.setdefault("regression", "rls")
-        est = method_spec(method).estimator_class()(**hyperparameters)
+        spec = method_spec(method)
+        if not spec.learns_online():
+            online = ", ".join(m.name for m in METHODS.values() if m.learns_online())
+            raise InputError(
+                f"method {method}: not learned row by row (methods that are: {online})"
+            )
+        est = spec.estimator_class()(**hyperparameters)
         est.hp_ = hp = est.resolved_hyperparameters()
         self.model_ = est
         self.period_s = float(period_s)

@@ -27,11 +27,14 @@ __all__ = [
     "DURATION",
     "FIT_OPTIONS",
     "FREQUENCY_SCALE",
+    "MATRIX",
     "METHODS",
+    "ORIENTATION",
     "OSCILLATOR_OPTIONS",
     "PERIOD",
     "RATE",
     "REPLAY_PERIOD",
+    "STIFFNESS_METHOD",
     "MethodSpec",
     "all_params",
     "method_spec",
@@ -149,21 +152,64 @@ def _integrator(choices: tuple[str, ...], help_: str) -> Param:
     )
 
 
+ORIENTATION = "orientation"
+"""The kind of a method that learns a unit-quaternion trajectory (and, optionally, positions and
+a carried stiffness profile): its estimator follows, generates poses and plots on S³."""
+MATRIX = "matrix"
+"""The kind of a method that learns a symmetric positive-definite matrix profile (stiffness,
+damping): it is fitted from a profile table and replays matrices; there is no motion to follow."""
+
+
 @dataclass(frozen=True)
 class MethodSpec:
-    """A registered method: its name, one-line summary, schema and estimator.
+    """A registered method: its name, one-line summary, schema, estimator and kind.
 
     ``estimator`` is ``"module:Class"`` inside pdmp (a closed table: never a name from a file).
+    ``kind`` (:data:`ORIENTATION` or :data:`MATRIX`) is what the commands dispatch on: which
+    demonstrations a fit reads, what a rollout writes, whether a model can be followed.
     """
 
     name: str
     summary: str
     params: tuple[Param, ...]
     estimator: str
+    kind: str = ORIENTATION
 
     def estimator_class(self) -> type[Estimator]:
-        module, _, cls = self.estimator.partition(":")
-        return getattr(importlib.import_module(module), cls)
+        """The estimator, checked to be a complete :class:`~pdmp_cli.core.estimator.Estimator`
+        of this method (every abstract hook supplied); a :class:`TypeError` names what is
+        missing, before any data is read."""
+        module, _, name = self.estimator.partition(":")
+        cls = getattr(importlib.import_module(module), name)
+        from pdmp_cli.core.estimator import Estimator
+
+        if not (isinstance(cls, type) and issubclass(cls, Estimator)) or cls.method != self.name:
+            raise TypeError(
+                f"method {self.name}: {self.estimator} is not an Estimator with method = "
+                f"{self.name!r}"
+            )
+        from pdmp_cli.core.stepping import PhaseStepping
+
+        missing = sorted(getattr(cls, "__abstractmethods__", ()))
+        if issubclass(cls, PhaseStepping) and not isinstance(getattr(cls, "PHASE_SIZE", None), int):
+            missing.append("PHASE_SIZE")
+        if missing:
+            raise TypeError(f"method {self.name}: {self.estimator} lacks {', '.join(missing)}")
+        return cls
+
+    def steps_in_phase(self) -> bool:
+        """Whether the method's models can be followed (``pdmp follow``):
+        :class:`~pdmp_cli.core.stepping.PhaseStepping`."""
+        from pdmp_cli.core.stepping import PhaseStepping
+
+        return issubclass(self.estimator_class(), PhaseStepping)
+
+    def learns_online(self) -> bool:
+        """Whether the method learns row by row (``follow --learn``, ``fit --online``):
+        :class:`~pdmp_cli.core.stepping.OnlineLearning`."""
+        from pdmp_cli.core.stepping import OnlineLearning
+
+        return issubclass(self.estimator_class(), OnlineLearning)
 
     def param(self, name: str) -> Param:
         return next(p for p in self.params if p.name == name)
@@ -245,8 +291,12 @@ METHODS: dict[str, MethodSpec] = {
             ),
         ),
         "pdmp_cli.core.spd:SpdDmp",
+        MATRIX,
     ),
 }
+
+STIFFNESS_METHOD = "spd"
+"""The method a stiffness profile carried by an orientation model is learned with."""
 
 PERIOD = Param(
     "period",

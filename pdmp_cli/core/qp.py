@@ -32,6 +32,7 @@ from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
+from pdmp_cli.core.stepping import OnlineLearning
 
 __all__ = ["QpDmp"]
 
@@ -77,7 +78,7 @@ def _spectral_derivative(x: np.ndarray) -> np.ndarray:
     return np.fft.irfft(spec, n=m, axis=0)
 
 
-class QpDmp(PeriodicQuaternionDmp):
+class QpDmp(PeriodicQuaternionDmp, OnlineLearning):
     """Unit-quaternion periodic DMP.
 
     Hyperparameters: the ``qp`` schema of :data:`pdmp_cli.core.methods.METHODS` (listed below).

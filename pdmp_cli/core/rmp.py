@@ -17,11 +17,12 @@ from pdmp_cli.core import native, periodic_dmp, scalar
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
+from pdmp_cli.core.stepping import OnlineLearning
 
 __all__ = ["RmpDmp"]
 
 
-class RmpDmp(PeriodicQuaternionDmp):
+class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
     """Riemannian-metric periodic DMP.
 
     Hyperparameters: the ``rmp`` schema of :data:`pdmp_cli.core.methods.METHODS` (listed below).

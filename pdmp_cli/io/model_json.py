@@ -23,7 +23,7 @@ from pdmp_cli import __version__
 from pdmp_cli.core.demo import FitReport
 from pdmp_cli.core.errors import InputError, ModelFormatError
 from pdmp_cli.core.estimator import Estimator
-from pdmp_cli.core.methods import METHODS, PERIOD
+from pdmp_cli.core.methods import MATRIX, METHODS, PERIOD, STIFFNESS_METHOD
 from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [
@@ -554,12 +554,13 @@ def _check_content(model: ModelFile, name: str) -> None:
         )
     hp = _check_state(model.method, model.hyperparameters, model.state, name, "")
     if model.stiffness is not None:
-        if model.method == "spd":
+        if METHODS[model.method].kind == MATRIX:
             raise ModelFormatError(
-                f"{name}: field stiffness: an spd model is a profile itself (expected null)"
+                f"{name}: field stiffness: an {model.method} model is a profile itself "
+                "(expected null)"
             )
         carried = model.stiffness
-        _check_state("spd", carried.hyperparameters, carried.state, name, "stiffness.")
+        _check_state(STIFFNESS_METHOD, carried.hyperparameters, carried.state, name, "stiffness.")
         if carried.state["period"] != model.state["period"]:
             raise ModelFormatError(
                 f"{name}: field stiffness.state.period: expected the model's period "
@@ -660,7 +661,7 @@ def estimator_from_model(model: ModelFile) -> Any:
         )
     est.stiffness_ = None
     if model.stiffness is not None:
-        carried = METHODS["spd"].estimator_class()
+        carried = METHODS[STIFFNESS_METHOD].estimator_class()
         est.stiffness_ = carried.from_learned_state(
             model.stiffness.hyperparameters, model.stiffness.state
         )
