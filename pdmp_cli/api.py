@@ -19,16 +19,22 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, cast, overload
 
 from pdmp_cli.core.errors import option
 from pdmp_cli.core.methods import DEFAULT_METHOD, MATRIX, METHODS, method_spec
 from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
+if TYPE_CHECKING:
+    from pdmp_cli.core.estimator import Estimator
+    from pdmp_cli.core.spd import SpdDemo, SpdDmp
+
 __all__ = ["fit", "load_model", "methods", "read_spd_profile", "read_trajectory", "save_model"]
 
 PathLike = str | os.PathLike[str]
+Demo = Trajectory | tuple | PathLike
+"""An orientation demonstration: a :class:`Trajectory`, ``(t_s, q_wxyz[, p_xyz])`` or a path."""
 
 
 def read_trajectory(
@@ -100,8 +106,38 @@ def read_trajectory(
     return replace(traj, source=src.name, sha256=src.sha256)
 
 
+@overload
 def fit(
-    demo: Trajectory | tuple | PathLike | list,
+    demo: SpdDemo | list[SpdDemo],
+    *,
+    method: str = ...,
+    period: float | None = ...,
+    phase: Literal["time", "oscillator"] = ...,
+    force: bool = ...,
+    position: bool = ...,
+    segment: Literal["auto", "all"] = ...,
+    stiffness: None = ...,
+    **hyperparameters: Any,
+) -> SpdDmp: ...
+
+
+@overload
+def fit(
+    demo: Demo | list[Demo],
+    *,
+    method: str = ...,
+    period: float | None = ...,
+    phase: Literal["time", "oscillator"] = ...,
+    force: bool = ...,
+    position: bool = ...,
+    segment: Literal["auto", "all"] = ...,
+    stiffness: SpdDemo | None = ...,
+    **hyperparameters: Any,
+) -> PeriodicQuaternionDmp: ...
+
+
+def fit(
+    demo: Demo | list[Demo] | SpdDemo | list[SpdDemo],
     *,
     method: str = DEFAULT_METHOD,
     period: float | None = None,
@@ -109,9 +145,9 @@ def fit(
     force: bool = False,
     position: bool = True,
     segment: Literal["auto", "all"] = "auto",
-    stiffness: Any = None,
+    stiffness: SpdDemo | None = None,
     **hyperparameters: Any,
-) -> PeriodicQuaternionDmp:
+) -> PeriodicQuaternionDmp | SpdDmp:
     """Learn a periodic DMP from a demonstration, as ``pdmp fit`` does.
 
     Parameters
@@ -139,7 +175,9 @@ def fit(
 
     Returns
     -------
-    The fitted estimator (``RmpDmp`` or ``QpDmp``): ``.rollout(...)``, ``.period_``,
+    The fitted estimator: a :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp`
+    (``RmpDmp``, ``QpDmp``) of an orientation demonstration, an
+    :class:`~pdmp_cli.core.spd.SpdDmp` of SPD profiles: ``.rollout(...)``, ``.period_``,
     ``.fit_report_`` (errors, notes), ...
     """
     from pdmp_cli.core import validate
@@ -167,7 +205,15 @@ def fit(
         if len(demos) > 1:
             if stiffness is not None:
                 raise InputError(f"{option('stiffness')}: carried by a model of one demonstration")
-            model = _fit_several(estimator, demos, period, phase, force, position, segment)
+            model = _fit_several(
+                cast(PeriodicQuaternionDmp, estimator),
+                demos,
+                period,
+                phase,
+                force,
+                position,
+                segment,
+            )
             return _listing(model, given)
         if len(given) > 1:  # copies of one: fitted as it, every input listed
             return _listing(
@@ -254,7 +300,7 @@ def _distinct(demos: list[Trajectory]) -> list[Trajectory]:
     return kept
 
 
-def _as_demo(demo: Trajectory | tuple | PathLike) -> Trajectory:
+def _as_demo(demo: Any) -> Trajectory:
     if isinstance(demo, (str, os.PathLike)):
         return read_trajectory(demo)
     return as_trajectory(demo)
@@ -308,13 +354,13 @@ def _fit_several(
             )
         )
     estimator.fit_report_.period_source = combined.source
-    estimator.fit_report_.duration_s = combined.duration_s
+    estimator.fit_report_.duration_s = float(cast(float, combined.duration_s))
     estimator.fit_report_.cycles = combined.cycles
     estimator.inputs_ = combined.inputs
     return estimator
 
 
-def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:
+def save_model(model: Estimator, path: PathLike) -> None:
     """Write a fitted (or loaded) model as a pdmp model file, atomically.
 
     A model from :func:`load_model` is written back as it was read (the same diagnostics and
@@ -326,7 +372,7 @@ def save_model(model: PeriodicQuaternionDmp, path: PathLike) -> None:
     write_atomic(os.fspath(path), model_json.dumps(_model_file(model)).encode())
 
 
-def _model_file(model: PeriodicQuaternionDmp) -> Any:
+def _model_file(model: Estimator) -> Any:
     """The :class:`~pdmp_cli.io.model_json.ModelFile` of a fitted or loaded estimator."""
     from pdmp_cli.io import model_json
 
@@ -339,9 +385,11 @@ def _model_file(model: PeriodicQuaternionDmp) -> Any:
     return loaded
 
 
-def load_model(path: PathLike) -> PeriodicQuaternionDmp:
+def load_model(path: PathLike) -> Estimator:
     """Read a model file (any version pdmp reads) into a fitted estimator, ready to
-    ``.rollout(...)``."""
+    ``.rollout(...)``: a :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp` of an
+    orientation method, an :class:`~pdmp_cli.core.spd.SpdDmp` of an SPD profile (its
+    ``.kind`` says which)."""
     from pdmp_cli.io import model_json
     from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
 
@@ -354,7 +402,7 @@ def load_model(path: PathLike) -> PeriodicQuaternionDmp:
     return estimator
 
 
-def read_spd_profile(source: PathLike, *, drop_invalid: bool = False) -> Any:
+def read_spd_profile(source: PathLike, *, drop_invalid: bool = False) -> SpdDemo:
     """An SPD profile (stiffness, damping) from a CSV file: ``t`` and the matrix entries by name
     (``k11,k12,...``, the upper triangle or all n^2), as ``pdmp fit --method spd`` reads it; a
     :class:`~pdmp_cli.core.spd.SpdDemo` for ``SpdDmp().fit`` or ``fit(..., stiffness=)``.

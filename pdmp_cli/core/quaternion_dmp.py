@@ -72,6 +72,9 @@ class PeriodicQuaternionDmp(Estimator):
     unchanged and checked by :meth:`resolved_hyperparameters` (scikit-learn's convention).
     """
 
+    harmonics: int | None
+    """The Fourier order of the smoothing (a hyperparameter; None: cross-validation's)."""
+
     def _centre(self, q: np.ndarray) -> np.ndarray:
         """Tangent-space centre used to smooth the demonstration: the mean of its path."""
         return quat.path_mean(q)
