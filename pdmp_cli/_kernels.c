@@ -649,7 +649,7 @@ void pdmp_spd_output(const double *xi, int64_t m, int64_t n, const double *root,
     }
 }
 
-/* ---- CSV: plain numeric columns (twin of io.tabular._parse_small, the Python parser) --------
+/* ---- CSV: plain numeric columns (twin of io.tabular.parse._parse_small, the Python parser) --------
  * buf[0 .. len) holds the data rows of a CSV (no header), one per '\n' ("\r\n" too), fields
  * split by `sep`.  For each of the nw wanted field indices fields[c], the column is written to
  * outs[c][row * strides[c]] as a double (strtod, correctly rounded, as Python's float()); a

@@ -362,7 +362,7 @@ def _fit_online(
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.trajectory import trajectory_from_samples
     from pdmp_cli.io.linestream import iter_snapshots
-    from pdmp_cli.io.tabular import display_name, stdin_bytes
+    from pdmp_cli.io.tabular import display_name, reading, stdin_bytes
 
     if checkpoint is not None and output_path in (None, "-"):
         raise typer.BadParameter(
@@ -375,10 +375,8 @@ def _fit_online(
             param_hint="--checkpoint",
         )
     name = display_name(demo)
-    try:
+    with reading(name):
         stream = stdin_bytes() if demo == "-" else open(demo, "rb")
-    except OSError as exc:
-        raise InputError(f"{name}: cannot read: {exc.strerror}") from None
     with stream:
         notes: list = []
         snaps = iter_snapshots(

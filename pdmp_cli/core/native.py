@@ -221,7 +221,7 @@ class Kernels:
         (read in place, not copied): float64 arrays, or int64 where a candidate column holds
         only integers; a blank line or a missing cell is NaN. None when a cell is not a plain
         decimal number or an integer beyond int64 (the caller's general parser decides then).
-        Values are those of Python's ``float()``/``int()`` (see ``io.tabular._parse_small``).
+        Values are those of Python's ``float()``/``int()`` (see ``io.tabular.parse._parse_small``).
 
         ``groups``: a group number per column; columns of one group (in order) are written as
         the columns of one (rows, k) array, so that the caller can take them without a copy.

@@ -26,7 +26,7 @@ from pdmp_cli.core.spd import (
     check_spd,
 )
 from pdmp_cli.io.fastcsv import format_table
-from pdmp_cli.io.tabular import _normalise, display_name, read_bytes, time_unit_of
+from pdmp_cli.io.tabular import display_name, normalise_name, read_bytes, time_unit_of
 
 __all__ = [
     "MatrixTable",
@@ -47,7 +47,7 @@ MAX_BYTES = 1 << 30
 def _entries(names: list[str]) -> dict[tuple[str, int, int], int]:
     found = {}
     for j, raw in enumerate(names):
-        m = _ENTRY.match(_normalise(raw)[0])
+        m = _ENTRY.match(normalise_name(raw)[0])
         if m:
             found[(m.group(1), int(m.group(2)), int(m.group(3)))] = j
     return found
@@ -58,14 +58,14 @@ def matrix_and_quaternion_columns(line: str) -> tuple[list[str], list[str]]:
     quaternion columns (``qw, qx, qy, qz`` or ``w, x, y, z`` style) a CSV header names."""
     names = [c.strip() for c in line.split(",")]
     matrix = [names[j] for key, j in sorted(_entries(names).items()) if key[0] != "l"]
-    quaternion = [c for c in names if _normalise(c)[0] in {"qw", "qx", "qy", "qz"}]
+    quaternion = [c for c in names if normalise_name(c)[0] in {"qw", "qx", "qy", "qz"}]
     return matrix, quaternion
 
 
 def is_spd_header(line: str) -> bool:
     """Whether a CSV header names matrix entries (``k11, k12, ...``) and no quaternion."""
     names = [c.strip() for c in line.split(",")]
-    lowered = {_normalise(c)[0] for c in names}
+    lowered = {normalise_name(c)[0] for c in names}
     return len(_entries(names)) >= 3 and not lowered & {"qw", "w", "qx", "x"}
 
 
@@ -186,7 +186,7 @@ def read_matrices(
     except (ValueError, pd.errors.ParserError) as exc:
         raise InputError(f"{name}: cannot read as CSV: {exc}") from None
     names = [str(c) for c in frame.columns]
-    time_col = next((c for c in names if _normalise(c)[0] in _TIMES or _is_unit_time(c)), None)
+    time_col = next((c for c in names if normalise_name(c)[0] in _TIMES or _is_unit_time(c)), None)
     if time_col is None:
         raise InputError(
             f"{name}: no time column: expected t (seconds) or t_ns, time [ms], ... beside the "
@@ -217,7 +217,7 @@ def _assemble(
     found = {key: j for key, j in _entries(names).items() if key[0] != "l"}
     seen: dict[tuple[str, int, int], str] = {}
     for raw in names:
-        m = _ENTRY.match(_normalise(raw)[0])
+        m = _ENTRY.match(normalise_name(raw)[0])
         if m:
             key = (m.group(1), int(m.group(2)), int(m.group(3)))
             if key in seen:
@@ -268,7 +268,7 @@ def _assemble(
         norm = np.linalg.norm(k, axis=(1, 2))
         with np.errstate(invalid="ignore", divide="ignore"):
             asymmetry = np.linalg.norm(k - np.swapaxes(k, 1, 2), axis=(1, 2)) / norm
-    normalised = [_normalise(c)[0] for c in names]
+    normalised = [normalise_name(c)[0] for c in names]
     eigenvalues = None
     if all(f"l{i + 1}" in normalised for i in range(n)):
         eigenvalues = np.column_stack([column(normalised.index(f"l{i + 1}")) for i in range(n)])
@@ -286,7 +286,7 @@ def matrices_from_columns(
 
 
 def _is_unit_time(column: str) -> bool:
-    base, unit = _normalise(column)
+    base, unit = normalise_name(column)
     return time_unit_of(base, unit) is not None
 
 
@@ -326,7 +326,7 @@ def _seconds(
     from pdmp_cli.io.tabular import epoch_note, guess_time_unit
 
     series, column = frame.iloc[:, j], str(frame.columns[j])
-    base, unit = _normalise(column)
+    base, unit = normalise_name(column)
     declared = time_unit or time_unit_of(base, unit)
     if declared is None:
         declared = guess_time_unit(name, column, series.to_numpy())

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from pdmp_cli.core import native
 from pdmp_cli.io import tabular
+from pdmp_cli.io.tabular import files, parse
 
 
 def _cell() -> st.SearchStrategy[str]:
@@ -34,11 +35,11 @@ def _cell() -> st.SearchStrategy[str]:
 def _both(data: bytes, **kwargs):
     """(compiled, Python twin, pandas) readings of ``data``."""
     fast = tabular.read_samples("t.csv", data=data, **kwargs)
-    with mock.patch.object(tabular, "SMALL_CSV_BYTES", 1 << 40):
+    with mock.patch.object(parse, "SMALL_CSV_BYTES", 1 << 40):
         small = tabular.read_samples("t.csv", data=data, **kwargs)
     with (
-        mock.patch.object(tabular, "_parse_native", lambda plan, body: None),
-        mock.patch.object(tabular, "SMALL_CSV_BYTES", 0),
+        mock.patch.object(parse, "_parse_native", lambda plan, body: None),
+        mock.patch.object(parse, "SMALL_CSV_BYTES", 0),
     ):
         pandas = tabular.read_samples("t.csv", data=data, **kwargs)
     return fast, small, pandas
@@ -67,8 +68,8 @@ def test_the_compiled_reader_reads_what_the_python_reader_and_pandas_read(
     rows.insert(min(blank, len(rows)), [""])  # a blank line inside the data: a row of NaN
     data = _table(rows, eol)
     plan = tabular.csv_plan("t.csv", data, None, "auto", "header", None, True)
-    fast = tabular._parse_native(plan, tabular._without_trailing_space(data))
-    small = tabular._parse_small(plan, tabular._without_trailing_space(data))
+    fast = parse._parse_native(plan, files._without_trailing_space(data))
+    small = parse._parse_small(plan, files._without_trailing_space(data))
     assert fast is not None and small is not None
     assert fast.keys() == small.keys()
     for key in fast:
@@ -118,7 +119,7 @@ def test_cells_the_compiled_reader_leaves_to_pandas(cell: str, why: str) -> None
     rows[2][8] = cell
     data = _table(rows, "\n")
     plan = tabular.csv_plan("t.csv", data, None, "auto", "header", None, True)
-    assert tabular._parse_native(plan, tabular._without_trailing_space(data)) is None, why
+    assert parse._parse_native(plan, files._without_trailing_space(data)) is None, why
 
 
 def test_a_large_file_with_a_row_of_another_width_is_refused_naming_the_line() -> None:

@@ -451,12 +451,13 @@ def test_the_small_file_parser_reads_as_pandas_does(text: str) -> None:
     import io
 
     from pdmp_cli.io import tabular
+    from pdmp_cli.io.tabular import files, parse
 
     data = text.encode()
     plan = tabular.csv_plan("x", data, None, "auto", "header", None, True)
-    body = tabular._without_trailing_space(data)
-    small = tabular._parse_small(plan, body)
-    frame = tabular._parse("x", plan, io.BytesIO(body))
+    body = files._without_trailing_space(data)
+    small = parse._parse_small(plan, body)
+    frame = parse._parse("x", plan, io.BytesIO(body))
     if small is None:
         assert any(frame[c].dtype.kind == "O" for c in plan.wanted)
         return
