@@ -55,3 +55,15 @@ def documents() -> str:
     the documentation holds (generated tables, the ROS examples), wherever they live."""
     pages = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
     return "\n".join(page.read_text() for page in pages)
+
+
+def assert_one_run(pieces: np.ndarray, whole: np.ndarray) -> None:
+    """Pieces of a streamed rollout against the whole: the same bits with the compiled kernels;
+    on the reference paths (``PDMP_KERNELS=python``) within 1e-11 of the largest value, as the
+    reference recurrence is an FFT convolution whose rounding depends on its length."""
+    from pdmp_cli.core import native
+
+    if native.kernels() is not None:
+        np.testing.assert_array_equal(pieces, whole)
+    else:
+        np.testing.assert_allclose(pieces, whole, rtol=0, atol=1e-11 * np.abs(whole).max())

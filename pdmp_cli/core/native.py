@@ -34,6 +34,26 @@ def _f64(a: np.ndarray) -> ctypes._Pointer | ctypes._CArgObject:
         return ctypes.cast(a.ctypes.data, _F64)
 
 
+def _check(name: str, a: np.ndarray, *shape: int | None, rows: bool = False) -> None:
+    """Refuse, naming the wrapper ``name``, an array the C code would read out of bounds:
+    float64 of ``shape`` (None: any size; with ``rows``, a single row (shape[1:]) is also taken),
+    its last axis contiguous. The C functions trust what they are given."""
+    ok = isinstance(a, np.ndarray) and a.dtype == np.float64
+    if ok and rows and a.ndim == len(shape) - 1:
+        shape = shape[1:]
+    ok = (
+        ok
+        and a.ndim == len(shape)
+        and all(w is None or w == s for w, s in zip(shape, a.shape, strict=True))
+    )
+    if ok and a.ndim and a.shape[-1] > 1 and a.strides[-1] != 8:
+        ok = False
+    if not ok:
+        want = " x ".join("n" if w is None else str(w) for w in shape)
+        got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+        raise ValueError(f"{name}: expected float64 {want}, components adjacent, got {got}")
+
+
 def pointer(a: np.ndarray) -> ctypes._Pointer:
     """A float64 pointer to the C-contiguous float64 array ``a`` (keep ``a`` alive)."""
     if a.dtype != np.float64 or not a.flags.c_contiguous:
@@ -155,7 +175,14 @@ class Kernels:
         ``periodic_dmp.rollout`` and ``periodic_dmp._linear_recurrence``)."""
         phi, x0, u = (np.ascontiguousarray(a, dtype=float) for a in (phi, x0, u))
         c0, cm, c1 = (np.ascontiguousarray(g, dtype=float) for g in gammas)
+        _check("hold_recurrence", u, None, None)
         k, d = (len(u) - 1) // 2, u.shape[1]
+        if len(u) % 2 != 1:
+            raise ValueError(f"hold_recurrence: expected 2k + 1 half-step inputs, got {len(u)}")
+        _check("hold_recurrence", phi, 2, 2)
+        _check("hold_recurrence", x0, 2, d)
+        for g in (c0, cm, c1):
+            _check("hold_recurrence", g, 2)
         out = np.empty((2, k + 1, d))
         self._lib.pdmp_hold_recurrence(
             _f64(phi), _f64(c0), _f64(cm), _f64(c1), _f64(x0), _f64(u), k, d, _f64(out)
@@ -170,6 +197,9 @@ class Kernels:
         ``quaternion.angular_velocity_from_tangent``); ``zeta``, ``z`` (n, 3)."""
         zeta, z, mu = (np.ascontiguousarray(a, dtype=float) for a in (zeta, z, mu))
         n = len(zeta)
+        _check("tangent_output", zeta, n, 3)
+        _check("tangent_output", z, n, 3)
+        _check("tangent_output", mu, 4)
         q, omega = np.empty((n, 4)), np.empty((n, 3))
         self._lib.pdmp_tangent_output(_f64(zeta), _f64(z), n, _f64(mu), scale, _f64(q), _f64(omega))
         return q, omega
@@ -182,8 +212,11 @@ class Kernels:
         ``basis.forcing``). Measured against 80-bit sums: within 2e-14 of the largest weight at
         any phase; the reference, which rounds ``phi - c_i``, drifts to 1e-12 by 3000 rad."""
         weights = np.ascontiguousarray(weights, dtype=float)
+        _check("forcing_steps", weights, None, None)
         amplitude = np.ascontiguousarray(np.broadcast_to(amplitude, weights.shape[1:]), dtype=float)
         nb, d = weights.shape
+        if count < 0:
+            raise ValueError(f"forcing_steps: expected a count >= 0, got {count}")
         if d > 64:
             raise ValueError("forcing_steps: at most 64 dimensions")
         centres = 2.0 * np.pi * np.arange(nb) / nb
@@ -229,6 +262,12 @@ class Kernels:
         fields stops the parse and ``"fields"`` is returned (the caller names the line)."""
         if len(sep.encode()) != 1 or not 0 <= offset <= len(data):
             raise ValueError("parse_columns: a one-byte separator and an offset within data")
+        if len(int_candidates) != len(fields) or (
+            groups is not None and len(groups) != len(fields)
+        ):
+            raise ValueError("parse_columns: one integer flag and one group per field")
+        if any(f < 0 for f in fields):
+            raise ValueError("parse_columns: fields are 0-based column numbers")
         max_rows = data.count(b"\n", offset) + 1
         nw = len(fields)
         groups = list(range(nw)) if groups is None else list(groups)
@@ -267,7 +306,7 @@ class Kernels:
         """Hamilton products of float64 quaternion rows: ``p`` and ``q`` each (n, 4) or (4,)
         (one for all rows), their four components adjacent (rows may be strided); the bits of
         ``quaternion.multiply``."""
-        n = max(len(p) if p.ndim == 2 else 1, len(q) if q.ndim == 2 else 1)
+        n = _paired("quat_multiply", p, q)
         out = np.empty((n, 4) if p.ndim == 2 or q.ndim == 2 else 4)
 
         def part(s: int, e: int) -> None:
@@ -282,7 +321,7 @@ class Kernels:
     def geodesic(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rotation angles between quaternion rows ``a`` and ``b`` (as for
         :meth:`quat_multiply`): ``2 atan2(|vec(a conj(b))|, |w|)``, shape (n,)."""
-        n = max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
+        n = _paired("geodesic", a, b)
         out = np.empty(n)
 
         def part(s: int, e: int) -> None:
@@ -296,6 +335,7 @@ class Kernels:
 
     def quat_log(self, q: np.ndarray) -> np.ndarray:
         """``Log`` of unit quaternion rows ``q`` (n, 4), components adjacent: (n, 3)."""
+        _check("quat_log", q, None, 4)
         out = np.empty((len(q), 3))
 
         def part(s: int, e: int) -> None:
@@ -307,8 +347,11 @@ class Kernels:
     def quat_exp(self, zeta: np.ndarray, mu: np.ndarray | None = None) -> np.ndarray:
         """``Exp`` of tangent rows ``zeta`` (n, 3), components adjacent, times the unit
         quaternion ``mu`` (4,) on the right when given: (n, 4)."""
+        _check("quat_exp", zeta, None, 3)
         out = np.empty((len(zeta), 4))
         right = None if mu is None else np.ascontiguousarray(mu, dtype=float)
+        if right is not None:
+            _check("quat_exp", right, 4)
 
         def part(s: int, e: int) -> None:
             self._lib.pdmp_quat_exp(
@@ -322,6 +365,11 @@ class Kernels:
     def slerp(self, t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
         """``quaternion.slerp_resample``: ``t`` (n,) increasing, ``q`` (n, 4), ``t_new`` (m,)."""
         t, q, t_new = (np.ascontiguousarray(a, dtype=float) for a in (t, q, t_new))
+        _check("slerp", t, None)
+        _check("slerp", q, len(t), 4)
+        _check("slerp", t_new, None)
+        if len(t) < 1:
+            raise ValueError("slerp: expected at least one sample to resample")
         out = np.empty((len(t_new), 4))
 
         def part(s: int, e: int) -> None:
@@ -335,6 +383,9 @@ class Kernels:
     def fourier_design(self, phi: np.ndarray, harmonics: int) -> np.ndarray:
         """``fourier.design``: the rows (2K + 1, n) of the design at phases ``phi`` (n,)."""
         phi = np.ascontiguousarray(phi, dtype=float)
+        _check("fourier_design", phi, None)
+        if harmonics < 0:
+            raise ValueError(f"fourier_design: expected harmonics >= 0, got {harmonics}")
         rows = np.empty((2 * harmonics + 1, len(phi)))
         self._lib.pdmp_fourier_design(_f64(phi), len(phi), harmonics, _f64(rows))
         return rows
@@ -344,7 +395,9 @@ class Kernels:
     ) -> tuple[np.ndarray, bool]:
         """Karcher steps on quaternion rows ``q`` (n, 4), components adjacent, from ``mu``
         (4,): the mean and whether it converged (see ``quaternion._karcher_steps``)."""
+        _check("karcher_steps", q, None, 4)
         out = np.array(mu, dtype=float)
+        _check("karcher_steps", out, 4)
         steps = self._lib.pdmp_karcher_steps(
             _f64(q), q.strides[0] // 8, len(q), _f64(out), int(fold),
             tol, max_iter,
@@ -385,7 +438,7 @@ class Kernels:
             )
             return None if size < 0 else buf[:size].tobytes()
 
-        if n < _PARALLEL_ROWS:
+        if n < _PARALLEL_ROWS or not _threads_allowed():
             return part(0, n)
         from concurrent.futures import ThreadPoolExecutor
 
@@ -406,6 +459,12 @@ chunks are split too)."""
 _helper: list = []  # one worker thread, started on first use
 
 
+def _threads_allowed() -> bool:
+    """Whether large kernels may use a second thread: not with ``PDMP_THREADS=1`` (a host that
+    pins pdmp to one core, or forks in ways ``register_at_fork`` does not see)."""
+    return os.environ.get("PDMP_THREADS", "").strip() != "1"
+
+
 def _forget_helper() -> None:
     """In a forked child the worker thread does not exist: start another on first use (a
     submit to the parent's would wait forever)."""
@@ -419,7 +478,7 @@ if hasattr(os, "register_at_fork"):
 def _in_two(n: int, part: Callable[[int, int], None]) -> None:
     """``part(0, n)``, or for ``n >= _PARALLEL_KERNEL_ROWS`` its two halves at once (the second
     on a worker thread, the first here)."""
-    if n < _PARALLEL_KERNEL_ROWS:
+    if n < _PARALLEL_KERNEL_ROWS or not _threads_allowed():
         part(0, n)
         return
     if not _helper:
@@ -430,6 +489,16 @@ def _in_two(n: int, part: Callable[[int, int], None]) -> None:
     later = _helper[0].submit(part, half, n)
     part(0, half)
     later.result()
+
+
+def _paired(name: str, a: np.ndarray, b: np.ndarray) -> int:
+    """Rows of two quaternion operands, each (n, 4) (rows may be strided) or one (4,) for every
+    row: their common count, checked."""
+    _check(name, a, None, 4, rows=True)
+    _check(name, b, None, 4, rows=True)
+    if a.ndim == 2 and b.ndim == 2 and len(a) != len(b):
+        raise ValueError(f"{name}: expected as many rows in both, got {len(a)} and {len(b)}")
+    return max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
 
 
 def _rows(a: np.ndarray, s: int, e: int) -> np.ndarray:

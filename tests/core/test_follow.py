@@ -184,6 +184,7 @@ def test_online_learning_from_a_clean_rhythm(method: str) -> None:
     assert best < 0.05
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("kind", ["rmp", "qp", "pose"])
 def test_the_compiled_follower_equals_the_reference(kind: str, monkeypatch) -> None:
     from pdmp_cli.core import native

@@ -17,6 +17,7 @@ PERIOD, PER_CYCLE = 2.0, 400
 STEPS = 10_000_000  # 25 000 whole cycles at the demo's rate
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
 def test_ten_million_steps_keep_the_norm_and_the_cycle(cls) -> None:
     assert native.kernels() is not None, "pdmp_cli._kernels was not built"

@@ -38,6 +38,7 @@ def test_rollout_many_equals_one_by_one(cls, goal: bool) -> None:
         assert quat.geodesic_distance(roll.q_wxyz[-200:], ref.q_wxyz[-200:]).max() < 1e-4
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
 @pytest.mark.parametrize("integrator", ["default", "euler"])
 def test_compiled_kernels_give_the_reference_rollouts(cls, integrator: str, monkeypatch) -> None:

@@ -86,6 +86,7 @@ def test_fourier_series_on_the_uniform_grid_by_inverse_fft(derivative: int) -> N
     )
 
 
+@pytest.mark.kernels
 def test_compiled_fourier_design_has_the_numpy_bits(monkeypatch) -> None:
     compiled()
     phi = np.random.default_rng(3).uniform(-40.0, 40.0, 3000)
@@ -175,6 +176,7 @@ def test_substeps_sample_the_same_trajectory(integrator: str) -> None:
     np.testing.assert_allclose(coarse, fine[::4], atol=1e-12)
 
 
+@pytest.mark.kernels
 def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
     """The NumPy path's FFT convolution and the compiled recurrence (which forms the quadratic
     hold's input from the half-step inputs itself) against the step taken one at a time."""
@@ -241,6 +243,7 @@ def test_step_forcing_tiles_whole_cycles_exactly(steps_per_cycle: float) -> None
     np.testing.assert_allclose(got, direct, atol=1e-10)
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("euler", [False, True])
 def test_compiled_qp_kernel_matches_the_reference_step(euler: bool) -> None:
     from pdmp_cli.core import qp
@@ -341,6 +344,7 @@ def _forcing_80bit(phi: np.ndarray, w: np.ndarray, h: float, amp: np.ndarray) ->
     return ((psi @ w.astype(np.longdouble)) / psi.sum(axis=1)[:, None] * amp).astype(float)
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize(
     ("n_basis", "d", "h"),
     [(50, 6, 125.0), (20, 3, 50.0), (101, 3, 250.0), (5, 2, 2.0), (1, 2, 3.0)],
@@ -362,6 +366,7 @@ def test_compiled_forcing_at_steps_equals_the_kernel_sum(
         np.testing.assert_allclose(got, basis.forcing(phi, w, h, amp), rtol=0, atol=5e-14 * scale)
 
 
+@pytest.mark.kernels
 def test_step_forcing_without_whole_steps_uses_the_compiled_sum() -> None:
     w = np.random.default_rng(3).normal(size=(30, 3))
     delta = 2 * np.pi / 400.5
@@ -371,6 +376,7 @@ def test_step_forcing_without_whole_steps_uses_the_compiled_sum() -> None:
     )
 
 
+@pytest.mark.kernels
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
 def test_compiled_spd_output_equals_eigh_based_maps(n: int) -> None:
     from pdmp_cli.core import spd

@@ -237,6 +237,7 @@ def test_scalar_last_conversions_match_scipy_and_invert() -> None:
     assert wxyz_from_xyzw(xyzw[0]).shape == (4,)
 
 
+@pytest.mark.kernels
 def test_compiled_hamilton_product_has_the_bits_of_the_numpy_one(monkeypatch) -> None:
     """Many rows go through the compiled loop; it must give the reference's bits exactly
     (strided rows and one quaternion against many included)."""
@@ -254,6 +255,7 @@ def test_compiled_hamilton_product_has_the_bits_of_the_numpy_one(monkeypatch) ->
         np.testing.assert_array_equal(got, quat.multiply(p, q))
 
 
+@pytest.mark.kernels
 def test_compiled_log_and_distance_are_numpys_to_an_ulp(monkeypatch) -> None:
     """Log and the geodesic distance of many rows run compiled with the C library's atan2,
     which may differ from NumPy's in the last bit and nowhere else; scipy is the oracle of both."""
@@ -280,6 +282,7 @@ def test_compiled_log_and_distance_are_numpys_to_an_ulp(monkeypatch) -> None:
     np.testing.assert_allclose(fast_far, angles.magnitude(), atol=1e-12)
 
 
+@pytest.mark.kernels
 def test_compiled_karcher_steps_are_the_numpy_loops(monkeypatch) -> None:
     """The path mean and the Karcher mean iterate in C for 64+ rows: the same means as the NumPy
     loop to rounding (blocked sums), the same warning when they cannot converge, and scipy's
@@ -326,6 +329,7 @@ def test_matrix_from_quaternion_is_scipys_and_rotates_as_the_product() -> None:
     assert quat.matrix_from_quaternion(q[0]).shape == (3, 3)
 
 
+@pytest.mark.kernels
 def test_compiled_exp_and_slerp_are_numpys_to_ulps(monkeypatch) -> None:
     """Exp, Exp times a centre, and slerp at new times run compiled for 64+ rows (the C
     library's sin, cos and atan2); NumPy's paths agree to a few ulps, zero vectors included,
@@ -380,6 +384,7 @@ def test_log_near_minus_one_with_a_vanishing_vector_part(rows: int) -> None:
     np.testing.assert_array_equal(quat.log(np.array([-1.0, 0.0, 0.0, 0.0])), 0.0)
 
 
+@pytest.mark.kernels
 def test_row_kernels_split_over_two_threads_give_the_same_bits(monkeypatch) -> None:
     """From 32,768 rows the row-wise kernels run their two halves at once; every row's result
     is the one-thread result (strided rows and one quaternion for all rows included)."""

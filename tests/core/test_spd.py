@@ -15,6 +15,7 @@ from pdmp_cli import synthetic
 from pdmp_cli.core import spd
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io import model_json
+from tests.conftest import assert_one_run
 
 
 def random_spd(rng: np.random.Generator, n: int, spread: float = 2.0) -> np.ndarray:
@@ -119,13 +120,14 @@ def test_pieces_are_one_run_and_the_model_file_round_trips_exactly() -> None:
     whole = est.rollout(cycles=3)
     n, dt = est.samples_for(cycles=3)
     pieces = list(est.rollout_stream(n_samples=n, dt=dt, chunk_samples=77))
-    np.testing.assert_array_equal(np.concatenate([p.k for p in pieces]), whole.k)
+    assert_one_run(np.concatenate([p.k for p in pieces]), whole.k)
     text = model_json.dumps(model_json.model_from_fit(est))
     again = model_json.estimator_from_model(model_json.loads(text, "m.json"))
     np.testing.assert_array_equal(again.rollout(cycles=3).k, whole.k)
     assert model_json.dumps(model_json.model_from_fit(est)) == text
 
 
+@pytest.mark.kernels
 def test_the_compiled_and_reference_rollouts_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     from pdmp_cli.core import native
 
@@ -247,7 +249,7 @@ def test_a_pose_model_carries_a_stiffness_profile_on_its_phase(method: str) -> N
     assert float(np.max(spd.distance(roll.stiffness.k, truth))) < 1e-5
     n, dt = est.samples_for(cycles=2.5, rate=333.0, frequency_scale=1.25)
     pieces = list(est.rollout_stream(n_samples=n, dt=dt, chunk_samples=97, frequency_scale=1.25))
-    np.testing.assert_array_equal(np.concatenate([p.stiffness.k for p in pieces]), roll.stiffness.k)
+    assert_one_run(np.concatenate([p.stiffness.k for p in pieces]), roll.stiffness.k)
     text = model_json.dumps(model_json.model_from_fit(est))
     again = model_json.estimator_from_model(model_json.loads(text, "m.json"))
     back = again.rollout(cycles=2.5, rate=333.0, frequency_scale=1.25)
