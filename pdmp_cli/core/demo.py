@@ -22,6 +22,14 @@ from pdmp_cli.core import fourier, native, stats
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.methods import PERIOD
+from pdmp_cli.core.period_rule import (
+    CLEAR_CONFIDENCE,
+    CLOSED_FRACTION,
+    MIN_CYCLES,
+    Chart,
+    PeriodChoice,
+    choose_period,
+)
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
 __all__ = [
@@ -647,11 +655,6 @@ without ``force``. The chart ``Log(q * conj(mu))`` holds every orientation but t
 ``-mu``, 360 deg along the path from the centre, where ``Log`` jumps; a back-and-forth turn of up
 to about 2 x 350 deg, centred on its path (:func:`~pdmp_cli.core.quaternion.path_mean`), fits."""
 
-CLOSED_FRACTION = 0.2
-"""A demonstration closes when its last sample is within this fraction of its angular range of the
-first one."""
-
-
 CRANK_DOT = 0.5
 """A crank's sign-continuous quaternion is about ``-q`` one period on: below ``-CRANK_DOT``;
 between that and 0 the record does not repeat at the period at all (noise, a wrong period)."""
@@ -716,142 +719,22 @@ def reach_problem(
     )
 
 
-CLEAR_CONFIDENCE = 0.8
-"""Autocorrelation at the period from which an estimate is called clear (no note)."""
-
-MIN_CYCLES = 3.0
-"""Cycles of a spectral peak that are multi-cycle evidence at any confidence above the floor."""
-
-
-@dataclass(frozen=True)
-class PeriodChoice:
-    """The period rule's answer for a demonstration given without a period.
-
-    Attributes
-    ----------
-    period_s : float, seconds
-    source : ``"estimated"`` (several cycles) or ``"one-cycle"`` (the record is one closed cycle)
-    confidence : float or None, autocorrelation at the period (estimates only)
-    cycles : float, cycles the record holds at that period
-    notes : list of str, what the user should know (a low confidence, a competing reading)
-    """
-
-    period_s: float
-    source: str
-    confidence: float | None
-    cycles: float
-    notes: list[str]
-
-
-LONGEST_PERIOD_S = 86400.0
-"""A period estimated above a day is no motion's: the times were read in the wrong unit."""
-
-
-def _plausible(choice: PeriodChoice, demo: Trajectory) -> PeriodChoice:
-    if choice.period_s <= LONGEST_PERIOD_S:
-        return choice
-    raise InputError(
-        f"the period would be {choice.period_s:.4g} s ({choice.period_s / 86400.0:.3g} days; "
-        f"samples {demo.median_step_s:.4g} s apart): no motion's, so the times are not in the "
-        f"unit they were read in; say it with {option('time_unit')} (ms, us, ns) or a header "
-        f"such as t_ns, or give {option('period')}"
-    )
-
-
 def resolve_period(demo: Trajectory) -> PeriodChoice:
-    """The period of a demonstration given without one (see :func:`_resolve_period`), refused
-    above :data:`LONGEST_PERIOD_S`."""
-    return _plausible(_resolve_period(demo), demo)
+    """The period of an orientation demonstration given without one: the period rule
+    (:mod:`pdmp_cli.core.period_rule`, which ``pdmp phase``, ``pdmp fit`` and every method
+    apply) on S³, the estimate taken from its quaternions and distances in radians."""
+    from pdmp_cli.core.phase import estimate_period
 
+    def closure() -> tuple[float, float]:
+        gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
+        mean = quat.path_mean(demo.q_wxyz)
+        return gap, float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
 
-def _resolve_period(demo: Trajectory) -> PeriodChoice:
-    """The period of a demonstration given without one; ``pdmp phase`` and ``pdmp fit`` both
-    use this rule (the README's "Period rule").
-
-    1. Estimate it (:func:`~pdmp_cli.core.phase.estimate_period`: spectral peak, checked and
-       refined on the autocorrelation; no estimate below an autocorrelation of
-       :data:`~pdmp_cli.core.phase.MIN_CONFIDENCE`).
-    2. An estimate with at least :data:`MIN_CYCLES` cycles is the period; below
-       :data:`CLEAR_CONFIDENCE` a note says so and suggests ``--phase oscillator``.
-    3. An estimate of fewer cycles is the period when clear (>= :data:`CLEAR_CONFIDENCE`).
-    4. Otherwise, without multi-cycle evidence, a demonstration that closes on itself (last
-       sample within :data:`CLOSED_FRACTION` of its angular range of the first) is one cycle:
-       period = span + one step (a note names a competing short estimate, if any).
-    5. Otherwise: refused, saying what was found. In particular a spectral peak of
-       :data:`MIN_CYCLES` or more cycles that does not repeat clearly enough is never taken as
-       one cycle.
-    """
-    from pdmp_cli.core.phase import NoClearPeriod, Undersampled, estimate_period
-
-    step = demo.median_step_s
-    try:
-        est = estimate_period(demo.t_s, demo.q_wxyz)
-    except Undersampled:
-        raise  # no period option helps: the record is too coarse
-    except NoClearPeriod as exc:
-        est, failure = None, exc
-    else:
-        failure = None
-    if est is not None and (est.cycles >= MIN_CYCLES or est.confidence >= CLEAR_CONFIDENCE):
-        notes = [
-            Message(
-                f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-                f"{est.cycles:.1f} cycles); pass {option('period')} to override"
-            )
-        ]
-        if est.confidence < CLEAR_CONFIDENCE:  # many cycles, not clearly alike
-            notes.append(
-                Message(
-                    f"the cycles repeat with autocorrelation only {est.confidence:.2f} (clear "
-                    f"from {CLEAR_CONFIDENCE}): the rhythm drifts or varies; "
-                    f"{option('phase', 'oscillator')} follows a drifting rhythm"
-                )
-            )
-        return PeriodChoice(est.period_s, "estimated", est.confidence, est.cycles, notes)
-    found = failure.cycles if failure is not None else None
-    if found is not None and found >= MIN_CYCLES:
-        raise NoClearPeriod(
-            f"{failure}; with a spectral peak of {found:.0f} cycles the record is not fitted as "
-            f"one cycle: give {option('period')} (or {option('phase', 'oscillator')} for a "
-            f"drifting rhythm), or crop to its steady part with {option('start')}/{option('end')}",
-            failure.period_s,
-            failure.confidence,
-            failure.cycles,
+    return choose_period(
+        Chart(
+            estimate=lambda: estimate_period(demo.t_s, demo.q_wxyz),
+            closure=closure,
+            span_s=demo.duration_s,
+            step_s=demo.median_step_s,
         )
-    gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))
-    mean = quat.path_mean(demo.q_wxyz)
-    extent = float(np.max(quat.geodesic_distance(demo.q_wxyz, mean)))
-    if extent == 0.0:
-        raise InputError("no motion: the orientation is constant, so there is no cycle to learn")
-    if est is not None:
-        why = (
-            f"its best period candidate, {est.period_s:.4g} s, gives {est.cycles:.1f} cycles "
-            f"at autocorrelation {est.confidence:.2f}, below {CLEAR_CONFIDENCE} for fewer than "
-            f"{MIN_CYCLES:g} cycles"
-        )
-    else:
-        why = str(failure).removeprefix("no clear period: ")
-    if gap <= CLOSED_FRACTION * 2.0 * extent:
-        notes = [
-            f"fitted as one closed cycle (period = span + one step = {demo.duration_s + step:.6g}"
-            f" s; it closes to {gap:.3g} rad)"
-        ]
-        if est is not None:
-            notes.append(
-                Message(
-                    f"it might also be {est.cycles:.1f} cycles of {est.period_s:.6g} s "
-                    f"(autocorrelation {est.confidence:.2f}); pass "
-                    f"{option('period', float(f'{est.period_s:.6g}'))} to fit those"
-                )
-            )
-        return PeriodChoice(demo.duration_s + step, "one-cycle", None, 1.0, notes)
-    best = est if est is not None else failure
-    raise NoClearPeriod(
-        f"no clear period: the demonstration neither repeats ({why.rstrip('.')}) nor closes (its "
-        f"last sample is {gap:.3g} rad from the first, over a {2 * extent:.3g} rad range); give "
-        f"{option('period')}, or crop one cycle or the rhythmic part with "
-        f"{option('start')}/{option('end')}",
-        getattr(best, "period_s", None),
-        getattr(best, "confidence", None),
-        getattr(best, "cycles", None),
     )

@@ -545,10 +545,10 @@ class PeriodFinder:
     """The period of a live rhythm from its first rows, by a fit's period rule.
 
     Rows are held until :func:`~pdmp_cli.core.phase.estimate_period`, run on them resampled to
-    their median step, finds at least :data:`~pdmp_cli.core.demo.MIN_CYCLES` cycles that repeat
-    with a clear autocorrelation (:data:`~pdmp_cli.core.demo.CLEAR_CONFIDENCE`), or fit's
-    steady-part rule finds such a rhythm reaching the last rows (noise or stillness first); at the
-    bound
+    their median step, finds at least :data:`~pdmp_cli.core.period_rule.MIN_CYCLES` cycles
+    that repeat with a clear autocorrelation
+    (:data:`~pdmp_cli.core.period_rule.CLEAR_CONFIDENCE`), or fit's steady-part rule finds
+    such a rhythm reaching the last rows (noise or stillness first); at the bound
     (:data:`FIND_SECONDS`, :data:`FIND_ROWS`) a fit's weaker acceptance (as many cycles at any
     confidence the estimate gives) is taken, and otherwise the input is refused.
 
@@ -571,7 +571,7 @@ class PeriodFinder:
         """Hold the row; the :class:`~pdmp_cli.core.phase.PeriodEstimate` once the rows held
         give one, else None. Raises InputError when the bound is reached without one, or when
         the rows are too sparse for any period a fit would take."""
-        from pdmp_cli.core.demo import CLEAR_CONFIDENCE, MIN_CYCLES
+        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
 
         q = np.asarray(q_wxyz, dtype=float)
         if self.q_wxyz and float(q @ self.q_wxyz[-1]) < 0.0:
@@ -625,7 +625,7 @@ class PeriodFinder:
                 f"the best candidate, {est.period_s:.4g} s, repeats {est.cycles:.1f} times with "
                 f"autocorrelation {est.confidence:.2f}"
             )
-        from pdmp_cli.core.demo import CLEAR_CONFIDENCE
+        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE
 
         if (est is None or est.confidence < CLEAR_CONFIDENCE) and len(t) >= self._next_search:
             self._next_search = len(t) + 1  # (from 256 rows: each try, as the estimate)
@@ -637,7 +637,8 @@ class PeriodFinder:
     def _recent_rhythm(self, grid: np.ndarray, q: np.ndarray):
         """A clear rhythm in the rows held, by fit's steady-part rule, when it reaches their
         end (noise or stillness first, the rhythm after): its period estimate, or None."""
-        from pdmp_cli.core.demo import CLEAR_CONFIDENCE, MIN_CYCLES, period_and_part
+        from pdmp_cli.core.demo import period_and_part
+        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
         from pdmp_cli.core.phase import PeriodEstimate
         from pdmp_cli.core.trajectory import Trajectory
 

@@ -578,69 +578,42 @@ def _output(root: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return k, np.linalg.eigvalsh(k)
 
 
-def _period(t_s: np.ndarray, xi: np.ndarray, step: float):
-    """The period rule of :func:`_period_rule`, refused above a day (the orientation rule's
-    bound: times read in the wrong unit)."""
-    from pdmp_cli.core.demo import LONGEST_PERIOD_S
-
-    period, source, confidence, notes = _period_rule(t_s, xi, step)
-    if period > LONGEST_PERIOD_S:
-        raise InputError(
-            f"the period would be {period:.4g} s ({period / 86400.0:.3g} days; samples "
-            f"{step:.4g} s apart): no profile's, so the times are not in the unit they were read "
-            f"in; say it with {option('time_unit')} (ms, us, ns) or a header such as t_ns, or "
-            f"give {option('period')}"
-        )
-    return period, source, confidence, notes
-
-
-def _period_rule(
-    t: np.ndarray, xi: np.ndarray, step: float
-) -> tuple[float, str, float | None, list[Message]]:
-    """Period of a profile from its coordinates, by the orientation rule
-    (:func:`~pdmp_cli.core.demo.resolve_period`): estimated over several cycles, else one closed
-    cycle (its last sample within a fifth of its range of the first), else refused."""
-    from pdmp_cli.core.demo import CLEAR_CONFIDENCE, CLOSED_FRACTION, MIN_CYCLES
-    from pdmp_cli.core.phase import NoClearPeriod, estimate_signal_period
+def _period(t: np.ndarray, xi: np.ndarray, step: float):
+    """``(period, source, confidence, notes)`` of a profile given without a period: the
+    period rule (:mod:`pdmp_cli.core.period_rule`) on its whitened tangent coordinates ``xi``,
+    distances affine-invariant."""
+    from pdmp_cli.core.period_rule import Chart, choose_period
+    from pdmp_cli.core.phase import estimate_signal_period
 
     extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
+    still = "no change: the matrix is constant, so there is no cycle to learn"
     if not extent > 1e-12:
-        raise InputError("no change: the matrix is constant, so there is no cycle to learn")
-    uniform = np.arange(len(t)) * step
-    resampled = np.column_stack(
-        [np.interp(uniform + t[0], t, xi[:, j]) for j in range(xi.shape[1])]
-    )
-    try:
-        # The mean removed but no linear trend: over a whole number of cycles the trend fit of a
-        # periodic signal is not zero, and removing it biased the period (7e-5 relative on the
-        # sample profile, against 1e-8 without).
-        est = estimate_signal_period(uniform, resampled - resampled.mean(axis=0), detrend=False)
-    except NoClearPeriod as exc:
-        est, failure = None, exc
-    else:
-        failure = None
-    if est is not None and (est.cycles >= MIN_CYCLES or est.confidence >= CLEAR_CONFIDENCE):
-        note = Message(
-            f"estimated period {est.period_s:.6g} s (confidence {est.confidence:.3f}, "
-            f"{est.cycles:.1f} cycles); pass {option('period')} to override"
+        raise InputError(still)
+
+    def estimate():
+        uniform = np.arange(len(t)) * step
+        resampled = np.column_stack(
+            [np.interp(uniform + t[0], t, xi[:, j]) for j in range(xi.shape[1])]
         )
-        return est.period_s, "estimated", est.confidence, [note]
-    found = failure.cycles if failure is not None else None
-    if found is not None and found >= MIN_CYCLES:
-        raise InputError(f"{failure}; give {option('period')}")
-    gap = float(distance_of_coordinates(xi[0], xi[-1]))
-    if gap <= CLOSED_FRACTION * 2.0 * extent:
-        period = float(t[-1] - t[0] + step)
-        note = Message(
-            f"fitted as one closed cycle (period = span + one step = {period:.6g} s; it closes "
-            f"to {gap:.3g}, affine-invariant); pass {option('period')} to override"
+        # The mean removed but no linear trend: over a whole number of cycles the trend fit of
+        # a periodic signal is not zero, and removing it biased the period (7e-5 relative on
+        # the sample profile, against 1e-8 without).
+        return estimate_signal_period(uniform, resampled - resampled.mean(axis=0), detrend=False)
+
+    choice = choose_period(
+        Chart(
+            estimate=estimate,
+            closure=lambda: (float(distance_of_coordinates(xi[0], xi[-1])), extent),
+            span_s=float(t[-1] - t[0]),
+            step_s=step,
+            unit="(affine-invariant)",
+            subject="profile",
+            thing="profile",
+            still=still,
+            crop=False,
         )
-        return period, "one-cycle", None, [note]
-    raise InputError(
-        f"no clear period: the profile neither repeats nor closes (its last sample is {gap:.3g} "
-        f"from the first, affine-invariant, over a {2 * extent:.3g} range); give "
-        f"{option('period')}"
     )
+    return choice.period_s, choice.source, choice.confidence, choice.notes
 
 
 def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarray, float]:
