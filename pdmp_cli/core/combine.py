@@ -13,6 +13,7 @@ averages all their cycles.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -83,6 +84,38 @@ def _mean_cycle(demo: Trajectory, period: float, mu: np.ndarray) -> np.ndarray:
     """The demonstration's mean cycle in the tangent space at ``mu`` on the phase grid (m, 3)."""
     phi = 2.0 * np.pi * demo.t_s / period
     return mean_cycle_on_grid(phi, quat.log_mu(demo.q_wxyz, mu), period / demo.median_step_s)
+
+
+def agreed_periods(
+    names: list[str], find: Callable[[int], tuple[float, list]]
+) -> tuple[list[float], list[Message]]:
+    """Each demonstration's period, ``find(i) -> (period_s, notes)`` for demonstration ``i``
+    (its refusal and its notes prefixed with ``names[i]``), refused when they differ by more
+    than :data:`MAX_PERIOD_SPREAD` (one model replays one period): the step every kind of
+    demonstration combines by."""
+    periods, notes = [], []
+    for i, name in enumerate(names):
+        try:
+            p, more = find(i)
+        except InputError as exc:
+            raise exc.prefixed(f"{name}: ") from None
+        periods.append(p)
+        notes.extend(Message(f"{name}: {getattr(n, 'template', n)}") for n in more)
+    spread = max(periods) / min(periods) - 1.0
+    if spread > MAX_PERIOD_SPREAD:
+        listed = ", ".join(f"{n} {p:.4g} s" for n, p in zip(names, periods, strict=True))
+        raise InputError(
+            f"the demonstrations' periods differ by {100 * spread:.0f} % ({listed}), more than "
+            f"{100 * MAX_PERIOD_SPREAD:.0f} %: one model replays one period; fit them "
+            f"separately, or give {option('period')} to fit them all at one"
+        )
+    return periods, notes
+
+
+def aligned_shifts(cycles: list[np.ndarray]) -> list[float]:
+    """The phase (rad) each demonstration's mean cycle (on the alignment grid, see
+    :func:`mean_cycle_on_grid`) is moved by to match the first's (0 for the first)."""
+    return [0.0] + [best_shift(cycles[0], c) for c in cycles[1:]]
 
 
 def mean_cycle_on_grid(phi: np.ndarray, y: np.ndarray, per_cycle: float) -> np.ndarray:
@@ -177,38 +210,22 @@ def combine_demonstrations(
     """
     if len(demos) < 2:
         raise InputError("expected two or more demonstrations to combine")
-    parts, periods, notes = [], [], []
-    for demo in demos:
-        uniform = resample_uniform(demo)
-        try:
-            part, p, more = _period_and_part(uniform, period, segment)
-        except InputError as exc:
-            raise exc.prefixed(f"{demo.source}: " if demo.source else "") from None
+    names = [d.source or f"#{i + 1}" for i, d in enumerate(demos)]
+    parts: list[Trajectory] = []
+
+    def find(i: int) -> tuple[float, list]:
+        part, p, more = _period_and_part(resample_uniform(demos[i]), period, segment)
         parts.append(part)
-        periods.append(p)
-        notes.extend(Message(f"{demo.source}: {getattr(n, 'template', n)}") for n in more)
-    spread = max(periods) / min(periods) - 1.0
-    if spread > MAX_PERIOD_SPREAD:
-        listed = ", ".join(
-            f"{d.source or f'#{i + 1}'} {p:.4g} s"
-            for i, (d, p) in enumerate(zip(demos, periods, strict=True))
-        )
-        raise InputError(
-            f"the demonstrations' periods differ by {100 * spread:.0f} % ({listed}), more than "
-            f"{100 * MAX_PERIOD_SPREAD:.0f} %: one model replays one period; fit them "
-            f"separately, or give {option('period')} to fit them all at one"
-        )
+        return p, more
+
+    periods, notes = agreed_periods(names, find)
     # One hemisphere and one centre for all: a demonstration recorded as -q is the same motion.
     reference = quat.path_mean(parts[0].q_wxyz)
     for i, part in enumerate(parts):
         if float(quat.path_mean(part.q_wxyz) @ reference) < 0.0:
             parts[i] = replace(part, q_wxyz=-part.q_wxyz)
     mu = quat.path_mean(np.concatenate([p.q_wxyz for p in parts]))
-    first = _mean_cycle(parts[0], periods[0], mu)
-    shifts = [0.0] + [
-        best_shift(first, _mean_cycle(p, T, mu))
-        for p, T in zip(parts[1:], periods[1:], strict=True)
-    ]
+    shifts = aligned_shifts([_mean_cycle(p, T, mu) for p, T in zip(parts, periods, strict=True)])
     from pdmp_cli.core.demo import own_samples
 
     pieces_q, pieces_p, own, orders, spans = [], [], [], [], []
@@ -234,7 +251,6 @@ def combine_demonstrations(
         p_all = np.concatenate(pieces_p)
     elif any(p is not None for p in pieces_p):
         notes.append("not every demonstration has positions: the model is orientation-only")
-    names = [d.source or f"#{i + 1}" for i, d in enumerate(demos)]
     model_period, note = combined_period(
         names, [len(x) for x in phases], periods, shifts, weights=spans
     )

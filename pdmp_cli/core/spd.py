@@ -669,42 +669,31 @@ def _combine(
     aligned to the first's by the cross-correlation of the mean cycles, the period the
     sample-weighted mean."""
     from pdmp_cli.core.combine import (
-        MAX_PERIOD_SPREAD,
-        best_shift,
+        agreed_periods,
+        aligned_shifts,
         combined_period,
         mean_cycle_on_grid,
         stitched_phases,
     )
 
-    periods, notes = [], []
-    for d, t, xi, step in zip(demos, times, xis, steps, strict=True):
+    def find(i: int) -> tuple[float, list]:
         if period is not None:
-            periods.append(float(period))
-            continue
-        try:
-            p, source, _, more = _period(t, xi, step)
-        except InputError as exc:
-            raise exc.prefixed(f"{d.source}: ") from None
+            return float(period), []
+        p, source, _, more = _period(times[i], xis[i], steps[i])
         if source == "one-cycle":
             raise InputError(
-                f"{d.source}: no period estimate (it reads as one closed cycle): to combine "
+                "no period estimate (it reads as one closed cycle): to combine "
                 f"demonstrations each must hold several cycles, or give {option('period')}"
             )
-        periods.append(p)
-        notes.extend(Message(f"{d.source}: {getattr(m, 'template', m)}") for m in more)
-    spread = max(periods) / min(periods) - 1.0
-    if spread > MAX_PERIOD_SPREAD:
-        listed = ", ".join(f"{d.source} {p:.4g} s" for d, p in zip(demos, periods, strict=True))
-        raise InputError(
-            f"the demonstrations' periods differ by {100 * spread:.0f} % ({listed}), more than "
-            f"{100 * MAX_PERIOD_SPREAD:.0f} %: one model replays one period; fit them "
-            f"separately, or give {option('period')} to fit them all at one"
-        )
-    cycles = [
-        mean_cycle_on_grid(2.0 * np.pi * (t - t[0]) / p, xi, p / step)
-        for t, xi, p, step in zip(times, xis, periods, steps, strict=True)
-    ]
-    shifts = [0.0] + [best_shift(cycles[0], c) for c in cycles[1:]]
+        return p, more
+
+    periods, notes = agreed_periods([d.source for d in demos], find)
+    shifts = aligned_shifts(
+        [
+            mean_cycle_on_grid(2.0 * np.pi * (t - t[0]) / p, xi, p / step)
+            for t, xi, p, step in zip(times, xis, periods, steps, strict=True)
+        ]
+    )
     phases = stitched_phases(
         [
             2.0 * np.pi * (t - t[0]) / p - shift  # its phase psi is the first one's psi - s
