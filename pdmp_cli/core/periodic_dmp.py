@@ -36,6 +36,23 @@ LinearIntegrator = Literal["exact", "euler"]
 _CHUNK = 32768
 
 
+ACCURATE_STEP = {"exact": None, "euler": 0.1, "rkmk4": 0.5}
+"""Largest ``Omega sqrt(alpha_z beta_z) h`` each integrator is stepped at by default, for
+accuracy and not only stability (None: any step, the exact linear step of a linear DMP)."""
+
+
+def auto_substeps(
+    integrator: str, alpha_z: float, beta_z: float, period_s: float, dt: float
+) -> int:
+    """Integration steps per output sample of step ``dt`` (s) that keep a DMP of period
+    ``period_s`` within its integrator's :data:`ACCURATE_STEP`: every method's default rule."""
+    limit = ACCURATE_STEP[integrator]
+    if limit is None:
+        return 1
+    stiff = 2.0 * np.pi / period_s * np.sqrt(alpha_z * beta_z)
+    return max(1, int(np.ceil(stiff * dt / limit)))
+
+
 def forcing_target(
     y: np.ndarray, dy: np.ndarray, ddy: np.ndarray, goal: np.ndarray, alpha_z: float, beta_z: float
 ) -> np.ndarray:

@@ -30,6 +30,7 @@ from pdmp_cli.core import native
 from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.basis import StepForcing
 from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.periodic_dmp import auto_substeps
 from pdmp_cli.core.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.rollout import Rollout, RolloutSpec
 from pdmp_cli.core.stepping import OnlineLearning
@@ -293,9 +294,8 @@ class QpDmp(PeriodicQuaternionDmp, OnlineLearning):
         return lo
 
     def _auto_substeps(self, dt: float, period: float) -> int:
-        stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
-        limit = 0.5 if self.hp_["integrator"] == "rkmk4" else 0.1
-        return max(1, int(np.ceil(stiff * dt / limit)))
+        hp = self.hp_
+        return auto_substeps(hp["integrator"], hp["alpha_z"], hp["beta_z"], period, dt)
 
     def _frame_reference(self) -> np.ndarray:
         return self.goal_

@@ -33,35 +33,13 @@ from pdmp_cli.core.rollout import (
     RolloutSpec,
     check_positive,
 )
+from pdmp_cli.core.settle import settle
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform
 
 RLS_RATE_LIMIT = 2000.0
 """Samples per cycle beyond which a fit with forgetting says that its memory is short."""
 
 __all__ = ["MAX_REACH_DEG", "DemoProfile", "FitReport", "PeriodicQuaternionDmp", "Rollout"]
-
-DIAGNOSTIC_CYCLES = 3
-"""Most cycles rolled out after fitting; the last one is compared with the demonstration. Two
-when the second starts where the first did, to :data:`SETTLED` (with the default gains the
-transformation system contracts by about ``exp(-pi alpha_z)`` a cycle: one cycle settles it)."""
-
-SETTLED = 1e-12
-"""Largest change of the phase-0 state (quaternion components; velocities and positions relative
-to their size, from 1) from one rolled-out cycle to the next that counts as the limit cycle."""
-
-
-def _settled(roll: Rollout, per_cycle: int) -> bool:
-    """Whether a rollout is back, a cycle later (sample ``2 per_cycle``), at the state it started
-    its second cycle in (sample ``per_cycle``), to :data:`SETTLED`."""
-    a, b = per_cycle, 2 * per_cycle
-    if not float(np.max(np.abs(roll.q_wxyz[b] - roll.q_wxyz[a]))) <= SETTLED:
-        return False
-    for x in (roll.velocity, roll.p_xyz, roll.p_velocity):
-        if x is not None:
-            size = max(1.0, float(np.max(np.abs(x[b]))))
-            if not float(np.max(np.abs(x[b] - x[a]))) <= SETTLED * size:
-                return False
-    return True
 
 
 class PeriodicQuaternionDmp(Estimator):
@@ -245,12 +223,12 @@ class PeriodicQuaternionDmp(Estimator):
             # so that the slerp's error (falling as the step squared) is not taken for the fit's.
             per_cycle *= 8
         dt = self.period_ / per_cycle
-        cycles = 2
-        roll = self.rollout(n_samples=cycles * per_cycle + 1, dt=dt)
-        if not _settled(roll, per_cycle):
-            cycles = DIAGNOSTIC_CYCLES
-            roll = self.rollout(n_samples=cycles * per_cycle + 1, dt=dt)
-        k = (cycles - 1) * per_cycle
+        roll, k = settle(
+            lambda n: self.rollout(n_samples=n, dt=dt),
+            per_cycle,
+            lambda r: (r.q_wxyz, r.velocity, r.p_xyz, r.p_velocity),
+        )
+        cycles = k // per_cycle + 1
         self.q0_ = roll.q_wxyz[k].copy()
         self.velocity0_ = roll.velocity[k].copy()
         t_last = cycles - 1 + np.mod(profile.sample_phase, 2.0 * np.pi) / (2.0 * np.pi)

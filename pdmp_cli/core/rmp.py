@@ -131,11 +131,8 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         return np.array(q), np.array(w)
 
     def _auto_substeps(self, dt: float, period: float) -> int:
-        if self.hp_["integrator"] == "exact":
-            return 1
-        # Explicit Euler: keep Omega sqrt(alpha beta) h below 0.1 for accuracy, not only stability.
-        stiff = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
-        return max(1, int(np.ceil(stiff * dt / 0.1)))
+        hp = self.hp_
+        return periodic_dmp.auto_substeps(hp["integrator"], hp["alpha_z"], hp["beta_z"], period, dt)
 
     def _frame_reference(self) -> np.ndarray:
         return self.mu_

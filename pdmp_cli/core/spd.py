@@ -30,6 +30,7 @@ from pdmp_cli.core.demo import FitReport, smoothed_cycle
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
+from pdmp_cli.core.settle import settle
 
 __all__ = [
     "MAX_CONDITION",
@@ -199,9 +200,6 @@ class SpdDemo:
     k: np.ndarray
     source: str = "<array>"
     sha256: str = ""
-
-
-DIAGNOSTIC_CYCLES = 3
 
 
 class SpdDmp(Estimator):
@@ -394,8 +392,9 @@ class SpdDmp(Estimator):
         every demonstrated sample (affine-invariant distance)."""
         per_cycle = max(16, round(self.period_ * self.rate_hz_))
         dt = self.period_ / per_cycle
-        y, z = self._integrate(self.y0_, self.velocity0_, DIAGNOSTIC_CYCLES * per_cycle + 1, dt)
-        first = (DIAGNOSTIC_CYCLES - 1) * per_cycle
+        (y, z), first = settle(
+            lambda n: self._integrate(self.y0_, self.velocity0_, n, dt), per_cycle, lambda r: r
+        )
         self.y0_, self.velocity0_ = y[first].copy(), z[first].copy()
         # The last cycle at the samples' phases: read off where they fall on its steps, else
         # its Fourier series (linear interpolation between steps would add h^2 y''/8, 5e-4 on
@@ -457,11 +456,8 @@ class SpdDmp(Estimator):
         hp = self.hp_
         if hp["substeps"] is not None:
             return int(hp["substeps"])
-        if hp["integrator"] == "exact":
-            return 1
-        big_omega = 2.0 * np.pi * frequency_scale / self.period_
-        stiff = big_omega * np.sqrt(hp["alpha_z"] * hp["beta_z"])
-        return max(1, int(np.ceil(stiff * dt / 0.1)))
+        period = self.period_ / frequency_scale
+        return periodic_dmp.auto_substeps(hp["integrator"], hp["alpha_z"], hp["beta_z"], period, dt)
 
     def coordinates(self, k: np.ndarray) -> np.ndarray:
         """Tangent coordinates ``xi`` of matrices ``k`` (..., n, n) at the model's mean."""
