@@ -64,73 +64,138 @@ Examples:
 )
 
 
+Demos = Annotated[
+    list[str],
+    typer.Argument(
+        help="Demonstration (CSV, TUM, bag, MCAP, ...), or - for stdin; several "
+        "demonstrations of one task make one model.",
+        metavar="DEMO...",
+        show_default=False,
+    ),
+]
+Config = Annotated[
+    str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
+]
+Phase = Annotated[
+    PhaseChoice,
+    typer.Option(
+        help="Phase of each sample: 2 pi t / period, or the adaptive oscillator's "
+        "(for a demonstration whose speed drifts)."
+    ),
+]
+Segment = Annotated[
+    SegmentChoice,
+    typer.Option(
+        help="auto: fit the steady rhythmic part of a recording with a still or "
+        "non-rhythmic head or tail (a note names it); all: every sample."
+    ),
+]
+Force = Annotated[
+    bool,
+    typer.Option(
+        "--force",
+        help="Fit a demonstration pdmp would refuse as beyond the "
+        "methods' reach (e.g. full revolutions), with a warning.",
+    ),
+]
+OrientationOnly = Annotated[
+    bool,
+    typer.Option(
+        "--orientation-only", help="Ignore positions in the demonstration (no pose model)."
+    ),
+]
+Online = Annotated[
+    bool,
+    typer.Option(
+        "--online",
+        help="Read CSV rows as they arrive (a live pipeline) and fit "
+        "at the end, or every --checkpoint seconds of data.",
+    ),
+]
+Checkpoint = Annotated[
+    float | None,
+    typer.Option(
+        help="With --online: rewrite MODEL (atomically) every S seconds of data.", metavar="S"
+    ),
+]
+
+
 @with_options(schema_options(all_params()), READ_OPTIONS)
 def fit_command(
-    demos: Annotated[
-        list[str],
-        typer.Argument(
-            help="Demonstration (CSV, TUM, bag, MCAP, ...), or - for stdin; several "
-            "demonstrations of one task make one model.",
-            metavar="DEMO...",
-            show_default=False,
-        ),
-    ],
+    demos: Demos,
     output_path: Output = None,
-    config: Annotated[
-        str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
-    ] = None,
-    phase: Annotated[
-        PhaseChoice,
-        typer.Option(
-            help="Phase of each sample: 2 pi t / period, or the adaptive oscillator's "
-            "(for a demonstration whose speed drifts)."
-        ),
-    ] = PhaseChoice.time,
-    segment: Annotated[
-        SegmentChoice,
-        typer.Option(
-            help="auto: fit the steady rhythmic part of a recording with a still or "
-            "non-rhythmic head or tail (a note names it); all: every sample."
-        ),
-    ] = SegmentChoice.auto,
-    force: Annotated[
-        bool,
-        typer.Option(
-            "--force",
-            help="Fit a demonstration pdmp would refuse as beyond the "
-            "methods' reach (e.g. full revolutions), with a warning.",
-        ),
-    ] = False,
-    orientation_only: Annotated[
-        bool,
-        typer.Option(
-            "--orientation-only", help="Ignore positions in the demonstration (no pose model)."
-        ),
-    ] = False,
-    online: Annotated[
-        bool,
-        typer.Option(
-            "--online",
-            help="Read CSV rows as they arrive (a live pipeline) and fit "
-            "at the end, or every --checkpoint seconds of data.",
-        ),
-    ] = False,
-    checkpoint: Annotated[
-        float | None,
-        typer.Option(
-            help="With --online: rewrite MODEL (atomically) every S seconds of data.", metavar="S"
-        ),
-    ] = None,
+    config: Config = None,
+    phase: Phase = PhaseChoice.time,
+    segment: Segment = SegmentChoice.auto,
+    force: Force = False,
+    orientation_only: OrientationOnly = False,
+    online: Online = False,
+    checkpoint: Checkpoint = None,
     *,
     settings: dict,
     read: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load
-    from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.methods import DEFAULT_METHOD, MATRIX, METHODS, all_params
-    from pdmp_cli.core.schema import ParameterError
-    from pdmp_cli.io import model_json
+    from pdmp_cli.core.methods import MATRIX, METHODS
 
+    _check_demos(demos, config)
+    output.refuse_overwrite(output_path, *demos, config)
+    chosen, fit_period, settings = _method_and_settings(config, settings)
+    if METHODS[chosen].kind == MATRIX:
+        _fit_spd(
+            demos,
+            settings,
+            method=chosen,
+            period=fit_period,
+            output_path=output_path,
+            read=read,
+            phase=phase,
+            online=online,
+            force=force,
+        )
+        return
+
+    def fit_and_write(traj, stiffness=None) -> None:
+        _fit_and_write(
+            traj,
+            stiffness,
+            method=chosen,
+            period=fit_period,
+            phase=phase.value,
+            segment=segment.value,
+            force=force,
+            position=not orientation_only,
+            settings=settings,
+            output_path=output_path,
+        )
+
+    if online:
+        _refuse_online_misuse(demos, read)
+        _fit_online(
+            demos[0],
+            fit_and_write,
+            checkpoint=checkpoint,
+            output_path=output_path,
+            columns=read["columns"],
+            drop_invalid=read["drop_invalid"],
+            msg_type=read["msg_type"],
+        )
+        return
+    stiffness = _carried_stiffness(demos, read, orientation_only)
+    if len(demos) == 1:
+        fit_and_write(load(demos[0], read), stiffness)
+        return
+    if phase is PhaseChoice.oscillator:
+        raise typer.BadParameter(
+            "follows one demonstration's drift; several demonstrations are phased by their own "
+            "periods",
+            param_hint="--phase oscillator",
+        )
+    fit_and_write([load(d, read) for d in demos])
+
+
+def _check_demos(demos: list[str], config: str | None) -> None:
+    """Refuse too many demonstrations, stdin twice, a file given twice."""
     if len(demos) > MAX_DEMOS:
         raise typer.BadParameter(
             f"{len(demos)} demonstrations, at most {MAX_DEMOS}", param_hint="DEMO"
@@ -142,13 +207,19 @@ def fit_command(
         raise typer.BadParameter(
             f"{', '.join(twice)} given twice: each demonstration counts once", param_hint="DEMO"
         )
-    demo = demos[0]
     if config == "-" and "-" in demos:
         raise typer.BadParameter(
             "- and DEMO - both read standard input: give one of them as a file",
             param_hint="--config",
         )
-    output.refuse_overwrite(output_path, *demos, config)
+
+
+def _method_and_settings(config: str | None, settings: dict) -> tuple[str, float | None, dict]:
+    """The method, the period and the method's hyperparameters of the flags over the config
+    file; a setting of another method, or a bad value, is refused before any data is read."""
+    from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
+    from pdmp_cli.core.schema import ParameterError
+
     if config:
         from pdmp_cli.io.config import load_config  # yaml: only with --config
 
@@ -165,123 +236,140 @@ def fit_command(
             raise typer.BadParameter(
                 f"applies to {applies}, not to --method {chosen}", param_hint=flags[key]
             )
-    cls = spec.estimator_class()
-    try:  # refuse bad values before reading the data; each was checked on its own already
-        cls(**settings).resolved_hyperparameters()
+    try:  # each value was checked on its own already; this checks them together
+        spec.estimator_class()(**settings).resolved_hyperparameters()
     except ParameterError as exc:
         raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
+    return chosen, fit_period, settings
 
-    if spec.kind == MATRIX:
-        _fit_spd(
-            demos,
-            settings,
-            period=fit_period,
-            output_path=output_path,
-            read=read,
+
+def _fit_and_write(
+    traj,
+    stiffness,
+    *,
+    method: str,
+    period: float | None,
+    phase: str,
+    segment: str,
+    force: bool,
+    position: bool,
+    settings: dict,
+    output_path: str | None,
+) -> None:
+    """Fit one demonstration (or a list: one model of them all), write the model, and print
+    its notes, its summary and the warnings about it."""
+    from pdmp_cli.api import fit
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import model_json
+
+    try:
+        estimator = fit(
+            traj,
+            method=method,
+            period=period,
             phase=phase,
-            online=online,
             force=force,
+            position=position,
+            segment=segment,
+            stiffness=stiffness,
+            **settings,
         )
-        return
+    except InputError as exc:
+        if isinstance(traj, list):  # each message names its demonstration itself
+            raise
+        raise exc.prefixed(f"{traj.source}: ") from None
+    report = estimator.fit_report_
+    model = model_json.model_from_fit(estimator)
+    output.emit(model_json.dumps(model).encode(), output_path)
+    for note in report.notes:
+        output.info(note)
+    output.info(_summary(estimator, method, output_path))
+    for warning in _warnings(traj, estimator, method, period, settings):
+        output.info(warning, prefix="warning: ")
 
-    def fit_and_write(traj, stiffness=None) -> None:
-        from pdmp_cli.api import fit
-        from pdmp_cli.core.diagnostics import fit_warnings, motion_amplitude
 
-        try:
-            estimator = fit(
-                traj,
-                method=chosen,
-                period=fit_period,
-                phase=phase.value,
-                force=force,
-                position=not orientation_only,
-                segment=segment.value,
-                stiffness=stiffness,
-                **settings,
-            )
-        except InputError as exc:
-            if isinstance(traj, list):  # each message names its demonstration itself
-                raise
-            raise exc.prefixed(f"{traj.source}: ") from None
-        report = estimator.fit_report_
-        model = model_json.model_from_fit(estimator)
-        output.emit(model_json.dumps(model).encode(), output_path)
-        for note in report.notes:
-            output.info(note)
-        where = f" -> {output_path}" if output_path not in (None, "-") else ""
-        pose = ""
-        if report.position_max_error_m is not None:
-            pose = (
-                f"; position max {report.position_max_error_m:.3g} m, "
-                f"rms {report.position_rms_error_m:.3g} m"
-            )
-        output.info(
-            f"fitted {chosen} model{where}: period {estimator.period_:.6g} s, "
-            f"{report.samples} samples, {report.cycles} cycle(s), "
-            f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
-            f"rms {report.rms_error_rad:.3g} rad, cycle spread {report.cycle_spread_rms_rad:.3g}"
-            f" rad, mean-cycle error {report.mean_cycle_error_max_rad:.3g} rad{pose}"
-            + (
-                ""
-                if report.stiffness_max_error is None
-                else f"; stiffness (affine-invariant) max {report.stiffness_max_error:.3g}, "
-                f"rms {report.stiffness_rms_error:.3g}"
-            )
+def _summary(estimator, method: str, output_path: str | None) -> str:
+    """The one line ``pdmp fit`` ends with: the model's period, size and training errors."""
+    report = estimator.fit_report_
+    where = f" -> {output_path}" if output_path not in (None, "-") else ""
+    pose = ""
+    if report.position_max_error_m is not None:
+        pose = (
+            f"; position max {report.position_max_error_m:.3g} m, "
+            f"rms {report.position_rms_error_m:.3g} m"
         )
-        warnings = fit_warnings(
-            report.cycles,
-            report.cycle_spread_rms_rad,
-            report.mean_cycle_error_max_rad,
-            report.max_error_rad,
-            tracked=report.period_source == "oscillator",
-            amplitude_rad=None if isinstance(traj, list) else motion_amplitude(traj.q_wxyz),
+    stiffness = ""
+    if report.stiffness_max_error is not None:
+        stiffness = (
+            f"; stiffness (affine-invariant) max {report.stiffness_max_error:.3g}, "
+            f"rms {report.stiffness_rms_error:.3g}"
         )
-        if warnings and fit_period is not None and not isinstance(traj, list):
-            better = _estimate_fits_better(traj, estimator, fit, chosen, settings)
-            if better is not None:
-                warnings = [better]  # the data is not to blame: the given period is
-        if report.stiffness_rms_error is not None and report.stiffness_spread is not None:
-            from pdmp_cli.core.diagnostics import profile_warning
+    return (
+        f"fitted {method} model{where}: period {estimator.period_:.6g} s, "
+        f"{report.samples} samples, {report.cycles} cycle(s), "
+        f"N={estimator.hp_['n_basis']}, training error max {report.max_error_rad:.3g} rad, "
+        f"rms {report.rms_error_rad:.3g} rad, cycle spread {report.cycle_spread_rms_rad:.3g}"
+        f" rad, mean-cycle error {report.mean_cycle_error_max_rad:.3g} rad{pose}{stiffness}"
+    )
 
-            carried = profile_warning(
-                report.stiffness_rms_error, report.stiffness_spread, carried=True
-            )
-            warnings = [*warnings, *([] if carried is None else [carried])]
-        for warning in warnings:
-            output.info(warning, prefix="warning: ")
 
-    if online and len(demos) > 1:
+def _warnings(traj, estimator, method: str, period: float | None, settings: dict) -> list:
+    """What looks wrong about a fitted model (few cycles, cycles unalike, a poor fit, a given
+    period the estimate beats, a carried stiffness profile fitted poorly)."""
+    from pdmp_cli.api import fit
+    from pdmp_cli.core.diagnostics import fit_warnings, motion_amplitude
+
+    report = estimator.fit_report_
+    several = isinstance(traj, list)
+    warnings = fit_warnings(
+        report.cycles,
+        report.cycle_spread_rms_rad,
+        report.mean_cycle_error_max_rad,
+        report.max_error_rad,
+        tracked=report.period_source == "oscillator",
+        amplitude_rad=None if several else motion_amplitude(traj.q_wxyz),
+    )
+    if warnings and period is not None and not several:
+        better = _estimate_fits_better(traj, estimator, fit, method, settings)
+        if better is not None:
+            warnings = [better]  # the data is not to blame: the given period is
+    if report.stiffness_rms_error is not None and report.stiffness_spread is not None:
+        from pdmp_cli.core.diagnostics import profile_warning
+
+        carried = profile_warning(report.stiffness_rms_error, report.stiffness_spread, carried=True)
+        warnings = [*warnings, *([] if carried is None else [carried])]
+    return warnings
+
+
+def _refuse_online_misuse(demos: list[str], read: dict) -> None:
+    """``--online`` reads one live CSV stream: not several demonstrations, not a recording,
+    not the options of a recording read whole."""
+    if len(demos) > 1:
         raise typer.BadParameter("reads one live stream: give one DEMO", param_hint="--online")
-    if online:
-        refuse_recording_options(
-            read, "applies to a recording read whole; --online reads CSV rows as they come"
-        )
-        if demo != "-":
-            from pathlib import Path
-
-            from pdmp_cli.io.sources import detect
-
-            path = Path(demo)
-            head = b""
-            if path.is_file():
-                with open(path, "rb") as fh:
-                    head = fh.read(16)
-            if path.is_dir() or detect(head, path) != "text":
-                raise typer.BadParameter(
-                    "reads CSV rows as they come; a recording is read whole: drop --online",
-                    param_hint="--online",
-                )
-        _fit_online(
-            demo,
-            fit_and_write,
-            checkpoint=checkpoint,
-            output_path=output_path,
-            columns=read["columns"],
-            drop_invalid=read["drop_invalid"],
-            msg_type=read["msg_type"],
-        )
+    refuse_recording_options(
+        read, "applies to a recording read whole; --online reads CSV rows as they come"
+    )
+    if demos[0] == "-":
         return
+    from pathlib import Path
+
+    from pdmp_cli.io.sources import detect
+
+    path = Path(demos[0])
+    head = b""
+    if path.is_file():
+        with open(path, "rb") as fh:
+            head = fh.read(16)
+    if path.is_dir() or detect(head, path) != "text":
+        raise typer.BadParameter(
+            "reads CSV rows as they come; a recording is read whole: drop --online",
+            param_hint="--online",
+        )
+
+
+def _carried_stiffness(demos: list[str], read: dict, orientation_only: bool):
+    """The stiffness profile a motion's CSV carries in matrix columns (k11, k12, ...), read to
+    be learned with the motion; ignored, with a note, where the model cannot carry it."""
     stiffness = None
     for path in demos:
         matrix, quaternion = _mixed_columns(path)
@@ -303,16 +391,7 @@ def fit_command(
             )
             for note in more:
                 output.info(note)
-    if len(demos) == 1:
-        fit_and_write(load(demo, read), stiffness)
-        return
-    if phase is PhaseChoice.oscillator:
-        raise typer.BadParameter(
-            "follows one demonstration's drift; several demonstrations are phased by their own "
-            "periods",
-            param_hint="--phase oscillator",
-        )
-    fit_and_write([load(d, read) for d in demos])
+    return stiffness
 
 
 def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str | None:
@@ -416,6 +495,7 @@ def _fit_spd(
     demos: list[str],
     settings: dict,
     *,
+    method: str,
     period: float | None,
     output_path: str | None,
     read: dict,
@@ -425,7 +505,6 @@ def _fit_spd(
 ) -> None:
     """``pdmp fit --method spd``: an SPD profile CSV (``t,k11,k12,...``) to a model file."""
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.spd import SpdDmp
     from pdmp_cli.io import model_json
     from pdmp_cli.io.spd_table import read_spd
 
@@ -459,16 +538,16 @@ def _fit_spd(
             "periods",
             param_hint="--phase oscillator",
         )
-    try:
-        if phase is PhaseChoice.oscillator:
-            from pdmp_cli.core.spd import sample_phase
+    from pdmp_cli.api import fit
 
-            phases, settled = sample_phase(profiles[0], period)
-            estimator = SpdDmp(**settings).fit(profiles[0], period=settled, phase=phases)
-        else:
-            estimator = SpdDmp(**settings).fit(
-                profiles[0] if len(profiles) == 1 else profiles, period=period
-            )
+    try:
+        estimator = fit(
+            profiles[0] if len(profiles) == 1 else profiles,
+            method=method,
+            period=period,
+            phase=phase.value,
+            **settings,
+        )
     except InputError as exc:
         if len(profiles) > 1:
             raise
@@ -484,7 +563,7 @@ def _fit_spd(
     n = estimator.mean_.shape[0]
     where = f" -> {output_path}" if output_path not in (None, "-") else ""
     output.info(
-        f"fitted spd model{where}: {n} x {n} matrices, period {estimator.period_:.6g} s, "
+        f"fitted {method} model{where}: {n} x {n} matrices, period {estimator.period_:.6g} s, "
         f"{report.samples} samples, {report.cycles} cycle(s), N={estimator.hp_['n_basis']}, "
         f"training error (affine-invariant) max {report.max_error_rad:.3g}, "
         f"rms {report.rms_error_rad:.3g}"
