@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from dataclasses import dataclass
+from typing import Annotated, Any
 
 import typer
 
@@ -70,69 +71,64 @@ Examples:
 )
 
 
+Model = Annotated[str, typer.Argument(help="Model JSON, or - for stdin.", metavar="MODEL")]
+Goal = Annotated[
+    str | None,
+    typer.Option(
+        help="Move the cycle: QP goal / RMP centre to this orientation.", metavar="W,X,Y,Z"
+    ),
+]
+Topic = Annotated[str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")]
+FrameId = Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")]
+Starts = Annotated[
+    str | None,
+    typer.Option(
+        help="CSV of start orientations (qw,qx,qy,qz [,x,y,z]): one rollout each, "
+        "with a rollout column.",
+        metavar="STARTS.csv",
+    ),
+]
+StartPosition = Annotated[
+    str | None, typer.Option(help="Start position x,y,z of a pose model (m).", metavar="X,Y,Z")
+]
+Start = Annotated[
+    str | None,
+    typer.Option(
+        help="Start orientation w,x,y,z (default: the cycle's phase-0 state).", metavar="W,X,Y,Z"
+    ),
+]
+Realtime = Annotated[
+    bool,
+    typer.Option(
+        "--realtime",
+        help="Write each row to stdout at its own time from the first (flushed): a "
+        "controller reads it live. Late rows are counted in the summary, never skipped.",
+    ),
+]
+
+
 @with_options(schema_options(GENERATE_OPTIONS, "request"))
 def generate_command(
-    model: Annotated[str, typer.Argument(help="Model JSON, or - for stdin.", metavar="MODEL")],
+    model: Model,
     output_path: Output = None,
-    goal: Annotated[
-        str | None,
-        typer.Option(
-            help="Move the cycle: QP goal / RMP centre to this orientation.", metavar="W,X,Y,Z"
-        ),
-    ] = None,
-    topic: Annotated[
-        str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")
-    ] = "/pdmp/pose",
-    frame_id: Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")] = "world",
+    goal: Goal = None,
+    topic: Topic = "/pdmp/pose",
+    frame_id: FrameId = "world",
     ros_distro: RosDistroOption = DEFAULT_DISTRO,
-    starts: Annotated[
-        str | None,
-        typer.Option(
-            help="CSV of start orientations (qw,qx,qy,qz [,x,y,z]): one rollout each, "
-            "with a rollout column.",
-            metavar="STARTS.csv",
-        ),
-    ] = None,
-    start_position: Annotated[
-        str | None,
-        typer.Option(help="Start position x,y,z of a pose model (m).", metavar="X,Y,Z"),
-    ] = None,
-    start: Annotated[
-        str | None,
-        typer.Option(
-            help="Start orientation w,x,y,z (default: the cycle's phase-0 state).",
-            metavar="W,X,Y,Z",
-        ),
-    ] = None,
-    realtime: Annotated[
-        bool,
-        typer.Option(
-            "--realtime",
-            help="Write each row to stdout at its own time from the first (flushed): a "
-            "controller reads it live. Late rows are counted in the summary, never skipped.",
-        ),
-    ] = False,
+    starts: Starts = None,
+    start_position: StartPosition = None,
+    start: Start = None,
+    realtime: Realtime = False,
     *,
     request: dict,
 ) -> None:
-    import itertools
-    from collections.abc import Iterator
-
     import numpy as np
 
-    from pdmp_cli.core.rollout import Rollout
-    from pdmp_cli.io import model_json
-    from pdmp_cli.io.export import write_trajectory
-    from pdmp_cli.io.tabular import (
-        MODEL_MAX_BYTES,
-        display_name,
-        read_bytes,
-        rollouts_csv_bytes,
-    )
+    from pdmp_cli.api import load_model
+    from pdmp_cli.io.tabular import display_name
 
     cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
     frequency_scale, period = request.get("frequency_scale"), request.get("period")
-    amplitude, stamp_start = request.get("amplitude"), request.get("stamp_start")
     if cycles is not None and duration is not None:
         raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
     goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
@@ -145,7 +141,6 @@ def generate_command(
         raise typer.BadParameter(
             "give --frequency-scale or --period, not both", param_hint="--period"
         )
-
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
     if realtime and (output_path not in (None, "-") or starts is not None):
@@ -153,21 +148,10 @@ def generate_command(
             "paces one rollout's rows on stdout; drop -o/--starts", param_hint="--realtime"
         )
     name = display_name(model)
-    text = read_bytes(model, limit=MODEL_MAX_BYTES, what="model file")
-    est = model_json.estimator_from_model(model_json.loads(text, name))
+    est = load_model(model)
     if est.kind == MATRIX:
-        for flag, given in (
-            ("--goal", goal),
-            ("--starts", starts),
-            ("--start-position", start_position),
-            ("--realtime", realtime),
-        ):
-            if given:
-                raise typer.BadParameter("does not apply to an SPD model", param_hint=flag)
-        if writer.name != "csv":
-            raise typer.BadParameter(
-                "an SPD profile is written as CSV (t,k11,k12,...,l1..ln)", param_hint="-o"
-            )
+        _refuse_for_a_profile(writer, goal=goal, starts=starts, start_position=start_position,
+                              realtime=realtime)  # fmt: skip
         _generate_spd(est, request, start, output_path)
         return
     if getattr(est, "stiffness_", None) is not None and (writer.name != "csv" or starts):
@@ -178,57 +162,121 @@ def generate_command(
         )
     start_q = None if start is None else np.array(parse_quaternion(start, "--start"))
     scale = est.period_ / period if period is not None else (frequency_scale or 1.0)
-    played = est.period_ / scale
     n, dt = est.samples_for(cycles=cycles, duration=duration, rate=rate, frequency_scale=scale)
-    rate_hz = est.rate_hz_ if rate is None else rate
     output.refuse_if_it_cannot_fit(output_path, n * MIN_BYTES_PER_ROW)
+    replay = _Replay(est, n, dt, scale, est.rate_hz_ if rate is None else rate)
+    amplitude = request.get("amplitude")
+    amplitude = 1.0 if amplitude is None else amplitude
     if starts is not None:
-        if start is not None or start_position is not None:
+        if start is not None or start_position is not None or writer.name != "csv":
             raise typer.BadParameter(
-                "give --starts or --start/--start-position, not both", param_hint="--starts"
+                "give --starts or --start/--start-position, not both"
+                if writer.name == "csv"
+                else "many rollouts are written as CSV",
+                param_hint="--starts",
             )
-        if writer.name != "csv":
-            raise typer.BadParameter("many rollouts are written as CSV", param_hint="--starts")
-        from pdmp_cli.io.tabular import read_starts
-
-        starts_q, starts_p = read_starts(starts)
-        if starts_p is not None and getattr(est, "position_", None) is None:
-            raise typer.BadParameter(
-                "the starts have positions but the model has none", param_hint="--starts"
-            )
-        rolls = est.rollout_many(
-            starts_q,
-            n_samples=n,
-            dt=dt,
-            starts_p=starts_p,
-            frequency_scale=scale,
-            amplitude=1.0 if amplitude is None else amplitude,
-            goal=goal_q,
-        )
-        output.emit(rollouts_csv_bytes(rolls), output_path)
-        output.info(
-            f"generated {len(rolls)} rollouts of {n} steps ({n / rate_hz / played:.4g} "
-            f"cycles of {played:.6g} s at {rate_hz:.6g} Hz, {est.method})"
-        )
+        _generate_many(replay, starts, amplitude, goal_q, output_path)
         return
+    _generate_one(
+        replay,
+        writer,
+        dict(start=start_q, amplitude=amplitude, goal=goal_q, start_position=start_p),
+        output_path,
+        realtime=realtime,
+        export=dict(
+            topic=topic,
+            frame_id=frame_id,
+            stamp_start_s=request.get("stamp_start"),
+            ros_distro=ros_distro.value,
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class _Replay:
+    """What a rollout request resolved to: the model, ``n`` samples ``dt`` s apart, the
+    frequency scale, and the output rate (Hz) for the summary."""
+
+    est: Any
+    n: int
+    dt: float
+    scale: float
+    rate_hz: float
+
+    def summary(self, what: str) -> str:
+        played = self.est.period_ / self.scale
+        return (
+            f"{what} ({self.n / self.rate_hz / played:.4g} cycles of {played:.6g} s at "
+            f"{self.rate_hz:.6g} Hz, {self.est.method}"
+        )
+
+
+def _refuse_for_a_profile(writer, **given) -> None:
+    """An SPD model replays matrices: the options of an orientation replay are refused."""
+    for key, value in given.items():
+        if value:
+            flag = "--" + key.replace("_", "-")
+            raise typer.BadParameter("does not apply to an SPD model", param_hint=flag)
+    if writer.name != "csv":
+        raise typer.BadParameter(
+            "an SPD profile is written as CSV (t,k11,k12,...,l1..ln)", param_hint="-o"
+        )
+
+
+def _generate_many(
+    replay: _Replay, starts: str, amplitude: float, goal_q, output_path: str | None
+) -> None:
+    """One rollout per start of a starts file, as one CSV with a rollout column."""
+    from pdmp_cli.io.tabular import read_starts, rollouts_csv_bytes
+
+    est = replay.est
+    starts_q, starts_p = read_starts(starts)
+    if starts_p is not None and getattr(est, "position_", None) is None:
+        raise typer.BadParameter(
+            "the starts have positions but the model has none", param_hint="--starts"
+        )
+    rolls = est.rollout_many(
+        starts_q,
+        n_samples=replay.n,
+        dt=replay.dt,
+        starts_p=starts_p,
+        frequency_scale=replay.scale,
+        amplitude=amplitude,
+        goal=goal_q,
+    )
+    output.emit(rollouts_csv_bytes(rolls), output_path)
+    output.info(replay.summary(f"generated {len(rolls)} rollouts of {replay.n} steps") + ")")
+
+
+def _generate_one(
+    replay: _Replay, writer, state: dict, output_path: str | None, *, realtime: bool, export: dict
+) -> None:
+    """One rollout, streamed in pieces to the writer of ``output_path`` (or paced on stdout),
+    its norm deviation tracked; every refusal comes before any output."""
+    import itertools
+    from collections.abc import Iterator
+
+    import numpy as np
+
+    from pdmp_cli.core.rollout import Rollout
+    from pdmp_cli.io.export import write_trajectory
+
+    est, n, dt = replay.est, replay.n, replay.dt
     progress = output.Progress("generating")
-    kwargs = dict(
+    # Text streams piece by piece (memory stays bounded for any length); a recording is one piece.
+    pieces = est.rollout_stream(
+        chunk_samples=(1 << 17) if writer.streams else n,
         n_samples=n,
         dt=dt,
-        start=start_q,
-        frequency_scale=scale,
-        amplitude=1.0 if amplitude is None else amplitude,
-        goal=goal_q,
-        start_position=start_p,
+        frequency_scale=replay.scale,
         progress=progress,
+        **state,
     )
-    # Text streams piece by piece (memory stays bounded for any length); a recording is one piece.
-    pieces = est.rollout_stream(chunk_samples=(1 << 17) if writer.streams else n, **kwargs)
     if writer.streams and n > 1 << 17:
         pieces = output.prefetched(pieces)
     try:
         first = next(pieces)  # every refusal happens here, before any output
-        if start_p is not None and first.p_xyz is None:
+        if state["start_position"] is not None and first.p_xyz is None:
             raise typer.BadParameter(
                 "the model has no position (fit a demonstration with x,y,z)",
                 param_hint="--start-position",
@@ -245,15 +293,7 @@ def generate_command(
         if realtime:
             paced = output.write_paced(_rows(checked(), writer.load()), dt)
         else:
-            write_trajectory(
-                checked(),
-                output_path,
-                topic=topic,
-                frame_id=frame_id,
-                stamp_start_s=stamp_start,
-                ros_distro=ros_distro.value,
-                emit_chunks=output.emit_chunks,
-            )
+            write_trajectory(checked(), output_path, emit_chunks=output.emit_chunks, **export)
     finally:
         progress.close()
     if realtime:
@@ -262,10 +302,10 @@ def generate_command(
             f"{paced['median_ms']:.3g} ms, p99 {paced['p99_ms']:.3g} ms, max "
             f"{paced['max_ms']:.3g} ms; {paced['late']} row(s) later than one step"
         )
+    played = est.period_ / replay.scale
     output.info(
-        f"generated {n} steps ({n / rate_hz / played:.4g} cycles of {played:.6g} s at "
-        f"{rate_hz:.6g} Hz, {est.method}, {est.substeps_for(dt, played)} substep(s)), "
-        f"max | |q| - 1 | = {norm_dev:.2g}"
+        replay.summary(f"generated {n} steps")
+        + f", {est.substeps_for(dt, played)} substep(s)), max | |q| - 1 | = {norm_dev:.2g}"
     )
 
 
