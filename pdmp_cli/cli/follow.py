@@ -130,34 +130,38 @@ Examples:
 )
 
 
+ModelArg = Annotated[
+    str | None, typer.Argument(help="Model JSON (none with --learn).", metavar="MODEL")
+]
+Source = Annotated[
+    str,
+    typer.Argument(help="Live CSV rows on stdin (-), or a recording to replay.", metavar="INPUT"),
+]
+Realtime = Annotated[
+    bool, typer.Option("--realtime", help="Replay a recording at the pace of its time stamps.")
+]
+Learn = Annotated[
+    bool, typer.Option("--learn", help="No model: learn one from the input as it comes.")
+]
+SaveModel = Annotated[
+    str | None,
+    typer.Option(help="With --learn: write the learned model here.", metavar="MODEL.json"),
+]
+
+
 @with_options(
     schema_options(FOLLOW_OPTIONS, "settings"),
     schema_options(LEARN_OPTIONS, "learning"),
     READ_OPTIONS,
 )
 def follow_command(
-    model: Annotated[
-        str | None, typer.Argument(help="Model JSON (none with --learn).", metavar="MODEL")
-    ] = None,
-    source: Annotated[
-        str,
-        typer.Argument(
-            help="Live CSV rows on stdin (-), or a recording to replay.", metavar="INPUT"
-        ),
-    ] = "-",
+    model: ModelArg = None,
+    source: Source = "-",
     output_path: Output = None,
     ros_distro: RosDistroOption = DEFAULT_DISTRO,
-    realtime: Annotated[
-        bool,
-        typer.Option("--realtime", help="Replay a recording at the pace of its time stamps."),
-    ] = False,
-    learn: Annotated[
-        bool, typer.Option("--learn", help="No model: learn one from the input as it comes.")
-    ] = False,
-    save_model: Annotated[
-        str | None,
-        typer.Option(help="With --learn: write the learned model here.", metavar="MODEL.json"),
-    ] = None,
+    realtime: Realtime = False,
+    learn: Learn = False,
+    save_model: SaveModel = None,
     *,
     read: dict,
     settings: dict,
@@ -166,33 +170,11 @@ def follow_command(
     import itertools
 
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.io import model_json
-    from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
+    from pdmp_cli.io.tabular import display_name
 
-    lead = settings.get("lead", 0.0)
-    on_stop = getattr(settings.get("on_stop"), "value", settings.get("on_stop")) or "hold"
-    if learn:
-        if model is not None and source == "-":
-            model, source = None, model  # the one positional is the input
-        if model is not None:
-            raise typer.BadParameter(
-                "--learn learns the model: give only INPUT", param_hint="MODEL"
-            )
-        for key, flag in (("lead", "--lead"), ("on_stop", "--on-stop")):
-            if key in settings:
-                raise typer.BadParameter(
-                    "applies to a fitted model, not to --learn", param_hint=flag
-                )
-    else:
-        if model is None:
-            raise typer.BadParameter(
-                "give a model file, or --learn to learn one", param_hint="MODEL"
-            )
-        given = next((LEARN_FLAGS[key] for key in learning), None)
-        if given is not None or save_model is not None:
-            raise typer.BadParameter("applies with --learn", param_hint=given or "--save-model")
-    if learning.get("checkpoint") is not None and save_model is None:
-        raise typer.BadParameter("writes --save-model: give it", param_hint="--checkpoint")
+    if learn and model is not None and source == "-":
+        model, source = None, model  # the one positional is the input
+    _check_options(model, learn, settings, learning, save_model)
     output_path = None if output.is_stdout(output_path) else output_path
     _check_save_model(save_model, output_path)
     live = source == "-"
@@ -209,68 +191,18 @@ def follow_command(
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
     if learn:
-        from pdmp_cli.core.learn import OnlineLearner
-
-        if learning.get("m", 10) < 1:
-            raise typer.BadParameter(
-                "--learn needs at least one harmonic (M >= 1)", param_hint="--m"
-            )
-        hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
-        gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}
-        method = learning.get("method", "rmp")
-        if learning.get("period") is None:
-            from pdmp_cli.core.learn import PeriodFirstLearner
-
-            follower = PeriodFirstLearner(method, on_found=_announce_period, **gains, **hyper)
-        else:
-            follower = OnlineLearner(learning["period"], method, **gains, **hyper)
-        pose = False
-        # (No period, no gap, while the first cycles are held to find one.)
-        period_of = lambda: (  # noqa: E731
+        follower, est = _learner(learning), None
+        period_of = lambda: (  # noqa: E731  (no period, no gap, while one is looked for)
             follower.learned_period_s
             if getattr(follower, "learner", True) is not None
             else float("inf")
         )
     else:
-        from pdmp_cli.core.follow import Follower
-
-        name = display_name(model)
-        est = model_json.estimator_from_model(
-            model_json.loads(read_bytes(model, limit=MODEL_MAX_BYTES, what="model file"), name)
-        )
-        if est.kind != ORIENTATION:
-            raise InputError(
-                f"{name}: an spd model is a stiffness profile without a motion, so there is no "
-                "rhythm to follow; fit the motion with its stiffness columns (one CSV, no "
-                "--method spd) and follow that model"
-            )
-        try:
-            follower = Follower(est, lead_s=lead, on_stop=on_stop)
-        except InputError as exc:
-            if not str(exc).startswith("lead: "):
-                raise exc.prefixed(f"{name}: ") from None
-            raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
-        pose = est.position_ is not None
+        follower, est = _follower_of(model, settings)
         period_of = lambda: follower.rhythm_period_s  # noqa: E731
-    waiting = _never
-    if live or _is_stream(source) or _reads_as_rows(source, read):
-        rows, waiting = _csv_rows(source, read)
-        if realtime:
-            rows, waiting = _paced(rows), _never
-    else:
-        rows = _recording_rows(source, read)
-        rows, waiting = (_paced(rows), _never) if realtime else (rows, _always)
-    header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked" + (",x,y,z" if pose else "")
-    carried = None if learn else getattr(est, "stiffness_", None)
-    if carried is not None:
-        n = carried.mean_.shape[0]
-        header += "".join(f",k{i + 1}{j + 1}" for i in range(n) for j in range(i, n))
-        header += "".join(f",l{i + 1}" for i in range(n))
-        if writer.name != "csv":
-            output.info(
-                f"{name} carries a stiffness profile; a {writer.name} file has no place for it, "
-                "so it is not written (write CSV for the k.. and l.. columns)"
-            )
+    rows, waiting = _input_rows(source, read, live=live, realtime=realtime)
+    pose = est is not None and est.position_ is not None
+    header = _header(pose, None if est is None else est.stiffness_, writer, model)
     stats = _Stats()
     states = _follow(follower, rows, stats, period_of, drop_invalid=read["drop_invalid"])
     if learn and save_model is not None:
@@ -284,40 +216,142 @@ def follow_command(
         output.emit_chunks(_bursts(_with_header(header, lines), waiting), output_path)
     else:
         _write_collected(states, output_path, pose, ros_distro.value)
-    slow = None if learn else follower.rate_problem()
-    if slow is not None:
-        raise InputError(f"{display_name(source)}: {slow}; the rows were followed, never locked")
     dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
     gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
-        failed = follower.recent_error_rad > LEARN_WARN * follower.spread_rad
-        summary = (
-            f"learned from {stats.rows} row(s){dropped}{gaps}: period "
-            f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
-            "RMS from the input over the last period"
-        )
-        why = (
-            f"the output is {follower.recent_error_rad:.3g} rad RMS from the input, against the "
-            f"input's own spread of {follower.spread_rad:.3g} rad: this rhythm was not learned "
-            "(more cycles, --period nearer the rhythm's, or the default --k and --eta)"
-        )
-        if failed and save_model is not None:
-            output.info(summary)
-            kept = " (its last checkpoint is kept)" if save_model in output.FILES_WRITTEN else ""
-            raise InputError(f"{why}; the model is not saved to {save_model}{kept}")
-        saved = ""
-        if save_model is not None:
-            _save(follower, save_model)
-            saved = f"; model -> {save_model}"
-        output.info(summary + saved)
-        if failed:
-            output.info(why, prefix="warning: ")
+        _learned(follower, stats, save_model, f"{dropped}{gaps}")
         return
+    slow = follower.rate_problem()
+    if slow is not None:
+        raise InputError(f"{display_name(source)}: {slow}; the rows were followed, never locked")
     output.info(
         f"followed {stats.rows} row(s){dropped}{gaps}: {_lock_summary(follower, stats)}; the "
         f"rhythm at the end {1 / follower.rhythm_period_s:.6g} Hz, played at "
         f"{follower.frequency_hz:.6g} Hz (the model's {1 / est.period_:.6g} Hz)"
     )
+
+
+def _check_options(
+    model: str | None, learn: bool, settings: dict, learning: dict, save_model: str | None
+) -> None:
+    """A model, or --learn and its options: never both, never the other's options."""
+    if learn:
+        if model is not None:
+            raise typer.BadParameter(
+                "--learn learns the model: give only INPUT", param_hint="MODEL"
+            )
+        for key, flag in (("lead", "--lead"), ("on_stop", "--on-stop")):
+            if key in settings:
+                raise typer.BadParameter(
+                    "applies to a fitted model, not to --learn", param_hint=flag
+                )
+        if learning.get("m", 10) < 1:
+            raise typer.BadParameter(
+                "--learn needs at least one harmonic (M >= 1)", param_hint="--m"
+            )
+    else:
+        if model is None:
+            raise typer.BadParameter(
+                "give a model file, or --learn to learn one", param_hint="MODEL"
+            )
+        given = next((LEARN_FLAGS[key] for key in learning), None)
+        if given is not None or save_model is not None:
+            raise typer.BadParameter("applies with --learn", param_hint=given or "--save-model")
+    if learning.get("checkpoint") is not None and save_model is None:
+        raise typer.BadParameter("writes --save-model: give it", param_hint="--checkpoint")
+
+
+def _learner(learning: dict):
+    """The online learner of ``--learn``: at ``--period``, or finding the period first."""
+    from pdmp_cli.core.learn import OnlineLearner, PeriodFirstLearner
+
+    hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
+    gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}
+    method = learning.get("method", "rmp")
+    if learning.get("period") is None:
+        return PeriodFirstLearner(method, on_found=_announce_period, **gains, **hyper)
+    return OnlineLearner(learning["period"], method, **gains, **hyper)
+
+
+def _follower_of(model: str, settings: dict):
+    """The follower of a model file (through :func:`pdmp_cli.load_model`) and its estimator;
+    a model of a kind with no motion, or a bad --lead, is refused."""
+    from pdmp_cli.api import load_model
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.follow import Follower
+    from pdmp_cli.io.tabular import display_name
+
+    name = display_name(model)
+    est = load_model(model)
+    if est.kind != ORIENTATION:
+        raise InputError(
+            f"{name}: an {est.method} model is a stiffness profile without a motion, so there is "
+            "no rhythm to follow; fit the motion with its stiffness columns (one CSV, no "
+            f"--method {est.method}) and follow that model"
+        )
+    lead = settings.get("lead", 0.0)
+    on_stop = getattr(settings.get("on_stop"), "value", settings.get("on_stop")) or "hold"
+    try:
+        return Follower(est, lead_s=lead, on_stop=on_stop), est
+    except InputError as exc:
+        if not str(exc).startswith("lead: "):
+            raise exc.prefixed(f"{name}: ") from None
+        raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
+
+
+def _input_rows(source: str, read: dict, *, live: bool, realtime: bool):
+    """The input's rows and the predicate of a wait for more: CSV rows (a pipe, a text file)
+    or a recording's messages, paced at their stamps with ``--realtime``."""
+    if live or _is_stream(source) or _reads_as_rows(source, read):
+        rows, waiting = _csv_rows(source, read)
+        return (_paced(rows), _never) if realtime else (rows, waiting)
+    rows = _recording_rows(source, read)
+    return (_paced(rows), _never) if realtime else (rows, _always)
+
+
+def _header(pose: bool, carried, writer, model: str | None) -> str:
+    """The output's CSV header: the follower's columns, a pose model's position, a carried
+    stiffness profile's entries and eigenvalues (announced as left out of other formats)."""
+    header = "t,phase,frequency_hz,qw,qx,qy,qz,wx,wy,wz,locked" + (",x,y,z" if pose else "")
+    if carried is not None:
+        n = carried.mean_.shape[0]
+        header += "".join(f",k{i + 1}{j + 1}" for i in range(n) for j in range(i, n))
+        header += "".join(f",l{i + 1}" for i in range(n))
+        if writer.name != "csv":
+            output.info(
+                f"{model} carries a stiffness profile; a {writer.name} file has no place for "
+                "it, so it is not written (write CSV for the k.. and l.. columns)"
+            )
+    return header
+
+
+def _learned(follower, stats: _Stats, save_model: str | None, extra: str) -> None:
+    """The end of ``--learn``: the summary, the model saved, or refused when the rhythm was
+    not learned (the output far from the input against the input's own spread)."""
+    from pdmp_cli.core.errors import InputError
+
+    failed = follower.recent_error_rad > LEARN_WARN * follower.spread_rad
+    summary = (
+        f"learned from {stats.rows} row(s){extra}: period "
+        f"{follower.learned_period_s:.6g} s, the output {follower.recent_error_rad:.3g} rad "
+        "RMS from the input over the last period"
+    )
+    why = (
+        f"the output is {follower.recent_error_rad:.3g} rad RMS from the input, against the "
+        f"input's own spread of {follower.spread_rad:.3g} rad: this rhythm was not learned "
+        "(more cycles, --period nearer the rhythm's, or the default --k and --eta)"
+    )
+    if failed and save_model is not None:
+        output.info(summary)
+        kept = " (its last checkpoint is kept)" if save_model in output.FILES_WRITTEN else ""
+        raise InputError(f"{why}; the model is not saved to {save_model}{kept}")
+    saved = ""
+    if save_model is not None:
+        _save(follower, save_model)
+        saved = f"; model -> {save_model}"
+    output.info(summary + saved)
+    if failed:
+        output.info(why, prefix="warning: ")
 
 
 def _lock_summary(follower, stats) -> str:
