@@ -34,54 +34,56 @@ Examples:
 )
 
 
+Source = Annotated[
+    str, typer.Argument(help="Model JSON or trajectory CSV, or - for stdin.", metavar="INPUT")
+]
+Figure = Annotated[
+    str, typer.Option("--output", "-o", help="Figure file (.png, .svg, .pdf).", metavar="FIG")
+]
+Demo = Annotated[
+    str | None,
+    typer.Option(help="Demonstration drawn dashed (any input pdmp fit reads).", metavar="DEMO"),
+]
+ModelOption = Annotated[
+    str | None,
+    typer.Option(
+        help="The model of a many-rollout file (its limit cycle is the reference).",
+        metavar="MODEL",
+    ),
+]
+Cycles = Annotated[
+    float | None,
+    typer.Option(help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0),
+]
+Stiffness = Annotated[
+    bool,
+    typer.Option(
+        "--stiffness",
+        help="Draw the stiffness profile the model carries (its matrix columns in --demo).",
+    ),
+]
+
+
 @with_options(READ_OPTIONS)
 def plot_command(
-    source: Annotated[
-        str, typer.Argument(help="Model JSON or trajectory CSV, or - for stdin.", metavar="INPUT")
-    ],
-    output_path: Annotated[
-        str, typer.Option("--output", "-o", help="Figure file (.png, .svg, .pdf).", metavar="FIG")
-    ],
-    demo: Annotated[
-        str | None,
-        typer.Option(help="Demonstration drawn dashed (any input pdmp fit reads).", metavar="DEMO"),
-    ] = None,
-    model: Annotated[
-        str | None,
-        typer.Option(
-            help="The model of a many-rollout file (its limit cycle is the reference).",
-            metavar="MODEL",
-        ),
-    ] = None,
-    cycles: Annotated[
-        float | None,
-        typer.Option(
-            help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0
-        ),
-    ] = None,
-    stiffness: Annotated[
-        bool,
-        typer.Option(
-            "--stiffness",
-            help="Draw the stiffness profile the model carries (its matrix columns in --demo).",
-        ),
-    ] = False,
+    source: Source,
+    output_path: Figure,
+    demo: Demo = None,
+    model: ModelOption = None,
+    cycles: Cycles = None,
+    stiffness: Stiffness = False,
     *,
     read: dict,
 ) -> None:
     from pathlib import Path
 
+    from pdmp_cli.cli.readers import first_line
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.methods import MATRIX, METHODS
     from pdmp_cli.io import model_json
-    from pdmp_cli.io.plot import FORMATS, Series, orientation_figure, save_figure
-    from pdmp_cli.io.tabular import (
-        display_name,
-        looks_like_json,
-        read_bytes,
-        read_samples,
-        read_table,
-    )
+    from pdmp_cli.io.plot import FORMATS, Series
+    from pdmp_cli.io.spd_table import is_spd_header
+    from pdmp_cli.io.tabular import display_name, looks_like_json, read_bytes
 
     output.refuse_overwrite(output_path, source, demo, model)
     if Path(output_path).suffix.lower().lstrip(".") not in FORMATS:
@@ -90,13 +92,10 @@ def plot_command(
         )
     if cycles is not None and cycles <= 0:
         raise typer.BadParameter(f"expected a positive number, got {cycles}", param_hint="--cycles")
-    from pdmp_cli.cli.readers import first_line
-    from pdmp_cli.io.spd_table import is_spd_header
-
     if stiffness:
         _plot_carried(source, demo, cycles, output_path)
         return
-    demo_series = None
+    traj = demo_series = None
     demo_spd = demo is not None and is_spd_header(first_line(demo))
     if demo is not None and not demo_spd:
         from pdmp_cli.cli.readers import load
@@ -105,8 +104,7 @@ def plot_command(
         demo_series = Series("demonstration", traj.t_s, traj.q_wxyz, p_xyz=traj.p_xyz)
     name = display_name(source)
     data = read_bytes(source, limit=1 << 32, what="model or trajectory to plot")
-    header = data.split(b"\n", 1)[0].decode("utf-8", "replace")
-    spread = None
+    header = data.split(b"\n", 1)[0].decode("utf-8", "replace").strip()
     model_file = model_json.loads(data, name) if looks_like_json(data) else None
     if (model_file is not None and METHODS[model_file.method].kind == MATRIX) or (
         model_file is None and is_spd_header(header)
@@ -124,55 +122,85 @@ def plot_command(
             f"{name}"
         )
     if model_file is not None:
-        est = model_json.estimator_from_model(model_file)
-        spread = model_file.diagnostics.cycle_spread_rms_rad
-        window = model_file.diagnostics.fit_window_s
-        if demo_series is not None and window is not None:
-            demo_series = _fitted_window(traj, window, name)
-        if cycles is not None:
-            n, dt = est.samples_for(cycles=cycles)
-        elif demo_series is not None:
-            n, dt = est.samples_for(duration=demo_series.t_s[-1] + 1.0 / est.rate_hz_)
-        else:
-            n, dt = est.samples_for(cycles=2.0)
-        roll = est.rollout(n_samples=max(2, n), dt=dt)
-        repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
-        title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
-        if getattr(est, "stiffness_", None) is not None:
-            output.info(
-                f"{name} carries a stiffness profile; this figure draws the motion (--stiffness "
-                "draws the profile)"
-            )
-    elif data.split(b"\n", 1)[0].startswith(b"rollout,"):
+        _plot_model(name, model_file, traj, demo_series, cycles, output_path)
+    elif header.startswith("rollout,"):
         _plot_convergence(name, data, model, output_path)
-        return
-    elif data.split(b"\n", 1)[0].strip().startswith(b"t,phase,frequency_hz,qw,qx,qy,qz"):
-        from pdmp_cli.io.plot import follow_figure
-
-        header = data.split(b"\n", 1)[0].decode().strip()
-        table = read_table(name, data, header, "followed run")
-        names = header.split(",")
-        q_at = names.index("qw")
-        followed = Series("followed", table[:, 0], table[:, q_at : q_at + 4])
-        locked = table[:, names.index("locked")] if "locked" in names else None
-        figure = follow_figure(followed, table[:, 2], demo_series, title=name, locked=locked)
-        save_figure(figure, output_path)
-        output.info(f"wrote {output_path}")
-        return
-    elif data.split(b"\n", 1)[0].strip() == b"t,phase,frequency_hz":
-        from pdmp_cli.io.plot import frequency_figure
-
-        table = read_table(name, data, "t,phase,frequency_hz", "phase track")
-        save_figure(frequency_figure(table[:, 0], table[:, 2], title=name), output_path)
-        output.info(f"wrote {output_path}")
-        return
+    elif header.startswith("t,phase,frequency_hz,qw,qx,qy,qz"):
+        _plot_followed(name, data, header, demo_series, output_path)
+    elif header == "t,phase,frequency_hz":
+        _plot_phase_track(name, data, output_path)
     else:
-        raw = read_samples(source, columns=read["columns"], data=data)
-        if len(raw.t) < 2:
-            raise InputError(f"{name}: expected at least 2 samples to plot, got {len(raw.t)}")
-        repro = Series("trajectory", raw.t_s, raw.q_wxyz)
-        title = name
-    save_figure(orientation_figure(repro, demo_series, title=title, spread_rad=spread), output_path)
+        _plot_trajectory(name, source, data, read, demo_series, output_path)
+
+
+def _plot_model(name: str, model_file, traj, demo_series, cycles, output_path: str) -> None:
+    """A model's reproduction (over the demonstration's span, ``cycles``, else two cycles)
+    against the demonstration's fitted window, with the cycle spread it was fitted with."""
+    from pdmp_cli.io import model_json
+    from pdmp_cli.io.plot import Series, orientation_figure, save_figure
+
+    est = model_json.estimator_from_model(model_file)
+    window = model_file.diagnostics.fit_window_s
+    if demo_series is not None and window is not None:
+        demo_series = _fitted_window(traj, window, name)
+    if cycles is not None:
+        n, dt = est.samples_for(cycles=cycles)
+    elif demo_series is not None:
+        n, dt = est.samples_for(duration=demo_series.t_s[-1] + 1.0 / est.rate_hz_)
+    else:
+        n, dt = est.samples_for(cycles=2.0)
+    roll = est.rollout(n_samples=max(2, n), dt=dt)
+    repro = Series(f"{est.method.upper()}-DMP", roll.t_s, roll.q_wxyz, roll.omega, roll.p_xyz)
+    title = f"{name}: {est.method.upper()}-DMP, period {est.period_:.4g} s"
+    if getattr(est, "stiffness_", None) is not None:
+        output.info(
+            f"{name} carries a stiffness profile; this figure draws the motion (--stiffness "
+            "draws the profile)"
+        )
+    spread = model_file.diagnostics.cycle_spread_rms_rad
+    figure = orientation_figure(repro, demo_series, title=title, spread_rad=spread)
+    save_figure(figure, output_path)
+    output.info(f"wrote {output_path}")
+
+
+def _plot_followed(name: str, data: bytes, header: str, demo_series, output_path: str) -> None:
+    """``pdmp follow``'s output: the followed orientation, the frequency played, lock."""
+    from pdmp_cli.io.plot import Series, follow_figure, save_figure
+    from pdmp_cli.io.tabular import read_table
+
+    table = read_table(name, data, header, "followed run")
+    names = header.split(",")
+    q_at = names.index("qw")
+    followed = Series("followed", table[:, 0], table[:, q_at : q_at + 4])
+    locked = table[:, names.index("locked")] if "locked" in names else None
+    figure = follow_figure(followed, table[:, 2], demo_series, title=name, locked=locked)
+    save_figure(figure, output_path)
+    output.info(f"wrote {output_path}")
+
+
+def _plot_phase_track(name: str, data: bytes, output_path: str) -> None:
+    """``pdmp phase --oscillator``'s track: the frequency over time."""
+    from pdmp_cli.io.plot import frequency_figure, save_figure
+    from pdmp_cli.io.tabular import read_table
+
+    table = read_table(name, data, "t,phase,frequency_hz", "phase track")
+    save_figure(frequency_figure(table[:, 0], table[:, 2], title=name), output_path)
+    output.info(f"wrote {output_path}")
+
+
+def _plot_trajectory(
+    name: str, source: str, data: bytes, read: dict, demo_series, output_path: str
+) -> None:
+    """A trajectory file (a rollout, a recording's CSV) against the demonstration."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.plot import Series, orientation_figure, save_figure
+    from pdmp_cli.io.tabular import read_samples
+
+    raw = read_samples(source, columns=read["columns"], data=data)
+    if len(raw.t) < 2:
+        raise InputError(f"{name}: expected at least 2 samples to plot, got {len(raw.t)}")
+    repro = Series("trajectory", raw.t_s, raw.q_wxyz)
+    save_figure(orientation_figure(repro, demo_series, title=name), output_path)
     output.info(f"wrote {output_path}")
 
 
