@@ -111,72 +111,94 @@ def inspect_command(
         return
     lines = [f"{report['file']} ({report['format']})"]
     if report["format"] == "spd profile":
-        n = report["size"]
-        lines.append(
-            f"  {report['samples']} samples of {n} x {n} matrices, {report['duration_s']:.6g} s, "
-            f"mean rate {report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s"
-        )
-        for key, what in (
-            ("incomplete_rows", "a missing or non-finite cell"),
-            ("unordered_rows", "a time not after the previous row's"),
-            ("asymmetric_rows", "a matrix that is not symmetric"),
-            (
-                "not_spd_rows",
-                f"a matrix not positive definite or of condition number above "
-                f"{report['max_condition']:.0e}",
-            ),
-        ):
-            if report[key]:
-                lines.append(
-                    f"  {report[key]} row(s) with {what}: refused by fit --method spd, or "
-                    "dropped with --drop-invalid"
-                )
-        lines.append(f"  fit it with: pdmp fit {report['file']} --method spd")
+        lines += _profile_lines(report)
     elif "topics" not in report:
-        lines.append(
-            f"  {report['samples']} samples, {report['duration_s']:.6g} s, mean rate "
-            f"{report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s "
-            f"({report['median_rate_hz']:.4g} Hz: the rate models use), position: "
-            f"{'yes' if report['position'] else 'no'}"
-        )
-        if report["incomplete_rows"]:
-            lines.append(
-                f"  {report['incomplete_rows']} row(s) with missing, NaN or infinite values: "
-                "refused, or dropped with --drop-invalid"
-            )
-        if report["unordered_rows"]:
-            lines.append(
-                f"  {report['unordered_rows']} row(s) with a time not after the previous row's: "
-                "refused, or dropped with --drop-invalid"
-            )
-        header = {0: f" ({report['layout']}, no header)", 1: ""}.get(
-            report["header_rows"], f" (from {report['header_rows']} header rows)"
-        )
-        names = ", ".join(c.strip() for c in report["columns"])
-        lines.append(f"  columns read{header}: {names}")
-        lines.extend(f"  note: {note}" for note in report["notes"])
+        lines += _table_lines(report)
     else:
-        rows = [("topic", "type", "count", "duration s", "rate Hz", "orientation")]
-        for t in report["topics"]:
-            rows.append(
-                (
-                    t["topic"],
-                    t["type"],
-                    str(t["count"]),
-                    f"{t['duration_s']:.3f}",
-                    f"{t['rate_hz']:.2f}",
-                    "yes" if t["orientation"] else "no",
-                )
-            )
-        widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-        for r in rows:
-            lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
-        for t in report["topics"]:
-            for parent, child in t["tf_pairs"]:
-                lines.append(f"  {t['topic']}: {parent} -> {child}")
-            if len(t["message_types"]) > 1:
-                lines.append(f"  {t['topic']}: mixed types {', '.join(t['message_types'])}")
-            if len(t["publishers"]) > 1:
-                nodes = ", ".join(f"{p['node']} ({p['count']})" for p in t["publishers"])
-                lines.append(f"  {t['topic']}: {len(t['publishers'])} publishers: {nodes}")
+        lines += _topic_lines(report)
     output.emit(("\n".join(output.printable(line) for line in lines) + "\n").encode(), None)
+
+
+def _profile_lines(report: dict) -> list[str]:
+    """``pdmp inspect`` of an SPD profile: its size, span, rate and the rows fit would refuse."""
+    lines = []
+    n = report["size"]
+    lines.append(
+        f"  {report['samples']} samples of {n} x {n} matrices, {report['duration_s']:.6g} s, "
+        f"mean rate {report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s"
+    )
+    for key, what in (
+        ("incomplete_rows", "a missing or non-finite cell"),
+        ("unordered_rows", "a time not after the previous row's"),
+        ("asymmetric_rows", "a matrix that is not symmetric"),
+        (
+            "not_spd_rows",
+            f"a matrix not positive definite or of condition number above "
+            f"{report['max_condition']:.0e}",
+        ),
+    ):
+        if report[key]:
+            lines.append(
+                f"  {report[key]} row(s) with {what}: refused by fit --method spd, or "
+                "dropped with --drop-invalid"
+            )
+    lines.append(f"  fit it with: pdmp fit {report['file']} --method spd")
+    return lines
+
+
+def _table_lines(report: dict) -> list[str]:
+    """``pdmp inspect`` of a text trajectory: samples, rate, rows refused, the columns read."""
+    lines = []
+    lines.append(
+        f"  {report['samples']} samples, {report['duration_s']:.6g} s, mean rate "
+        f"{report['rate_hz']:.4g} Hz, median step {report['median_step_s']:.6g} s "
+        f"({report['median_rate_hz']:.4g} Hz: the rate models use), position: "
+        f"{'yes' if report['position'] else 'no'}"
+    )
+    if report["incomplete_rows"]:
+        lines.append(
+            f"  {report['incomplete_rows']} row(s) with missing, NaN or infinite values: "
+            "refused, or dropped with --drop-invalid"
+        )
+    if report["unordered_rows"]:
+        lines.append(
+            f"  {report['unordered_rows']} row(s) with a time not after the previous row's: "
+            "refused, or dropped with --drop-invalid"
+        )
+    header = {0: f" ({report['layout']}, no header)", 1: ""}.get(
+        report["header_rows"], f" (from {report['header_rows']} header rows)"
+    )
+    names = ", ".join(c.strip() for c in report["columns"])
+    lines.append(f"  columns read{header}: {names}")
+    lines.extend(f"  note: {note}" for note in report["notes"])
+    return lines
+
+
+def _topic_lines(report: dict) -> list[str]:
+    """``pdmp inspect`` of a recording: a table of its topics, then their frames, mixed types
+    and publishers."""
+    lines = []
+    rows = [("topic", "type", "count", "duration s", "rate Hz", "orientation")]
+    for t in report["topics"]:
+        rows.append(
+            (
+                t["topic"],
+                t["type"],
+                str(t["count"]),
+                f"{t['duration_s']:.3f}",
+                f"{t['rate_hz']:.2f}",
+                "yes" if t["orientation"] else "no",
+            )
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        lines.append("  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
+    for t in report["topics"]:
+        for parent, child in t["tf_pairs"]:
+            lines.append(f"  {t['topic']}: {parent} -> {child}")
+        if len(t["message_types"]) > 1:
+            lines.append(f"  {t['topic']}: mixed types {', '.join(t['message_types'])}")
+        if len(t["publishers"]) > 1:
+            nodes = ", ".join(f"{p['node']} ({p['count']})" for p in t["publishers"])
+            lines.append(f"  {t['topic']}: {len(t['publishers'])} publishers: {nodes}")
+    return lines

@@ -52,9 +52,7 @@ def phase_command(
     from pdmp_cli.core import quaternion as quat
     from pdmp_cli.core.demo import period_and_part, reach_problem
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.phase import oscillator_phase
     from pdmp_cli.core.trajectory import resample_uniform
-    from pdmp_cli.io.fastcsv import format_table
 
     output.refuse_overwrite(output_path, demo)
     if as_json and oscillator:
@@ -89,23 +87,7 @@ def phase_command(
     )
     if problem is not None:
         raise InputError(f"{traj.source}: {problem}; it has no phase pdmp can follow")
-    if choice is None:
-        summary = "no period estimate"
-    elif choice.source == "one-cycle":
-        summary = (
-            f"one closed cycle: period {choice.period_s:.6g} s (span + one step), frequency "
-            f"{1 / choice.period_s:.6g} Hz"
-        )
-    else:
-        summary = (
-            f"period {choice.period_s:.6g} s, frequency {1 / choice.period_s:.6g} Hz, confidence "
-            f"{choice.confidence:.3f}, {choice.cycles:.1f} cycles"
-        )
-        if kept is not traj:
-            summary += (
-                f" (of its steady part, {kept.start_s:.6g}-{kept.start_s + kept.duration_s:.6g}"
-                " s, which fit keeps)"
-            )
+    summary = _summary(choice, kept, traj)
     for note in [] if choice is None else choice.notes[1:]:
         output.info(note)
     if not oscillator:
@@ -121,6 +103,35 @@ def phase_command(
         output.emit(text.encode(), output_path)
         return
     start_period = period if period is not None else choice.period_s  # type: ignore[union-attr]
+    _oscillator_track(traj, summary, start_period, k, m, eta, output_path)
+
+
+def _summary(choice, kept, traj) -> str:
+    """The period line of ``pdmp phase``: the estimate, one closed cycle, or none."""
+    if choice is None:
+        return "no period estimate"
+    if choice.source == "one-cycle":
+        return (
+            f"one closed cycle: period {choice.period_s:.6g} s (span + one step), frequency "
+            f"{1 / choice.period_s:.6g} Hz"
+        )
+    summary = (
+        f"period {choice.period_s:.6g} s, frequency {1 / choice.period_s:.6g} Hz, confidence "
+        f"{choice.confidence:.3f}, {choice.cycles:.1f} cycles"
+    )
+    if kept is not traj:
+        summary += (
+            f" (of its steady part, {kept.start_s:.6g}-{kept.start_s + kept.duration_s:.6g}"
+            " s, which fit keeps)"
+        )
+    return summary
+
+
+def _oscillator_track(traj, summary: str, start_period: float, k, m, eta, output_path) -> None:
+    """``pdmp phase --oscillator``: the adaptive oscillator's track (t, phase, frequency)."""
+    from pdmp_cli.core.phase import oscillator_phase
+    from pdmp_cli.io.fastcsv import format_table
+
     track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
     data = format_table(
         [track.t_s, track.phase, track.frequency_hz], [9, 9, 9], "t,phase,frequency_hz"
