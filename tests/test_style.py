@@ -35,3 +35,14 @@ def test_contributing_names_files_that_exist() -> None:
     for name in set(re.findall(r"`(pdmp_cli/[\w/.<>]+|tests/[\w/.]+)`", text)):
         if "<" not in name:
             assert (REPO / name).exists(), name
+
+
+def test_every_command_function_is_under_80_lines() -> None:
+    """The commands hold parsing and printing; the work is in named steps and the API."""
+    import ast
+
+    for path in (REPO / "pdmp_cli" / "cli").glob("*.py"):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef) and node.name.endswith("_command"):
+                length = node.end_lineno - node.lineno + 1
+                assert length <= 80, f"{path.name}: {node.name} is {length} lines"

@@ -129,18 +129,15 @@ def generate_command(
 
     cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))
     frequency_scale, period = request.get("frequency_scale"), request.get("period")
-    if cycles is not None and duration is not None:
-        raise typer.BadParameter("give --cycles or --duration, not both", param_hint="--duration")
+    for a, b, flags in ((cycles, duration, "--cycles/--duration"),
+                        (frequency_scale, period, "--frequency-scale/--period")):  # fmt: skip
+        if a is not None and b is not None:
+            one, other = flags.split("/")
+            raise typer.BadParameter(f"give {one} or {other}, not both", param_hint=other)
     goal_q = None if goal is None else np.array(parse_quaternion(goal, "--goal"))
-    start_p = (
-        None
-        if start_position is None
-        else np.array(parse_floats(start_position, 3, "--start-position"))
-    )
-    if frequency_scale is not None and period is not None:
-        raise typer.BadParameter(
-            "give --frequency-scale or --period, not both", param_hint="--period"
-        )
+    start_p = None
+    if start_position is not None:
+        start_p = np.array(parse_floats(start_position, 3, "--start-position"))
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
     if realtime and (output_path not in (None, "-") or starts is not None):
