@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
 
 

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 import pdmp_cli as pdmp  # noqa: E402
 from pdmp_cli import synthetic  # noqa: E402
-from pdmp_cli.core import quaternion as quat  # noqa: E402
+from pdmp_cli.core.rotations import quaternion as quat  # noqa: E402
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
 ECHO = [
@@ -146,7 +146,7 @@ def learn_at(rate: float, gap: float = 0.0, period: float | None = 1.8) -> tuple
     """``--learn`` on a clean 10-cycle rhythm at ``rate`` Hz (``gap`` s without input after 8 s;
     ``period`` None: found first): RMS over the last 3 cycles, and the output's top speed over
     the input's."""
-    from pdmp_cli.core.learn import OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import OnlineLearner, PeriodFirstLearner
 
     t = np.arange(int(10 * PERIOD * rate)) / rate
     t = np.where(t > 8.0, t + gap, t)

@@ -20,9 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pdmp_cli import synthetic  # noqa: E402
-from pdmp_cli.core import quaternion as quat  # noqa: E402
-from pdmp_cli.core.qp import QpDmp  # noqa: E402
-from pdmp_cli.core.rmp import RmpDmp  # noqa: E402
+from pdmp_cli.core.methods.qp import QpDmp  # noqa: E402
+from pdmp_cli.core.methods.rmp import RmpDmp  # noqa: E402
+from pdmp_cli.core.rotations import quaternion as quat  # noqa: E402
 from pdmp_cli.core.trajectory import trajectory_from_samples  # noqa: E402
 
 BASE = quat.exp(np.array([0.4, -0.9, 0.3]))

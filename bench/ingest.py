@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.bagwriter import Series, write_recording
 
 

@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 
 import pdmp_cli as pdmp  # noqa: E402
 from pdmp_cli import synthetic  # noqa: E402
-from pdmp_cli.core import quaternion as quat  # noqa: E402
+from pdmp_cli.core.rotations import quaternion as quat  # noqa: E402
 
 CPP = {"wiping": 4.73e-2, "shaking": 3.47e-2, "synthetic": 4.55e-2}
 """C++ QuaternionPeriodicDmp, incrementalLearn, last-of-5 max (rad), from the peer benchmark."""

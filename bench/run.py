@@ -78,7 +78,7 @@ def demo_csv(path: Path, cycles: float, per_cycle: int, noise: float = 0.002) ->
     n = int(cycles * per_cycle)
     t = np.arange(n) / per_cycle
     rng = np.random.default_rng(0)
-    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.rotations import quaternion as quat
     from pdmp_cli.io.fastcsv import format_table
 
     q = quat.multiply(quat.exp(rng.normal(scale=noise, size=(n, 3))), motion.q_wxyz(t))
@@ -98,9 +98,9 @@ def median_time(fn, repeat: int) -> float:
 def in_process_rows(r: int, steps: int) -> tuple[list[tuple[str, ...]], float | None]:
     """Library calls against pydmps on the same cycle: one 2000-sample cycle of the wiping motion
     (pydmps gets its tangent coordinates, the 3-D signal RMP-DMP itself learns)."""
-    from pdmp_cli.core import quaternion as quat
-    from pdmp_cli.core.qp import QpDmp
-    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.methods.qp import QpDmp
+    from pdmp_cli.core.methods.rmp import RmpDmp
+    from pdmp_cli.core.rotations import quaternion as quat
     from pdmp_cli.core.trajectory import trajectory_from_samples
 
     motion = synthetic.wiping(period_s=1.0)
@@ -195,7 +195,7 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
         )
     from dataclasses import replace
 
-    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.rotations import quaternion as quat
 
     traj = read_trajectory(wiping)
     fit(traj)  # first call: lazy imports

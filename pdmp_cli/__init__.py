@@ -51,20 +51,20 @@ __all__ = [
 
 _EXPORTS = {
     "METHODS": "pdmp_cli.core.methods",
-    "Estimator": "pdmp_cli.core.estimator",
-    "OnlineLearning": "pdmp_cli.core.stepping",
-    "PeriodicQuaternionDmp": "pdmp_cli.core.quaternion_dmp",
-    "PhaseStepping": "pdmp_cli.core.stepping",
-    "FollowState": "pdmp_cli.core.follow",
-    "Follower": "pdmp_cli.core.follow",
+    "Estimator": "pdmp_cli.core.dmp.estimator",
+    "OnlineLearning": "pdmp_cli.core.dmp.stepping",
+    "PeriodicQuaternionDmp": "pdmp_cli.core.dmp.quaternion_dmp",
+    "PhaseStepping": "pdmp_cli.core.dmp.stepping",
+    "FollowState": "pdmp_cli.core.online.follow",
+    "Follower": "pdmp_cli.core.online.follow",
     "InputError": "pdmp_cli.core.errors",
     "ModelFormatError": "pdmp_cli.core.errors",
     "PdmpError": "pdmp_cli.core.errors",
-    "QpDmp": "pdmp_cli.core.qp",
-    "RmpDmp": "pdmp_cli.core.rmp",
-    "Rollout": "pdmp_cli.core.rollout",
-    "SpdDemo": "pdmp_cli.core.spd",
-    "SpdDmp": "pdmp_cli.core.spd",
+    "QpDmp": "pdmp_cli.core.methods.qp",
+    "RmpDmp": "pdmp_cli.core.methods.rmp",
+    "Rollout": "pdmp_cli.core.dmp.rollout",
+    "SpdDemo": "pdmp_cli.core.methods.spd",
+    "SpdDmp": "pdmp_cli.core.methods.spd",
     "Trajectory": "pdmp_cli.core.trajectory",
     "fit": "pdmp_cli.api",
     "load_model": "pdmp_cli.api",
@@ -84,16 +84,16 @@ if TYPE_CHECKING:
         read_trajectory,
         save_model,
     )
+    from pdmp_cli.core.dmp.estimator import Estimator
+    from pdmp_cli.core.dmp.quaternion_dmp import PeriodicQuaternionDmp
+    from pdmp_cli.core.dmp.rollout import Rollout
+    from pdmp_cli.core.dmp.stepping import OnlineLearning, PhaseStepping
     from pdmp_cli.core.errors import InputError, ModelFormatError, PdmpError
-    from pdmp_cli.core.estimator import Estimator
-    from pdmp_cli.core.follow import Follower, FollowState
     from pdmp_cli.core.methods import METHODS
-    from pdmp_cli.core.qp import QpDmp
-    from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
-    from pdmp_cli.core.rmp import RmpDmp
-    from pdmp_cli.core.rollout import Rollout
-    from pdmp_cli.core.spd import SpdDemo, SpdDmp
-    from pdmp_cli.core.stepping import OnlineLearning, PhaseStepping
+    from pdmp_cli.core.methods.qp import QpDmp
+    from pdmp_cli.core.methods.rmp import RmpDmp
+    from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
+    from pdmp_cli.core.online.follow import Follower, FollowState
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

@@ -220,7 +220,7 @@ void pdmp_qp_steps(const double *state, int64_t r, const double *f, const double
 }
 
 /* ---- Following a rhythm: a DMP stepped in phase (twins of periodic_dmp.phase_rk4 and the QP
- * steps of qp.QpDmp._phase_step, with core.follow.Follower._forcing's table interpolation), and
+ * steps of qp.QpDmp._phase_step, with core.online.follow.Follower._forcing's table interpolation), and
  * one adaptive-oscillator step (twin of phase.AdaptiveOscillator.step). */
 
 /* The forcing at phase phi, columns col0 .. col0 + d - 1 of table (T + 1, width), linearly

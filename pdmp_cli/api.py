@@ -21,14 +21,14 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Literal, cast, overload
 
+from pdmp_cli.core.dmp.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.errors import option
 from pdmp_cli.core.methods import DEFAULT_METHOD, MATRIX, METHODS, method_spec
-from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 
 if TYPE_CHECKING:
-    from pdmp_cli.core.estimator import Estimator
-    from pdmp_cli.core.spd import SpdDemo, SpdDmp
+    from pdmp_cli.core.dmp.estimator import Estimator
+    from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
 
 __all__ = ["fit", "load_model", "methods", "read_spd_profile", "read_trajectory", "save_model"]
 
@@ -156,7 +156,7 @@ def fit(
         path (read with :func:`read_trajectory`'s defaults); or a list of them: several
         demonstrations of one task, each with its own period (or ``period``) and steady part,
         phase-aligned to the first and fitted as one cycle
-        (:func:`~pdmp_cli.core.combine.combine_demonstrations`; periods more than 5 % apart are
+        (:func:`~pdmp_cli.core.dmp.combine.combine_demonstrations`; periods more than 5 % apart are
         refused); the model's provenance lists every input
     method : a name of :data:`pdmp_cli.core.methods.METHODS` (``"rmp"``, ``"qp"``)
     period : seconds; ``None`` estimates it from several cycles, or takes a closed
@@ -167,7 +167,7 @@ def fit(
     position : also learn the positions of a pose demonstration
     segment : ``"auto"`` fits only the steady rhythmic part of a multi-cycle recording with a
         clear non-rhythmic head or tail (a note names the window); ``"all"`` fits every sample
-    stiffness : a :class:`~pdmp_cli.core.spd.SpdDemo` recorded with one demonstration (times
+    stiffness : a :class:`~pdmp_cli.core.methods.spd.SpdDemo` recorded with one demonstration (times
         in its recording time), learned on the motion's phase and carried by the model
         (``.stiffness_``; rollouts gain ``.stiffness``)
     **hyperparameters : the method's options (``n_basis=80``, ``alpha_z=48``, ...), as in
@@ -175,14 +175,14 @@ def fit(
 
     Returns
     -------
-    The fitted estimator: a :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp`
+    The fitted estimator: a :class:`~pdmp_cli.core.dmp.quaternion_dmp.PeriodicQuaternionDmp`
     (``RmpDmp``, ``QpDmp``) of an orientation demonstration, an
-    :class:`~pdmp_cli.core.spd.SpdDmp` of SPD profiles: ``.rollout(...)``, ``.period_``,
+    :class:`~pdmp_cli.core.methods.spd.SpdDmp` of SPD profiles: ``.rollout(...)``, ``.period_``,
     ``.fit_report_`` (errors, notes), ...
     """
     from pdmp_cli.core import validate
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.spd import SpdDemo
+    from pdmp_cli.core.methods.spd import SpdDemo
 
     spec = method_spec(method)
     estimator = spec.estimator_class()(**hyperparameters)
@@ -235,7 +235,7 @@ def _fit_one(estimator, demo, period, phase, force, position, segment, stiffness
     traj = _as_demo(demo)
     sample_phase = None
     if phase == "oscillator":
-        from pdmp_cli.core.phase import sample_phase as oscillator
+        from pdmp_cli.core.rhythm.phase import sample_phase as oscillator
 
         sample_phase, period = oscillator(traj, period)
     return estimator.fit(
@@ -250,10 +250,10 @@ def _fit_one(estimator, demo, period, phase, force, position, segment, stiffness
 
 
 def _fit_profile(estimator, profiles: list, *, period, phase):
-    """A matrix method on SPD demonstrations (:class:`~pdmp_cli.core.spd.SpdDemo`), as
+    """A matrix method on SPD demonstrations (:class:`~pdmp_cli.core.methods.spd.SpdDemo`), as
     ``pdmp fit --method spd`` fits them; any other pairing of method and data is refused."""
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.spd import SpdDemo, sample_phase
+    from pdmp_cli.core.methods.spd import SpdDemo, sample_phase
 
     method = estimator.method
     if estimator.kind != MATRIX:
@@ -316,7 +316,7 @@ def _fit_several(
     segment: str,
 ) -> PeriodicQuaternionDmp:
     """Fit one model on several demonstrations (see :func:`fit`)."""
-    from pdmp_cli.core.combine import combine_demonstrations
+    from pdmp_cli.core.dmp.combine import combine_demonstrations
     from pdmp_cli.core.errors import InputError, Message
 
     if phase != "time":
@@ -387,8 +387,8 @@ def _model_file(model: Estimator) -> Any:
 
 def load_model(path: PathLike) -> Estimator:
     """Read a model file (any version pdmp reads) into a fitted estimator, ready to
-    ``.rollout(...)``: a :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp` of an
-    orientation method, an :class:`~pdmp_cli.core.spd.SpdDmp` of an SPD profile (its
+    ``.rollout(...)``: a :class:`~pdmp_cli.core.dmp.quaternion_dmp.PeriodicQuaternionDmp` of an
+    orientation method, an :class:`~pdmp_cli.core.methods.spd.SpdDmp` of an SPD profile (its
     ``.kind`` says which)."""
     from pdmp_cli.io import model_json
     from pdmp_cli.io.tabular import MODEL_MAX_BYTES, display_name, read_bytes
@@ -405,7 +405,7 @@ def load_model(path: PathLike) -> Estimator:
 def read_spd_profile(source: PathLike, *, drop_invalid: bool = False) -> SpdDemo:
     """An SPD profile (stiffness, damping) from a CSV file: ``t`` and the matrix entries by name
     (``k11,k12,...``, the upper triangle or all n^2), as ``pdmp fit --method spd`` reads it; a
-    :class:`~pdmp_cli.core.spd.SpdDemo` for ``SpdDmp().fit`` or ``fit(..., stiffness=)``.
+    :class:`~pdmp_cli.core.methods.spd.SpdDemo` for ``SpdDmp().fit`` or ``fit(..., stiffness=)``.
     Rows that are not symmetric positive definite are refused (``drop_invalid`` drops them)."""
     from pdmp_cli.io.spd_table import read_spd
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 
 __all__ = ["PeriodicMotion", "StiffnessProfile", "shaking", "stiffness", "wiping"]
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.bagwriter import Series, write_recording
 
 HERE = Path(__file__).resolve().parent

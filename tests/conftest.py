@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_DATA = Path(os.environ.get("PDMP_REAL_DATA", REPO.parent / "shared" / "real_data"))

@@ -205,8 +205,8 @@ def test_a_method_missing_a_hook_is_refused_at_registration(
 def test_a_method_without_the_stepping_protocol_fits_but_is_not_followed(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    from pdmp_cli.core.learn import OnlineLearner
     from pdmp_cli.core.methods import METHODS, MethodSpec
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     spec = MethodSpec(
         "unstepped", "RMP-DMP, no stepping", METHODS["rmp"].params, f"{__name__}:UnsteppedDmp"
@@ -314,7 +314,7 @@ def test_the_api_refuses_what_the_cli_refuses(call, message: str) -> None:
 
 def test_an_spd_profile_fits_through_the_api() -> None:
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.spd import SpdDemo
+    from pdmp_cli.core.methods.spd import SpdDemo
 
     t = np.arange(600) / 100.0
     profile = SpdDemo(t, synthetic.stiffness(period_s=2.0).k(t))

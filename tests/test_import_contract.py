@@ -70,4 +70,6 @@ def test_the_contract_sees_an_upward_import(tmp_path: Path) -> None:
     found = [m for _, m in imported_modules(probe, tmp_path)]
     assert found == ["pdmp_cli.io.tabular", "pdmp_cli.cli.app", "pdmp_cli.api"]
     assert all(is_upward("core", m) for m in found)
-    assert not is_upward("core", "pdmp_cli.core.quaternion") and is_upward("io", "pdmp_cli.fit")
+    assert not is_upward("core", "pdmp_cli.core.rotations.quaternion") and is_upward(
+        "io", "pdmp_cli.fit"
+    )

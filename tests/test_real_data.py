@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io.tabular import read_trajectory
 from tests.conftest import rotate_by, write_csv
@@ -204,7 +204,7 @@ WALKING = "ros1/lara_fes_walking_2017-12-02-17-24-21.bag"
 
 
 def test_fes_walking_period_and_oscillator_fit(real_data: Path) -> None:
-    from pdmp_cli.core.phase import estimate_period, oscillator_phase
+    from pdmp_cli.core.rhythm.phase import estimate_period, oscillator_phase
     from pdmp_cli.core.trajectory import resample_uniform
     from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
 
@@ -392,7 +392,7 @@ def test_real_recordings_are_followed_continuously(real_data: Path, rel: str, op
     1.5x the model's largest at the highest frequency followed, q and omega agreeing on every
     row, unit norm) and its lock state is the truth of the match."""
     import pdmp_cli as pdmp
-    from pdmp_cli.core.follow import FREQUENCY_RANGE
+    from pdmp_cli.core.online.follow import FREQUENCY_RANGE
 
     demo = pdmp.read_trajectory(real_data / rel, **options)
     model = pdmp.fit(demo, method="qp")

@@ -40,7 +40,7 @@ def check_command(
     import numpy as np
 
     from pdmp_cli.cli.readers import may_name_matrix_entries
-    from pdmp_cli.core.checks import TrajectoryChecker
+    from pdmp_cli.core.rotations.checks import TrajectoryChecker
 
     header = first_line(trajectory)
     carried = False
@@ -113,8 +113,8 @@ def _check_spd(source: str, tol: float) -> None:
 
 
 def _spd_checker(tol: float):
-    from pdmp_cli.core.checks import SpdChecker
-    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL
+    from pdmp_cli.core.methods.spd import MAX_CONDITION, SYMMETRY_TOL
+    from pdmp_cli.core.rotations.checks import SpdChecker
 
     return SpdChecker(tol=tol, symmetry_tol=SYMMETRY_TOL, max_condition=MAX_CONDITION)
 

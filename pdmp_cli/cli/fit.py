@@ -317,7 +317,7 @@ def _warnings(traj, estimator, method: str, period: float | None, settings: dict
     """What looks wrong about a fitted model (few cycles, cycles unalike, a poor fit, a given
     period the estimate beats, a carried stiffness profile fitted poorly)."""
     from pdmp_cli.api import fit
-    from pdmp_cli.core.diagnostics import fit_warnings, motion_amplitude
+    from pdmp_cli.core.dmp.diagnostics import fit_warnings, motion_amplitude
 
     report = estimator.fit_report_
     several = isinstance(traj, list)
@@ -334,7 +334,7 @@ def _warnings(traj, estimator, method: str, period: float | None, settings: dict
         if better is not None:
             warnings = [better]  # the data is not to blame: the given period is
     if report.stiffness_rms_error is not None and report.stiffness_spread is not None:
-        from pdmp_cli.core.diagnostics import profile_warning
+        from pdmp_cli.core.dmp.diagnostics import profile_warning
 
         carried = profile_warning(report.stiffness_rms_error, report.stiffness_spread, carried=True)
         warnings = [*warnings, *([] if carried is None else [carried])]
@@ -568,7 +568,7 @@ def _fit_spd(
         f"training error (affine-invariant) max {report.max_error_rad:.3g}, "
         f"rms {report.rms_error_rad:.3g}"
     )
-    from pdmp_cli.core.diagnostics import profile_warning
+    from pdmp_cli.core.dmp.diagnostics import profile_warning
 
     warning = profile_warning(report.rms_error_rad, estimator.spread_, carried=False)
     if warning is not None:

@@ -22,8 +22,8 @@ from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, ORIENTATION, OSCILLATOR_
 from pdmp_cli.core.schema import Param
 
 ON_STOP = ("hold", "continue")
-"""``--on-stop``'s choices: :data:`pdmp_cli.core.follow.ON_STOP` (kept here so that ``--help``
-loads no numerical library; a test holds the two equal)."""
+"""``--on-stop``'s choices: :data:`pdmp_cli.core.online.follow.ON_STOP` (kept here so that
+``--help`` loads no numerical library; a test holds the two equal)."""
 
 FOLLOW_OPTIONS = (
     Param(
@@ -263,7 +263,7 @@ def _check_options(
 
 def _learner(learning: dict):
     """The online learner of ``--learn``: at ``--period``, or finding the period first."""
-    from pdmp_cli.core.learn import OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import OnlineLearner, PeriodFirstLearner
 
     hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
     gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}
@@ -278,7 +278,7 @@ def _follower_of(model: str, settings: dict):
     a model of a kind with no motion, or a bad --lead, is refused."""
     from pdmp_cli.api import load_model
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.follow import Follower
+    from pdmp_cli.core.online.follow import Follower
     from pdmp_cli.io.tabular import display_name
 
     name = display_name(model)
@@ -613,7 +613,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
     import math
 
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.follow import MAX_STEP_S, NORM_TOLERANCE
+    from pdmp_cli.core.online.follow import MAX_STEP_S, NORM_TOLERANCE
     from pdmp_cli.io.linestream import seconds_between
     from pdmp_cli.io.tabular import likely_unit
 
@@ -765,8 +765,8 @@ def _write_collected(states, output_path: str | None, pose: bool, ros_distro: st
     """A recording or TUM file of the followed states (collected, then written atomically)."""
     import numpy as np
 
+    from pdmp_cli.core.dmp.rollout import Rollout
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.rollout import Rollout
     from pdmp_cli.io.export import write_trajectory
 
     t, q, w, p = [], [], [], []

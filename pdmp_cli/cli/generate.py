@@ -255,7 +255,7 @@ def _generate_one(
 
     import numpy as np
 
-    from pdmp_cli.core.rollout import Rollout
+    from pdmp_cli.core.dmp.rollout import Rollout
     from pdmp_cli.io.export import write_trajectory
 
     est, n, dt = replay.est, replay.n, replay.dt
@@ -324,7 +324,7 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
 
     import numpy as np
 
-    from pdmp_cli.core.spd import from_upper, mandel_size
+    from pdmp_cli.core.methods.spd import from_upper, mandel_size
     from pdmp_cli.io.spd_table import spd_csv_piece
 
     cycles, duration, rate = (request.get(k) for k in ("cycles", "duration", "rate"))

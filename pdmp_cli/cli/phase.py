@@ -49,9 +49,9 @@ def phase_command(
     settings: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load
-    from pdmp_cli.core import quaternion as quat
-    from pdmp_cli.core.demo import period_and_part, reach_problem
+    from pdmp_cli.core.dmp.demo import period_and_part, reach_problem
     from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.rotations import quaternion as quat
     from pdmp_cli.core.trajectory import resample_uniform
 
     output.refuse_overwrite(output_path, demo)
@@ -129,7 +129,7 @@ def _summary(choice, kept, traj) -> str:
 
 def _oscillator_track(traj, summary: str, start_period: float, k, m, eta, output_path) -> None:
     """``pdmp phase --oscillator``: the adaptive oscillator's track (t, phase, frequency)."""
-    from pdmp_cli.core.phase import oscillator_phase
+    from pdmp_cli.core.rhythm.phase import oscillator_phase
     from pdmp_cli.io.fastcsv import format_table
 
     track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
@@ -147,10 +147,10 @@ def _oscillator_track(traj, summary: str, start_period: float, k, m, eta, output
 
 def _segment_report(traj, period_s: float, choice, kept) -> dict:
     """Period, rhythmic segments at it (recording time) and the window fit keeps (``kept``, the
-    part :func:`~pdmp_cli.core.demo.period_and_part` chose), for text or JSON."""
+    part :func:`~pdmp_cli.core.dmp.demo.period_and_part` chose), for text or JSON."""
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.phase import estimate_period
-    from pdmp_cli.core.segment import rhythmic_segments
+    from pdmp_cli.core.rhythm.phase import estimate_period
+    from pdmp_cli.core.rhythm.segment import rhythmic_segments
     from pdmp_cli.core.trajectory import crop
 
     report: dict = {

@@ -319,7 +319,7 @@ def _fitted_window(traj, window: list[float], name: str):
 
 def _plot_convergence(name: str, data: bytes, model: str | None, output_path: str) -> None:
     """Distance of every rollout of a ``generate --starts`` file to the model's limit cycle."""
-    from pdmp_cli.core.diagnostics import distances_to_cycle
+    from pdmp_cli.core.dmp.diagnostics import distances_to_cycle
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import model_json
     from pdmp_cli.io.plot import convergence_figure, save_figure

@@ -1,5 +1,11 @@
 """Numerical core of pdmp: quaternion maps, periodic basis, DMPs. No files, no terminal.
 
+Sub-packages by subject: :mod:`.rotations` (quaternion maps), :mod:`.rhythm` (periods, phases,
+segments), :mod:`.dmp` (the periodic DMP, fitting, settling, rollouts), :mod:`.methods` (the
+method table and RMP-DMP, QP-DMP, SPD-DMP), :mod:`.online` (following and learning a live
+rhythm); beside them the shared pieces: errors, the option schemas, validation, the compiled
+kernels' loader, statistics and the trajectory container.
+
 Notation (Abu-Dakka, Saveriano, Peternel, "Periodic DMP formulation for Quaternion Trajectories";
 equation numbers of that paper, corrected as in docs/equations.md):
 

@@ -11,9 +11,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import stats
 from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.rotations import quaternion as quat
 
 __all__ = [
     "MIN_SAMPLES",

@@ -109,7 +109,8 @@ def default_yaml() -> str:
     """``configs/default.yaml``: every option with its built-in default and its documentation."""
     out = [
         "# pdmp fit: every option with its built-in default. Generated from the method schemas",
-        "# (pdmp_cli/core/methods.py) by `python -m pdmp_cli.io.config`; a test keeps them equal.",
+        "# (pdmp_cli/core/methods/__init__.py) by `python -m pdmp_cli.io.config`; a test keeps",
+        "# them equal.",
         "# Copy it, change what you need, and pass it with --config; command-line flags override",
         "# it. Units: seconds and radians. Quaternions are [w, x, y, z]. null: the rule in the",
         "# comment.",

@@ -41,8 +41,8 @@ def write_trajectory(
     Parameters
     ----------
     data : a :class:`~pdmp_cli.core.trajectory.Trajectory`, a
-        :class:`~pdmp_cli.core.quaternion_dmp.Rollout`, or an iterable of them (consecutive pieces
-        of one, e.g. from ``rollout_stream``)
+        :class:`~pdmp_cli.core.dmp.quaternion_dmp.Rollout`, or an iterable of them (consecutive
+        pieces of one, e.g. from ``rollout_stream``)
     path : output file (``None``/``-``: stdout, only with ``emit_chunks``)
     topic, frame_id : of the PoseStamped messages of a recording
     stamp_start_s : stamp of the first sample, Unix seconds; default: now for recordings, 0 for

@@ -2,7 +2,7 @@
 
 Format ``pdmp-model``, version 2 (the README's "Model file" section documents every key):
 ``hyperparameters`` are checked against the method's schema (:mod:`pdmp_cli.core.methods`) and
-``state`` against the estimator's :attr:`~pdmp_cli.core.estimator.Estimator.STATE`
+``state`` against the estimator's :attr:`~pdmp_cli.core.dmp.estimator.Estimator.STATE`
 table, so no key list of a method is repeated here. Version-1 files (state keys at the top level)
 still load. The loader maps ``method`` through the closed method table and never imports or
 evaluates anything named in the file.
@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from pdmp_cli import __version__
-from pdmp_cli.core.demo import FitReport
+from pdmp_cli.core.dmp.demo import FitReport
+from pdmp_cli.core.dmp.estimator import Estimator
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.estimator import Estimator
 from pdmp_cli.core.methods import MATRIX, METHODS, PERIOD, STIFFNESS_METHOD
 from pdmp_cli.core.schema import ParameterError, resolve
 
@@ -649,7 +649,7 @@ def estimator_from_model(model: ModelFile) -> Any:
     est = cls.from_learned_state(model.hyperparameters, model.state)
     est.position_ = None
     if model.position is not None:
-        from pdmp_cli.core.position import PositionPart
+        from pdmp_cli.core.dmp.position import PositionPart
 
         mp = model.position
         est.position_ = PositionPart(

@@ -14,8 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.atomic import write_atomic
 
 __all__ = [

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdmp_cli.core.quaternion import wxyz_from_xyzw
+from pdmp_cli.core.rotations.quaternion import wxyz_from_xyzw
 
 __all__ = ["LAYOUTS", "Decoded", "decode"]
 

@@ -370,7 +370,7 @@ def _spd_header(source: Source) -> bool:
 def _inspect_spd(source: Source) -> dict:
     """What an SPD profile CSV holds: its rows, span, matrix size and how many rows a fit
     would refuse (a missing cell, not symmetric, not positive definite or ill-conditioned)."""
-    from pdmp_cli.core.spd import MAX_CONDITION, SYMMETRY_TOL, check_spd
+    from pdmp_cli.core.methods.spd import MAX_CONDITION, SYMMETRY_TOL, check_spd
     from pdmp_cli.io.spd_table import read_matrices
 
     table = read_matrices(

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from pdmp_cli.core import spd
+from pdmp_cli.core.methods import spd
 
 __all__ = ["ELLIPSOID_PHASES", "MatrixSeries", "at_times", "spd_figure"]
 

@@ -2,8 +2,9 @@
 
 Columns ``k11,k12,...`` (one letter or word then the row and column, 1-based, e.g. ``k12``,
 ``d_23``): the upper (or lower) triangle, n (n + 1) / 2 columns in any order, or all n^2 entries
-(checked symmetric within :data:`~pdmp_cli.core.spd.SYMMETRY_TOL` relative, then symmetrised).
-Time as the orientation reader takes it (seconds, or a declared unit such as ``t_ns``).
+(checked symmetric within :data:`~pdmp_cli.core.methods.spd.SYMMETRY_TOL` relative, then
+symmetrised). Time as the orientation reader takes it (seconds, or a declared unit such as
+``t_ns``).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.spd import (
+from pdmp_cli.core.methods.spd import (
     MAX_CONDITION,
     MAX_SIZE,
     SYMMETRY_TOL,

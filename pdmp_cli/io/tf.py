@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.recordings import TfEdge
 
 __all__ = ["FrameStream", "select_frame"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 from tests.conftest import REPO, rotate_by, write_csv
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 from tests.cli.test_follow_cli import run
 
 

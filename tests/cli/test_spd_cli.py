@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import spd
+from pdmp_cli.core.methods import spd
 from tests.conftest import REPO
 
 PDMP = [sys.executable, "-m", "pdmp_cli"]
@@ -227,7 +227,7 @@ def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
 
 def write_pose_with_stiffness(path: Path, cycles: float) -> Path:
     """A wiping-like motion (2 s period, 100 Hz) with positions and the sample stiffness."""
-    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.rotations import quaternion as quat
 
     t = np.arange(round(cycles * 200)) / 100.0
     k = synthetic.stiffness(period_s=2.0).k(t)
@@ -321,7 +321,7 @@ def test_follow_plays_the_carried_stiffness_at_the_followed_phase(tmp_path: Path
     assert refused.returncode == 3 and b"no rhythm to follow" in refused.stderr
     assert refused.stderr.count(b"\n") == 1 and not (tmp_path / "x.csv").exists()
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.follow import Follower
+    from pdmp_cli.core.online.follow import Follower
     from pdmp_cli.io import model_json
 
     est = model_json.estimator_from_model(model_json.loads(alone.read_bytes(), "k.json"))

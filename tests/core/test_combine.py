@@ -13,9 +13,9 @@ import pytest
 
 from pdmp_cli import synthetic
 from pdmp_cli.api import fit
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.combine import combine_demonstrations
+from pdmp_cli.core.dmp.combine import combine_demonstrations
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io.bagwriter import Series, write_recording
 from tests.conftest import write_csv

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, OutputError, option, render
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.schema import ParameterError
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from tests.conftest import REPO, write_csv
@@ -149,7 +149,7 @@ def test_a_spread_warning_after_the_oscillator_does_not_suggest_the_oscillator()
     """Cycles that still spread at the oscillator's phase differ in shape: the warning says so
     instead of suggesting ``--phase oscillator`` to a fit that used it."""
     from pdmp_cli.cli.output import flag_spelling
-    from pdmp_cli.core.diagnostics import fit_warnings
+    from pdmp_cli.core.dmp.diagnostics import fit_warnings
 
     (plain,) = fit_warnings(11, 0.35, 0.05, 1.9)
     (tracked,) = fit_warnings(11, 0.35, 0.05, 1.9, tracked=True)

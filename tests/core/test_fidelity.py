@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, NotFittedError
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from tests.conftest import REPO, rotate_by
 
@@ -393,7 +393,7 @@ def test_harmonics_are_chosen_from_the_data(
 
 
 def test_gcv_finds_the_order_of_a_noisy_series() -> None:
-    from pdmp_cli.core import fourier
+    from pdmp_cli.core.rhythm import fourier
 
     rng = np.random.default_rng(1)
     phi = np.linspace(0, 16 * np.pi, 4000, endpoint=False)
@@ -431,8 +431,8 @@ def test_bunched_stamps_weigh_the_time_they_cover() -> None:
     """Samples bunched at some phases (a sensor that bursts) pull an unweighted least-squares
     cycle toward those phases; weighed by the time each stands for, the fit is the one of
     evenly spread samples."""
-    from pdmp_cli.core import fourier
-    from pdmp_cli.core.demo import time_weights
+    from pdmp_cli.core.dmp.demo import time_weights
+    from pdmp_cli.core.rhythm import fourier
 
     even = np.arange(0.0, 8.0, 0.01)
     burst = np.arange(0.0, 8.0, 0.0025)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.follow import Follower
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.online.follow import Follower
+from pdmp_cli.core.rotations import quaternion as quat
 
 RATE = 100.0
 
@@ -164,7 +164,7 @@ def test_the_sign_of_the_input_does_not_matter() -> None:
 
 @pytest.mark.parametrize("method", ["rmp", "qp"])
 def test_online_learning_from_a_clean_rhythm(method: str) -> None:
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(2000) / RATE  # 10 cycles
@@ -214,7 +214,7 @@ def test_the_compiled_follower_equals_the_reference(kind: str, monkeypatch) -> N
 def test_online_learning_is_the_same_at_any_fast_input_rate(rate: float) -> None:
     """Forgetting and the oscillator's input are properties of time: the same rhythm sampled 50x
     faster is learned as well (at 1-5 kHz the oscillator had collapsed to its 1/4 clamp)."""
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(int(20 * rate)) / rate
@@ -228,7 +228,7 @@ def test_online_learning_is_the_same_at_any_fast_input_rate(rate: float) -> None
 
 
 def test_online_learning_that_diverges_stops_instead_of_writing_it() -> None:
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(2000) / RATE
@@ -245,7 +245,7 @@ def test_online_learning_that_diverges_stops_instead_of_writing_it() -> None:
 def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> None:
     """Below 32 rows a period the recursive weights run away (19 to 24 rows a cycle diverged
     on a 3-axis rhythm, with or without a given period): refused on the first 16 steps."""
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(int(20 * rate)) / rate
@@ -258,7 +258,7 @@ def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> Non
 
 @pytest.mark.parametrize("rate", [25.0, 100.0, 1000.0])
 def test_a_period_found_first_runs_the_learner_from_it(rate: float) -> None:
-    from pdmp_cli.core.learn import FIND_SECONDS, OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import FIND_SECONDS, OnlineLearner, PeriodFirstLearner
 
     motion = synthetic.wiping(period_s=1.6)
     t = np.arange(int(20 * rate)) / rate
@@ -288,7 +288,7 @@ def test_online_learning_output_stays_within_the_rhythm_speed(rate: float, gap: 
     """While the weights are still being written (the first cycles, after a gap) the output
     moves no faster than the input's rhythm, and its omega is its own motion (measured before the
     speed bound: 24 rad/s at 200 Hz, 456 at 10 Hz, 1000 after a 5 s gap, on a 3.1 rad/s cycle)."""
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     motion = synthetic.wiping(period_s=2.0)
     t = np.arange(int(16 * rate)) / rate
@@ -306,7 +306,7 @@ def test_online_learning_output_stays_within_the_rhythm_speed(rate: float, gap: 
 
 
 def test_a_model_of_no_motion_is_not_learned_and_not_followed() -> None:
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     learner = OnlineLearner(2.0, "rmp")
     for i in range(300):
@@ -331,7 +331,7 @@ def _three_axis(t: np.ndarray, period: float = 1.0) -> np.ndarray:
 def test_online_learning_waits_while_the_input_is_still() -> None:
     """A stream that ends still: the oscillator's frequency had drifted (1.09 s on a 1 s
     rhythm) and the error of the still rows refused the model; the learning now waits."""
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     t = np.arange(2050) / RATE
     q = _three_axis(t)
@@ -346,7 +346,7 @@ def test_online_learning_waits_while_the_input_is_still() -> None:
 def test_a_glitched_row_does_not_lift_the_output_speed() -> None:
     """One row in 97 replaced by another orientation: the output's bound followed the
     glitches' finite-difference speed (195 rad/s on a 7 rad/s rhythm)."""
-    from pdmp_cli.core.learn import OnlineLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
 
     t = np.arange(6000) / RATE
     q = _three_axis(t)
@@ -362,7 +362,7 @@ def test_a_glitched_row_does_not_lift_the_output_speed() -> None:
 def test_a_period_is_found_after_a_noisy_head() -> None:
     """10 s of noise, then the rhythm: the whole held record has no clear period, its steady
     part does (it ended before a period was found)."""
-    from pdmp_cli.core.learn import PeriodFirstLearner
+    from pdmp_cli.core.online.learn import PeriodFirstLearner
 
     t = np.arange(4000) / RATE
     q = _three_axis(t)

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.follow import FREQUENCY_RANGE, Follower
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.online.follow import FREQUENCY_RANGE, Follower
+from pdmp_cli.core.rotations import quaternion as quat
 
 RATE = 100.0
 PERIOD = 2.0

@@ -13,11 +13,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.demo import MAX_REACH_DEG
+from pdmp_cli.core.dmp.demo import MAX_REACH_DEG
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from tests.conftest import write_csv
 
 AXIS = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])

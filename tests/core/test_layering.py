@@ -25,7 +25,8 @@ def loaded_after(code: str) -> set[str]:
 
 def test_core_imports_no_io_or_cli_libraries() -> None:
     mods = loaded_after(
-        "import pdmp_cli.core.rmp, pdmp_cli.core.qp, pdmp_cli.core.checks, pdmp_cli.core.trajectory"
+        "import pdmp_cli.core.methods.rmp, pdmp_cli.core.methods.qp, "
+        "pdmp_cli.core.rotations.checks, pdmp_cli.core.trajectory"
     )
     assert not mods & set(HEAVY_FOR_CORE)
     assert "numpy" in mods  # the check can fail: the core does load numpy

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
 
 MOTION = synthetic.wiping(quat.exp(np.array([0.4, -0.9, 0.3])), period_s=2.0)
@@ -111,7 +111,7 @@ def test_qp_amplitude_starts_on_the_scaled_cycle(amplitude: float) -> None:
 def test_qp_amplitude_past_the_spring_is_refused_with_the_largest_safe_one() -> None:
     """The spring 2 Log(g * conj(q)) loses its stiffness near 180 deg: an amplitude whose cycle
     comes past MAX_GOAL_ANGLE from the goal is refused, naming the largest that is not."""
-    from pdmp_cli.core.qp import MAX_GOAL_ANGLE
+    from pdmp_cli.core.methods.qp import MAX_GOAL_ANGLE
 
     model = QpDmp().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
     with pytest.raises(InputError, match=r"amplitude=20.0: .* the largest safe amplitude is") as e:

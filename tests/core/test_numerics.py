@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from pdmp_cli.core import basis, fourier, native, periodic_dmp
-from pdmp_cli.core.regression import fit_weights
+from pdmp_cli.core import native
+from pdmp_cli.core.dmp import basis, periodic_dmp
+from pdmp_cli.core.dmp.regression import fit_weights
+from pdmp_cli.core.rhythm import fourier
 
 
 def compiled() -> native.Kernels:
@@ -197,7 +199,7 @@ def test_fft_and_compiled_recurrences_equal_the_plain_loop() -> None:
 
 
 def test_rls_without_forgetting_is_batch_least_squares_with_its_prior() -> None:
-    from pdmp_cli.core.regression import RLS_MIN_RIDGE, rls_weights
+    from pdmp_cli.core.dmp.regression import RLS_MIN_RIDGE, rls_weights
 
     rng = np.random.default_rng(5)
     phi = np.mod(np.cumsum(rng.uniform(0.005, 0.02, 20000)), 2 * np.pi)  # many cycles, in order
@@ -209,7 +211,7 @@ def test_rls_without_forgetting_is_batch_least_squares_with_its_prior() -> None:
 
 
 def test_rls_with_forgetting_follows_a_change() -> None:
-    from pdmp_cli.core.regression import rls_weights
+    from pdmp_cli.core.dmp.regression import rls_weights
 
     phi = np.mod(np.arange(40000) * 0.01, 2 * np.pi)
     target = np.where((np.arange(40000) < 20000)[:, None], 1.0, 2.0) * np.ones((40000, 1))
@@ -224,7 +226,7 @@ def test_rls_with_forgetting_follows_a_change() -> None:
 @pytest.mark.parametrize(("per_cycle", "bound"), [(200, 1e-4), (1000, 3e-3), (2000, 1e-2)])
 def test_rls_does_not_wind_up_at_higher_rates(per_cycle: int, bound: float) -> None:
     # lambda^-2000 would grow P by 1.7e5 between two visits of a kernel without the trace bound.
-    from pdmp_cli.core.regression import rls_weights
+    from pdmp_cli.core.dmp.regression import rls_weights
 
     phi = 2 * np.pi * np.arange(3 * per_cycle) / per_cycle
     target = np.column_stack([np.sin(phi), np.cos(3 * phi)])
@@ -246,7 +248,7 @@ def test_step_forcing_tiles_whole_cycles_exactly(steps_per_cycle: float) -> None
 @pytest.mark.kernels
 @pytest.mark.parametrize("euler", [False, True])
 def test_compiled_qp_kernel_matches_the_reference_step(euler: bool) -> None:
-    from pdmp_cli.core import qp
+    from pdmp_cli.core.methods import qp
 
     rng = np.random.default_rng(9)
     q = rng.normal(size=(3, 4))
@@ -270,7 +272,7 @@ def test_expm_matches_scipy(scale: float) -> None:
     """pdmp's own expm (Higham's scaling and squaring, Pade degrees 3-13) against scipy's."""
     import scipy.linalg
 
-    from pdmp_cli.core.expm import expm
+    from pdmp_cli.core.dmp.expm import expm
 
     rng = np.random.default_rng(int(scale * 1000) % 2**31)
     for n in (1, 2, 5, 8):
@@ -285,7 +287,7 @@ def test_expm_of_the_dmp_step_matrix_matches_scipy() -> None:
     """The augmented 5x5 matrix the exact RMP step exponentiates, at every rate the tests use."""
     import scipy.linalg
 
-    from pdmp_cli.core.expm import expm
+    from pdmp_cli.core.dmp.expm import expm
 
     for alpha, step in ((48.0, 1e-4), (48.0, 0.01), (48.0, 0.2), (500.0, 0.05), (4.0, 2.0)):
         beta = alpha / 4.0
@@ -308,7 +310,7 @@ def test_expm_of_the_dmp_step_matrix_matches_scipy() -> None:
 def test_brent_matches_scipy_bounded(f, lo: float, hi: float) -> None:
     from scipy.optimize import minimize_scalar
 
-    from pdmp_cli.core.brent import minimize_bounded
+    from pdmp_cli.core.rhythm.brent import minimize_bounded
 
     want = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}).x
     got = minimize_bounded(f, lo, hi, xatol=1e-10)
@@ -323,7 +325,7 @@ def test_expm_of_a_critically_damped_step_matches_the_closed_form(
     """With beta = alpha / 4 the step matrix F has one eigenvalue l twice and F - l I is
     nilpotent: exp(F) = e^l (I + F - l I), exactly. (A stiff, non-normal case: ||F|| up to
     3125 while |l| <= 72.)"""
-    from pdmp_cli.core.expm import expm
+    from pdmp_cli.core.dmp.expm import expm
 
     f = step * np.array([[0.0, 1.0], [-alpha * alpha / 4.0, -alpha]])
     lam = -step * alpha / 2.0
@@ -379,7 +381,7 @@ def test_step_forcing_without_whole_steps_uses_the_compiled_sum() -> None:
 @pytest.mark.kernels
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
 def test_compiled_spd_output_equals_eigh_based_maps(n: int) -> None:
-    from pdmp_cli.core import spd
+    from pdmp_cli.core.methods import spd
 
     rng = np.random.default_rng(20 + n)
     xi = rng.normal(size=(503, n * (n + 1) // 2)) * 2.0  # condition numbers up to ~1e6

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.phase import adaptive_oscillator, estimate_period
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
+from pdmp_cli.core.rhythm.phase import adaptive_oscillator, estimate_period
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import resample_uniform, trajectory_from_samples
 
 MOTIONS = {"wiping": synthetic.wiping(period_s=1.37), "shaking": synthetic.shaking(period_s=0.8)}
@@ -118,7 +118,7 @@ def drifting_demo():
 
 @pytest.mark.parametrize("cls", [RmpDmp, QpDmp])
 def test_oscillator_phase_fits_a_drifting_demo_better_than_any_fixed_period(cls) -> None:
-    from pdmp_cli.core.phase import phase_signal
+    from pdmp_cli.core.rhythm.phase import phase_signal
 
     _, t, q, _ = drifting_demo()
     traj = trajectory_from_samples(t, q)
@@ -148,7 +148,8 @@ class TestThePeriodRule:
         return trajectory_from_samples(t, motion.q_wxyz(t))
 
     def rule(self, monkeypatch, outcome):
-        from pdmp_cli.core import demo, phase
+        from pdmp_cli.core.dmp import demo
+        from pdmp_cli.core.rhythm import phase
 
         def fake(t_s, q_wxyz, **_):
             if isinstance(outcome, Exception):
@@ -159,20 +160,20 @@ class TestThePeriodRule:
         return demo.resolve_period(self.closed_cycle())
 
     def test_many_cycles_at_low_confidence_are_the_period_with_a_note(self, monkeypatch) -> None:
-        from pdmp_cli.core.phase import PeriodEstimate
+        from pdmp_cli.core.rhythm.phase import PeriodEstimate
 
         choice = self.rule(monkeypatch, PeriodEstimate(0.1, 0.62, 20.0))
         assert (choice.source, choice.period_s) == ("estimated", 0.1)
         assert "autocorrelation only 0.62" in " ".join(choice.notes)
 
     def test_a_clear_estimate_of_two_cycles_is_the_period(self, monkeypatch) -> None:
-        from pdmp_cli.core.phase import PeriodEstimate
+        from pdmp_cli.core.rhythm.phase import PeriodEstimate
 
         choice = self.rule(monkeypatch, PeriodEstimate(1.0, 0.95, 2.0))
         assert choice.source == "estimated" and len(choice.notes) == 1
 
     def test_an_unclear_two_cycle_reading_of_a_closed_demo_is_one_cycle(self, monkeypatch) -> None:
-        from pdmp_cli.core.phase import PeriodEstimate
+        from pdmp_cli.core.rhythm.phase import PeriodEstimate
 
         choice = self.rule(monkeypatch, PeriodEstimate(1.0, 0.6, 2.0))
         assert choice.source == "one-cycle"
@@ -181,7 +182,7 @@ class TestThePeriodRule:
     def test_a_many_cycle_peak_below_the_floor_is_refused_never_one_cycle(
         self, monkeypatch
     ) -> None:
-        from pdmp_cli.core.phase import NoClearPeriod
+        from pdmp_cli.core.rhythm.phase import NoClearPeriod
 
         failure = NoClearPeriod("no clear period: autocorrelation 0.31", 0.1, 0.31, 20.0)
         with pytest.raises(
@@ -190,13 +191,13 @@ class TestThePeriodRule:
             self.rule(monkeypatch, failure)
 
     def test_no_multi_cycle_evidence_and_a_closed_demo_is_one_cycle(self, monkeypatch) -> None:
-        from pdmp_cli.core.phase import NoClearPeriod
+        from pdmp_cli.core.rhythm.phase import NoClearPeriod
 
         choice = self.rule(monkeypatch, NoClearPeriod("no clear period: too short"))
         assert choice.source == "one-cycle" and choice.period_s == pytest.approx(2.0)
 
     def test_messages_name_the_number_that_failed(self) -> None:
-        from pdmp_cli.core.phase import estimate_period
+        from pdmp_cli.core.rhythm.phase import estimate_period
 
         rng = np.random.default_rng(0)
         t = np.arange(2000) * 0.01
@@ -211,7 +212,7 @@ def test_padded_power_from_lag_products_is_the_channels_spectrum(n: int) -> None
     """The period rule's zero-padded power spectrum, summed over channels, comes from the lag
     products (one long transform of one channel): the direct transform of every channel to
     rounding relative to the peak, and the same peak."""
-    from pdmp_cli.core.phase import _padded_power
+    from pdmp_cli.core.rhythm.phase import _padded_power
 
     rng = np.random.default_rng(n)
     t = np.arange(n)
@@ -270,7 +271,7 @@ def test_a_record_too_coarse_for_its_cycle_is_refused_not_aliased(samples_per_cy
     """A 5 s motion sampled at 1 Hz repeats every 5 samples; the spectrum, searched only down to
     8 samples a cycle, offered its 65 s alias at confidence 1.000."""
     from pdmp_cli import synthetic
-    from pdmp_cli.core.phase import Undersampled
+    from pdmp_cli.core.rhythm.phase import Undersampled
 
     period = 5.0
     t = np.arange(400) * (period / samples_per_cycle)
@@ -281,7 +282,7 @@ def test_a_record_too_coarse_for_its_cycle_is_refused_not_aliased(samples_per_cy
 
 def test_a_well_sampled_noisy_motion_is_not_taken_for_an_undersampled_one() -> None:
     from pdmp_cli import synthetic
-    from pdmp_cli.core import quaternion as quat
+    from pdmp_cli.core.rotations import quaternion as quat
 
     rng = np.random.default_rng(5)
     for per_cycle in (16, 24, 200):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pdmp_cli import synthetic
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
 
 MOTION = synthetic.wiping(period_s=2.0)

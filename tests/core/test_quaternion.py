@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 
 
 def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
@@ -203,7 +203,7 @@ def test_rotate_vectors_matches_scipy(random_q: np.ndarray) -> None:
 
 @pytest.mark.parametrize("faults", ["boundaries", "values"])
 def test_checker_over_pieces_equals_one_check(faults: str) -> None:
-    from pdmp_cli.core.checks import TrajectoryChecker, check_trajectory
+    from pdmp_cli.core.rotations.checks import TrajectoryChecker, check_trajectory
 
     rng = np.random.default_rng(8)
     q = quat.make_continuous(quat.normalize(rng.normal(size=(500, 4))))
@@ -228,7 +228,7 @@ def test_checker_over_pieces_equals_one_check(faults: str) -> None:
 def test_scalar_last_conversions_match_scipy_and_invert() -> None:
     from scipy.spatial.transform import Rotation
 
-    from pdmp_cli.core.quaternion import wxyz_from_xyzw, xyzw_from_wxyz
+    from pdmp_cli.core.rotations.quaternion import wxyz_from_xyzw, xyzw_from_wxyz
 
     xyzw = Rotation.random(20, random_state=4).as_quat()  # scipy is scalar last
     wxyz = wxyz_from_xyzw(xyzw)

@@ -12,8 +12,8 @@ import pytest
 
 from pdmp_cli import synthetic
 from pdmp_cli.api import fit
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.segment import rhythmic_segments, steady_window
+from pdmp_cli.core.rhythm.segment import rhythmic_segments, steady_window
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import crop, trajectory_from_samples
 from tests.conftest import write_csv
 

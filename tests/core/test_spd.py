@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pdmp_cli import synthetic
-from pdmp_cli.core import spd
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.methods import spd
 from pdmp_cli.io import model_json
 from tests.conftest import assert_one_run
 
@@ -231,8 +231,8 @@ def test_a_pose_model_carries_a_stiffness_profile_on_its_phase(method: str) -> N
     """The motion and a stiffness recorded with it, one model: the stiffness is replayed on the
     motion's phase (also when only part of the motion has stiffness samples), streamed in the
     same pieces, and saved and loaded with the model."""
-    from pdmp_cli.core.qp import QpDmp
-    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.methods.qp import QpDmp
+    from pdmp_cli.core.methods.rmp import RmpDmp
     from pdmp_cli.core.trajectory import trajectory_from_samples
 
     motion = synthetic.wiping(period_s=2.0)
@@ -262,7 +262,7 @@ def test_a_pose_model_carries_a_stiffness_profile_on_its_phase(method: str) -> N
 def test_a_carried_stiffness_that_disagrees_with_its_model_is_refused() -> None:
     import json
 
-    from pdmp_cli.core.rmp import RmpDmp
+    from pdmp_cli.core.methods.rmp import RmpDmp
     from pdmp_cli.core.trajectory import trajectory_from_samples
     from pdmp_cli.io.model_json import ModelFormatError
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import is_uniform, resample_uniform, trajectory_from_samples
 
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from pdmp_cli import synthetic
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io import model_json
 from pdmp_cli.io.tabular import read_samples

@@ -12,8 +12,8 @@ import pytest
 from pdmp_cli import synthetic
 from pdmp_cli.core.errors import InputError, ModelFormatError
 from pdmp_cli.core.methods import METHODS
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io import model_json
 from tests.conftest import REPO
@@ -41,7 +41,7 @@ def test_round_trip_is_exact(model_text: str) -> None:
 
 
 def _report_of(text: str):
-    from pdmp_cli.core.quaternion_dmp import FitReport
+    from pdmp_cli.core.dmp.quaternion_dmp import FitReport
 
     d = json.loads(text)
     return FitReport(

@@ -21,8 +21,8 @@ from hypothesis import strategies as st
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pdmp_cli import synthetic
-from pdmp_cli.core.qp import QpDmp
-from pdmp_cli.core.rmp import RmpDmp
+from pdmp_cli.core.methods.qp import QpDmp
+from pdmp_cli.core.methods.rmp import RmpDmp
 from pdmp_cli.core.trajectory import trajectory_from_samples
 from pdmp_cli.io import model_json
 
@@ -96,7 +96,7 @@ class ModelFile(_Strict):
 
 
 def _fitted(cls: type, pose: bool, several: bool, stiffness: bool = False) -> dict[str, Any]:
-    from pdmp_cli.core.spd import SpdDemo
+    from pdmp_cli.core.methods.spd import SpdDemo
 
     motion = synthetic.wiping()
     t = np.linspace(0.0, 2.0, 200, endpoint=False)

@@ -188,7 +188,8 @@ def test_a_forked_child_runs_the_two_thread_kernels(tmp_path) -> None:
     multiprocessing pool) computing 32,768+ rows hung; it starts its own."""
     code = (
         "import os, numpy as np\n"
-        "from pdmp_cli.core import native, quaternion as quat\n"
+        "from pdmp_cli.core import native\n"
+        "from pdmp_cli.core.rotations import quaternion as quat\n"
         "assert native.kernels() is not None\n"
         "q = quat.normalize(np.random.default_rng(0).normal(size=(70000, 4)))\n"
         "quat.geodesic_distance(q, q[::-1])\n"

@@ -8,8 +8,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.plot import Series, orientation_figure, save_figure
 
 T = np.linspace(0, 2, 200)
@@ -95,7 +95,7 @@ def _profile(n: int, t: np.ndarray, offset: float = 0.0) -> np.ndarray:
 
 @pytest.mark.parametrize("n", [2, 3, 4])
 def test_spd_figure_draws_entries_eigenvalues_error_and_ellipsoids(n: int) -> None:
-    from pdmp_cli.core import spd
+    from pdmp_cli.core.methods import spd
     from pdmp_cli.io.spd_plot import ELLIPSOID_PHASES, MatrixSeries, spd_figure
 
     t = np.linspace(0.0, 4.0, 401)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io import rawdecode
 from pdmp_cli.io.bagwriter import Series, write_recording
 from pdmp_cli.io.recordings import open_recording

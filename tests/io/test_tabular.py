@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.tabular import read_samples, read_trajectory, rollout_csv_bytes
 from tests.conftest import write_csv
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.io.tabular.columns import is_number
 from pdmp_cli.io.tabular.plan import RawSamples
 

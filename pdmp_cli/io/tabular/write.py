@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory
 from pdmp_cli.io.fastcsv import format_table
 
@@ -39,8 +39,8 @@ def rollout_csv_bytes(
 ) -> bytes:
     """The generated trajectory as CSV ``t,qw,qx,qy,qz,wx,wy,wz[,x,y,z][,k11,...,l1..ln]``
     (seconds, w x y z, rad/s, metres, and a carried stiffness profile: the upper triangle and
-    the eigenvalues ascending, from :class:`~pdmp_cli.core.spd.SpdRollout`); ``header=False``
-    for the rows of a continued piece.
+    the eigenvalues ascending, from :class:`~pdmp_cli.core.methods.spd.SpdRollout`);
+    ``header=False`` for the rows of a continued piece.
 
     Fixed point: 9 decimals for time (ns), angular velocity and positions, 15 for quaternion
     components (so ``| |q| - 1 |`` stays ~1e-15), 15 significant digits of the piece's largest

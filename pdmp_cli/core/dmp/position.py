@@ -2,9 +2,9 @@
 
 The demonstration's positions are smoothed by the same truncated Fourier series as the tangent
 signal (all samples, exact phase derivatives), the forcing target of
-:func:`~pdmp_cli.core.periodic_dmp.forcing_target` is fitted with the same kernels, and the rollout
-uses the same exact integrator, so position and orientation stay in step under every generation
-change (speed, amplitude, start).
+:func:`~pdmp_cli.core.dmp.periodic_dmp.forcing_target` is fitted with the same kernels, and the
+rollout uses the same exact integrator, so position and orientation stay in step under every
+generation change (speed, amplitude, start).
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdmp_cli.core import fourier, periodic_dmp
-from pdmp_cli.core.regression import fit_weights
+from pdmp_cli.core.dmp import periodic_dmp
+from pdmp_cli.core.dmp.regression import fit_weights
+from pdmp_cli.core.rhythm import fourier
 
 __all__ = ["PositionPart", "fit_position"]
 

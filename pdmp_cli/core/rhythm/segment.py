@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import stats
+from pdmp_cli.core.rotations import quaternion as quat
 
 __all__ = [
     "MIN_SEGMENT_CYCLES",

@@ -27,7 +27,7 @@ from typing import Literal
 import numpy as np
 
 from pdmp_cli.core import native
-from pdmp_cli.core.basis import StepForcing
+from pdmp_cli.core.dmp.basis import StepForcing
 
 __all__ = ["LinearIntegrator", "forcing_target", "rollout", "step_matrices"]
 
@@ -86,7 +86,7 @@ def _step_matrices(
     z[:2, 2] = g
     z[2, 3] = 1.0
     z[3, 4] = 1.0
-    from pdmp_cli.core.expm import expm
+    from pdmp_cli.core.dmp.expm import expm
 
     e = expm(z)
     phi = e[:2, :2]

@@ -6,7 +6,7 @@ profile estimates on its whitened tangent coordinates and measures affine-invari
 A :class:`Chart` says what the rule needs of the data; :func:`choose_period` is the rule.
 
 1. Estimate the period (the chart's ``estimate``: spectral peak, checked and refined on the
-   autocorrelation; no estimate below :data:`~pdmp_cli.core.phase.MIN_CONFIDENCE`).
+   autocorrelation; no estimate below :data:`~pdmp_cli.core.rhythm.phase.MIN_CONFIDENCE`).
 2. An estimate with at least :data:`MIN_CYCLES` cycles is the period; below
    :data:`CLEAR_CONFIDENCE` a note says so and suggests ``--phase oscillator``.
 3. An estimate of fewer cycles is the period when clear (>= :data:`CLEAR_CONFIDENCE`).
@@ -25,7 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.phase import NoClearPeriod, PeriodEstimate, Undersampled
+from pdmp_cli.core.rhythm.phase import NoClearPeriod, PeriodEstimate, Undersampled
 
 __all__ = [
     "CLEAR_CONFIDENCE",
@@ -78,8 +78,8 @@ class Chart:
     Attributes
     ----------
     estimate : the period estimate of the record (raises
-        :class:`~pdmp_cli.core.phase.NoClearPeriod` with the best candidate, or
-        :class:`~pdmp_cli.core.phase.Undersampled`)
+        :class:`~pdmp_cli.core.rhythm.phase.NoClearPeriod` with the best candidate, or
+        :class:`~pdmp_cli.core.rhythm.phase.Undersampled`)
     closure : ``(gap, extent)``: the distance from the first sample to the last, and the
         largest distance of a sample from the record's mean (computed only when the rule needs
         them)

@@ -8,7 +8,7 @@ from typing import Literal
 
 import numpy as np
 
-from pdmp_cli.core.basis import kernels, normalized_kernels
+from pdmp_cli.core.dmp.basis import kernels, normalized_kernels
 
 __all__ = ["RecursiveLeastSquares", "Regression", "fit_weights", "rls_weights"]
 

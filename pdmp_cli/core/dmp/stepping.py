@@ -7,7 +7,7 @@ Both are optional: a method's estimator lists them among its bases, and the meth
 at registration that every hook is there
 (:meth:`~pdmp_cli.core.methods.MethodSpec.estimator_class`).
 The concrete methods here read the estimator's fitted state (``weights_``, ``hp_``,
-``position_``), so they mix into a :class:`~pdmp_cli.core.estimator.Estimator`.
+``position_``), so they mix into a :class:`~pdmp_cli.core.dmp.estimator.Estimator`.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pdmp_cli.core.basis import forcing as basis_forcing
-from pdmp_cli.core.periodic_dmp import phase_rk4
+from pdmp_cli.core.dmp.basis import forcing as basis_forcing
+from pdmp_cli.core.dmp.periodic_dmp import phase_rk4
 
 __all__ = ["OnlineLearning", "PhaseStepping"]
 

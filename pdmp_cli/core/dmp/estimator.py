@@ -2,8 +2,8 @@
 convention: stored as given, resolved and checked at fit), the learned state a model file holds,
 and the length of a rollout.
 
-Subclasses: :class:`~pdmp_cli.core.quaternion_dmp.PeriodicQuaternionDmp` (RMP-DMP, QP-DMP) and
-:class:`~pdmp_cli.core.spd.SpdDmp`.
+Subclasses: :class:`~pdmp_cli.core.dmp.quaternion_dmp.PeriodicQuaternionDmp` (RMP-DMP, QP-DMP) and
+:class:`~pdmp_cli.core.methods.spd.SpdDmp`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from pdmp_cli.core.dmp.rollout import CYCLES, DURATION, FREQUENCY_SCALE, RATE
 from pdmp_cli.core.errors import InputError, NotFittedError
 from pdmp_cli.core.methods import METHODS, method_spec
-from pdmp_cli.core.rollout import CYCLES, DURATION, FREQUENCY_SCALE, RATE
 from pdmp_cli.core.schema import Param, ParameterError, numpydoc, resolve
 
 __all__ = ["Estimator"]
@@ -123,8 +123,9 @@ class Estimator(ABC):
     # -- rollout length ------------------------------------------------------------------------
     def _forcing_weights(self, grid: np.ndarray, target: np.ndarray) -> np.ndarray:
         """Kernel weights (N, d) for forcing ``target`` (n, d) at phases ``grid`` (rad), by
-        the fitted hyperparameters' regression (:func:`~pdmp_cli.core.regression.fit_weights`)."""
-        from pdmp_cli.core.regression import fit_weights
+        the fitted hyperparameters' regression
+        (:func:`~pdmp_cli.core.dmp.regression.fit_weights`)."""
+        from pdmp_cli.core.dmp.regression import fit_weights
 
         hp = self.hp_
         return fit_weights(

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from pdmp_cli.core.schema import Param
 
 if TYPE_CHECKING:
-    from pdmp_cli.core.estimator import Estimator
+    from pdmp_cli.core.dmp.estimator import Estimator
 
 __all__ = [
     "AMPLITUDE",
@@ -176,19 +176,19 @@ class MethodSpec:
     kind: str = ORIENTATION
 
     def estimator_class(self) -> type[Estimator]:
-        """The estimator, checked to be a complete :class:`~pdmp_cli.core.estimator.Estimator`
+        """The estimator, checked to be a complete :class:`~pdmp_cli.core.dmp.estimator.Estimator`
         of this method (every abstract hook supplied); a :class:`TypeError` names what is
         missing, before any data is read."""
         module, _, name = self.estimator.partition(":")
         cls = getattr(importlib.import_module(module), name)
-        from pdmp_cli.core.estimator import Estimator
+        from pdmp_cli.core.dmp.estimator import Estimator
 
         if not (isinstance(cls, type) and issubclass(cls, Estimator)) or cls.method != self.name:
             raise TypeError(
                 f"method {self.name}: {self.estimator} is not an Estimator with method = "
                 f"{self.name!r}"
             )
-        from pdmp_cli.core.stepping import PhaseStepping
+        from pdmp_cli.core.dmp.stepping import PhaseStepping
 
         missing = sorted(getattr(cls, "__abstractmethods__", ()))
         if issubclass(cls, PhaseStepping) and not isinstance(getattr(cls, "PHASE_SIZE", None), int):
@@ -199,15 +199,15 @@ class MethodSpec:
 
     def steps_in_phase(self) -> bool:
         """Whether the method's models can be followed (``pdmp follow``):
-        :class:`~pdmp_cli.core.stepping.PhaseStepping`."""
-        from pdmp_cli.core.stepping import PhaseStepping
+        :class:`~pdmp_cli.core.dmp.stepping.PhaseStepping`."""
+        from pdmp_cli.core.dmp.stepping import PhaseStepping
 
         return issubclass(self.estimator_class(), PhaseStepping)
 
     def learns_online(self) -> bool:
         """Whether the method learns row by row (``follow --learn``, ``fit --online``):
-        :class:`~pdmp_cli.core.stepping.OnlineLearning`."""
-        from pdmp_cli.core.stepping import OnlineLearning
+        :class:`~pdmp_cli.core.dmp.stepping.OnlineLearning`."""
+        from pdmp_cli.core.dmp.stepping import OnlineLearning
 
         return issubclass(self.estimator_class(), OnlineLearning)
 
@@ -237,7 +237,7 @@ METHODS: dict[str, MethodSpec] = {
                 metavar="CENTRE",
             ),
         ),
-        "pdmp_cli.core.rmp:RmpDmp",
+        "pdmp_cli.core.methods.rmp:RmpDmp",
     ),
     "qp": MethodSpec(
         "qp",
@@ -260,7 +260,7 @@ METHODS: dict[str, MethodSpec] = {
                 metavar="GOAL",
             ),
         ),
-        "pdmp_cli.core.qp:QpDmp",
+        "pdmp_cli.core.methods.qp:QpDmp",
     ),
     "spd": MethodSpec(
         "spd",
@@ -290,7 +290,7 @@ METHODS: dict[str, MethodSpec] = {
                 auto="from the demonstration's columns",
             ),
         ),
-        "pdmp_cli.core.spd:SpdDmp",
+        "pdmp_cli.core.methods.spd:SpdDmp",
         MATRIX,
     ),
 }

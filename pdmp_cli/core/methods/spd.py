@@ -9,7 +9,7 @@ the whitened tangent coordinates::
 where ``vec`` is Mandel's notation (the upper triangle row by row, off-diagonal entries times
 sqrt 2), so that ``|xi|`` is the affine-invariant distance from ``Sigma`` to ``K``. One periodic
 DMP per coordinate on a common phase (the RMP-DMP construction,
-:mod:`pdmp_cli.core.periodic_dmp`) learns ``xi``; every output ``S expm(.) S`` is symmetric
+:mod:`pdmp_cli.core.dmp.periodic_dmp`) learns ``xi``; every output ``S expm(.) S`` is symmetric
 positive definite by construction. Matrix functions use symmetric eigendecompositions, batched
 over samples (no general ``expm``/``logm``).
 
@@ -25,12 +25,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pdmp_cli.core import fourier, native, periodic_dmp, stats
-from pdmp_cli.core.demo import FitReport, smoothed_cycle
+from pdmp_cli.core import native, stats
+from pdmp_cli.core.dmp import periodic_dmp
+from pdmp_cli.core.dmp.demo import FitReport, smoothed_cycle
+from pdmp_cli.core.dmp.estimator import Estimator
+from pdmp_cli.core.dmp.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
+from pdmp_cli.core.dmp.settle import settle
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.estimator import Estimator
-from pdmp_cli.core.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
-from pdmp_cli.core.settle import settle
+from pdmp_cli.core.rhythm import fourier
 
 __all__ = [
     "MAX_CONDITION",
@@ -260,9 +262,9 @@ class SpdDmp(Estimator):
         ``period`` in seconds; None estimates it from a recording of several cycles, or takes a
         closed profile as one cycle (period = span + one sample step), with a note. Several
         demonstrations each need several cycles (or ``period``); their periods may differ by
-        :data:`~pdmp_cli.core.combine.MAX_PERIOD_SPREAD` at most, and their phases are aligned
+        :data:`~pdmp_cli.core.dmp.combine.MAX_PERIOD_SPREAD` at most, and their phases are aligned
         to the first one's by the cross-correlation of their mean cycles (as for orientations,
-        :mod:`pdmp_cli.core.combine`).
+        :mod:`pdmp_cli.core.dmp.combine`).
 
         ``phase``: the phase of every sample of one demonstration (rad, unwrapped; e.g.
         :func:`sample_phase`, the adaptive oscillator's) instead of ``2 pi t / period``; the
@@ -576,10 +578,10 @@ def _output(root: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _period(t: np.ndarray, xi: np.ndarray, step: float):
     """``(period, source, confidence, notes)`` of a profile given without a period: the
-    period rule (:mod:`pdmp_cli.core.period_rule`) on its whitened tangent coordinates ``xi``,
-    distances affine-invariant."""
-    from pdmp_cli.core.period_rule import Chart, choose_period
-    from pdmp_cli.core.phase import estimate_signal_period
+    period rule (:mod:`pdmp_cli.core.rhythm.period_rule`) on its whitened tangent coordinates
+    ``xi``, distances affine-invariant."""
+    from pdmp_cli.core.rhythm.period_rule import Chart, choose_period
+    from pdmp_cli.core.rhythm.phase import estimate_signal_period
 
     extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
     still = "no change: the matrix is constant, so there is no cycle to learn"
@@ -616,13 +618,13 @@ def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarr
     """The adaptive oscillator's phase at every sample of an SPD profile (rad, unwrapped) and
     the period it settled on (s): what ``fit --method spd --phase oscillator`` fits with.
 
-    The oscillator (:func:`pdmp_cli.core.phase.signal_oscillator_phase`) is driven by the
+    The oscillator (:func:`pdmp_cli.core.rhythm.phase.signal_oscillator_phase`) is driven by the
     profile's tangent coordinates at its Karcher mean, resampled to a uniform grid, from
     ``period_s`` (default: the estimate of :meth:`SpdDmp.fit`, which must come from several
-    cycles), twice (:func:`pdmp_cli.core.phase.fitting_phase`: the second pass starts locked);
-    the replay period is its mean frequency over the second half of the record.
+    cycles), twice (:func:`pdmp_cli.core.rhythm.phase.fitting_phase`: the second pass starts
+    locked); the replay period is its mean frequency over the second half of the record.
     """
-    from pdmp_cli.core.phase import fitting_phase
+    from pdmp_cli.core.rhythm.phase import fitting_phase
 
     t = np.asarray(demo.t_s, dtype=float)
     k = np.asarray(demo.k, dtype=float)
@@ -660,11 +662,11 @@ def _combine(
 ) -> tuple[float, np.ndarray, list[Message]]:
     """The model period and every sample's aligned phase (increasing over the demonstrations,
     one after another) of several profiles, by the orientation rule
-    (:func:`pdmp_cli.core.combine.combine_demonstrations`): each one's period (estimated, or
+    (:func:`pdmp_cli.core.dmp.combine.combine_demonstrations`): each one's period (estimated, or
     ``period``; one closed cycle refused), periods within ``MAX_PERIOD_SPREAD``, phases
     aligned to the first's by the cross-correlation of the mean cycles, the period the
     sample-weighted mean."""
-    from pdmp_cli.core.combine import (
+    from pdmp_cli.core.dmp.combine import (
         agreed_periods,
         aligned_shifts,
         combined_period,

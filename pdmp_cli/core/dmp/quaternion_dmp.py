@@ -1,11 +1,11 @@
 """What RMP-DMP and QP-DMP share: the estimator (hyperparameters, fit, learned state) and the
 rollout orchestration (single, streamed, batched; speed, amplitude, goal and start changes).
 
-A fit is three explicit steps: :func:`~pdmp_cli.core.demo.build_profile` (the demonstration
+A fit is three explicit steps: :func:`~pdmp_cli.core.dmp.demo.build_profile` (the demonstration
 phased and smoothed, shared by every method), the method's ``_fit_profile`` (forcing target and
 weights), and ``_settle`` (a few cycles rolled out: the phase-0 state on the limit cycle, and the
-errors of :func:`~pdmp_cli.core.diagnostics.cycle_errors`). Each method implements
-``_fit_profile``, ``_integrate`` (one rollout of a :class:`~pdmp_cli.core.rollout.RolloutSpec`)
+errors of :func:`~pdmp_cli.core.dmp.diagnostics.cycle_errors`). Each method implements
+``_fit_profile``, ``_integrate`` (one rollout of a :class:`~pdmp_cli.core.dmp.rollout.RolloutSpec`)
 and, where it can, ``_rollout_batch``.
 """
 
@@ -19,13 +19,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core import validate
-from pdmp_cli.core.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
-from pdmp_cli.core.diagnostics import cycle_errors, cycle_spread
-from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.estimator import Estimator
-from pdmp_cli.core.rollout import (
+from pdmp_cli.core.dmp.demo import MAX_REACH_DEG, DemoProfile, FitReport, build_profile
+from pdmp_cli.core.dmp.diagnostics import cycle_errors, cycle_spread
+from pdmp_cli.core.dmp.estimator import Estimator
+from pdmp_cli.core.dmp.rollout import (
     AMPLITUDE,
     FREQUENCY_SCALE,
     MAX_ROLLOUT_SAMPLES,
@@ -33,7 +31,9 @@ from pdmp_cli.core.rollout import (
     RolloutSpec,
     check_positive,
 )
-from pdmp_cli.core.settle import settle
+from pdmp_cli.core.dmp.settle import settle
+from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform
 
 RLS_RATE_LIMIT = 2000.0
@@ -43,7 +43,8 @@ __all__ = ["MAX_REACH_DEG", "DemoProfile", "FitReport", "PeriodicQuaternionDmp",
 
 
 class PeriodicQuaternionDmp(Estimator):
-    """Base of :class:`~pdmp_cli.core.rmp.RmpDmp` and :class:`~pdmp_cli.core.qp.QpDmp`.
+    """Base of :class:`~pdmp_cli.core.methods.rmp.RmpDmp` and
+    :class:`~pdmp_cli.core.methods.qp.QpDmp`.
 
     Keyword hyperparameters are those of the method's schema in
     :data:`pdmp_cli.core.methods.METHODS` (listed in each subclass's docstring); they are stored
@@ -88,7 +89,7 @@ class PeriodicQuaternionDmp(Estimator):
             record.
         position : bool
             Also learn the positions when the trajectory has them (a pose model): a classic
-            periodic DMP per axis on the same phase (:mod:`pdmp_cli.core.position`).
+            periodic DMP per axis on the same phase (:mod:`pdmp_cli.core.dmp.position`).
         force : bool
             Fit a demonstration that reaches farther than :data:`MAX_REACH_DEG` from its centre
             anyway (with a note) instead of refusing it.
@@ -97,7 +98,7 @@ class PeriodicQuaternionDmp(Estimator):
             non-rhythmic head or tail (with a note naming the window); False fits every sample.
         stiffness : SpdDemo or None
             A stiffness (or damping) profile recorded with the motion
-            (:class:`pdmp_cli.core.spd.SpdDemo`, times in recording time: seconds from the
+            (:class:`pdmp_cli.core.methods.spd.SpdDemo`, times in recording time: seconds from the
             recording's first sample, as ``traj.start_s + traj.t_s``): learned as an SPD-DMP
             on the motion's phase and period (``stiffness_``), so one model drives a
             variable-impedance controller. Its samples outside the fitted part are dropped.
@@ -140,7 +141,7 @@ class PeriodicQuaternionDmp(Estimator):
             )
         self.position_ = None
         if position and profile.demo.p_xyz is not None:
-            from pdmp_cli.core.position import fit_position
+            from pdmp_cli.core.dmp.position import fit_position
 
             self.position_ = fit_position(
                 profile.sample_phase, profile.demo.p_xyz, profile.harmonics, profile.phi, hp
@@ -155,7 +156,7 @@ class PeriodicQuaternionDmp(Estimator):
     def _fit_stiffness(self, stiffness: Any, profile: DemoProfile, report: FitReport) -> Any:
         """An SPD-DMP of ``stiffness`` on the orientation's phase: each sample at the phase the
         motion had at its time, the orientation's period; its fit errors in ``report``."""
-        from pdmp_cli.core.spd import SpdDemo, SpdDmp
+        from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
 
         demo = profile.demo
         motion_t = demo.start_s + demo.t_s
@@ -424,8 +425,8 @@ class PeriodicQuaternionDmp(Estimator):
         amplitude: float,
         first_sample: int = 0,
     ) -> RolloutSpec:
-        """The checked :class:`~pdmp_cli.core.rollout.RolloutSpec` of a rollout request (one rule
-        for single, streamed and batched rollouts)."""
+        """The checked :class:`~pdmp_cli.core.dmp.rollout.RolloutSpec` of a rollout request (one
+        rule for single, streamed and batched rollouts)."""
         self._check_fitted()
         FREQUENCY_SCALE.check(frequency_scale)
         AMPLITUDE.check(amplitude)

@@ -95,7 +95,7 @@ class Rollout:
     p_xyz : ndarray, shape (n, 3), or None: positions (metres) of a pose model
     p_velocity : ndarray, shape (n, 3), or None: their phase velocities ``p_dot / Omega``
     stiffness : SpdRollout or None: the stiffness profile a model carries, at the same times
-        (:class:`pdmp_cli.core.spd.SpdRollout`)
+        (:class:`pdmp_cli.core.methods.spd.SpdRollout`)
     """
 
     t_s: np.ndarray

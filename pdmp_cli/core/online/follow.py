@@ -2,7 +2,7 @@
 
 Three parts, each bounded so that what a controller receives is continuous whatever arrives:
 
-1. **Estimate** (:class:`~pdmp_cli.core.cycle_match.CycleMatcher`): the input's phase and
+1. **Estimate** (:class:`~pdmp_cli.core.rhythm.cycle_match.CycleMatcher`): the input's phase and
    frequency in the model's terms, by matching its last cycle with the model's own cycle (tangent
    coordinates at the model's centre: RMP ``mu``, QP goal ``g``), about 32 times a cycle. The
    match also says how well the input looks like the model (explained share ``R^2``, amplitude
@@ -36,13 +36,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core import scalar
-from pdmp_cli.core.cycle_match import CycleMatch, CycleMatcher
+from pdmp_cli.core.dmp.quaternion_dmp import PeriodicQuaternionDmp
+from pdmp_cli.core.dmp.stepping import PhaseStepping
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.methods import METHODS, ORIENTATION
-from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
-from pdmp_cli.core.stepping import PhaseStepping
+from pdmp_cli.core.rhythm.cycle_match import CycleMatch, CycleMatcher
+from pdmp_cli.core.rotations import quaternion as quat
+from pdmp_cli.core.rotations import scalar
 
 __all__ = ["ON_STOP", "FollowState", "Follower"]
 
@@ -754,7 +754,7 @@ class Follower:
 
     def _stiffness_at(self, phase: float) -> np.ndarray:
         """The carried stiffness on its limit cycle at ``phase`` (n, n)."""
-        from pdmp_cli.core.spd import exp_at
+        from pdmp_cli.core.methods.spd import exp_at
 
         x = (phase % TWO_PI) / TWO_PI * STIFFNESS_TABLE
         j = min(int(x), STIFFNESS_TABLE - 1)

@@ -5,20 +5,21 @@ Per input orientation ``q(t)``, with the first sample as the tangent centre ``mu
 1. ``zeta = Log(q * conj(mu))``; its mean and covariance are followed over about a period, and the
    first principal direction ``d`` and spread ``sigma`` of that covariance give the oscillator's
    input ``u = <zeta - mean, d> / sigma``.
-2. The :class:`~pdmp_cli.core.phase.AdaptiveOscillator` (K, M, eta) runs on ``u`` from the given
-   starting period, in units of that period.
+2. The :class:`~pdmp_cli.core.rhythm.phase.AdaptiveOscillator` (K, M, eta) runs on ``u`` from the
+   given starting period, in units of that period.
 3. The cycle itself is learned as a function of the oscillator's phase ``phi``: a truncated Fourier
    series per tangent axis, ``zeta_hat(phi) = Re sum_c Z_c e^{i c phi}``, adapted like the
    oscillator's own (``Z_c += eta dt (zeta - zeta_hat) e^{-i c phi}``); it gives the sample's phase
    derivatives exactly.
 4. The forcing target at ``phi`` from those derivatives (the method's, as a batch fit computes it)
    updates the weights by recursive least squares with forgetting
-   (:class:`~pdmp_cli.core.regression.RecursiveLeastSquares`).
+   (:class:`~pdmp_cli.core.dmp.regression.RecursiveLeastSquares`).
 5. The model as learned so far is stepped in phase along ``phi`` (as a
-   :class:`~pdmp_cli.core.follow.Follower` steps a fitted one). The output tracks it at a bounded
-   speed and acceleration (:class:`SpeedGovernor`): at most :data:`SPEED_MARGIN` times the learned
-   cycle's own at the oscillator's frequency, so while the weights are still being overwritten
-   (the first cycles, after a gap) the output does not jump. Unit quaternions by construction.
+   :class:`~pdmp_cli.core.online.follow.Follower` steps a fitted one). The output tracks it at a
+   bounded speed and acceleration (:class:`SpeedGovernor`): at most :data:`SPEED_MARGIN` times the
+   learned cycle's own at the oscillator's frequency, so while the weights are still being
+   overwritten (the first cycles, after a gap) the output does not jump. Unit quaternions by
+   construction.
 
 A gap in the input longer than the learned period runs the oscillator freely over it and holds
 the learning for :data:`GAP_HOLD` periods while the oscillator finds the rhythm again.
@@ -34,19 +35,19 @@ import math
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.demo import FitReport
+from pdmp_cli.core.dmp.demo import FitReport
+from pdmp_cli.core.dmp.regression import RecursiveLeastSquares
 from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.core.follow import (
+from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
+from pdmp_cli.core.online.follow import (
     FREQUENCY_RANGE,
     MAX_GAP_CYCLES,
     RATE_ROWS,
     FollowState,
     phase_step_for,
 )
-from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
-from pdmp_cli.core.phase import AdaptiveOscillator
-from pdmp_cli.core.regression import RecursiveLeastSquares
+from pdmp_cli.core.rhythm.phase import AdaptiveOscillator
+from pdmp_cli.core.rotations import quaternion as quat
 
 __all__ = ["OnlineLearner", "SpeedGovernor"]
 
@@ -544,10 +545,10 @@ FIND_GROWTH = 1.25
 class PeriodFinder:
     """The period of a live rhythm from its first rows, by a fit's period rule.
 
-    Rows are held until :func:`~pdmp_cli.core.phase.estimate_period`, run on them resampled to
-    their median step, finds at least :data:`~pdmp_cli.core.period_rule.MIN_CYCLES` cycles
+    Rows are held until :func:`~pdmp_cli.core.rhythm.phase.estimate_period`, run on them resampled
+    to their median step, finds at least :data:`~pdmp_cli.core.rhythm.period_rule.MIN_CYCLES` cycles
     that repeat with a clear autocorrelation
-    (:data:`~pdmp_cli.core.period_rule.CLEAR_CONFIDENCE`), or fit's steady-part rule finds
+    (:data:`~pdmp_cli.core.rhythm.period_rule.CLEAR_CONFIDENCE`), or fit's steady-part rule finds
     such a rhythm reaching the last rows (noise or stillness first); at the bound
     (:data:`FIND_SECONDS`, :data:`FIND_ROWS`) a fit's weaker acceptance (as many cycles at any
     confidence the estimate gives) is taken, and otherwise the input is refused.
@@ -568,10 +569,10 @@ class PeriodFinder:
         return self.t_s[-1] - self.t_s[0] if self.t_s else 0.0
 
     def add(self, t_s: float, q_wxyz: np.ndarray):
-        """Hold the row; the :class:`~pdmp_cli.core.phase.PeriodEstimate` once the rows held
+        """Hold the row; the :class:`~pdmp_cli.core.rhythm.phase.PeriodEstimate` once the rows held
         give one, else None. Raises InputError when the bound is reached without one, or when
         the rows are too sparse for any period a fit would take."""
-        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
+        from pdmp_cli.core.rhythm.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
 
         q = np.asarray(q_wxyz, dtype=float)
         if self.q_wxyz and float(q @ self.q_wxyz[-1]) < 0.0:
@@ -605,7 +606,7 @@ class PeriodFinder:
 
     def _try(self):
         from pdmp_cli.core import stats
-        from pdmp_cli.core.phase import NoClearPeriod, Undersampled, estimate_period
+        from pdmp_cli.core.rhythm.phase import NoClearPeriod, Undersampled, estimate_period
 
         t = np.asarray(self.t_s)
         q = np.asarray(self.q_wxyz)
@@ -625,7 +626,7 @@ class PeriodFinder:
                 f"the best candidate, {est.period_s:.4g} s, repeats {est.cycles:.1f} times with "
                 f"autocorrelation {est.confidence:.2f}"
             )
-        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE
+        from pdmp_cli.core.rhythm.period_rule import CLEAR_CONFIDENCE
 
         if (est is None or est.confidence < CLEAR_CONFIDENCE) and len(t) >= self._next_search:
             self._next_search = len(t) + 1  # (from 256 rows: each try, as the estimate)
@@ -637,9 +638,9 @@ class PeriodFinder:
     def _recent_rhythm(self, grid: np.ndarray, q: np.ndarray):
         """A clear rhythm in the rows held, by fit's steady-part rule, when it reaches their
         end (noise or stillness first, the rhythm after): its period estimate, or None."""
-        from pdmp_cli.core.demo import period_and_part
-        from pdmp_cli.core.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
-        from pdmp_cli.core.phase import PeriodEstimate
+        from pdmp_cli.core.dmp.demo import period_and_part
+        from pdmp_cli.core.rhythm.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
+        from pdmp_cli.core.rhythm.phase import PeriodEstimate
         from pdmp_cli.core.trajectory import Trajectory
 
         try:

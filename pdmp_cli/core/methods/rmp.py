@@ -13,11 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from pdmp_cli.core import native, periodic_dmp, scalar
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
-from pdmp_cli.core.rollout import Rollout, RolloutSpec
-from pdmp_cli.core.stepping import OnlineLearning
+from pdmp_cli.core import native
+from pdmp_cli.core.dmp import periodic_dmp
+from pdmp_cli.core.dmp.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.dmp.rollout import Rollout, RolloutSpec
+from pdmp_cli.core.dmp.stepping import OnlineLearning
+from pdmp_cli.core.rotations import quaternion as quat
+from pdmp_cli.core.rotations import scalar
 
 __all__ = ["RmpDmp"]
 

@@ -1,7 +1,8 @@
 """Quaternion maps on plain floats, for loops that take one sample at a time (a follower's row).
 
-The same maps as :mod:`pdmp_cli.core.quaternion` (w x y z, Hamilton product), without numpy's
-per-call cost on 4-vectors; ``tests/core/test_quaternion.py`` holds each equal to its array twin.
+The same maps as :mod:`pdmp_cli.core.rotations.quaternion` (w x y z, Hamilton product), without
+numpy's per-call cost on 4-vectors; ``tests/core/test_quaternion.py`` holds each equal to its array
+twin.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def exp_times(y: Vec, mu: Quat) -> Quat:
 
 def tangent_angular_velocity(y: Vec, y_dot: Vec) -> Vec:
     """World angular velocity of ``Exp(y) * mu`` (constant ``mu``): ``J_l(2 y) 2 y_dot``, as
-    :func:`pdmp_cli.core.quaternion.angular_velocity_from_tangent`."""
+    :func:`pdmp_cli.core.rotations.quaternion.angular_velocity_from_tangent`."""
     rx, ry, rz = 2.0 * y[0], 2.0 * y[1], 2.0 * y[2]
     vx, vy, vz = 2.0 * y_dot[0], 2.0 * y_dot[1], 2.0 * y_dot[2]
     t2 = rx * rx + ry * ry + rz * rz

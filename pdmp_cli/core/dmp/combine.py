@@ -18,9 +18,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pdmp_cli.core import fourier
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.rhythm import fourier
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory, resample_uniform
 
 __all__ = [
@@ -72,8 +72,8 @@ class Combined:
 
 def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
     """A demonstration's part to use, its period, and the notes: fit's rules
-    (:func:`~pdmp_cli.core.demo.period_and_part`; one closed cycle is a cycle, as alone)."""
-    from pdmp_cli.core.demo import period_and_part
+    (:func:`~pdmp_cli.core.dmp.demo.period_and_part`; one closed cycle is a cycle, as alone)."""
+    from pdmp_cli.core.dmp.demo import period_and_part
 
     part, note, choice = period_and_part(demo, period, segment=segment)
     notes = [] if note is None else [note]
@@ -196,7 +196,7 @@ def combine_demonstrations(
     ----------
     demos : two or more validated trajectories (each sign-continuous)
     period : seconds for all of them, or None to estimate each one's
-    segment : apply the segment rule to each (see :mod:`pdmp_cli.core.segment`)
+    segment : apply the segment rule to each (see :mod:`pdmp_cli.core.rhythm.segment`)
     max_harmonics : when given, ``harmonics`` of the result is the most that cross-validation
         chooses for any one demonstration alone (up to this): the order of the combined fit
         (cross-validation over all the samples would take the demonstrations' differences,
@@ -226,7 +226,7 @@ def combine_demonstrations(
             parts[i] = replace(part, q_wxyz=-part.q_wxyz)
     mu = quat.path_mean(np.concatenate([p.q_wxyz for p in parts]))
     shifts = aligned_shifts([_mean_cycle(p, T, mu) for p, T in zip(parts, periods, strict=True)])
-    from pdmp_cli.core.demo import own_samples
+    from pdmp_cli.core.dmp.demo import own_samples
 
     pieces_q, pieces_p, own, orders, spans = [], [], [], [], []
     for demo, part, T, shift in zip(demos, parts, periods, shifts, strict=True):

@@ -18,9 +18,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pdmp_cli.core import native, stats
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.schema import resolve
 
 if TYPE_CHECKING:
@@ -284,8 +284,8 @@ def _refine_period(t: np.ndarray, signal: np.ndarray, period0: float, harmonics:
     a series fitted without the trend is pulled off the true period by it (1e-3 relative at 3.4
     cycles of a clean cycle; 1e-9 with the column).
     """
-    from pdmp_cli.core import fourier
-    from pdmp_cli.core.brent import minimize_bounded
+    from pdmp_cli.core.rhythm import fourier
+    from pdmp_cli.core.rhythm.brent import minimize_bounded
 
     harmonics = max(1, harmonics)
     trend = t - 0.5 * (t[0] + t[-1])

@@ -7,13 +7,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pdmp_cli.core import quaternion as quat
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.rotations import quaternion as quat
 
 if TYPE_CHECKING:
-    from pdmp_cli.core.demo import DemoProfile
-    from pdmp_cli.core.quaternion_dmp import PeriodicQuaternionDmp
-    from pdmp_cli.core.rollout import Rollout
+    from pdmp_cli.core.dmp.demo import DemoProfile
+    from pdmp_cli.core.dmp.quaternion_dmp import PeriodicQuaternionDmp
+    from pdmp_cli.core.dmp.rollout import Rollout
     from pdmp_cli.core.trajectory import Trajectory
 
 __all__ = [

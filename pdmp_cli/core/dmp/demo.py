@@ -18,11 +18,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from pdmp_cli.core import fourier, native, stats
-from pdmp_cli.core import quaternion as quat
+from pdmp_cli.core import native, stats
 from pdmp_cli.core.errors import InputError, Message, option
 from pdmp_cli.core.methods import PERIOD
-from pdmp_cli.core.period_rule import (
+from pdmp_cli.core.rhythm import fourier
+from pdmp_cli.core.rhythm.period_rule import (
     CLEAR_CONFIDENCE,
     CLOSED_FRACTION,
     MIN_CYCLES,
@@ -30,6 +30,7 @@ from pdmp_cli.core.period_rule import (
     PeriodChoice,
     choose_period,
 )
+from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory, is_uniform, resample_uniform
 
 __all__ = [
@@ -237,7 +238,7 @@ def build_profile(
     phase : the phase of every sample (rad, unwrapped), or None for ``2 pi t / period``
     force : fit a demonstration reaching past :data:`MAX_REACH_DEG` anyway, with a note
     segment : keep only the steady rhythmic part of a multi-cycle recording with a clear
-        non-rhythmic head or tail (:func:`~pdmp_cli.core.segment.steady_window`; the README's
+        non-rhythmic head or tail (:func:`~pdmp_cli.core.rhythm.segment.steady_window`; the README's
         "Segment rule"), with a note; False keeps everything. Not with ``phase``.
 
     Raises
@@ -363,9 +364,9 @@ def _short_decimal(lo: float, hi: float, *, toward_lo: bool) -> float:
 
 def keep_steady(demo: Trajectory, period_s: float) -> tuple[Trajectory, Message | None]:
     """``demo`` cropped to its steady rhythmic window and the note saying so, or ``demo`` and
-    None when it has no clear non-rhythmic head or tail (:func:`~pdmp_cli.core.segment.
+    None when it has no clear non-rhythmic head or tail (:func:`~pdmp_cli.core.rhythm.segment.
     steady_window`, with at least :data:`MIN_CYCLES` cycles kept)."""
-    from pdmp_cli.core.segment import steady_window
+    from pdmp_cli.core.rhythm.segment import steady_window
 
     window = steady_window(demo.t_s, demo.q_wxyz, period_s, min_cycles=MIN_CYCLES)
     if window is None:
@@ -398,7 +399,7 @@ def _settled(
     found at another period takes a few samples of head or tail), then trimmed of a head or
     tail judged on the part alone (on the record's scale a still stretch beside the rhythm can
     pass for it). Each step is kept only when the part repeats as clearly."""
-    from pdmp_cli.core.segment import rhythmic_segments
+    from pdmp_cli.core.rhythm.segment import rhythmic_segments
 
     def clearer(part: Trajectory, than: PeriodChoice) -> PeriodChoice | None:
         try:
@@ -471,10 +472,10 @@ drifting tail pulls that estimate by several percent)."""
 def window_periods(demo: Trajectory) -> list[float]:
     """The periods at which windows of a uniformly sampled record repeat clearly, one per
     rhythm: windows of a half to a sixteenth of the record, each half overlapping the next, are
-    estimated alone (:func:`~pdmp_cli.core.phase.estimate_period`) and count when they hold
+    estimated alone (:func:`~pdmp_cli.core.rhythm.phase.estimate_period`) and count when they hold
     :data:`MIN_CYCLES` cycles at :data:`CLEAR_CONFIDENCE`; periods within
     :data:`SEARCH_AGREEMENT` of one already listed are the same rhythm."""
-    from pdmp_cli.core.phase import estimate_period
+    from pdmp_cli.core.rhythm.phase import estimate_period
 
     step = max(1, math.ceil(len(demo) / SEARCH_SAMPLES))
     t, q = demo.t_s[::step], demo.q_wxyz[::step]
@@ -507,7 +508,7 @@ the period and comes back: a smooth motion with no rhythm is alike at any short 
 def _dips(q_wxyz: np.ndarray, lag: float) -> bool:
     """Whether the autocorrelation of a uniformly sampled window falls by :data:`SEARCH_DIP`
     below its value at ``lag`` (samples) somewhere between lag 0 and ``lag``."""
-    from pdmp_cli.core.phase import _autocorrelation, period_signal
+    from pdmp_cli.core.rhythm.phase import _autocorrelation, period_signal
 
     acf = _autocorrelation(period_signal(q_wxyz))
     k = round(lag)
@@ -534,12 +535,12 @@ def _searched_part(
     demo: Trajectory, whole: PeriodChoice | None, failure: InputError | None
 ) -> tuple[Trajectory, Message, PeriodChoice] | None:
     """For a record whose whole repeats weakly (``whole``) or not at all (``failure``): its
-    longest rhythmic segment (:func:`~pdmp_cli.core.segment.rhythmic_segments`) at any of the
+    longest rhythmic segment (:func:`~pdmp_cli.core.rhythm.segment.rhythmic_segments`) at any of the
     candidate periods (the whole's estimate and :data:`SEARCH_AROUND` multiples, the periods
     of :func:`window_periods`), estimated alone; with the note saying why and how to override.
     None when no segment of two cycles or more repeats clearly alone, or the segment is
     nearly the whole record."""
-    from pdmp_cli.core.segment import MIN_SEGMENT_CYCLES, rhythmic_segments
+    from pdmp_cli.core.rhythm.segment import MIN_SEGMENT_CYCLES, rhythmic_segments
 
     around = whole.period_s if whole is not None else getattr(failure, "period_s", None)
     candidates = [around * f for f in SEARCH_AROUND] if around else []
@@ -604,7 +605,7 @@ def period_and_part(
             return demo, None, given
         kept, note = keep_steady(demo, period)
         return kept, note, given
-    from pdmp_cli.core.phase import Undersampled
+    from pdmp_cli.core.rhythm.phase import Undersampled
 
     try:
         choice = resolve_period(demo)
@@ -653,7 +654,8 @@ MAX_REACH_DEG = 350.0
 """Farthest rotation (deg) from the tangent centre, along the sign-continuous path, that pdmp fits
 without ``force``. The chart ``Log(q * conj(mu))`` holds every orientation but the antipode
 ``-mu``, 360 deg along the path from the centre, where ``Log`` jumps; a back-and-forth turn of up
-to about 2 x 350 deg, centred on its path (:func:`~pdmp_cli.core.quaternion.path_mean`), fits."""
+to about 2 x 350 deg, centred on its path (:func:`~pdmp_cli.core.rotations.quaternion.path_mean`),
+fits."""
 
 CRANK_DOT = 0.5
 """A crank's sign-continuous quaternion is about ``-q`` one period on: below ``-CRANK_DOT``;
@@ -721,9 +723,9 @@ def reach_problem(
 
 def resolve_period(demo: Trajectory) -> PeriodChoice:
     """The period of an orientation demonstration given without one: the period rule
-    (:mod:`pdmp_cli.core.period_rule`, which ``pdmp phase``, ``pdmp fit`` and every method
+    (:mod:`pdmp_cli.core.rhythm.period_rule`, which ``pdmp phase``, ``pdmp fit`` and every method
     apply) on S³, the estimate taken from its quaternions and distances in radians."""
-    from pdmp_cli.core.phase import estimate_period
+    from pdmp_cli.core.rhythm.phase import estimate_period
 
     def closure() -> tuple[float, float]:
         gap = float(quat.geodesic_distance(demo.q_wxyz[0], demo.q_wxyz[-1]))

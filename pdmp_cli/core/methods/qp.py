@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 
 from pdmp_cli.core import native
-from pdmp_cli.core import quaternion as quat
-from pdmp_cli.core.basis import StepForcing
+from pdmp_cli.core.dmp.basis import StepForcing
+from pdmp_cli.core.dmp.periodic_dmp import auto_substeps
+from pdmp_cli.core.dmp.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.dmp.rollout import Rollout, RolloutSpec
+from pdmp_cli.core.dmp.stepping import OnlineLearning
 from pdmp_cli.core.errors import InputError, option
-from pdmp_cli.core.periodic_dmp import auto_substeps
-from pdmp_cli.core.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
-from pdmp_cli.core.rollout import Rollout, RolloutSpec
-from pdmp_cli.core.stepping import OnlineLearning
+from pdmp_cli.core.rotations import quaternion as quat
 
 __all__ = ["QpDmp"]
 

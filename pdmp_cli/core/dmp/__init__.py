@@ -1,0 +1,1 @@
+"""Periodic DMPs: the basis, the linear DMP, regression, fitting, settling and rollouts."""

@@ -1,0 +1,1 @@
+"""Online use of a model: following a live rhythm, and learning one row by row."""

@@ -1,0 +1,1 @@
+"""Rhythm: periods, phases, steady segments and cycle matching of periodic signals."""
