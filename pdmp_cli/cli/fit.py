@@ -16,7 +16,7 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
-from pdmp_cli.core.methods import all_params
+from pdmp_cli.core.options import all_params
 
 MAX_DEMOS = 100
 """Most demonstrations one fit combines."""
@@ -217,7 +217,8 @@ def _check_demos(demos: list[str], config: str | None) -> None:
 def _method_and_settings(config: str | None, settings: dict) -> tuple[str, float | None, dict]:
     """The method, the period and the method's hyperparameters of the flags over the config
     file; a setting of another method, or a bad value, is refused before any data is read."""
-    from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, all_params
+    from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS
+    from pdmp_cli.core.options import all_params
     from pdmp_cli.core.schema import ParameterError
 
     if config:

@@ -18,7 +18,8 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
-from pdmp_cli.core.methods import FIT_OPTIONS, METHODS, ORIENTATION, OSCILLATOR_OPTIONS
+from pdmp_cli.core.methods import METHODS, ORIENTATION
+from pdmp_cli.core.options import FIT_OPTIONS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
 ON_STOP = ("hold", "continue")

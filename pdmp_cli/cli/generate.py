@@ -18,15 +18,8 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
-from pdmp_cli.core.methods import (
-    AMPLITUDE,
-    CYCLES,
-    DURATION,
-    FREQUENCY_SCALE,
-    MATRIX,
-    RATE,
-    REPLAY_PERIOD,
-)
+from pdmp_cli.core.methods import MATRIX
+from pdmp_cli.core.options import AMPLITUDE, CYCLES, DURATION, FREQUENCY_SCALE, RATE, REPLAY_PERIOD
 from pdmp_cli.core.schema import Param
 
 MIN_BYTES_PER_ROW = 60

@@ -44,7 +44,7 @@ def printable(text: str) -> str:
 
 @functools.cache
 def _flags() -> dict[str, str]:
-    from pdmp_cli.core.methods import OSCILLATOR_OPTIONS, all_params
+    from pdmp_cli.core.options import OSCILLATOR_OPTIONS, all_params
 
     return {p.name: p.flag for p in (*OSCILLATOR_OPTIONS, *all_params())}
 

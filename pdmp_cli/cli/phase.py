@@ -8,7 +8,7 @@ import typer
 
 from pdmp_cli.cli import output
 from pdmp_cli.cli.options import READ_OPTIONS, Output, paragraphs, schema_options, with_options
-from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.options import OSCILLATOR_OPTIONS
 
 HELP = paragraphs(
     """Estimate the period of a rhythmic demonstration, or track its phase and frequency.

@@ -2,7 +2,7 @@
 
 Every key is optional (``null`` or absent: the default); command-line flags override what a file
 sets. The keys, their bounds and their documentation come from the method schemas
-(:func:`pdmp_cli.core.methods.all_params`); ``configs/default.yaml`` is :func:`default_yaml`'s
+(:func:`pdmp_cli.core.options.all_params`); ``configs/default.yaml`` is :func:`default_yaml`'s
 output (``python -m pdmp_cli.io.config > configs/default.yaml`` rewrites it; a test keeps the two
 equal). YAML is read with a ``yaml.SafeLoader`` (no Python objects) that refuses a key given
 twice and reads no base-60 numbers.
@@ -17,7 +17,8 @@ from typing import Any
 import yaml
 
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.methods import METHODS, all_params, methods_of
+from pdmp_cli.core.methods import METHODS, methods_of
+from pdmp_cli.core.options import all_params
 from pdmp_cli.core.schema import ParameterError, markdown_table
 from pdmp_cli.io.tabular import CONFIG_MAX_BYTES, read_bytes
 

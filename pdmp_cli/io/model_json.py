@@ -23,7 +23,8 @@ from pdmp_cli import __version__
 from pdmp_cli.core.dmp.demo import FitReport
 from pdmp_cli.core.dmp.estimator import Estimator
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.methods import MATRIX, METHODS, PERIOD, STIFFNESS_METHOD
+from pdmp_cli.core.methods import MATRIX, METHODS, STIFFNESS_METHOD
+from pdmp_cli.core.options import PERIOD
 from pdmp_cli.core.schema import ParameterError, resolve
 
 __all__ = [

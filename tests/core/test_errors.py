@@ -23,7 +23,7 @@ CORE = REPO / "pdmp_cli" / "core"
 # the command line's own documents (configs/default.yaml, the README's tables), flags and all.
 SHARED = sorted(
     p
-    for p in (*CORE.glob("*.py"), *(REPO / "pdmp_cli" / "io").glob("*.py"))
+    for p in (*CORE.rglob("*.py"), *(REPO / "pdmp_cli" / "io").rglob("*.py"))
     if p.name not in ("config.py", "formats.py")
 )
 
@@ -93,7 +93,8 @@ def _messages(path: Path) -> list[tuple[int, str]]:
 def test_no_core_message_spells_a_command_line_flag(path: Path) -> None:
     flag = re.compile(r"(?<![\w-])--[a-z]")
     found = [f"{path.name}:{line}: {text!r}" for line, text in _messages(path) if flag.search(text)]
-    if path.name == "methods.py":  # the schema declares the flags; that is its job
+    if path.name == "options.py" or path.parts[-2:] == ("methods", "__init__.py"):
+        # the schemas declare the flags; that is their job
         found = [f for f in found if not re.search(r": '--[a-z-]+'$", f)]
     assert not found
 

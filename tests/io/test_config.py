@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.methods import METHODS, all_params
+from pdmp_cli.core.methods import METHODS
+from pdmp_cli.core.options import all_params
 from pdmp_cli.io.config import default_yaml, load_config, options_markdown
 from tests.conftest import REPO
 

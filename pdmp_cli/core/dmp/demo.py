@@ -20,7 +20,7 @@ import numpy as np
 
 from pdmp_cli.core import native, stats
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.methods import PERIOD
+from pdmp_cli.core.options import PERIOD
 from pdmp_cli.core.rhythm import fourier
 from pdmp_cli.core.rhythm.period_rule import (
     CLEAR_CONFIDENCE,

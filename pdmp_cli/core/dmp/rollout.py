@@ -9,14 +9,7 @@ from typing import Any
 import numpy as np
 
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.methods import (
-    AMPLITUDE,
-    CYCLES,
-    DURATION,
-    FREQUENCY_SCALE,
-    RATE,
-    REPLAY_PERIOD,
-)
+from pdmp_cli.core.options import AMPLITUDE, CYCLES, DURATION, FREQUENCY_SCALE, RATE, REPLAY_PERIOD
 
 __all__ = [
     "AMPLITUDE",

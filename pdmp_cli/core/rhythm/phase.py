@@ -19,7 +19,7 @@ import numpy as np
 
 from pdmp_cli.core import native, stats
 from pdmp_cli.core.errors import InputError
-from pdmp_cli.core.methods import OSCILLATOR_OPTIONS
+from pdmp_cli.core.options import OSCILLATOR_OPTIONS
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.schema import resolve
 
