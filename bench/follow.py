@@ -146,7 +146,8 @@ def learn_at(rate: float, gap: float = 0.0, period: float | None = 1.8) -> tuple
     """``--learn`` on a clean 10-cycle rhythm at ``rate`` Hz (``gap`` s without input after 8 s;
     ``period`` None: found first): RMS over the last 3 cycles, and the output's top speed over
     the input's."""
-    from pdmp_cli.core.online.learn import OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
+    from pdmp_cli.core.online.period_first import PeriodFirstLearner
 
     t = np.arange(int(10 * PERIOD * rate)) / rate
     t = np.where(t > 8.0, t + gap, t)

@@ -264,7 +264,8 @@ def _check_options(
 
 def _learner(learning: dict):
     """The online learner of ``--learn``: at ``--period``, or finding the period first."""
-    from pdmp_cli.core.online.learn import OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
+    from pdmp_cli.core.online.period_first import PeriodFirstLearner
 
     hyper = {key: learning[key] for key in ("n_basis", "forgetting") if key in learning}
     gains = {key: learning[key] for key in ("k", "m", "eta") if key in learning}

@@ -49,8 +49,9 @@ def phase_command(
     settings: dict,
 ) -> None:
     from pdmp_cli.cli.readers import load
-    from pdmp_cli.core.dmp.demo import period_and_part, reach_problem
+    from pdmp_cli.core.dmp.demo import reach_problem
     from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.rhythm.steady import period_and_part
     from pdmp_cli.core.rotations import quaternion as quat
     from pdmp_cli.core.trajectory import resample_uniform
 
@@ -147,7 +148,7 @@ def _oscillator_track(traj, summary: str, start_period: float, k, m, eta, output
 
 def _segment_report(traj, period_s: float, choice, kept) -> dict:
     """Period, rhythmic segments at it (recording time) and the window fit keeps (``kept``, the
-    part :func:`~pdmp_cli.core.dmp.demo.period_and_part` chose), for text or JSON."""
+    part :func:`~pdmp_cli.core.rhythm.steady.period_and_part` chose), for text or JSON."""
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.rhythm.phase import estimate_period
     from pdmp_cli.core.rhythm.segment import rhythmic_segments

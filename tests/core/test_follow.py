@@ -258,7 +258,8 @@ def test_online_learning_refuses_rows_too_sparse_for_a_cycle(rate: float) -> Non
 
 @pytest.mark.parametrize("rate", [25.0, 100.0, 1000.0])
 def test_a_period_found_first_runs_the_learner_from_it(rate: float) -> None:
-    from pdmp_cli.core.online.learn import FIND_SECONDS, OnlineLearner, PeriodFirstLearner
+    from pdmp_cli.core.online.learn import OnlineLearner
+    from pdmp_cli.core.online.period_first import FIND_SECONDS, PeriodFirstLearner
 
     motion = synthetic.wiping(period_s=1.6)
     t = np.arange(int(20 * rate)) / rate
@@ -362,7 +363,7 @@ def test_a_glitched_row_does_not_lift_the_output_speed() -> None:
 def test_a_period_is_found_after_a_noisy_head() -> None:
     """10 s of noise, then the rhythm: the whole held record has no clear period, its steady
     part does (it ended before a period was found)."""
-    from pdmp_cli.core.online.learn import PeriodFirstLearner
+    from pdmp_cli.core.online.period_first import PeriodFirstLearner
 
     t = np.arange(4000) / RATE
     q = _three_axis(t)

@@ -148,8 +148,7 @@ class TestThePeriodRule:
         return trajectory_from_samples(t, motion.q_wxyz(t))
 
     def rule(self, monkeypatch, outcome):
-        from pdmp_cli.core.dmp import demo
-        from pdmp_cli.core.rhythm import phase
+        from pdmp_cli.core.rhythm import phase, steady
 
         def fake(t_s, q_wxyz, **_):
             if isinstance(outcome, Exception):
@@ -157,7 +156,7 @@ class TestThePeriodRule:
             return outcome
 
         monkeypatch.setattr(phase, "estimate_period", fake)
-        return demo.resolve_period(self.closed_cycle())
+        return steady.resolve_period(self.closed_cycle())
 
     def test_many_cycles_at_low_confidence_are_the_period_with_a_note(self, monkeypatch) -> None:
         from pdmp_cli.core.rhythm.phase import PeriodEstimate

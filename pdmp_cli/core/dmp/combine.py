@@ -72,8 +72,9 @@ class Combined:
 
 def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
     """A demonstration's part to use, its period, and the notes: fit's rules
-    (:func:`~pdmp_cli.core.dmp.demo.period_and_part`; one closed cycle is a cycle, as alone)."""
-    from pdmp_cli.core.dmp.demo import period_and_part
+    (:func:`~pdmp_cli.core.rhythm.steady.period_and_part`; one closed cycle is a cycle, as
+    alone)."""
+    from pdmp_cli.core.rhythm.steady import period_and_part
 
     part, note, choice = period_and_part(demo, period, segment=segment)
     notes = [] if note is None else [note]
