@@ -1,0 +1,1 @@
+"""SPD matrices: the affine-invariant geometry of stiffness and damping profiles."""
