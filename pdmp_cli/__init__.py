@@ -55,7 +55,7 @@ _EXPORTS = {
     "OnlineLearning": "pdmp_cli.core.dmp.stepping",
     "PeriodicQuaternionDmp": "pdmp_cli.core.dmp.quaternion_dmp",
     "PhaseStepping": "pdmp_cli.core.dmp.stepping",
-    "FollowState": "pdmp_cli.core.online.follow",
+    "FollowState": "pdmp_cli.core.online.playback",
     "Follower": "pdmp_cli.core.online.follow",
     "InputError": "pdmp_cli.core.errors",
     "ModelFormatError": "pdmp_cli.core.errors",
@@ -93,7 +93,8 @@ if TYPE_CHECKING:
     from pdmp_cli.core.methods.qp import QpDmp
     from pdmp_cli.core.methods.rmp import RmpDmp
     from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
-    from pdmp_cli.core.online.follow import Follower, FollowState
+    from pdmp_cli.core.online.follow import Follower
+    from pdmp_cli.core.online.playback import FollowState
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

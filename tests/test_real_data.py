@@ -392,7 +392,7 @@ def test_real_recordings_are_followed_continuously(real_data: Path, rel: str, op
     1.5x the model's largest at the highest frequency followed, q and omega agreeing on every
     row, unit norm) and its lock state is the truth of the match."""
     import pdmp_cli as pdmp
-    from pdmp_cli.core.online.follow import FREQUENCY_RANGE
+    from pdmp_cli.core.online.tuning import FREQUENCY_RANGE
 
     demo = pdmp.read_trajectory(real_data / rel, **options)
     model = pdmp.fit(demo, method="qp")

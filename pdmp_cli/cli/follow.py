@@ -37,7 +37,7 @@ from pdmp_cli.core.options import FIT_OPTIONS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
 
 ON_STOP = ("hold", "continue")
-"""``--on-stop``'s choices: :data:`pdmp_cli.core.online.follow.ON_STOP` (kept here so that
+"""``--on-stop``'s choices: :data:`pdmp_cli.core.online.tuning.ON_STOP` (kept here so that
 ``--help`` loads no numerical library; a test holds the two equal)."""
 
 FOLLOW_OPTIONS = (
@@ -482,7 +482,7 @@ def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
     import math
 
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.online.follow import MAX_STEP_S, NORM_TOLERANCE
+    from pdmp_cli.core.online.tuning import MAX_STEP_S, NORM_TOLERANCE
     from pdmp_cli.io.linestream import seconds_between
     from pdmp_cli.io.tabular import likely_unit
 

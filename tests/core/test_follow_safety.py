@@ -13,7 +13,8 @@ import pytest
 from pdmp_cli import synthetic
 from pdmp_cli.core.methods.qp import QpDmp
 from pdmp_cli.core.methods.rmp import RmpDmp
-from pdmp_cli.core.online.follow import FREQUENCY_RANGE, Follower
+from pdmp_cli.core.online.follow import Follower
+from pdmp_cli.core.online.tuning import FREQUENCY_RANGE
 from pdmp_cli.core.rotations import quaternion as quat
 
 RATE = 100.0

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -40,154 +40,45 @@ from pdmp_cli.core.dmp.quaternion_dmp import PeriodicQuaternionDmp
 from pdmp_cli.core.dmp.stepping import PhaseStepping
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.methods import METHODS, ORIENTATION
+from pdmp_cli.core.online.lock import LockTracking
+from pdmp_cli.core.online.playback import FollowState, Playback
+from pdmp_cli.core.online.tuning import (
+    BLEND_MIN_CYCLES,
+    BLEND_SPEED,
+    DRIVE_GAIN,
+    FORCING_TABLE,
+    FREQUENCY_RANGE,
+    GLOBAL_EVERY,
+    LOCK_GAIN,
+    LOCK_R2,
+    LOCK_RESIDUAL,
+    LOCK_SAMPLES,
+    LOCK_STEADY,
+    LOOP_GAIN,
+    MAX_GAP_CYCLES,
+    MAX_STEP_S,
+    MIN_ROWS_PER_PERIOD,
+    NORM_TOLERANCE,
+    ON_STOP,
+    PLAY_SUBSTEPS,
+    RATE_ROWS,
+    SLEW,
+    START_CYCLES,
+    START_RESIDUAL,
+    STIFFNESS_TABLE,
+    STILL,
+    TREND_PHASE,
+    TREND_SCATTER,
+    TWO_PI,
+    UPDATES_PER_CYCLE,
+    USE_R2,
+    phase_step_for,
+)
 from pdmp_cli.core.rhythm.cycle_match import CycleMatch, CycleMatcher
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.rotations import scalar
 
 __all__ = ["ON_STOP", "FollowState", "Follower"]
-
-TWO_PI = 2.0 * math.pi
-
-ON_STOP = ("hold", "continue")
-"""What the output does when the input stops moving: come to rest, or keep the last rhythm."""
-
-FORCING_TABLE = 16384
-"""Phase samples per cycle of the forcing table a follower interpolates."""
-
-STIFFNESS_TABLE = 4096
-"""Phase samples per cycle of a carried stiffness profile's limit cycle (tangent coordinates,
-linearly interpolated: within ~1e-6, affine-invariant, of the cycle for the sample profile)."""
-
-PHASE_STEP = 0.02
-"""Largest DMP integration step in phase (rad): ``sqrt(alpha_z beta_z) * 0.02 = 0.48`` at the
-defaults, where classical Runge-Kutta is accurate to ~1e-6 of the step's motion."""
-
-STIFF_STEP = 0.48
-"""... and in general ``STIFF_STEP / sqrt(alpha_z beta_z)`` (stiffer gains, shorter steps)."""
-
-
-def phase_step_for(hp: dict) -> float:
-    """The DMP's largest integration step in phase (rad) for its gains ``hp``."""
-    stiff = math.sqrt(max(float(hp["alpha_z"]) * float(hp["beta_z"]), 1e-300))
-    return min(PHASE_STEP, STIFF_STEP / stiff)
-
-
-MAX_GAP_CYCLES = 4.0
-"""A phase advance longer than this many cycles is stepped as this many cycles plus the
-remainder: the DMP is on its limit cycle, so whole cycles change nothing."""
-
-FREQUENCY_RANGE = (0.25, 4.0)
-"""The estimate and the played rate are held within this range of multiples of the model's
-frequency (the played rate may also slow to 0)."""
-
-UPDATES_PER_CYCLE = 16
-"""Estimates per cycle of the rhythm (at most one per input row)."""
-
-GLOBAL_EVERY = 8
-"""Every this many estimates, all frequencies are searched again (else five around the last)."""
-
-PLAY_SUBSTEPS = 64
-"""Integration substeps of the played phase per cycle (rows further apart are split)."""
-
-LOOP_GAIN = 3.0 / math.pi
-"""Phase correction rate per radian of phase error, in units of the rhythm's Omega: a time
-constant of a sixth of a cycle."""
-
-SLEW = 0.5
-"""Largest change of the played rate per second, in units of ``Omega^2``: from rest to a rhythm
-(or back) in ``2 / Omega`` s, a third of a cycle."""
-
-BLEND_MIN_CYCLES = 0.5
-"""The start's blend from the input to the model's cycle lasts at least this many model periods."""
-
-BLEND_SPEED = 0.5
-"""... and adds at most this share of the model's largest angular speed."""
-
-USE_R2 = 0.7
-DRIVE_GAIN = (0.1, 10.0)
-"""A whole-cycle estimate drives the phase when it explains this share of the input's motion,
-the input's amplitude within this range of the model's (a model fitted to cycles that spread has
-a mean cycle several times smaller than each of them)."""
-
-START_CYCLES = 1.25
-"""Start-up estimates are tried until the input has lasted this many model periods."""
-
-START_RESIDUAL = 0.3
-"""A start-up estimate drives the phase when its residual is below this share of the model's
-spread."""
-
-LOCK_R2 = 0.9
-LOCK_GAIN = (0.5, 2.0)
-LOCK_RESIDUAL = 0.35
-LOCK_SAMPLES = 8.0
-LOCK_STEADY = 0.05
-LOCK_PHASE = 0.15
-"""``locked`` needs: R^2, amplitude gain, residual (share of the model's spread), samples per
-cycle, the last half cycle's frequency estimates within this share of their straight line,
-played phase within this of the estimate (rad; the played rate then differs from the estimate by
-at most ``LOOP_GAIN`` times it)."""
-
-LOCK_AFTER = 0.25
-"""``locked`` is gained once every condition has held for this many cycles, and lost at once."""
-
-LOCK_MISFIT = 0.5
-MISFIT_CYCLES = 0.125
-MISFIT_SAMPLES = 256
-"""... and the input's RMS misfit to the model at the estimated phase, over about this many
-cycles (relative to the model's spread at the window's gain, sampled at most ``MISFIT_SAMPLES``
-times a cycle), below ``LOCK_MISFIT``."""
-
-STILL = 0.05
-"""The input is still when its spread over half a period is below this share of the model's (or
-half the model's own least spread over half a period, if that is smaller)."""
-
-MAX_STEP_S = 1e6
-"""Longest time between two rows (s, 11.6 days): a later stamp is a bad row, not a gap."""
-
-TREND_PHASE = 1.0 / 12.0
-"""A window's phase lags its end by this times ``dOmega/dt W^2`` on a steadily changing rhythm."""
-
-TREND_SCATTER = 0.01
-"""The trend is used while the last cycle's frequency estimates lie within this share of a
-straight line (a settling estimate is not a drift)."""
-
-LEAD_SLEW = 0.5
-"""The lead's phase offset changes at most at this share of the rhythm's rate."""
-
-RATE_ROWS = 16
-MIN_ROWS_PER_PERIOD = 4
-"""The median step of the first ``RATE_ROWS`` rows must give at least this many rows per model
-period: slower, the model's cycle cannot be followed (refused)."""
-
-NORM_TOLERANCE = 0.01
-"""An input quaternion whose norm is farther than this from 1 is refused."""
-
-
-@dataclass(slots=True)
-class FollowState:
-    """A follower's output for one input row.
-
-    Attributes
-    ----------
-    t_s : float, the input's time (seconds)
-    phase : float, the model's phase being played, rad in [0, 2 pi)
-    frequency_hz : float, the rate the phase is played at (cycles per second; 0 at rest)
-    q_wxyz : ndarray, shape (4,), unit quaternion w x y z
-    omega : ndarray, shape (3,), world-frame angular velocity, rad/s
-    p_xyz : ndarray, shape (3,), metres, or None for an orientation model
-    locked : bool, whether the output is in step with an input that matches the model
-    stiffness : ndarray, shape (n, n), or None: the stiffness profile the model carries, on its
-        limit cycle at ``phase`` (see :data:`STIFFNESS_TABLE`)
-    """
-
-    t_s: float
-    phase: float
-    frequency_hz: float
-    q_wxyz: np.ndarray
-    omega: np.ndarray
-    p_xyz: np.ndarray | None
-    locked: bool
-    stiffness: np.ndarray | None = None
 
 
 def _followable() -> str:
@@ -197,7 +88,7 @@ def _followable() -> str:
     )
 
 
-class Follower:
+class Follower(Playback, LockTracking):
     """Drive a fitted model from a live orientation signal.
 
     Parameters
@@ -600,183 +491,6 @@ class Follower:
     def stopped(self) -> bool:
         """Whether the input has been still for half a period."""
         return self._stopped
-
-    def _track_lock(self, t: float) -> None:
-        est = self._est
-        locked = False
-        if self._matching and not self._stopped:
-            age = (t - self.t0_s) - est.t_end
-            psi = est.psi + est.omega * age
-            phase_error = abs((psi - self._psi + math.pi) % TWO_PI - math.pi)
-            # The input now against the model at the estimated phase (the window's centre and
-            # gain): a sample leaving the rhythm shows here before the window's fit sees it.
-            self._since_misfit += self._dt
-            if self._since_misfit * est.omega >= TWO_PI / MISFIT_SAMPLES:
-                d = self.matcher.deviation_at(psi)
-                c, g, z = est.centre, est.gain, self._z
-                miss = (
-                    (z[0] - c[0] - g * d[0]) ** 2
-                    + (z[1] - c[1] - g * d[1]) ** 2
-                    + (z[2] - c[2] - g * d[2]) ** 2
-                ) / (g * self.matcher.sigma) ** 2
-                a = min(1.0, self._since_misfit * est.omega / (TWO_PI * MISFIT_CYCLES))
-                self._misfit += a * (miss - self._misfit)
-                self._since_misfit = 0.0
-            holds = (
-                age <= 0.125 * TWO_PI / est.omega
-                and phase_error <= LOCK_PHASE
-                and t - self._blend_t0 >= self._blend_s
-                and self._misfit <= LOCK_MISFIT**2
-            )
-            if not holds:
-                self._holds_since = None
-            elif self._holds_since is None:
-                self._holds_since = t
-            # Gained once it has held for LOCK_AFTER of a cycle (no flicker), lost at once.
-            locked = holds and (
-                self.locked or (t - self._holds_since) * est.omega >= TWO_PI * LOCK_AFTER
-            )
-        else:
-            self._misfit = LOCK_MISFIT**2  # earned again from here
-            self._holds_since = None
-        if locked:
-            self.locked_rows += 1
-            if not self.locked:
-                self.locked_since_s = t
-                if self.first_locked_s is None:
-                    self.first_locked_s = t
-                self.lock_spans += 1
-        elif self.locked:
-            self.last_unlocked_s = t
-            self.locked_since_s = None
-        self.locked = locked
-
-    def _steady(self, est: CycleMatch) -> bool:
-        rates = self._rates
-        half = 0.5 * TWO_PI / est.omega
-        if len(rates) < 4 or rates[-1][0] - rates[0][0] < 0.9 * half:
-            return False
-        recent = [(t, w) for t, w in rates if t >= rates[-1][0] - half]
-        if len(recent) < 3:
-            return False
-        # Steady: the estimates lie near their straight line (a drifting rhythm is steady, a
-        # jumping one is not).
-        ts = np.array([r[0] for r in recent])
-        ws = np.array([r[1] for r in recent])
-        ts -= ts.mean()
-        slope = float(ts @ (ws - ws.mean()) / max(float(ts @ ts), 1e-300))
-        scatter = np.abs(ws - ws.mean() - slope * ts)
-        return float(scatter.max()) <= LOCK_STEADY * est.omega
-
-    # -- the DMP ----------------------------------------------------------------------------------
-    def _step_dmp(self, start: float, advance: float) -> None:
-        """Step the DMP in phase from ``start`` by ``advance`` rad (>= 0)."""
-        if not advance > 0.0:
-            return
-        limit = TWO_PI * MAX_GAP_CYCLES
-        end = start + advance
-        if advance > limit:
-            advance = limit + (advance - limit) % TWO_PI
-        n = max(1, math.ceil(advance / self._phase_step))
-        first = (end - advance) % TWO_PI
-        if self._stepper is not None:
-            self._stepper(first, advance / (2 * n), n, advance / n)
-            self._state = self._state_array.tolist()
-            return
-        self._state = self.model.phase_step(
-            self._state, self._forcing(first, advance / (2 * n), 2 * n + 1), advance / n
-        )
-
-    def _forcing(self, first: float, spacing: float, count: int) -> list[list[float]]:
-        """The model's forcing at ``count`` phases from ``first``, ``spacing`` apart, linearly
-        interpolated in its table."""
-        table, d, scale = self._table, self._table_width, self._table_scale
-        rows = []
-        for j in range(count):
-            x = ((first + j * spacing) % TWO_PI) * scale
-            i = int(x)
-            a = x - i
-            lo = i * d
-            rows.append([table[lo + c] + a * (table[lo + d + c] - table[lo + c]) for c in range(d)])
-        return rows
-
-    # -- output -----------------------------------------------------------------------------------
-    def _output(self, t_s: float) -> FollowState:
-        rate = self._rate
-        phase = self._psi
-        q, omega, p = self.model.phase_output(self._state, rate)
-        if not math.isfinite(float(q @ q) + float(omega @ omega)):
-            raise InputError(
-                f"t = {t_s!r} s: the model's integration diverged (alpha_z "
-                f"{self.model.hp_['alpha_z']:g}); the rows before this one were written"
-            )
-        if self.lead_s > 0.0:
-            # The lead's phase offset moves towards rate * lead at most LEAD_SLEW times the
-            # rhythm's own rate, so a change of speed never throws the output ahead at once.
-            dt = self._dt
-            target = rate * self.lead_s
-            room = LEAD_SLEW * max(rate, self._keep) * dt
-            change = min(max(target - self._lead, -room), room) if dt > 0.0 else 0.0
-            if self.rows <= 1:
-                change = target - self._lead  # the first row starts at its lead
-            self._lead += change
-            lead_rate = change / dt if dt > 0.0 else 0.0
-            ahead = phase + self._lead
-            now_q, _, now_p = self._cycle_at(phase)
-            then_q, then_w, then_p = self._cycle_at(ahead)
-            offset = quat.multiply(q, quat.conjugate(now_q))  # the state's offset to the cycle
-            q = quat.multiply(offset, then_q)
-            omega = quat.rotate_vectors(offset, (rate + lead_rate) * then_w)
-            if p is not None and now_p is not None and then_p is not None:
-                p = p + then_p - now_p
-            phase = ahead
-        s = (t_s - self._blend_t0) / self._blend_s
-        if s < 1.0:
-            b = 1.0 - s * s * (3.0 - 2.0 * s)
-            db = -6.0 * s * (1.0 - s) / self._blend_s
-            r = self._blend
-            y = (b * r[0], b * r[1], b * r[2])
-            turn = np.array(scalar.exp_times(y, (1.0, 0.0, 0.0, 0.0)))
-            q = quat.multiply(turn, q)
-            omega = np.array(
-                scalar.tangent_angular_velocity(y, (db * r[0], db * r[1], db * r[2]))
-            ) + quat.rotate_vectors(turn, omega)
-        return FollowState(
-            t_s=t_s,
-            phase=phase % TWO_PI,
-            frequency_hz=rate / TWO_PI,
-            q_wxyz=q,
-            omega=omega,
-            p_xyz=p,
-            locked=self.locked,
-            stiffness=None if self._stiffness_xi is None else self._stiffness_at(phase),
-        )
-
-    def _stiffness_at(self, phase: float) -> np.ndarray:
-        """The carried stiffness on its limit cycle at ``phase`` (n, n)."""
-        from pdmp_cli.core.methods.spd import exp_at
-
-        x = (phase % TWO_PI) / TWO_PI * STIFFNESS_TABLE
-        j = min(int(x), STIFFNESS_TABLE - 1)
-        a = x - j
-        xi = (1.0 - a) * self._stiffness_xi[j] + a * self._stiffness_xi[j + 1]
-        return exp_at(self._stiffness_root, xi[None])[0]
-
-    def _cycle_at(self, phase: float) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """The model's cycle at ``phase``: q (4,), angular velocity per radian (3,), p (3,)."""
-        m = len(self._cycle_q)
-        x = (phase % TWO_PI) / TWO_PI * m
-        j = int(x) % m
-        j1 = (j + 1) % m
-        a = x - int(x)
-        q0, q1 = self._cycle_q[j], self._cycle_q[j1]
-        q1 = q1 if float(q0 @ q1) >= 0.0 else -q1
-        q = quat.normalize((1.0 - a) * q0 + a * q1)
-        w = (1.0 - a) * self._cycle_w[j] + a * self._cycle_w[j1]
-        p = None
-        if self._cycle_p is not None:
-            p = (1.0 - a) * self._cycle_p[j] + a * self._cycle_p[j1]
-        return q, w, p
 
 
 def _least_half_spread(zeta: np.ndarray) -> float:

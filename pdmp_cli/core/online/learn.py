@@ -39,13 +39,8 @@ from pdmp_cli.core.dmp.demo import FitReport
 from pdmp_cli.core.dmp.regression import RecursiveLeastSquares
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS, method_spec
-from pdmp_cli.core.online.follow import (
-    FREQUENCY_RANGE,
-    MAX_GAP_CYCLES,
-    RATE_ROWS,
-    FollowState,
-    phase_step_for,
-)
+from pdmp_cli.core.online.playback import FollowState
+from pdmp_cli.core.online.tuning import FREQUENCY_RANGE, MAX_GAP_CYCLES, RATE_ROWS, phase_step_for
 from pdmp_cli.core.rhythm.phase import AdaptiveOscillator
 from pdmp_cli.core.rotations import quaternion as quat
 

@@ -9,10 +9,8 @@ import numpy as np
 
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.methods import DEFAULT_METHOD
-from pdmp_cli.core.online.follow import (
-    FollowState,
-)
 from pdmp_cli.core.online.learn import OnlineLearner
+from pdmp_cli.core.online.playback import FollowState
 from pdmp_cli.core.rotations import quaternion as quat
 
 FIND_SECONDS = 120.0
