@@ -46,3 +46,11 @@ def test_every_command_function_is_under_80_lines() -> None:
             if isinstance(node, ast.FunctionDef) and node.name.endswith("_command"):
                 length = node.end_lineno - node.lineno + 1
                 assert length <= 80, f"{path.name}: {node.name} is {length} lines"
+
+
+def test_no_module_is_over_600_lines() -> None:
+    """Small modules with names that say what they hold: a module that grows past 600 lines
+    holds two jobs."""
+    for path in (REPO / "pdmp_cli").rglob("*.py"):
+        lines = len(path.read_text().splitlines())
+        assert lines <= 600, f"{path.relative_to(REPO)} has {lines} lines"
