@@ -197,7 +197,7 @@ def fit(
     if stiffness is not None and not isinstance(stiffness, SpdDemo):
         raise InputError(
             f"{option('stiffness')}: expected an SpdDemo (times and matrices, e.g. "
-            f"pdmp_cli.io.spd_table.read_spd), got {type(stiffness).__name__}"
+            f"pdmp_cli.read_spd_profile), got {type(stiffness).__name__}"
         )
     if isinstance(demo, list):
         given = [_as_demo(d) for d in demo]
@@ -265,7 +265,7 @@ def _fit_profile(estimator, profiles: list, *, period, phase):
     if not all(isinstance(d, SpdDemo) for d in profiles):
         raise InputError(
             f"{option('method', method)} fits SPD profiles (SpdDemo: times and matrices, e.g. "
-            "from pdmp_cli.io.spd_table.read_spd), not orientation trajectories"
+            "from pdmp_cli.read_spd_profile), not orientation trajectories"
         )
     if phase == "oscillator":
         if len(profiles) > 1:

@@ -70,7 +70,13 @@ def _with_learn(p: Param, **changes) -> Param:
 
 
 LEARN_OPTIONS = (
-    _with_learn(FIT_OPTIONS[0], choices=("rmp", "qp")),  # --method
+    _with_learn(  # --method: the methods learned row by row
+        FIT_OPTIONS[0],
+        choices=("rmp", "qp"),
+        help="With --learn: formulation: "
+        + "; ".join(f"{m.name} ({m.summary})" for m in METHODS.values() if m.name in ("rmp", "qp"))
+        + ".",
+    ),
     _with_learn(
         next(p for p in OSCILLATOR_OPTIONS if p.name == "period"),
         auto="estimated from the first cycles",

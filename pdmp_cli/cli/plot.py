@@ -53,7 +53,9 @@ ModelOption = Annotated[
 ]
 Cycles = Annotated[
     float | None,
-    typer.Option(help="Cycles generated from a model (default: the demo's span, else 2).", min=0.0),
+    typer.Option(
+        help="Cycles generated from a model, more than 0 (default: the demo's span, else 2)."
+    ),
 ]
 Stiffness = Annotated[
     bool,

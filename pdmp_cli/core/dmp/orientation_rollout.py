@@ -286,7 +286,9 @@ class OrientationRollouts:
         ----------
         starts_q : ndarray, shape (R, 4), w x y z, unit
         starts_p : ndarray, shape (R, 3), or None
-        Other parameters as for :meth:`rollout`; each start velocity is the phase-0 velocity.
+        The length is ``n_samples`` samples ``dt`` s apart (:meth:`samples_for` turns cycles or
+        a duration and a rate into these); ``frequency_scale``, ``amplitude`` and ``goal`` as
+        for :meth:`rollout`; each start velocity is the phase-0 velocity.
         """
         spec = self._request(n_samples, dt, None, None, None, frequency_scale, amplitude)
         starts_q = validate.quaternion_rows(starts_q, "starts")

@@ -12,6 +12,7 @@ and, where it can, ``_rollout_batch``.
 from __future__ import annotations
 
 import hashlib
+import math
 from abc import abstractmethod
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -265,11 +266,13 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
         stiffness = 2.0 * np.pi / period * np.sqrt(self.hp_["alpha_z"] * self.hp_["beta_z"])
         if limit is not None and stiffness * dt / substeps > limit:
             min_rate = stiffness / (limit * substeps)
+            needed = math.ceil(stiffness * dt / limit)
             raise InputError(
                 f"rate too low for the stiffness: {1 / dt:.6g} Hz with {substeps} substep(s) "
                 f"gives Omega sqrt(alpha_z beta_z) h = {stiffness * dt / substeps:.3g} > {limit} "
                 f"({self.hp_['integrator']} is unstable there); use "
-                f"{option('rate', float(f'{min_rate:.6g}'))} or more"
+                f"{option('rate', float(f'{min_rate:.6g}'))} or more to generate, or fit with "
+                f"{option('substeps', needed)} or more (or without it: the rule picks enough)"
             )
         return substeps
 
