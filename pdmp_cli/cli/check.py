@@ -102,6 +102,10 @@ def _check_spd(source: str, tol: float) -> None:
     from pdmp_cli.io.spd_table import read_matrices
 
     table = read_matrices(source)
+    if len(table.k) == 0:
+        from pdmp_cli.core.errors import InputError
+
+        raise InputError(f"{table.name}: no samples to check (a header only)")
     n = table.k.shape[-1]
     checker = _spd_checker(tol)
     checker.feed(table.k, t=table.t_s, asymmetry=table.asymmetry, eigenvalues=table.eigenvalues)

@@ -25,6 +25,9 @@ from pdmp_cli.core.schema import Param
 MIN_BYTES_PER_ROW = 60
 """Fewest bytes a generated row takes in any output format (for the free-space check)."""
 
+SPD_BYTES_PER_COLUMN = 8
+"""Fewest bytes a column of a generated SPD row takes (a comma and at least 7 characters)."""
+
 GENERATE_OPTIONS = (
     CYCLES,
     DURATION,
@@ -329,7 +332,8 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
     start_k = None
     if start is not None:
         start_k = from_upper(parse_floats(start, mandel_size(size), "--start"), size)
-    output.refuse_if_it_cannot_fit(output_path, n * MIN_BYTES_PER_ROW)
+    columns = 1 + mandel_size(size) + size  # t, the upper triangle, the eigenvalues
+    output.refuse_if_it_cannot_fit(output_path, n * columns * SPD_BYTES_PER_COLUMN)
     progress = output.Progress("generating")
     pieces = est.rollout_stream(
         n_samples=n,

@@ -234,11 +234,18 @@ def _plot_spd(
 def _spd_demo_series(demo: str, origin: float = 0.0):
     """An SPD demonstration to draw, from ``origin`` (s from its first row, the model's phase
     0) on."""
+    import numpy as np
+
+    from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.spd_plot import MatrixSeries
     from pdmp_cli.io.spd_table import read_spd
 
     profile, _ = read_spd(demo)
     keep = profile.t_s >= origin - 1e-9
+    if np.count_nonzero(keep) < 2:
+        raise InputError(
+            f"{demo}: expected at least 2 samples to draw, got {np.count_nonzero(keep)}"
+        )
     return MatrixSeries("demonstration", profile.t_s[keep] - origin, profile.k[keep])
 
 
@@ -257,6 +264,11 @@ def _draw_spd_model(name, est, demo_series, cycles, output_path: str, label: str
     if len(roll.t_s) < 2:
         raise InputError(f"{name}: expected at least 2 samples to plot, got {len(roll.t_s)}")
     n = est.mean_.shape[0]
+    if demo_series is not None and demo_series.k.shape[-1] != n:
+        m = demo_series.k.shape[-1]
+        raise InputError(
+            f"the demonstration holds {m} x {m} matrices; {name} is a model of {n} x {n} ones"
+        )
     repro = MatrixSeries(label, roll.t_s, roll.k)
     title = f"{name}: {label} {n} x {n}, period {est.period_:.4g} s"
     _save_spd(spd_figure(repro, demo_series, period_s=est.period_, title=title), repro, output_path)

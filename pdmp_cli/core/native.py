@@ -48,6 +48,8 @@ def _check(name: str, a: np.ndarray, *shape: int | None, rows: bool = False) -> 
     )
     if ok and a.ndim and a.shape[-1] > 1 and a.strides[-1] != 8:
         ok = False
+    if ok and a.ndim == 2 and a.strides[0] % 8:  # rows must start on a whole double
+        ok = False
     if not ok:
         want = " x ".join("n" if w is None else str(w) for w in shape)
         got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
@@ -368,8 +370,8 @@ class Kernels:
         _check("slerp", t, None)
         _check("slerp", q, len(t), 4)
         _check("slerp", t_new, None)
-        if len(t) < 1:
-            raise ValueError("slerp: expected at least one sample to resample")
+        if len(t) < 2:
+            raise ValueError("slerp: expected at least two samples to resample between")
         out = np.empty((len(t_new), 4))
 
         def part(s: int, e: int) -> None:

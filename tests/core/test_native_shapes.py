@@ -12,6 +12,7 @@ from pdmp_cli.core import native
 pytestmark = pytest.mark.kernels
 
 Q = np.tile([1.0, 0.0, 0.0, 0.0], (5, 1))
+ODD = np.zeros(5, dtype=[("q", "f8", 4), ("flag", "u1")])["q"]  # rows 33 bytes apart
 
 
 def fast() -> native.Kernels:
@@ -31,6 +32,11 @@ CASES = [
     ("quat_exp", lambda k: k.quat_exp(np.zeros((5, 3)), mu=np.ones(3))),
     ("slerp", lambda k: k.slerp(np.arange(5.0), Q[:4], np.arange(3.0))),
     ("slerp", lambda k: k.slerp(np.arange(0.0), Q[:0], np.arange(3.0))),
+    ("slerp", lambda k: k.slerp(np.zeros(1), Q[:1], np.arange(3.0))),
+    ("quat_multiply", lambda k: k.quat_multiply(ODD, Q[0])),
+    ("geodesic", lambda k: k.geodesic(ODD, Q[0])),
+    ("quat_log", lambda k: k.quat_log(ODD)),
+    ("karcher_steps", lambda k: k.karcher_steps(ODD, Q[0], True, 1e-12, 10)),
     ("fourier_design", lambda k: k.fourier_design(np.zeros((3, 2)), 4)),
     ("fourier_design", lambda k: k.fourier_design(np.zeros(3), -1)),
     ("karcher_steps", lambda k: k.karcher_steps(Q[:, :3], Q[0], True, 1e-12, 10)),

@@ -165,6 +165,10 @@ class SpdDmp(Estimator):
         phase 0 is the first sample's (``zero_phase``) or the phase 0 of ``phase`` itself (a
         profile carried on another model's phase).
         """
+        if period is not None:
+            from pdmp_cli.core.options import PERIOD
+
+            period = PERIOD.check(period)  # a ParameterError names the period and its bounds
         demos = [demo] if isinstance(demo, SpdDemo) else list(demo)
         if not demos:
             raise InputError("expected at least one demonstration")
@@ -237,6 +241,12 @@ class SpdDmp(Estimator):
             )
             self.inputs_ = [(d.source, _digest(d), len(d.t_s)) for d in demos]
         per_cycle = period / step
+        span = max(float(t[-1] - t[0]) + s for t, s in zip(times, steps, strict=True))
+        if phase is None and period > span * (1.0 + 1e-9):
+            raise InputError(
+                f"period: {period:.6g} s is longer than the profile ({span:.6g} s with one step): "
+                "its samples would not cover one cycle; give the period of the rhythm it holds"
+            )
         if per_cycle < 16:
             raise InputError(
                 f"period: expected at least 16 samples per cycle, got {per_cycle:.3g} "
