@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from pdmp_cli.core import native, stats
+from pdmp_cli.core import stats
 from pdmp_cli.core.dmp import periodic_dmp
 from pdmp_cli.core.dmp.demo import FitReport, smoothed_cycle
 from pdmp_cli.core.dmp.estimator import Estimator
@@ -44,6 +44,7 @@ from pdmp_cli.core.spd.geometry import (
     log_at,
     logm,
     mandel_size,
+    matrices_at,
     matrix_size,
     sqrtm,
     to_mandel,
@@ -416,7 +417,7 @@ class SpdDmp(Estimator):
             if len(y) > count:
                 y0, z0 = y[count].copy(), z[count].copy()
                 y, z = y[:count], z[:count]
-            k, eigenvalues = _output(self.root_, y)
+            k, eigenvalues = matrices_at(self.root_, y)
             yield SpdRollout(
                 t_s=(done + np.arange(count)) * dt,
                 k=k,
@@ -461,22 +462,6 @@ class SpdDmp(Estimator):
             )
         )
         return pieces[0]
-
-
-def _output(root: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Matrices ``exp_at(root, xi)`` and their eigenvalues, ascending: by the compiled Jacobi
-    kernel when there is one (the same to 1e-14 relative; about 5 times faster for 3 x 3)."""
-    fast = native.kernels()
-    if fast is not None:
-        # The kernel's Jacobi sweeps square the entries: at 1e-160 and below the squares
-        # underflow to 0 and read as converged. K scales as root^2, so it runs at unit scale.
-        c = float(np.max(np.abs(root)))
-        if not 1e-50 < c < 1e50:
-            k, lam = fast.spd_output(xi, root / c)
-            return k * (c * c), lam * (c * c)
-        return fast.spd_output(xi, root)
-    k = exp_at(root, xi)
-    return k, np.linalg.eigvalsh(k)
 
 
 def _period(t: np.ndarray, xi: np.ndarray, step: float):
