@@ -15,6 +15,21 @@ method: rmp
 # cycles, or one closed cycle.
 period: null
 
+# Phase of each sample: 2 pi t / period, or the adaptive oscillator's (for a demonstration whose
+# speed drifts). One of time, oscillator.
+phase: time
+
+# auto: fit the steady rhythmic part of a recording with a still or non-rhythmic head or tail (a
+# note names it); all: every sample. One of auto, all.
+segment: auto
+
+# Fit a demonstration pdmp would refuse as beyond the methods' reach (e.g. full revolutions), with
+# a warning. True or false.
+force: false
+
+# Learn the positions of a pose demonstration too (a model of the pose). True or false.
+position: true
+
 # Damping gain alpha_z of the transformation system. A number in (0, 10000].
 alpha_z: 48.0
 

@@ -29,6 +29,7 @@ from pdmp_cli.core.trajectory import Trajectory, as_trajectory
 if TYPE_CHECKING:
     from pdmp_cli.core.dmp.estimator import Estimator
     from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
+    from pdmp_cli.core.options import FitOptions
 
 __all__ = ["fit", "load_model", "methods", "read_spd_profile", "read_trajectory", "save_model"]
 
@@ -111,13 +112,9 @@ def fit(
     demo: SpdDemo | list[SpdDemo],
     *,
     method: str = ...,
-    period: float | None = ...,
-    phase: Literal["time", "oscillator"] = ...,
-    force: bool = ...,
-    position: bool = ...,
-    segment: Literal["auto", "all"] = ...,
+    options: FitOptions | None = ...,
     stiffness: None = ...,
-    **hyperparameters: Any,
+    **settings: Any,
 ) -> SpdDmp: ...
 
 
@@ -126,13 +123,9 @@ def fit(
     demo: Demo | list[Demo],
     *,
     method: str = ...,
-    period: float | None = ...,
-    phase: Literal["time", "oscillator"] = ...,
-    force: bool = ...,
-    position: bool = ...,
-    segment: Literal["auto", "all"] = ...,
+    options: FitOptions | None = ...,
     stiffness: SpdDemo | None = ...,
-    **hyperparameters: Any,
+    **settings: Any,
 ) -> PeriodicQuaternionDmp: ...
 
 
@@ -140,13 +133,9 @@ def fit(
     demo: Demo | list[Demo] | SpdDemo | list[SpdDemo],
     *,
     method: str = DEFAULT_METHOD,
-    period: float | None = None,
-    phase: Literal["time", "oscillator"] = "time",
-    force: bool = False,
-    position: bool = True,
-    segment: Literal["auto", "all"] = "auto",
+    options: FitOptions | None = None,
     stiffness: SpdDemo | None = None,
-    **hyperparameters: Any,
+    **settings: Any,
 ) -> PeriodicQuaternionDmp | SpdDmp:
     """Learn a periodic DMP from a demonstration, as ``pdmp fit`` does.
 
@@ -157,21 +146,27 @@ def fit(
         demonstrations of one task, each with its own period (or ``period``) and steady part,
         phase-aligned to the first and fitted as one cycle
         (:func:`~pdmp_cli.core.dmp.combine.combine_demonstrations`; periods more than 5 % apart are
-        refused); the model's provenance lists every input
-    method : a name of :data:`pdmp_cli.core.methods.METHODS` (``"rmp"``, ``"qp"``)
-    period : seconds; ``None`` estimates it from several cycles, or takes a closed
-        demonstration as one cycle (the fit's notes say which)
-    phase : ``"oscillator"`` fits each sample at the adaptive oscillator's phase (a
-        demonstration whose speed drifts); the model replays at the frequency it settled on
-    force : fit a demonstration beyond the methods' reach anyway (with a note)
-    position : also learn the positions of a pose demonstration
-    segment : ``"auto"`` fits only the steady rhythmic part of a multi-cycle recording with a
-        clear non-rhythmic head or tail (a note names the window); ``"all"`` fits every sample
+        refused); the model's provenance lists every input. An
+        :class:`~pdmp_cli.core.methods.spd.SpdDemo` (or a list) for ``method="spd"``.
+    method : a name of :data:`pdmp_cli.core.methods.METHODS` (``"rmp"``, ``"qp"``, ``"spd"``)
+    options : a :class:`~pdmp_cli.core.options.FitOptions`; the keywords below override it
     stiffness : a :class:`~pdmp_cli.core.methods.spd.SpdDemo` recorded with one demonstration (times
         in its recording time), learned on the motion's phase and carried by the model
         (``.stiffness_``; rollouts gain ``.stiffness``)
-    **hyperparameters : the method's options (``n_basis=80``, ``alpha_z=48``, ...), as in
-        ``configs/default.yaml``
+    **settings : the fit options of :data:`~pdmp_cli.core.options.FIT_OPTIONS` by name, and
+        the method's hyperparameters (``n_basis=80``, ``alpha_z=48``, ...), as in
+        ``configs/default.yaml``. The fit options:
+
+        - ``period``: seconds; ``None`` estimates it from several cycles, or takes a closed
+          demonstration as one cycle (the fit's notes say which)
+        - ``phase``: ``"time"``, or ``"oscillator"`` to fit each sample at the adaptive
+          oscillator's phase (a demonstration whose speed drifts); the model replays at the
+          frequency it settled on
+        - ``segment``: ``"auto"`` fits only the steady rhythmic part of a multi-cycle recording
+          with a clear non-rhythmic head or tail (a note names the window); ``"all"`` fits every
+          sample
+        - ``force``: fit a demonstration beyond the methods' reach anyway (with a note)
+        - ``position``: also learn the positions of a pose demonstration (default True)
 
     Returns
     -------
@@ -180,20 +175,19 @@ def fit(
     :class:`~pdmp_cli.core.methods.spd.SpdDmp` of SPD profiles: ``.rollout(...)``, ``.period_``,
     ``.fit_report_`` (errors, notes), ...
     """
-    from pdmp_cli.core import validate
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.methods.spd import SpdDemo
+    from pdmp_cli.core.options import FitOptions
 
     spec = method_spec(method)
+    options, hyperparameters = FitOptions.split(settings, options)
     estimator = spec.estimator_class()(**hyperparameters)
     estimator.resolved_hyperparameters()  # bad values are refused before any work
-    validate.choice(segment, ("auto", "all"), "segment")
-    validate.choice(phase, ("time", "oscillator"), "phase")
     if isinstance(demo, list) and not demo:
         raise InputError("demo: expected a demonstration, or a list of one or more")
     profiles = demo if isinstance(demo, list) else [demo]
     if all(isinstance(d, SpdDemo) for d in profiles) or spec.kind == MATRIX:
-        return _fit_profile(estimator, profiles, period=period, phase=phase)
+        return _fit_profile(estimator, profiles, options)
     if stiffness is not None and not isinstance(stiffness, SpdDemo):
         raise InputError(
             f"{option('stiffness')}: expected an SpdDemo (times and matrices, e.g. "
@@ -205,23 +199,12 @@ def fit(
         if len(demos) > 1:
             if stiffness is not None:
                 raise InputError(f"{option('stiffness')}: carried by a model of one demonstration")
-            model = _fit_several(
-                cast(PeriodicQuaternionDmp, estimator),
-                demos,
-                period,
-                phase,
-                force,
-                position,
-                segment,
-            )
+            model = _fit_several(cast(PeriodicQuaternionDmp, estimator), demos, options)
             return _listing(model, given)
         if len(given) > 1:  # copies of one: fitted as it, every input listed
-            return _listing(
-                _fit_one(estimator, demos[0], period, phase, force, position, segment, stiffness),
-                given,
-            )
+            return _listing(estimator.fit(demos[0], options=options, stiffness=stiffness), given)
         demo = demos[0]
-    return _fit_one(estimator, demo, period, phase, force, position, segment, stiffness)
+    return estimator.fit(_as_demo(demo), options=options, stiffness=stiffness)
 
 
 def _listing(model: PeriodicQuaternionDmp, given: list[Trajectory]) -> PeriodicQuaternionDmp:
@@ -230,30 +213,11 @@ def _listing(model: PeriodicQuaternionDmp, given: list[Trajectory]) -> PeriodicQ
     return model
 
 
-def _fit_one(estimator, demo, period, phase, force, position, segment, stiffness):
-    """One demonstration's fit (see :func:`fit`)."""
-    traj = _as_demo(demo)
-    sample_phase = None
-    if phase == "oscillator":
-        from pdmp_cli.core.rhythm.phase import sample_phase as oscillator
-
-        sample_phase, period = oscillator(traj, period)
-    return estimator.fit(
-        traj,
-        period=period,
-        phase=sample_phase,
-        position=position,
-        force=force,
-        segment=segment == "auto",
-        stiffness=stiffness,
-    )
-
-
-def _fit_profile(estimator, profiles: list, *, period, phase):
+def _fit_profile(estimator, profiles: list, options: FitOptions):
     """A matrix method on SPD demonstrations (:class:`~pdmp_cli.core.methods.spd.SpdDemo`), as
     ``pdmp fit --method spd`` fits them; any other pairing of method and data is refused."""
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.methods.spd import SpdDemo, sample_phase
+    from pdmp_cli.core.methods.spd import SpdDemo
 
     method = estimator.method
     if estimator.kind != MATRIX:
@@ -267,15 +231,7 @@ def _fit_profile(estimator, profiles: list, *, period, phase):
             f"{option('method', method)} fits SPD profiles (SpdDemo: times and matrices, e.g. "
             "from pdmp_cli.read_spd_profile), not orientation trajectories"
         )
-    if phase == "oscillator":
-        if len(profiles) > 1:
-            raise InputError(
-                f"{option('phase', 'oscillator')} follows one demonstration's drift; several are "
-                "phased by their own periods"
-            )
-        phases, settled = sample_phase(profiles[0], period)
-        return estimator.fit(profiles[0], period=settled, phase=phases)
-    return estimator.fit(profiles[0] if len(profiles) == 1 else profiles, period=period)
+    return estimator.fit(profiles[0] if len(profiles) == 1 else profiles, options=options)
 
 
 def _distinct(demos: list[Trajectory]) -> list[Trajectory]:
@@ -307,19 +263,13 @@ def _as_demo(demo: Any) -> Trajectory:
 
 
 def _fit_several(
-    estimator: PeriodicQuaternionDmp,
-    demos: list[Trajectory],
-    period: float | None,
-    phase: str,
-    force: bool,
-    position: bool,
-    segment: str,
+    estimator: PeriodicQuaternionDmp, demos: list[Trajectory], options: FitOptions
 ) -> PeriodicQuaternionDmp:
     """Fit one model on several demonstrations (see :func:`fit`)."""
     from pdmp_cli.core.dmp.combine import combine_demonstrations
     from pdmp_cli.core.errors import InputError, Message
 
-    if phase != "time":
+    if options.phase != "time":
         raise InputError(
             "phase='oscillator' follows one demonstration's drift; with several demonstrations "
             "each is phased by its own period (phase='time')"
@@ -327,20 +277,15 @@ def _fit_several(
     hp = estimator.resolved_hyperparameters()
     chosen = hp["harmonics"] is None
     combined = combine_demonstrations(
-        demos,
-        period=period,
-        segment=segment == "auto",
-        max_harmonics=hp["n_basis"] // 2 if chosen else None,
+        demos, options, max_harmonics=hp["n_basis"] // 2 if chosen else None
     )
     if chosen:  # the order one demonstration alone supports, not all the samples together
         estimator.harmonics = combined.harmonics
     try:
         estimator.fit(
             combined.traj,
-            period=combined.period_s,
-            phase=combined.phase,
-            position=position,
-            force=force,
+            sample_phase=combined.phase,
+            options=replace(options, period=combined.period_s),
         )
     finally:
         if chosen:

@@ -217,10 +217,10 @@ def test_fes_walking_period_and_oscillator_fit(real_data: Path) -> None:
     track = oscillator_phase(grid.t_s, grid.q_wxyz, period_s=est.period_s)
     settled = track.frequency_hz[len(track.t_s) // 2 :]
     assert np.all(np.abs(settled * est.period_s - 1) < 0.08)
-    locked = RmpDmp().fit(grid, phase=track.phase)
+    locked = RmpDmp().fit(grid, sample_phase=track.phase)
     fixed = min(
         (
-            RmpDmp().fit(grid, period=p, segment=False).fit_report_.rms_error_rad
+            RmpDmp().fit(grid, period=p, segment="all").fit_report_.rms_error_rad
             for p in est.period_s * np.linspace(0.98, 1.02, 5)
         ),
     )

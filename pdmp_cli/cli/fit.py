@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from typing import Annotated
 
 import typer
@@ -20,16 +19,6 @@ from pdmp_cli.core.options import all_params
 
 MAX_DEMOS = 100
 """Most demonstrations one fit combines."""
-
-
-class PhaseChoice(str, Enum):
-    time = "time"
-    oscillator = "oscillator"
-
-
-class SegmentChoice(str, Enum):
-    auto = "auto"
-    all = "all"
 
 
 HELP = paragraphs(
@@ -76,34 +65,6 @@ Demos = Annotated[
 Config = Annotated[
     str | None, typer.Option(help="YAML hyperparameters (flags override it).", metavar="YAML")
 ]
-Phase = Annotated[
-    PhaseChoice,
-    typer.Option(
-        help="Phase of each sample: 2 pi t / period, or the adaptive oscillator's "
-        "(for a demonstration whose speed drifts)."
-    ),
-]
-Segment = Annotated[
-    SegmentChoice,
-    typer.Option(
-        help="auto: fit the steady rhythmic part of a recording with a still or "
-        "non-rhythmic head or tail (a note names it); all: every sample."
-    ),
-]
-Force = Annotated[
-    bool,
-    typer.Option(
-        "--force",
-        help="Fit a demonstration pdmp would refuse as beyond the "
-        "methods' reach (e.g. full revolutions), with a warning.",
-    ),
-]
-OrientationOnly = Annotated[
-    bool,
-    typer.Option(
-        "--orientation-only", help="Ignore positions in the demonstration (no pose model)."
-    ),
-]
 Online = Annotated[
     bool,
     typer.Option(
@@ -125,10 +86,6 @@ def fit_command(
     demos: Demos,
     output_path: Output = None,
     config: Config = None,
-    phase: Phase = PhaseChoice.time,
-    segment: Segment = SegmentChoice.auto,
-    force: Force = False,
-    orientation_only: OrientationOnly = False,
     online: Online = False,
     checkpoint: Checkpoint = None,
     *,
@@ -140,18 +97,16 @@ def fit_command(
 
     _check_demos(demos, config)
     output.refuse_overwrite(output_path, *demos, config)
-    chosen, fit_period, settings = _method_and_settings(config, settings)
+    chosen, options, settings = _method_and_settings(config, settings)
     if METHODS[chosen].kind == MATRIX:
         _fit_spd(
             demos,
             settings,
             method=chosen,
-            period=fit_period,
+            options=options,
             output_path=output_path,
             read=read,
-            phase=phase,
             online=online,
-            force=force,
         )
         return
 
@@ -160,11 +115,7 @@ def fit_command(
             traj,
             stiffness,
             method=chosen,
-            period=fit_period,
-            phase=phase.value,
-            segment=segment.value,
-            force=force,
-            position=not orientation_only,
+            options=options,
             settings=settings,
             output_path=output_path,
         )
@@ -181,17 +132,21 @@ def fit_command(
             msg_type=read["msg_type"],
         )
         return
-    stiffness = _carried_stiffness(demos, read, orientation_only)
+    stiffness = _carried_stiffness(demos, read, options.position)
     if len(demos) == 1:
         fit_and_write(load(demos[0], read), stiffness)
         return
-    if phase is PhaseChoice.oscillator:
+    _refuse_oscillator_for_several(options)
+    fit_and_write([load(d, read) for d in demos])
+
+
+def _refuse_oscillator_for_several(options) -> None:
+    if options.phase == "oscillator":
         raise typer.BadParameter(
             "follows one demonstration's drift; several demonstrations are phased by their own "
             "periods",
             param_hint="--phase oscillator",
         )
-    fit_and_write([load(d, read) for d in demos])
 
 
 def _check_demos(demos: list[str], config: str | None) -> None:
@@ -214,11 +169,12 @@ def _check_demos(demos: list[str], config: str | None) -> None:
         )
 
 
-def _method_and_settings(config: str | None, settings: dict) -> tuple[str, float | None, dict]:
-    """The method, the period and the method's hyperparameters of the flags over the config
-    file; a setting of another method, or a bad value, is refused before any data is read."""
+def _method_and_settings(config: str | None, settings: dict):
+    """The method, the fit options (a :class:`~pdmp_cli.core.options.FitOptions`) and the
+    method's hyperparameters of the flags over the config file; a setting of another method, or
+    a bad value, is refused before any data is read."""
     from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS
-    from pdmp_cli.core.options import all_params
+    from pdmp_cli.core.options import FitOptions, all_params
     from pdmp_cli.core.schema import ParameterError
 
     if config:
@@ -226,7 +182,7 @@ def _method_and_settings(config: str | None, settings: dict) -> tuple[str, float
 
         settings = load_config(config) | settings
     chosen = settings.pop("method", DEFAULT_METHOD)
-    fit_period = settings.pop("period", None)
+    options, settings = FitOptions.split(settings)
     spec = METHODS[chosen]
     flags = {p.name: p.flag for p in all_params()}
     own = {p.name for p in spec.params}
@@ -237,11 +193,18 @@ def _method_and_settings(config: str | None, settings: dict) -> tuple[str, float
             raise typer.BadParameter(
                 f"applies to {applies}, not to --method {chosen}", param_hint=flags[key]
             )
+    honoured = spec.estimator_class().FIT_OPTIONS
+    refused = options.refused(honoured)
+    if refused is not None:
+        taken = ", ".join(flags[name] for name in sorted(honoured or ()))
+        raise typer.BadParameter(
+            f"does not apply to --method {chosen} (it takes {taken})", param_hint=flags[refused[0]]
+        )
     try:  # each value was checked on its own already; this checks them together
         spec.estimator_class()(**settings).resolved_hyperparameters()
     except ParameterError as exc:
         raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
-    return chosen, fit_period, settings
+    return chosen, options, settings
 
 
 def _fit_and_write(
@@ -249,11 +212,7 @@ def _fit_and_write(
     stiffness,
     *,
     method: str,
-    period: float | None,
-    phase: str,
-    segment: str,
-    force: bool,
-    position: bool,
+    options,
     settings: dict,
     output_path: str | None,
 ) -> None:
@@ -264,17 +223,7 @@ def _fit_and_write(
     from pdmp_cli.io import model_json
 
     try:
-        estimator = fit(
-            traj,
-            method=method,
-            period=period,
-            phase=phase,
-            force=force,
-            position=position,
-            segment=segment,
-            stiffness=stiffness,
-            **settings,
-        )
+        estimator = fit(traj, method=method, options=options, stiffness=stiffness, **settings)
     except InputError as exc:
         if isinstance(traj, list):  # each message names its demonstration itself
             raise
@@ -285,7 +234,7 @@ def _fit_and_write(
     for note in report.notes:
         output.info(note)
     output.info(_summary(estimator, method, output_path))
-    for warning in _warnings(traj, estimator, method, period, settings):
+    for warning in _warnings(traj, estimator, method, options, settings):
         output.info(warning, prefix="warning: ")
 
 
@@ -314,7 +263,7 @@ def _summary(estimator, method: str, output_path: str | None) -> str:
     )
 
 
-def _warnings(traj, estimator, method: str, period: float | None, settings: dict) -> list:
+def _warnings(traj, estimator, method: str, options, settings: dict) -> list:
     """What looks wrong about a fitted model (few cycles, cycles unalike, a poor fit, a given
     period the estimate beats, a carried stiffness profile fitted poorly)."""
     from pdmp_cli.api import fit
@@ -330,8 +279,8 @@ def _warnings(traj, estimator, method: str, period: float | None, settings: dict
         tracked=report.period_source == "oscillator",
         amplitude_rad=None if several else motion_amplitude(traj.q_wxyz),
     )
-    if warnings and period is not None and not several:
-        better = _estimate_fits_better(traj, estimator, fit, method, settings)
+    if warnings and options.period is not None and not several:
+        better = _estimate_fits_better(traj, estimator, fit, method, options, settings)
         if better is not None:
             warnings = [better]  # the data is not to blame: the given period is
     if report.stiffness_rms_error is not None and report.stiffness_spread is not None:
@@ -368,7 +317,7 @@ def _refuse_online_misuse(demos: list[str], read: dict) -> None:
         )
 
 
-def _carried_stiffness(demos: list[str], read: dict, orientation_only: bool):
+def _carried_stiffness(demos: list[str], read: dict, position: bool):
     """The stiffness profile a motion's CSV carries in matrix columns (k11, k12, ...), read to
     be learned with the motion; ignored, with a note, where the model cannot carry it."""
     stiffness = None
@@ -376,10 +325,10 @@ def _carried_stiffness(demos: list[str], read: dict, orientation_only: bool):
         matrix, quaternion = _mixed_columns(path)
         if not (matrix and quaternion):
             continue
-        why = "--orientation-only" if orientation_only else "several demonstrations"
+        why = "--orientation-only" if not position else "several demonstrations"
         if path == "-":
             why = "read from stdin once; give the file"
-        if orientation_only or len(demos) > 1 or path == "-":
+        if not position or len(demos) > 1 or path == "-":
             output.info(
                 f"{path}: the matrix columns ({', '.join(matrix)}) are ignored ({why}: the "
                 "model carries no stiffness profile)"
@@ -395,14 +344,16 @@ def _carried_stiffness(demos: list[str], read: dict, orientation_only: bool):
     return stiffness
 
 
-def _estimate_fits_better(traj, given, fit, method: str, settings: dict) -> str | None:
+def _estimate_fits_better(traj, given, fit, method: str, options, settings: dict) -> str | None:
     """When a fit at a given period looks poor, whether pdmp's own period estimate fits the
     same demonstration clearly better (half the RMS error or less): the warning then says so,
     with both periods and errors, instead of blaming the data. None if it does not."""
+    from dataclasses import replace
+
     from pdmp_cli.core.errors import InputError, Message, option
 
     try:
-        own = fit(traj, method=method, **settings)
+        own = fit(traj, method=method, options=replace(options, period=None), **settings)
     except InputError:
         return None
     a, b = given.fit_report_, own.fit_report_
@@ -497,12 +448,10 @@ def _fit_spd(
     settings: dict,
     *,
     method: str,
-    period: float | None,
+    options,
     output_path: str | None,
     read: dict,
-    phase: PhaseChoice,
     online: bool,
-    force: bool,
 ) -> None:
     """``pdmp fit --method spd``: an SPD profile CSV (``t,k11,k12,...``) to a model file."""
     from pdmp_cli.core.errors import InputError
@@ -513,7 +462,6 @@ def _fit_spd(
     refuse_recording_options(read, why)
     for flag, given in (
         ("--online", online),
-        ("--force", force),
         ("--columns", read.get("columns") is not None),
         ("--msg-type", read.get("msg_type") is not None),
     ):
@@ -533,20 +481,15 @@ def _fit_spd(
         )
         profiles.append(profile)
         notes.extend(more)
-    if phase is PhaseChoice.oscillator and len(profiles) > 1:
-        raise typer.BadParameter(
-            "follows one demonstration's drift; several demonstrations are phased by their own "
-            "periods",
-            param_hint="--phase oscillator",
-        )
+    if len(profiles) > 1:
+        _refuse_oscillator_for_several(options)
     from pdmp_cli.api import fit
 
     try:
         estimator = fit(
             profiles[0] if len(profiles) == 1 else profiles,
             method=method,
-            period=period,
-            phase=phase.value,
+            options=options,
             **settings,
         )
     except InputError as exc:

@@ -296,7 +296,11 @@ def refuse_recording_options(read: dict, why: str) -> None:
 
 
 def _schema_option(p: Param) -> inspect.Parameter:
-    """The ``typer`` option of a schema entry (its flag, help and choices)."""
+    """The ``typer`` option of a schema entry (its flag, help and choices); a yes/no entry is a
+    flag that turns its default over."""
+    if p.kind == "bool":
+        help_ = p.flag_help or p.help
+        return _option(p.name, Annotated[bool, typer.Option(p.flag, help=help_)], False)
     if p.kind == "choice":
         kind: Any = Enum(f"{p.name.title()}Choice", {c: c for c in p.choices}, type=str)
     else:
@@ -319,9 +323,13 @@ def schema_options(params: tuple[Param, ...], keyword: str = "settings") -> Opti
     def collect(values: dict[str, Any]) -> dict[str, Any]:
         out = {}
         for name, value in values.items():
+            p = by_name[name]
+            if p.kind == "bool":
+                if value:
+                    out[name] = not p.default
+                continue
             if value is None:
                 continue
-            p = by_name[name]
             value = getattr(value, "value", value)
             try:
                 out[name] = p.parse_text(value) if isinstance(value, str) else p.check(value)

@@ -43,17 +43,19 @@ def printable(text: str) -> str:
 
 
 @functools.cache
-def _flags() -> dict[str, str]:
+def _flags() -> dict[str, tuple[str, bool]]:
+    """Each declared option's flag, and whether it is a yes/no flag."""
     from pdmp_cli.core.options import OSCILLATOR_OPTIONS, all_params
 
-    return {p.name: p.flag for p in (*OSCILLATOR_OPTIONS, *all_params())}
+    return {p.name: (p.flag, p.kind == "bool") for p in (*OSCILLATOR_OPTIONS, *all_params())}
 
 
 def flag_spelling(name: str, value: Any) -> str:
     """How the command line names an option a message suggests: ``--period 0.39``,
-    ``--force``, ``--start`` (see :func:`pdmp_cli.core.errors.option`)."""
-    flag = _flags().get(name) or "--" + name.replace("_", "-")
-    return flag if value is ... or value is True else f"{flag} {value}"
+    ``--force``, ``--orientation-only`` for ``position=False``, ``--start`` (see
+    :func:`pdmp_cli.core.errors.option`)."""
+    flag, yes_no = _flags().get(name) or ("--" + name.replace("_", "-"), False)
+    return flag if value is ... or value is True or yes_no else f"{flag} {value}"
 
 
 def spelled(message: str) -> str:

@@ -51,6 +51,7 @@ def phase_command(
     from pdmp_cli.cli.readers import load
     from pdmp_cli.core.dmp.demo import reach_problem
     from pdmp_cli.core.errors import InputError
+    from pdmp_cli.core.options import FitOptions
     from pdmp_cli.core.rhythm.steady import period_and_part
     from pdmp_cli.core.rotations import quaternion as quat
     from pdmp_cli.core.trajectory import resample_uniform
@@ -72,10 +73,10 @@ def phase_command(
     kept = traj
     try:
         if period is not None:
-            kept, _, _ = period_and_part(traj, period, segment=True)
+            kept, _, _ = period_and_part(traj, FitOptions(period=period))
             choice = None
         else:
-            kept, _, choice = period_and_part(traj, None, segment=True)
+            kept, _, choice = period_and_part(traj, FitOptions())
     except InputError as exc:
         if period is None or not oscillator:
             raise exc.prefixed(f"{traj.source}: ") from None

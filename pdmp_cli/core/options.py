@@ -1,4 +1,5 @@
-"""The declared options besides a method's hyperparameters: a fit's, the adaptive oscillator's
+"""The declared options besides a method's hyperparameters: a fit's (and :class:`FitOptions`,
+which carries them to the rules), the adaptive oscillator's
 and a rollout request's, each a :class:`~pdmp_cli.core.schema.Param` with its bounds (every
 command and the API check a value against the same declaration), and :func:`all_params`, what a
 config file may set.
@@ -8,8 +9,11 @@ Standard library only.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any
 
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS
 from pdmp_cli.core.schema import Param
 
@@ -23,6 +27,7 @@ __all__ = [
     "PERIOD",
     "RATE",
     "REPLAY_PERIOD",
+    "FitOptions",
     "all_params",
 ]
 
@@ -47,8 +52,116 @@ FIT_OPTIONS: tuple[Param, ...] = (
         choices=tuple(METHODS),
     ),
     PERIOD,
+    Param(
+        "phase",
+        "choice",
+        "time",
+        "Phase of each sample: 2 pi t / period, or the adaptive oscillator's (for a "
+        "demonstration whose speed drifts).",
+        "--phase",
+        choices=("time", "oscillator"),
+    ),
+    Param(
+        "segment",
+        "choice",
+        "auto",
+        "auto: fit the steady rhythmic part of a recording with a still or non-rhythmic head or "
+        "tail (a note names it); all: every sample.",
+        "--segment",
+        choices=("auto", "all"),
+    ),
+    Param(
+        "force",
+        "bool",
+        False,
+        "Fit a demonstration pdmp would refuse as beyond the methods' reach (e.g. full "
+        "revolutions), with a warning.",
+        "--force",
+    ),
+    Param(
+        "position",
+        "bool",
+        True,
+        "Learn the positions of a pose demonstration too (a model of the pose).",
+        "--orientation-only",
+        flag_help="Ignore positions in the demonstration (no pose model).",
+    ),
 )
-"""What a fit takes besides the method's hyperparameters (also settable in a config file)."""
+"""What a fit takes besides the method's hyperparameters (also settable in a config file): the
+method, and the fields of :class:`FitOptions`."""
+
+_FIT = {p.name: p for p in FIT_OPTIONS}
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How a demonstration is fitted, besides the method's hyperparameters: one field for each
+    entry of :data:`FIT_OPTIONS` but ``method``, its default that entry's, checked against it
+    when built.
+
+    ``pdmp fit`` builds one from its flags and the config file, :func:`pdmp_cli.fit` from its
+    keywords; it travels unchanged through the estimator's ``fit`` to the rules that read it
+    (:func:`pdmp_cli.core.rhythm.steady.period_and_part` the period and the segment rule,
+    :func:`pdmp_cli.core.dmp.demo.build_profile` ``force``, the estimator ``phase`` and
+    ``position``). An estimator refuses, naming it, an option it does not honour.
+    """
+
+    period: float | None = _FIT["period"].default
+    phase: str = _FIT["phase"].default
+    segment: str = _FIT["segment"].default
+    force: bool = _FIT["force"].default
+    position: bool = _FIT["position"].default
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _checked(_FIT[f.name], getattr(self, f.name)))
+
+    @classmethod
+    def split(
+        cls, settings: Mapping[str, Any], base: FitOptions | None = None
+    ) -> tuple[FitOptions, dict[str, Any]]:
+        """The fit options among ``settings`` (over ``base``) and the other settings (the
+        method's hyperparameters), each option checked."""
+        names = {f.name for f in fields(cls)}
+        given = {k: v for k, v in settings.items() if k in names}
+        rest = {k: v for k, v in settings.items() if k not in names}
+        return replace(base or cls(), **given), rest
+
+    def given(self) -> dict[str, Any]:
+        """The options set to other than their defaults."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if getattr(self, f.name) != _FIT[f.name].default
+        }
+
+    def refused(self, honoured: frozenset[str] | None) -> tuple[str, Any] | None:
+        """The first option given, and its value, that is not among ``honoured`` (None: all
+        are), or None."""
+        for name, value in self.given().items():
+            if honoured is not None and name not in honoured:
+                return name, value
+        return None
+
+    def refuse_except(self, honoured: frozenset[str] | None, what: str) -> None:
+        """An :class:`InputError` naming the first option given that is not among ``honoured``
+        (``what`` names the estimator, e.g. ``method spd``)."""
+        refused = self.refused(honoured)
+        if refused is not None:
+            taken = ", ".join(sorted(honoured or ()))
+            raise InputError(
+                f"{option(*refused)} does not apply to {what} (its fit options: {taken})"
+            )
+
+
+def _checked(p: Param, value: Any) -> Any:
+    """``value`` checked against ``p``: a choice's error in the words of every keyword of the
+    API (``segment=...: expected one of 'auto', 'all', got ...``), others as the schema's."""
+    if p.kind == "choice" and (not isinstance(value, str) or value not in p.choices):
+        listed = ", ".join(repr(c) for c in p.choices)
+        raise InputError(f"{option(p.name)}: expected one of {listed}, got {value!r:.60}")
+    return p.check(value)
+
 
 OSCILLATOR_OPTIONS = (
     Param("k", "float", 10.0, "Oscillator coupling gain K.", "--k", lo=0.0, hi=1e4, lo_open=True),

@@ -20,7 +20,7 @@ from pdmp_cli.core.errors import InputError
 
 __all__ = ["Param", "ParameterError", "markdown_table", "numpydoc", "resolve"]
 
-Kind = Literal["float", "int", "choice", "amplitude", "orientation"]
+Kind = Literal["float", "int", "choice", "amplitude", "orientation", "bool"]
 
 
 class ParameterError(InputError):
@@ -49,9 +49,10 @@ class Param:
     ----------
     name : str
         Key in configs, model files and estimator keyword arguments.
-    kind : {"float", "int", "choice", "amplitude", "orientation"}
+    kind : {"float", "int", "choice", "amplitude", "orientation", "bool"}
         ``amplitude``: a positive number or three (one per axis), stored as three;
-        ``orientation``: one of ``choices`` or a unit quaternion ``w, x, y, z``.
+        ``orientation``: one of ``choices`` or a unit quaternion ``w, x, y, z``; ``bool``: true
+        or false, whose ``flag`` turns the default over (``--force``, ``--orientation-only``).
     default : object
         Built-in default; ``None`` means "chosen by the rule ``auto``" (resolved by ``derive``
         where the rule needs only other hyperparameters, else at fit or rollout time).
@@ -64,6 +65,9 @@ class Param:
     choices : tuple of str
     auto : str
         What ``None`` means, in words.
+    flag_help : str
+        For a ``bool`` whose default is true: what giving its flag does (``help`` says what
+        true means).
     derive : callable or None
         ``derive(resolved_so_far) -> value`` for a ``None`` default.
     """
@@ -80,6 +84,7 @@ class Param:
     auto: str = ""
     derive: Callable[[dict[str, Any]], Any] | None = field(default=None, compare=False)
     metavar: str | None = None
+    flag_help: str = ""
 
     # -- validation ----------------------------------------------------------------------------
     def bounds_text(self) -> str:
@@ -99,6 +104,8 @@ class Param:
             return f"a number or 3 numbers, each in {self.bounds_text()}"
         if self.kind == "orientation":
             return ", ".join(self.choices) + " or a unit quaternion w,x,y,z"
+        if self.kind == "bool":
+            return "true or false"
         return f"a number in {self.bounds_text()}"
 
     def _number(self, value: Any, *, integer: bool) -> float | int:
@@ -131,6 +138,10 @@ class Param:
             if not isinstance(value, str) or value not in self.choices:
                 raise ParameterError(self.name, f"expected {self.expected()}, got {value!r}")
             return value
+        if self.kind == "bool":
+            if type(value).__name__ not in ("bool", "bool_"):  # numpy's bool passes, 0 and 1 not
+                raise ParameterError(self.name, f"expected {self.expected()}, got {value!r}")
+            return bool(value)
         if self.kind == "amplitude":
             if not hasattr(value, "__len__") or isinstance(value, (str, bytes)):
                 return [float(self._number(value, integer=False))] * 3
@@ -157,6 +168,11 @@ class Param:
     def parse_text(self, text: str) -> Any:
         """A command-line value (``"0.5"``, ``"1,1,2"``, ``"mean"``, ``"1,0,0,0"``) checked."""
         text = text.strip()
+        if self.kind == "bool":
+            words = {"true": True, "false": False}
+            if text.lower() not in words:
+                raise ParameterError(self.name, f"expected {self.expected()}, got {text!r}")
+            return words[text.lower()]
         if self.kind == "amplitude" or (self.kind == "orientation" and text not in self.choices):
             parts = [p for p in text.replace(" ", "").split(",") if p]
             try:
@@ -175,6 +191,8 @@ class Param:
         """The default as a user reads it (``48``, ``alpha_z / 4``, ``auto``)."""
         if self.default is None:
             return self.auto or "auto"
+        if isinstance(self.default, bool):
+            return str(self.default).lower()
         if isinstance(self.default, float) and self.default.is_integer():
             return str(int(self.default))
         return str(self.default)
@@ -189,6 +207,8 @@ class Param:
         """The default as YAML."""
         if self.default is None:
             return "null"
+        if isinstance(self.default, bool):
+            return str(self.default).lower()
         if isinstance(self.default, str):
             return self.default
         return repr(self.default)
@@ -257,5 +277,10 @@ def markdown_table(params: Iterable[Param], scope: Callable[[str], str] | None =
     for p in params:
         note = scope(p.name) if scope is not None else ""
         values = p.expected().replace("|", "\\|")
-        rows.append(f"| `{p.flag}` | `{p.name}` | {p.help}{note} | {values} | {p.default_text()} |")
+        meaning = p.help + (
+            f" The flag: {p.flag_help[0].lower()}{p.flag_help[1:]}" if p.flag_help else ""
+        )
+        rows.append(
+            f"| `{p.flag}` | `{p.name}` | {meaning}{note} | {values} | {p.default_text()} |"
+        )
     return "\n".join(rows)

@@ -126,7 +126,7 @@ def test_oscillator_phase_fits_a_drifting_demo_better_than_any_fixed_period(cls)
     u = signal @ np.linalg.svd(signal, full_matrices=False)[2][0]
     est = estimate_period(traj.t_s, traj.q_wxyz)
     track = adaptive_oscillator(traj.t_s, u, 2 * np.pi / est.period_s)
-    locked = cls().fit(traj, phase=track.phase)
+    locked = cls().fit(traj, sample_phase=track.phase)
     fixed = min(
         (cls().fit(traj, period=p) for p in est.period_s * np.array([0.97, 1.0, 1.03])),
         key=lambda m: m.fit_report_.rms_error_rad,

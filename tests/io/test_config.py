@@ -91,7 +91,8 @@ def test_fit_help_lists_every_option_of_the_schema() -> None:
     ).stdout
     for p in all_params():
         assert p.flag in out
-        assert p.help.split(":")[0].split(" (")[0] in " ".join(out.split())
+        shown = p.flag_help or p.help  # a flag turning a true default over says what it does
+        assert shown.split(":")[0].split(" (")[0] in " ".join(out.split())
 
 
 def test_yaml_numbers_read_as_before_but_base_60() -> None:

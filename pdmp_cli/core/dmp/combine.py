@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.options import FitOptions
 from pdmp_cli.core.rhythm import fourier
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory, resample_uniform
@@ -70,13 +71,13 @@ class Combined:
     cycles: int | None = None
 
 
-def _period_and_part(demo: Trajectory, period: float | None, segment: bool):
+def _period_and_part(demo: Trajectory, options: FitOptions):
     """A demonstration's part to use, its period, and the notes: fit's rules
     (:func:`~pdmp_cli.core.rhythm.steady.period_and_part`; one closed cycle is a cycle, as
     alone)."""
     from pdmp_cli.core.rhythm.steady import period_and_part
 
-    part, note, choice = period_and_part(demo, period, segment=segment)
+    part, note, choice = period_and_part(demo, options)
     notes = [] if note is None else [note]
     return part, choice.period_s, notes + list(choice.notes)
 
@@ -186,9 +187,8 @@ def _own_order(
 
 def combine_demonstrations(
     demos: list[Trajectory],
+    options: FitOptions | None = None,
     *,
-    period: float | None = None,
-    segment: bool = True,
     max_harmonics: int | None = None,
 ) -> Combined:
     """Several demonstrations of one rhythmic task as one set of phased samples.
@@ -196,8 +196,9 @@ def combine_demonstrations(
     Parameters
     ----------
     demos : two or more validated trajectories (each sign-continuous)
-    period : seconds for all of them, or None to estimate each one's
-    segment : apply the segment rule to each (see :mod:`pdmp_cli.core.rhythm.segment`)
+    options : the fit's :class:`~pdmp_cli.core.options.FitOptions`: ``period`` (seconds for all
+        of them, or None to estimate each one's) and ``segment`` (the segment rule, applied to
+        each; see :mod:`pdmp_cli.core.rhythm.segment`) are read
     max_harmonics : when given, ``harmonics`` of the result is the most that cross-validation
         chooses for any one demonstration alone (up to this): the order of the combined fit
         (cross-validation over all the samples would take the demonstrations' differences,
@@ -215,7 +216,7 @@ def combine_demonstrations(
     parts: list[Trajectory] = []
 
     def find(i: int) -> tuple[float, list]:
-        part, p, more = _period_and_part(resample_uniform(demos[i]), period, segment)
+        part, p, more = _period_and_part(resample_uniform(demos[i]), options or FitOptions())
         parts.append(part)
         return p, more
 
@@ -275,6 +276,6 @@ def combine_demonstrations(
         period_s=model_period,
         periods_s=periods,
         shifts_rad=shifts,
-        source="given" if period is not None else "estimated",
+        source="given" if options is not None and options.period is not None else "estimated",
         inputs=[(d.source, d.sha256, len(d)) for d in demos],
     )

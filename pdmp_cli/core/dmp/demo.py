@@ -19,6 +19,7 @@ import numpy as np
 
 from pdmp_cli.core import native, stats
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.options import FitOptions
 from pdmp_cli.core.rhythm import fourier
 from pdmp_cli.core.rhythm.period_rule import (
     CLEAR_CONFIDENCE,
@@ -214,10 +215,8 @@ def build_profile(
     n_basis: int,
     harmonics: int | None,
     centre: Callable[[np.ndarray], np.ndarray],
-    period: float | None,
-    phase: np.ndarray | None,
-    force: bool,
-    segment: bool = True,
+    sample_phase: np.ndarray | None = None,
+    options: FitOptions | None = None,
 ) -> tuple[DemoProfile, FitReport]:
     """Phase, centre and smoothed cycle of a demonstration, and the report a fit starts from.
 
@@ -227,18 +226,21 @@ def build_profile(
     n_basis : kernels of the model (the phase grid has ``max(16 N, 1024)`` points)
     harmonics : Fourier harmonics, or None for ``min(N / 2, (samples per cycle - 1) / 2)``
     centre : the tangent-space centre of the samples ``(n, 4) -> (4,)``
-    period : seconds, or None (estimated, or from ``phase``)
-    phase : the phase of every sample (rad, unwrapped), or None for ``2 pi t / period``
-    force : fit a demonstration reaching past :data:`MAX_REACH_DEG` anyway, with a note
-    segment : keep only the steady rhythmic part of a multi-cycle recording with a clear
-        non-rhythmic head or tail (:func:`~pdmp_cli.core.rhythm.segment.steady_window`; the README's
-        "Segment rule"), with a note; False keeps everything. Not with ``phase``.
+    sample_phase : the phase of every sample (rad, unwrapped), or None for
+        ``2 pi t / period``
+    options : the fit's :class:`~pdmp_cli.core.options.FitOptions` (default: the defaults).
+        ``period``: seconds, or None (estimated, or from ``sample_phase``); ``segment``, the
+        segment rule (:func:`~pdmp_cli.core.rhythm.steady.period_and_part`; not with
+        ``sample_phase``); ``force``: fit a demonstration reaching past
+        :data:`MAX_REACH_DEG` anyway, with a note.
 
     Raises
     ------
     InputError
         Time gaps, no motion, too few samples per cycle, no period, beyond reach.
     """
+    options = options or FitOptions()
+    phase, period = sample_phase, options.period
     steps = np.diff(traj.t_s)
     gap = float(steps.max())
     if gap > MAX_GAP_STEPS * float(stats.median(steps)):
@@ -269,7 +271,7 @@ def build_profile(
             period = demo.duration_s / turns
         source = "oscillator"
     else:
-        demo, kept, choice = period_and_part(demo, period, segment=segment)
+        demo, kept, choice = period_and_part(demo, options)
         period, source, confidence = choice.period_s, choice.source, choice.confidence
         if kept is not None:
             notes.append(kept)
@@ -308,7 +310,7 @@ def build_profile(
         zeta=zeta if uniform is demo else None,
     )
     if problem is not None:
-        if not force:
+        if not options.force:
             raise InputError(f"{problem}; crop it, or {option('force', True)} to fit anyway")
         notes.append(Message(f"{option('force', True)}: {problem}"))
     # One record's samples weigh the time they cover; given phases (several records combined,

@@ -27,6 +27,10 @@ class Estimator(ABC):
 
     method: ClassVar[str] = ""
 
+    FIT_OPTIONS: ClassVar[frozenset[str] | None] = None
+    """The fit options (:class:`~pdmp_cli.core.options.FitOptions` fields) ``fit`` honours;
+    None: every one. ``pdmp fit`` refuses the others before reading any data."""
+
     STATE: ClassVar[dict[str, tuple[tuple[int | str, ...], str]]] = {}
     """What ``fit`` learns, by name (the attribute has a trailing ``_``): shape (a string stands
     for a dimension of :meth:`dimensions`) and kind (``quaternion``: unit, w x y z; ``seconds``,

@@ -15,6 +15,7 @@ import hashlib
 import math
 from abc import abstractmethod
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -29,6 +30,7 @@ from pdmp_cli.core.dmp.rollout import (
 )
 from pdmp_cli.core.dmp.settle import settle
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.options import FitOptions
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import Trajectory, as_trajectory, is_uniform
 
@@ -59,12 +61,10 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
         traj: Trajectory | tuple | np.ndarray,
         q_wxyz: np.ndarray | None = None,
         *,
-        period: float | None = None,
-        phase: np.ndarray | None = None,
-        position: bool = True,
-        force: bool = False,
-        segment: bool = True,
+        sample_phase: np.ndarray | None = None,
         stiffness: Any = None,
+        options: FitOptions | None = None,
+        **fit_options: Any,
     ) -> PeriodicQuaternionDmp:
         """Learn the cycle of a demonstration.
 
@@ -75,45 +75,61 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
             ``(t_s, q_wxyz, p_xyz)``, or ``t_s`` with ``q_wxyz`` as the second argument
             (seconds; w x y z; validated and made sign-continuous as files are).
         q_wxyz : ndarray, shape (n, 4), or None
-        period : float or None
-            Period in seconds: every sample is used with phase ``2 pi t / period``. ``None``
-            estimates it for a multi-cycle demonstration (:func:`resolve_period`), or takes a
-            closed demonstration as one cycle (period = span + one sample step).
-        phase : ndarray, shape (n,), or None
+        sample_phase : ndarray, shape (n,), or None
             Phase of every sample (rad, unwrapped, e.g. from the adaptive oscillator) instead of
             ``2 pi t / period``; ``period`` (the replay period) defaults to the mean over the
             record.
-        position : bool
-            Also learn the positions when the trajectory has them (a pose model): a classic
-            periodic DMP per axis on the same phase (:mod:`pdmp_cli.core.dmp.position`).
-        force : bool
-            Fit a demonstration that reaches farther than :data:`MAX_REACH_DEG` from its centre
-            anyway (with a note) instead of refusing it.
-        segment : bool
-            Fit only the steady rhythmic part of a multi-cycle recording that has a clear
-            non-rhythmic head or tail (with a note naming the window); False fits every sample.
         stiffness : SpdDemo or None
             A stiffness (or damping) profile recorded with the motion
             (:class:`pdmp_cli.core.methods.spd.SpdDemo`, times in recording time: seconds from the
             recording's first sample, as ``traj.start_s + traj.t_s``): learned as an SPD-DMP
             on the motion's phase and period (``stiffness_``), so one model drives a
             variable-impedance controller. Its samples outside the fitted part are dropped.
+        options : FitOptions or None
+            How to fit (:class:`~pdmp_cli.core.options.FitOptions`); ``**fit_options`` (its
+            fields by name: ``period=2.0``, ``segment="all"``, ``force=True``,
+            ``position=False``, ``phase="oscillator"``) override it.
+
+            - ``period``: seconds, every sample at phase ``2 pi t / period``; ``None``
+              estimates it for a multi-cycle demonstration, or takes a closed demonstration as
+              one cycle (period = span + one sample step).
+            - ``phase="oscillator"``: every sample at the adaptive oscillator's phase
+              (:func:`~pdmp_cli.core.rhythm.phase.sample_phase`).
+            - ``position``: also learn the positions when the trajectory has them (a pose
+              model): a classic periodic DMP per axis on the same phase
+              (:mod:`pdmp_cli.core.dmp.position`).
+            - ``force``: fit a demonstration that reaches farther than :data:`MAX_REACH_DEG`
+              from its centre anyway (with a note) instead of refusing it.
+            - ``segment="auto"``: fit only the steady rhythmic part of a multi-cycle recording
+              that has a clear non-rhythmic head or tail (with a note naming the window);
+              ``"all"`` fits every sample.
 
         Returns
         -------
         self
         """
+        options, unknown = FitOptions.split(fit_options, options)
+        if unknown:
+            name = next(iter(unknown))
+            raise InputError(
+                f"{option(name)}: not a fit option (fit options: "
+                f"{', '.join(FitOptions().__dataclass_fields__)}; hyperparameters are given "
+                "to the estimator)"
+            )
         traj = as_trajectory(traj, q_wxyz)
         hp = self.hp_ = self.resolved_hyperparameters()
+        if options.phase == "oscillator" and sample_phase is None:
+            from pdmp_cli.core.rhythm.phase import sample_phase as oscillator
+
+            sample_phase, settled = oscillator(traj, options.period)
+            options = replace(options, period=settled)
         profile, report = build_profile(
             traj,
             n_basis=hp["n_basis"],
             harmonics=hp["harmonics"],
             centre=self._centre,
-            period=period,
-            phase=phase,
-            force=force,
-            segment=segment,
+            sample_phase=sample_phase,
+            options=options,
         )
         self.period_ = profile.period_s
         self.rate_hz_ = 1.0 / profile.step_s
@@ -136,7 +152,7 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
                 )
             )
         self.position_ = None
-        if position and profile.demo.p_xyz is not None:
+        if options.position and profile.demo.p_xyz is not None:
             from pdmp_cli.core.dmp.position import fit_position
 
             self.position_ = fit_position(
@@ -182,7 +198,9 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
             t[inside], np.asarray(stiffness.k, dtype=float)[inside], stiffness.source,
             stiffness.sha256,
         )  # fmt: skip
-        model = SpdDmp(**settings).fit(part, period=self.period_, phase=phase, zero_phase=False)
+        model = SpdDmp(**settings).fit(
+            part, period=self.period_, sample_phase=phase, zero_phase=False
+        )
         report.stiffness_max_error = model.fit_report_.max_error_rad
         report.stiffness_rms_error = model.fit_report_.rms_error_rad
         report.stiffness_spread = model.spread_

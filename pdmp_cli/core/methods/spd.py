@@ -26,7 +26,9 @@ from pdmp_cli.core.dmp.estimator import Estimator
 from pdmp_cli.core.dmp.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
 from pdmp_cli.core.dmp.settle import settle
 from pdmp_cli.core.errors import InputError, Message, option
+from pdmp_cli.core.options import FitOptions
 from pdmp_cli.core.rhythm import fourier
+from pdmp_cli.core.spd import rhythm
 from pdmp_cli.core.spd.geometry import (
     MAX_CONDITION,
     MAX_SIZE,
@@ -49,6 +51,7 @@ from pdmp_cli.core.spd.geometry import (
     sqrtm,
     to_mandel,
 )
+from pdmp_cli.core.spd.rhythm import combine_profiles, digest, profile_period, sample_phase
 
 __all__ = [
     "MAX_CONDITION",
@@ -112,6 +115,7 @@ class SpdDmp(Estimator):
     """
 
     method = "spd"
+    FIT_OPTIONS = frozenset({"period", "phase"})  # no positions, reach limit or segment rule
 
     STATE: ClassVar[dict[str, tuple[tuple[int | str, ...], str]]] = {
         "period": ((), "seconds"),
@@ -146,33 +150,47 @@ class SpdDmp(Estimator):
         self,
         demo: SpdDemo | Sequence[SpdDemo],
         *,
-        period: float | None = None,
-        phase: np.ndarray | None = None,
+        sample_phase: np.ndarray | None = None,
         zero_phase: bool = True,
+        options: FitOptions | None = None,
+        **fit_options: Any,
     ) -> SpdDmp:
         """Learn the cycle of an SPD profile (every sample SPD; see :func:`check_spd`), or of
         several demonstrations of one task (a sequence of :class:`SpdDemo`).
 
-        ``period`` in seconds; None estimates it from a recording of several cycles, or takes a
-        closed profile as one cycle (period = span + one sample step), with a note. Several
+        ``options`` (a :class:`~pdmp_cli.core.options.FitOptions`, overridden by
+        ``**fit_options`` by name): ``period`` in seconds; None estimates it from a recording
+        of several cycles, or takes a closed profile as one cycle (period = span + one sample
+        step), with a note. ``phase="oscillator"`` phases one demonstration's samples by the
+        adaptive oscillator (:func:`sample_phase`). The other fit options (positions, reach,
+        the segment rule) do not apply to a matrix profile and are refused. Several
         demonstrations each need several cycles (or ``period``); their periods may differ by
         :data:`~pdmp_cli.core.dmp.combine.MAX_PERIOD_SPREAD` at most, and their phases are aligned
         to the first one's by the cross-correlation of their mean cycles (as for orientations,
         :mod:`pdmp_cli.core.dmp.combine`).
 
-        ``phase``: the phase of every sample of one demonstration (rad, unwrapped; e.g.
-        :func:`sample_phase`, the adaptive oscillator's) instead of ``2 pi t / period``; the
-        period replayed is then ``period``, else the record's span over its turns. The model's
-        phase 0 is the first sample's (``zero_phase``) or the phase 0 of ``phase`` itself (a
-        profile carried on another model's phase).
+        ``sample_phase``: the phase of every sample of one demonstration (rad, unwrapped)
+        instead of ``2 pi t / period``; the period replayed is then ``period``, else the
+        record's span over its turns. The model's phase 0 is the first sample's
+        (``zero_phase``) or the phase 0 of ``sample_phase`` itself (a profile carried on
+        another model's phase).
         """
-        if period is not None:
-            from pdmp_cli.core.options import PERIOD
-
-            period = PERIOD.check(period)  # a ParameterError names the period and its bounds
+        options, unknown = FitOptions.split(fit_options, options)
+        if unknown:
+            raise InputError(f"{option(next(iter(unknown)))}: not a fit option")
+        options.refuse_except(self.FIT_OPTIONS or frozenset(), f"method {self.method}")
+        period = options.period
         demos = [demo] if isinstance(demo, SpdDemo) else list(demo)
         if not demos:
             raise InputError("expected at least one demonstration")
+        phase = sample_phase
+        if options.phase == "oscillator" and phase is None:
+            if len(demos) > 1:
+                raise InputError(
+                    f"{option('phase', 'oscillator')} follows one demonstration's drift; several "
+                    "are phased by their own periods"
+                )
+            phase, period = rhythm.sample_phase(demos[0], period)
         if phase is not None and len(demos) > 1:
             raise InputError(
                 "phase: follows one demonstration's drift; several demonstrations are phased by "
@@ -226,7 +244,7 @@ class SpdDmp(Estimator):
         elif len(demos) == 1:
             step = steps[0]
             if period is None:
-                period, source, confidence, notes = _period(times[0], xi, step)
+                period, source, confidence, notes = profile_period(times[0], xi, step)
             else:
                 source = "given"
             phi = 2.0 * np.pi * (times[0] - times[0][0]) / period
@@ -234,13 +252,13 @@ class SpdDmp(Estimator):
         else:
             xis = np.split(xi, np.cumsum([len(t) for t in times])[:-1])
             source = "given" if period is not None else "estimated"
-            period, phi, notes = _combine(demos, times, xis, steps, period)
+            period, phi, notes = combine_profiles(demos, times, xis, steps, period)
             step = min(steps)
             cycles = sum(
                 max(1, round((t[-1] - t[0] + s) / period))
                 for t, s in zip(times, steps, strict=True)
             )
-            self.inputs_ = [(d.source, _digest(d), len(d.t_s)) for d in demos]
+            self.inputs_ = [(d.source, digest(d), len(d.t_s)) for d in demos]
         per_cycle = period / step
         span = max(float(t[-1] - t[0]) + s for t, s in zip(times, steps, strict=True))
         if phase is None and period > span * (1.0 + 1e-9):
@@ -285,11 +303,11 @@ class SpdDmp(Estimator):
         report.cycles = cycles
         self.fit_report_ = report
         if len(demos) == 1:
-            self.input_, self.input_sha256_ = demos[0].source, _digest(demos[0])
+            self.input_, self.input_sha256_ = demos[0].source, digest(demos[0])
         else:
             self.input_ = " + ".join(d.source for d in demos)
             self.input_sha256_ = hashlib.sha256(
-                "+".join(_digest(d) for d in demos).encode()
+                "+".join(digest(d) for d in demos).encode()
             ).hexdigest()
         return self
 
@@ -462,132 +480,3 @@ class SpdDmp(Estimator):
             )
         )
         return pieces[0]
-
-
-def _period(t: np.ndarray, xi: np.ndarray, step: float):
-    """``(period, source, confidence, notes)`` of a profile given without a period: the
-    period rule (:mod:`pdmp_cli.core.rhythm.period_rule`) on its whitened tangent coordinates
-    ``xi``, distances affine-invariant."""
-    from pdmp_cli.core.rhythm.period_rule import Chart, choose_period
-    from pdmp_cli.core.rhythm.phase import estimate_signal_period
-
-    extent = float(np.max(np.linalg.norm(xi, axis=1)))  # |xi|: the distance from the mean
-    still = "no change: the matrix is constant, so there is no cycle to learn"
-    if not extent > 1e-12:
-        raise InputError(still)
-
-    def estimate():
-        uniform = np.arange(len(t)) * step
-        resampled = np.column_stack(
-            [np.interp(uniform + t[0], t, xi[:, j]) for j in range(xi.shape[1])]
-        )
-        # The mean removed but no linear trend: over a whole number of cycles the trend fit of
-        # a periodic signal is not zero, and removing it biased the period (7e-5 relative on
-        # the sample profile, against 1e-8 without).
-        return estimate_signal_period(uniform, resampled - resampled.mean(axis=0), detrend=False)
-
-    choice = choose_period(
-        Chart(
-            estimate=estimate,
-            closure=lambda: (float(distance_of_coordinates(xi[0], xi[-1])), extent),
-            span_s=float(t[-1] - t[0]),
-            step_s=step,
-            unit="(affine-invariant)",
-            subject="profile",
-            thing="profile",
-            still=still,
-            crop=False,
-        )
-    )
-    return choice.period_s, choice.source, choice.confidence, choice.notes
-
-
-def sample_phase(demo: SpdDemo, period_s: float | None = None) -> tuple[np.ndarray, float]:
-    """The adaptive oscillator's phase at every sample of an SPD profile (rad, unwrapped) and
-    the period it settled on (s): what ``fit --method spd --phase oscillator`` fits with.
-
-    The oscillator (:func:`pdmp_cli.core.rhythm.phase.signal_oscillator_phase`) is driven by the
-    profile's tangent coordinates at its Karcher mean, resampled to a uniform grid, from
-    ``period_s`` (default: the estimate of :meth:`SpdDmp.fit`, which must come from several
-    cycles), twice (:func:`pdmp_cli.core.rhythm.phase.fitting_phase`: the second pass starts
-    locked); the replay period is its mean frequency over the second half of the record.
-    """
-    from pdmp_cli.core.rhythm.phase import fitting_phase
-
-    t = np.asarray(demo.t_s, dtype=float)
-    k = np.asarray(demo.k, dtype=float)
-    if len(t) < 16 or not np.all(np.diff(t) > 0):
-        raise InputError("time: expected at least 16 strictly increasing timestamps")
-    xi = log_at(sqrtm(karcher_mean(k)), k)
-    step = stats.median(np.diff(t))
-    if period_s is None:
-        period_s, source, _, _ = _period(t, xi, step)
-        if source != "estimated":
-            raise InputError(
-                "the oscillator needs a start period and the profile reads as one closed "
-                f"cycle: give {option('period')}"
-            )
-    uniform = t[0] + np.arange(max(2, int((t[-1] - t[0]) / step) + 1)) * step
-    signal = np.column_stack([np.interp(uniform, t, xi[:, j]) for j in range(xi.shape[1])])
-    phase, settled = fitting_phase(uniform - t[0], signal - signal.mean(axis=0), period_s)
-    return np.interp(t, uniform, phase), settled
-
-
-def _digest(demo: SpdDemo) -> str:
-    """The demonstration's file digest, else one of its arrays."""
-    if demo.sha256:
-        return demo.sha256
-    t, k = np.asarray(demo.t_s, dtype=float), np.asarray(demo.k, dtype=float)
-    return hashlib.sha256(t.tobytes() + k.tobytes()).hexdigest()
-
-
-def _combine(
-    demos: list[SpdDemo],
-    times: list[np.ndarray],
-    xis: list[np.ndarray],
-    steps: list[float],
-    period: float | None,
-) -> tuple[float, np.ndarray, list[Message]]:
-    """The model period and every sample's aligned phase (increasing over the demonstrations,
-    one after another) of several profiles, by the orientation rule
-    (:func:`pdmp_cli.core.dmp.combine.combine_demonstrations`): each one's period (estimated, or
-    ``period``; one closed cycle refused), periods within ``MAX_PERIOD_SPREAD``, phases
-    aligned to the first's by the cross-correlation of the mean cycles, the period the
-    sample-weighted mean."""
-    from pdmp_cli.core.dmp.combine import (
-        agreed_periods,
-        aligned_shifts,
-        combined_period,
-        mean_cycle_on_grid,
-        stitched_phases,
-    )
-
-    def find(i: int) -> tuple[float, list]:
-        if period is not None:
-            return float(period), []
-        p, source, _, more = _period(times[i], xis[i], steps[i])
-        if source == "one-cycle":
-            raise InputError(
-                "no period estimate (it reads as one closed cycle): to combine "
-                f"demonstrations each must hold several cycles, or give {option('period')}"
-            )
-        return p, more
-
-    periods, notes = agreed_periods([d.source for d in demos], find)
-    shifts = aligned_shifts(
-        [
-            mean_cycle_on_grid(2.0 * np.pi * (t - t[0]) / p, xi, p / step)
-            for t, xi, p, step in zip(times, xis, periods, steps, strict=True)
-        ]
-    )
-    phases = stitched_phases(
-        [
-            2.0 * np.pi * (t - t[0]) / p - shift  # its phase psi is the first one's psi - s
-            for t, p, shift in zip(times, periods, shifts, strict=True)
-        ]
-    )
-    model_period, note = combined_period(
-        [d.source for d in demos], [len(t) for t in times], periods, shifts
-    )
-    notes.append(note)
-    return model_period, np.concatenate(phases), notes

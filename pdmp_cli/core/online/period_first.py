@@ -120,6 +120,7 @@ class PeriodFinder:
     def _recent_rhythm(self, grid: np.ndarray, q: np.ndarray):
         """A clear rhythm in the rows held, by fit's steady-part rule, when it reaches their
         end (noise or stillness first, the rhythm after): its period estimate, or None."""
+        from pdmp_cli.core.options import FitOptions
         from pdmp_cli.core.rhythm.period_rule import CLEAR_CONFIDENCE, MIN_CYCLES
         from pdmp_cli.core.rhythm.phase import PeriodEstimate
         from pdmp_cli.core.rhythm.steady import period_and_part
@@ -127,7 +128,7 @@ class PeriodFinder:
 
         try:
             part, _, choice = period_and_part(
-                Trajectory(t_s=grid - grid[0], q_wxyz=quat.make_continuous(q)), None, segment=True
+                Trajectory(t_s=grid - grid[0], q_wxyz=quat.make_continuous(q)), FitOptions()
             )
         except InputError:
             return None

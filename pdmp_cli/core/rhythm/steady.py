@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 
 from pdmp_cli.core.errors import InputError, Message, option
-from pdmp_cli.core.options import PERIOD
+from pdmp_cli.core.options import PERIOD, FitOptions
 from pdmp_cli.core.rhythm.period_rule import (
     CLEAR_CONFIDENCE,
     MIN_CYCLES,
@@ -269,12 +269,14 @@ def _searched_part(
 
 
 def period_and_part(
-    demo: Trajectory, period: float | None, *, segment: bool
+    demo: Trajectory, options: FitOptions
 ) -> tuple[Trajectory, Message | None, PeriodChoice]:
     """The part of a uniformly sampled demonstration a fit uses, the note naming it (None: all
-    of it), and its period: ``period`` when given (``source`` "given"), else the period rule's
-    answer on that part. ``segment`` applies the segment rule (to a given period, or to an
-    estimated multi-cycle one; a one-closed-cycle demonstration is used whole)."""
+    of it), and its period: ``options.period`` when given (``source`` "given"), else the period
+    rule's answer on that part. ``options.segment == "auto"`` applies the segment rule (to a
+    given period, or to an estimated multi-cycle one; a one-closed-cycle demonstration is used
+    whole)."""
+    period, segment = options.period, options.segment == "auto"
     if period is not None:
         period = PERIOD.check(period)
         given = PeriodChoice(period, "given", None, demo.duration_s / period, [])
