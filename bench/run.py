@@ -160,7 +160,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
-    """Issue 15's start-up figures: small whole-process commands against
+    """Start-up figures: small whole-process commands against
     ``python -c "import numpy, typer"``, and the in-process fit of the one-cycle sample demo."""
     from pdmp_cli.api import fit, read_trajectory
 
@@ -236,7 +236,7 @@ def latency_rows(tmp_path: Path, r: int) -> list[tuple[str, ...]]:
 
 
 def spd_row(tmp_path: Path, r: int, big_steps: int, rmp_step: float) -> tuple[str, ...]:
-    """Issue 17: an SPD-DMP (3 x 3 stiffness) rollout per step, whole process, CSV with the
+    """An SPD-DMP (3 x 3 stiffness) rollout per step, whole process, CSV with the
     upper triangle and the eigenvalues, against RMP-DMP's per step in the same run."""
     model = tmp_path / "spd.json"
     demo = ROOT / "sample_data" / "stiffness.csv"

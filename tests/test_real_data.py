@@ -258,7 +258,7 @@ def _pdmp(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
     real_data: Path, tmp_path: Path
 ) -> None:
-    """Issue 12: a BROAD window of ~18 cycles at autocorrelation ~0.75 was fitted as one 8 s
+    """A BROAD window of ~18 cycles at autocorrelation ~0.75 was fitted as one 8 s
     cycle (or refused). The one rule of phase and fit takes the multi-cycle period and says the
     confidence is low."""
     import json
@@ -280,7 +280,7 @@ def test_a_many_cycle_window_of_low_confidence_is_fitted_at_its_period(
     assert phase.returncode == 0, phase.stderr
     period = float(phase.stdout.split("period ")[1].split(" s")[0])
     # The issue measured 0.392 s (from the tangent coordinates); from the rotation matrices
-    # (issue 18) 0.4096 s, where the cycles spread less: 0.788 rad RMS against 0.794 at 0.392.
+    # 0.4096 s, where the cycles spread less: 0.788 rad RMS against 0.794 at 0.392.
     assert period == pytest.approx(0.41, abs=0.01)
     fit = _pdmp("fit", "b.csv", "-o", "m.json", cwd=tmp_path)
     assert fit.returncode == 0, fit.stderr
@@ -318,7 +318,7 @@ def _cycle_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_walking_tail_is_left_out_by_default(real_data: Path) -> None:
-    """Issue 12 section 2: the walking bag's last ~2.5 s are not gait. Fitted whole, its worst
+    """The walking bag's last ~2.5 s are not gait. Fitted whole, its worst
     training error was 1.92 rad (an omega-z spike each cycle); the rule keeps the gait."""
     from pdmp_cli.api import fit
     from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
@@ -341,7 +341,7 @@ def test_walking_tail_is_left_out_by_default(real_data: Path) -> None:
 
 
 def test_repoimu_two_header_rows_are_read(real_data: Path, tmp_path: Path) -> None:
-    """Issue 12 section 5: RepoIMU's 'Time (s);Vicon Orientation;;;;IMU Acceleration…' over
+    """RepoIMU's 'Time (s);Vicon Orientation;;;;IMU Acceleration…' over
     ';W;X;Y;Z;X;…' was refused; the Vicon W,X,Y,Z (scalar first, PROVENANCE) is read, and its
     weak rhythm (autocorrelation 0.36 there) is refused, not fitted."""
     from pdmp_cli.io.tabular import read_samples

@@ -1,7 +1,8 @@
 """The format tables: every input pdmp reads (``READERS``) and every output it writes (``WRITERS``).
 
 ``--format`` choices, the detection of an output's format from its name, and the README's format
-tables come from these two tables: adding an input format or an export is one entry here plus its
+tables come from these two tables, and ``CONTAINERS`` says how each kind of input file is
+recognised, opened and read: adding an input format or an export is one entry here plus its
 reader or writer function. Standard library only at import (the CLI builds ``--help`` from it);
 the functions an entry names are imported when it is used.
 """
@@ -16,19 +17,80 @@ from typing import Any, Literal
 
 from pdmp_cli.core.errors import InputError
 
-__all__ = ["READERS", "WRITERS", "Reader", "Writer", "formats_markdown", "writer_for"]
+__all__ = [
+    "CONTAINERS",
+    "READERS",
+    "WRITERS",
+    "Container",
+    "Reader",
+    "Writer",
+    "formats_markdown",
+    "writer_for",
+]
+
+
+@dataclass(frozen=True)
+class Container:
+    """A kind of input file and the functions that read it.
+
+    ``magic``: the first bytes that identify it, each with the file-name suffix its library
+    reads such a file by (none: the fallback, what no other container claims); ``folder``: a
+    folder is one; ``whole``: read into memory and parsed, else opened by path (stdin is
+    spooled to a temporary file with the suffix). ``read`` and ``inspect``:
+    ``"module:function"`` of ``read(source, opts, progress) -> sources.Samples`` and
+    ``inspect(source, opts) -> dict`` (what ``pdmp inspect`` prints).
+    """
+
+    name: str
+    magic: tuple[tuple[bytes, str], ...]
+    folder: bool
+    whole: bool
+    read: str
+    inspect: str
+
+    def load(self, which: Literal["read", "inspect"]) -> Callable[..., Any]:
+        module, _, name = getattr(self, which).partition(":")
+        return getattr(importlib.import_module(module), name)
+
+
+CONTAINERS: dict[str, Container] = {
+    "text": Container(
+        "text",
+        (),
+        folder=False,
+        whole=True,
+        read="pdmp_cli.io.text_input:read_text",
+        inspect="pdmp_cli.io.text_input:inspect_text",
+    ),
+    "bag": Container(
+        "bag",
+        ((b"#ROSBAG V2.0", ".bag"), (b"SQLite format 3\x00", ".db3")),
+        folder=True,
+        whole=False,
+        read="pdmp_cli.io.recording_input:read_recording",
+        inspect="pdmp_cli.io.recording_input:inspect_recording",
+    ),
+    "mcap": Container(
+        "mcap",
+        ((b"\x89MCAP0\r\n", ".mcap"),),
+        folder=False,
+        whole=False,
+        read="pdmp_cli.io.recording_input:read_recording",
+        inspect="pdmp_cli.io.recording_input:inspect_recording",
+    ),
+}
+"""How each kind of input is recognised, opened and read (:mod:`pdmp_cli.io.sources` dispatches
+on it): text files (:mod:`pdmp_cli.io.text_input`), ROS bags and MCAP files
+(:mod:`pdmp_cli.io.recording_input`)."""
 
 
 @dataclass(frozen=True)
 class Reader:
-    """An input format: its ``--format`` name, how pdmp opens it and how auto-detection knows it.
-
-    ``container``: ``text`` files are parsed by :mod:`pdmp_cli.io.tabular`; ``bag`` and ``mcap``
-    are opened by :mod:`pdmp_cli.io.recordings` (rosbags, mcap).
-    """
+    """An input format: its ``--format`` name, its container (a key of :data:`CONTAINERS`:
+    how pdmp opens and reads it) and how auto-detection knows it."""
 
     name: str
-    container: Literal["text", "bag", "mcap"]
+    container: str
     title: str
     recognised: str
     noun: str

@@ -252,7 +252,8 @@ def test_ctrl_c_during_ingest_from_a_stalled_pipe_writes_nothing(tmp_path: Path)
 
 
 def test_a_starts_file_without_a_header_says_so(tmp_path: Path) -> None:
-    """Issue 13: was 'no quaternion columns ...; use --columns', an option generate lacks."""
+    """A headerless starts file is named as such, never answered with --columns, an option
+    generate lacks."""
     model = tmp_path / "m.json"
     model.write_bytes((REPO / "tests" / "data" / "wiping_rmp_v1.json").read_bytes())
     starts = tmp_path / "starts.csv"
@@ -266,7 +267,7 @@ def test_a_starts_file_without_a_header_says_so(tmp_path: Path) -> None:
 
 
 def test_config_and_demo_both_from_stdin_is_a_usage_error(wiping_csv: Path) -> None:
-    """Issue 13: was 'expected a mapping of hyperparameters, got str' (the CSV read as YAML)."""
+    """A usage error, not the CSV read as YAML ('expected a mapping of hyperparameters')."""
     res = subprocess.run(
         [*PDMP, "fit", "-", "--config", "-"],
         input=wiping_csv.read_bytes(),

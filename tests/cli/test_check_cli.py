@@ -1,4 +1,4 @@
-"""``pdmp check`` checks every numeric column (issue 13): NaN or inf in w or x,y,z fails too."""
+"""``pdmp check`` checks every numeric column: NaN or inf in w or x,y,z fails too."""
 
 from __future__ import annotations
 

@@ -322,7 +322,7 @@ def test_shell_completion_completes_commands_options_and_choices() -> None:
 def test_fit_reports_cycles_spread_and_mean_cycle_error(
     tmp_path: Path, demo: str, args: list[str], spread, error, warning: str | None
 ) -> None:
-    """Issue 12: the user can judge a fit: the cycles' own spread (the floor of any fixed-period
+    """The user can judge a fit: the cycles' own spread (the floor of any fixed-period
     model) and the model against the mean cycle, with a warning when it is far off."""
     out = tmp_path / "m.json"
     res = run("fit", str(REPO / "sample_data" / demo), *args, "-o", str(out))

@@ -214,7 +214,7 @@ def test_ctrl_c_while_streaming_to_stdout_says_rows_went_out(tmp_path: Path) -> 
 
 
 def test_names_from_files_cannot_drive_the_terminal(tmp_path: Path) -> None:
-    """Issue 13: a topic named with escape sequences or a newline is printed escaped, in an
+    """A topic named with escape sequences or a newline is printed escaped, in an
     error and in ``pdmp inspect``, never as a control sequence or a forged second line."""
     import numpy as np
 
@@ -251,7 +251,7 @@ def test_names_from_files_cannot_drive_the_terminal(tmp_path: Path) -> None:
 def test_inputs_that_would_hang_or_run_away_are_refused_before_reading(
     tmp_path: Path, args: list[str], message: str
 ) -> None:
-    """Issue 13: /dev/zero as a model, a FIFO with no writer, a large folder as DEMO and an
+    """/dev/zero as a model, a FIFO with no writer, a large folder as DEMO and an
     oversized config are refused at once (each would hang, exhaust memory or take minutes)."""
     (tmp_path / "m.json").write_text(MODEL.read_text())
     (tmp_path / "demo.csv").write_text((REPO / "sample_data" / "wiping.csv").read_text())
@@ -320,7 +320,7 @@ def _read_only_mount(tmp_path: Path) -> list[str] | None:
 
 @pytest.mark.parametrize("name", ["out.csv", "out.mcap", "out.bag", "dir/"])
 def test_a_read_only_file_system_is_one_line_naming_the_path(tmp_path: Path, name: str) -> None:
-    """Issue 13: EROFS on -o is the user's problem, reported in one line naming the path the
+    """EROFS on -o is the user's problem, reported in one line naming the path the
     user gave (not a temporary name), exit 74."""
     prefix = _read_only_mount(tmp_path)
     if prefix is None:

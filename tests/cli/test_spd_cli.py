@@ -1,4 +1,4 @@
-"""``pdmp fit --method spd``, ``generate`` and ``check`` of SPD profiles (issue 17), as a user
+"""``pdmp fit --method spd``, ``generate`` and ``check`` of SPD profiles, as a user
 runs them: real CSV files, real processes, exit codes and one-line refusals."""
 
 from __future__ import annotations

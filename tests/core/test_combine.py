@@ -1,4 +1,4 @@
-"""Several demonstrations of one task make one model (issue 12, section 7)."""
+"""Several demonstrations of one task make one model."""
 
 from __future__ import annotations
 

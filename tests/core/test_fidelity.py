@@ -335,7 +335,7 @@ def _peer_synthetic(t: np.ndarray) -> np.ndarray:
     [("wiping", 4.73e-2), ("shaking", 3.47e-2), ("synthetic", 4.55e-2)],
 )
 def test_one_rls_pass_beats_the_cpp_library(method: str, demo: str, cpp: float) -> None:
-    """Issue 14: N = 50, alpha_z = 48, lambda = 0.994, period given, a start 0.3 rad off, the
+    """N = 50, alpha_z = 48, lambda = 0.994, period given, a start 0.3 rad off, the
     last of 5 cycles against the true motion; ``cpp`` is the C++ library's incrementalLearn on
     the same demonstration (the peer benchmark, ../shared/peer-bench/results.md)."""
     import pdmp_cli as pdmp
@@ -371,7 +371,7 @@ def test_one_rls_pass_beats_the_cpp_library(method: str, demo: str, cpp: float) 
 def test_harmonics_are_chosen_from_the_data(
     method: str, demo: str, per_cycle: int, order: int
 ) -> None:
-    """Issue 12 section 4: with the fixed default order (25) the noise of an 8-cycle demo
+    """With the fixed default order (25) the noise of an 8-cycle demo
     leaked into the cycle (2.0-2.2 mrad from the truth, bench/harmonics.py); generalised
     cross-validation picks the motion's own order (3 for wiping, 5 for shaking) and the
     reproduction comes within 2 mrad (measured 0.64 and 1.07). --harmonics still overrides."""

@@ -1,4 +1,4 @@
-"""Large back-and-forth rotations (issue 18): centred on the continuous path, refused only past
+"""Large back-and-forth rotations: centred on the continuous path, refused only past
 what each method can hold."""
 
 from __future__ import annotations

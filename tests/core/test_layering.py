@@ -68,7 +68,7 @@ HEAVY_FOR_SMALL_WORK = (
     ],
 )
 def test_small_work_does_not_import_what_it_does_not_need(argv: list[str], tmp_path) -> None:
-    """Issue 15: a fit of the 400-sample sample demo, a one-cycle rollout, a check and a period
+    """A fit of the 400-sample sample demo, a one-cycle rollout, a check and a period
     estimate load neither pandas (a small CSV is parsed in Python) nor scipy (pdmp's own expm
     and Brent minimisation), nor the readers and writers of recordings, nor yaml, nor pydantic,
     nor numpy's masked arrays."""

@@ -93,7 +93,7 @@ def test_exact_rmp_step_is_stable_at_any_rate() -> None:
 
 @pytest.mark.parametrize("amplitude", [0.5, 1.5, 2.0])
 def test_qp_amplitude_starts_on_the_scaled_cycle(amplitude: float) -> None:
-    """Issue 12 section 6: QP-DMP started from the unscaled phase-0 state, its first cycle 0.30
+    """QP-DMP started from the unscaled phase-0 state, its first cycle 0.30
     rad off the scaled one. The default start is now the limit cycle's own phase-0 state."""
     model = QpDmp().fit(trajectory_from_samples(T, MOTION.q_wxyz(T)))
     n = 400

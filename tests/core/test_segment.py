@@ -1,4 +1,4 @@
-"""The steady rhythmic segment (issue 12, section 2): found, kept by fit, reported by phase."""
+"""The steady rhythmic segment: found, kept by fit, reported by phase."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Periodic DMPs on SPD matrices (issue 17): the geometry against scipy, the known commuting case,
+"""Periodic DMPs on SPD matrices: the geometry against scipy, the known commuting case,
 and the method's accuracy and guarantees on a profile with a known truth."""
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def fitted(
 
 
 def test_converges_to_the_cycle_from_a_start_20_percent_off() -> None:
-    """Issue 17's target: noiseless profile, eigenvalues 150-1950 N/m turning with the phase,
+    """The target: noiseless profile, eigenvalues 150-1950 N/m turning with the phase,
     last of 5 cycles from a start 20 % off: affine-invariant distance <= 1e-5 with the method's
     default N = 100 (the orientation methods' N = 50 reaches 1.7e-5 here, measured below)."""
     est, profile = fitted()

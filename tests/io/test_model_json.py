@@ -192,7 +192,7 @@ def test_a_fit_whose_learned_values_a_model_cannot_hold_is_refused() -> None:
 
 @pytest.mark.parametrize("path", V1_MODELS, ids=lambda p: p.name)
 def test_negating_a_stored_quaternion_changes_no_orientation(path: Path) -> None:
-    """Issue 12: q and -q are one orientation; a model whose q0, goal or centre is negated
+    """Q and -q are one orientation; a model whose q0, goal or centre is negated
     generates the same rotations and angular velocities."""
     model = model_json.loads(path.read_text())
     ref = model_json.estimator_from_model(model).rollout(cycles=2)

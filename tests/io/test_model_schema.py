@@ -1,7 +1,7 @@
 """The model file's structural validator against pydantic, the oracle.
 
 pdmp checks a model file's structure with its own small validators (importing pydantic costs more
-than a short rollout, issue 15). Here the same schema is written as pydantic models in strict mode,
+than a short rollout). Here the same schema is written as pydantic models in strict mode,
 as pdmp used before, and thousands of mutated model files must be accepted or refused alike, with
 the same values (integers in float fields become floats) and the same first problem's location.
 """

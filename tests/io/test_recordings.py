@@ -330,7 +330,7 @@ def test_mcap_with_a_json_channel_next_to_a_ros2_one(tmp_path: Path) -> None:
 
 
 def test_two_publishers_on_one_topic_are_refused(tmp_path: Path) -> None:
-    """Issue 12 section 5: a ROS1 bag records each connection's publishing node; two nodes on
+    """A ROS1 bag records each connection's publishing node; two nodes on
     one topic were interleaved into one stream."""
     half = N // 2
     path = write_recording(
@@ -365,7 +365,7 @@ def test_two_publishers_on_one_topic_are_refused(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("container", ["ros1", "mcap_bare"])
 def test_two_message_types_on_one_topic_are_refused(tmp_path: Path, container: str) -> None:
-    """Issue 13 section 3: a PoseStamped and an Imu on one topic were decoded as one type
+    """A PoseStamped and an Imu on one topic were decoded as one type
     ('norm farther than 0.01'); the message names the two types."""
     half = N // 2
     series = [
@@ -445,7 +445,7 @@ def _mcap_with_second_channel(tmp_path: Path, source: Path, extra: Series) -> Pa
 
 @pytest.mark.parametrize("container", CONTAINERS)
 def test_a_frame_id_change_is_refused_and_parent_keeps_one(tmp_path: Path, container: str) -> None:
-    """Issue 12 section 5: a header.frame_id that changes mid-recording was interleaved into
+    """A header.frame_id that changes mid-recording was interleaved into
     one motion; --parent FRAME keeps the messages expressed in that frame."""
     frames = ["map"] * 40 + ["odom"] * 20
     path = write_recording(
@@ -469,7 +469,7 @@ def test_a_frame_id_change_is_refused_and_parent_keeps_one(tmp_path: Path, conta
 
 @pytest.mark.parametrize("container", CONTAINERS)
 def test_a_tf_child_under_two_parents_is_refused(tmp_path: Path, container: str) -> None:
-    """Issue 12 section 5: 'base' published under 'odom' and under 'map' (two localisers) was
+    """'base' published under 'odom' and under 'map' (two localisers) was
     read as one stream of edges; --parent chooses one."""
     other = quat.multiply(quat.exp(np.array([0.0, 0.0, 0.4])), Q)
     path = write_recording(
@@ -495,7 +495,7 @@ def test_a_tf_child_under_two_parents_is_refused(tmp_path: Path, container: str)
 def test_exports_declare_the_version_their_ros_distro_reads(
     tmp_path: Path, distro: str | None, kind: str
 ) -> None:
-    """Issue 16: ROS 2 exports were always rosbag2 version 9, whose QoS (a YAML sequence) Humble
+    """ROS 2 exports were always rosbag2 version 9, whose QoS (a YAML sequence) Humble
     cannot read. Humble and Iron get version 8 (QoS as a string, what Humble decodes), Jazzy and
     later 9; the default is Humble's. rosbags' reader opens every variant."""
     import yaml

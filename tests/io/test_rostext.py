@@ -1,4 +1,4 @@
-"""``ros2 topic echo --csv`` rows (issue 16): real messages built with rosbags' typestore,
+"""``ros2 topic echo --csv`` rows: real messages built with rosbags' typestore,
 flattened here by rosidl_runtime_py's ``message_to_csv`` rule, read back by pdmp."""
 
 from __future__ import annotations

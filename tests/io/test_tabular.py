@@ -275,7 +275,7 @@ EPOCH_S = 1_700_000_000  # 2023-11-14
 def test_time_units_from_the_header_the_values_or_the_option(
     tmp_path: Path, header: str, stamps: list[str], unit: str | None, note: str | None
 ) -> None:
-    """Issue 12: a ``time [ms]``, ``t_ms`` or integer-epoch column is not read as seconds."""
+    """A ``time [ms]``, ``t_ms`` or integer-epoch column is not read as seconds."""
     raw = read_samples(str(_timed(tmp_path, header, stamps)), time_unit=unit)
     np.testing.assert_allclose(np.diff(raw.t_s), 0.005, rtol=0, atol=1e-12)
     if note is None:
@@ -305,7 +305,7 @@ def test_float_times_seconds_apart_get_a_note(tmp_path: Path) -> None:
 def test_a_row_with_more_or_fewer_fields_than_the_header_is_refused(
     tmp_path: Path, bad_row: int
 ) -> None:
-    """Issue 12: ``t,qw,0,qx,qy,qz`` under a 5-name header shifted values into the wrong
+    """``t,qw,0,qx,qy,qz`` under a 5-name header shifted values into the wrong
     columns without a word (pandas takes the fields by position)."""
     rows = [f"{t},{w},{x},{y},{z}" for t, (w, x, y, z) in zip(T, Q, strict=True)]
     for extra in (
@@ -352,7 +352,7 @@ def test_one_component_in_two_cases_is_ambiguous(tmp_path: Path) -> None:
 
 
 def test_a_headerless_file_is_tum_only_when_it_says_so(tmp_path: Path) -> None:
-    """Issue 12: ``t x y z qw qx qy qz`` without a header was read as TUM (``qx qy qz qw``):
+    """``t x y z qw qx qy qz`` without a header was read as TUM (``qx qy qz qw``):
     any order of a unit quaternion is unit, so only the name or a comment can tell."""
     rows = [_cells(i, "{t} 0.1 0.2 0.3 {w} {x} {y} {z}") for i in range(12)]
     with pytest.raises(InputError, match=r"8 numeric columns and no header.*format='tum'"):
@@ -368,7 +368,7 @@ def test_a_headerless_file_is_tum_only_when_it_says_so(tmp_path: Path) -> None:
 
 
 def test_a_crop_counts_from_the_first_row_even_when_it_is_dropped(tmp_path: Path) -> None:
-    """Issue 12: --start/--end counted from the first kept row, so a BROAD window with 2.77 s
+    """--start/--end counted from the first kept row, so a BROAD window with 2.77 s
     of empty leading rows landed 2.77 s late."""
     from pdmp_cli.io.sources import ReadOptions, load_trajectory, open_source
 
@@ -400,7 +400,7 @@ def _grouped_csv(path: Path, trailing: bool) -> Path:
 
 @pytest.mark.parametrize("trailing", [False, True])
 def test_two_header_rows_are_joined_as_group_dot_field(tmp_path: Path, trailing: bool) -> None:
-    """Issue 12: the group row over the field row was refused as 'duplicate column names'. The
+    """The group row over the field row was refused as 'duplicate column names'. The
     joined names are 'Vicon Orientation.W', ...; the accelerations are never positions."""
     raw = read_samples(str(_grouped_csv(tmp_path / "g.csv", trailing)))
     assert raw.header_rows == 2
@@ -445,7 +445,7 @@ def test_duplicate_names_are_named(tmp_path: Path) -> None:
     ],
 )
 def test_the_small_file_parser_reads_as_pandas_does(text: str) -> None:
-    """Issue 15: files under 256 KB are parsed in Python (no pandas import); the columns, their
+    """Files under 256 KB are parsed in Python (no pandas import); the columns, their
     dtypes (int64 for a column of integers without gaps) and values equal pandas' reading, or
     the parser hands the file to pandas (a cell float() cannot read)."""
     import io
