@@ -1,6 +1,6 @@
 """What each library pdmp replaces by its own code would cost the commands that would load it.
 
-    python bench/libraries.py [--repeat 9] [--typer-0.29 DIR]
+    python bench/libraries.py [--repeat 9] [--typer-0.29 DIR]    (with the test extra installed)
 
 pdmp keeps a small replacement of a library only where the library would add measured start-up
 to a common command. For each one, the command is run as is and with the library's import (what
@@ -13,7 +13,8 @@ using it would load) made first, in turns, through the same launcher (``runpy``,
 - ``core/rhythm/brent.py`` against ``scipy.optimize.minimize_scalar``: ``pdmp fit`` and
   ``pdmp phase``;
 - the model file's validators (``io/model_json.py``) against pydantic models of the same
-  schema (``tests/io/test_model_schema.py``, imported and built): ``pdmp generate``;
+  schema (``tests/io/test_model_schema.py``, imported and built; pytest and hypothesis, which it
+  also imports, loaded on both sides): ``pdmp generate``;
 - typer 0.28 (the pin) against typer 0.29 (``--typer-0.29 DIR``: a folder holding it, e.g.
   ``pip install --target DIR 'typer==0.29.*'``; put first on ``PYTHONPATH``): ``pdmp --help``
   and ``pdmp generate``.
@@ -56,10 +57,13 @@ def _run(cmd: list[str], env: dict[str, str]) -> float:
     return elapsed
 
 
-def compare(args: list[str], pre: str, repeat: int, env: dict[str, str], env_b=None):
-    """Medians of the command as is and with ``pre`` first (or in ``env_b``), in turns."""
-    a_cmd = [PY, "-c", LAUNCH.format(pre=""), *args]
-    b_cmd = [PY, "-c", LAUNCH.format(pre=pre), *args]
+def compare(
+    args: list[str], pre: str, repeat: int, env: dict[str, str], env_b=None, base: str = ""
+):
+    """Medians of the command after ``base`` and after ``base`` and ``pre`` (or in ``env_b``),
+    in turns."""
+    a_cmd = [PY, "-c", LAUNCH.format(pre=base), *args]
+    b_cmd = [PY, "-c", LAUNCH.format(pre=base + pre), *args]
     b_env = env if env_b is None else env_b
     _run(a_cmd, env), _run(b_cmd, b_env)  # warm-up, not counted
     a, b = [], []
@@ -96,8 +100,11 @@ def main() -> None:
         ]
         rows = []
         for library, ours, commands in cases:
+            # The schema's module is a test file: what it imports besides pydantic (pytest,
+            # hypothesis) is loaded on both sides.
+            base = "import pytest, hypothesis; " if library.startswith("pydantic") else ""
             for args in commands:
-                a, b = compare(args, LIBRARIES[library], opts.repeat, env)
+                a, b = compare(args, LIBRARIES[library], opts.repeat, env, base=base)
                 rows.append((ours, library, f"pdmp {args[0]}", a, b))
         if opts.typer29:
             env29 = dict(env, PYTHONPATH=f"{opts.typer29}{os.pathsep}{ROOT}")

@@ -25,6 +25,7 @@ __version__ = "0.1.0"
 __all__ = [
     "METHODS",
     "Estimator",
+    "FitOptions",
     "FollowState",
     "Follower",
     "InputError",
@@ -57,6 +58,7 @@ _EXPORTS = {
     "PhaseStepping": "pdmp_cli.core.dmp.stepping",
     "FollowState": "pdmp_cli.core.online.playback",
     "Follower": "pdmp_cli.core.online.follow",
+    "FitOptions": "pdmp_cli.core.options",
     "InputError": "pdmp_cli.core.errors",
     "ModelFormatError": "pdmp_cli.core.errors",
     "PdmpError": "pdmp_cli.core.errors",
@@ -95,6 +97,7 @@ if TYPE_CHECKING:
     from pdmp_cli.core.methods.spd import SpdDemo, SpdDmp
     from pdmp_cli.core.online.follow import Follower
     from pdmp_cli.core.online.playback import FollowState
+    from pdmp_cli.core.options import FitOptions
     from pdmp_cli.core.trajectory import Trajectory
     from pdmp_cli.io.export import write_trajectory
 

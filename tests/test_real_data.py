@@ -14,7 +14,7 @@ from pdmp_cli.core.methods.qp import QpDmp
 from pdmp_cli.core.methods.rmp import RmpDmp
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.trajectory import trajectory_from_samples
-from pdmp_cli.io.tabular import read_trajectory
+from pdmp_cli.io.tabular import read_text_trajectory
 from tests.conftest import rotate_by, write_csv
 
 BROAD = "csv/derived_broad_07_undisturbed_fast_rotation_B_opt_quat.csv"
@@ -24,8 +24,8 @@ EUROC = "csv/euroc_V102_groundtruth.csv"
 def test_broad_csv_empty_rows_are_refused_then_dropped(real_data: Path) -> None:
     path = str(real_data / BROAD)
     with pytest.raises(InputError, match=r"1594 row\(s\) with missing.*\(row 2, 3, 4, 5, 6 and"):
-        read_trajectory(path)
-    traj, raw = read_trajectory(path, drop_invalid=True)
+        read_text_trajectory(path)
+    traj, raw = read_text_trajectory(path, drop_invalid=True)
     assert len(raw.t) == 52518 and len(traj) == 52518 - 1594
     assert traj.t_s[0] == 0.0  # time restarts at the first kept sample
     # Values are the file's, in w x y z order (its header is time_s,qw,qx,qy,qz,movement).
@@ -37,7 +37,7 @@ def test_broad_csv_empty_rows_are_refused_then_dropped(real_data: Path) -> None:
 
 
 def test_euroc_ground_truth_nanoseconds_and_sign_flips(real_data: Path) -> None:
-    traj, raw = read_trajectory(str(real_data / EUROC))
+    traj, raw = read_text_trajectory(str(real_data / EUROC))
     assert raw.t.dtype == np.int64 and len(traj) == 16702
     assert traj.duration_s == pytest.approx(83.5, abs=0.1)
     assert np.median(np.diff(traj.t_s)) == pytest.approx(0.005, rel=1e-4)  # 4999936 ns
@@ -47,7 +47,7 @@ def test_euroc_ground_truth_nanoseconds_and_sign_flips(real_data: Path) -> None:
 
 def one_real_cycle(real_data: Path, t0: float = 50.0):
     """One cycle of the hand-rotated IMU: from t0 to the best return within 0.3-0.6 s."""
-    traj, _ = read_trajectory(str(real_data / BROAD), drop_invalid=True)
+    traj, _ = read_text_trajectory(str(real_data / BROAD), drop_invalid=True)
     t, q = traj.t_s, traj.q_wxyz
     i0 = int(np.searchsorted(t, t0))
     cand = np.flatnonzero((t > t0 + 0.3) & (t < t0 + 0.6))
@@ -192,7 +192,7 @@ def test_nav2_mcap_tf_chain_and_refusal(real_data: Path) -> None:
 
 
 def test_tum_ground_truth(real_data: Path) -> None:
-    traj, _ = read_trajectory(str(real_data / "csv/tum_freiburg1_xyz-groundtruth.txt"))
+    traj, _ = read_text_trajectory(str(real_data / "csv/tum_freiburg1_xyz-groundtruth.txt"))
     assert len(traj) == 3000 and traj.p_xyz is not None
     assert traj.duration_s == pytest.approx(30.09, abs=0.01)
     # scalar-last in the file, w first here: first row of the file is

@@ -91,3 +91,63 @@ def test_small_work_does_not_import_what_it_does_not_need(argv: list[str], tmp_p
     mods = loaded_after(code)
     assert "numpy" in mods  # the check can fail: the work does load numpy
     assert not mods & set(HEAVY_FOR_SMALL_WORK), mods & set(HEAVY_FOR_SMALL_WORK)
+
+
+NO_SCIPY = (
+    "import sys\n"
+    "class _NoScipy:\n"
+    "    def find_spec(self, name, path=None, target=None):\n"
+    "        if name == 'scipy' or name.startswith('scipy.'):\n"
+    "            raise ImportError('scipy is not a runtime dependency of pdmp')\n"
+    "sys.meta_path.insert(0, _NoScipy())\n"
+    "from pdmp_cli.cli.app import app\n"
+    "sys.argv = ['pdmp', *sys.argv[1:]]\n"
+    "try:\n    app()\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n"
+)
+
+
+def test_every_command_runs_without_scipy(tmp_path) -> None:
+    """scipy is the tests' oracle, not a runtime dependency: the pipeline of the README, the
+    SPD method, follow and plot run with it unimportable (the blocker is checked to block)."""
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    def pdmp(*args: str, stdin: bytes | None = None) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, "-c", NO_SCIPY, *args],
+            capture_output=True,
+            input=stdin,
+            cwd=tmp_path,
+        )
+
+    probe = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            NO_SCIPY.replace("from pdmp_cli", "import scipy.linalg\nfrom pdmp_cli"),
+        ],
+        capture_output=True,
+    )
+    assert b"scipy is not a runtime dependency" in probe.stderr
+    sample = REPO / "sample_data"
+    steps = [
+        ("ingest", str(sample / "wiping.bag"), "--topic", "/ee_pose", "-o", "demo.csv"),
+        ("fit", "demo.csv", "--method", "qp", "--period", "2", "-o", "qp.json"),
+        ("fit", str(sample / "shaking.csv"), "--phase", "oscillator", "-o", "osc.json"),
+        ("generate", "qp.json", "--cycles", "3", "-o", "g.csv"),
+        ("check", "g.csv"),
+        ("phase", str(sample / "shaking.csv"), "--oscillator"),
+        ("plot", "qp.json", "--demo", "demo.csv", "-o", "fig.png"),
+        ("fit", str(sample / "stiffness.csv"), "--method", "spd", "-o", "spd.json"),
+        ("generate", "spd.json", "--cycles", "2", "-o", "k.csv"),
+        ("generate", "qp.json", "-o", "out.mcap"),
+    ]
+    for args in steps:
+        res = pdmp(*args)
+        assert res.returncode == 0, (args, res.stderr.decode()[-600:])
+    follow = pdmp("follow", "qp.json", stdin=(tmp_path / "demo.csv").read_bytes())
+    assert follow.returncode == 0, follow.stderr.decode()[-600:]
+    assert follow.stdout.count(b"\n") > 100
+    assert (tmp_path / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -9,7 +9,7 @@ import pytest
 
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.core.rotations import quaternion as quat
-from pdmp_cli.io.tabular import read_samples, read_trajectory, rollout_csv_bytes
+from pdmp_cli.io.tabular import read_samples, read_text_trajectory, rollout_csv_bytes
 from tests.conftest import write_csv
 
 T = np.arange(12) * 0.01
@@ -53,7 +53,7 @@ def test_euroc_style_header_with_units_and_nanoseconds(tmp_path: Path) -> None:
         for a, q in zip(t_ns, Q, strict=True)
     ]
     path.write_text("\n".join(lines) + "\n")
-    traj, raw = read_trajectory(str(path))
+    traj, raw = read_text_trajectory(str(path))
     np.testing.assert_array_equal(traj.p_xyz[0], [0.5, 0.25, 1.0])
     assert raw.t.dtype == np.int64
     np.testing.assert_allclose(traj.t_s, np.arange(12) * 0.005, atol=1e-15)
@@ -118,8 +118,8 @@ def test_non_numeric_and_empty_cells_are_rows_with_missing_values(tmp_path: Path
     lines[6] = ",,,,"
     path.write_text("\n".join(lines) + "\n\n\n")  # trailing blank lines are not rows
     with pytest.raises(InputError, match=r"2 row\(s\) with missing.*row 4, 7"):
-        read_trajectory(str(path))
-    traj, _ = read_trajectory(str(path), drop_invalid=True)
+        read_text_trajectory(str(path))
+    traj, _ = read_text_trajectory(str(path), drop_invalid=True)
     assert len(traj) == 10
 
 
@@ -142,7 +142,7 @@ def test_tum_file_with_comments(tmp_path: Path) -> None:
         if i == 4:
             lines.append("# a comment in the middle")
     path.write_text("\n".join(lines) + "\n")
-    traj, _ = read_trajectory(str(path))
+    traj, _ = read_text_trajectory(str(path))
     np.testing.assert_allclose(traj.q_wxyz, Q, atol=1e-15)
     np.testing.assert_allclose(traj.p_xyz[:, 0], np.arange(12) * 0.1)
     np.testing.assert_allclose(traj.t_s, T, atol=1e-6)
@@ -150,7 +150,7 @@ def test_tum_file_with_comments(tmp_path: Path) -> None:
     lines[9] = lines[9].replace(lines[9].split()[4], "nan")
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(InputError, match=r"\(row 10\)"):
-        read_trajectory(str(path))
+        read_text_trajectory(str(path))
 
 
 def test_rostopic_echo_csv_header_or_log_time(tmp_path: Path) -> None:
@@ -474,7 +474,7 @@ def test_a_two_row_header_whose_last_group_spans_the_trailing_cells(tmp_path: Pa
         lines.append(";".join(f"{v:.17g}" for v in [t, q[1], q[2], q[3], q[0]]))
     path = tmp_path / "g.csv"
     path.write_text("\n".join(lines) + "\n")
-    traj, _ = read_trajectory(str(path))
+    traj, _ = read_text_trajectory(str(path))
     np.testing.assert_allclose(np.abs(np.sum(traj.q_wxyz * Q, axis=1)), 1.0, atol=1e-12)
 
 
@@ -491,11 +491,11 @@ def test_an_imu_export_with_a_text_time_column_reads_its_numeric_epoch(tmp_path:
         lines.append(",".join([str(ms), when, f"{t:.3f}", *(f"{v:.9f}" for v in q)]))
     path = tmp_path / "imu.csv"
     path.write_text("\n".join(lines) + "\n")
-    traj, raw = read_trajectory(str(path))
+    traj, raw = read_text_trajectory(str(path))
     assert raw.t.dtype == np.int64  # integer milliseconds, kept as nanoseconds
     np.testing.assert_allclose(traj.t_s, T - T[0], atol=1e-9)
     assert any("time from column 'epoch (ms)'" in n and "holds text" in n for n in raw.notes)
     only_text = tmp_path / "text.csv"
     only_text.write_text("time,qw,qx,qy,qz\nnoon,1,0,0,0\n")
     with pytest.raises(InputError, match="holds text, not numbers"):
-        read_trajectory(str(only_text))
+        read_text_trajectory(str(only_text))

@@ -4,6 +4,8 @@ changes its type."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from typing_extensions import assert_type
 
@@ -16,6 +18,8 @@ assert_type(demo.q_wxyz, np.ndarray)
 model = pdmp.fit(demo, method="qp", period=2.0, n_basis=60)
 assert_type(model, pdmp.PeriodicQuaternionDmp)
 several = pdmp.fit([demo, "other.csv", (demo.t_s, demo.q_wxyz)], segment="all")
+assert_type(pdmp.fit(demo, options=pdmp.FitOptions(segment="all")), pdmp.PeriodicQuaternionDmp)
+assert_type(pdmp.FitOptions(period=2.0).given(), dict[str, Any])
 assert_type(several, pdmp.PeriodicQuaternionDmp)
 
 out = model.rollout(cycles=3, rate=200.0, start=demo.q_wxyz[0])

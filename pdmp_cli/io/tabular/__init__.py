@@ -31,7 +31,7 @@ from pdmp_cli.io.tabular.parse import (
     read_samples,
     read_starts,
     read_table,
-    read_trajectory,
+    read_text_trajectory,
 )
 from pdmp_cli.io.tabular.plan import RawSamples, csv_plan, echo_layout_for
 from pdmp_cli.io.tabular.timeunits import (
@@ -73,7 +73,7 @@ __all__ = [
     "read_samples",
     "read_starts",
     "read_table",
-    "read_trajectory",
+    "read_text_trajectory",
     "reading",
     "rollout_csv_bytes",
     "rollouts_csv_bytes",

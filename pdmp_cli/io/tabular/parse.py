@@ -395,14 +395,15 @@ def read_sample_chunks(
             stream.close()
 
 
-def read_trajectory(
+def read_text_trajectory(
     source: str,
     *,
     columns: str | None = None,
     drop_invalid: bool = False,
     data: bytes | None = None,
 ) -> tuple[Trajectory, RawSamples]:
-    """Read and validate a demonstration; errors name the file."""
+    """A text file's demonstration, validated, and the columns it was read from; errors name the
+    file. (Any input, recordings too, is :func:`pdmp_cli.read_trajectory`'s.)"""
     raw = read_samples(source, columns=columns, data=data)
     try:
         traj = trajectory_from_samples(
