@@ -179,6 +179,7 @@ class UnsteppedDmp(pdmp.PeriodicQuaternionDmp):
     _sign_reference = pdmp.RmpDmp._sign_reference
     _frame_reference = pdmp.RmpDmp._frame_reference
     _tangent_target = staticmethod(pdmp.RmpDmp._tangent_target)
+    _linear = pdmp.RmpDmp._linear
     _online_goal = pdmp.RmpDmp._online_goal
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pdmp_cli.core.dmp import periodic_dmp
+from pdmp_cli.core.dmp.linear import LinearDmp
 from pdmp_cli.core.dmp.regression import fit_weights
 from pdmp_cli.core.rhythm import fourier
 
@@ -55,24 +56,20 @@ class PositionPart:
         shapes (n_samples, 3). ``amplitude`` scales the excursion about the goal exactly (and the
         default start with it). ``start_velocity`` (phase units) and ``first_step`` continue a
         rollout (see :func:`periodic_dmp.rollout`)."""
-        y0 = start_position
-        if y0 is None:
-            y0 = self.goal + amplitude * (self.p0 - self.goal)
-        z0 = amplitude * self.velocity0 if start_velocity is None else start_velocity
-        return periodic_dmp.rollout(
-            weights=self.weights,
-            h_width=hp["h"],
-            amplitude=amplitude * self.scale,
-            goal=self.goal,
-            alpha_z=hp["alpha_z"],
-            beta_z=hp["beta_z"],
+        linear = LinearDmp.of(hp, self.weights, self.goal, self.scale, integrator="exact")
+        y0, z0 = linear.start(self.p0, self.velocity0, amplitude)
+        if start_position is not None:
+            y0 = np.asarray(start_position, dtype=float)
+        if start_velocity is not None:
+            z0 = np.asarray(start_velocity, dtype=float)
+        return linear.rollout(
+            y0,
+            z0,
             big_omega=big_omega,
             dt=dt,
             n_samples=n_samples,
-            y0=np.asarray(y0, dtype=float),
-            z0=np.asarray(z0, dtype=float),
             substeps=substeps,
-            integrator="exact",
+            amplitude=amplitude,
             first_step=first_step,
         )
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from pdmp_cli.core import native
 from pdmp_cli.core.dmp import periodic_dmp
+from pdmp_cli.core.dmp.linear import LinearDmp
 from pdmp_cli.core.dmp.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.dmp.rollout import Rollout, RolloutSpec
 from pdmp_cli.core.dmp.stepping import OnlineLearning
@@ -132,9 +133,12 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         )  # type: ignore[arg-type]
         return np.array(q), np.array(w)
 
+    def _linear(self) -> LinearDmp:
+        """The tangent-space DMP of the learned state (A_r the forcing gain of each axis)."""
+        return LinearDmp.of(self.hp_, self.weights_, self.goal_, self.hp_["amplitude"])
+
     def _auto_substeps(self, dt: float, period: float) -> int:
-        hp = self.hp_
-        return periodic_dmp.auto_substeps(hp["integrator"], hp["alpha_z"], hp["beta_z"], period, dt)
+        return self._linear().substeps(period, dt)
 
     def _frame_reference(self) -> np.ndarray:
         return self.mu_
@@ -146,37 +150,34 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
     ) -> tuple[np.ndarray, np.ndarray]:
         # The linear DMP scales exactly: the default start moves onto the scaled cycle.
-        if q0 is None:
-            zeta0 = quat.log_mu(self.q0_, self.mu_)
-            q0 = quat.exp_mu(self.goal_ + amplitude * (zeta0 - self.goal_), self.mu_)
-        return q0, (amplitude * self.velocity0_ if v0 is None else v0)
+        zeta0, z0 = self._linear().start(
+            quat.log_mu(self.q0_, self.mu_), self.velocity0_, amplitude
+        )
+        return (quat.exp_mu(zeta0, self.mu_) if q0 is None else q0), (z0 if v0 is None else v0)
 
     def _rollout_batch(
         self, starts_q: np.ndarray, spec: RolloutSpec, goal: np.ndarray | None
     ) -> list[Rollout] | None:
         # The tangent-space DMP is linear and per axis: R rollouts are 3R independent axes of one
         # recurrence, with the weights, goal and amplitude repeated.
-        hp = self.hp_
         r = len(starts_q)
         rotation = self._goal_rotation(goal)
         q0 = starts_q if rotation is None else quat.multiply(quat.conjugate(rotation), starts_q)
         signs = np.where(q0 @ self.mu_ < 0.0, -1.0, 1.0)
         y0 = quat.log_mu(q0 * signs[:, None], self.mu_).reshape(-1)
         z0 = np.tile(spec.amplitude * self.velocity0_, r)
-        zeta, z = periodic_dmp.rollout(
-            weights=np.tile(self.weights_, (1, r)),
-            h_width=hp["h"],
-            amplitude=np.tile(spec.amplitude * np.asarray(hp["amplitude"]), r),
-            goal=np.tile(self.goal_, r),
-            alpha_z=hp["alpha_z"],
-            beta_z=hp["beta_z"],
-            big_omega=spec.big_omega,
-            dt=spec.dt,
-            n_samples=spec.n_samples,
-            y0=y0,
-            z0=z0,
-            substeps=spec.substeps,
-            integrator=hp["integrator"],
+        zeta, z = (
+            self._linear()
+            .tiled(r)
+            .rollout(
+                y0,
+                z0,
+                big_omega=spec.big_omega,
+                dt=spec.dt,
+                n_samples=spec.n_samples,
+                substeps=spec.substeps,
+                amplitude=spec.amplitude,
+            )
         )
         zeta = zeta.reshape(spec.n_samples, r, 3)
         z = z.reshape(spec.n_samples, r, 3)
@@ -194,24 +195,17 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         spec: RolloutSpec,
         progress: Callable[[int, int], None] | None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        hp = self.hp_
         big_omega = spec.big_omega
-        zeta, z = periodic_dmp.rollout(
-            weights=self.weights_,
-            h_width=hp["h"],
-            amplitude=spec.amplitude * np.asarray(hp["amplitude"]),
-            goal=self.goal_,
-            alpha_z=hp["alpha_z"],
-            beta_z=hp["beta_z"],
+        zeta, z = self._linear().rollout(
+            quat.log_mu(q0, self.mu_),
+            v0,
             big_omega=big_omega,
             dt=spec.dt,
             n_samples=spec.n_samples,
-            y0=quat.log_mu(q0, self.mu_),
-            z0=v0,
             substeps=spec.substeps,
-            integrator=hp["integrator"],
-            progress=progress,
+            amplitude=spec.amplitude,
             first_step=spec.first_step,
+            progress=progress,
         )
         fast = native.kernels()
         if fast is not None:

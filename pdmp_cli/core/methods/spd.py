@@ -23,6 +23,7 @@ from pdmp_cli.core import stats
 from pdmp_cli.core.dmp import periodic_dmp
 from pdmp_cli.core.dmp.demo import FitReport, smoothed_cycle
 from pdmp_cli.core.dmp.estimator import Estimator
+from pdmp_cli.core.dmp.linear import LinearDmp
 from pdmp_cli.core.dmp.rollout import AMPLITUDE, MAX_ROLLOUT_SAMPLES
 from pdmp_cli.core.dmp.settle import settle
 from pdmp_cli.core.errors import InputError, Message, option
@@ -352,36 +353,31 @@ class SpdDmp(Estimator):
     ) -> tuple[np.ndarray, np.ndarray]:
         """The DMP state ``(xi, z)`` at ``n_samples`` output samples from ``(y0, z0)``, the
         state at output sample ``first_sample`` of a run (so pieces continue one run exactly)."""
-        hp = self.hp_
         big_omega = 2.0 * np.pi * frequency_scale / self.period_
         substeps = self.substeps_for(dt, frequency_scale)
-        return periodic_dmp.rollout(
-            weights=self.weights_,
-            h_width=hp["h"],
-            amplitude=np.full(self.weights_.shape[1], float(amplitude)),
-            goal=self.goal_,
-            alpha_z=hp["alpha_z"],
-            beta_z=hp["beta_z"],
+        return self._linear().rollout(
+            y0,
+            z0,
             big_omega=big_omega,
             dt=dt,
             n_samples=n_samples,
-            y0=y0,
-            z0=z0,
             substeps=substeps,
-            integrator=hp["integrator"],
-            progress=progress,
+            amplitude=amplitude,
             first_step=first_sample * substeps,
+            progress=progress,
         )
+
+    def _linear(self) -> LinearDmp:
+        """The DMP of the learned state in the whitened coordinates at the mean."""
+        return LinearDmp.of(self.hp_, self.weights_, self.goal_)
 
     def substeps_for(self, dt: float, frequency_scale: float = 1.0) -> int:
         """Integration steps per output sample: the ``substeps`` hyperparameter, else 1 for the
         exact integrator and, for Euler, enough to keep ``Omega sqrt(alpha_z beta_z) h <= 0.1``
         (RMP-DMP's rule)."""
-        hp = self.hp_
-        if hp["substeps"] is not None:
-            return int(hp["substeps"])
-        period = self.period_ / frequency_scale
-        return periodic_dmp.auto_substeps(hp["integrator"], hp["alpha_z"], hp["beta_z"], period, dt)
+        if self.hp_["substeps"] is not None:
+            return int(self.hp_["substeps"])
+        return self._linear().substeps(self.period_ / frequency_scale, dt)
 
     def coordinates(self, k: np.ndarray) -> np.ndarray:
         """Tangent coordinates ``xi`` of matrices ``k`` (..., n, n) at the model's mean."""
@@ -403,8 +399,7 @@ class SpdDmp(Estimator):
         any length); the pieces are one run, exactly."""
         self._check_fitted()
         amplitude = AMPLITUDE.check(amplitude)
-        y0 = self.goal_ + amplitude * (self.y0_ - self.goal_)
-        z0 = amplitude * self.velocity0_
+        y0, z0 = self._linear().start(self.y0_, self.velocity0_, amplitude)
         if start is not None:
             start = np.asarray(start, dtype=float)
             size = self.mean_.shape[0]
