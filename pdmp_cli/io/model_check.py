@@ -50,6 +50,7 @@ def check_content(model: ModelFile, name: str) -> None:
         raise ModelFormatError(
             f"{name}: field method: expected one of {', '.join(METHODS)}, got {model.method!r}"
         )
+    _check_kind_fields(model, name)
     hp = _check_state(model.method, model.hyperparameters, model.state, name, "")
     if model.stiffness is not None:
         if METHODS[model.method].kind == MATRIX:
@@ -69,6 +70,33 @@ def check_content(model: ModelFile, name: str) -> None:
             f"{name}: field position.weights: expected {hp['n_basis']} x 3 (n_basis x 3), got "
             f"{len(model.position.weights)} x 3"
         )
+
+
+def _check_kind_fields(model: ModelFile, name: str) -> None:
+    """The fields of the model's kind present, the other kind's absent: an orientation model's
+    ``quaternion_order`` and errors in radians, an SPD profile's unitless errors."""
+    d = model.diagnostics
+    if METHODS[model.method].kind == MATRIX:
+        wanted, other = ("train_max_error", "train_rms_error"), ("train_max_error_rad",)
+        if model.quaternion_order is not None:
+            raise ModelFormatError(
+                f"{name}: field quaternion_order: an {model.method} model holds matrices, not "
+                "quaternions (expected no such field)"
+            )
+    else:
+        wanted, other = ("train_max_error_rad", "train_rms_error_rad"), ("train_max_error",)
+        if model.quaternion_order is None:
+            raise ModelFormatError(f'{name}: field quaternion_order: missing (expected "wxyz")')
+    for key in wanted:
+        if getattr(d, key) is None:
+            raise ModelFormatError(
+                f"{name}: field diagnostics.{key}: missing (expected a number >= 0)"
+            )
+    for key in other:
+        if getattr(d, key) is not None:
+            raise ModelFormatError(
+                f"{name}: field diagnostics.{key}: not a field of an {model.method} model"
+            )
 
 
 def _check_state(

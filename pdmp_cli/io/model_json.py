@@ -23,7 +23,7 @@ from pdmp_cli import __version__
 from pdmp_cli.core.dmp.demo import FitReport
 from pdmp_cli.core.dmp.estimator import Estimator
 from pdmp_cli.core.errors import InputError, ModelFormatError
-from pdmp_cli.core.methods import METHODS, STIFFNESS_METHOD
+from pdmp_cli.core.methods import MATRIX, METHODS, STIFFNESS_METHOD
 from pdmp_cli.io.model_check import check_content
 
 __all__ = [
@@ -229,8 +229,12 @@ class StiffnessModel:
 
 @dataclass(kw_only=True)
 class Diagnostics:
-    train_max_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
-    train_rms_error_rad: float = field(metadata=_rule(_NONNEGATIVE))
+    # The limit cycle against the demonstration: geodesic angles (rad) for an orientation
+    # model, affine-invariant distances (no unit) for an SPD profile; each model has its pair.
+    train_max_error_rad: float | None = field(default=None, metadata=_rule(_optional(_NONNEGATIVE)))
+    train_rms_error_rad: float | None = field(default=None, metadata=_rule(_optional(_NONNEGATIVE)))
+    train_max_error: float | None = field(default=None, metadata=_rule(_optional(_NONNEGATIVE)))
+    train_rms_error: float | None = field(default=None, metadata=_rule(_optional(_NONNEGATIVE)))
     harmonics: int = field(metadata=_rule(_integer(1)))
     resampled: bool = field(metadata=_rule(_kind(bool, "boolean")))
     period_source: str = field(
@@ -285,7 +289,8 @@ class ModelFile:
     version: int = field(metadata=_rule(_literal(2)))
     # a name of the method table, checked by check_content
     method: str = field(metadata=_rule(_STRING))
-    quaternion_order: str = field(metadata=_rule(_literal("wxyz")))
+    # An orientation model's quaternions are w x y z; an SPD profile's file has none.
+    quaternion_order: str | None = field(default=None, metadata=_rule(_optional(_literal("wxyz"))))
     hyperparameters: dict[str, Any] = field(metadata=_rule(_mapping(None)))
     state: dict[str, Any] = field(metadata=_rule(_mapping(_array)))
     position: PositionModel | None = field(
@@ -359,18 +364,22 @@ def model_from_fit(
             "train_max_error": carried.fit_report_.max_error_rad,
             "train_rms_error": carried.fit_report_.rms_error_rad,
         }
+    matrix = METHODS[est.method].kind == MATRIX
+    errors = ("train_max_error", "train_rms_error")
+    if not matrix:
+        errors = ("train_max_error_rad", "train_rms_error_rad")
     raw = {
         "format": FORMAT,
         "version": VERSION,
         "method": est.method,
-        "quaternion_order": "wxyz",
+        "quaternion_order": None if matrix else "wxyz",
         "hyperparameters": dict(est.hp_),
         "state": state,
         "position": position,
         "stiffness": stiffness,
         "diagnostics": {
-            "train_max_error_rad": report.max_error_rad,
-            "train_rms_error_rad": report.rms_error_rad,
+            errors[0]: report.max_error_rad,
+            errors[1]: report.rms_error_rad,
             "harmonics": report.harmonics,
             "resampled": report.resampled,
             "period_source": report.period_source,
@@ -415,11 +424,38 @@ def model_from_fit(
 
 def dumps(model: ModelFile) -> str:
     """JSON text of a model; floats are written with ``repr`` so they load back bit for bit.
-    ``stiffness`` is left out when the model carries none (as files without one are)."""
+    ``stiffness`` is left out when the model carries none (as files without one are), and so are
+    the fields of the other kind of model (``quaternion_order`` and the ``_rad`` errors of an SPD
+    profile, the unitless errors of an orientation model)."""
     raw = dataclasses.asdict(model)
     if raw["stiffness"] is None:
         del raw["stiffness"]
+    if raw["quaternion_order"] is None:
+        del raw["quaternion_order"]
+    for key in ("train_max_error_rad", "train_rms_error_rad", "train_max_error", "train_rms_error"):
+        if raw["diagnostics"][key] is None:
+            del raw["diagnostics"][key]
     return json.dumps(raw, indent=1) + "\n"
+
+
+def _profile_names(raw: dict[str, Any]) -> dict[str, Any]:
+    """An SPD profile's model as written before it had names of its own: its errors under
+    ``train_max_error_rad``/``train_rms_error_rad`` (unitless all the same) and a
+    ``quaternion_order``; read as ``train_max_error``/``train_rms_error``, without it."""
+    spec = METHODS.get(raw.get("method"))  # type: ignore[arg-type]
+    diagnostics = raw.get("diagnostics")
+    if spec is None or spec.kind != MATRIX or not isinstance(diagnostics, dict):
+        return raw
+    if "train_max_error" in diagnostics or "train_max_error_rad" not in diagnostics:
+        return raw
+    diagnostics = dict(diagnostics)
+    for unit, plain in (("train_max_error_rad", "train_max_error"),
+                        ("train_rms_error_rad", "train_rms_error")):  # fmt: skip
+        if unit in diagnostics:
+            diagnostics[plain] = diagnostics.pop(unit)
+    raw = {k: v for k, v in raw.items() if k != "quaternion_order"}
+    raw["diagnostics"] = diagnostics
+    return raw
 
 
 def _from_version_1(raw: dict[str, Any]) -> dict[str, Any]:
@@ -512,6 +548,7 @@ def loads(text: str | bytes, name: str = "<model>") -> ModelFile:
         )
     if version == 1:
         raw = _from_version_1(raw)
+    raw = _profile_names(raw)
     model, problems = validate(raw)
     if model is None:
         where, message = problems[0]

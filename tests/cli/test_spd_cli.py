@@ -194,7 +194,8 @@ def test_fit_of_several_spd_demonstrations(tmp_path: Path) -> None:
 
     saved = json.loads(model.read_text())
     assert [i["input"] for i in saved["provenance"]["inputs"]] == [str(a), str(b)]
-    assert saved["diagnostics"]["train_max_error_rad"] < 1e-4
+    assert saved["diagnostics"]["train_max_error"] < 1e-4  # affine-invariant, no unit
+    assert "train_max_error_rad" not in saved["diagnostics"] and "quaternion_order" not in saved
     fast = write_profile(tmp_path / "c.csv", synthetic.stiffness(period_s=1.5).k(t), t)
     res = run("fit", str(a), str(fast), "--method", "spd", "-o", str(tmp_path / "x.json"))
     assert res.returncode == 3 and res.stderr.count(b"\n") == 1
@@ -216,9 +217,9 @@ def test_phase_oscillator_follows_a_drifting_rhythm(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     import json
 
-    err_fixed = json.loads(fixed.read_text())["diagnostics"]["train_rms_error_rad"]
+    err_fixed = json.loads(fixed.read_text())["diagnostics"]["train_rms_error"]
     saved = json.loads(tracked.read_text())
-    err_tracked = saved["diagnostics"]["train_rms_error_rad"]
+    err_tracked = saved["diagnostics"]["train_rms_error"]
     assert saved["diagnostics"]["period_source"] == "oscillator"
     assert err_tracked < 0.2 * err_fixed, (err_tracked, err_fixed)  # 0.095 vs 0.71 (one pass: 0.19)
     two = run("fit", str(demo), str(SAMPLE), "--method", "spd", "--phase", "oscillator")

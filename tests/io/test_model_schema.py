@@ -55,8 +55,10 @@ class StiffnessModel(_Strict):
 
 
 class Diagnostics(_Strict):
-    train_max_error_rad: NonNegative
-    train_rms_error_rad: NonNegative
+    train_max_error_rad: NonNegative | None = None  # orientation models (check_content)
+    train_rms_error_rad: NonNegative | None = None
+    train_max_error: NonNegative | None = None  # SPD profiles
+    train_rms_error: NonNegative | None = None
     harmonics: Annotated[int, Field(ge=1)]
     resampled: bool
     period_source: Literal["given", "estimated", "one-cycle", "oscillator"] = "given"
@@ -86,7 +88,7 @@ class ModelFile(_Strict):
     format: Literal["pdmp-model"]
     version: Literal[2]
     method: str
-    quaternion_order: Literal["wxyz"]
+    quaternion_order: Literal["wxyz"] | None = None  # orientation models (check_content)
     hyperparameters: dict[str, Any]
     state: dict[str, Array]
     position: PositionModel | None = None
