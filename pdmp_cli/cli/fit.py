@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated
 
 import typer
@@ -172,38 +173,58 @@ def _check_demos(demos: list[str], config: str | None) -> None:
 def _method_and_settings(config: str | None, settings: dict):
     """The method, the fit options (a :class:`~pdmp_cli.core.options.FitOptions`) and the
     method's hyperparameters of the flags over the config file; a setting of another method, or
-    a bad value, is refused before any data is read."""
+    a bad value, is refused before any data is read: a flag's as a usage error, a config key's
+    naming the file and the key."""
+    from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS
     from pdmp_cli.core.options import FitOptions, all_params
     from pdmp_cli.core.schema import ParameterError
 
+    flagged = set(settings)
     if config:
         from pdmp_cli.io.config import load_config  # yaml: only with --config
 
         settings = load_config(config) | settings
+    flags = {p.name: p.flag for p in all_params()}
+
+    def refuse(key: str, reason: Callable[[Callable[[str], str]], str]) -> Exception:
+        """A flag's refusal as a usage error, a config key's naming the file; ``reason(spell)``
+        names other options with ``spell`` (a flag, or a key)."""
+        if key in flagged or not config:
+            return typer.BadParameter(reason(flags.__getitem__), param_hint=flags.get(key, key))
+        return InputError(f"{config}: key {key}: {reason(str)}")
+
     chosen = settings.pop("method", DEFAULT_METHOD)
     options, settings = FitOptions.split(settings)
     spec = METHODS[chosen]
-    flags = {p.name: p.flag for p in all_params()}
     own = {p.name for p in spec.params}
-    for key in settings:
-        if key not in own:
-            others = [m for m in METHODS.values() if key in {p.name for p in m.params}]
-            applies = " or ".join(f"--method {m.name}" for m in others)
-            raise typer.BadParameter(
-                f"applies to {applies}, not to --method {chosen}", param_hint=flags[key]
-            )
+    stray = next((key for key in settings if key not in own), None)
+    if stray is not None:
+        others = [m.name for m in METHODS.values() if stray in {p.name for p in m.params}]
+        raise refuse(
+            stray,
+            lambda spell: (
+                "applies to "
+                + " or ".join(f"{spell('method')} {name}" for name in others)
+                + f", not to {spell('method')} {chosen}"
+            ),
+        )
     honoured = spec.estimator_class().FIT_OPTIONS
     refused = options.refused(honoured)
     if refused is not None:
-        taken = ", ".join(flags[name] for name in sorted(honoured or ()))
-        raise typer.BadParameter(
-            f"does not apply to --method {chosen} (it takes {taken})", param_hint=flags[refused[0]]
+        raise refuse(
+            refused[0],
+            lambda spell: (
+                f"does not apply to {spell('method')} {chosen} (it takes "
+                + ", ".join(spell(name) for name in sorted(honoured or ()))
+                + ")"
+            ),
         )
     try:  # each value was checked on its own already; this checks them together
         spec.estimator_class()(**settings).resolved_hyperparameters()
     except ParameterError as exc:
-        raise typer.BadParameter(exc.reason, param_hint=flags.get(exc.param)) from None
+        reason = exc.reason
+        raise refuse(exc.param, lambda spell: reason) from None
     return chosen, options, settings
 
 

@@ -131,10 +131,14 @@ def _summary(choice, kept, traj) -> str:
 
 def _oscillator_track(traj, summary: str, start_period: float, k, m, eta, output_path) -> None:
     """``pdmp phase --oscillator``: the adaptive oscillator's track (t, phase, frequency)."""
+    from pdmp_cli.core.errors import InputError
     from pdmp_cli.core.rhythm.phase import oscillator_phase
     from pdmp_cli.io.fastcsv import format_table
 
-    track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
+    try:
+        track = oscillator_phase(traj.t_s, traj.q_wxyz, period_s=start_period, k=k, m=m, eta=eta)
+    except InputError as exc:
+        raise exc.prefixed(f"{traj.source}: ") from None
     data = format_table(
         [track.t_s, track.phase, track.frequency_hz], [9, 9, 9], "t,phase,frequency_hz"
     )

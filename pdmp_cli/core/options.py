@@ -122,10 +122,15 @@ class FitOptions:
     ) -> tuple[FitOptions, dict[str, Any]]:
         """The fit options among ``settings`` (over ``base``) and the other settings (the
         method's hyperparameters), each option checked."""
+        if base is not None and not isinstance(base, FitOptions):
+            raise InputError(
+                f"{option('options')}: expected a FitOptions (e.g. pdmp_cli.FitOptions(segment="
+                f"'all')), or the options by name, got {type(base).__name__}"
+            )
         names = {f.name for f in fields(cls)}
         given = {k: v for k, v in settings.items() if k in names}
         rest = {k: v for k, v in settings.items() if k not in names}
-        return replace(base or cls(), **given), rest
+        return replace(cls() if base is None else base, **given), rest
 
     def given(self) -> dict[str, Any]:
         """The options set to other than their defaults."""

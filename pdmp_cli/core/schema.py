@@ -109,18 +109,25 @@ class Param:
         return f"a number in {self.bounds_text()}"
 
     def _number(self, value: Any, *, integer: bool) -> float | int:
-        # numpy scalars pass; bools, strings and integral floats for an int do not
+        # numpy scalars pass; bools (numpy's too), strings and integral floats for an int do not
+        boolean = type(value).__name__ in ("bool", "bool_")
         if integer:
-            ok = hasattr(value, "__index__") and not isinstance(value, bool)
+            ok = hasattr(value, "__index__") and not boolean
         else:
-            ok = hasattr(value, "__float__") and not isinstance(value, (bool, str, bytes))
+            ok = hasattr(value, "__float__") and not boolean and not isinstance(value, (str, bytes))
         if not ok:
-            raise ParameterError(self.name, f"expected {self.expected()}, got {value!r}")
-        x: float | int = int(value) if integer else float(value)
+            raise ParameterError(self.name, f"expected {self.expected()}, got {value!r:.60}")
+        try:
+            x: float | int = int(value) if integer else float(value)
+            finite = math.isfinite(x)
+        except OverflowError:  # an integer beyond a float's range
+            raise ParameterError(
+                self.name, f"expected {self.expected()}, got a number of {len(str(value))} digits"
+            ) from None
         below = self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo)
         above = self.hi is not None and x > self.hi
-        if not math.isfinite(x) or below or above:
-            raise ParameterError(self.name, f"expected {self.expected()}, got {value!r}")
+        if not finite or below or above:
+            raise ParameterError(self.name, f"expected {self.expected()}, got {value!r:.60}")
         return x
 
     def check(self, value: Any) -> Any:

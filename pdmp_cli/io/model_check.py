@@ -76,26 +76,29 @@ def _check_kind_fields(model: ModelFile, name: str) -> None:
     """The fields of the model's kind present, the other kind's absent: an orientation model's
     ``quaternion_order`` and errors in radians, an SPD profile's unitless errors."""
     d = model.diagnostics
+    radians = ("train_max_error_rad", "train_rms_error_rad")
+    plain = ("train_max_error", "train_rms_error")
     if METHODS[model.method].kind == MATRIX:
-        wanted, other = ("train_max_error", "train_rms_error"), ("train_max_error_rad",)
+        wanted, other = plain, radians
         if model.quaternion_order is not None:
             raise ModelFormatError(
-                f"{name}: field quaternion_order: an {model.method} model holds matrices, not "
-                "quaternions (expected no such field)"
+                f"{name}: field quaternion_order: a model of method {model.method} holds "
+                "matrices, not quaternions (expected no such field)"
             )
     else:
-        wanted, other = ("train_max_error_rad", "train_rms_error_rad"), ("train_max_error",)
+        wanted, other = radians, plain
         if model.quaternion_order is None:
             raise ModelFormatError(f'{name}: field quaternion_order: missing (expected "wxyz")')
     for key in wanted:
         if getattr(d, key) is None:
             raise ModelFormatError(
-                f"{name}: field diagnostics.{key}: missing (expected a number >= 0)"
+                f"{name}: field diagnostics.{key}: missing or null (expected a number >= 0)"
             )
     for key in other:
         if getattr(d, key) is not None:
             raise ModelFormatError(
-                f"{name}: field diagnostics.{key}: not a field of an {model.method} model"
+                f"{name}: field diagnostics.{key}: not a field of a model of method "
+                f"{model.method} (its errors are diagnostics.{wanted[0]} and {wanted[1]})"
             )
 
 

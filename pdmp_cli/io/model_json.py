@@ -442,17 +442,21 @@ def _profile_names(raw: dict[str, Any]) -> dict[str, Any]:
     """An SPD profile's model as written before it had names of its own: its errors under
     ``train_max_error_rad``/``train_rms_error_rad`` (unitless all the same) and a
     ``quaternion_order``; read as ``train_max_error``/``train_rms_error``, without it."""
-    spec = METHODS.get(raw.get("method"))  # type: ignore[arg-type]
+    method = raw.get("method")
+    spec = METHODS.get(method) if isinstance(method, str) else None
     diagnostics = raw.get("diagnostics")
     if spec is None or spec.kind != MATRIX or not isinstance(diagnostics, dict):
         return raw
-    if "train_max_error" in diagnostics or "train_max_error_rad" not in diagnostics:
+    old = ("train_max_error_rad", "train_rms_error_rad")
+    if any(k in diagnostics for k in ("train_max_error", "train_rms_error")) or not all(
+        k in diagnostics for k in old
+    ):
+        return raw  # the current names, or a mixture: checked as it is
+    if raw.get("quaternion_order", "wxyz") != "wxyz":
         return raw
     diagnostics = dict(diagnostics)
-    for unit, plain in (("train_max_error_rad", "train_max_error"),
-                        ("train_rms_error_rad", "train_rms_error")):  # fmt: skip
-        if unit in diagnostics:
-            diagnostics[plain] = diagnostics.pop(unit)
+    for unit, plain in zip(old, ("train_max_error", "train_rms_error"), strict=True):
+        diagnostics[plain] = diagnostics.pop(unit)
     raw = {k: v for k, v in raw.items() if k != "quaternion_order"}
     raw["diagnostics"] = diagnostics
     return raw

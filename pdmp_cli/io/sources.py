@@ -134,6 +134,10 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
             raise InputError(
                 f"{name}: {option('format', fmt)} given, but the input is a {kind} file"
             )
+        if fmt not in ("auto", *TEXT_FORMATS) and READERS[fmt].container != kind:
+            raise InputError(
+                f"{name}: {option('format', fmt)} given, but the input is not {READERS[fmt].noun}"
+            )
         if container.whole:
             return Source(name, kind, data=data, sha256=hashlib.sha256(data).hexdigest())
         folder = Path(tempfile.mkdtemp(prefix="pdmp-stdin-"))
@@ -166,7 +170,7 @@ def open_source(source: str, fmt: Format = "auto") -> Source:
     if container.whole:
         data = read_bytes(source)
         return Source(name, kind, path=path, data=data, sha256=hashlib.sha256(data).hexdigest())
-    if path.is_file() and path.suffix not in {suffix for _, suffix in container.magic}:
+    if path.is_file() and path.suffix != _suffix(kind, head):
         # The libraries choose their reader by suffix: give them a correctly named link.
         folder = Path(tempfile.mkdtemp(prefix="pdmp-"))
         link = folder / f"input{_suffix(kind, head)}"

@@ -140,3 +140,54 @@ def test_a_yes_no_option_is_suggested_as_its_flag() -> None:
     assert flag_spelling("position", False) == "--orientation-only"
     assert flag_spelling("force", True) == "--force"
     assert flag_spelling("segment", "all") == "--segment all"
+
+
+@pytest.mark.parametrize(
+    ("yaml", "args", "message"),
+    [
+        ("segment: all\n", ["--method", "spd"], "key segment: does not apply to method spd"),
+        ("method: spd\nposition: false\n", [], "key position: does not apply to method spd"),
+        ("centre: first\n", ["--method", "qp"], "key centre: applies to method rmp, not to"),
+    ],
+)
+def test_a_config_key_a_method_refuses_names_the_file_and_key(
+    tmp_path: Path, yaml: str, args: list[str], message: str
+) -> None:
+    (tmp_path / "c.yaml").write_text(yaml)
+    res = _pdmp("fit", str(STIFFNESS), "--config", "c.yaml", *args, "-o", "m.json", cwd=tmp_path)
+    assert res.returncode == 3, res.stderr
+    assert res.stderr.startswith(f"pdmp: error: c.yaml: {message}"), res.stderr
+    assert "--" not in res.stderr  # a config key, not a flag
+    assert not (tmp_path / "m.json").exists()
+
+
+@pytest.mark.parametrize("options", [{"period": 2.0}, "x", 0, {}])
+def test_options_of_another_type_are_refused(options) -> None:
+    t, q = _recording()
+    with pytest.raises(InputError, match=r"options=\.\.\.: expected a FitOptions"):
+        pdmp.fit((t, q), options=options)
+    with pytest.raises(InputError, match=r"options=\.\.\.: expected a FitOptions"):
+        pdmp.RmpDmp().fit((t, q), options=options)
+
+
+@pytest.mark.parametrize("value", [np.True_, True, 10**400])
+def test_a_boolean_or_a_huge_integer_is_not_a_period(value) -> None:
+    with pytest.raises(ParameterError, match="period: expected a number"):
+        FitOptions(period=value)
+
+
+def test_a_period_longer_than_the_demonstration_is_refused() -> None:
+    t, q = _recording()  # 5 s
+    with pytest.raises(InputError, match=r"period: 16 s is longer than the demonstration"):
+        pdmp.fit((t, q), period=16.0)
+
+
+@pytest.mark.parametrize("period", ["0.001", "0.01"])
+def test_an_oscillator_started_too_fast_is_refused_not_nan(tmp_path: Path, period: str) -> None:
+    shaking = str(ROOT / "sample_data" / "shaking.csv")
+    res = _pdmp("phase", shaking, "--oscillator", "--period", period, "-o", "tr.csv", cwd=tmp_path)
+    assert res.returncode == 3 and "shorter than 4 samples" in res.stderr, res.stderr
+    assert res.stderr.count("\n") <= 2 and "nan" not in res.stderr
+    assert not (tmp_path / "tr.csv").exists()
+    fit = _pdmp("fit", shaking, "--phase", "oscillator", "--period", period, cwd=tmp_path)
+    assert fit.returncode == 3 and "shorter than 4 samples" in fit.stderr

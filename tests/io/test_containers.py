@@ -109,3 +109,29 @@ def test_every_reader_names_a_container_and_every_container_its_functions() -> N
         if not container.whole:
             assert container.magic  # opened by path: a suffix to name a spooled stdin by
     assert formats.CONTAINERS is CONTAINERS
+
+
+def test_a_file_whose_suffix_names_another_magic_is_read_by_its_magic(tmp_path: Path) -> None:
+    bag = tmp_path / "recording.db3"  # a ROS 1 bag under the sqlite suffix
+    bag.write_bytes((ROOT / "sample_data" / "wiping.bag").read_bytes())
+    traj = pdmp.read_trajectory(bag, topic="/ee_pose")
+    assert len(traj) == 1200
+
+
+@pytest.mark.parametrize(
+    ("sample", "fmt", "noun"),
+    [("wiping.bag", "mcap", "an MCAP file"), ("wiping.csv", "bag", "a ROS bag")],
+)
+def test_stdin_given_another_format_is_refused(sample: str, fmt: str, noun: str) -> None:
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "pdmp_cli", "fit", "-", "--format", fmt, "--period", "2"],
+        input=(ROOT / "sample_data" / sample).read_bytes(),
+        capture_output=True,
+    )
+    assert res.returncode == 3
+    assert res.stderr.decode() == (
+        f"pdmp: error: <stdin>: --format {fmt} given, but the input is not {noun}\n"
+    )

@@ -50,15 +50,25 @@ def test_the_orientation_names_of_an_older_spd_file_are_read(tmp_path: Path, spd
 @pytest.mark.parametrize(
     ("change", "match"),
     [
-        (lambda m: m.update(quaternion_order="wxyz"), "field quaternion_order: an spd model"),
+        (
+            lambda m: m.update(quaternion_order="wxyz"),
+            "field quaternion_order: a model of method spd",
+        ),
         (lambda m: m["diagnostics"].pop("train_rms_error"), "diagnostics.train_rms_error: missing"),
         (
             lambda m: m["diagnostics"].update(train_max_error_rad=0.1),
-            "diagnostics.train_max_error_rad: not a field of an spd model",
+            "diagnostics.train_max_error_rad: not a field of a model of method spd",
         ),
+        (
+            lambda m: m["diagnostics"].update(train_rms_error_rad=0.1),
+            "diagnostics.train_rms_error_rad: not a field of a model of method spd",
+        ),
+        (lambda m: m.update(method=["spd"]), "field method: Input should be a valid string"),
+        (lambda m: m.update(method={"a": 1}), "field method: Input should be a valid string"),
     ],
 )
 def test_an_spd_file_with_the_other_kinds_fields_is_refused(spd_file, change, match) -> None:
+    """Also a legacy file that mixes the names, or a method that is not a name."""
     bad = json.loads(json.dumps(spd_file))
     change(bad)
     with pytest.raises(ModelFormatError, match=match):
@@ -75,7 +85,11 @@ def test_an_spd_file_with_the_other_kinds_fields_is_refused(spd_file, change, ma
         ),
         (
             lambda m: m["diagnostics"].update(train_max_error=0.1),
-            "diagnostics.train_max_error: not a field of an rmp model",
+            "diagnostics.train_max_error: not a field of a model of method rmp",
+        ),
+        (
+            lambda m: m["diagnostics"].update(train_rms_error=0.1),
+            "diagnostics.train_rms_error: not a field of a model of method rmp",
         ),
     ],
 )

@@ -16,9 +16,10 @@ import numpy as np
 from pdmp_cli.core import native
 from pdmp_cli.core.dmp import periodic_dmp
 from pdmp_cli.core.dmp.linear import LinearDmp
-from pdmp_cli.core.dmp.quaternion_dmp import DemoProfile, PeriodicQuaternionDmp
+from pdmp_cli.core.dmp.quaternion_dmp import MAX_REACH_DEG, DemoProfile, PeriodicQuaternionDmp
 from pdmp_cli.core.dmp.rollout import Rollout, RolloutSpec
 from pdmp_cli.core.dmp.stepping import OnlineLearning
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.rotations import scalar
 
@@ -150,16 +151,57 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         self, q0: np.ndarray | None, v0: np.ndarray | None, amplitude: float
     ) -> tuple[np.ndarray, np.ndarray]:
         # The linear DMP scales exactly: the default start moves onto the scaled cycle.
+        self._check_reach(amplitude)
         zeta0, z0 = self._linear().start(
             quat.log_mu(self.q0_, self.mu_), self.velocity0_, amplitude
         )
-        return (quat.exp_mu(zeta0, self.mu_) if q0 is None else q0), (z0 if v0 is None else v0)
+        if q0 is None:
+            self._remember(zeta0)
+            q0 = quat.exp_mu(zeta0, self.mu_)
+        return q0, (z0 if v0 is None else v0)
+
+    def _check_reach(self, amplitude: float) -> None:
+        """Refuse an amplitude whose scaled cycle ``g + A (zeta - g)`` turns farther from the
+        centre than :data:`MAX_REACH_DEG` (as a fit refuses such a demonstration): near the
+        centre's antipode ``Log`` jumps, so a start or a continued piece there would land on
+        another point of the tangent space. Names the largest amplitude that fits."""
+        if amplitude == 1.0:
+            return
+        cycle = self.__dict__.get("_tangent_cycle")
+        if cycle is None:  # one settled cycle in tangent coordinates, at 256 samples
+            dt = self.period_ / 256
+            cycle = self._linear().rollout(
+                quat.log_mu(self.q0_, self.mu_),
+                self.velocity0_,
+                big_omega=2.0 * np.pi / self.period_,
+                dt=dt,
+                n_samples=257,
+                substeps=self._auto_substeps(dt, self.period_),
+            )[0]
+            self._tangent_cycle = cycle
+        d = cycle - self.goal_
+        reach = 2.0 * float(np.max(np.linalg.norm(self.goal_ + amplitude * d, axis=1)))
+        limit = np.radians(MAX_REACH_DEG)
+        if reach <= limit:
+            return
+        # Largest A with |g + A d| <= limit / 2 at every sample (the positive root of each).
+        a2, b = np.sum(d * d, axis=1), 2.0 * d @ self.goal_
+        c = float(self.goal_ @ self.goal_) - (limit / 2.0) ** 2
+        moving = a2 > 1e-300
+        roots = (-b[moving] + np.sqrt(b[moving] ** 2 - 4.0 * a2[moving] * c)) / (2.0 * a2[moving])
+        raise InputError(
+            f"{option('amplitude', amplitude)}: RMP-DMP's cycle would turn "
+            f"{np.degrees(reach):.0f} deg from its centre, past the {MAX_REACH_DEG:.0f} deg its "
+            f"tangent space holds (near 360 deg Log jumps); the largest amplitude that fits is "
+            f"{float(np.min(roots)):.3g}"
+        )
 
     def _rollout_batch(
         self, starts_q: np.ndarray, spec: RolloutSpec, goal: np.ndarray | None
     ) -> list[Rollout] | None:
         # The tangent-space DMP is linear and per axis: R rollouts are 3R independent axes of one
         # recurrence, with the weights, goal and amplitude repeated.
+        self._check_reach(spec.amplitude)
         r = len(starts_q)
         rotation = self._goal_rotation(goal)
         q0 = starts_q if rotation is None else quat.multiply(quat.conjugate(rotation), starts_q)
@@ -197,7 +239,7 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         big_omega = spec.big_omega
         zeta, z = self._linear().rollout(
-            quat.log_mu(q0, self.mu_),
+            self._lift(q0),
             v0,
             big_omega=big_omega,
             dt=spec.dt,
@@ -207,9 +249,32 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
             first_step=spec.first_step,
             progress=progress,
         )
+        if len(zeta):
+            self._remember(zeta[-1])
         fast = native.kernels()
         if fast is not None:
             q, w = fast.tangent_output(zeta, z, self.mu_, big_omega)
-            return q, w, z
-        q = quat.exp_mu(zeta, self.mu_)
-        return q, quat.angular_velocity_from_tangent(zeta, big_omega * z), z
+        else:
+            q = quat.exp_mu(zeta, self.mu_)
+            w = quat.angular_velocity_from_tangent(zeta, big_omega * z)
+        if len(q) and float(q[0] @ q0) < 0.0:  # a lift past 180 deg is -q0's: start at q0
+            q = -q
+        return q, w, z
+
+    def _remember(self, zeta: np.ndarray) -> None:
+        """Keep the tangent coordinates of a point this model rolled out to or started from
+        (the last few), so that a rollout continued from it starts at the same coordinates."""
+        known = self.__dict__.setdefault("_known_points", [])
+        known.append((quat.exp_mu(zeta, self.mu_), np.array(zeta, dtype=float)))
+        del known[:-4]
+
+    def _lift(self, q0: np.ndarray) -> np.ndarray:
+        """Tangent coordinates at the centre of a start orientation: those of a point this
+        model produced (its default start, the end of a rollout a stream continues) when ``q0``
+        is that point, either sign; else ``Log(q0 * conj(mu))``. Past 180 deg from the centre
+        ``q0`` and ``-q0`` have different coordinates and ``Log`` takes the nearer, so only the
+        point's own coordinates continue a cycle that turns that far."""
+        for q, zeta in reversed(self.__dict__.get("_known_points", ())):
+            if abs(float(q @ q0)) > 1.0 - 1e-12:
+                return zeta
+        return quat.log_mu(q0, self.mu_)

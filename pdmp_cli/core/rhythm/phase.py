@@ -485,19 +485,29 @@ def signal_oscillator_phase(
     k, m, eta, period_s = checked["k"], checked["m"], checked["eta"], checked["period"]
     if period_s is None:
         raise InputError("period: the oscillator needs a start period")
+    t_s = np.asarray(t_s, dtype=float)
+    step = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
+    if period_s < 4.0 * step:
+        raise InputError(
+            f"period: the oscillator's start period {period_s:.6g} s is shorter than 4 samples "
+            f"({step:.6g} s apart): it cannot follow a rhythm that fast; start it near the "
+            "rhythm's period (pdmp phase estimates it)"
+        )
     direction = np.linalg.svd(signal, full_matrices=False)[2][0]
     # The paper's K, M, eta suit rhythms near 1 Hz; run the oscillator in time measured in
     # starting periods, so they behave alike for a 0.2 Hz gait and a 3 Hz shake.
     f0 = 1.0 / period_s
-    track = adaptive_oscillator(
-        np.asarray(t_s) * f0, signal @ direction, 2.0 * np.pi, k=k, m=m, eta=eta, warm=warm
-    )
-    return OscillatorTrack(
-        t_s=np.asarray(t_s, dtype=float),
-        phase=track.phase,
-        omega=track.omega * f0,
-        final=track.final,
-    )
+    with np.errstate(over="ignore", invalid="ignore"):
+        track = adaptive_oscillator(
+            t_s * f0, signal @ direction, 2.0 * np.pi, k=k, m=m, eta=eta, warm=warm
+        )
+    if not (np.all(np.isfinite(track.phase)) and np.all(np.isfinite(track.omega))):
+        raise InputError(
+            f"period: the adaptive oscillator diverged from the start period {period_s:.6g} s "
+            "(its phase is not finite within the record); start it near the rhythm's period "
+            "(pdmp phase estimates it)"
+        )
+    return OscillatorTrack(t_s=t_s, phase=track.phase, omega=track.omega * f0, final=track.final)
 
 
 def fitting_phase(t_s: np.ndarray, signal: np.ndarray, period_s: float) -> tuple[np.ndarray, float]:

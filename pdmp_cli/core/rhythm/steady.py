@@ -279,6 +279,13 @@ def period_and_part(
     period, segment = options.period, options.segment == "auto"
     if period is not None:
         period = PERIOD.check(period)
+        span = demo.duration_s + demo.median_step_s
+        if period > span * (1.0 + 1e-9):
+            raise InputError(
+                f"period: {period:.6g} s is longer than the demonstration ({span:.6g} s with one "
+                "step): its samples would not cover one cycle; give the period of the rhythm it "
+                "holds"
+            )
         given = PeriodChoice(period, "given", None, demo.duration_s / period, [])
         if not segment:
             return demo, None, given
