@@ -180,6 +180,9 @@ class UnsteppedDmp(pdmp.PeriodicQuaternionDmp):
     _frame_reference = pdmp.RmpDmp._frame_reference
     _tangent_target = staticmethod(pdmp.RmpDmp._tangent_target)
     _linear = pdmp.RmpDmp._linear
+    _check_reach = pdmp.RmpDmp._check_reach
+    _lift = pdmp.RmpDmp._lift
+    _remember = pdmp.RmpDmp._remember
     _online_goal = pdmp.RmpDmp._online_goal
 
 

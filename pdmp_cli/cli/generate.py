@@ -48,7 +48,8 @@ GENERATE_OPTIONS = (
 )
 
 HELP = paragraphs(
-    """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz on stdout (or -o).
+    """Reproduce the learned cycle: CSV t,qw,qx,qy,qz,wx,wy,wz (and x,y,z of a pose model) on
+stdout (or -o).
 
 t is seconds from phase 0; w is the world-frame angular velocity in rad/s. Defaults: one cycle
 at the demonstration's rate, starting at the model's phase-0 state. A start orientation away

@@ -176,10 +176,11 @@ def test_a_boolean_or_a_huge_integer_is_not_a_period(value) -> None:
         FitOptions(period=value)
 
 
-def test_a_period_longer_than_the_demonstration_is_refused() -> None:
+def test_a_period_longer_than_the_demonstration_is_announced() -> None:
     t, q = _recording()  # 5 s
-    with pytest.raises(InputError, match=r"period: 16 s is longer than the demonstration"):
-        pdmp.fit((t, q), period=16.0)
+    notes = [str(n) for n in pdmp.fit((t, q), period=16.0).fit_report_.notes]
+    assert any("covers 31 % of the given period=16.0 cycle" in n for n in notes), notes
+    assert not any("covers" in str(n) for n in pdmp.fit((t, q), period=1.0).fit_report_.notes)
 
 
 @pytest.mark.parametrize("period", ["0.001", "0.01"])

@@ -49,11 +49,11 @@ def test_the_largest_amplitude_rolls_out_continuously(model) -> None:
     np.testing.assert_allclose(np.abs(np.sum(whole * out.q_wxyz, axis=1)), 1.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("phase0", [0.3, 1.25])  # the phase-0 point 59 and 190 deg out
-def test_a_cycle_past_180_deg_streams_and_starts_as_it_rolls_out(phase0: float) -> None:
+def test_a_cycle_past_180_deg_streams_as_it_rolls_out() -> None:
     """q and -q have different tangent coordinates past 180 deg from the centre: a streamed
-    piece continues from its predecessor's own coordinates, the default start from the
-    model's, never from the nearer lift of a sign-aligned quaternion (a 50 deg jump)."""
+    piece continues from its predecessor's own coordinates, never from the nearer lift of a
+    sign-aligned quaternion (a 50 deg jump at every piece boundary)."""
+    phase0 = 0.3  # the phase-0 point 59 deg out; the cycle swings 200 deg
     t = np.arange(0.0, 6.0, 0.005)
     angle = np.radians(200.0) * np.sin(2.0 * np.pi * t / 2.0 + phase0)
     zeros = np.zeros_like(t)

@@ -118,10 +118,19 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
             )
         traj = as_trajectory(traj, q_wxyz)
         hp = self.hp_ = self.resolved_hyperparameters()
+        tracked = None
         if options.phase == "oscillator" and sample_phase is None:
             from pdmp_cli.core.rhythm.phase import sample_phase as oscillator
 
             sample_phase, settled = oscillator(traj, options.period)
+            tracked = Message(
+                f"{option('phase', 'oscillator')}: every sample at the adaptive oscillator's "
+                + ("phase, started at the given period" if options.period else "phase, started "
+                   "at the period estimate")
+                + f", which settled on {settled:.6g} s; the segment rule is not applied (crop "
+                f"with {option('start')}/{option('end')}); on a steady rhythm "
+                f"{option('phase', 'time')} fits closer"
+            )  # fmt: skip
             options = replace(options, period=settled)
         profile, report = build_profile(
             traj,
@@ -131,6 +140,8 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
             sample_phase=sample_phase,
             options=options,
         )
+        if tracked is not None:
+            report.notes.insert(0, tracked)
         self.period_ = profile.period_s
         self.rate_hz_ = 1.0 / profile.step_s
         self.input_ = traj.source or "<arrays>"

@@ -152,9 +152,9 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
     ) -> tuple[np.ndarray, np.ndarray]:
         # The linear DMP scales exactly: the default start moves onto the scaled cycle.
         self._check_reach(amplitude)
-        zeta0, z0 = self._linear().start(
-            quat.log_mu(self.q0_, self.mu_), self.velocity0_, amplitude
-        )
+        # A model file holds q0 of either sign: its coordinates are those within 180 deg.
+        q_near = self.q0_ if float(self.q0_ @ self.mu_) >= 0.0 else -self.q0_
+        zeta0, z0 = self._linear().start(quat.log_mu(q_near, self.mu_), self.velocity0_, amplitude)
         if q0 is None:
             self._remember(zeta0)
             q0 = quat.exp_mu(zeta0, self.mu_)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pdmp_cli.core import native, stats
-from pdmp_cli.core.errors import InputError
+from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.options import OSCILLATOR_OPTIONS
 from pdmp_cli.core.rotations import quaternion as quat
 from pdmp_cli.core.schema import resolve
@@ -534,6 +534,13 @@ def sample_phase(traj: Trajectory, period_s: float | None = None) -> tuple[np.nd
 
     grid = resample_uniform(traj)
     if period_s is None:
-        period_s = estimate_period(grid.t_s, grid.q_wxyz).period_s
+        try:
+            period_s = estimate_period(grid.t_s, grid.q_wxyz).period_s
+        except InputError as exc:
+            raise InputError(
+                f"{exc}; the adaptive oscillator starts from the period estimate of several "
+                f"cycles: give {option('period')} to start it, or fit with "
+                f"{option('phase', 'time')} (one closed cycle is fitted as one)"
+            ) from None
     phase, settled = fitting_phase(grid.t_s, phase_signal(grid.q_wxyz), period_s)
     return np.interp(traj.t_s, grid.t_s, phase), settled

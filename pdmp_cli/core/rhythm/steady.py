@@ -280,13 +280,17 @@ def period_and_part(
     if period is not None:
         period = PERIOD.check(period)
         span = demo.duration_s + demo.median_step_s
+        notes: list[Message] = []
         if period > span * (1.0 + 1e-9):
-            raise InputError(
-                f"period: {period:.6g} s is longer than the demonstration ({span:.6g} s with one "
-                "step): its samples would not cover one cycle; give the period of the rhythm it "
-                "holds"
+            notes.append(
+                Message(
+                    f"the demonstration ({span:.6g} s with one step) covers "
+                    f"{100.0 * span / period:.0f} % of the given {option('period', period)} "
+                    "cycle: the rest of the cycle is the smoothing's bridge between its ends, "
+                    "not demonstrated; give the period of the rhythm it holds"
+                )
             )
-        given = PeriodChoice(period, "given", None, demo.duration_s / period, [])
+        given = PeriodChoice(period, "given", None, demo.duration_s / period, notes)
         if not segment:
             return demo, None, given
         kept, note = keep_steady(demo, period)
