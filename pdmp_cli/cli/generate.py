@@ -76,7 +76,20 @@ Goal = Annotated[
     ),
 ]
 Topic = Annotated[str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")]
-FrameId = Annotated[str, typer.Option(help="frame_id of the exported PoseStamped.")]
+FrameId = Annotated[str, typer.Option(help="frame_id of the exported or published PoseStamped.")]
+Ros2Out = Annotated[
+    str | None,
+    typer.Option(
+        "--ros2-out",
+        help="Publish the rollout live as geometry_msgs/msg/PoseStamped on this ROS 2 topic, "
+        "each at its time (needs the ros2 extra; ROS_DOMAIN_ID and ROS_LOCALHOST_ONLY apply).",
+        metavar="TOPIC",
+    ),
+]
+Domain = Annotated[
+    int | None,
+    typer.Option(help="ROS 2 domain id of --ros2-out (default: ROS_DOMAIN_ID, else 0).", min=0),
+]
 Starts = Annotated[
     str | None,
     typer.Option(
@@ -116,6 +129,8 @@ def generate_command(
     start_position: StartPosition = None,
     start: Start = None,
     realtime: Realtime = False,
+    ros2_out: Ros2Out = None,
+    domain: Domain = None,
     *,
     request: dict,
 ) -> None:
@@ -137,15 +152,12 @@ def generate_command(
         start_p = np.array(parse_floats(start_position, 3, "--start-position"))
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
-    if realtime and (output_path not in (None, "-") or starts is not None):
-        raise typer.BadParameter(
-            "paces one rollout's rows on stdout; drop -o/--starts", param_hint="--realtime"
-        )
+    _refuse_paced_misuse(realtime, ros2_out, output_path, starts)
     name = display_name(model)
     est = load_model(model)
     if est.kind == MATRIX:
         _refuse_for_a_profile(writer, goal=goal, starts=starts, start_position=start_position,
-                              realtime=realtime)  # fmt: skip
+                              realtime=realtime, ros2_out=ros2_out)  # fmt: skip
         _generate_spd(est, request, start, output_path)
         return
     if getattr(est, "stiffness_", None) is not None and (writer.name != "csv" or starts):
@@ -162,19 +174,19 @@ def generate_command(
     amplitude = request.get("amplitude")
     amplitude = 1.0 if amplitude is None else amplitude
     if starts is not None:
-        if start is not None or start_position is not None or writer.name != "csv":
-            raise typer.BadParameter(
-                "give --starts or --start/--start-position, not both"
-                if writer.name == "csv"
-                else "many rollouts are written as CSV",
-                param_hint="--starts",
-            )
+        _refuse_with_starts(writer, start, start_position)
         _generate_many(replay, starts, amplitude, goal_q, output_path)
+        return
+    state = dict(start=start_q, amplitude=amplitude, goal=goal_q, start_position=start_p)
+    if ros2_out is not None:
+        from pdmp_cli.cli.ros2_out import publish
+
+        publish(replay, state, ros2_out, frame_id, domain, request.get("stamp_start"))
         return
     _generate_one(
         replay,
         writer,
-        dict(start=start_q, amplitude=amplitude, goal=goal_q, start_position=start_p),
+        state,
         output_path,
         realtime=realtime,
         export=dict(
@@ -184,6 +196,29 @@ def generate_command(
             ros_distro=ros_distro.value,
         ),
     )
+
+
+def _refuse_with_starts(writer, start, start_position) -> None:
+    """``--starts`` gives every start and writes one CSV."""
+    if start is not None or start_position is not None or writer.name != "csv":
+        raise typer.BadParameter(
+            "give --starts or --start/--start-position, not both"
+            if writer.name == "csv"
+            else "many rollouts are written as CSV",
+            param_hint="--starts",
+        )
+
+
+def _refuse_paced_misuse(realtime: bool, ros2_out, output_path, starts) -> None:
+    """``--realtime`` paces one rollout on stdout, ``--ros2-out`` publishes one: neither
+    writes a file or several rollouts."""
+    paced = (realtime, "--realtime", "paces one rollout's rows on stdout")
+    published = (ros2_out is not None, "--ros2-out", "publishes one rollout")
+    for given, flag, what in (paced, published):
+        if given and (output_path not in (None, "-") or starts is not None):
+            raise typer.BadParameter(f"{what}; drop -o/--starts", param_hint=flag)
+    if realtime and ros2_out is not None:
+        raise typer.BadParameter("publishes each row at its time already", param_hint="--realtime")
 
 
 @dataclass(frozen=True)

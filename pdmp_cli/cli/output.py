@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import os
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 import typer
@@ -269,11 +269,14 @@ class Progress:
             sys.stderr.flush()
 
 
-def write_paced(rows: Iterable[tuple[float, bytes]], step_s: float) -> dict[str, float]:
-    """Write each ``(t, line)`` to stdout at ``t`` seconds after the first (monotonic clock),
-    flushed; a line whose time has passed is written at once, never skipped. Returns the
-    lateness statistics: ``rows``, ``median_ms``, ``p99_ms``, ``max_ms`` and ``late`` (rows
-    written more than ``step_s`` after their time)."""
+def write_paced(
+    rows: Iterable[tuple[float, Any]], step_s: float, sink: Callable[[Any], None] | None = None
+) -> dict[str, float]:
+    """Write each ``(t, line)`` to stdout (or hand it to ``sink``) at ``t`` seconds after the
+    first (monotonic clock), flushed; a line whose time has passed is written at once, never
+    skipped. Returns the lateness statistics: ``rows``, ``median_ms``, ``p99_ms``, ``max_ms``
+    and ``late`` (rows written more than ``step_s`` after their time)."""
+    sink = write_stdout if sink is None else sink
     import time
 
     lateness: list[float] = []
@@ -290,7 +293,7 @@ def write_paced(rows: Iterable[tuple[float, bytes]], step_s: float) -> dict[str,
         while time.monotonic() < due:
             pass
         lateness.append(time.monotonic() - due)
-        write_stdout(line)
+        sink(line)
     lateness.sort()
     n = len(lateness)
     if n == 0:

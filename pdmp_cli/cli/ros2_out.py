@@ -1,0 +1,66 @@
+"""``pdmp generate --ros2-out``: one rollout published live as ROS 2 PoseStamped messages."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import typer
+
+from pdmp_cli.cli import output
+
+WAIT_FOR_SUBSCRIBER_S = 2.0
+"""How long publishing waits for a subscriber to match before it starts anyway (a controller
+already listening then receives the rollout from its first row)."""
+
+
+def publish(
+    replay: Any,
+    state: dict,
+    topic: str,
+    frame_id: str,
+    domain: int | None,
+    stamp_start_s: float | None,
+) -> None:
+    """Publish each row of the rollout at its time: header stamp ``stamp_start_s`` (default:
+    now) plus the row's time, the orientation and, for a pose model, the position."""
+    import itertools
+    import time
+
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import ros2
+
+    try:
+        publisher = ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
+    except ros2.MissingExtra as exc:
+        raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
+    except InputError as exc:
+        hint = "--domain" if "domain" in str(exc) or "DOMAIN" in str(exc) else "--ros2-out"
+        raise typer.BadParameter(str(exc).partition(": ")[2], param_hint=hint) from None
+    est = replay.est
+    pieces = est.rollout_stream(
+        chunk_samples=1 << 14, n_samples=replay.n, dt=replay.dt, frequency_scale=replay.scale,
+        **state,
+    )  # fmt: skip
+    first = next(pieces)  # every refusal of the request comes before anything is published
+    waited = time.monotonic() + WAIT_FOR_SUBSCRIBER_S
+    while publisher.matched() == 0 and time.monotonic() < waited:
+        time.sleep(0.01)
+    if publisher.matched() == 0:
+        output.info(
+            f"no subscriber on {topic} after {WAIT_FOR_SUBSCRIBER_S:g} s; publishing anyway"
+        )
+    start_ns = time.time_ns() if stamp_start_s is None else round(stamp_start_s * 1e9)
+
+    def rows():
+        for piece in itertools.chain([first], pieces):
+            positions = [None] * len(piece.t_s) if piece.p_xyz is None else piece.p_xyz
+            for t, q, p in zip(piece.t_s.tolist(), piece.q_wxyz, positions, strict=True):
+                yield t, (start_ns + round(t * 1e9), q, p)
+
+    paced = output.write_paced(rows(), replay.dt, lambda row: publisher.publish(*row))
+    output.info(
+        f"published {paced['rows']} geometry_msgs/msg/PoseStamped on {topic} (domain "
+        f"{ros2.domain_id(domain)}, frame_id {frame_id!r}) at {1 / replay.dt:.6g} Hz to "
+        f"{publisher.matched()} subscriber(s): lateness median {paced['median_ms']:.3g} ms, p99 "
+        f"{paced['p99_ms']:.3g} ms; {paced['late']} row(s) later than one step"
+    )
