@@ -75,7 +75,26 @@ Goal = Annotated[
         help="Move the cycle: QP goal / RMP centre to this orientation.", metavar="W,X,Y,Z"
     ),
 ]
-Topic = Annotated[str, typer.Option(help="Topic of an exported recording (.mcap, .bag, folder/).")]
+
+
+def _topic_name(topic: str) -> str:
+    """A ROS topic name, checked where it is given (an empty one writes a bag nothing reads)."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.ros2 import dds_topic
+
+    try:
+        dds_topic(topic)
+    except InputError as exc:
+        raise typer.BadParameter(str(exc).partition(": ")[2], param_hint="--topic") from None
+    return topic
+
+
+Topic = Annotated[
+    str,
+    typer.Option(
+        help="Topic of an exported recording (.mcap, .bag, folder/).", callback=_topic_name
+    ),
+]
 FrameId = Annotated[str, typer.Option(help="frame_id of the exported or published PoseStamped.")]
 Ros2Out = Annotated[
     str | None,
@@ -221,6 +240,12 @@ def _refuse_paced_misuse(realtime: bool, ros2_out, output_path, starts) -> None:
         raise typer.BadParameter("publishes each row at its time already", param_hint="--realtime")
 
 
+def cycles_text(cycles: float) -> str:
+    """``"1 cycle"``, ``"2.5 cycles"`` (4 significant digits)."""
+    text = f"{cycles:.4g}"
+    return f"{text} cycle" + ("" if text == "1" else "s")
+
+
 @dataclass(frozen=True)
 class _Replay:
     """What a rollout request resolved to: the model, ``n`` samples ``dt`` s apart, the
@@ -235,7 +260,7 @@ class _Replay:
     def summary(self, what: str) -> str:
         played = self.est.period_ / self.scale
         return (
-            f"{what} ({self.n / self.rate_hz / played:.4g} cycles of {played:.6g} s at "
+            f"{what} ({cycles_text(self.n / self.rate_hz / played)} of {played:.6g} s at "
             f"{self.rate_hz:.6g} Hz, {self.est.method}"
         )
 
@@ -397,7 +422,7 @@ def _generate_spd(est, request: dict, start: str | None, output_path: str | None
     finally:
         progress.close()
     output.info(
-        f"generated {n} steps ({n * dt * scale / est.period_:.4g} cycles of "
+        f"generated {n} steps ({cycles_text(n * dt * scale / est.period_)} of "
         f"{est.period_ / scale:.6g} s at {1 / dt:.6g} Hz, spd {size} x {size}), smallest "
         f"eigenvalue {worst['min']:.6g}, largest condition number {worst['cond']:.4g}"
     )
