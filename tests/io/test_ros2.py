@@ -17,16 +17,10 @@ import numpy as np
 import pytest
 
 from pdmp_cli.io import ros2
+from pdmp_cli.io.rostext import KNOWN_TYPES
 
 ROOT = Path(__file__).resolve().parents[2]
-SIX = [
-    "geometry_msgs/msg/PoseStamped",
-    "geometry_msgs/msg/PoseWithCovarianceStamped",
-    "geometry_msgs/msg/TransformStamped",
-    "geometry_msgs/msg/QuaternionStamped",
-    "sensor_msgs/msg/Imu",
-    "nav_msgs/msg/Odometry",
-]
+SIX = KNOWN_TYPES  # the stamped orientation types pdmp reads
 
 
 def _env(domain: int) -> dict[str, str]:
