@@ -23,6 +23,7 @@ __all__ = [
     "OutputError",
     "PdmpError",
     "Spelling",
+    "expect_one_of",
     "option",
     "python_spelling",
     "render",
@@ -115,6 +116,15 @@ class OutputError(PdmpError, OSError):
 
 class NotFittedError(PdmpError, RuntimeError):
     """An estimator was used before ``fit`` was called."""
+
+
+def expect_one_of(value: Any, choices: tuple[str, ...], name: str) -> str:
+    """``value`` if it is one of ``choices``, else an :class:`InputError` naming ``name``'s
+    keyword (``segment=...: expected one of 'auto', 'all', got 'some'``)."""
+    if not isinstance(value, str) or value not in choices:
+        listed = ", ".join(repr(c) for c in choices)
+        raise InputError(f"{option(name)}: expected one of {listed}, got {value!r:.60}")
+    return value
 
 
 class ConvergenceWarning(UserWarning):

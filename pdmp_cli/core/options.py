@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.errors import InputError, expect_one_of, option
 from pdmp_cli.core.methods import DEFAULT_METHOD, METHODS
 from pdmp_cli.core.schema import Param
 
@@ -162,9 +162,8 @@ class FitOptions:
 def _checked(p: Param, value: Any) -> Any:
     """``value`` checked against ``p``: a choice's error in the words of every keyword of the
     API (``segment=...: expected one of 'auto', 'all', got ...``), others as the schema's."""
-    if p.kind == "choice" and (not isinstance(value, str) or value not in p.choices):
-        listed = ", ".join(repr(c) for c in p.choices)
-        raise InputError(f"{option(p.name)}: expected one of {listed}, got {value!r:.60}")
+    if p.kind == "choice":
+        return expect_one_of(value, p.choices, p.name)
     return p.check(value)
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from pdmp_cli.core.errors import InputError, option
+from pdmp_cli.core.errors import InputError, expect_one_of, option
 
 __all__ = [
     "QUATERNION_NORM_TOL",
@@ -95,8 +95,5 @@ def sample_index(value: Any, name: str = "start_sample") -> int:
 
 
 def choice(value: Any, choices: tuple[str, ...], name: str) -> str:
-    """``value`` as one of ``choices``."""
-    if value not in choices:
-        listed = ", ".join(repr(c) for c in choices)
-        raise InputError(f"{option(name)}: expected one of {listed}, got {value!r:.60}")
-    return value
+    """``value`` as one of ``choices`` (:func:`~pdmp_cli.core.errors.expect_one_of`)."""
+    return expect_one_of(value, choices, name)

@@ -24,11 +24,12 @@ import os
 import re
 import types
 from functools import cache
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from pdmp_cli.core.errors import InputError, PdmpError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "EXTRA",
@@ -114,24 +115,6 @@ def dds_topic(topic: str) -> str:
     return "rt" + (topic if topic.startswith("/") else "/" + topic)
 
 
-_BASE: dict[str, str] = {
-    "bool": "bool",
-    "byte": "byte",
-    "char": "char",
-    "int8": "int8",
-    "uint8": "uint8",
-    "int16": "int16",
-    "uint16": "uint16",
-    "int32": "int32",
-    "uint32": "uint32",
-    "int64": "int64",
-    "uint64": "uint64",
-    "float32": "float32",
-    "float64": "float64",
-    "string": "str",
-}
-
-
 @cache
 def idl_type(msgtype: str) -> type:
     """The Cyclone DDS type of a ROS 2 message type (``geometry_msgs/msg/PoseStamped``), built
@@ -162,9 +145,8 @@ def _field_type(kind: Any, arg: Any) -> Any:
     import cyclonedds.idl.types as t
     from rosbags.typesys.store import Nodetype
 
-    if kind == Nodetype.BASE:
-        name = _BASE[arg[0]]
-        return {"bool": bool, "str": str}.get(name) or getattr(t, name)
+    if kind == Nodetype.BASE:  # rosbags' base names are Cyclone's, but for bool and string
+        return {"bool": bool, "string": str}.get(arg[0]) or getattr(t, arg[0])
     if kind == Nodetype.NAME:
         return idl_type(arg)
     (inner_kind, inner_arg), size = arg

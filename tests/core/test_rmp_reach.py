@@ -69,3 +69,19 @@ def test_a_cycle_past_180_deg_streams_as_it_rolls_out() -> None:
     assert np.degrees(steps.max()) < 4.0  # 200 deg amplitude at 2 s, 5 ms steps: ~3.1 deg
     demo_start = np.array([np.cos(angle[0] / 2), 0.0, 0.0, np.sin(angle[0] / 2)])
     assert quat.geodesic_distance(out.q_wxyz[0], demo_start) < 0.01
+
+
+@pytest.mark.parametrize("cls", [pdmp.RmpDmp, pdmp.QpDmp])
+def test_a_refit_forgets_what_it_derived_from_the_last_fit(cls) -> None:
+    """The amplitude's cycle and the known tangent points are the last fit's: fitting again
+    on the same estimator starts from nothing, as a new estimator does."""
+    from pdmp_cli import synthetic
+
+    t = np.arange(0.0, 4.0, 0.005)
+    small, large = (synthetic.wiping(), synthetic.shaking(period_s=1.0))
+    reused = cls(n_basis=30).fit((t, small.q_wxyz(t)))
+    reused.rollout(cycles=1, amplitude=1.5)  # derives the small motion's scaled cycle
+    reused.fit((t, large.q_wxyz(t)))
+    fresh = cls(n_basis=30).fit((t, large.q_wxyz(t)))
+    a, b = reused.rollout(cycles=1, amplitude=1.5), fresh.rollout(cycles=1, amplitude=1.5)
+    np.testing.assert_array_equal(a.q_wxyz, b.q_wxyz)

@@ -78,6 +78,12 @@ class Estimator(ABC):
         (:class:`~pdmp_cli.core.schema.ParameterError` names the first bad one)."""
         return resolve(self.schema(), self.get_params(), owner=f"method {self.method}")
 
+    def _forget(self) -> None:
+        """Drop what was derived from the learned state (attributes named ``_cache_...``): a
+        new fit, or an online update of the state, makes them stale."""
+        for key in [k for k in self.__dict__ if k.startswith("_cache_")]:
+            del self.__dict__[key]
+
     def _check_fitted(self) -> None:
         if not hasattr(self, "weights_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet; call fit first")

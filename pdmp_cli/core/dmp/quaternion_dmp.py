@@ -117,6 +117,7 @@ class PeriodicQuaternionDmp(OrientationRollouts, Estimator):
                 "to the estimator)"
             )
         traj = as_trajectory(traj, q_wxyz)
+        self._forget()
         hp = self.hp_ = self.resolved_hyperparameters()
         tracked = None
         if options.phase == "oscillator" and sample_phase is None:

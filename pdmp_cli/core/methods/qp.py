@@ -155,9 +155,11 @@ class QpDmp(PeriodicQuaternionDmp, OnlineLearning):
         return quat.exp_mu(zeta_mean, mu)
 
     def _online_set(self, mu: np.ndarray, goal: np.ndarray) -> None:
+        self._forget()
         self.goal_ = goal
 
     def _online_start(self, mu: np.ndarray, zeta0: np.ndarray, dzeta0: np.ndarray) -> None:
+        self._forget()
         self.q0_ = quat.exp_mu(zeta0, mu)
         self.velocity0_ = quat.angular_velocity_from_tangent(zeta0, dzeta0)
 
@@ -235,7 +237,7 @@ class QpDmp(PeriodicQuaternionDmp, OnlineLearning):
         model's ``A_r``) and its farthest angle (rad) from the goal; refuses an amplitude whose
         cycle comes farther than :data:`MAX_GOAL_ANGLE`, naming the largest one that does not.
         Cached per amplitude (a streamed rollout asks once per piece)."""
-        cache = self.__dict__.setdefault("_amplitude_cycles", {})
+        cache = self.__dict__.setdefault("_cache_amplitude_cycles", {})
         if amplitude not in cache:
             cache[amplitude] = self._settle_cycle(amplitude)
         q, v, farthest = cache[amplitude]

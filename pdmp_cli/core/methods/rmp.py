@@ -82,9 +82,11 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         return zeta_mean
 
     def _online_set(self, mu: np.ndarray, goal: np.ndarray) -> None:
+        self._forget()
         self.mu_, self.goal_ = mu, goal
 
     def _online_start(self, mu: np.ndarray, zeta0: np.ndarray, dzeta0: np.ndarray) -> None:
+        self._forget()
         self.q0_ = quat.exp_mu(zeta0, mu)
         self.velocity0_ = np.asarray(dzeta0, dtype=float).copy()
 
@@ -167,7 +169,7 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         another point of the tangent space. Names the largest amplitude that fits."""
         if amplitude == 1.0:
             return
-        cycle = self.__dict__.get("_tangent_cycle")
+        cycle = self.__dict__.get("_cache_tangent_cycle")
         if cycle is None:  # one settled cycle in tangent coordinates, at 256 samples
             dt = self.period_ / 256
             cycle = self._linear().rollout(
@@ -178,7 +180,7 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
                 n_samples=257,
                 substeps=self._auto_substeps(dt, self.period_),
             )[0]
-            self._tangent_cycle = cycle
+            self._cache_tangent_cycle = cycle
         d = cycle - self.goal_
         reach = 2.0 * float(np.max(np.linalg.norm(self.goal_ + amplitude * d, axis=1)))
         limit = np.radians(MAX_REACH_DEG)
@@ -264,7 +266,7 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
     def _remember(self, zeta: np.ndarray) -> None:
         """Keep the tangent coordinates of a point this model rolled out to or started from
         (the last few), so that a rollout continued from it starts at the same coordinates."""
-        known = self.__dict__.setdefault("_known_points", [])
+        known = self.__dict__.setdefault("_cache_known_points", [])
         known.append((quat.exp_mu(zeta, self.mu_), np.array(zeta, dtype=float)))
         del known[:-4]
 
@@ -274,7 +276,7 @@ class RmpDmp(PeriodicQuaternionDmp, OnlineLearning):
         is that point, either sign; else ``Log(q0 * conj(mu))``. Past 180 deg from the centre
         ``q0`` and ``-q0`` have different coordinates and ``Log`` takes the nearer, so only the
         point's own coordinates continue a cycle that turns that far."""
-        for q, zeta in reversed(self.__dict__.get("_known_points", ())):
+        for q, zeta in reversed(self.__dict__.get("_cache_known_points", ())):
             if abs(float(q @ q0)) > 1.0 - 1e-12:
                 return zeta
         return quat.log_mu(q0, self.mu_)

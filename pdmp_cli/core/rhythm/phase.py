@@ -486,7 +486,7 @@ def signal_oscillator_phase(
     if period_s is None:
         raise InputError("period: the oscillator needs a start period")
     t_s = np.asarray(t_s, dtype=float)
-    step = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
+    step = stats.median(np.diff(t_s)) if len(t_s) > 1 else 0.0
     if period_s < 4.0 * step:
         raise InputError(
             f"period: the oscillator's start period {period_s:.6g} s is shorter than 4 samples "
