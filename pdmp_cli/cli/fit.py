@@ -16,6 +16,8 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
+from pdmp_cli.cli.ros2_in import ROS2_IN_OPTIONS
+from pdmp_cli.cli.ros2_record import Duration, Record, check_fit, recorded
 from pdmp_cli.core.options import all_params
 
 MAX_DEMOS = 100
@@ -26,7 +28,9 @@ HELP = paragraphs(
     """Learn a periodic DMP from a demonstration and write the model (JSON).
 
 DEMO is anything pdmp ingest reads (CSV/TUM/EuRoC text, ROS1/ROS2 bags, MCAP), with the same
---topic/--frame/--start/--end options.
+--topic/--frame/--start/--end options. Or no DEMO and --ros2-in TOPIC: the live topic is
+recorded (--duration seconds from its first message, or until Ctrl-C) to an MCAP file (kept with
+--record) and that file is fitted, as a bag of the same messages would be.
 
 The period is estimated from a recording of several cycles, or the demonstration is one closed
 cycle (period = span + one sample step); a note says which, and --period overrides it. A
@@ -50,6 +54,8 @@ Examples:
   pdmp fit rec.bag --topic /ee_pose --start 5 --end 35 --period 1.2 -o model.json
 
   ros2 topic echo --csv /ee_pose | pdmp fit - --online --checkpoint 10 --period 1.2 -o model.json
+
+  pdmp fit --ros2-in /ee_pose --duration 30 --record wipe.mcap -o model.json
 """
 )
 
@@ -82,23 +88,38 @@ Checkpoint = Annotated[
 ]
 
 
-@with_options(schema_options(all_params()), READ_OPTIONS)
+@with_options(schema_options(all_params()), READ_OPTIONS, ROS2_IN_OPTIONS)
 def fit_command(
-    demos: Demos,
+    demos: Demos = None,
     output_path: Output = None,
     config: Config = None,
     online: Online = False,
     checkpoint: Checkpoint = None,
+    duration: Duration = None,
+    record: Record = None,
     *,
     settings: dict,
     read: dict,
+    ros2: dict,
 ) -> None:
+
+    demos = demos or []
+    _check_demos(demos, config)
+    check_fit(ros2, duration, record, demos, read, online)
+    output.refuse_overwrite(output_path, *demos, config, record)
+    chosen, options, settings = _method_and_settings(config, settings)
+    if ros2["topic"] is not None:
+        with recorded(ros2, read, duration, record) as (demo, read):
+            demos = [demo]
+            _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint)
+        return
+    _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint)
+
+
+def _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint) -> None:
     from pdmp_cli.cli.readers import load
     from pdmp_cli.core.methods import MATRIX, METHODS
 
-    _check_demos(demos, config)
-    output.refuse_overwrite(output_path, *demos, config)
-    chosen, options, settings = _method_and_settings(config, settings)
     if METHODS[chosen].kind == MATRIX:
         _fit_spd(
             demos,

@@ -18,10 +18,10 @@ from pdmp_cli.cli.follow_io import (
     _paced,
     _reads_as_rows,
     _recording_rows,
-    _row_problem,
     _with_header,
     _write_collected,
 )
+from pdmp_cli.cli.follow_loop import Stats, follow_rows
 from pdmp_cli.cli.options import (
     DEFAULT_DISTRO,
     READ_OPTIONS,
@@ -32,6 +32,7 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
+from pdmp_cli.cli.ros2_in import ROS2_IN_OPTIONS, check_topic
 from pdmp_cli.core.methods import METHODS, ORIENTATION
 from pdmp_cli.core.options import FIT_OPTIONS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
@@ -162,6 +163,17 @@ Realtime = Annotated[
 Learn = Annotated[
     bool, typer.Option("--learn", help="No model: learn one from the input as it comes.")
 ]
+Ros2Out = Annotated[
+    str | None,
+    typer.Option(
+        "--ros2-out",
+        help="Publish each output row as geometry_msgs/msg/PoseStamped on this ROS 2 topic, "
+        "stamped with its input's time plus --lead (the CSV then goes only to -o).",
+        metavar="TOPIC",
+        callback=check_topic,
+    ),
+]
+FrameId = Annotated[str, typer.Option(help="frame_id of the PoseStamped of --ros2-out.")]
 SaveModel = Annotated[
     str | None,
     typer.Option(help="With --learn: write the learned model here.", metavar="MODEL.json"),
@@ -172,6 +184,7 @@ SaveModel = Annotated[
     schema_options(FOLLOW_OPTIONS, "settings"),
     schema_options(LEARN_OPTIONS, "learning"),
     READ_OPTIONS,
+    ROS2_IN_OPTIONS,
 )
 def follow_command(
     model: ModelArg = None,
@@ -181,10 +194,13 @@ def follow_command(
     realtime: Realtime = False,
     learn: Learn = False,
     save_model: SaveModel = None,
+    ros2_out: Ros2Out = None,
+    frame_id: FrameId = "world",
     *,
     read: dict,
     settings: dict,
     learning: dict,
+    ros2: dict,
 ) -> None:
     import itertools
 
@@ -194,48 +210,48 @@ def follow_command(
     if learn and model is not None and source == "-":
         model, source = None, model  # the one positional is the input
     _check_options(model, learn, settings, learning, save_model)
+    csv_wanted = output_path is not None or ros2_out is None
     output_path = None if output.is_stdout(output_path) else output_path
     _check_save_model(save_model, output_path)
     live = source == "-"
-    if live:
-        refuse_recording_options(
-            read, "applies to a recording file; a live stream on stdin is CSV rows"
-        )
-        if realtime:
-            raise typer.BadParameter(
-                "paces a recording's rows; rows on stdin are followed as they arrive",
-                param_hint="--realtime",
-            )
+    _check_live(read, realtime, ros2, live=live)
     output.refuse_overwrite(output_path, model, None if live else source)
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
-    if learn:
-        follower, est = _learner(learning), None
-        period_of = lambda: (  # noqa: E731  (no period, no gap, while one is looked for)
-            follower.learned_period_s
-            if getattr(follower, "learner", True) is not None
-            else float("inf")
-        )
+    follower, est, period_of = _follower_and_period(learn, learning, model, settings)
+    if ros2["topic"] is not None:
+        rows, waiting, live_topic = _ros2_rows(ros2, read, hold=not learn)
+        read = {**read, "drop_invalid": True}  # a bad message is skipped, counted and named
     else:
-        follower, est = _follower_of(model, settings)
-        period_of = lambda: follower.rhythm_period_s  # noqa: E731
-    rows, waiting = _input_rows(source, read, live=live, realtime=realtime)
+        rows, waiting = _input_rows(source, read, live=live, realtime=realtime)
+        live_topic = None
     pose = est is not None and est.position_ is not None
     header = _header(pose, None if est is None else est.stiffness_, writer, model)
-    stats = _Stats()
-    states = _follow(follower, rows, stats, period_of, drop_invalid=read["drop_invalid"])
+    stats = Stats()
+    states = follow_rows(follower, rows, stats, period_of, drop_invalid=read["drop_invalid"])
     if learn and save_model is not None:
         states = _checkpointed(states, follower, save_model, learning.get("checkpoint"))
     first = next(states, None)  # refusals of the input come before any output
     if first is None:
-        raise InputError(f"{display_name(source)}: no rows to follow")
+        name = display_name(source) if live_topic is None else ros2["topic"]
+        raise InputError(f"{name}: no rows to follow")
     states = itertools.chain([first], states)
-    if writer.name == "csv":
+    if ros2_out is not None:
+        from pdmp_cli.cli.ros2_out import published
+
+        lead = settings.get("lead", 0.0)
+        states = published(states, ros2_out, frame_id, ros2["domain"], live_topic, lead)
+    if not csv_wanted:
+        output.drain(states)
+    elif writer.name == "csv":
         lines = (_csv_line(s) for s in states)
         output.emit_chunks(_bursts(_with_header(header, lines), waiting), output_path)
     else:
         _write_collected(states, output_path, pose, ros_distro.value)
     dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
+    if live_topic is not None:
+        output.info(f"read {live_topic.summary()}")
+        dropped = ""
     gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
         _learned(follower, stats, save_model, f"{dropped}{gaps}")
@@ -319,6 +335,51 @@ def _follower_of(model: str, settings: dict):
         raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
 
 
+def _follower_and_period(learn: bool, learning: dict, model: str | None, settings: dict):
+    """The follower (of the model, or the learner of ``--learn``), the model's estimator (None
+    when learning) and the function giving the rhythm's period now."""
+    if learn:
+        follower = _learner(learning)
+        period_of = lambda: (  # noqa: E731  (no period, no gap, while one is looked for)
+            follower.learned_period_s
+            if getattr(follower, "learner", True) is not None
+            else float("inf")
+        )
+        return follower, None, period_of
+    follower, est = _follower_of(model, settings)
+    return follower, est, lambda: follower.rhythm_period_s
+
+
+def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool) -> None:
+    """What a live input (rows on stdin, a ROS 2 topic) cannot honour."""
+    from pdmp_cli.cli.ros2_in import refuse_with_topic, refuse_without_topic
+
+    refuse_without_topic(ros2)
+    if ros2["topic"] is not None:
+        refuse_with_topic(read, source_given=not live)
+    elif live:
+        refuse_recording_options(
+            read, "applies to a recording file; a live stream on stdin is CSV rows"
+        )
+    else:
+        return
+    if realtime:
+        what = "messages of --ros2-in are" if ros2["topic"] is not None else "rows on stdin are"
+        raise typer.BadParameter(
+            f"paces a recording's rows; {what} followed as they arrive",
+            param_hint="--realtime",
+        )
+
+
+def _ros2_rows(ros2: dict, read: dict, *, hold: bool):
+    """The rows of ``--ros2-in``, the predicate of a wait, and the rows' reader."""
+    from pdmp_cli.cli.ros2_in import LiveRows, open_topic
+
+    live, msgtype = open_topic(ros2, read)
+    rows = LiveRows(live, msgtype, read, hold=hold)
+    return iter(rows), rows.waiting, rows
+
+
 def _input_rows(source: str, read: dict, *, live: bool, realtime: bool):
     """The input's rows and the predicate of a wait for more: CSV rows (a pipe, a text file)
     or a recording's messages, paced at their stamps with ``--realtime``."""
@@ -345,7 +406,7 @@ def _header(pose: bool, carried, writer, model: str | None) -> str:
     return header
 
 
-def _learned(follower, stats: _Stats, save_model: str | None, extra: str) -> None:
+def _learned(follower, stats: Stats, save_model: str | None, extra: str) -> None:
     """The end of ``--learn``: the summary, the model saved, or refused when the rhythm was
     not learned (the output far from the input against the input's own spread)."""
     from pdmp_cli.core.errors import InputError
@@ -461,133 +522,5 @@ def _checkpointed(states, learner, path: str, every: float | None):
         yield state
 
 
-class _Stats:
-    def __init__(self) -> None:
-        self.rows = 0
-        self.dropped = 0
-        self.gaps = 0
-
-
-MAX_SECONDS = 1e11
-"""Largest time a stream without a unit may give in seconds (year 5138): anything larger is an
-integer epoch in ms, us or ns read without its unit."""
-
 LEARN_WARN = 0.5
 """--learn warns when its output is farther than this share of the input's spread from the input."""
-
-MAX_GAP_NOTES = 10
-"""Gaps announced one by one; later ones are counted in the summary."""
-
-
-def _follow(follower, rows, stats: _Stats, period_of, *, drop_invalid: bool):
-    """The follower's state for each good row; a bad row is refused, or dropped and counted,
-    and never changes how later rows are read. Times are seconds from the first good row
-    (integer nanoseconds subtracted exactly). A row far ahead of the one before it (more than
-    :data:`SUSPECT_CYCLES` periods, and a minute) waits for the next: if that one goes on from
-    it, the gap was real; if it goes on from before it, that one stamp was bad."""
-    import math
-
-    from pdmp_cli.core.errors import InputError
-    from pdmp_cli.core.online.tuning import MAX_STEP_S, NORM_TOLERANCE
-    from pdmp_cli.io.linestream import seconds_between
-    from pdmp_cli.io.tabular import likely_unit
-
-    origin = None
-    last = -math.inf
-    held = None  # (where, t, q): a row far ahead, waiting for the next to confirm it
-    checked_unit = False
-
-    def bad(where: str, problem: str) -> None:
-        if not drop_invalid:
-            raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
-        stats.dropped += 1
-
-    def take(where: str, t: float, q):
-        nonlocal last
-        if stats.rows and t - last > period_of():
-            stats.gaps += 1
-            if stats.gaps <= MAX_GAP_NOTES:
-                more = "" if stats.gaps < MAX_GAP_NOTES else " (further gaps are only counted)"
-                output.info(
-                    f"{where}: no input for {t - last:.6g} s, more than the rhythm's period "
-                    f"({period_of():.6g} s); following again from here{more}"
-                )
-        stats.rows += 1
-        last = t
-        if hasattr(follower, "where"):
-            follower.where = where
-        try:
-            return follower.step(t, q)
-        except InputError as exc:
-            raise exc.prefixed(f"{getattr(exc, 'located', None) or where}: ") from None
-
-    def taken(where: str, t: float, q):
-        """The states of a row: one, or (a learner still finding its period) those it held."""
-        states = take(where, t, q)
-        return states if isinstance(states, list) else (states,)
-
-    for where, t_raw, q, problem in rows:
-        t = math.nan
-        if problem is None:
-            t = 0.0 if origin is None else seconds_between(origin, t_raw)
-            if origin is None and not (isinstance(t_raw, int) or math.isfinite(t_raw)):
-                t = math.nan
-            if (
-                held is not None
-                and problem is None
-                and _row_problem(t, q, held[1], MAX_STEP_S, NORM_TOLERANCE) is None
-            ):
-                yield from taken(*held)  # it goes on from the held row: the gap was real
-                held = None
-            elif held is not None:
-                bad(
-                    held[0],
-                    f"time {held[1]!r} s jumps {held[1] - last:.6g} s ahead of the rows around "
-                    f"it (the next, {where.rsplit(': ', 1)[-1]}, is at {t!r} s)",
-                )
-                held = None
-            if (
-                stats.rows == 1
-                and not checked_unit
-                and isinstance(t_raw, float)
-                and math.isfinite(t)
-                and t - last > MAX_STEP_S
-            ):
-                raise InputError(
-                    f"{where}: the first two rows are {t - last:.6g} s apart: the times are not "
-                    f"seconds; say their unit with --time-unit {likely_unit(t - last)} (or a "
-                    "header such as t_ns)"
-                )
-            problem = _row_problem(t, q, last, MAX_STEP_S, NORM_TOLERANCE)
-        if problem is not None:
-            bad(where, problem)
-            continue
-        if origin is None:
-            if isinstance(t_raw, float) and abs(t_raw) > MAX_SECONDS:
-                raise InputError(
-                    f"{where}: time {t_raw!r} without a unit is too large for seconds (an "
-                    "integer epoch in ms, us or ns?); say it with --time-unit ms|us|ns or a "
-                    "header such as t_ns"
-                )
-            origin = t_raw
-        elif not checked_unit:
-            checked_unit = True
-            if isinstance(t_raw, float) and t - last >= 0.5:
-                output.info(
-                    f"read the times as seconds: rows {t - last:.6g} s apart; if they are "
-                    f"another unit, pass --time-unit {likely_unit(t - last)}"
-                )
-        if stats.rows and t - last > max(SUSPECT_CYCLES * period_of(), SUSPECT_S):
-            held = (where, t, q)
-            continue
-        yield from taken(where, t, q)
-    if held is not None:  # the last row: nothing came to say otherwise
-        yield from taken(*held)
-    finish = getattr(follower, "finish", None)
-    if finish is not None and stats.rows:
-        finish()
-
-
-SUSPECT_CYCLES = 10.0
-SUSPECT_S = 60.0
-"""A row more than this many periods and seconds after the previous one waits for the next."""

@@ -6,6 +6,10 @@ from __future__ import annotations
 
 from pdmp_cli.cli import output
 
+ABSENT = "no message"
+"""The problem of a row that no input gave: a live topic's last sample repeated at the time now
+while its publisher is silent (followed as still input, never locked)."""
+
 MAX_COLLECTED_ROWS = 20_000_000
 """Most rows kept in memory for an output that is not streamed (a recording, TUM)."""
 

@@ -305,3 +305,9 @@ def write_paced(
         "max_ms": 1e3 * lateness[-1],
         "late": sum(1 for x in lateness if x > step_s),
     }
+
+
+def drain(items) -> None:
+    """Run an iterator to its end, keeping nothing (its effects are what is wanted)."""
+    for _ in items:
+        pass

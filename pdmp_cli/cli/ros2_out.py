@@ -1,4 +1,5 @@
-"""``pdmp generate --ros2-out``: one rollout published live as ROS 2 PoseStamped messages."""
+"""``--ros2-out``: a rollout (``pdmp generate``) or followed states (``pdmp follow``) published
+live as ROS 2 PoseStamped messages."""
 
 from __future__ import annotations
 
@@ -69,4 +70,32 @@ def publish(
         f"{ros2.domain_id(domain)}, frame_id {frame_id!r}) at {1 / replay.dt:.6g} Hz to "
         f"{publisher.matched()} subscriber(s): lateness median {paced['median_ms']:.3g} ms, p99 "
         f"{paced['p99_ms']:.3g} ms; {paced['late']} row(s) later than one step"
+    )
+
+
+def published(states, topic: str, frame_id: str, domain: int | None, live, lead_s: float):
+    """The followed states, each published as it passes: header stamp the input's (a live
+    topic's ``origin_ns`` plus the row's time) plus ``lead_s``; for another input the wall
+    clock at the first row plus the row's time."""
+    import time
+
+    from pdmp_cli.io import ros2
+
+    try:
+        publisher = ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
+    except ros2.MissingExtra as exc:
+        raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
+    if live is not None and live.live.topic == topic:
+        raise typer.BadParameter("is --ros2-in: publish on another topic", param_hint="--ros2-out")
+    origin = None
+    count = 0
+    for s in states:
+        if origin is None:
+            origin = live.origin_ns if live is not None else time.time_ns()
+        publisher.publish(origin + round((s.t_s + lead_s) * 1e9), s.q_wxyz, s.p_xyz)
+        count += 1
+        yield s
+    output.info(
+        f"published {count} geometry_msgs/msg/PoseStamped on {topic} (frame_id {frame_id!r}) "
+        f"to {publisher.matched()} subscriber(s)"
     )

@@ -19,6 +19,14 @@ import numpy as np
 
 from pdmp_cli.core.errors import InputError
 from pdmp_cli.io import rawdecode
+from pdmp_cli.io.messages import (
+    BadPayload,
+    TfEdge,
+    indexed,
+    pose_fields,
+    short_error,
+    transforms_of,
+)
 
 __all__ = [
     "ORIENTATION_TYPES",
@@ -89,86 +97,6 @@ class Stream:
     p_xyz: np.ndarray | None
     frame_names: tuple[str, ...] = ()
     frame_index: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class TfEdge:
-    """One transform sample ``parent -> child`` (orientation of child in parent, w x y z)."""
-
-    parent: str
-    child: str
-    header_ns: int
-    log_ns: int
-    q_wxyz: tuple[float, float, float, float]
-    p_xyz: tuple[float, float, float]
-
-
-class _BadPayload(ValueError):
-    """A JSON message whose shape is not the schema's (named by the field's path)."""
-
-
-_JSON_SCALARS = (list, str, int, float, bool, type(None))
-
-
-def _json_kind(value: Any) -> str:
-    return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
-        type(value), "a number" if isinstance(value, (int, float)) else type(value).__name__
-    )
-
-
-def _object(value: Any, what: str) -> dict | None:
-    """``value`` as a JSON object, None for a ROS message object; refused for any other JSON
-    value (an array, a string, null, a number)."""
-    if isinstance(value, dict):
-        return value
-    if isinstance(value, _JSON_SCALARS):
-        raise _BadPayload(f"{what}: expected an object, got {_json_kind(value)}")
-    return None
-
-
-def _number(o: dict, key: str, what: str) -> float:
-    value = o.get(key, 0.0)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _BadPayload(f"{what}.{key}: expected a number, got {_json_kind(value)}")
-    return float(value)
-
-
-def _wxyz_of(o: Any, what: str = "orientation") -> tuple[float, float, float, float]:
-    """The ``w, x, y, z`` of a ROS/Foxglove quaternion (a message or a JSON object, fields named
-    ``x, y, z, w``): the one place a message's quaternion order is converted."""
-    d = _object(o, what)
-    if d is not None:
-        return (
-            _number(d, "w", what),
-            _number(d, "x", what),
-            _number(d, "y", what),
-            _number(d, "z", what),
-        )
-    return (float(o.w), float(o.x), float(o.y), float(o.z))
-
-
-def _vec(o: Any, what: str = "position") -> tuple[float, float, float]:
-    d = _object(o, what)
-    if d is not None:
-        return (_number(d, "x", what), _number(d, "y", what), _number(d, "z", what))
-    return (float(o.x), float(o.y), float(o.z))
-
-
-_MAX_SEC = 2**33  # seconds: beyond year 2242, and far inside int64 nanoseconds
-
-
-def _stamp(o: Any, what: str = "timestamp") -> int:
-    d = _object(o, what)
-    if d is not None:
-        sec = _number(d, "sec", what)
-        nsec = _number(d, "nsec" if "nsec" in d else "nanosec", what)
-        if not (abs(sec) <= _MAX_SEC and 0 <= nsec <= 1e9):
-            raise _BadPayload(
-                f"{what}: sec {sec:g}, nsec {nsec:g} out of range (sec within {_MAX_SEC} of 0, "
-                "nsec from 0 to 1e9)"
-            )
-        return int(sec) * 1_000_000_000 + int(nsec)
-    return int(o.sec) * 1_000_000_000 + int(o.nanosec)
 
 
 class Recording:
@@ -268,8 +196,8 @@ class Recording:
         for number, data in enumerate(raws, start=1):
             msg = self.deserialize(topic, data)
             try:
-                header_stamp, q, p, frame = _pose_fields(msgtype, msg)
-            except _BadPayload as exc:
+                header_stamp, q, p, frame = pose_fields(msgtype, msg)
+            except BadPayload as exc:
                 raise InputError(f"{self.name}: topic {topic}, message {number}: {exc}") from None
             stamps.append(header_stamp)
             qs.append(q)
@@ -286,7 +214,7 @@ class Recording:
             log,
             np.asarray(qs, dtype=float),
             p_arr,
-            *_indexed(frames),
+            *indexed(frames),
         )
         return stream, (np.asarray(cov0) if cov0 else None)
 
@@ -298,94 +226,10 @@ class Recording:
         for number, (log, data) in enumerate(self.raw(topic), start=1):
             msg = self.deserialize(topic, data)
             try:
-                edges.extend(_transforms(msgtype, msg, log))
-            except _BadPayload as exc:
+                edges.extend(transforms_of(msgtype, msg, log))
+            except BadPayload as exc:
                 raise InputError(f"{self.name}: topic {topic}, message {number}: {exc}") from None
         return edges
-
-
-def _transforms(msgtype: str, msg: Any, log: int) -> list[TfEdge]:
-    """The transforms of one TF message (ROS, or Foxglove JSON)."""
-    if msgtype == "tf2_msgs/msg/TFMessage":
-        return [
-            TfEdge(
-                tr.header.frame_id.lstrip("/"),
-                tr.child_frame_id.lstrip("/"),
-                _stamp(tr.header.stamp),
-                log,
-                _wxyz_of(tr.transform.rotation),
-                _vec(tr.transform.translation),
-            )
-            for tr in msg.transforms
-        ]
-    root = _object(msg, "message") or {}
-    if msgtype == "foxglove.FrameTransforms":
-        items = root.get("transforms", [])
-        if not isinstance(items, list):
-            raise _BadPayload(f"transforms: expected an array, got {_json_kind(items)}")
-    else:
-        items = [root]
-    edges = []
-    for k, item in enumerate(items):
-        where = "" if msgtype != "foxglove.FrameTransforms" else f"transforms[{k}]."
-        tr = _object(item, where.rstrip(".") or "message") or {}
-        edges.append(
-            TfEdge(
-                str(tr.get("parent_frame_id", "")).lstrip("/"),
-                str(tr.get("child_frame_id", "")).lstrip("/"),
-                _stamp(tr.get("timestamp", {}), f"{where}timestamp"),
-                log,
-                _wxyz_of(tr.get("rotation", {}), f"{where}rotation"),
-                _vec(tr.get("translation", {}), f"{where}translation"),
-            )
-        )
-    return edges
-
-
-def _pose_fields(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None, str]:
-    """Header stamp (ns), quaternion w x y z, position (or None) and frame id of one decoded
-    pose-like message (ROS, or Foxglove JSON, whose shape is checked)."""
-    root = _object(msg, "message")
-    if root is None:
-        stamp, q, p = _pose_of(msgtype, msg)
-        return stamp, q, p, msg.header.frame_id
-    if msgtype == "foxglove.PosesInFrame":
-        poses = root.get("poses") or [{}]
-        if not isinstance(poses, list):
-            raise _BadPayload(f"poses: expected an array, got {_json_kind(poses)}")
-        pose, where = poses[0], "poses[0]"
-    else:
-        pose, where = root.get("pose", {}), "pose"
-    pose = _object(pose, where) or {}
-    return (
-        _stamp(root.get("timestamp", {})),
-        _wxyz_of(pose.get("orientation", {}), f"{where}.orientation"),
-        _vec(pose.get("position", {}), f"{where}.position"),
-        str(root.get("frame_id", "")),
-    )
-
-
-def _indexed(values: list[str]) -> tuple[tuple[str, ...], np.ndarray]:
-    """The distinct values in order of first appearance, and each one's index into them."""
-    order: dict[str, int] = {}
-    index = np.fromiter((order.setdefault(v, len(order)) for v in values), np.int64, len(values))
-    return tuple(order), index
-
-
-def _pose_of(msgtype: str, msg: Any) -> tuple[int, tuple, tuple | None]:
-    """Header stamp (ns), quaternion w x y z and position (or None) of one decoded message."""
-    stamp = _stamp(msg.header.stamp)
-    if msgtype == "geometry_msgs/msg/PoseStamped":
-        return stamp, _wxyz_of(msg.pose.orientation), _vec(msg.pose.position)
-    if msgtype in ("geometry_msgs/msg/PoseWithCovarianceStamped", "nav_msgs/msg/Odometry"):
-        return stamp, _wxyz_of(msg.pose.pose.orientation), _vec(msg.pose.pose.position)
-    if msgtype == "geometry_msgs/msg/TransformStamped":
-        return stamp, _wxyz_of(msg.transform.rotation), _vec(msg.transform.translation)
-    if msgtype == "geometry_msgs/msg/QuaternionStamped":
-        return stamp, _wxyz_of(msg.quaternion), None
-    if msgtype == "sensor_msgs/msg/Imu":
-        return stamp, _wxyz_of(msg.orientation), None
-    raise InputError(f"message type {msgtype} carries no orientation pdmp can read")
 
 
 # -- rosbags: ROS1 bags, rosbag2 folders, bare .db3 ------------------------------------------------
@@ -409,10 +253,10 @@ class _RosbagsRecording(Recording):
                 )
                 self._reader.open()
         except (AnyReaderError, OSError, KeyError, ValueError, AssertionError) as exc:
-            raise InputError(f"{name}: cannot read the bag: {_short(exc)}") from None
+            raise InputError(f"{name}: cannot read the bag: {short_error(exc)}") from None
         except Exception as exc:  # rosbags raises assorted errors on corrupt files
             raise InputError(
-                f"{name}: cannot read the bag (corrupt or truncated?): {_short(exc)}"
+                f"{name}: cannot read the bag (corrupt or truncated?): {short_error(exc)}"
             ) from None
         self._conns: dict[str, list[Any]] = {}
         for c in self._reader.connections:
@@ -442,7 +286,8 @@ class _RosbagsRecording(Recording):
             if isinstance(exc, InputError):
                 raise
             raise InputError(
-                f"{self.name}: cannot read topic {topic} (corrupt or truncated bag?): {_short(exc)}"
+                f"{self.name}: cannot read topic {topic} (corrupt or truncated bag?): "
+                f"{short_error(exc)}"
             ) from None
 
     def deserialize(self, topic: str, data: bytes) -> Any:
@@ -450,7 +295,7 @@ class _RosbagsRecording(Recording):
             return self._reader.deserialize(data, self._conns[topic][0].msgtype)
         except Exception as exc:
             raise InputError(
-                f"{self.name}: cannot decode a {topic} message: {_short(exc)}"
+                f"{self.name}: cannot decode a {topic} message: {short_error(exc)}"
             ) from None
 
     def close(self) -> None:
@@ -471,7 +316,7 @@ class _McapRecording(Recording):
         except (McapError, OSError, ValueError, EOFError, Exception) as exc:
             self._fh.close()
             raise InputError(
-                f"{name}: cannot read the MCAP file (corrupt or truncated?): {_short(exc)}"
+                f"{name}: cannot read the MCAP file (corrupt or truncated?): {short_error(exc)}"
             ) from None
         if summary is None:
             self._fh.close()
@@ -506,7 +351,7 @@ class _McapRecording(Recording):
         except Exception as exc:
             raise InputError(
                 f"{self.name}: cannot read topic {topic} (corrupt or truncated "
-                f"MCAP?): {_short(exc)}"
+                f"MCAP?): {short_error(exc)}"
             ) from None
 
     def _typestore(self, topic: str) -> Any:
@@ -539,7 +384,7 @@ class _McapRecording(Recording):
                 return self._typestore(topic).deserialize_cdr(data, info.msgtype)
         except Exception as exc:
             raise InputError(
-                f"{self.name}: cannot decode a {topic} message: {_short(exc)}"
+                f"{self.name}: cannot decode a {topic} message: {short_error(exc)}"
             ) from None
         raise InputError(
             f"{self.name}: topic {topic} is {info.encoding}-encoded; pdmp reads cdr (ros2) "
@@ -568,11 +413,6 @@ def _normalise_type(name: str) -> str:
     if len(parts) == 2 and parts[0] and parts[1]:
         return f"{parts[0]}/msg/{parts[1]}"
     return name
-
-
-def _short(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return text[0][:200] if text else type(exc).__name__
 
 
 def open_recording(path: Path, name: str) -> Recording:

@@ -11,7 +11,8 @@ ROS 2's conventions apply: ``ROS_DOMAIN_ID`` chooses the domain (``domain`` over
 ``ROS_LOCALHOST_ONLY=1`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` keep discovery and data
 on the loopback interface (:func:`loopback_config`), as ROS 2's own Cyclone DDS middleware
 does, unless ``CYCLONEDDS_URI`` already configures Cyclone DDS. A writer offers ROS 2's default
-profile (reliable, keep last 10, volatile).
+profile (reliable, keep last 10, volatile); every endpoint announces its type's hash in its user
+data (``typehash=RIHS01_...;``), as ROS 2 Iron and later do.
 
 Quaternions are ``w, x, y, z`` here and ``x, y, z, w`` in the messages; times are int64
 nanoseconds.
@@ -35,11 +36,15 @@ __all__ = [
     "EXTRA",
     "MissingExtra",
     "PosePublisher",
+    "dds_topic",
     "domain_id",
     "idl_type",
     "loopback_config",
+    "participant",
     "pose_message",
     "require",
+    "ros_type",
+    "type_hash",
 ]
 
 EXTRA = "pip install 'pdmp[ros2]'"
@@ -105,6 +110,22 @@ def domain_id(domain: int | None) -> int:
     return domain
 
 
+def participant(domain: int | None) -> Any:
+    """The process's DDS participant in ``domain`` (:func:`domain_id`), one per domain, on the
+    loopback interface where ROS 2's variables ask for it."""
+    require()
+    if _localhost_only() and "CYCLONEDDS_URI" not in os.environ:
+        os.environ["CYCLONEDDS_URI"] = loopback_config()
+    return _participant(domain_id(domain))
+
+
+@cache
+def _participant(domain: int) -> Any:
+    from cyclonedds.domain import DomainParticipant
+
+    return DomainParticipant(domain)
+
+
 def dds_topic(topic: str) -> str:
     """The DDS topic of a ROS 2 topic name (``/ee_pose`` -> ``rt/ee_pose``)."""
     if not _TOPIC.match(topic) or "//" in topic or topic.endswith("/"):
@@ -113,6 +134,40 @@ def dds_topic(topic: str) -> str:
             f"/), got {topic!r:.80}"
         )
     return "rt" + (topic if topic.startswith("/") else "/" + topic)
+
+
+def ros_type(dds_type: str) -> str:
+    """The ROS 2 message type of a DDS type name (``geometry_msgs::msg::dds_::PoseStamped_`` ->
+    ``geometry_msgs/msg/PoseStamped``); other names unchanged."""
+    parts = dds_type.split("::")
+    if len(parts) == 4 and parts[2] == "dds_" and parts[3].endswith("_"):
+        return f"{parts[0]}/{parts[1]}/{parts[3][:-1]}"
+    return dds_type
+
+
+@cache
+def type_hash(msgtype: str) -> str:
+    """The type hash ROS 2 Iron and later announce for a message type (``RIHS01_`` and 64 hex
+    digits, REP 2011), from rosbags' definitions."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_HUMBLE).hash_rihs01(msgtype)
+
+
+def endpoint_qos(msgtype: str, *, reliable: bool, depth: int) -> Any:
+    """The QoS of a ROS 2 endpoint: reliable (waiting for a full history as long as it takes,
+    as ROS 2 does) or best effort, keep last ``depth``, volatile, the type hash in user data."""
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.util import duration
+
+    return Qos(
+        Policy.Reliability.Reliable(duration(infinite=True))
+        if reliable
+        else Policy.Reliability.BestEffort,
+        Policy.History.KeepLast(depth),
+        Policy.Durability.Volatile,
+        Policy.Userdata(f"typehash={type_hash(msgtype)};".encode()),
+    )
 
 
 @cache
@@ -183,24 +238,14 @@ class PosePublisher:
 
     def __init__(self, topic: str, *, frame_id: str, domain: int | None = None) -> None:
         require()
-        if _localhost_only() and "CYCLONEDDS_URI" not in os.environ:
-            os.environ["CYCLONEDDS_URI"] = loopback_config()
-        from cyclonedds.core import Policy, Qos
-        from cyclonedds.domain import DomainParticipant
         from cyclonedds.pub import DataWriter
         from cyclonedds.topic import Topic
-        from cyclonedds.util import duration
 
+        msgtype = "geometry_msgs/msg/PoseStamped"
         self.frame_id = frame_id
-        self._participant = DomainParticipant(domain_id(domain))
-        self._topic = Topic(
-            self._participant, dds_topic(topic), idl_type("geometry_msgs/msg/PoseStamped")
-        )
-        qos = Qos(
-            Policy.Reliability.Reliable(duration(milliseconds=100)),
-            Policy.History.KeepLast(DEFAULT_DEPTH),
-            Policy.Durability.Volatile,
-        )
+        self._participant = participant(domain)
+        self._topic = Topic(self._participant, dds_topic(topic), idl_type(msgtype))
+        qos = endpoint_qos(msgtype, reliable=True, depth=DEFAULT_DEPTH)
         self._writer = DataWriter(self._participant, self._topic, qos=qos)
 
     def publish(self, stamp_ns: int, q_wxyz: np.ndarray, p_xyz: np.ndarray | None = None) -> None:

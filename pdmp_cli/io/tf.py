@@ -15,7 +15,7 @@ import numpy as np
 
 from pdmp_cli.core.errors import InputError, option
 from pdmp_cli.core.rotations import quaternion as quat
-from pdmp_cli.io.recordings import TfEdge
+from pdmp_cli.io.messages import TfEdge
 
 __all__ = ["FrameStream", "select_frame"]
 

@@ -212,14 +212,17 @@ class Follower(Playback, LockTracking):
         self.first_locked_s: float | None = None
         self.last_unlocked_s: float | None = None
         self.lock_spans = 0  # times lock was gained
+        self._absent = False
 
     # -- one input row ----------------------------------------------------------------------------
-    def step(self, t_s: float, q_wxyz: np.ndarray) -> FollowState:
+    def step(self, t_s: float, q_wxyz: np.ndarray, *, absent: bool = False) -> FollowState:
         """Take the input orientation ``q_wxyz`` (4,) w x y z at time ``t_s`` (seconds,
-        increasing) and return the followed state. Raises :class:`InputError` for a time that is
-        not finite or not after the previous row's (or more than :data:`MAX_STEP_S` after it), and
-        for a quaternion that is not 4 finite numbers of norm 1 within :data:`NORM_TOLERANCE`;
-        a refused row leaves the follower as it was."""
+        increasing) and return the followed state; ``absent``: no input came, ``q_wxyz`` is the
+        last one's, repeated (followed as still input, never locked). Raises
+        :class:`InputError` for a time that is not finite or not after the previous row's (or
+        more than :data:`MAX_STEP_S` after it), and for a quaternion that is not 4 finite
+        numbers of norm 1 within :data:`NORM_TOLERANCE`; a refused row leaves the follower as
+        it was."""
         t_s, q = self._checked(t_s, q_wxyz)
         ref = self._centre if self._q_prev is None else self._q_prev
         if q[0] * ref[0] + q[1] * ref[1] + q[2] * ref[2] + q[3] * ref[3] < 0.0:
@@ -234,6 +237,7 @@ class Follower(Playback, LockTracking):
             self._advance(t_s, z)
         self._t_prev, self._q_prev = t_s, q
         self.rows += 1
+        self._absent = absent
         self._track_lock(t_s)
         return self._output(t_s)
 

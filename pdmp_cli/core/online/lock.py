@@ -26,7 +26,7 @@ class LockTracking:
     def _track_lock(self, t: float) -> None:
         est = self._est
         locked = False
-        if self._matching and not self._stopped:
+        if self._matching and not self._stopped and not self._absent:
             age = (t - self.t0_s) - est.t_end
             psi = est.psi + est.omega * age
             phase_error = abs((psi - self._psi + math.pi) % TWO_PI - math.pi)

@@ -1,0 +1,373 @@
+"""Live ROS 2 input of ``pdmp follow`` and ``pdmp fit``: the options, and a topic's messages
+as the rows follow reads from a file (the same row protocol, decoded by the recording code)."""
+
+from __future__ import annotations
+
+import inspect
+import time
+from collections import deque
+from contextlib import contextmanager
+from enum import Enum
+from typing import Annotated, Any
+
+import typer
+
+from pdmp_cli.cli import output
+from pdmp_cli.cli.options import OptionGroup
+
+TF = "tf2_msgs/msg/TFMessage"
+
+STALL_INTERVALS = 5
+"""A topic is stalled after this many of its median intervals without a message..."""
+STALL_MIN_S = 0.05
+"""...and at least this long."""
+WAIT_NOTE_S = 2.0
+"""Before the first message, a note after this long says what is awaited."""
+MAX_NOTES = 10
+"""Bad messages and stalls announced one by one; later ones are only counted."""
+
+
+class Qos(str, Enum):
+    best_effort = "best-effort"
+    reliable = "reliable"
+
+
+def check_topic(value: str | None) -> str | None:
+    if value is None:
+        return None
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.ros2 import dds_topic
+
+    try:
+        dds_topic(value)
+    except InputError as exc:
+        raise typer.BadParameter(str(exc).partition(": ")[2]) from None
+    return value
+
+
+Ros2In = Annotated[
+    str | None,
+    typer.Option(
+        "--ros2-in",
+        help="Read a live ROS 2 topic (PoseStamped, PoseWithCovarianceStamped, TransformStamped, "
+        "QuaternionStamped, Imu, Odometry; TF with --frame): its type from discovery or "
+        "--msg-type (needs the ros2 extra; ROS_DOMAIN_ID and ROS_LOCALHOST_ONLY apply).",
+        metavar="TOPIC",
+        callback=check_topic,
+    ),
+]
+QosOption = Annotated[
+    Qos,
+    typer.Option(
+        "--qos",
+        help="Reliability of --ros2-in: best-effort matches every publisher (sensor drivers' "
+        "best effort and ROS 2's reliable default); reliable has lost messages resent, and "
+        "matches reliable publishers only.",
+    ),
+]
+Depth = Annotated[
+    int,
+    typer.Option(
+        "--depth",
+        help="Messages of --ros2-in kept until read (keep last): a burst this long waits whole.",
+        min=1,
+        max=1_000_000,
+    ),
+]
+Domain = Annotated[
+    int | None,
+    typer.Option(help="ROS 2 domain id (default: ROS_DOMAIN_ID, else 0).", min=0, max=232),
+]
+
+
+def _param(name: str, annotation: Any, default: Any) -> inspect.Parameter:
+    return inspect.Parameter(
+        name, inspect.Parameter.KEYWORD_ONLY, annotation=annotation, default=default
+    )
+
+
+ROS2_IN_OPTIONS = OptionGroup(
+    "ros2",
+    (
+        _param("ros2_in", Ros2In, None),
+        _param("qos", QosOption, Qos.best_effort),
+        _param("depth", Depth, 1000),
+        _param("domain", Domain, None),
+    ),
+    lambda v: {
+        "topic": v["ros2_in"],
+        "reliable": v["qos"] is Qos.reliable,
+        "qos_given": v["qos"] is not Qos.best_effort,
+        "depth": v["depth"],
+        "depth_given": v["depth"] != 1000,
+        "domain": v["domain"],
+    },
+)
+"""``--ros2-in`` and how it is read, received as ``ros2``."""
+
+
+def refuse_without_topic(ros2: dict) -> None:
+    """``--qos`` and ``--depth`` read ``--ros2-in``: a usage error without it."""
+    if ros2["topic"] is None:
+        for key, flag in (("qos_given", "--qos"), ("depth_given", "--depth")):
+            if ros2[key]:
+                raise typer.BadParameter("reads --ros2-in: give it", param_hint=flag)
+
+
+def refuse_with_topic(read: dict, source_given: bool) -> None:
+    """What a live topic cannot honour: an INPUT besides it, a file's options."""
+    if source_given:
+        raise typer.BadParameter("give INPUT or --ros2-in, not both", param_hint="--ros2-in")
+    for key, flag in (("topic", "--topic"), ("start", "--start"), ("end", "--end"),
+                      ("columns", "--columns"), ("time_unit", "--time-unit")):  # fmt: skip
+        if read.get(key) is not None:
+            raise typer.BadParameter(
+                "applies to a file; --ros2-in names the topic", param_hint=flag
+            )
+    if read.get("format") not in (None, "auto"):
+        raise typer.BadParameter("applies to a file, not --ros2-in", param_hint="--format")
+
+
+def open_topic(ros2: dict, read: dict):
+    """The subscription of ``--ros2-in`` and its message type: ``--msg-type``, else the type
+    its publishers announce (waiting for the first to appear, with a note after a while)."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io import ros2 as dds
+    from pdmp_cli.io.recordings import ORIENTATION_TYPES
+    from pdmp_cli.io.ros2_topic import LiveTopic, discover
+    from pdmp_cli.io.rostext import _normalise
+
+    topic = ros2["topic"]
+    try:
+        dds.require()
+    except dds.MissingExtra as exc:
+        raise typer.BadParameter(str(exc), param_hint="--ros2-in") from None
+    msgtype = None if read.get("msg_type") is None else _normalise(read["msg_type"])
+    if msgtype is None:
+        found = discover(topic, ros2["domain"], WAIT_NOTE_S)
+        if found is None:
+            output.info(
+                f"waiting for a publisher on {topic} (domain {dds.domain_id(ros2['domain'])}); "
+                "--msg-type TYPE subscribes without waiting"
+            )
+            found = discover(topic, ros2["domain"], None)
+        msgtype = found.msgtype
+        if not found.reliable and ros2["reliable"]:
+            output.info(
+                f"{topic}: a publisher offers best effort, which a --qos reliable reader does "
+                "not match; --qos best-effort reads it"
+            )
+    if msgtype not in ORIENTATION_TYPES and msgtype != TF:
+        raise InputError(
+            f"{topic}: message type {msgtype} carries no orientation pdmp reads; it reads "
+            "PoseStamped, PoseWithCovarianceStamped, TransformStamped, QuaternionStamped, Imu, "
+            "Odometry and TFMessage (with --frame)"
+        )
+    if msgtype == TF and read.get("frame") is None:
+        raise InputError(f"{topic} is TF ({TF}): choose a child frame with --frame")
+    if msgtype != TF and read.get("frame") is not None:
+        raise InputError(f"{topic}: --frame chooses a TF frame, and {msgtype} is not TF")
+    live = LiveTopic(
+        topic, msgtype, domain=ros2["domain"], reliable=ros2["reliable"], depth=ros2["depth"]
+    )
+    return live, msgtype
+
+
+@contextmanager
+def ending_signals():
+    """Within: Ctrl-C and SIGTERM end a live input instead of the run; the list holds the
+    signals that came."""
+    import signal
+
+    asked: list[int] = []
+    handlers = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handlers[sig] = signal.signal(sig, lambda signum, _: asked.append(signum))
+    try:
+        yield asked
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+
+
+def signal_name(signum: int) -> str:
+    import signal
+
+    return "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+
+
+class LiveRows:
+    """The messages of a live topic as follow's rows ``(where, t ns, q, problem)``, the time
+    the header stamp (``--time header``) or the DDS source time (``--time log``).
+
+    With ``hold``, a topic silent for :data:`STALL_INTERVALS` of its median intervals (and
+    :data:`STALL_MIN_S`) gives rows of its last sample at the time now, one per median interval,
+    with the problem :data:`~pdmp_cli.cli.follow_io.ABSENT` (the follower's still-input rule
+    brings its output to rest and says it is not locked); a message stamped before the last
+    such row is dropped and counted.
+    """
+
+    def __init__(self, live, msgtype: str, read: dict, *, hold: bool) -> None:
+        from rosbags.typesys import Stores, get_typestore
+
+        self.live, self.msgtype, self.hold = live, msgtype, hold
+        self.header = read.get("time", "header") == "header"
+        self.frame = None if read.get("frame") is None else read["frame"].lstrip("/")
+        self.parent = None if read.get("parent") is None else read["parent"].lstrip("/")
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        self._deserialize = lambda data: store.deserialize_cdr(data, msgtype)
+        self.queue: deque = deque()
+        self.origin_ns: int | None = None
+        self.messages = self.bad = self.stale = self.stalls = self.held = 0
+        self.stopped_by: str | None = None
+
+    def waiting(self) -> bool:
+        return bool(self.queue)
+
+    def __iter__(self):
+        """The rows until Ctrl-C or SIGTERM, which end the input (every row taken so far is
+        followed and written whole)."""
+        with ending_signals() as asked:
+            yield from self._rows(asked)
+
+    def _rows(self, asked: list[int]):
+        from pdmp_cli.cli.follow_io import ABSENT
+
+        intervals: deque[int] = deque(maxlen=64)
+        last_t = last_real = None  # ns of the last row given, of the last message
+        last_q = None
+        arrived = time.monotonic()
+        stalled = waited_note = False
+        begun = time.monotonic()
+        while True:
+            if asked:
+                self.stopped_by = signal_name(asked[0])
+                self._note(f"{self.stopped_by}: the input ends here")
+                return
+            if last_q is None and not waited_note and time.monotonic() - begun > WAIT_NOTE_S:
+                waited_note = True
+                self._note(
+                    f"no message yet after {WAIT_NOTE_S:g} s ({self.live.publishers()} "
+                    "publisher(s) matched); waiting"
+                )
+            if not self.queue:
+                median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.0
+                stall_s = max(STALL_INTERVALS * median, STALL_MIN_S)
+                waited = time.monotonic() - arrived
+                wait = median if stalled else min(median, stall_s - waited)
+                timeout = 0.2 if last_q is None else max(min(wait, 0.2), 0.001)
+                batch = self.live.take(timeout)
+                if batch:
+                    self._decode(batch)
+                    if self.queue:
+                        if stalled:
+                            self._note(f"messages again after {time.monotonic() - arrived:.3g} s")
+                        stalled = False
+                        arrived = time.monotonic()
+                    continue
+                waited = time.monotonic() - arrived
+                if last_q is None or not self.hold or waited < stall_s:
+                    continue
+                if not stalled:
+                    stalled = True
+                    self.stalls += 1
+                    self._note(
+                        f"no message for {waited:.3g} s (publisher stalled or gone): following "
+                        "its last sample as still input, the output coming to rest, not locked"
+                        + (
+                            ", until messages return"
+                            if self.stalls < MAX_NOTES
+                            else " (further stalls are only counted)"
+                        )
+                    )
+                t = last_real + round(waited * 1e9)
+                if t > last_t:
+                    self.held += 1
+                    last_t = t
+                    yield (f"{self.live.topic}: no message since {waited:.3g} s", t, last_q,
+                           ABSENT)  # fmt: skip
+                continue
+            where, t, q, problem = self.queue.popleft()
+            if problem is None:
+                if last_t is not None and t <= last_t and last_t != last_real:
+                    self.stale += 1  # stamped before the held rows already given
+                    if self.stale == 1:
+                        self._note(
+                            f"{where} is stamped {(t - last_real) * 1e-9:.6g} s after the last "
+                            "message, before the rows held since "
+                            f"({(last_t - last_real) * 1e-9:.6g} s): dropped, as are later ones "
+                            "until they pass them (a publisher whose clock went back is not "
+                            "followed on: start pdmp again)"
+                        )
+                    continue
+                if last_real is not None and t > last_real:
+                    intervals.append(t - last_real)
+                if self.origin_ns is None:
+                    self.origin_ns = t
+                last_t = last_real = t
+                last_q = q
+            yield where, t, q, problem
+
+    def _note(self, text: str) -> None:
+        output.info(f"{self.live.topic}: {text}")
+
+    def _decode(self, batch: list[tuple[int, bytes]]) -> None:
+        from pdmp_cli.io.messages import decode_poses, decode_transforms
+
+        topic = self.live.topic
+        if self.msgtype == TF:
+            for got, (source_ns, _) in zip(
+                decode_transforms(self.msgtype, batch, self._deserialize), batch, strict=True
+            ):
+                self.messages += 1
+                where = f"{topic}: message {self.messages}"
+                if isinstance(got, str):
+                    self._bad(where, got)
+                    continue
+                for e in got:
+                    if e.child != self.frame or (self.parent not in (None, e.parent)):
+                        continue
+                    if self.parent is None:
+                        self.parent = e.parent  # one edge: the first parent seen
+                        self._note(f"frame {e.parent}->{e.child} (--parent chooses another)")
+                    t = e.header_ns if self.header else source_ns
+                    self._row(where, t, e.q_wxyz)
+            return
+        poses = decode_poses(self.msgtype, [data for _, data in batch], self._deserialize)
+        for got, (source_ns, _) in zip(poses, batch, strict=True):
+            self.messages += 1
+            where = f"{topic}: message {self.messages}"
+            if isinstance(got, str):
+                self._bad(where, got)
+                continue
+            frame = got.frame.lstrip("/")
+            if self.parent is None:
+                self.parent = frame
+            elif frame != self.parent:
+                self._bad(where, f"header.frame_id {frame!r}, not {self.parent!r} (--parent)")
+                continue
+            if self.header and got.stamp_ns == 0:
+                self._bad(where, "header stamp 0 (an unstamped publisher: --time log reads "
+                          "the time it was sent)")  # fmt: skip
+                continue
+            self._row(where, got.stamp_ns if self.header else source_ns, got.q_wxyz)
+
+    def _row(self, where: str, t: int, q) -> None:
+        self.queue.append((where, t, tuple(q), None))
+
+    def _bad(self, where: str, problem: str) -> None:
+        """A message that gives no row: counted, the first ones named."""
+        self.bad += 1
+        if self.bad <= MAX_NOTES:
+            more = "" if self.bad < MAX_NOTES else " (further bad messages are only counted)"
+            output.info(f"{where}: {problem}; skipped{more}")
+
+    def summary(self) -> str:
+        parts = [f"{self.messages} message(s) of {self.live.topic} ({self.msgtype})"]
+        for count, what in ((self.bad, "bad, skipped"), (self.stalls, "stall(s)"),
+                            (self.held, "row(s) held while stalled"),
+                            (self.stale, "message(s) stamped before the held rows, dropped"),
+                            (self.live.lost(), "lost in transport (DDS)")):  # fmt: skip
+            if count:
+                parts.append(f"{count} {what}")
+        return ", ".join(parts)
