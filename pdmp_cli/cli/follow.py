@@ -174,6 +174,18 @@ Ros2Out = Annotated[
     ),
 ]
 FrameId = Annotated[str, typer.Option(help="frame_id of the PoseStamped of --ros2-out.")]
+Stall = Annotated[
+    float | None,
+    typer.Option(
+        "--stall",
+        help="--ros2-in is stalled after this many seconds without a message: its last sample "
+        "is followed as still input until messages return (default: 5 of its median intervals, "
+        "at least 0.05 s).",
+        min=0.001,
+        max=3600.0,
+        metavar="S",
+    ),
+]
 SaveModel = Annotated[
     str | None,
     typer.Option(help="With --learn: write the learned model here.", metavar="MODEL.json"),
@@ -196,6 +208,7 @@ def follow_command(
     save_model: SaveModel = None,
     ros2_out: Ros2Out = None,
     frame_id: FrameId = "world",
+    stall: Stall = None,
     *,
     read: dict,
     settings: dict,
@@ -214,20 +227,20 @@ def follow_command(
     output_path = None if output.is_stdout(output_path) else output_path
     _check_save_model(save_model, output_path)
     live = source == "-"
-    _check_live(read, realtime, ros2, live=live)
+    _check_live(read, realtime, ros2, live=live, stall=stall)
     output.refuse_overwrite(output_path, model, None if live else source)
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
     follower, est, period_of = _follower_and_period(learn, learning, model, settings)
     if ros2["topic"] is not None:
-        rows, waiting, live_topic = _ros2_rows(ros2, read, hold=not learn)
+        rows, waiting, live_topic = _ros2_rows(ros2, read, hold=not learn, stall=stall)
         read = {**read, "drop_invalid": True}  # a bad message is skipped, counted and named
     else:
         rows, waiting = _input_rows(source, read, live=live, realtime=realtime)
         live_topic = None
     pose = est is not None and est.position_ is not None
     header = _header(pose, None if est is None else est.stiffness_, writer, model)
-    stats = Stats()
+    stats = Stats(named=live_topic is not None)
     states = follow_rows(follower, rows, stats, period_of, drop_invalid=read["drop_invalid"])
     if learn and save_model is not None:
         states = _checkpointed(states, follower, save_model, learning.get("checkpoint"))
@@ -251,7 +264,6 @@ def follow_command(
     dropped = f", {stats.dropped} bad row(s) dropped" if stats.dropped else ""
     if live_topic is not None:
         output.info(f"read {live_topic.summary()}")
-        dropped = ""
     gaps = f", {stats.gaps} gap(s) longer than a period" if stats.gaps else ""
     if learn:
         _learned(follower, stats, save_model, f"{dropped}{gaps}")
@@ -350,11 +362,13 @@ def _follower_and_period(learn: bool, learning: dict, model: str | None, setting
     return follower, est, lambda: follower.rhythm_period_s
 
 
-def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool) -> None:
+def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool, stall) -> None:
     """What a live input (rows on stdin, a ROS 2 topic) cannot honour."""
     from pdmp_cli.cli.ros2_in import refuse_with_topic, refuse_without_topic
 
     refuse_without_topic(ros2)
+    if stall is not None and ros2["topic"] is None:
+        raise typer.BadParameter("applies to --ros2-in", param_hint="--stall")
     if ros2["topic"] is not None:
         refuse_with_topic(read, source_given=not live)
     elif live:
@@ -371,12 +385,12 @@ def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool) -> None:
         )
 
 
-def _ros2_rows(ros2: dict, read: dict, *, hold: bool):
+def _ros2_rows(ros2: dict, read: dict, *, hold: bool, stall: float | None):
     """The rows of ``--ros2-in``, the predicate of a wait, and the rows' reader."""
     from pdmp_cli.cli.ros2_in import LiveRows, open_topic
 
     live, msgtype = open_topic(ros2, read)
-    rows = LiveRows(live, msgtype, read, hold=hold)
+    rows = LiveRows(live, msgtype, read, hold=hold, stall_s=stall)
     return iter(rows), rows.waiting, rows
 
 

@@ -8,10 +8,13 @@ from pdmp_cli.cli.follow_io import ABSENT, _row_problem
 
 
 class Stats:
-    def __init__(self) -> None:
+    """What the loop counted; ``named``: the first dropped rows are named in a note each."""
+
+    def __init__(self, *, named: bool = False) -> None:
         self.rows = 0
         self.dropped = 0
         self.gaps = 0
+        self.named = named
 
 
 MAX_SECONDS = 1e11
@@ -45,6 +48,9 @@ def follow_rows(follower, rows, stats: Stats, period_of, *, drop_invalid: bool):
         if not drop_invalid:
             raise InputError(f"{where}: {problem}; --drop-invalid skips such rows")
         stats.dropped += 1
+        if stats.named and stats.dropped <= MAX_GAP_NOTES:
+            more = "" if stats.dropped < MAX_GAP_NOTES else " (further ones are only counted)"
+            output.info(f"{where}: {problem}; skipped{more}")
 
     def take(where: str, t: float, q, absent: bool = False):
         nonlocal last

@@ -200,17 +200,20 @@ class LiveRows:
     """The messages of a live topic as follow's rows ``(where, t ns, q, problem)``, the time
     the header stamp (``--time header``) or the DDS source time (``--time log``).
 
-    With ``hold``, a topic silent for :data:`STALL_INTERVALS` of its median intervals (and
-    :data:`STALL_MIN_S`) gives rows of its last sample at the time now, one per median interval,
-    with the problem :data:`~pdmp_cli.cli.follow_io.ABSENT` (the follower's still-input rule
-    brings its output to rest and says it is not locked); a message stamped before the last
-    such row is dropped and counted.
+    With ``hold``, a topic silent for ``stall_s`` seconds (default :data:`STALL_INTERVALS`
+    of its median intervals, and :data:`STALL_MIN_S`) gives rows of its last sample at the
+    time now, one per median interval, with the problem
+    :data:`~pdmp_cli.cli.follow_io.ABSENT` (the follower's still-input rule brings its output
+    to rest and says it is not locked); a message stamped before the last such row is dropped
+    and counted.
     """
 
-    def __init__(self, live, msgtype: str, read: dict, *, hold: bool) -> None:
+    def __init__(
+        self, live, msgtype: str, read: dict, *, hold: bool, stall_s: float | None = None
+    ) -> None:
         from rosbags.typesys import Stores, get_typestore
 
-        self.live, self.msgtype, self.hold = live, msgtype, hold
+        self.live, self.msgtype, self.hold, self.stall_s = live, msgtype, hold, stall_s
         self.header = read.get("time", "header") == "header"
         self.frame = None if read.get("frame") is None else read["frame"].lstrip("/")
         self.parent = None if read.get("parent") is None else read["parent"].lstrip("/")
@@ -251,8 +254,8 @@ class LiveRows:
                     "publisher(s) matched); waiting"
                 )
             if not self.queue:
-                median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.0
-                stall_s = max(STALL_INTERVALS * median, STALL_MIN_S)
+                median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.02
+                stall_s = self.stall_s or max(STALL_INTERVALS * median, STALL_MIN_S)
                 waited = time.monotonic() - arrived
                 wait = median if stalled else min(median, stall_s - waited)
                 timeout = 0.2 if last_q is None else max(min(wait, 0.2), 0.001)
@@ -353,7 +356,18 @@ class LiveRows:
             self._row(where, got.stamp_ns if self.header else source_ns, got.q_wxyz)
 
     def _row(self, where: str, t: int, q) -> None:
-        self.queue.append((where, t, tuple(q), None))
+        """A row of a message's quaternion, normalised as a recording's samples are (within
+        :data:`~pdmp_cli.core.trajectory.NEAR_UNIT_TOL` of unit norm; others are left for the
+        row checks to name)."""
+        import numpy as np
+
+        from pdmp_cli.core.trajectory import NEAR_UNIT_TOL
+
+        v = np.asarray([q], dtype=float)
+        norms = np.linalg.norm(v, axis=1)
+        if np.isfinite(norms[0]) and abs(norms[0] - 1.0) <= NEAR_UNIT_TOL:
+            q = (v / norms[:, None])[0]
+        self.queue.append((where, t, tuple(float(x) for x in q), None))
 
     def _bad(self, where: str, problem: str) -> None:
         """A message that gives no row: counted, the first ones named."""
