@@ -24,10 +24,6 @@ DEFAULT_READ_DEPTH = 1000
 
 MAX_READ_DEPTH = 1_000_000
 
-QOS = ("best-effort", "reliable")
-"""``--qos`` choices of a reader."""
-
-
 @dataclass
 class Publication:
     """One topic's publishers as discovery reports them: the ROS 2 topic and message type,
