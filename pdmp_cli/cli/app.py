@@ -74,6 +74,9 @@ def boundary(command: Callable[..., Any]) -> Callable[..., Any]:
             if files:
                 kept = f"{', '.join(files)} written whole before (the last checkpoint)"
                 done = f"{done}; {kept}" if done else kept
+            if output.PUBLISHED[0]:
+                sent = f"{output.PUBLISHED[0]} message(s) had been published"
+                done = sent if done == "no output written" else f"{done}; {sent}"
             output.error(f"{what}; {done}")
             raise typer.Exit(128 + int(signum)) from None
         except OSError as exc:

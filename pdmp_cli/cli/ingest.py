@@ -19,6 +19,7 @@ from pdmp_cli.cli.options import (
     paragraphs,
     with_options,
 )
+from pdmp_cli.cli.ros2_in import Domain
 
 INGEST_HELP = paragraphs(
     """Read an orientation stream from a bag, MCAP or text file into the canonical CSV.
@@ -47,10 +48,15 @@ INSPECT_HELP = paragraphs(
 
 For every topic: message type, count, duration, mean rate, whether pdmp can take an orientation
 from it, and the parent->child frame pairs of TF topics. For a text file: samples and span.
+With --ros2 and no FILE: the live ROS 2 topics of the domain (what DDS discovery reports within
+--wait seconds): type, publishers, whether all offer reliable QoS, whether pdmp can take an
+orientation from it (--ros2-in).
 
 Examples:
 
   pdmp inspect run.bag
+
+  pdmp inspect --ros2 --wait 3
 
   pdmp inspect rec.mcap --json | jq '.topics[] | select(.orientation)'
 """
@@ -86,18 +92,36 @@ def ingest_command(
 
 def inspect_command(
     source: Annotated[
-        str, typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE")
-    ],
+        str | None,
+        typer.Argument(help="Recording or text file, or - for stdin.", metavar="FILE"),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Machine-readable JSON.")] = False,
     fmt: FormatOption = InputFormat.auto,
     columns: Columns = None,
     time_unit: TimeUnitOption = None,
+    ros2: Annotated[
+        bool, typer.Option("--ros2", help="List the live ROS 2 topics (needs the ros2 extra).")
+    ] = False,
+    domain: Domain = None,
+    wait: Annotated[
+        float,
+        typer.Option(help="With --ros2: seconds of discovery.", min=0.1, max=600.0, metavar="S"),
+    ] = 2.0,
 ) -> None:
     import json
 
     from pdmp_cli.cli.readers import read_options
     from pdmp_cli.io.sources import inspect_source, open_source
 
+    if ros2 or source is None:
+        report = _live_topics(ros2, source, domain, wait)
+        if as_json:
+            output.emit((json.dumps(report, indent=1) + "\n").encode(), None)
+            return
+        lines = [f"ROS 2 domain {report['domain']}: {len(report['topics'])} topic(s)"]
+        lines += _live_lines(report)
+        output.emit(("\n".join(output.printable(line) for line in lines) + "\n").encode(), None)
+        return
     opts = read_options(format=fmt, columns=columns, time_unit=time_unit)
     src = open_source(source, opts.format)
     try:
@@ -202,3 +226,45 @@ def _topic_lines(report: dict) -> list[str]:
             nodes = ", ".join(f"{p['node']} ({p['count']})" for p in t["publishers"])
             lines.append(f"  {t['topic']}: {len(t['publishers'])} publishers: {nodes}")
     return lines
+
+
+def _live_topics(ros2: bool, source: str | None, domain: int | None, wait: float) -> dict:
+    """The report of ``--ros2``: every published ROS 2 topic of the domain."""
+    from pdmp_cli.cli.ros2_in import TF
+    from pdmp_cli.io import ros2 as dds
+    from pdmp_cli.io.recordings import ORIENTATION_TYPES
+
+    if not ros2:
+        raise typer.BadParameter("give a file, or --ros2 for the live topics", param_hint="FILE")
+    if source is not None:
+        raise typer.BadParameter("lists live topics: give no FILE", param_hint="--ros2")
+    try:
+        dds.require()
+    except dds.MissingExtra as exc:
+        raise typer.BadParameter(str(exc), param_hint="--ros2") from None
+    from pdmp_cli.io.ros2_topic import publications
+
+    found = publications(domain, wait)
+    return {
+        "domain": dds.domain_id(domain),
+        "topics": [
+            {
+                "topic": p.topic,
+                "type": p.msgtype,
+                "publishers": p.publishers,
+                "reliable": p.reliable,
+                "orientation": p.msgtype in ORIENTATION_TYPES or p.msgtype == TF,
+            }
+            for p in found.values()
+        ],
+    }
+
+
+def _live_lines(report: dict) -> list[str]:
+    rows = [("topic", "type", "publishers", "qos", "orientation")]
+    for t in report["topics"]:
+        rows.append((t["topic"], t["type"], str(t["publishers"]),
+                     "reliable" if t["reliable"] else "best-effort",
+                     "yes" if t["orientation"] else "no"))  # fmt: skip
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]

@@ -130,6 +130,9 @@ def writer_for(path: str | None):  # -> pdmp_cli.io.formats.Writer
         raise typer.BadParameter(str(exc), param_hint="--output") from None
 
 
+PUBLISHED = [0]
+"""Messages published live so far (``--ros2-out``), for the message of an interrupted run."""
+
 STDOUT_ROWS = [0]
 """Lines written to stdout so far (an interrupted stream says how many went out)."""
 

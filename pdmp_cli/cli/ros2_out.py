@@ -64,7 +64,11 @@ def publish(
             for t, q, p in zip(piece.t_s.tolist(), piece.q_wxyz, positions, strict=True):
                 yield t, (start_ns + round(t * 1e9), q, p)
 
-    paced = output.write_paced(rows(), replay.dt, lambda row: publisher.publish(*row))
+    def send(row) -> None:
+        publisher.publish(*row)
+        output.PUBLISHED[0] += 1
+
+    paced = output.write_paced(rows(), replay.dt, send)
     output.info(
         f"published {paced['rows']} geometry_msgs/msg/PoseStamped on {topic} (domain "
         f"{ros2.domain_id(domain)}, frame_id {frame_id!r}) at {1 / replay.dt:.6g} Hz to "
@@ -94,6 +98,7 @@ def published(states, topic: str, frame_id: str, domain: int | None, live, lead_
             origin = live.origin_ns if live is not None else time.time_ns()
         publisher.publish(origin + round((s.t_s + lead_s) * 1e9), s.q_wxyz, s.p_xyz)
         count += 1
+        output.PUBLISHED[0] += 1
         yield s
     output.info(
         f"published {count} geometry_msgs/msg/PoseStamped on {topic} (frame_id {frame_id!r}) "

@@ -24,6 +24,7 @@ DEFAULT_READ_DEPTH = 1000
 
 MAX_READ_DEPTH = 1_000_000
 
+
 @dataclass
 class Publication:
     """One topic's publishers as discovery reports them: the ROS 2 topic and message type,

@@ -162,7 +162,18 @@ def test_generate_publishes_the_rollout_a_subscriber_receives(tmp_path: Path) ->
     np.testing.assert_allclose([g[5] for g in got], rows[:, 8], atol=1e-9)  # x of the pose
 
 
-def test_without_the_extra_the_option_names_it(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("args", "flag"),
+    [
+        (["generate", "{model}", "--ros2-out", "/x"], "--ros2-out"),
+        (["follow", "{model}", "--ros2-in", "/x"], "--ros2-in"),
+        (["follow", "{model}", "demo.csv", "--ros2-out", "/x"], "--ros2-out"),
+        (["fit", "--ros2-in", "/x"], "--ros2-in"),
+        (["inspect", "--ros2"], "--ros2"),
+    ],
+    ids=["generate", "follow-in", "follow-out", "fit", "inspect"],
+)
+def test_without_the_extra_the_option_names_it(tmp_path: Path, args: list[str], flag: str) -> None:
     block = (
         "import sys\n"
         "class _No:\n"
@@ -175,14 +186,18 @@ def test_without_the_extra_the_option_names_it(tmp_path: Path) -> None:
         "main()\n"
     )
     model = ROOT / "tests" / "data" / "wiping_rmp_v1.json"
+    (tmp_path / "demo.csv").write_text(
+        "t,qw,qx,qy,qz\n" + "".join(f"{k * 0.01},1,0,0,0\n" for k in range(50))
+    )
+    args = [a.format(model=model) for a in args]
     res = subprocess.run(
-        [sys.executable, "-c", block, "generate", str(model), "--ros2-out", "/x"],
-        capture_output=True, env=_env(_domain(2)), cwd=tmp_path,
+        [sys.executable, "-c", block, *args],
+        capture_output=True, env=_env(_domain(2)), cwd=tmp_path, timeout=60,
     )  # fmt: skip
     assert res.returncode == 2
     assert res.stderr.decode().splitlines() == [
-        "pdmp: error: Invalid value for --ros2-out: live ROS 2 needs Eclipse Cyclone DDS: "
-        "pip install 'pdmp[ros2]' (or pip install cyclonedds) (see 'pdmp generate --help')"
+        f"pdmp: error: Invalid value for {flag}: live ROS 2 needs Eclipse Cyclone DDS: "
+        f"pip install 'pdmp[ros2]' (or pip install cyclonedds) (see 'pdmp {args[0]} --help')"
     ]
 
 

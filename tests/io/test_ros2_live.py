@@ -253,3 +253,33 @@ def test_a_truncated_message_is_named_not_decoded() -> None:
     got = decode_poses(msgtype, [good, good[:30]], lambda d: store.deserialize_cdr(d, msgtype))
     assert got[0] == Pose(3_000_000_005, (0.8, 0.0, 0.0, 0.6), (1.0, 2.0, 3.0), "map")
     assert isinstance(got[1], str) and "cannot decode" in got[1]
+
+
+def test_inspect_lists_the_live_topics_and_a_stopped_run_says_what_was_published(
+    tmp_path: Path,
+) -> None:
+    env = _env(_domain(18))
+    gen = subprocess.Popen(
+        _pdmp("generate", str(MODEL), "--cycles", "20", "--ros2-out", "/pdmp/target"),
+        env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        res = subprocess.run(_pdmp("inspect", "--ros2", "--wait", "3", "--json"), env=env,
+                             cwd=tmp_path, capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert json.loads(res.stdout)["topics"] == [
+            {"topic": "/pdmp/target", "type": "geometry_msgs/msg/PoseStamped", "publishers": 1,
+             "reliable": True, "orientation": True}
+        ]  # fmt: skip
+        table = subprocess.run(
+            _pdmp("inspect", "--ros2", "--wait", "2"),
+            env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        assert "/pdmp/target  geometry_msgs/msg/PoseStamped  1" in table.stdout
+        time.sleep(1.0)
+    finally:
+        gen.send_signal(signal.SIGTERM)
+        _, err = gen.communicate(timeout=30)
+    assert gen.returncode == 128 + signal.SIGTERM
+    assert "stopped by SIGTERM;" in err and "message(s) had been published" in err
+    assert "no output written" not in err
