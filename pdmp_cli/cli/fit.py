@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Annotated
 
 import typer
@@ -109,14 +110,18 @@ def fit_command(
     output.refuse_overwrite(output_path, *demos, config, record)
     chosen, options, settings = _method_and_settings(config, settings)
     if ros2["topic"] is not None:
-        with recorded(ros2, read, duration, record) as (demo, read):
-            demos = [demo]
-            _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint)
+        with recorded(ros2, read, duration, record) as (demo, read, label):
+            _fit_demos([demo], chosen, options, settings, output_path, read, online, checkpoint,
+                       label=label)  # fmt: skip
         return
     _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint)
 
 
-def _fit_demos(demos, chosen, options, settings, output_path, read, online, checkpoint) -> None:
+def _fit_demos(
+    demos, chosen, options, settings, output_path, read, online, checkpoint, *, label=None
+) -> None:
+    """Fit the demonstrations and write the model; ``label`` names a lone demonstration in
+    the model's provenance instead of its path (a live topic's temporary recording)."""
     from pdmp_cli.cli.readers import load
     from pdmp_cli.core.methods import MATRIX, METHODS
 
@@ -156,7 +161,8 @@ def _fit_demos(demos, chosen, options, settings, output_path, read, online, chec
         return
     stiffness = _carried_stiffness(demos, read, options.position)
     if len(demos) == 1:
-        fit_and_write(load(demos[0], read), stiffness)
+        traj = load(demos[0], read)
+        fit_and_write(traj if label is None else replace(traj, source=label), stiffness)
         return
     _refuse_oscillator_for_several(options)
     fit_and_write([load(d, read) for d in demos])

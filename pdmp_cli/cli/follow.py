@@ -220,14 +220,15 @@ def follow_command(
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.tabular import display_name
 
-    if learn and model is not None and source == "-":
+    if learn and model is not None and source == "-" and ros2["topic"] is None:
         model, source = None, model  # the one positional is the input
     _check_options(model, learn, settings, learning, save_model)
     csv_wanted = output_path is not None or ros2_out is None
     output_path = None if output.is_stdout(output_path) else output_path
     _check_save_model(save_model, output_path)
     live = source == "-"
-    _check_live(read, realtime, ros2, live=live, stall=stall)
+    _check_live(read, realtime, ros2, live=live, stall=stall, learn=learn)
+    _check_ros2_out(ros2, ros2_out, frame_id)
     output.refuse_overwrite(output_path, model, None if live else source)
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
@@ -347,6 +348,23 @@ def _follower_of(model: str, settings: dict):
         raise typer.BadParameter(str(exc).removeprefix("lead: "), param_hint="--lead") from None
 
 
+def _check_ros2_out(ros2: dict, ros2_out: str | None, frame_id: str) -> None:
+    """``--ros2-out`` on a topic of its own; its options only with it."""
+    from pdmp_cli.io.ros2 import dds_topic
+
+    if ros2_out is None:
+        if frame_id != "world":
+            raise typer.BadParameter("names the frame of --ros2-out", param_hint="--frame-id")
+        if ros2["domain"] is not None and ros2["topic"] is None:
+            raise typer.BadParameter("applies to --ros2-in and --ros2-out", param_hint="--domain")
+        return
+    if ros2["topic"] is not None and dds_topic(ros2["topic"]) == dds_topic(ros2_out):
+        raise typer.BadParameter(
+            "is --ros2-in: follow would read its own output; publish on another topic",
+            param_hint="--ros2-out",
+        )
+
+
 def _follower_and_period(learn: bool, learning: dict, model: str | None, settings: dict):
     """The follower (of the model, or the learner of ``--learn``), the model's estimator (None
     when learning) and the function giving the rhythm's period now."""
@@ -362,13 +380,18 @@ def _follower_and_period(learn: bool, learning: dict, model: str | None, setting
     return follower, est, lambda: follower.rhythm_period_s
 
 
-def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool, stall) -> None:
+def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool, stall, learn) -> None:
     """What a live input (rows on stdin, a ROS 2 topic) cannot honour."""
     from pdmp_cli.cli.ros2_in import refuse_with_topic, refuse_without_topic
 
     refuse_without_topic(ros2)
-    if stall is not None and ros2["topic"] is None:
-        raise typer.BadParameter("applies to --ros2-in", param_hint="--stall")
+    if stall is not None and (ros2["topic"] is None or learn):
+        why = "--learn learns from messages only, holding no rows" if learn else "--ros2-in"
+        raise typer.BadParameter(f"applies to a model followed from {why}", param_hint="--stall")
+    if learn and ros2["topic"] is not None and not live:
+        raise typer.BadParameter(
+            "--learn learns the model: give no MODEL with --ros2-in", param_hint="MODEL"
+        )
     if ros2["topic"] is not None:
         refuse_with_topic(read, source_given=not live)
     elif live:

@@ -18,6 +18,7 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
+from pdmp_cli.cli.ros2_in import Domain
 from pdmp_cli.core.methods import MATRIX
 from pdmp_cli.core.options import AMPLITUDE, CYCLES, DURATION, FREQUENCY_SCALE, RATE, REPLAY_PERIOD
 from pdmp_cli.core.schema import Param
@@ -105,10 +106,6 @@ Ros2Out = Annotated[
         metavar="TOPIC",
     ),
 ]
-Domain = Annotated[
-    int | None,
-    typer.Option(help="ROS 2 domain id of --ros2-out (default: ROS_DOMAIN_ID, else 0).", min=0),
-]
 Starts = Annotated[
     str | None,
     typer.Option(
@@ -172,6 +169,8 @@ def generate_command(
     output.refuse_overwrite(output_path, model, starts)
     writer = output.writer_for(output_path)
     _refuse_paced_misuse(realtime, ros2_out, output_path, starts)
+    if domain is not None and ros2_out is None:
+        raise typer.BadParameter("applies to --ros2-out", param_hint="--domain")
     name = display_name(model)
     est = load_model(model)
     if est.kind == MATRIX:

@@ -140,8 +140,10 @@ def _check_msg_type(value: str | None) -> str | None:
     if value is None:
         return None
     from pdmp_cli.core.errors import InputError
-    from pdmp_cli.io.rostext import echo_layout
+    from pdmp_cli.io.rostext import echo_layout, normalise_msgtype
 
+    if normalise_msgtype(value) == "tf2_msgs/msg/TFMessage":
+        return value  # a live topic's type (--ros2-in); text rows of it are refused as read
     try:
         echo_layout(value)
     except InputError as exc:
@@ -173,7 +175,8 @@ MsgTypeOption = Annotated[
         callback=_check_msg_type,
         help="Headerless text rows are ros2 topic echo --csv of this message type (e.g. "
         "geometry_msgs/msg/PoseStamped, sensor_msgs/msg/Imu, nav_msgs/msg/Odometry; ROS 1 names "
-        "too); the layout comes from the type's definition.",
+        "too); the layout comes from the type's definition. With --ros2-in: the topic's type "
+        "(tf2_msgs/msg/TFMessage too).",
         metavar="TYPE",
     ),
 ]

@@ -23,6 +23,8 @@ STALL_MIN_S = 0.05
 """...and at least this long."""
 WAIT_NOTE_S = 2.0
 """Before the first message, a note after this long says what is awaited."""
+MAX_STEP_NS = 60_000_000_000
+"""A message further than this after the last one taken does not move the held rows' clock."""
 MAX_NOTES = 10
 """Bad messages and stalls announced one by one; later ones are only counted."""
 
@@ -57,21 +59,26 @@ Ros2In = Annotated[
     ),
 ]
 QosOption = Annotated[
-    Qos,
+    Qos | None,
     typer.Option(
         "--qos",
-        help="Reliability of --ros2-in: best-effort matches every publisher (sensor drivers' "
-        "best effort and ROS 2's reliable default); reliable has lost messages resent, and "
-        "matches reliable publishers only.",
+        help="Reliability of --ros2-in: best-effort (the default) matches every publisher "
+        "(sensor drivers' best effort and ROS 2's reliable default); reliable has lost messages "
+        "resent, and matches reliable publishers only.",
+        show_default=False,
     ),
 ]
+DEFAULT_DEPTH = 1000
 Depth = Annotated[
-    int,
+    int | None,
     typer.Option(
         "--depth",
-        help="Messages of --ros2-in kept until read (keep last): a burst this long waits whole.",
+        help="Messages of --ros2-in kept until read (default 1000): a burst this long waits "
+        "whole; beyond it a best-effort publisher's messages are lost (and counted), a "
+        "reliable one waits.",
         min=1,
         max=1_000_000,
+        show_default=False,
     ),
 ]
 Domain = Annotated[
@@ -90,16 +97,16 @@ ROS2_IN_OPTIONS = OptionGroup(
     "ros2",
     (
         _param("ros2_in", Ros2In, None),
-        _param("qos", QosOption, Qos.best_effort),
-        _param("depth", Depth, 1000),
+        _param("qos", QosOption, None),
+        _param("depth", Depth, None),
         _param("domain", Domain, None),
     ),
     lambda v: {
         "topic": v["ros2_in"],
         "reliable": v["qos"] is Qos.reliable,
-        "qos_given": v["qos"] is not Qos.best_effort,
-        "depth": v["depth"],
-        "depth_given": v["depth"] != 1000,
+        "qos_given": v["qos"] is not None,
+        "depth": DEFAULT_DEPTH if v["depth"] is None else v["depth"],
+        "depth_given": v["depth"] is not None,
         "domain": v["domain"],
     },
 )
@@ -131,18 +138,18 @@ def refuse_with_topic(read: dict, source_given: bool) -> None:
 def open_topic(ros2: dict, read: dict):
     """The subscription of ``--ros2-in`` and its message type: ``--msg-type``, else the type
     its publishers announce (waiting for the first to appear, with a note after a while)."""
-    from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import ros2 as dds
-    from pdmp_cli.io.recordings import ORIENTATION_TYPES
     from pdmp_cli.io.ros2_topic import LiveTopic, discover
-    from pdmp_cli.io.rostext import _normalise
+    from pdmp_cli.io.rostext import normalise_msgtype
 
     topic = ros2["topic"]
     try:
         dds.require()
     except dds.MissingExtra as exc:
         raise typer.BadParameter(str(exc), param_hint="--ros2-in") from None
-    msgtype = None if read.get("msg_type") is None else _normalise(read["msg_type"])
+    msgtype = None if read.get("msg_type") is None else normalise_msgtype(read["msg_type"])
+    if msgtype is not None:
+        _check_type(msgtype, read, usage=True)
     if msgtype is None:
         found = discover(topic, ros2["domain"], WAIT_NOTE_S)
         if found is None:
@@ -157,16 +164,7 @@ def open_topic(ros2: dict, read: dict):
                 f"{topic}: a publisher offers best effort, which a --qos reliable reader does "
                 "not match; --qos best-effort reads it"
             )
-    if msgtype not in ORIENTATION_TYPES and msgtype != TF:
-        raise InputError(
-            f"{topic}: message type {msgtype} carries no orientation pdmp reads; it reads "
-            "PoseStamped, PoseWithCovarianceStamped, TransformStamped, QuaternionStamped, Imu, "
-            "Odometry and TFMessage (with --frame)"
-        )
-    if msgtype == TF and read.get("frame") is None:
-        raise InputError(f"{topic} is TF ({TF}): choose a child frame with --frame")
-    if msgtype != TF and read.get("frame") is not None:
-        raise InputError(f"{topic}: --frame chooses a TF frame, and {msgtype} is not TF")
+    _check_type(msgtype, read, usage=False, topic=topic)
     live = LiveTopic(
         topic, msgtype, domain=ros2["domain"], reliable=ros2["reliable"], depth=ros2["depth"]
     )
@@ -196,6 +194,30 @@ def signal_name(signum: int) -> str:
     return "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
 
 
+def _check_type(msgtype: str, read: dict, *, usage: bool, topic: str = "") -> None:
+    """A type pdmp follows, with --frame exactly when it is TF: a usage error for --msg-type,
+    the input's error for the type a publisher announces."""
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.recordings import ORIENTATION_TYPES
+
+    problem = None
+    if msgtype not in ORIENTATION_TYPES and msgtype != TF:
+        problem = (
+            f"message type {msgtype} carries no orientation pdmp reads; it reads PoseStamped, "
+            "PoseWithCovarianceStamped, TransformStamped, QuaternionStamped, Imu, Odometry and "
+            "TFMessage (with --frame)"
+        )
+    elif msgtype == TF and read.get("frame") is None:
+        problem = f"{TF} is TF: choose a child frame with --frame"
+    elif msgtype != TF and read.get("frame") is not None:
+        problem = f"--frame chooses a TF frame, and {msgtype} is not TF"
+    if problem is None:
+        return
+    if usage:
+        raise typer.BadParameter(problem, param_hint="--msg-type")
+    raise InputError(f"{topic}: {problem}")
+
+
 class LiveRows:
     """The messages of a live topic as follow's rows ``(where, t ns, q, problem)``, the time
     the header stamp (``--time header``) or the DDS source time (``--time log``).
@@ -221,7 +243,8 @@ class LiveRows:
         self._deserialize = lambda data: store.deserialize_cdr(data, msgtype)
         self.queue: deque = deque()
         self.origin_ns: int | None = None
-        self.messages = self.bad = self.stale = self.stalls = self.held = 0
+        self.messages = self.bad = self.stalls = self.held = 0
+        self.frames: set[str] = set()  # TF child frames seen
         self.stopped_by: str | None = None
 
     def waiting(self) -> bool:
@@ -237,79 +260,110 @@ class LiveRows:
         from pdmp_cli.cli.follow_io import ABSENT
 
         intervals: deque[int] = deque(maxlen=64)
-        last_t = last_real = None  # ns of the last row given, of the last message
+        last_t = last_real = jumped = None  # ns: the last row given; the last row followed
         last_q = None
-        arrived = time.monotonic()
-        stalled = waited_note = False
-        begun = time.monotonic()
+        begun = good_at = time.monotonic()  # when the last followed message was taken
+        next_held = 0.0
+        stalled = waited_note = back_note = False
         while True:
-            if asked:
+            if asked and not self.queue:  # the messages already taken are followed first
                 self.stopped_by = signal_name(asked[0])
                 self._note(f"{self.stopped_by}: the input ends here")
                 return
-            if last_q is None and not waited_note and time.monotonic() - begun > WAIT_NOTE_S:
-                waited_note = True
-                self._note(
-                    f"no message yet after {WAIT_NOTE_S:g} s ({self.live.publishers()} "
-                    "publisher(s) matched); waiting"
-                )
-            if not self.queue:
-                median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.02
-                stall_s = self.stall_s or max(STALL_INTERVALS * median, STALL_MIN_S)
-                waited = time.monotonic() - arrived
-                wait = median if stalled else min(median, stall_s - waited)
-                timeout = 0.2 if last_q is None else max(min(wait, 0.2), 0.001)
-                batch = self.live.take(timeout)
-                if batch:
-                    self._decode(batch)
-                    if self.queue:
-                        if stalled:
-                            self._note(f"messages again after {time.monotonic() - arrived:.3g} s")
-                        stalled = False
-                        arrived = time.monotonic()
-                    continue
-                waited = time.monotonic() - arrived
-                if last_q is None or not self.hold or waited < stall_s:
-                    continue
+            median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.02
+            stall_s = self.stall_s or max(STALL_INTERVALS * median, STALL_MIN_S)
+            # A stall needs a rate to be late against: two intervals, or --stall.
+            can_stall = self.hold and last_q is not None and (self.stall_s or len(intervals) > 1)
+            now = time.monotonic()
+            if can_stall and now - good_at >= stall_s and now >= next_held:
+                waited = now - good_at
                 if not stalled:
                     stalled = True
                     self.stalls += 1
-                    self._note(
-                        f"no message for {waited:.3g} s (publisher stalled or gone): following "
-                        "its last sample as still input, the output coming to rest, not locked"
-                        + (
-                            ", until messages return"
-                            if self.stalls < MAX_NOTES
-                            else " (further stalls are only counted)"
-                        )
-                    )
-                t = last_real + round(waited * 1e9)
+                    self._stall_note(waited)
+                # Held rows trail the silence by half the stall time: a message stamped as it
+                # arrives, after the silence, comes after them.
+                t = last_real + round((waited - 0.5 * stall_s) * 1e9)
+                next_held = now + median
                 if t > last_t:
                     self.held += 1
                     last_t = t
-                    yield (f"{self.live.topic}: no message since {waited:.3g} s", t, last_q,
-                           ABSENT)  # fmt: skip
+                    yield (f"{self.live.topic}: no message followed for {waited:.3g} s", t,
+                           last_q, ABSENT)  # fmt: skip
+                continue
+            if not self.queue:
+                if last_q is None and not waited_note and now - begun > WAIT_NOTE_S:
+                    waited_note = True
+                    self._waiting_note()
+                due = (next_held if stalled else good_at + stall_s) if can_stall else now + 0.2
+                batch = self.live.take(min(max(due - now, 0.001), 0.2))
+                if batch:
+                    self._decode(batch)
                 continue
             where, t, q, problem = self.queue.popleft()
-            if problem is None:
-                if last_t is not None and t <= last_t and last_t != last_real:
-                    self.stale += 1  # stamped before the held rows already given
-                    if self.stale == 1:
-                        self._note(
-                            f"{where} is stamped {(t - last_real) * 1e-9:.6g} s after the last "
-                            "message, before the rows held since "
-                            f"({(last_t - last_real) * 1e-9:.6g} s): dropped, as are later ones "
-                            "until they pass them (a publisher whose clock went back is not "
-                            "followed on: start pdmp again)"
-                        )
-                    continue
-                if last_real is not None and t > last_real:
-                    intervals.append(t - last_real)
-                if self.origin_ns is None:
-                    self.origin_ns = t
-                last_t = last_real = t
-                last_q = q
+            if problem is None and _followable(q):
+                # What a silence repeats and times from: a row the follower takes (others are
+                # yielded for the row checks to name, and change nothing here). A jump ahead
+                # is taken once the next message goes on from it; stamps that go back never.
+                near = last_t is None or 0 < t - last_t <= MAX_STEP_NS
+                if not near and t > last_t and jumped is not None and 0 < t - jumped <= MAX_STEP_NS:
+                    near, last_real = True, None
+                jumped = t if not near and t > last_t else None
+                if not near and t <= last_t and not back_note:
+                    back_note = True
+                    self._note(
+                        f"{where.rsplit(': ', 1)[-1]} is stamped {(last_t - t) * 1e-9:.6g} s "
+                        "before the rows already followed (a publisher restarted, a clock set "
+                        "back?): such messages are not followed; start pdmp again to follow them"
+                    )
+                if near:
+                    if last_real is not None:
+                        intervals.append(t - last_real)
+                    if self.origin_ns is None:
+                        self.origin_ns = t
+                    last_t = last_real = t
+                    last_q = q
+                    quiet, good_at = time.monotonic() - good_at, time.monotonic()
+                    if stalled:
+                        stalled = False
+                        if self.stalls <= MAX_NOTES:
+                            self._note(f"messages followed again, after {quiet:.3g} s")
             yield where, t, q, problem
+
+    def _stall_note(self, waited: float) -> None:
+        if self.stalls > MAX_NOTES:
+            return
+        more = " (further stalls are only counted)" if self.stalls == MAX_NOTES else ""
+        self._note(
+            f"no message followed for {waited:.3g} s (publisher stalled, gone or sending what "
+            "cannot be followed): its last sample is followed as still input, the output "
+            f"coming to rest, not locked, until messages return{more}"
+        )
+
+    def _waiting_note(self) -> None:
+        if self.messages:
+            frames = f" (frames seen: {', '.join(sorted(self.frames))})" if self.frames else ""
+            self._note(f"{self.messages} message(s), none followed yet{frames}; waiting")
+            return
+        matched = self.live.publishers()
+        if matched == 0:
+            self._refuse_other_type()
+        self._note(
+            f"no message yet after {WAIT_NOTE_S:g} s ({matched} publisher(s) matched); waiting"
+        )
+
+    def _refuse_other_type(self) -> None:
+        """Refuse a topic whose publishers announce another type than ``--msg-type``'s (they
+        never match, and would be waited for in vain)."""
+        from pdmp_cli.core.errors import InputError
+        from pdmp_cli.io.ros2_topic import discover
+
+        found = discover(self.live.topic, self.live.domain, 0.5)
+        if found is not None and found.msgtype != self.msgtype:
+            raise InputError(
+                f"{self.live.topic}: its publishers send {found.msgtype}, not {self.msgtype}: "
+                "give that --msg-type, or none (the type is then read from discovery)"
+            )
 
     def _note(self, text: str) -> None:
         output.info(f"{self.live.topic}: {text}")
@@ -328,6 +382,7 @@ class LiveRows:
                     self._bad(where, got)
                     continue
                 for e in got:
+                    self.frames.add(f"{e.parent}->{e.child}")
                     if e.child != self.frame or (self.parent not in (None, e.parent)):
                         continue
                     if self.parent is None:
@@ -380,8 +435,18 @@ class LiveRows:
         parts = [f"{self.messages} message(s) of {self.live.topic} ({self.msgtype})"]
         for count, what in ((self.bad, "bad, skipped"), (self.stalls, "stall(s)"),
                             (self.held, "row(s) held while stalled"),
-                            (self.stale, "message(s) stamped before the held rows, dropped"),
                             (self.live.lost(), "lost in transport (DDS)")):  # fmt: skip
             if count:
                 parts.append(f"{count} {what}")
         return ", ".join(parts)
+
+
+def _followable(q) -> bool:
+    """Whether a quaternion is one the follower takes (finite, unit norm within its
+    tolerance)."""
+    import math
+
+    from pdmp_cli.core.online.tuning import NORM_TOLERANCE
+
+    norm = math.sqrt(sum(v * v for v in q))
+    return math.isfinite(norm) and abs(norm - 1.0) <= NORM_TOLERANCE

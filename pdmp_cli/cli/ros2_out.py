@@ -64,16 +64,21 @@ def publish(
             for t, q, p in zip(piece.t_s.tolist(), piece.q_wxyz, positions, strict=True):
                 yield t, (start_ns + round(t * 1e9), q, p)
 
+    peak = [publisher.matched()]
+
     def send(row) -> None:
         publisher.publish(*row)
         output.PUBLISHED[0] += 1
+        if output.PUBLISHED[0] % 256 == 0:
+            peak[0] = max(peak[0], publisher.matched())
 
     paced = output.write_paced(rows(), replay.dt, send)
     output.info(
         f"published {paced['rows']} geometry_msgs/msg/PoseStamped on {topic} (domain "
         f"{ros2.domain_id(domain)}, frame_id {frame_id!r}) at {1 / replay.dt:.6g} Hz to "
-        f"{publisher.matched()} subscriber(s): lateness median {paced['median_ms']:.3g} ms, p99 "
-        f"{paced['p99_ms']:.3g} ms; {paced['late']} row(s) later than one step"
+        f"{max(peak[0], publisher.matched())} subscriber(s): lateness median "
+        f"{paced['median_ms']:.3g} ms, p99 {paced['p99_ms']:.3g} ms; {paced['late']} row(s) "
+        "later than one step"
     )
 
 
@@ -89,18 +94,18 @@ def published(states, topic: str, frame_id: str, domain: int | None, live, lead_
         publisher = ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
     except ros2.MissingExtra as exc:
         raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
-    if live is not None and live.live.topic == topic:
-        raise typer.BadParameter("is --ros2-in: publish on another topic", param_hint="--ros2-out")
     origin = None
-    count = 0
+    count = peak = 0
     for s in states:
         if origin is None:
             origin = live.origin_ns if live is not None else time.time_ns()
         publisher.publish(origin + round((s.t_s + lead_s) * 1e9), s.q_wxyz, s.p_xyz)
         count += 1
         output.PUBLISHED[0] += 1
+        if count % 256 == 1:
+            peak = max(peak, publisher.matched())
         yield s
     output.info(
         f"published {count} geometry_msgs/msg/PoseStamped on {topic} (frame_id {frame_id!r}) "
-        f"to {publisher.matched()} subscriber(s)"
+        f"to {max(peak, publisher.matched())} subscriber(s)"
     )

@@ -49,7 +49,9 @@ def _check_options(ros2: dict, duration, record: str | None, demos: list[str]) -
     if ros2["topic"] is None:
         for value, flag in ((duration, "--duration"), (record, "--record")):
             if value is not None:
-                raise typer.BadParameter("records --ros2-in: give it", param_hint=flag)
+                raise typer.BadParameter(
+                    "records a live topic: give --ros2-in TOPIC", param_hint=flag
+                )
         return
     if demos:
         raise typer.BadParameter("give DEMO or --ros2-in, not both", param_hint="--ros2-in")
@@ -173,15 +175,22 @@ def recorded(ros2: dict, read: dict, duration, record):
     import shutil
     import tempfile
 
-    folder = None
+    from pdmp_cli.core.errors import PdmpError
+
+    folder = label = None
     if record is None:
         folder = tempfile.mkdtemp(prefix="pdmp-ros2-")
         record = os.path.join(folder, "live.mcap")
+        label = f"ROS 2 topic {ros2['topic']}"
     try:
         record_live(ros2, read, duration, record)
         if folder is None:
             output.wrote(record)
-        yield record, {**read, "topic": ros2["topic"], "msg_type": None}
+        yield record, {**read, "topic": ros2["topic"], "msg_type": None}, label
+    except PdmpError as exc:
+        if label is None or record not in str(exc):
+            raise
+        raise type(exc)(str(exc).replace(record, f"{label} (recorded live)")) from None
     finally:
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)

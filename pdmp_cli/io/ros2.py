@@ -154,17 +154,25 @@ def type_hash(msgtype: str) -> str:
     return get_typestore(Stores.ROS2_HUMBLE).hash_rihs01(msgtype)
 
 
-def endpoint_qos(msgtype: str, *, reliable: bool, depth: int) -> Any:
+def endpoint_qos(msgtype: str, *, reliable: bool, depth: int, reader: bool = False) -> Any:
     """The QoS of a ROS 2 endpoint: reliable (waiting for a full history as long as it takes,
-    as ROS 2 does) or best effort, keep last ``depth``, volatile, the type hash in user data."""
+    as ROS 2 does) or best effort, volatile, the type hash in user data. A writer keeps the
+    last ``depth`` messages; a reader keeps all up to ``depth`` not yet taken, so that a
+    message it has no room for is counted (DDS's sample-rejected status) or, from a reliable
+    writer, waited for, never silently overwritten."""
     from cyclonedds.core import Policy, Qos
     from cyclonedds.util import duration
 
+    history = (
+        (Policy.History.KeepAll, Policy.ResourceLimits(depth, -1, depth))
+        if reader
+        else (Policy.History.KeepLast(depth),)
+    )
     return Qos(
         Policy.Reliability.Reliable(duration(infinite=True))
         if reliable
         else Policy.Reliability.BestEffort,
-        Policy.History.KeepLast(depth),
+        *history,
         Policy.Durability.Volatile,
         Policy.Userdata(f"typehash={type_hash(msgtype)};".encode()),
     )

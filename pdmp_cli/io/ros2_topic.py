@@ -20,7 +20,7 @@ from pdmp_cli.io import ros2
 __all__ = ["DEFAULT_READ_DEPTH", "LiveTopic", "Publication", "discover", "publications"]
 
 DEFAULT_READ_DEPTH = 1000
-"""Messages a reader keeps until they are taken (keep last): a burst of this many waits whole."""
+"""Messages a reader keeps until they are taken: a burst of this many waits whole."""
 
 MAX_READ_DEPTH = 1_000_000
 
@@ -124,10 +124,10 @@ class LiveTopic:
 
         if not 1 <= depth <= MAX_READ_DEPTH:
             raise InputError(f"depth: expected 1 to {MAX_READ_DEPTH} messages, got {depth}")
-        self.topic, self.msgtype = topic, msgtype
+        self.topic, self.msgtype, self.domain = topic, msgtype, domain
         dp = ros2.participant(domain)
         self._topic = Topic(dp, ros2.dds_topic(topic), ros2.idl_type(msgtype))
-        qos = ros2.endpoint_qos(msgtype, reliable=reliable, depth=depth)
+        qos = ros2.endpoint_qos(msgtype, reliable=reliable, depth=depth, reader=True)
         self._reader = DataReader(dp, self._topic, qos=qos)
         self._condition = ReadCondition(self._reader, SampleState.Any)
         self._waitset = WaitSet(dp)
@@ -149,9 +149,12 @@ class LiveTopic:
         return len(self._reader.get_matched_publications())
 
     def lost(self) -> int:
-        """Messages DDS knows this subscription lost (sequence gaps of a best-effort publisher,
-        history overwritten before it was taken)."""
-        return int(self._reader.get_sample_lost_status().total_count)
+        """Messages DDS knows this subscription lost: sequence gaps of a best-effort publisher,
+        and messages that came while ``depth`` others waited to be taken."""
+        return int(
+            self._reader.get_sample_lost_status().total_count
+            + self._reader.get_sample_rejected_status().total_count
+        )
 
 
 def _raw_take():

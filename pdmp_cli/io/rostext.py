@@ -72,7 +72,7 @@ def _store():
     return get_typestore(Stores.ROS2_HUMBLE)
 
 
-def _normalise(msgtype: str) -> str:
+def normalise_msgtype(msgtype: str) -> str:
     """``geometry_msgs/PoseStamped`` (ROS 1) and ``geometry_msgs/msg/PoseStamped`` alike."""
     parts = msgtype.strip().strip("/").split("/")
     if len(parts) == 2:
@@ -113,7 +113,7 @@ def echo_layout(msgtype: str) -> EchoLayout:
         An unknown type, a type with variable-length arrays (TF: refused with the ``ros2 bag
         record`` alternative), or one without a header stamp or a quaternion.
     """
-    name = _normalise(msgtype)
+    name = normalise_msgtype(msgtype)
     store = _store()
     if name not in store.fielddefs:
         known = ", ".join(KNOWN_TYPES)

@@ -3,7 +3,7 @@ one topic of a ROS 2 recording (their CDR bytes, decoded into the topic's DDS ty
 subscribes to a topic and prints what arrives as JSON lines.
 
     python ros2_peer.py publish FILE TOPIC --rate HZ [--reliable] [--stall-after N --stall-s S]
-                                              [--zero-every K]
+                                              [--zero-every K] [--shift-after N --shift-s S]
     python ros2_peer.py subscribe TOPIC --count N [--timeout S]
 
 The publisher waits for a subscriber, publishes (after a stall its header stamps go on by the
@@ -49,13 +49,15 @@ def publish(args) -> None:
         if wait > 0:
             time.sleep(wait)
         sample = cls.deserialize(data)
-        if paused:  # a live sensor's stamps go on through a silence
+        shift = paused + (args.shift_s if args.shift_after is not None and i >= args.shift_after
+                          else 0.0)  # fmt: skip
+        if shift:  # a live sensor's stamps go on through a silence; a restart's go back
             stamp = sample.header.stamp
-            ns = stamp.sec * 1_000_000_000 + stamp.nanosec + round(paused * 1e9)
+            ns = stamp.sec * 1_000_000_000 + stamp.nanosec + round(shift * 1e9)
             stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
         if args.zero_every and i % args.zero_every == args.zero_every - 1:
-            sample.pose.orientation.w = sample.pose.orientation.x = 0.0
-            sample.pose.orientation.y = sample.pose.orientation.z = 0.0
+            q = sample.orientation if hasattr(sample, "orientation") else sample.pose.orientation
+            q.w = q.x = q.y = q.z = 0.0
         writer.write(sample)
     time.sleep(0.5)
     print("done", len(raws), flush=True)
@@ -97,6 +99,8 @@ def main() -> None:
     p.add_argument("--stall-after", type=int)
     p.add_argument("--stall-s", type=float, default=0.0)
     p.add_argument("--zero-every", type=int, default=0)
+    p.add_argument("--shift-after", type=int)
+    p.add_argument("--shift-s", type=float, default=0.0)
     s = sub.add_parser("subscribe")
     s.add_argument("topic")
     s.add_argument("--count", type=int, required=True)

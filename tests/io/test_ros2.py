@@ -208,6 +208,7 @@ def test_without_the_extra_the_option_names_it(tmp_path: Path, args: list[str], 
         (["--ros2-out", "/x", "-o", "g.csv"], "--ros2-out"),
         (["--ros2-out", "/x", "--realtime"], "--realtime"),
         (["--ros2-out", "/x", "--domain", "300"], "--domain"),
+        (["--domain", "3"], "--domain"),
     ],
 )
 def test_misuse_is_a_usage_error(tmp_path: Path, args: list[str], hint: str) -> None:
@@ -217,7 +218,7 @@ def test_misuse_is_a_usage_error(tmp_path: Path, args: list[str], hint: str) -> 
         capture_output=True, env=_env(_domain(3)), cwd=tmp_path,
     )  # fmt: skip
     assert res.returncode == 2, res.stderr
-    assert f"Invalid value for {hint}".encode() in res.stderr
+    assert b"Invalid value for" in res.stderr and hint.encode() in res.stderr
     assert res.stderr.count(b"\n") == 1 and not (tmp_path / "g.csv").exists()
 
 

@@ -82,8 +82,8 @@ def test_a_stalled_publisher_brings_the_output_to_rest_unlocked(
     code, _, err = _live(_pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "-o",
                                "out.csv"), env, pub, tmp_path)  # fmt: skip
     assert code == 0, err
-    assert "no message for" in err and "publisher stalled or gone" in err
-    assert "messages again after" in err
+    assert "no message followed for" in err and "publisher stalled, gone" in err
+    assert "messages followed again, after" in err
     d = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
     t, freq, q, locked = d[:, 0], d[:, 2], d[:, 3:7], d[:, 10]
     held = int(err.split(" row(s) held while stalled")[0].rsplit(", ", 1)[1])
@@ -215,13 +215,23 @@ def test_the_publisher_announces_its_type_hash() -> None:
         (["follow", str(MODEL), "--ros2-in", "/a", "--realtime"], "--realtime"),
         (["follow", str(MODEL), "--ros2-in", "/a", "--start", "1"], "--start"),
         (["follow", str(MODEL), "--stall", "1"], "--stall"),
+        (["follow", "--learn", "--ros2-in", "/a", "--stall", "1"], "--stall"),
+        (["follow", str(MODEL), "--learn", "--ros2-in", "/a"], "MODEL"),
+        (["follow", str(MODEL), "--ros2-in", "/a", "--ros2-out", "a"], "--ros2-out"),
+        (["follow", str(MODEL), "--ros2-in", "/a", "--msg-type", "geometry_msgs/msg/PoseStamped",
+          "--frame", "x"], "--msg-type"),
+        (["follow", str(MODEL), "--depth", "1000"], "--depth"),
+        (["follow", str(MODEL), "x.csv", "--domain", "3"], "--domain"),
+        (["follow", str(MODEL), "x.csv", "--frame-id", "f"], "--frame-id"),
         (["follow", str(MODEL), "--ros2-in", "bad topic"], "--ros2-in"),
         (["fit", "--duration", "3"], "--duration"),
         (["fit", "--ros2-in", "/a", "--record", "x.bag"], "--record"),
         (["fit", "x.csv", "--ros2-in", "/a"], "--ros2-in"),
         (["fit"], "DEMO"),
     ],
-    ids=["qos-alone", "input-and-topic", "realtime", "start", "stall-alone", "bad-topic",
+    ids=["qos-alone", "input-and-topic", "realtime", "start", "stall-alone", "stall-learn",
+         "learn-model", "in-is-out", "frame-not-tf", "depth-alone", "domain-alone",
+         "frame-id-alone", "bad-topic",
          "duration-alone", "record-not-mcap", "demo-and-topic", "nothing"],
 )  # fmt: skip
 def test_misuse_is_a_usage_error(tmp_path: Path, args: list[str], hint: str) -> None:
@@ -283,3 +293,63 @@ def test_inspect_lists_the_live_topics_and_a_stopped_run_says_what_was_published
     assert gen.returncode == 128 + signal.SIGTERM
     assert "stopped by SIGTERM;" in err and "message(s) had been published" in err
     assert "no output written" not in err
+
+
+def test_a_bad_message_before_a_silence_is_never_what_is_held(source: Path, tmp_path: Path) -> None:
+    """The 800th message has a zero quaternion and a silence follows: it is named and
+    skipped, and the rows held through the silence repeat the 799th."""
+    env = _env(_domain(19))
+    pub = _publisher(source, env, "--rate", "200", "--zero-every", "800", "--stall-after",
+                     "800", "--stall-s", "1.0")  # fmt: skip
+    code, _, err = _live(_pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "-o",
+                               "out.csv"), env, pub, tmp_path)  # fmt: skip
+    assert code == 0, err
+    assert "message 800: a quaternion norm of 0" in err
+    d = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
+    assert len(d) > 1199 and np.allclose(np.linalg.norm(d[:, 3:7], axis=1), 1.0)
+
+
+def test_stamps_that_go_back_are_named_and_the_output_comes_to_rest(
+    source: Path, tmp_path: Path
+) -> None:
+    """A publisher restarted with its clock 60 s back: its messages are not followed (named
+    once), the output goes on as held rows, at rest and never locked."""
+    env = _env(_domain(20))
+    pub = _publisher(source, env, "--rate", "200", "--shift-after", "800", "--shift-s", "-60")
+    code, _, err = _live(_pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "-o",
+                               "out.csv"), env, pub, tmp_path)  # fmt: skip
+    assert code == 0, err
+    assert "message 801 is stamped 59.99 s before the rows already followed" in err
+    d = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
+    after = d[:, 0] > d[799, 0]
+    assert after.sum() > 20 and not d[after, 10].any()
+    assert d[-1, 2] < 0.05 * d[799, 2]  # come to rest
+
+
+def test_a_burst_beyond_the_depth_is_counted_as_lost(source: Path, tmp_path: Path) -> None:
+    env = _env(_domain(21))
+    pub = _publisher(source, env, "--rate", "1e9")  # all at once, best effort
+    args = ["--ros2-in", "/pdmp/pose", "--depth", "50", "--stall", "30", "-o", "out.csv"]
+    code, _, err = _live(_pdmp("follow", str(MODEL), *args), env, pub, tmp_path)
+    assert code == 0, err
+    read = int(err.split("read ")[1].split(" message(s)")[0])
+    lost = int(err.split(" lost in transport")[0].rsplit(", ", 1)[1])
+    assert read < 1200 and read + lost == 1200
+
+
+def test_a_type_other_than_the_publishers_is_refused(source: Path, tmp_path: Path) -> None:
+    env = _env(_domain(22))
+    pub = _publisher(source, env, "--rate", "100")
+    try:
+        res = subprocess.run(
+            _pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "--msg-type",
+                  "sensor_msgs/msg/Imu", "-o", "out.csv"),
+            env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+    finally:
+        pub.kill()
+    assert res.returncode == 3, res.stderr
+    assert "its publishers send geometry_msgs/msg/PoseStamped, not sensor_msgs/msg/Imu" in (
+        res.stderr
+    )
+    assert not (tmp_path / "out.csv").exists()
