@@ -143,12 +143,26 @@ def _check_msg_type(value: str | None) -> str | None:
     from pdmp_cli.io.rostext import echo_layout, normalise_msgtype
 
     if normalise_msgtype(value) == "tf2_msgs/msg/TFMessage":
-        return value  # a live topic's type (--ros2-in); text rows of it are refused as read
+        return value  # a live topic's type (--ros2-in); text rows: refuse_row_type
     try:
         echo_layout(value)
     except InputError as exc:
         raise typer.BadParameter(str(exc), param_hint="--msg-type") from None
     return value
+
+
+def refuse_row_type(read: dict) -> None:
+    """A usage error for a ``--msg-type`` that text rows cannot have (TF: no fixed layout),
+    given to a command reading rows rather than ``--ros2-in``."""
+    if read.get("msg_type") is None:
+        return
+    from pdmp_cli.core.errors import InputError
+    from pdmp_cli.io.rostext import echo_layout
+
+    try:
+        echo_layout(read["msg_type"])
+    except InputError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--msg-type") from None
 
 
 RosDistro = Enum(  # type: ignore[misc]

@@ -24,7 +24,9 @@ def load(source_arg: str, read: dict[str, Any]) -> Trajectory:
     and a progress indicator on a terminal; the trajectory's ``source`` and ``sha256`` name the
     input."""
     from pdmp_cli.api import read_trajectory
+    from pdmp_cli.cli.options import refuse_row_type
 
+    refuse_row_type(read)
     progress = output.Progress("reading")
     try:
         return read_trajectory(source_arg, progress=progress, **read)

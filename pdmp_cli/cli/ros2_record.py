@@ -153,6 +153,7 @@ def record_live(ros2: dict, read: dict, duration_s: float | None, path: str) -> 
 
 def check_fit(ros2, duration, record, demos, read, online) -> None:
     """Usage errors of ``--ros2-in`` and the options that come with it."""
+    from pdmp_cli.cli.options import refuse_row_type
     from pdmp_cli.cli.ros2_in import refuse_with_topic, refuse_without_topic
 
     refuse_without_topic(ros2)
@@ -160,6 +161,7 @@ def check_fit(ros2, duration, record, demos, read, online) -> None:
     if ros2["topic"] is None:
         if not demos:
             raise typer.BadParameter("give a demonstration, or --ros2-in TOPIC", param_hint="DEMO")
+        refuse_row_type(read)
         return
     refuse_with_topic(read, source_given=False)
     if online:
