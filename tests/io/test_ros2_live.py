@@ -353,3 +353,36 @@ def test_a_type_other_than_the_publishers_is_refused(source: Path, tmp_path: Pat
         res.stderr
     )
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_a_tf_frame_is_followed_as_the_same_frame_in_a_bag(source: Path, tmp_path: Path) -> None:
+    """TF: the transforms ``base -> tool`` of a tf2_msgs/msg/TFMessage topic (another edge in
+    every message too), live with --frame, as from the rosbag2 file they are published from."""
+    from pdmp_cli.io.bagwriter import Series, write_recording
+    from pdmp_cli.io.recordings import open_recording
+
+    with open_recording(source, "src") as rec:
+        stream = rec.stream("/pdmp/pose")
+    n = len(stream.header_ns)
+    edges = [
+        Series("/tf", "tf2_msgs/msg/TFMessage", stream.header_ns, stream.q_wxyz,
+               np.zeros((n, 3)), frame_id="base", child_frame_id="tool"),
+        Series("/tf", "tf2_msgs/msg/TFMessage", stream.header_ns, np.tile([1.0, 0, 0, 0], (n, 1)),
+               np.zeros((n, 3)), frame_id="world", child_frame_id="base"),
+    ]  # fmt: skip
+    bag = write_recording(tmp_path / "tf", "mcap", edges)
+    env = _env(_domain(23))
+    pub = subprocess.Popen(
+        [sys.executable, str(PEER), "publish", str(bag), "/tf", "--rate", "400", "--reliable"],
+        env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    code, _, err = _live(
+        _pdmp("follow", str(MODEL), "--ros2-in", "/tf", "--frame", "tool", "--qos", "reliable",
+              "--stall", "30", "-o", "live.csv"), env, pub, tmp_path)  # fmt: skip
+    assert code == 0, err
+    assert "frame base->tool" in err
+    subprocess.run(_pdmp("follow", str(MODEL), str(bag), "--topic", "/tf", "--frame", "tool",
+                         "--parent", "base", "-o", "file.csv"),
+                   cwd=tmp_path, check=True, capture_output=True)  # fmt: skip
+    live = (tmp_path / "live.csv").read_bytes()
+    assert live.count(b"\n") > 1000 and live == (tmp_path / "file.csv").read_bytes()
