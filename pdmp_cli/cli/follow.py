@@ -34,6 +34,7 @@ from pdmp_cli.cli.options import (
     with_options,
 )
 from pdmp_cli.cli.ros2_in import ROS2_IN_OPTIONS, check_topic
+from pdmp_cli.cli.ros2_out import published, publisher_of
 from pdmp_cli.core.methods import METHODS, ORIENTATION
 from pdmp_cli.core.options import FIT_OPTIONS, OSCILLATOR_OPTIONS
 from pdmp_cli.core.schema import Param
@@ -234,6 +235,7 @@ def follow_command(
     output.refuse_overwrite(save_model, None if live else source)
     writer = output.writer_for(output_path)
     follower, est, period_of = _follower_and_period(learn, learning, model, settings)
+    publisher = None if ros2_out is None else publisher_of(ros2_out, frame_id, ros2["domain"])
     if ros2["topic"] is not None:
         rows, waiting, live_topic = _ros2_rows(ros2, read, hold=not learn, stall=stall)
         read = {**read, "drop_invalid": True}  # a bad message is skipped, counted and named
@@ -252,11 +254,8 @@ def follow_command(
         name = display_name(source) if live_topic is None else ros2["topic"]
         raise InputError(f"{name}: no rows to follow")
     states = itertools.chain([first], states)
-    if ros2_out is not None:
-        from pdmp_cli.cli.ros2_out import published
-
-        lead = settings.get("lead", 0.0)
-        states = published(states, ros2_out, frame_id, ros2["domain"], live_topic, lead)
+    if publisher is not None:
+        states = published(states, publisher, live_topic, settings.get("lead", 0.0))
     if not csv_wanted:
         output.drain(states)
     elif writer.name == "csv":

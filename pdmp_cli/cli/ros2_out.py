@@ -82,18 +82,24 @@ def publish(
     )
 
 
-def published(states, topic: str, frame_id: str, domain: int | None, live, lead_s: float):
+def publisher_of(topic: str, frame_id: str, domain: int | None):
+    """The publisher of ``--ros2-out``, made before the input is read so that subscribers
+    have matched it by the first row."""
+    from pdmp_cli.io import ros2
+
+    try:
+        return ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
+    except ros2.MissingExtra as exc:
+        raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
+
+
+def published(states, publisher, live, lead_s: float):
     """The followed states, each published as it passes: header stamp the input's (a live
     topic's ``origin_ns`` plus the row's time) plus ``lead_s``; for another input the wall
     clock at the first row plus the row's time."""
     import time
 
-    from pdmp_cli.io import ros2
-
-    try:
-        publisher = ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
-    except ros2.MissingExtra as exc:
-        raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
+    topic, frame_id = publisher.topic, publisher.frame_id
     origin = None
     count = peak = 0
     for s in states:

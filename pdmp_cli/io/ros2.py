@@ -250,7 +250,7 @@ class PosePublisher:
         from cyclonedds.topic import Topic
 
         msgtype = "geometry_msgs/msg/PoseStamped"
-        self.frame_id = frame_id
+        self.topic, self.frame_id = topic, frame_id
         self._participant = participant(domain)
         self._topic = Topic(self._participant, dds_topic(topic), idl_type(msgtype))
         qos = endpoint_qos(msgtype, reliable=True, depth=DEFAULT_DEPTH)
