@@ -180,9 +180,10 @@ Stall = Annotated[
     float | None,
     typer.Option(
         "--stall",
-        help="--ros2-in is stalled after this many seconds without a message: its last sample "
-        "is followed as still input until messages return (default: 5 of its median intervals, "
-        "at least 0.05 s).",
+        help="--ros2-in is stalled after this many seconds without a message it can follow: "
+        "its last followed sample is then followed as still input (the output comes to rest, "
+        "not locked) until messages return (default: 5 of its median intervals, at least "
+        "0.05 s).",
         min=0.001,
         max=3600.0,
         metavar="S",

@@ -159,7 +159,7 @@ def test_a_model_fitted_live_is_the_model_of_the_same_bag(source: Path, tmp_path
 
 def test_sigterm_ends_the_input_and_leaves_the_output_whole(source: Path, tmp_path: Path) -> None:
     env = _env(_domain(15))
-    pub = _publisher(source, env, "--rate", "100")
+    pub = _publisher(source, env, "--rate", "100", "--reliable")  # matched by best effort
     run = subprocess.Popen(
         _pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "-o", "out.csv"),
         env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -263,6 +263,17 @@ def test_a_truncated_message_is_named_not_decoded() -> None:
     got = decode_poses(msgtype, [good, good[:30]], lambda d: store.deserialize_cdr(d, msgtype))
     assert got[0] == Pose(3_000_000_005, (0.8, 0.0, 0.0, 0.6), (1.0, 2.0, 3.0), "map")
     assert isinstance(got[1], str) and "cannot decode" in got[1]
+    imu = "sensor_msgs/msg/Imu"
+    fields = {f: getattr(msg, f) for f in ("header",)}
+    zero3 = cls["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    no_orientation = cls[imu](
+        **fields, orientation=msg.pose.orientation, orientation_covariance=np.r_[-1.0, [0.0] * 8],
+        angular_velocity=zero3, angular_velocity_covariance=np.zeros(9),
+        linear_acceleration=zero3, linear_acceleration_covariance=np.zeros(9),
+    )  # fmt: skip
+    data = bytes(store.serialize_cdr(no_orientation, imu))
+    (got,) = decode_poses(imu, [data], lambda d: store.deserialize_cdr(d, imu))
+    assert got == "an Imu without orientation (zero, or orientation_covariance[0] = -1)"
 
 
 def test_inspect_lists_the_live_topics_and_a_stopped_run_says_what_was_published(
