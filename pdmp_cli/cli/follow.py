@@ -396,6 +396,11 @@ def _check_live(read: dict, realtime: bool, ros2: dict, *, live: bool, stall, le
         )
     if ros2["topic"] is not None:
         refuse_with_topic(read, source_given=not live)
+        if read.get("drop_invalid"):
+            raise typer.BadParameter(
+                "follow skips every message of --ros2-in it cannot follow, naming and counting "
+                "them", param_hint="--drop-invalid",
+            )  # fmt: skip
     elif live:
         refuse_recording_options(
             read, "applies to a recording file; a live stream on stdin is CSV rows"

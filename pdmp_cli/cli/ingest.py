@@ -114,6 +114,11 @@ def inspect_command(
     from pdmp_cli.io.sources import inspect_source, open_source
 
     if ros2 or source is None:
+        file_options = (("--format", fmt is not InputFormat.auto), ("--columns", columns),
+                        ("--time-unit", time_unit))  # fmt: skip
+        for flag, given in file_options if ros2 else ():
+            if given:
+                raise typer.BadParameter("applies to a FILE, not --ros2", param_hint=flag)
         report = _live_topics(ros2, source, domain, wait)
         if as_json:
             output.emit((json.dumps(report, indent=1) + "\n").encode(), None)
@@ -122,6 +127,9 @@ def inspect_command(
         lines += _live_lines(report)
         output.emit(("\n".join(output.printable(line) for line in lines) + "\n").encode(), None)
         return
+    for flag, given in (("--domain", domain is not None), ("--wait", wait != 2.0)):
+        if given:
+            raise typer.BadParameter("applies to --ros2 (live topics)", param_hint=flag)
     opts = read_options(format=fmt, columns=columns, time_unit=time_unit)
     src = open_source(source, opts.format)
     try:

@@ -4,10 +4,12 @@ as the rows follow reads from a file (the same row protocol, decoded by the reco
 from __future__ import annotations
 
 import inspect
+import math
 import time
 from collections import deque
 from contextlib import contextmanager
 from enum import Enum
+from itertools import pairwise
 from typing import Annotated, Any
 
 import typer
@@ -23,6 +25,13 @@ STALL_MIN_S = 0.05
 """...and at least this long."""
 WAIT_NOTE_S = 2.0
 """Before the first message, a note after this long says what is awaited."""
+CLOCK_SPAN_S = 2.0
+CLOCK_MESSAGES = 2048
+"""The publisher's pace is read from the messages of the last CLOCK_SPAN_S seconds (at most
+CLOCK_MESSAGES of them)."""
+MIN_PACE_S = 0.2
+"""Arrival time the last messages followed must span before their pace is trusted (a stall,
+a stamp too far ahead of its arrival)."""
 MAX_STEP_NS = 60_000_000_000
 """A message further than this after the last one taken does not move the held rows' clock."""
 MAX_NOTES = 10
@@ -173,14 +182,20 @@ def open_topic(ros2: dict, read: dict):
 
 @contextmanager
 def ending_signals():
-    """Within: Ctrl-C and SIGTERM end a live input instead of the run; the list holds the
-    signals that came."""
+    """Within: Ctrl-C and SIGTERM end a live input instead of the run (a second one stops the
+    run at once); the list holds the signals that came."""
     import signal
 
     asked: list[int] = []
-    handlers = {}
+    handlers: dict = {}
+
+    def ask(signum: int, frame) -> None:
+        if asked:  # a second one: stop now, as without this (a write may be blocked)
+            raise interrupted(signum)
+        asked.append(signum)
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        handlers[sig] = signal.signal(sig, lambda signum, _: asked.append(signum))
+        handlers[sig] = signal.signal(sig, ask)
     try:
         yield asked
     finally:
@@ -259,76 +274,94 @@ class LiveRows:
     def _rows(self, asked: list[int]):
         from pdmp_cli.cli.follow_io import ABSENT
 
-        intervals: deque[int] = deque(maxlen=64)
-        last_t = last_real = jumped = None  # ns: the last row given; the last row followed
+        clock = _Clock()
+        last_t = last_real = None  # ns: the last row given; the last message followed
         last_q = None
+        pending = None  # a row stamped far ahead of its arrival, until the next says
         begun = good_at = time.monotonic()  # when the last followed message was taken
         next_held = 0.0
         stalled = waited_note = back_note = False
         while True:
             if asked and not self.queue:  # the messages already taken are followed first
                 self.stopped_by = signal_name(asked[0])
+                if self.origin_ns is None:
+                    raise interrupted(asked[0])
+                if pending is not None:
+                    yield self._jumped(pending, "the input ended before a message confirmed it")
                 self._note(f"{self.stopped_by}: the input ends here")
                 return
-            median = sorted(intervals)[len(intervals) // 2] * 1e-9 if intervals else 0.02
-            stall_s = self.stall_s or max(STALL_INTERVALS * median, STALL_MIN_S)
-            # A stall needs a rate to be late against: two intervals, or --stall.
-            can_stall = self.hold and last_q is not None and (self.stall_s or len(intervals) > 1)
+            stall_s, step = clock.stall(self.stall_s)
             now = time.monotonic()
-            if can_stall and now - good_at >= stall_s and now >= next_held:
-                waited = now - good_at
-                if not stalled:
-                    stalled = True
-                    self.stalls += 1
-                    self._stall_note(waited)
-                # Held rows trail the silence by half the stall time: a message stamped as it
-                # arrives, after the silence, comes after them.
-                t = last_real + round((waited - 0.5 * stall_s) * 1e9)
-                next_held = now + median
-                if t > last_t:
-                    self.held += 1
-                    last_t = t
-                    yield (f"{self.live.topic}: no message followed for {waited:.3g} s", t,
-                           last_q, ABSENT)  # fmt: skip
-                continue
+            silent = not self.queue and now - good_at >= stall_s
+            if self.hold and last_q is not None and stall_s and silent:
+                if now >= next_held:
+                    waited = now - good_at
+                    if not stalled:
+                        stalled = True
+                        self.stalls += 1
+                        self._stall_note(waited)
+                    # Held rows advance at the publisher's stamp rate, the stall time behind
+                    # the silence: a message stamped as it is sent, after it, comes later.
+                    t = last_real + max(1, round((waited - stall_s) * clock.scale * 1e9))
+                    next_held = now + step
+                    if t > last_t:
+                        self.held += 1
+                        last_t = t
+                        yield (f"{self.live.topic}: no message followed for {waited:.3g} s", t,
+                               last_q, ABSENT)  # fmt: skip
+                    continue
             if not self.queue:
-                if last_q is None and not waited_note and now - begun > WAIT_NOTE_S:
-                    waited_note = True
-                    self._waiting_note()
-                due = (next_held if stalled else good_at + stall_s) if can_stall else now + 0.2
+                if last_q is None and now - begun > WAIT_NOTE_S * (1 + waited_note):
+                    waited_note += 1
+                    self._waiting_note(first=waited_note == 1)
+                due = next_held if stalled else (good_at + stall_s if stall_s else now + 0.2)
                 batch = self.live.take(min(max(due - now, 0.001), 0.2))
                 if batch:
-                    self._decode(batch)
+                    self._decode(batch, time.monotonic())
                 continue
-            where, t, q, problem = self.queue.popleft()
-            if problem is None and _followable(q):
-                # What a silence repeats and times from: a row the follower takes (others are
-                # yielded for the row checks to name, and change nothing here). A jump ahead
-                # is taken once the next message goes on from it; stamps that go back never.
-                near = last_t is None or 0 < t - last_t <= MAX_STEP_NS
-                if not near and t > last_t and jumped is not None and 0 < t - jumped <= MAX_STEP_NS:
-                    near, last_real = True, None
-                jumped = t if not near and t > last_t else None
-                if not near and t <= last_t and not back_note:
+            where, t, q, problem, arrival = self.queue.popleft()
+            if problem is not None or not _followable(q):
+                yield where, t, q, problem
+                continue
+            if pending is not None:
+                if 0 < t - pending[1] <= clock.slack(arrival - pending[4]):
+                    # It goes on from the row ahead: the publisher's clock moved on.
+                    last_t = last_real = None
+                    clock.restart()
+                    t_p, q_p = pending[1], pending[2]
+                    yield pending[0], t_p, q_p, None
+                    last_t = last_real = t_p
+                else:
+                    yield self._jumped(pending, f"the next, {where.rsplit(': ', 1)[-1]}, is not")
+                pending = None
+            if last_t is not None and t <= last_t:
+                if not back_note:
                     back_note = True
                     self._note(
                         f"{where.rsplit(': ', 1)[-1]} is stamped {(last_t - t) * 1e-9:.6g} s "
                         "before the rows already followed (a publisher restarted, a clock set "
                         "back?): such messages are not followed; start pdmp again to follow them"
                     )
-                if near:
-                    if last_real is not None:
-                        intervals.append(t - last_real)
-                    if self.origin_ns is None:
-                        self.origin_ns = t
-                    last_t = last_real = t
-                    last_q = q
-                    quiet, good_at = time.monotonic() - good_at, time.monotonic()
-                    if stalled:
-                        stalled = False
-                        if self.stalls <= MAX_NOTES:
-                            self._note(f"messages followed again, after {quiet:.3g} s")
-            yield where, t, q, problem
+                yield where, t, q, None  # the row checks name it
+                continue
+            if last_real is not None and t - last_real > clock.slack(arrival - good_at):
+                pending = (where, t, q, None, arrival)  # far ahead of its arrival: wait
+                continue
+            clock.add(arrival, t)
+            if self.origin_ns is None:
+                self.origin_ns = t
+            last_t = last_real = t
+            last_q = q
+            quiet, good_at = arrival - good_at, arrival
+            if stalled:
+                stalled = False
+                if self.stalls <= MAX_NOTES:
+                    self._note(f"messages followed again, after {quiet:.3g} s")
+            yield where, t, q, None
+
+    def _jumped(self, row, why: str):
+        """A row held as far ahead, given with its problem (for the row checks to name)."""
+        return (row[0], row[1], row[2], f"its stamp jumps ahead of its arrival and {why}")
 
     def _stall_note(self, waited: float) -> None:
         if self.stalls > MAX_NOTES:
@@ -340,14 +373,16 @@ class LiveRows:
             f"coming to rest, not locked, until messages return{more}"
         )
 
-    def _waiting_note(self) -> None:
+    def _waiting_note(self, *, first: bool) -> None:
+        if self.live.publishers() == 0:
+            self._refuse_other_type()
+        if not first:
+            return
         if self.messages:
             frames = f" (frames seen: {', '.join(sorted(self.frames))})" if self.frames else ""
             self._note(f"{self.messages} message(s), none followed yet{frames}; waiting")
             return
         matched = self.live.publishers()
-        if matched == 0:
-            self._refuse_other_type()
         self._note(
             f"no message yet after {WAIT_NOTE_S:g} s ({matched} publisher(s) matched); waiting"
         )
@@ -364,13 +399,19 @@ class LiveRows:
                 f"{self.live.topic}: its publishers send {found.msgtype}, not {self.msgtype}: "
                 "give that --msg-type, or none (the type is then read from discovery)"
             )
+        if found is not None and not found.reliable and self.live.reliable:
+            raise InputError(
+                f"{self.live.topic}: its publishers offer best effort, which a --qos reliable "
+                "reader never matches: --qos best-effort reads them"
+            )
 
     def _note(self, text: str) -> None:
         output.info(f"{self.live.topic}: {text}")
 
-    def _decode(self, batch: list[tuple[int, bytes]]) -> None:
+    def _decode(self, batch: list[tuple[int, bytes]], arrival: float) -> None:
         from pdmp_cli.io.messages import decode_poses, decode_transforms
 
+        self._arrival = arrival
         topic = self.live.topic
         if self.msgtype == TF:
             for got, (source_ns, _) in zip(
@@ -422,7 +463,7 @@ class LiveRows:
         norms = np.linalg.norm(v, axis=1)
         if np.isfinite(norms[0]) and abs(norms[0] - 1.0) <= NEAR_UNIT_TOL:
             q = (v / norms[:, None])[0]
-        self.queue.append((where, t, tuple(float(x) for x in q), None))
+        self.queue.append((where, t, tuple(float(x) for x in q), None, self._arrival))
 
     def _bad(self, where: str, problem: str) -> None:
         """A message that gives no row: counted, the first ones named."""
@@ -439,6 +480,65 @@ class LiveRows:
             if count:
                 parts.append(f"{count} {what}")
         return ", ".join(parts)
+
+
+class _Clock:
+    """The publisher's pace, from the last messages followed (their arrival, monotonic
+    seconds, and stamps, ns): the ratio of stamp time to arrival time (``scale``; 1 for a
+    publisher stamping with the clock it sends by), when its silence is a stall, and how far a
+    stamp may run ahead of its arrival."""
+
+    def __init__(self) -> None:
+        self.window: deque[tuple[float, int]] = deque(maxlen=CLOCK_MESSAGES)
+        self.restart()
+
+    def restart(self) -> None:
+        self.window.clear()
+        self.scale, self.mean_s, self.max_gap_s, self.median_ns = 1.0, 0.02, 0.0, 0
+        self._computed_at = -math.inf
+
+    def add(self, arrival: float, stamp: int) -> None:
+        w = self.window
+        w.append((arrival, stamp))
+        while len(w) > 3 and w[-1][0] - w[1][0] > CLOCK_SPAN_S:
+            w.popleft()
+        n = len(w)
+        # The figures are refreshed every 1/20 s of arrivals (a window of thousands of
+        # messages at kHz rates), at every message while the window is short.
+        if n < 2 or (n > 64 and arrival - self._computed_at < 0.05):
+            return
+        self._computed_at = arrival
+        span = w[-1][0] - w[0][0]
+        self.mean_s = span / (n - 1)
+        self.max_gap_s = max(b[0] - a[0] for a, b in pairwise(w))
+        steps = sorted(b[1] - a[1] for a, b in pairwise(w))
+        self.median_ns = steps[len(steps) // 2]
+        if span >= MIN_PACE_S:
+            self.scale = min(max((w[-1][1] - w[0][1]) * 1e-9 / span, 0.01), 100.0)
+
+    def stall(self, given: float | None) -> tuple[float, float]:
+        """(seconds of silence that make a stall, 0 while there is no pace to be late
+        against; seconds between held rows)."""
+        step = min(max(self.mean_s, 0.001), 0.2)
+        if given:
+            return given, step
+        if len(self.window) < 3 or self.window[-1][0] - self.window[0][0] < MIN_PACE_S:
+            return 0.0, step  # no pace yet (a first burst arrives at once)
+        return max(STALL_INTERVALS * self.mean_s, 2 * self.max_gap_s, STALL_MIN_S), step
+
+    def slack(self, arrival_gap_s: float) -> float:
+        """How far (ns) a stamp may be ahead of the last one, ``arrival_gap_s`` after it."""
+        if len(self.window) < 3 or self.window[-1][0] - self.window[0][0] < MIN_PACE_S:
+            return MAX_STEP_NS
+        expected = arrival_gap_s * self.scale * 1e9
+        return 2 * expected + max(20 * self.median_ns, 0.1e9 * self.scale)
+
+
+def interrupted(signum: int) -> KeyboardInterrupt:
+    """Ctrl-C or SIGTERM before anything was followed: the run is interrupted, as any."""
+    exc = KeyboardInterrupt()
+    exc.signum = signum  # type: ignore[attr-defined]
+    return exc
 
 
 def _followable(q) -> bool:

@@ -69,7 +69,7 @@ def record_live(ros2: dict, read: dict, duration_s: float | None, path: str) -> 
     """Record ``--ros2-in`` into ``path`` (atomically) for ``duration_s`` seconds from its first
     message, or until Ctrl-C or SIGTERM; messages that do not decode are counted, named and not
     recorded. Returns how many were recorded; none is refused."""
-    from pdmp_cli.cli.ros2_in import TF, ending_signals, open_topic, signal_name
+    from pdmp_cli.cli.ros2_in import TF, ending_signals, interrupted, open_topic, signal_name
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.atomic import write_atomic
     from pdmp_cli.io.messages import decode_poses, decode_transforms
@@ -99,7 +99,15 @@ def record_live(ros2: dict, read: dict, duration_s: float | None, path: str) -> 
             first = None
             next_note = time.monotonic() + PROGRESS_S
             while not asked:
-                batch = live.take(0.2)
+                left = (
+                    0.2
+                    if first is None or duration_s is None
+                    else (first + duration_s - time.monotonic())
+                )
+                batch = live.take(min(max(left, 0.0), 0.2))
+                arrived = time.monotonic()
+                if first is not None and duration_s is not None and arrived > first + duration_s:
+                    break  # what arrived after the duration is not recorded
                 if batch:
                     checked = (
                         decode_transforms(msgtype, batch, deserialize)
@@ -113,7 +121,7 @@ def record_live(ros2: dict, read: dict, duration_s: float | None, path: str) -> 
                                 number = counts["kept"] + counts["bad"]
                                 output.info(f"{topic}: message {number}: {got}; not recorded")
                             continue
-                        first = time.monotonic() if first is None else first
+                        first = arrived if first is None else first
                         writer.add_message(
                             channel,
                             log_time=source_ns,
@@ -131,6 +139,8 @@ def record_live(ros2: dict, read: dict, duration_s: float | None, path: str) -> 
                 if time.monotonic() >= next_note:
                     next_note += PROGRESS_S
                     output.info(f"recorded {counts['kept']} message(s) of {topic}")
+            if asked and counts["kept"] == 0:
+                raise interrupted(asked[0])
             if asked:
                 output.info(f"{signal_name(asked[0])}: the recording ends here")
             if counts["kept"] == 0:
@@ -184,15 +194,21 @@ def recorded(ros2: dict, read: dict, duration, record):
         folder = tempfile.mkdtemp(prefix="pdmp-ros2-")
         record = os.path.join(folder, "live.mcap")
         label = f"ROS 2 topic {ros2['topic']}"
+    recorded_ok = False
     try:
         record_live(ros2, read, duration, record)
+        recorded_ok = True
         if folder is None:
             output.wrote(record)
         yield record, {**read, "topic": ros2["topic"], "msg_type": None}, label
     except PdmpError as exc:
-        if label is None or record not in str(exc):
+        if label is None or not recorded_ok:
             raise
-        raise type(exc)(str(exc).replace(record, f"{label} (recorded live)")) from None
+        # The fit failed: what was heard is kept, to fit again with other options.
+        kept, folder = record, None
+        raise exc.replaced(record, f"{label} (recorded live)").prefixed(
+            "", f"; what was heard is kept: pdmp fit {kept} --topic {ros2['topic']} ..."
+        ) from None
     finally:
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)

@@ -89,6 +89,13 @@ class PdmpError(Exception):
         """The message, options spelled by ``spell``."""
         return render(self.template, spell)
 
+    def replaced(self, old: str, new: str) -> PdmpError:
+        """The same error with every ``old`` in its message made ``new``."""
+        out = self.prefixed("")
+        out.template = out.template.replace(old, new)
+        out.args = (render(out.template), *self.args[1:])
+        return out
+
     def prefixed(self, prefix: str, suffix: str = "") -> PdmpError:
         """The same error (class and attributes) with ``prefix`` before its message (and
         ``suffix`` after it)."""

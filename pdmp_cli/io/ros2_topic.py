@@ -124,7 +124,7 @@ class LiveTopic:
 
         if not 1 <= depth <= MAX_READ_DEPTH:
             raise InputError(f"depth: expected 1 to {MAX_READ_DEPTH} messages, got {depth}")
-        self.topic, self.msgtype, self.domain = topic, msgtype, domain
+        self.topic, self.msgtype, self.domain, self.reliable = topic, msgtype, domain, reliable
         dp = ros2.participant(domain)
         self._topic = Topic(dp, ros2.dds_topic(topic), ros2.idl_type(msgtype))
         qos = ros2.endpoint_qos(msgtype, reliable=reliable, depth=depth, reader=True)
@@ -149,12 +149,12 @@ class LiveTopic:
         return len(self._reader.get_matched_publications())
 
     def lost(self) -> int:
-        """Messages DDS knows this subscription lost: sequence gaps of a best-effort publisher,
-        and messages that came while ``depth`` others waited to be taken."""
-        return int(
-            self._reader.get_sample_lost_status().total_count
-            + self._reader.get_sample_rejected_status().total_count
-        )
+        """Messages DDS knows this subscription lost: sequence gaps, and (best effort) messages
+        that came while ``depth`` others waited to be taken."""
+        lost = int(self._reader.get_sample_lost_status().total_count)
+        if self.reliable:
+            return lost  # a reliable publisher resends what was rejected for want of room
+        return lost + int(self._reader.get_sample_rejected_status().total_count)
 
 
 def _raw_take():

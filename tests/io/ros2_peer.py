@@ -4,11 +4,14 @@ subscribes to a topic and prints what arrives as JSON lines.
 
     python ros2_peer.py publish FILE TOPIC --rate HZ [--reliable] [--stall-after N --stall-s S]
                                               [--zero-every K] [--shift-after N --shift-s S]
+                                              [--batch K] [--glitch-at N --glitch-s S]
     python ros2_peer.py subscribe TOPIC --count N [--timeout S]
 
-The publisher waits for a subscriber, publishes (after a stall its header stamps go on by the
-stall, as a live sensor's do), then waits for its messages to be taken; it
-prints "ready" (subscriber) and "done N" (publisher) on stdout.
+``--batch K`` sends K messages at once every K/HZ seconds; ``--glitch-at N`` stamps message N
+alone ``--glitch-s`` later; ``--count N`` sends the first N. The publisher waits for a
+subscriber, publishes (after a stall its header stamps go on by the stall, as a live sensor's
+do), then waits for its messages to be taken; it prints "ready" (subscriber) and "done N"
+(publisher) on stdout.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ def publish(args) -> None:
 
     with open_recording(Path(args.file), args.file) as rec:
         msgtype = rec.topics[args.topic].msgtype
-        raws = [data for _, data in rec.raw(args.topic)]
+        raws = [data for _, data in rec.raw(args.topic)][: args.count]
     cls = ros2.idl_type(msgtype)
     dp = ros2.participant(None)
     topic = Topic(dp, ros2.dds_topic(args.topic), cls)
@@ -45,12 +48,12 @@ def publish(args) -> None:
         if args.stall_after is not None and i == args.stall_after:
             time.sleep(args.stall_s)
             paused = args.stall_s
-        wait = start + paused + i / args.rate - time.monotonic()
+        wait = start + paused + (i - i % args.batch) / args.rate - time.monotonic()
         if wait > 0:
             time.sleep(wait)
         sample = cls.deserialize(data)
         shift = paused + (args.shift_s if args.shift_after is not None and i >= args.shift_after
-                          else 0.0)  # fmt: skip
+                          else 0.0) + (args.glitch_s if i == args.glitch_at else 0.0)  # fmt: skip
         if shift:  # a live sensor's stamps go on through a silence; a restart's go back
             stamp = sample.header.stamp
             ns = stamp.sec * 1_000_000_000 + stamp.nanosec + round(shift * 1e9)
@@ -59,6 +62,10 @@ def publish(args) -> None:
             q = sample.orientation if hasattr(sample, "orientation") else sample.pose.orientation
             q.w = q.x = q.y = q.z = 0.0
         writer.write(sample)
+    if args.reliable:
+        from cyclonedds.util import duration
+
+        writer.wait_for_acks(duration(seconds=60))  # every subscriber has them all
     time.sleep(0.5)
     print("done", len(raws), flush=True)
 
@@ -99,6 +106,10 @@ def main() -> None:
     p.add_argument("--stall-after", type=int)
     p.add_argument("--stall-s", type=float, default=0.0)
     p.add_argument("--zero-every", type=int, default=0)
+    p.add_argument("--batch", type=int, default=1)
+    p.add_argument("--count", type=int)
+    p.add_argument("--glitch-at", type=int)
+    p.add_argument("--glitch-s", type=float, default=0.0)
     p.add_argument("--shift-after", type=int)
     p.add_argument("--shift-s", type=float, default=0.0)
     s = sub.add_parser("subscribe")

@@ -228,11 +228,15 @@ def test_the_publisher_announces_its_type_hash() -> None:
         (["fit", "--ros2-in", "/a", "--record", "x.bag"], "--record"),
         (["fit", "x.csv", "--ros2-in", "/a"], "--ros2-in"),
         (["fit"], "DEMO"),
+        (["follow", str(MODEL), "--ros2-in", "/a", "--drop-invalid"], "--drop-invalid"),
+        (["inspect", "x.mcap", "--domain", "3"], "--domain"),
+        (["inspect", "--ros2", "--columns", "t,w,x,y,z"], "--columns"),
     ],
     ids=["qos-alone", "input-and-topic", "realtime", "start", "stall-alone", "stall-learn",
          "learn-model", "in-is-out", "frame-not-tf", "depth-alone", "domain-alone",
          "frame-id-alone", "bad-topic",
-         "duration-alone", "record-not-mcap", "demo-and-topic", "nothing"],
+         "duration-alone", "record-not-mcap", "demo-and-topic", "nothing", "drop-invalid",
+         "inspect-file-domain", "inspect-ros2-columns"],
 )  # fmt: skip
 def test_misuse_is_a_usage_error(tmp_path: Path, args: list[str], hint: str) -> None:
     res = subprocess.run(_pdmp(*args), cwd=tmp_path, capture_output=True, text=True,
@@ -397,3 +401,89 @@ def test_a_tf_frame_is_followed_as_the_same_frame_in_a_bag(source: Path, tmp_pat
                    cwd=tmp_path, check=True, capture_output=True)  # fmt: skip
     live = (tmp_path / "live.csv").read_bytes()
     assert live.count(b"\n") > 1000 and live == (tmp_path / "file.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("extra", "sent"),
+    [(["--rate", "100", "--batch", "10"], 1200), (["--rate", "10", "--count", "60"], 60)],
+    ids=["ten-at-once-every-0.1s", "stamps-10ms-apart-sent-every-0.1s"],
+)
+def test_a_publisher_with_its_own_pace_is_followed_whole(
+    source: Path, tmp_path: Path, extra: list[str], sent: int
+) -> None:
+    """Messages that arrive late but in order (in bursts; from a simulation slower than real
+    time) are followed, every one, at the default stall rule: the pace is the publisher's
+    arrivals and stamps, not a fixed rate."""
+    env = _env(_domain(24 if sent == 1200 else 25))
+    pub = _publisher(source, env, *extra)
+    code, _, err = _live(_pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "-o",
+                               "out.csv"), env, pub, tmp_path)  # fmt: skip
+    assert code == 0, err
+    assert f"read {sent} message(s)" in err
+    assert "bad row" not in err and "not after" not in err and "stamped" not in err
+
+
+def test_one_stamp_ahead_of_its_arrival_is_skipped_not_followed(
+    source: Path, tmp_path: Path
+) -> None:
+    """Message 501 stamped 30 s ahead (within a minute, so not a gap by the stamps alone): its
+    arrival says it is wrong; the next message confirms it; every other message is followed."""
+    env = _env(_domain(26))
+    pub = _publisher(source, env, "--rate", "400", "--reliable", "--glitch-at", "500",
+                     "--glitch-s", "30")  # fmt: skip
+    code, _, err = _live(_pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "--qos",
+                               "reliable", "-o", "out.csv"), env, pub, tmp_path)  # fmt: skip
+    assert code == 0, err
+    assert "message 501: its stamp jumps ahead of its arrival and the next, message 502" in err
+    assert "1 bad row(s) dropped" in err
+    d = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
+    assert np.diff(d[:, 0]).max() < 0.5  # no row at the glitch's time, no gap
+
+
+def test_a_reliable_burst_beyond_the_depth_is_waited_for_not_lost(
+    source: Path, tmp_path: Path
+) -> None:
+    env = _env(_domain(27))
+    pub = _publisher(source, env, "--rate", "1e9", "--reliable")
+    args = ["--ros2-in", "/pdmp/pose", "--qos", "reliable", "--depth", "5", "--stall", "30"]
+    code, _, err = _live(_pdmp("follow", str(MODEL), *args, "-o", "out.csv"), env, pub, tmp_path)
+    assert code == 0, err
+    assert "read 1200 message(s)" in err and "lost" not in err
+
+
+def test_a_second_sigterm_stops_a_follow_whose_output_is_blocked(
+    source: Path, tmp_path: Path
+) -> None:
+    env = _env(_domain(28))
+    pub = _publisher(source, env, "--rate", "1e9", "--reliable")
+    run = subprocess.Popen(  # stdout never read: the pipe fills and the write blocks
+        _pdmp("follow", str(MODEL), "--ros2-in", "/pdmp/pose", "--qos", "reliable"),
+        env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    pub.communicate(timeout=60)
+    run.send_signal(signal.SIGTERM)
+    time.sleep(1.0)
+    assert run.poll() is None  # the first asks the input to end; the write still blocks
+    run.send_signal(signal.SIGTERM)
+    try:
+        run.wait(timeout=20)
+    finally:
+        run.kill()
+    assert run.returncode == 128 + signal.SIGTERM
+    assert b"stopped by SIGTERM" in run.stderr.read()
+
+
+def test_a_failed_live_fit_keeps_what_was_heard(source: Path, tmp_path: Path) -> None:
+    env = _env(_domain(29))
+    pub = _publisher(source, env, "--rate", "100", "--reliable")
+    res = subprocess.run(
+        _pdmp("fit", "--ros2-in", "/pdmp/pose", "--duration", "0.3", "-o", "m.json"),
+        env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    pub.kill()
+    assert res.returncode == 3, res.stderr
+    line = res.stderr.strip().splitlines()[-1]
+    assert line.startswith("pdmp: error: ROS 2 topic /pdmp/pose: ")
+    kept = line.split("what was heard is kept: pdmp fit ")[1].split(" --topic")[0]
+    assert Path(kept).is_file() and not (tmp_path / "m.json").exists()
+    Path(kept).unlink()
