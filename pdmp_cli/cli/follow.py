@@ -182,8 +182,8 @@ Stall = Annotated[
         "--stall",
         help="--ros2-in is stalled after this many seconds without a message it can follow: "
         "its last followed sample is then followed as still input (the output comes to rest, "
-        "not locked) until messages return (default: 5 of its median intervals, at least "
-        "0.05 s).",
+        "not locked) until messages return (default: from the publisher's pace, 5 of its mean "
+        "intervals and twice its longest recent gap, at least 0.05 s).",
         min=0.001,
         max=3600.0,
         metavar="S",

@@ -237,12 +237,12 @@ class LiveRows:
     """The messages of a live topic as follow's rows ``(where, t ns, q, problem)``, the time
     the header stamp (``--time header``) or the DDS source time (``--time log``).
 
-    With ``hold``, a topic silent for ``stall_s`` seconds (default :data:`STALL_INTERVALS`
-    of its median intervals, and :data:`STALL_MIN_S`) gives rows of its last sample at the
-    time now, one per median interval, with the problem
-    :data:`~pdmp_cli.cli.follow_io.ABSENT` (the follower's still-input rule brings its output
-    to rest and says it is not locked); a message stamped before the last such row is dropped
-    and counted.
+    With ``hold``, a topic with no message followed for ``stall_s`` seconds (default: from
+    the publisher's pace, :class:`_Clock`) gives rows of its last followed sample, one per mean
+    interval, with the problem :data:`~pdmp_cli.cli.follow_io.ABSENT` (the follower's
+    still-input rule brings its output to rest and says it is not locked). A message stamped
+    further ahead than its arrival allows waits for the next; one stamped before the rows given
+    is yielded for the row checks to name.
     """
 
     def __init__(
