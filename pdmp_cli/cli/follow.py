@@ -29,7 +29,6 @@ from pdmp_cli.cli.options import (
     RosDistroOption,
     paragraphs,
     refuse_recording_options,
-    refuse_row_type,
     schema_options,
     with_options,
 )
@@ -241,7 +240,6 @@ def follow_command(
         rows, waiting, live_topic = _ros2_rows(ros2, read, hold=not learn, stall=stall)
         read = {**read, "drop_invalid": True}  # a bad message is skipped, counted and named
     else:
-        refuse_row_type(read)
         rows, waiting = _input_rows(source, read, live=live, realtime=realtime)
         live_topic = None
     pose = est is not None and est.position_ is not None

@@ -96,10 +96,12 @@ def _csv_rows(source: str, read: dict):
     another line has already arrived. Rows are (where, t, q, problem): ``t`` as the row reader
     gives it (int nanoseconds or float seconds), ``problem`` what is wrong with the row (or
     None). Notes (a guessed unit, a detected message type) are printed when they arise."""
+    from pdmp_cli.cli.options import refuse_row_type
     from pdmp_cli.core.errors import InputError
     from pdmp_cli.io.linestream import Arrivals
     from pdmp_cli.io.tabular import display_name, stdin_bytes
 
+    refuse_row_type(read)
     name = display_name(source)
     try:
         stream = stdin_bytes() if source == "-" else open(source, "rb")

@@ -18,7 +18,7 @@ from pdmp_cli.cli.options import (
     schema_options,
     with_options,
 )
-from pdmp_cli.cli.ros2_in import Domain
+from pdmp_cli.cli.ros2_in import Domain, check_topic
 from pdmp_cli.core.methods import MATRIX
 from pdmp_cli.core.options import AMPLITUDE, CYCLES, DURATION, FREQUENCY_SCALE, RATE, REPLAY_PERIOD
 from pdmp_cli.core.schema import Param
@@ -78,22 +78,10 @@ Goal = Annotated[
 ]
 
 
-def _topic_name(topic: str) -> str:
-    """A ROS topic name, checked where it is given (an empty one writes a bag nothing reads)."""
-    from pdmp_cli.core.errors import InputError
-    from pdmp_cli.io.ros2 import dds_topic
-
-    try:
-        dds_topic(topic)
-    except InputError as exc:
-        raise typer.BadParameter(str(exc).partition(": ")[2], param_hint="--topic") from None
-    return topic
-
-
 Topic = Annotated[
     str,
     typer.Option(
-        help="Topic of an exported recording (.mcap, .bag, folder/).", callback=_topic_name
+        help="Topic of an exported recording (.mcap, .bag, folder/).", callback=check_topic
     ),
 ]
 FrameId = Annotated[str, typer.Option(help="frame_id of the exported or published PoseStamped.")]
@@ -104,6 +92,7 @@ Ros2Out = Annotated[
         help="Publish the rollout live as geometry_msgs/msg/PoseStamped on this ROS 2 topic, "
         "each at its time (needs the ros2 extra; ROS_DOMAIN_ID and ROS_LOCALHOST_ONLY apply).",
         metavar="TOPIC",
+        callback=check_topic,
     ),
 ]
 Starts = Annotated[

@@ -245,7 +245,8 @@ def with_options(*groups: OptionGroup) -> Callable[[Callable[..., Any]], Callabl
     return decorate
 
 
-def _option(name: str, annotation: Any, default: Any) -> inspect.Parameter:
+def keyword_option(name: str, annotation: Any, default: Any) -> inspect.Parameter:
+    """A keyword-only parameter of an :class:`OptionGroup`."""
     return inspect.Parameter(
         name, inspect.Parameter.KEYWORD_ONLY, annotation=annotation, default=default
     )
@@ -271,17 +272,17 @@ def _read_collect(values: dict[str, Any]) -> dict[str, Any]:
 READ_OPTIONS = OptionGroup(
     "read",
     (
-        _option("topic", Topic, None),
-        _option("frame", Frame, None),
-        _option("parent", Parent, None),
-        _option("start", Start, None),
-        _option("end", End, None),
-        _option("time", Time, TimeSource.header),
-        _option("fmt", FormatOption, InputFormat("auto")),
-        _option("columns", Columns, None),
-        _option("time_unit", TimeUnitOption, None),
-        _option("msg_type", MsgTypeOption, None),
-        _option("drop_invalid", DropInvalid, False),
+        keyword_option("topic", Topic, None),
+        keyword_option("frame", Frame, None),
+        keyword_option("parent", Parent, None),
+        keyword_option("start", Start, None),
+        keyword_option("end", End, None),
+        keyword_option("time", Time, TimeSource.header),
+        keyword_option("fmt", FormatOption, InputFormat("auto")),
+        keyword_option("columns", Columns, None),
+        keyword_option("time_unit", TimeUnitOption, None),
+        keyword_option("msg_type", MsgTypeOption, None),
+        keyword_option("drop_invalid", DropInvalid, False),
     ),
     _read_collect,
 )
@@ -317,13 +318,13 @@ def _schema_option(p: Param) -> inspect.Parameter:
     flag that turns its default over."""
     if p.kind == "bool":
         help_ = p.flag_help or p.help
-        return _option(p.name, Annotated[bool, typer.Option(p.flag, help=help_)], False)
+        return keyword_option(p.name, Annotated[bool, typer.Option(p.flag, help=help_)], False)
     if p.kind == "choice":
         kind: Any = Enum(f"{p.name.title()}Choice", {c: c for c in p.choices}, type=str)
     else:
         kind = {"float": float, "int": int}.get(p.kind, str)
     metavar = p.metavar or ("TEXT" if kind is str else None)
-    return _option(
+    return keyword_option(
         p.name,
         Annotated[kind | None, typer.Option(p.flag, help=p.help_text(), metavar=metavar)],
         None,

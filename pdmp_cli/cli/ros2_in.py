@@ -3,24 +3,23 @@ as the rows follow reads from a file (the same row protocol, decoded by the reco
 
 from __future__ import annotations
 
-import inspect
 import math
 import time
 from collections import deque
 from contextlib import contextmanager
 from enum import Enum
 from itertools import pairwise
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
 from pdmp_cli.cli import output
-from pdmp_cli.cli.options import OptionGroup
+from pdmp_cli.cli.options import OptionGroup, keyword_option
 
 TF = "tf2_msgs/msg/TFMessage"
 
 STALL_INTERVALS = 5
-"""A topic is stalled after this many of its median intervals without a message..."""
+"""A topic is stalled after this many of its mean intervals without a message followed..."""
 STALL_MIN_S = 0.05
 """...and at least this long."""
 WAIT_NOTE_S = 2.0
@@ -33,9 +32,10 @@ MIN_PACE_S = 0.2
 """Arrival time the last messages followed must span before their pace is trusted (a stall,
 a stamp too far ahead of its arrival)."""
 MAX_STEP_NS = 60_000_000_000
-"""A message further than this after the last one taken does not move the held rows' clock."""
+"""How far (ns) a stamp may run ahead of the last one followed before the publisher's pace is
+known."""
 MAX_NOTES = 10
-"""Bad messages and stalls announced one by one; later ones are only counted."""
+"""Stalls announced one by one; later ones are only counted."""
 
 
 class Qos(str, Enum):
@@ -43,7 +43,8 @@ class Qos(str, Enum):
     reliable = "reliable"
 
 
-def check_topic(value: str | None) -> str | None:
+def check_topic(param: typer.CallbackParam, value: str | None) -> str | None:
+    """A ROS topic name, checked where it is given (the callback of every topic option)."""
     if value is None:
         return None
     from pdmp_cli.core.errors import InputError
@@ -52,7 +53,7 @@ def check_topic(value: str | None) -> str | None:
     try:
         dds_topic(value)
     except InputError as exc:
-        raise typer.BadParameter(str(exc).partition(": ")[2]) from None
+        raise typer.BadParameter(str(exc).partition(": ")[2], param_hint=param.opts[0]) from None
     return value
 
 
@@ -77,7 +78,6 @@ QosOption = Annotated[
         show_default=False,
     ),
 ]
-DEFAULT_DEPTH = 1000
 Depth = Annotated[
     int | None,
     typer.Option(
@@ -96,37 +96,25 @@ Domain = Annotated[
 ]
 
 
-def _param(name: str, annotation: Any, default: Any) -> inspect.Parameter:
-    return inspect.Parameter(
-        name, inspect.Parameter.KEYWORD_ONLY, annotation=annotation, default=default
-    )
-
-
 ROS2_IN_OPTIONS = OptionGroup(
     "ros2",
     (
-        _param("ros2_in", Ros2In, None),
-        _param("qos", QosOption, None),
-        _param("depth", Depth, None),
-        _param("domain", Domain, None),
+        keyword_option("ros2_in", Ros2In, None),
+        keyword_option("qos", QosOption, None),
+        keyword_option("depth", Depth, None),
+        keyword_option("domain", Domain, None),
     ),
-    lambda v: {
-        "topic": v["ros2_in"],
-        "reliable": v["qos"] is Qos.reliable,
-        "qos_given": v["qos"] is not None,
-        "depth": DEFAULT_DEPTH if v["depth"] is None else v["depth"],
-        "depth_given": v["depth"] is not None,
-        "domain": v["domain"],
-    },
+    lambda v: {"topic": v["ros2_in"], "qos": v["qos"], "depth": v["depth"], "domain": v["domain"]},
 )
-"""``--ros2-in`` and how it is read, received as ``ros2``."""
+"""``--ros2-in`` and how it is read, received as ``ros2`` (``qos`` and ``depth`` None where
+not given)."""
 
 
 def refuse_without_topic(ros2: dict) -> None:
     """``--qos`` and ``--depth`` read ``--ros2-in``: a usage error without it."""
     if ros2["topic"] is None:
-        for key, flag in (("qos_given", "--qos"), ("depth_given", "--depth")):
-            if ros2[key]:
+        for key, flag in (("qos", "--qos"), ("depth", "--depth")):
+            if ros2[key] is not None:
                 raise typer.BadParameter("reads --ros2-in: give it", param_hint=flag)
 
 
@@ -148,10 +136,10 @@ def open_topic(ros2: dict, read: dict):
     """The subscription of ``--ros2-in`` and its message type: ``--msg-type``, else the type
     its publishers announce (waiting for the first to appear, with a note after a while)."""
     from pdmp_cli.io import ros2 as dds
-    from pdmp_cli.io.ros2_topic import LiveTopic, discover
+    from pdmp_cli.io.ros2_topic import DEFAULT_READ_DEPTH, LiveTopic, discover
     from pdmp_cli.io.rostext import normalise_msgtype
 
-    topic = ros2["topic"]
+    topic, reliable = ros2["topic"], ros2["qos"] is Qos.reliable
     try:
         dds.require()
     except dds.MissingExtra as exc:
@@ -168,15 +156,14 @@ def open_topic(ros2: dict, read: dict):
             )
             found = discover(topic, ros2["domain"], None)
         msgtype = found.msgtype
-        if not found.reliable and ros2["reliable"]:
+        if not found.reliable and reliable:
             output.info(
                 f"{topic}: a publisher offers best effort, which a --qos reliable reader does "
                 "not match; --qos best-effort reads it"
             )
     _check_type(msgtype, read, usage=False, topic=topic)
-    live = LiveTopic(
-        topic, msgtype, domain=ros2["domain"], reliable=ros2["reliable"], depth=ros2["depth"]
-    )
+    depth = ros2["depth"] or DEFAULT_READ_DEPTH
+    live = LiveTopic(topic, msgtype, domain=ros2["domain"], reliable=reliable, depth=depth)
     return live, msgtype
 
 
@@ -258,7 +245,7 @@ class LiveRows:
         self._deserialize = lambda data: store.deserialize_cdr(data, msgtype)
         self.queue: deque = deque()
         self.origin_ns: int | None = None
-        self.messages = self.bad = self.stalls = self.held = 0
+        self.messages = self.stalls = self.held = 0
         self.frames: set[str] = set()  # TF child frames seen
         self.stopped_by: str | None = None
 
@@ -466,15 +453,13 @@ class LiveRows:
         self.queue.append((where, t, tuple(float(x) for x in q), None, self._arrival))
 
     def _bad(self, where: str, problem: str) -> None:
-        """A message that gives no row: counted, the first ones named."""
-        self.bad += 1
-        if self.bad <= MAX_NOTES:
-            more = "" if self.bad < MAX_NOTES else " (further bad messages are only counted)"
-            output.info(f"{where}: {problem}; skipped{more}")
+        """A message that gives no row: passed on with its problem, which the row checks name
+        and count as they do a bad row's."""
+        self.queue.append((where, math.nan, None, problem, self._arrival))
 
     def summary(self) -> str:
         parts = [f"{self.messages} message(s) of {self.live.topic} ({self.msgtype})"]
-        for count, what in ((self.bad, "bad, skipped"), (self.stalls, "stall(s)"),
+        for count, what in ((self.stalls, "stall(s)"),
                             (self.held, "row(s) held while stalled"),
                             (self.live.lost(), "lost in transport (DDS)")):  # fmt: skip
             if count:

@@ -27,22 +27,9 @@ def publish(
     import itertools
     import time
 
-    from pdmp_cli.core.errors import InputError
     from pdmp_cli.io import ros2
 
-    # The flags are usage errors; a bad ROS_DOMAIN_ID is the environment's, named by the
-    # publisher.
-    for check, value, hint in ((ros2.dds_topic, topic, "--ros2-out"),
-                               (ros2.domain_id, domain, "--domain")):  # fmt: skip
-        try:
-            if value is not None:
-                check(value)
-        except InputError as exc:
-            raise typer.BadParameter(str(exc).partition(": ")[2], param_hint=hint) from None
-    try:
-        publisher = ros2.PosePublisher(topic, frame_id=frame_id, domain=domain)
-    except ros2.MissingExtra as exc:
-        raise typer.BadParameter(str(exc), param_hint="--ros2-out") from None
+    publisher = publisher_of(topic, frame_id, domain)
     est = replay.est
     pieces = est.rollout_stream(
         chunk_samples=1 << 14, n_samples=replay.n, dt=replay.dt, frequency_scale=replay.scale,

@@ -32,9 +32,12 @@ class Publication:
 
     topic: str
     msgtype: str
-    publishers: int = 0
     reliable: bool = True
     participants: set = field(default_factory=set)
+
+    @property
+    def publishers(self) -> int:
+        return len(self.participants)
 
 
 def publications(domain: int | None, wait_s: float) -> dict[str, Publication]:
@@ -64,9 +67,7 @@ def _add(found: dict[str, Publication], endpoint: Any) -> None:
     if not name.startswith("rt/"):
         return  # not a ROS 2 topic (rq/, rr/ services, ros_discovery_info, DDS applications)
     pub = found.setdefault(name[2:], Publication(name[2:], ros2.ros_type(endpoint.type_name)))
-    if endpoint.participant_key not in pub.participants:
-        pub.participants.add(endpoint.participant_key)
-        pub.publishers += 1
+    pub.participants.add(endpoint.participant_key)
     reliability = endpoint.qos[Policy.Reliability] if endpoint.qos is not None else None
     if not isinstance(reliability, Policy.Reliability.Reliable):
         pub.reliable = False
